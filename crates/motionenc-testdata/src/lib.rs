@@ -1,0 +1,141 @@
+//! Where the tests find real motion data.
+//!
+//! - `examples/data/`: the few clips bundled with the project (always present).
+//! - `../shared/data/fixtures/`: BVH files of several exporters (present beside a checkout on
+//!   the team's machines and in CI).
+//! - the Bandai-Namco dataset 2: unpacked from `../shared/data/*.tar.xz` into the ignored
+//!   `data/` folder of the workspace on first use, so `cargo test` on a fresh clone needs no
+//!   setup step.
+//!
+//! Tests call these and skip (with a message) only when `../shared` itself is absent.
+
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const BANDAI: &str = "Bandai-Namco-Research-Motiondataset-2";
+
+/// The workspace root (the folder holding the top-level `Cargo.toml`).
+#[must_use]
+pub fn workspace_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .canonicalize()
+        .expect("workspace root exists")
+}
+
+/// The read-only `shared/` folder beside the checkout, if there is one.
+#[must_use]
+pub fn shared_dir() -> Option<PathBuf> {
+    let dir = workspace_root().join("../shared");
+    dir.is_dir().then_some(dir)
+}
+
+/// The clips bundled in `examples/data/`.
+#[must_use]
+pub fn bundled_bvhs() -> Vec<PathBuf> {
+    bvh_files(&workspace_root().join("examples/data"))
+}
+
+/// Every BVH file under `shared/data/fixtures`, sorted; `None` without `shared/`.
+#[must_use]
+pub fn fixture_bvhs() -> Option<Vec<PathBuf>> {
+    let dir = shared_dir()?.join("data/fixtures");
+    Some(bvh_files(&dir))
+}
+
+/// The folder of Bandai-Namco BVH clips, unpacking the archive first if needed;
+/// `None` without `shared/`.
+///
+/// # Panics
+/// If the archive exists but cannot be unpacked (a broken machine, not a skipped test).
+#[must_use]
+pub fn bandai_dir() -> Option<PathBuf> {
+    let root = workspace_root().join("data");
+    let clips = root.join(BANDAI).join("data");
+    if clips.is_dir() {
+        return Some(clips);
+    }
+    let archive = shared_dir()?.join(format!("data/{BANDAI}.tar.xz"));
+    if !archive.is_file() {
+        return None;
+    }
+    fs::create_dir_all(&root).expect("create data/");
+    // Serialise concurrent test binaries: the first unpacks, the others wait on the lock.
+    let lock = fs::File::create(root.join(".unpack.lock")).expect("create lock file");
+    lock.lock().expect("lock data/");
+    if !clips.is_dir() {
+        let staging = root.join(format!(".{BANDAI}.partial"));
+        let _ = fs::remove_dir_all(&staging);
+        fs::create_dir_all(&staging).expect("create staging folder");
+        let status = Command::new("sh")
+            .arg("-c")
+            .arg(r#"xz -dc "$1" | tar -x -C "$2""#)
+            .arg("sh")
+            .arg(&archive)
+            .arg(&staging)
+            .status()
+            .expect("run xz and tar");
+        assert!(status.success(), "unpacking {} failed", archive.display());
+        fs::rename(staging.join(BANDAI), root.join(BANDAI)).expect("move unpacked set");
+        let _ = fs::remove_dir_all(&staging);
+    }
+    Some(clips)
+}
+
+/// `n` Bandai clips spread evenly over the sorted set (all motions and styles), or `None`
+/// without `shared/`.
+#[must_use]
+pub fn bandai_sample(n: usize) -> Option<Vec<PathBuf>> {
+    let all = bvh_files(&bandai_dir()?);
+    if all.is_empty() || n == 0 {
+        return Some(Vec::new());
+    }
+    let step = (all.len() / n).max(1);
+    Some(all.into_iter().step_by(step).take(n).collect())
+}
+
+/// Prints why a test is skipped; returns the value so tests can write
+/// `let Some(dir) = skip_unless(bandai_dir(), "Bandai set") else { return };`.
+pub fn skip_unless<T>(value: Option<T>, what: &str) -> Option<T> {
+    if value.is_none() {
+        eprintln!("skipped: {what} not available (no ../shared beside the checkout)");
+    }
+    value
+}
+
+fn bvh_files(dir: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        let Ok(entries) = fs::read_dir(&d) else {
+            continue;
+        };
+        for entry in entries.flatten() {
+            let path = entry.path();
+            if path.is_dir() {
+                stack.push(path);
+            } else if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("bvh")) {
+                out.push(path);
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn finds_real_data() {
+        let Some(fixtures) = skip_unless(fixture_bvhs(), "fixtures") else {
+            return;
+        };
+        assert!(fixtures.len() >= 20, "{} fixtures", fixtures.len());
+        let sample = bandai_sample(10).expect("shared/ is present");
+        assert_eq!(sample.len(), 10);
+        assert!(sample.iter().all(|p| p.is_file()));
+    }
+}
