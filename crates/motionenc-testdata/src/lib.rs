@@ -24,10 +24,12 @@ pub fn workspace_root() -> PathBuf {
         .expect("workspace root exists")
 }
 
-/// The read-only `shared/` folder beside the checkout, if there is one.
+/// The read-only `shared/` folder beside the checkout, if there is one (or the folder the
+/// `MOTIONENC_SHARED` variable names, for checkouts that do not sit beside it, like worktrees).
 #[must_use]
 pub fn shared_dir() -> Option<PathBuf> {
-    let dir = workspace_root().join("../shared");
+    let dir = std::env::var_os("MOTIONENC_SHARED")
+        .map_or_else(|| workspace_root().join("../shared"), PathBuf::from);
     dir.is_dir().then_some(dir)
 }
 

@@ -1,1 +1,3 @@
 //! File formats, one module each, reading and writing side by side.
+
+pub mod bvh;
