@@ -6,6 +6,8 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod commands;
+mod input;
+mod output;
 
 /// Human motion as continuous-time curves: compress, resample, in-between and export
 /// motion-capture clips.
@@ -20,6 +22,10 @@ struct Cli {
 enum Command {
     /// Print the version of the motion model and formats.
     Version,
+    /// Describe a clip: skeleton (joints, channels), frames, duration, frame rate, file size.
+    Info(commands::info::InfoArgs),
+    /// Resample clips to a new frame rate or to given timestamps (slerp between frames).
+    Resample(commands::resample::ResampleArgs),
 }
 
 fn main() -> ExitCode {
@@ -40,6 +46,8 @@ fn main() -> ExitCode {
             println!("motionenc {}", env!("CARGO_PKG_VERSION"));
             Ok(())
         }
+        Command::Info(args) => commands::info::run(args),
+        Command::Resample(args) => commands::resample::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

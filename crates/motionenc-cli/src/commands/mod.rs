@@ -1,13 +1,24 @@
 //! One module per subcommand.
 
-/// Prints an error as one `error:` line (the causes joined with `: `), plus a hint line
-/// when the error carries one.
+pub mod info;
+pub mod resample;
+
+/// Prints an error as one `error:` line (the causes joined with `: `), unless it only says
+/// that a batch's failures were already reported one by one.
 pub fn report(e: &anyhow::Error) {
+    if e.is::<crate::output::AlreadyReported>() {
+        return;
+    }
+    eprintln!("error: {}", error_line(e));
+}
+
+/// An error and its causes on one line, joined with `: `, skipping causes already spelled out
+/// by their context.
+pub fn error_line(e: &anyhow::Error) -> String {
     let mut line = String::new();
     for (i, cause) in e.chain().enumerate() {
         let text = cause.to_string();
         if i > 0 {
-            // Skip causes already spelled out by their context.
             if line.contains(&text) {
                 continue;
             }
@@ -15,5 +26,5 @@ pub fn report(e: &anyhow::Error) {
         }
         line.push_str(&text);
     }
-    eprintln!("error: {line}");
+    line
 }

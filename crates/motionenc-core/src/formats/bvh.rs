@@ -566,12 +566,27 @@ impl<'s> Rows<'s> {
                     break;
                 }
                 let start = pos;
-                while pos < b.len() && !is_blank(b[pos]) && b[pos] != b'\n' {
-                    pos += 1;
-                }
+                // Fast path: parse the number straight off the bytes; anything unusual
+                // (trailing characters, non-finite) goes through the checked parse below.
+                let fast = match fast_float2::parse_partial::<f64, _>(&b[pos..]) {
+                    Ok((v, n)) if v.is_finite() && ends_token(b, pos + n) => {
+                        pos += n;
+                        Some(v)
+                    }
+                    _ => None,
+                };
+                let value = match fast {
+                    Some(v) => v,
+                    None => {
+                        while pos < b.len() && !is_blank(b[pos]) && b[pos] != b'\n' {
+                            pos += 1;
+                        }
+                        parse_finite(&text[start..pos], "motion value")
+                            .map_err(|kind| (row_line, kind))?
+                    }
+                };
                 if count < self.width {
-                    row[count] = parse_finite(&text[start..pos], "motion value")
-                        .map_err(|kind| (row_line, kind))?;
+                    row[count] = value;
                 }
                 count += 1;
             }
@@ -628,6 +643,12 @@ impl<'s> Rows<'s> {
             translations.push(t);
         }
     }
+}
+
+/// Whether a token ends at byte `at` (whitespace or the end of the text).
+#[inline]
+fn ends_token(b: &[u8], at: usize) -> bool {
+    at == b.len() || is_blank(b[at]) || b[at] == b'\n'
 }
 
 /// Words that end a CHANNELS list.

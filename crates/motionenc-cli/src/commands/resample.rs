@@ -1,0 +1,146 @@
+//! `motionenc resample IN.bvh -o OUT.bvh (--fps F | --times FILE) [--method slerp]`: a clip
+//! at a new frame rate or at given timestamps, by slerp of rotations and lerp of translations
+//! between the neighbouring frames. Several inputs (or directories) with `-o DIR` run as a
+//! batch.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context};
+use motionenc_core::formats::bvh;
+use motionenc_core::{Clip, Timeline};
+
+use crate::input::read_clip;
+use crate::output::{self, Job};
+
+/// How poses between the source frames are made.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum Method {
+    /// Slerp of rotations, lerp of translations between the two neighbouring frames.
+    #[default]
+    Slerp,
+}
+
+#[derive(clap::Args)]
+#[command(group(clap::ArgGroup::new("rate").required(true).args(["fps", "times"])))]
+pub struct ResampleArgs {
+    /// BVH files, or directories searched for them.
+    #[arg(required = true)]
+    pub inputs: Vec<PathBuf>,
+    /// Output file (one input) or directory (several inputs or a directory).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// New frame rate: floor(duration * F) + 1 frames from the clip's first timestamp.
+    #[arg(long)]
+    pub fps: Option<f64>,
+    /// A text file of timestamps in seconds, one per line, strictly increasing.
+    #[arg(long)]
+    pub times: Option<PathBuf>,
+    /// Interpolation between the source frames.
+    #[arg(long, value_enum, default_value_t = Method::Slerp)]
+    pub method: Method,
+}
+
+/// Output clips larger than this many joint-frames are refused rather than allocated.
+const MAX_JOINT_FRAMES: f64 = (1u64 << 28) as f64;
+
+/// The new timestamps: at a rate (per clip, from its span) or given once for all clips.
+enum Target {
+    Fps(f64),
+    Times(Vec<f64>),
+}
+
+pub fn run(args: ResampleArgs) -> anyhow::Result<()> {
+    let target = match (args.fps, &args.times) {
+        (Some(fps), _) if !(fps.is_finite() && fps > 0.0) => {
+            bail!("--fps must be a positive number of frames per second, got {fps}")
+        }
+        (Some(fps), _) => Target::Fps(fps),
+        (None, Some(path)) => Target::Times(read_times(path)?),
+        (None, None) => bail!("give --fps or --times"),
+    };
+    if let Target::Times(times) = &target {
+        if !evenly_spaced(times) {
+            eprintln!(
+                "warning: BVH stores one frame time; the {} uneven timestamps are written at their median spacing",
+                times.len()
+            );
+        }
+    }
+    let plan = output::plan(&args.inputs, &args.output, "bvh", "bvh")?;
+    output::run(&plan, "resampled", |job, inputs| {
+        resample_file(job, inputs, &target, args.method)
+    })
+}
+
+fn resample_file(
+    job: &Job,
+    inputs: &[PathBuf],
+    target: &Target,
+    method: Method,
+) -> anyhow::Result<()> {
+    let clip = read_clip(&job.input)?;
+    let timeline = match target {
+        Target::Fps(fps) => at_rate(&clip, *fps)
+            .with_context(|| format!("{}: cannot resample", job.input.display()))?,
+        Target::Times(times) => Timeline::variable(times.clone())?,
+    };
+    let resampled = match method {
+        Method::Slerp => clip.resample_slerp(timeline),
+    };
+    output::write_file(&job.output, inputs, |w| Ok(bvh::write_to(&resampled, w)?))
+}
+
+/// `floor(duration * fps) + 1` frames at `fps` from the clip's first timestamp.
+fn at_rate(clip: &Clip, fps: f64) -> anyhow::Result<Timeline> {
+    let (start, _) = clip.timeline().span();
+    let duration = clip.timeline().duration();
+    let frames = (duration * fps).floor() + 1.0;
+    if frames * clip.skeleton().len() as f64 > MAX_JOINT_FRAMES {
+        bail!("{fps} fps over {duration} s would make {frames} frames, too many");
+    }
+    Ok(Timeline::at_rate(start, duration, fps)?)
+}
+
+/// Reads one timestamp (seconds) per line; blank lines are skipped.
+fn read_times(path: &Path) -> anyhow::Result<Vec<f64>> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("{}: cannot read the timestamps", path.display()))?;
+    let mut times: Vec<f64> = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let line_no = i + 1;
+        let word = line.trim();
+        if word.is_empty() {
+            continue;
+        }
+        let t: f64 = match word.parse() {
+            Ok(t) if f64::is_finite(t) => t,
+            _ => bail!(
+                "{}:{line_no}: `{word}` is not a finite number of seconds",
+                path.display()
+            ),
+        };
+        if let Some(&previous) = times.last() {
+            if t <= previous {
+                bail!(
+                    "{}:{line_no}: timestamps must increase strictly, but {t} follows {previous}",
+                    path.display()
+                );
+            }
+        }
+        times.push(t);
+    }
+    if times.is_empty() {
+        bail!("{}: no timestamps in the file", path.display());
+    }
+    Ok(times)
+}
+
+/// Whether consecutive timestamps are equally spaced (to a part in a million).
+fn evenly_spaced(times: &[f64]) -> bool {
+    let Some(first_gap) = times.windows(2).next().map(|w| w[1] - w[0]) else {
+        return true;
+    };
+    times
+        .windows(2)
+        .all(|w| ((w[1] - w[0]) - first_gap).abs() <= 1e-6 * first_gap)
+}

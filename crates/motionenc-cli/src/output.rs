@@ -1,0 +1,284 @@
+//! Where a command's results go, shared by every command that writes files.
+//!
+//! - [`write_file`]: writes to a temporary file beside the target and renames it into place,
+//!   so a failed run leaves no partial output; refuses to overwrite an input.
+//! - [`plan`] and [`run`]: one input to one output, or several inputs (files, or directories
+//!   searched for the right extension) into an output directory, processed in parallel with a
+//!   progress bar. In a batch a bad file is reported on its own `error:` line and the others
+//!   still finish; a summary line counts both, and the exit code says whether any failed.
+
+use std::collections::HashSet;
+use std::fmt;
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use anyhow::{bail, Context};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use rayon::prelude::*;
+
+use crate::commands::error_line;
+
+/// Writes a file at `path` through `write`, atomically: the bytes go to a temporary file in
+/// the same directory, which is renamed over `path` only once complete. Refuses to write to
+/// any of `inputs` (compared as canonical paths).
+pub fn write_file(
+    path: &Path,
+    inputs: &[PathBuf],
+    write: impl FnOnce(&mut dyn Write) -> anyhow::Result<()>,
+) -> anyhow::Result<()> {
+    check_not_an_input(path, inputs)?;
+    let dir = parent_dir(path);
+    if !dir.is_dir() {
+        bail!(
+            "cannot write {}: output directory {} does not exist",
+            path.display(),
+            dir.display()
+        );
+    }
+    let mut tmp = tempfile::Builder::new()
+        .prefix(".motionenc-")
+        .suffix(".tmp")
+        .tempfile_in(dir)
+        .with_context(|| {
+            format!(
+                "cannot write {}: cannot create a file in {}",
+                path.display(),
+                dir.display()
+            )
+        })?;
+    let mut buffered = std::io::BufWriter::new(tmp.as_file_mut());
+    write(&mut buffered)?;
+    buffered
+        .flush()
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    drop(buffered);
+    #[cfg(unix)]
+    {
+        // Temporary files are private (0600); results are ordinary files.
+        use std::os::unix::fs::PermissionsExt;
+        let _ = tmp
+            .as_file()
+            .set_permissions(std::fs::Permissions::from_mode(0o644));
+    }
+    tmp.persist(path)
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    Ok(())
+}
+
+/// The directory a file path lives in (`.` for a bare file name).
+fn parent_dir(path: &Path) -> &Path {
+    match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    }
+}
+
+/// `path` made absolute with symlinks resolved, also when the file does not exist yet (its
+/// directory is resolved instead).
+fn canonical(path: &Path) -> PathBuf {
+    if let Ok(p) = path.canonicalize() {
+        return p;
+    }
+    match (parent_dir(path).canonicalize(), path.file_name()) {
+        (Ok(dir), Some(name)) => dir.join(name),
+        _ => path.to_path_buf(),
+    }
+}
+
+/// Fails when `output` is one of `inputs`.
+pub fn check_not_an_input(output: &Path, inputs: &[PathBuf]) -> anyhow::Result<()> {
+    let out = canonical(output);
+    if let Some(input) = inputs.iter().find(|i| canonical(i) == out) {
+        bail!(
+            "refusing to overwrite the input {} (choose another output path)",
+            input.display()
+        );
+    }
+    Ok(())
+}
+
+/// One input file and the file its result goes to.
+#[derive(Clone, Debug)]
+pub struct Job {
+    pub input: PathBuf,
+    pub output: PathBuf,
+}
+
+/// What a command was asked to do: one file, or a batch into a directory.
+#[derive(Debug)]
+pub struct Plan {
+    pub jobs: Vec<Job>,
+    /// Every input file, which no output may overwrite.
+    pub inputs: Vec<PathBuf>,
+    /// Whether this is a batch (several inputs or a directory): then each failure is reported
+    /// on its own line and the rest still run.
+    pub batch: bool,
+}
+
+/// Maps `inputs` (files, or directories searched recursively for `.{input_ext}` files) to
+/// outputs. One input file with an `output` that is not a directory writes `output`; otherwise
+/// `output` is a directory (created if missing) and each result keeps its input's path
+/// relative to the directory given, with the extension `output_ext`.
+pub fn plan(
+    inputs: &[PathBuf],
+    output: &Path,
+    input_ext: &str,
+    output_ext: &str,
+) -> anyhow::Result<Plan> {
+    if inputs.is_empty() {
+        bail!("no input files given");
+    }
+    for input in inputs {
+        if !input.exists() {
+            bail!("{}: no such file or directory", input.display());
+        }
+    }
+    let single = inputs.len() == 1 && !inputs[0].is_dir();
+    if single && !output.is_dir() {
+        return Ok(Plan {
+            jobs: vec![Job {
+                input: inputs[0].clone(),
+                output: output.to_path_buf(),
+            }],
+            inputs: inputs.to_vec(),
+            batch: false,
+        });
+    }
+    if !output.is_dir() {
+        if output.exists() {
+            bail!(
+                "with several inputs, -o must be a directory; {} is a file",
+                output.display()
+            );
+        }
+        std::fs::create_dir(output)
+            .with_context(|| format!("cannot create output directory {}", output.display()))?;
+    }
+    let mut jobs = Vec::new();
+    for input in inputs {
+        if input.is_dir() {
+            for file in files_with_extension(input, input_ext)? {
+                let relative = file.strip_prefix(input).unwrap_or(&file).to_path_buf();
+                let output = output.join(relative).with_extension(output_ext);
+                jobs.push(Job {
+                    input: file,
+                    output,
+                });
+            }
+        } else {
+            let name = input.file_name().map(PathBuf::from).unwrap_or_default();
+            jobs.push(Job {
+                input: input.clone(),
+                output: output.join(name).with_extension(output_ext),
+            });
+        }
+    }
+    if jobs.is_empty() {
+        bail!("no .{input_ext} files in the inputs given");
+    }
+    let mut seen = HashSet::new();
+    for job in &jobs {
+        let dir = parent_dir(&job.output);
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("cannot create output directory {}", dir.display()))?;
+        if !seen.insert(canonical(&job.output)) {
+            bail!(
+                "two inputs would both write {} (rename one of them)",
+                job.output.display()
+            );
+        }
+    }
+    Ok(Plan {
+        inputs: jobs.iter().map(|j| j.input.clone()).collect(),
+        jobs,
+        batch: true,
+    })
+}
+
+/// Every file under `dir` whose extension is `ext` (any case), sorted.
+fn files_with_extension(dir: &Path, ext: &str) -> anyhow::Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        let entries =
+            std::fs::read_dir(&d).with_context(|| format!("cannot list {}", d.display()))?;
+        for entry in entries {
+            let path = entry
+                .with_context(|| format!("cannot list {}", d.display()))?
+                .path();
+            if path.is_dir() {
+                stack.push(path);
+            } else if path
+                .extension()
+                .is_some_and(|e| e.eq_ignore_ascii_case(ext))
+            {
+                out.push(path);
+            }
+        }
+    }
+    out.sort();
+    Ok(out)
+}
+
+/// The error of a batch in which some files failed; they were already reported one by one,
+/// so the binary prints nothing more for it and only exits non-zero.
+#[derive(Debug)]
+pub struct AlreadyReported;
+
+impl fmt::Display for AlreadyReported {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str("some files failed")
+    }
+}
+
+impl std::error::Error for AlreadyReported {}
+
+/// Runs `work` on every job of `plan`. A single job's error is returned as it is; in a batch
+/// the jobs run in parallel behind a progress bar (hidden when stderr is not a terminal),
+/// each failure prints one `error: <file>: ...` line, and a summary line follows.
+pub fn run(
+    plan: &Plan,
+    verb: &str,
+    work: impl Fn(&Job, &[PathBuf]) -> anyhow::Result<()> + Sync,
+) -> anyhow::Result<()> {
+    if !plan.batch {
+        return work(&plan.jobs[0], &plan.inputs);
+    }
+    let bar = ProgressBar::with_draw_target(
+        Some(plan.jobs.len() as u64),
+        if std::io::stderr().is_terminal() {
+            ProgressDrawTarget::stderr()
+        } else {
+            ProgressDrawTarget::hidden()
+        },
+    );
+    if let Ok(style) = ProgressStyle::with_template("{bar:40} {pos}/{len} {wide_msg}") {
+        bar.set_style(style);
+    }
+    let failed = AtomicUsize::new(0);
+    plan.jobs.par_iter().for_each(|job| {
+        if let Err(e) = work(job, &plan.inputs) {
+            failed.fetch_add(1, Ordering::Relaxed);
+            let mut line = error_line(&e);
+            let input = job.input.display().to_string();
+            if !line.contains(&input) {
+                line = format!("{input}: {line}");
+            }
+            bar.suspend(|| eprintln!("error: {line}"));
+        }
+        bar.set_message(job.input.display().to_string());
+        bar.inc(1);
+    });
+    bar.finish_and_clear();
+    let failed = failed.into_inner();
+    let total = plan.jobs.len();
+    eprintln!(
+        "{verb} {} of {total} files, {failed} failed",
+        total - failed
+    );
+    if failed > 0 {
+        return Err(AlreadyReported.into());
+    }
+    Ok(())
+}
