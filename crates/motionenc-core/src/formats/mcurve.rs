@@ -1,0 +1,810 @@
+//! The `.mcurve` curve file: a clip stored as the curves fitted to it, window by window, with
+//! everything needed to sample poses back at any time (skeleton, feature layout, static pose,
+//! the original timeline). The byte layout is specified in `docs/mcurve.md`.
+//!
+//! A file is a fixed 20-byte header (magic, format version, payload length, CRC-32 of the
+//! payload) followed by the [`CurveFile`] encoded with postcard, whose wire format is stable
+//! and documented. Reading checks everything before anything is trusted: a claimed length is
+//! compared with the bytes really present before any allocation, the checksum before decoding,
+//! and the decoded model (skeleton, layout, timeline, windows, finite parameters) before it is
+//! returned. Writing is deterministic: the same file gives the same bytes.
+//!
+//! ```
+//! use motionenc_core::curve::{Encoding, Interval};
+//! use motionenc_core::formats::mcurve::{self, CurveFile, FitSettings, Precision, Space, Window};
+//! use motionenc_core::features::{FeatureLayout, StaticPose};
+//! use motionenc_core::{Joint, Skeleton, Timeline};
+//! use glam::{DQuat, DVec3};
+//!
+//! let root = Joint { name: "Hips".into(), parent: None, offset: DVec3::ZERO,
+//!                    channels: vec![], end_site: Some(DVec3::Y) };
+//! let skeleton = Skeleton::new(vec![root]).unwrap();
+//! let layout = FeatureLayout {
+//!     skeleton, rotation_joints: vec![], translation_joints: vec![], scale: 1.0,
+//!     static_pose: StaticPose { rotations: vec![DQuat::IDENTITY], translations: vec![DVec3::ZERO] },
+//! };
+//! let timeline = Timeline::uniform(0.0, 0.5, 3).unwrap();
+//! let window = Window::new(Interval { start: 0.0, end: 1.0 }, &[], Precision::F32).unwrap();
+//! let file = CurveFile {
+//!     space: Space::Joint, layout, timeline, encoding: Encoding::Lerp,
+//!     fit: FitSettings { window_frames: 30 }, windows: vec![window],
+//! };
+//! let bytes = mcurve::to_bytes(&file).unwrap();
+//! assert_eq!(mcurve::from_bytes(&bytes).unwrap(), file);
+//! assert!(mcurve::from_bytes(&bytes[..bytes.len() - 1]).is_err());
+//! ```
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use crate::curve::{Encoding, Interval};
+use crate::features::FeatureLayout;
+use crate::skeleton::Skeleton;
+use crate::timeline::Timeline;
+
+/// The first 8 bytes of every `.mcurve` file. The high first byte and the line feed catch
+/// files mangled by text-mode transfers (as PNG's signature does).
+pub const MAGIC: [u8; 8] = *b"\x89MCURVE\n";
+/// The format version this crate writes and the only one it reads.
+pub const FORMAT_VERSION: u32 = 1;
+/// Bytes before the payload: magic, version, payload length, CRC-32.
+pub const HEADER_LEN: usize = 20;
+/// The longest window, in frames, a file may declare. Windows are short (30 frames by
+/// default); the bound keeps a small corrupt file from declaring a huge timeline.
+pub const MAX_WINDOW_FRAMES: u32 = 1024;
+/// The most curves (Bezier control points, sines) an encoding may declare.
+pub const MAX_CURVES: usize = 256;
+
+/// What a `.mcurve` file holds. Fields are in wire order (see `docs/mcurve.md`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CurveFile {
+    /// What the curves' values are.
+    pub space: Space,
+    /// How a feature vector maps to a pose; holds the skeleton and the static pose.
+    pub layout: FeatureLayout,
+    /// The timestamps of the clip that was encoded (the default decoding times).
+    pub timeline: Timeline,
+    /// The curve family of every window.
+    pub encoding: Encoding,
+    /// How the windows were cut.
+    pub fit: FitSettings,
+    /// The curves, in time order, each starting where the previous one ends.
+    pub windows: Vec<Window>,
+}
+
+/// The space the curves live in.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Space {
+    /// Joint-space features of [`CurveFile::layout`] (6D rotations and scaled translations).
+    Joint,
+    /// Latent codes of a pose model, named by `model` (reserved for the latent codec; the
+    /// layout still gives the skeleton and static pose).
+    Latent { model: String },
+}
+
+/// Settings the curves were fitted with.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct FitSettings {
+    /// Frames per window, including the boundary frame shared with the next window.
+    pub window_frames: u32,
+}
+
+/// Storage precision of curve parameters.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Precision {
+    /// IEEE binary32 (the default).
+    F32,
+    /// IEEE binary16, half the size.
+    F16,
+}
+
+impl Precision {
+    /// `"f32"` or `"f16"`.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Precision::F32 => "f32",
+            Precision::F16 => "f16",
+        }
+    }
+}
+
+/// One window: its time domain and its curve's parameters, as stored.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Window {
+    /// The times the window's curve covers.
+    pub domain: Interval,
+    params: Params,
+}
+
+/// Parameters in their storage precision.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+enum Params {
+    F32(Vec<f32>),
+    /// binary16 bit patterns, little-endian.
+    F16(Vec<[u8; 2]>),
+}
+
+impl Window {
+    /// A window whose parameters are rounded to `precision` (to nearest). Fails if a parameter
+    /// is not finite or does not fit the precision.
+    pub fn new(
+        domain: Interval,
+        params: &[f64],
+        precision: Precision,
+    ) -> Result<Window, McurveError> {
+        let too_big = |index: usize, value: f64| McurveError::OutOfRange {
+            index,
+            value,
+            precision: precision.name(),
+        };
+        if let Some(index) = params.iter().position(|p| !p.is_finite()) {
+            return Err(McurveError::NonFiniteParameter {
+                window: None,
+                index,
+            });
+        }
+        let params = match precision {
+            Precision::F32 => Params::F32(
+                params
+                    .iter()
+                    .enumerate()
+                    .map(|(i, &p)| {
+                        let q = p as f32;
+                        q.is_finite().then_some(q).ok_or(too_big(i, p))
+                    })
+                    .collect::<Result<_, _>>()?,
+            ),
+            Precision::F16 => Params::F16(
+                params
+                    .iter()
+                    .enumerate()
+                    .map(|(i, &p)| {
+                        let q = half::f16::from_f64(p);
+                        q.is_finite()
+                            .then_some(q.to_le_bytes())
+                            .ok_or(too_big(i, p))
+                    })
+                    .collect::<Result<_, _>>()?,
+            ),
+        };
+        Ok(Window { domain, params })
+    }
+
+    /// The precision the parameters are stored in.
+    #[must_use]
+    pub fn precision(&self) -> Precision {
+        match self.params {
+            Params::F32(_) => Precision::F32,
+            Params::F16(_) => Precision::F16,
+        }
+    }
+
+    /// Number of parameters.
+    #[must_use]
+    pub fn param_count(&self) -> usize {
+        match &self.params {
+            Params::F32(p) => p.len(),
+            Params::F16(p) => p.len(),
+        }
+    }
+
+    /// The parameters widened to `f64` (exactly: both storage precisions are subsets of it).
+    #[must_use]
+    pub fn params(&self) -> Vec<f64> {
+        match &self.params {
+            Params::F32(p) => p.iter().map(|&x| f64::from(x)).collect(),
+            Params::F16(p) => p
+                .iter()
+                .map(|&b| half::f16::from_le_bytes(b).to_f64())
+                .collect(),
+        }
+    }
+}
+
+impl CurveFile {
+    /// The precision of the parameters (every window has the same one), F32 for no window.
+    #[must_use]
+    pub fn precision(&self) -> Precision {
+        self.windows
+            .first()
+            .map_or(Precision::F32, Window::precision)
+    }
+
+    /// The skeleton the curves animate.
+    #[must_use]
+    pub fn skeleton(&self) -> &Skeleton {
+        &self.layout.skeleton
+    }
+
+    /// Checks what the type system cannot: a valid skeleton and layout, a valid timeline
+    /// covered exactly by contiguous windows of the declared length, one precision, finite
+    /// parameters. Both writing and reading run it.
+    pub fn validate(&self) -> Result<(), McurveError> {
+        let invalid = |what: String| Err(McurveError::Invalid(what));
+        Skeleton::new(self.skeleton().joints().to_vec())
+            .map_err(|e| McurveError::Invalid(format!("skeleton: {e}")))?;
+        validate_layout(&self.layout)?;
+        let timeline = match &self.timeline {
+            Timeline::Uniform { start, step, len } => Timeline::uniform(*start, *step, *len),
+            Timeline::Variable(times) => Timeline::variable(times.clone()),
+        }
+        .map_err(|e| McurveError::Invalid(format!("timeline: {e}")))?;
+        match self.encoding {
+            Encoding::Bezier { control_points } if control_points > MAX_CURVES => {
+                return invalid(format!("{control_points} Bezier control points"));
+            }
+            Encoding::Sine {
+                curves,
+                local_curves,
+            } if curves > MAX_CURVES || local_curves > MAX_CURVES => {
+                return invalid(format!("{curves} + {local_curves} sine curves"));
+            }
+            _ => {}
+        }
+        let w = self.fit.window_frames;
+        if !(2..=MAX_WINDOW_FRAMES).contains(&w) {
+            return invalid(format!(
+                "window of {w} frames (2 to {MAX_WINDOW_FRAMES} allowed)"
+            ));
+        }
+        // Windows step by `w - 1` frames (neighbours share their boundary frame).
+        let step = w as usize - 1;
+        let frames = timeline.len();
+        let expected = (frames - 1).div_ceil(step).max(1);
+        if self.windows.len() != expected {
+            return invalid(format!(
+                "{} windows for {frames} frames of {w}-frame windows (expected {expected})",
+                self.windows.len()
+            ));
+        }
+        let precision = self.precision();
+        for (k, window) in self.windows.iter().enumerate() {
+            let first = k * step;
+            let last = ((k + 1) * step).min(frames - 1);
+            let domain = Interval {
+                start: timeline.time(first),
+                end: timeline.time(last),
+            };
+            if window.domain != domain {
+                return invalid(format!(
+                    "window {k} covers {:?}, not frames {first}..={last} at {:?}",
+                    window.domain, domain
+                ));
+            }
+            if window.precision() != precision {
+                return invalid(format!("window {k} mixes f16 and f32 parameters"));
+            }
+            if let Some(index) = window.params().iter().position(|p| !p.is_finite()) {
+                return Err(McurveError::NonFiniteParameter {
+                    window: Some(k),
+                    index,
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+fn validate_layout(layout: &FeatureLayout) -> Result<(), McurveError> {
+    let joints = layout.skeleton.len();
+    let invalid = |what: String| Err(McurveError::Invalid(format!("feature layout: {what}")));
+    for (what, list) in [
+        ("rotation", &layout.rotation_joints),
+        ("translation", &layout.translation_joints),
+    ] {
+        if list.windows(2).any(|p| p[0] >= p[1]) || list.last().is_some_and(|&j| j >= joints) {
+            return invalid(format!(
+                "{what} joints are not increasing indices below {joints}"
+            ));
+        }
+    }
+    if !(layout.scale.is_finite() && layout.scale > 0.0) {
+        return invalid(format!("scale {}", layout.scale));
+    }
+    let pose = &layout.static_pose;
+    if pose.rotations.len() != joints || pose.translations.len() != joints {
+        return invalid(format!(
+            "static pose of {} rotations and {} translations for {joints} joints",
+            pose.rotations.len(),
+            pose.translations.len()
+        ));
+    }
+    if pose
+        .rotations
+        .iter()
+        .any(|q| !q.is_finite() || q.length_squared() == 0.0)
+        || pose.translations.iter().any(|t| !t.is_finite())
+    {
+        return invalid("static pose is not finite".into());
+    }
+    Ok(())
+}
+
+/// What is wrong with `.mcurve` bytes (or with a curve file to be written).
+#[derive(Debug, Error)]
+pub enum McurveError {
+    #[error("empty file, not a .mcurve file")]
+    Empty,
+    #[error("not a .mcurve file (it starts with {})", describe_start(.start))]
+    NotMcurve { start: Vec<u8> },
+    #[error(
+        "unsupported .mcurve format version {found} (this build reads version {FORMAT_VERSION})"
+    )]
+    UnsupportedVersion { found: u32 },
+    #[error("truncated .mcurve file: {got} bytes, expected {expected}")]
+    Truncated { expected: u64, got: u64 },
+    #[error("{extra} unexpected bytes after the .mcurve payload")]
+    TrailingBytes { extra: u64 },
+    #[error(
+        "corrupt .mcurve file: checksum {computed:08x} does not match the stored {stored:08x}"
+    )]
+    Checksum { stored: u32, computed: u32 },
+    #[error("malformed .mcurve payload: {0}")]
+    Malformed(postcard::Error),
+    #[error("invalid .mcurve contents: {0}")]
+    Invalid(String),
+    #[error("{}parameter {index} is not finite", .window.map(|w| format!("window {w}: ")).unwrap_or_default())]
+    NonFiniteParameter { window: Option<usize>, index: usize },
+    #[error("parameter {index} = {value} does not fit in {precision}")]
+    OutOfRange {
+        index: usize,
+        value: f64,
+        precision: &'static str,
+    },
+    #[error("{0} bytes is too large for a .mcurve file")]
+    TooLarge(u64),
+}
+
+/// A read or write error with the file it concerns.
+#[derive(Debug, Error)]
+pub enum McurveFileError {
+    #[error("{}: {source}", path.display())]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{}: {source}", path.display())]
+    Format { path: PathBuf, source: McurveError },
+}
+
+/// Names what a non-`.mcurve` file looks like, for the error message.
+fn describe_start(start: &[u8]) -> String {
+    let kind = if start.starts_with(b"HIERARCH") {
+        " (a BVH file)"
+    } else if start.starts_with(b"\x89PNG") {
+        " (a PNG image)"
+    } else if start.starts_with(b"glTF") || start.starts_with(b"{") {
+        " (a glTF or JSON file)"
+    } else {
+        ""
+    };
+    let hex: Vec<String> = start.iter().map(|b| format!("{b:02x}")).collect();
+    format!("bytes {}{kind}", hex.join(" "))
+}
+
+/// The file's bytes: header then postcard payload. Validates first.
+pub fn to_bytes(file: &CurveFile) -> Result<Vec<u8>, McurveError> {
+    file.validate()?;
+    let payload = postcard::to_allocvec(file).map_err(McurveError::Malformed)?;
+    let len =
+        u32::try_from(payload.len()).map_err(|_| McurveError::TooLarge(payload.len() as u64))?;
+    let mut bytes = Vec::with_capacity(HEADER_LEN + payload.len());
+    bytes.extend_from_slice(&MAGIC);
+    bytes.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+    bytes.extend_from_slice(&len.to_le_bytes());
+    bytes.extend_from_slice(&crc32fast::hash(&payload).to_le_bytes());
+    bytes.extend_from_slice(&payload);
+    Ok(bytes)
+}
+
+/// Reads a word of the header (the caller has checked the length).
+fn le_u32(bytes: &[u8], at: usize) -> u32 {
+    let mut word = [0; 4];
+    word.copy_from_slice(&bytes[at..at + 4]);
+    u32::from_le_bytes(word)
+}
+
+/// Parses and validates a file's bytes.
+pub fn from_bytes(bytes: &[u8]) -> Result<CurveFile, McurveError> {
+    if bytes.is_empty() {
+        return Err(McurveError::Empty);
+    }
+    let magic_len = bytes.len().min(MAGIC.len());
+    if bytes[..magic_len] != MAGIC[..magic_len] {
+        return Err(McurveError::NotMcurve {
+            start: bytes[..magic_len].to_vec(),
+        });
+    }
+    if bytes.len() < HEADER_LEN {
+        return Err(McurveError::Truncated {
+            expected: HEADER_LEN as u64,
+            got: bytes.len() as u64,
+        });
+    }
+    let version = le_u32(bytes, 8);
+    if version != FORMAT_VERSION {
+        return Err(McurveError::UnsupportedVersion { found: version });
+    }
+    let expected = HEADER_LEN as u64 + u64::from(le_u32(bytes, 12));
+    let got = bytes.len() as u64;
+    if got < expected {
+        return Err(McurveError::Truncated { expected, got });
+    }
+    if got > expected {
+        return Err(McurveError::TrailingBytes {
+            extra: got - expected,
+        });
+    }
+    let payload = &bytes[HEADER_LEN..];
+    let stored = le_u32(bytes, 16);
+    let computed = crc32fast::hash(payload);
+    if stored != computed {
+        return Err(McurveError::Checksum { stored, computed });
+    }
+    // postcard never preallocates more than the remaining bytes can hold, so a corrupt
+    // length inside the payload fails as end-of-input instead of allocating.
+    let (file, rest): (CurveFile, &[u8]) =
+        postcard::take_from_bytes(payload).map_err(McurveError::Malformed)?;
+    if !rest.is_empty() {
+        return Err(McurveError::TrailingBytes {
+            extra: rest.len() as u64,
+        });
+    }
+    file.validate()?;
+    Ok(file)
+}
+
+/// Reads and validates a `.mcurve` file.
+pub fn read(path: &Path) -> Result<CurveFile, McurveFileError> {
+    let io = |source| McurveFileError::Io {
+        path: path.to_owned(),
+        source,
+    };
+    let format = |source| McurveFileError::Format {
+        path: path.to_owned(),
+        source,
+    };
+    // Never read more than a header can declare, whatever the file's size.
+    let size = std::fs::metadata(path).map_err(io)?.len();
+    let limit = HEADER_LEN as u64 + u64::from(u32::MAX);
+    if size > limit {
+        return Err(format(McurveError::TooLarge(size)));
+    }
+    let bytes = std::fs::read(path).map_err(io)?;
+    from_bytes(&bytes).map_err(format)
+}
+
+#[cfg(test)]
+mod tests {
+    use glam::{DQuat, DVec3};
+
+    use super::*;
+    use crate::features::StaticPose;
+    use crate::skeleton::{Channel, Joint};
+
+    /// A one-joint, three-frame file: small enough to pin byte for byte (the example of
+    /// `docs/mcurve.md`).
+    fn tiny(precision: Precision) -> CurveFile {
+        use Channel::*;
+        let hips = Joint {
+            name: "Hips".into(),
+            parent: None,
+            offset: DVec3::new(0.0, 90.0, 0.0),
+            channels: vec![
+                Xposition, Yposition, Zposition, Zrotation, Xrotation, Yrotation,
+            ],
+            end_site: Some(DVec3::new(0.0, 10.0, 0.0)),
+        };
+        let skeleton = Skeleton::new(vec![hips]).unwrap();
+        CurveFile {
+            space: Space::Joint,
+            layout: FeatureLayout {
+                skeleton,
+                rotation_joints: vec![0],
+                translation_joints: vec![0],
+                scale: 100.0,
+                static_pose: StaticPose {
+                    rotations: vec![DQuat::IDENTITY],
+                    translations: vec![DVec3::new(0.0, 90.0, 0.0)],
+                },
+            },
+            timeline: Timeline::uniform(0.0, 0.5, 3).unwrap(),
+            encoding: Encoding::Lerp,
+            fit: FitSettings { window_frames: 3 },
+            windows: vec![Window::new(
+                Interval {
+                    start: 0.0,
+                    end: 1.0,
+                },
+                &[1.0, -0.5],
+                precision,
+            )
+            .unwrap()],
+        }
+    }
+
+    /// Header plus `payload`, with a correct length and checksum.
+    fn framed(payload: &[u8]) -> Vec<u8> {
+        let mut bytes = MAGIC.to_vec();
+        bytes.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+        bytes.extend_from_slice(&(payload.len() as u32).to_le_bytes());
+        bytes.extend_from_slice(&crc32fast::hash(payload).to_le_bytes());
+        bytes.extend_from_slice(payload);
+        bytes
+    }
+
+    fn hex(bytes: &[u8]) -> String {
+        bytes.iter().map(|b| format!("{b:02x}")).collect()
+    }
+
+    #[test]
+    fn round_trips_in_both_precisions() {
+        for precision in [Precision::F32, Precision::F16] {
+            let file = tiny(precision);
+            let bytes = to_bytes(&file).unwrap();
+            let back = from_bytes(&bytes).unwrap();
+            assert_eq!(back, file);
+            assert_eq!(back.precision(), precision);
+            assert_eq!(back.windows[0].params(), vec![1.0, -0.5]);
+        }
+        let f32_len = to_bytes(&tiny(Precision::F32)).unwrap().len();
+        let f16_len = to_bytes(&tiny(Precision::F16)).unwrap().len();
+        assert_eq!(f32_len - f16_len, 2 * 2);
+    }
+
+    /// Pins the wire format: any change to the data model shows here and must bump
+    /// `FORMAT_VERSION` (and update the hexdump in `docs/mcurve.md`).
+    #[test]
+    fn bytes_are_pinned() {
+        let bytes = to_bytes(&tiny(Precision::F16)).unwrap();
+        assert_eq!(
+            hex(&bytes),
+            concat!(
+                // header: magic, version 1, payload length 177, CRC-32
+                "894d43555256450a",
+                "01000000",
+                "b1000000",
+                "1da3f288",
+                "00", // space: Joint
+                "01", // 1 joint
+                "0448697073",
+                "00", // "Hips", no parent
+                "0000000000000000",
+                "0000000000805640",
+                "0000000000000000", // offset
+                "06",
+                "000102050304", // 6 channels
+                "01",
+                "0000000000000000",
+                "0000000000002440",
+                "0000000000000000", // end site
+                "0100",
+                "0100",             // rotation, translation joints
+                "0000000000005940", // scale 100
+                "01",
+                "0000000000000000",
+                "0000000000000000", // static rotations
+                "0000000000000000",
+                "000000000000f03f",
+                "01",
+                "0000000000000000",
+                "0000000000805640",
+                "0000000000000000", // translations
+                "00",
+                "0000000000000000",
+                "000000000000e03f",
+                "03", // timeline: Uniform
+                "02", // encoding: Lerp
+                "03", // window frames
+                "01",
+                "0000000000000000",
+                "000000000000f03f", // 1 window, domain
+                "01",
+                "02",
+                "003c",
+                "00b8", // F16: 1.0, -0.5
+            )
+        );
+    }
+
+    #[test]
+    fn quantises_to_nearest() {
+        let w = Window::new(
+            Interval {
+                start: 0.0,
+                end: 1.0,
+            },
+            &[0.1, 1.0 / 3.0],
+            Precision::F16,
+        )
+        .unwrap();
+        for (q, x) in w.params().iter().zip([0.1, 1.0 / 3.0]) {
+            assert!((q - x).abs() <= x * 2f64.powi(-11), "{q} vs {x}");
+        }
+        let w = Window::new(
+            Interval {
+                start: 0.0,
+                end: 1.0,
+            },
+            &[0.1],
+            Precision::F32,
+        )
+        .unwrap();
+        assert_eq!(w.params()[0], f64::from(0.1f32));
+        assert!(matches!(
+            Window::new(
+                Interval {
+                    start: 0.0,
+                    end: 1.0
+                },
+                &[1e6],
+                Precision::F16
+            ),
+            Err(McurveError::OutOfRange { index: 0, .. })
+        ));
+        assert!(matches!(
+            Window::new(
+                Interval {
+                    start: 0.0,
+                    end: 1.0
+                },
+                &[0.0, f64::NAN],
+                Precision::F32
+            ),
+            Err(McurveError::NonFiniteParameter {
+                window: None,
+                index: 1
+            })
+        ));
+    }
+
+    #[test]
+    fn empty_and_foreign_files() {
+        assert!(matches!(from_bytes(b""), Err(McurveError::Empty)));
+        let bvh = b"HIERARCHY\nROOT Hips\n{\n";
+        let e = from_bytes(bvh).unwrap_err();
+        assert!(matches!(e, McurveError::NotMcurve { .. }));
+        assert!(e.to_string().contains("BVH"), "{e}");
+        let png = b"\x89PNG\r\n\x1a\n\0\0\0\rIHDR";
+        let e = from_bytes(png).unwrap_err();
+        assert!(e.to_string().contains("PNG"), "{e}");
+    }
+
+    #[test]
+    fn every_truncation_is_an_error() {
+        let bytes = to_bytes(&tiny(Precision::F32)).unwrap();
+        for len in 1..bytes.len() {
+            match from_bytes(&bytes[..len]) {
+                Err(McurveError::Truncated { got, .. }) => assert_eq!(got, len as u64),
+                other => panic!("{len} bytes: {other:?}"),
+            }
+        }
+        let mut longer = bytes.clone();
+        longer.push(0);
+        assert!(matches!(
+            from_bytes(&longer),
+            Err(McurveError::TrailingBytes { extra: 1 })
+        ));
+    }
+
+    #[test]
+    fn every_flipped_byte_is_an_error() {
+        let bytes = to_bytes(&tiny(Precision::F32)).unwrap();
+        for i in 0..bytes.len() {
+            let mut bad = bytes.clone();
+            bad[i] ^= 0x10;
+            let e = from_bytes(&bad).unwrap_err();
+            let fitting = match i {
+                0..8 => matches!(e, McurveError::NotMcurve { .. }),
+                8..12 => matches!(e, McurveError::UnsupportedVersion { .. }),
+                12..16 => matches!(
+                    e,
+                    McurveError::Truncated { .. } | McurveError::TrailingBytes { .. }
+                ),
+                _ => matches!(e, McurveError::Checksum { .. }),
+            };
+            assert!(fitting, "byte {i}: {e}");
+        }
+    }
+
+    #[test]
+    fn rejects_other_versions() {
+        let mut bytes = to_bytes(&tiny(Precision::F32)).unwrap();
+        bytes[8..12].copy_from_slice(&2u32.to_le_bytes());
+        let e = from_bytes(&bytes).unwrap_err();
+        assert!(matches!(e, McurveError::UnsupportedVersion { found: 2 }));
+        assert!(e.to_string().contains("version 2"), "{e}");
+    }
+
+    #[test]
+    fn absurd_lengths_fail_without_allocating() {
+        // Space::Joint, then a skeleton claiming 2^64 - 1 joints, then nothing.
+        let mut payload = vec![0x00];
+        payload.extend_from_slice(&[0xff; 9]);
+        payload.push(0x01);
+        assert!(matches!(
+            from_bytes(&framed(&payload)),
+            Err(McurveError::Malformed(_))
+        ));
+        // A valid file whose parameter vector claims 2^32 entries.
+        let file = tiny(Precision::F32);
+        let mut payload = postcard::to_allocvec(&file).unwrap();
+        let n = payload.len();
+        // The payload ends with: variant F32 (00), count 2 (02), two f32.
+        assert_eq!(&payload[n - 10..n - 8], &[0x00, 0x02]);
+        payload.splice(n - 9..n - 8, [0x80, 0x80, 0x80, 0x80, 0x10]);
+        assert!(matches!(
+            from_bytes(&framed(&payload)),
+            Err(McurveError::Malformed(_))
+        ));
+    }
+
+    #[test]
+    fn rejects_non_finite_parameters() {
+        let mut file = tiny(Precision::F32);
+        file.windows[0].params = Params::F32(vec![1.0, f32::NAN]);
+        assert!(matches!(
+            to_bytes(&file),
+            Err(McurveError::NonFiniteParameter { .. })
+        ));
+        let payload = postcard::to_allocvec(&file).unwrap();
+        let e = from_bytes(&framed(&payload)).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                McurveError::NonFiniteParameter {
+                    window: Some(0),
+                    index: 1
+                }
+            ),
+            "{e}"
+        );
+        file.windows[0].params = Params::F16(vec![half::f16::INFINITY.to_le_bytes()]);
+        let e = from_bytes(&framed(&postcard::to_allocvec(&file).unwrap())).unwrap_err();
+        assert!(matches!(e, McurveError::NonFiniteParameter { .. }), "{e}");
+    }
+
+    #[test]
+    fn rejects_inconsistent_contents() {
+        type Spoil = fn(&mut CurveFile);
+        let cases: [(&str, Spoil); 6] = [
+            ("window", |f| f.fit.window_frames = 2),
+            ("window", |f| f.fit.window_frames = MAX_WINDOW_FRAMES + 1),
+            ("covers", |f| f.windows[0].domain.end = 0.9),
+            ("timeline", |f| {
+                f.timeline = Timeline::Uniform {
+                    start: 0.0,
+                    step: -1.0,
+                    len: 3,
+                }
+            }),
+            ("feature layout", |f| f.layout.rotation_joints = vec![3]),
+            ("feature layout", |f| {
+                f.layout.static_pose.translations.clear()
+            }),
+        ];
+        for (what, spoil) in cases {
+            let mut file = tiny(Precision::F32);
+            spoil(&mut file);
+            let e = from_bytes(&framed(&postcard::to_allocvec(&file).unwrap())).unwrap_err();
+            assert!(
+                matches!(e, McurveError::Invalid(_)) && e.to_string().contains(what),
+                "{e}"
+            );
+        }
+    }
+
+    #[test]
+    fn read_names_the_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("x.mcurve");
+        std::fs::write(&path, b"").unwrap();
+        let e = read(&path).unwrap_err();
+        assert!(e.to_string().contains("x.mcurve: empty file"), "{e}");
+        let missing = read(&dir.path().join("missing.mcurve")).unwrap_err();
+        assert!(matches!(missing, McurveFileError::Io { .. }));
+    }
+}
