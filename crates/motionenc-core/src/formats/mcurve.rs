@@ -11,7 +11,7 @@
 //!
 //! ```
 //! use motionenc_core::curve::{Encoding, Interval};
-//! use motionenc_core::formats::mcurve::{self, CurveFile, FitSettings, Precision, Space, Window};
+//! use motionenc_core::formats::mcurve::{self, CurveFile, FitSettings, Precision, Space, TimeInversion, Window};
 //! use motionenc_core::features::{FeatureLayout, StaticPose};
 //! use motionenc_core::{Joint, Skeleton, Timeline};
 //! use glam::{DQuat, DVec3};
@@ -27,7 +27,7 @@
 //! let window = Window::new(Interval { start: 0.0, end: 1.0 }, &[], Precision::F32).unwrap();
 //! let file = CurveFile {
 //!     space: Space::Joint, layout, timeline, encoding: Encoding::Lerp,
-//!     fit: FitSettings { window_frames: 30 }, windows: vec![window],
+//!     fit: FitSettings { window_frames: 30, inversion: TimeInversion::Exact }, windows: vec![window],
 //! };
 //! let bytes = mcurve::to_bytes(&file).unwrap();
 //! assert_eq!(mcurve::from_bytes(&bytes).unwrap(), file);
@@ -79,16 +79,30 @@ pub struct CurveFile {
 pub enum Space {
     /// Joint-space features of [`CurveFile::layout`] (6D rotations and scaled translations).
     Joint,
-    /// Latent codes of a pose model, named by `model` (reserved for the latent codec; the
-    /// layout still gives the skeleton and static pose).
-    Latent { model: String },
+    /// `dims`-dimensional latent codes of the pose model identified by `model` (reserved for
+    /// the latent codec; the layout still gives the skeleton and the static pose).
+    Latent { model: String, dims: u32 },
 }
 
-/// Settings the curves were fitted with.
+/// Settings the curves were fitted with and are sampled with.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct FitSettings {
     /// Frames per window, including the boundary frame shared with the next window.
     pub window_frames: u32,
+    /// How Bezier windows map time to their curve parameter (ignored by other encodings).
+    pub inversion: TimeInversion,
+}
+
+/// How a time-channel Bezier curve is inverted when sampled: the file's own copy of
+/// [`curve::Inversion`](crate::curve::Inversion), so the wire format does not follow
+/// changes to the curve types.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum TimeInversion {
+    /// Newton's method with a bisection fallback (exact).
+    #[default]
+    Exact,
+    /// The paper's nearest of `samples` evenly spaced curve parameters.
+    Lookup { samples: u32 },
 }
 
 /// Storage precision of curve parameters.
@@ -513,7 +527,10 @@ mod tests {
             },
             timeline: Timeline::uniform(0.0, 0.5, 3).unwrap(),
             encoding: Encoding::Lerp,
-            fit: FitSettings { window_frames: 3 },
+            fit: FitSettings {
+                window_frames: 3,
+                inversion: TimeInversion::Exact,
+            },
             windows: vec![Window::new(
                 Interval {
                     start: 0.0,
@@ -555,59 +572,39 @@ mod tests {
         assert_eq!(f32_len - f16_len, 2 * 2);
     }
 
+    /// The example file of `docs/mcurve.md`, annotated: hex bytes, `#` comments.
+    const TINY_F16_HEX: &str = "
+        894d43555256450a 01000000 b2000000 27d388e4  # magic, version 1, length 178, CRC-32
+        00                                           # space: Joint
+        01                                           # skeleton: 1 joint
+        04 48697073 00                               #   name \"Hips\", parent None
+        0000000000000000 0000000000805640 0000000000000000 # offset (0, 90, 0)
+        06 00 01 02 05 03 04                         #   6 channels: Xp Yp Zp Zr Xr Yr
+        01 0000000000000000 0000000000002440 0000000000000000 # end site Some((0, 10, 0))
+        01 00                                        # rotation joints [0]
+        01 00                                        # translation joints [0]
+        0000000000005940                             # scale 100.0
+        01 0000000000000000 0000000000000000 0000000000000000 000000000000f03f # static rotations
+        01 0000000000000000 0000000000805640 0000000000000000 # static translations
+        00 0000000000000000 000000000000e03f 03      # timeline: Uniform, start 0, step 0.5, len 3
+        02                                           # encoding: Lerp
+        03 00                                        # window frames 3, inversion Exact
+        01                                           # 1 window
+        0000000000000000 000000000000f03f            #   domain [0, 1]
+        01 02 003c 00b8                              #   F16, 2 params: 1.0, -0.5
+    ";
+
     /// Pins the wire format: any change to the data model shows here and must bump
     /// `FORMAT_VERSION` (and update the hexdump in `docs/mcurve.md`).
     #[test]
     fn bytes_are_pinned() {
+        let expected: String = TINY_F16_HEX
+            .lines()
+            .flat_map(|line| line.split('#').next())
+            .flat_map(str::split_whitespace)
+            .collect();
         let bytes = to_bytes(&tiny(Precision::F16)).unwrap();
-        assert_eq!(
-            hex(&bytes),
-            concat!(
-                // header: magic, version 1, payload length 177, CRC-32
-                "894d43555256450a",
-                "01000000",
-                "b1000000",
-                "1da3f288",
-                "00", // space: Joint
-                "01", // 1 joint
-                "0448697073",
-                "00", // "Hips", no parent
-                "0000000000000000",
-                "0000000000805640",
-                "0000000000000000", // offset
-                "06",
-                "000102050304", // 6 channels
-                "01",
-                "0000000000000000",
-                "0000000000002440",
-                "0000000000000000", // end site
-                "0100",
-                "0100",             // rotation, translation joints
-                "0000000000005940", // scale 100
-                "01",
-                "0000000000000000",
-                "0000000000000000", // static rotations
-                "0000000000000000",
-                "000000000000f03f",
-                "01",
-                "0000000000000000",
-                "0000000000805640",
-                "0000000000000000", // translations
-                "00",
-                "0000000000000000",
-                "000000000000e03f",
-                "03", // timeline: Uniform
-                "02", // encoding: Lerp
-                "03", // window frames
-                "01",
-                "0000000000000000",
-                "000000000000f03f", // 1 window, domain
-                "01",
-                "02",
-                "003c",
-                "00b8", // F16: 1.0, -0.5
-            )
-        );
+        assert_eq!(hex(&bytes), expected);
     }
 
     #[test]
