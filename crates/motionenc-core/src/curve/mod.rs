@@ -4,10 +4,36 @@
 //! and sampling into a caller's buffer (no allocation per sample). Further abilities are traits
 //! of their own, implemented only where a curve really has them.
 //!
-//! (Skeleton by the lead: the curve types, the piecewise container and the fitters are filled
-//! in by the curves work; `Encoding` is shared with the `.mcurve` format.)
+//! The window curves are [`Bezier`] (with a time channel, inverted exactly through
+//! [`TimeInverse`]), [`Sine`] (global and local sines with shared frequencies) and [`Lerp`];
+//! [`Piecewise`] joins windows that share their boundary samples into one curve over a whole
+//! clip. Every window curve is stored as its [`Encoding`], its dims, its domain and a flat
+//! parameter slice ([`WindowCurve::params`], [`WindowCurve::from_params`]); the fitters that
+//! make them are in [`crate::fit`].
+//!
+//! ```
+//! use motionenc_core::curve::{Curve, Encoding, Interval, WindowCurve};
+//!
+//! // A straight line from (0, 1) at t = 0 to (2, 3) at t = 1, rebuilt from its parameters.
+//! let domain = Interval { start: 0.0, end: 1.0 };
+//! let line = WindowCurve::from_params(Encoding::Lerp, 2, domain, &[0.0, 1.0, 2.0, 3.0]).unwrap();
+//! let mut out = [0.0; 2];
+//! assert!(line.sample(0.5, &mut out));
+//! assert_eq!(out, [1.0, 2.0]);
+//! assert!(!line.sample(1.5, &mut out));
+//! ```
 
 use serde::{Deserialize, Serialize};
+
+pub mod bezier;
+pub mod lerp;
+pub mod piecewise;
+pub mod sine;
+
+pub use bezier::{Bezier, Inversion, TimeInverse};
+pub use lerp::Lerp;
+pub use piecewise::{Piecewise, PiecewiseError, WindowCurve};
+pub use sine::Sine;
 
 /// A closed time interval `[start, end]` in seconds.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -17,6 +43,12 @@ pub struct Interval {
 }
 
 impl Interval {
+    /// The interval `[start, end]`.
+    #[must_use]
+    pub fn new(start: f64, end: f64) -> Self {
+        Self { start, end }
+    }
+
     /// Whether `t` lies in the interval.
     #[must_use]
     #[inline]
@@ -78,4 +110,107 @@ pub enum Encoding {
     Sine { curves: usize, local_curves: usize },
     /// Straight line between the window's endpoint samples (the paper's baseline).
     Lerp,
+}
+
+impl Encoding {
+    /// The paper's Bezier setting: 4 free control points.
+    pub const DEFAULT_BEZIER: Encoding = Encoding::Bezier { control_points: 4 };
+    /// The paper's sine setting: 3 global curves, no local ones.
+    pub const DEFAULT_SINE: Encoding = Encoding::Sine {
+        curves: 3,
+        local_curves: 0,
+    };
+
+    /// Number of parameters of one window curve of `dims` dims (the length of
+    /// [`WindowCurve::params`]).
+    #[must_use]
+    pub fn param_count(&self, dims: usize) -> usize {
+        match *self {
+            Encoding::Bezier { control_points } => Bezier::param_count(control_points, dims),
+            Encoding::Sine {
+                curves,
+                local_curves,
+            } => Sine::param_count(curves + local_curves, dims),
+            Encoding::Lerp => Lerp::param_count(dims),
+        }
+    }
+
+    /// A short name: `bezier`, `sine` or `lerp`.
+    #[must_use]
+    pub fn name(&self) -> &'static str {
+        match self {
+            Encoding::Bezier { .. } => "bezier",
+            Encoding::Sine { .. } => "sine",
+            Encoding::Lerp => "lerp",
+        }
+    }
+}
+
+/// Why a window curve cannot be built from the given values.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ParamsError {
+    /// The parameter slice does not have the length the encoding needs.
+    #[error("a {encoding} window of {dims} dims needs {expected} parameters, got {got}")]
+    WrongLength {
+        encoding: &'static str,
+        dims: usize,
+        expected: usize,
+        got: usize,
+    },
+    /// A parameter is NaN or infinite.
+    #[error("parameter {index} is not finite ({value})")]
+    NotFinite { index: usize, value: f64 },
+    /// The domain is empty, reversed or not finite.
+    #[error("window domain [{start}, {end}] is not a finite interval of positive length")]
+    BadDomain { start: f64, end: f64 },
+    /// A curve needs at least one dimension.
+    #[error("a curve needs at least one dimension")]
+    NoDims,
+    /// The Bezier time control points do not increase from the window's start to its end,
+    /// so time would not be monotone along the curve.
+    #[error("Bezier time control point {index} ({value}) is outside [{low}, {high}]: time would not be monotone")]
+    NonMonotoneTime {
+        index: usize,
+        value: f64,
+        low: f64,
+        high: f64,
+    },
+    /// The encoding asks for more curves or control points than a window supports.
+    #[error("{what} = {got} is more than the supported {max}")]
+    TooLarge {
+        what: &'static str,
+        got: usize,
+        max: usize,
+    },
+}
+
+/// Checks the common preconditions of a window curve: dims, domain, length, finiteness.
+pub(crate) fn check_params(
+    encoding: &'static str,
+    dims: usize,
+    domain: Interval,
+    expected: usize,
+    params: &[f64],
+) -> Result<(), ParamsError> {
+    if dims == 0 {
+        return Err(ParamsError::NoDims);
+    }
+    if !(domain.start.is_finite() && domain.end.is_finite() && domain.start < domain.end) {
+        return Err(ParamsError::BadDomain {
+            start: domain.start,
+            end: domain.end,
+        });
+    }
+    if params.len() != expected {
+        return Err(ParamsError::WrongLength {
+            encoding,
+            dims,
+            expected,
+            got: params.len(),
+        });
+    }
+    if let Some((index, &value)) = params.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        return Err(ParamsError::NotFinite { index, value });
+    }
+    Ok(())
 }

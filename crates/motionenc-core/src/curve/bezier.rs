@@ -1,0 +1,405 @@
+//! Bezier curves with a time channel: the paper's Bezier encoding.
+//!
+//! A curve of degree `n` has control points `(tau_i, P_i)` in `R^{1+dims}`; the time channel
+//! `T(s) = sum_i tau_i B_i(s)` maps the curve parameter `s in [0, 1]` to time, and the data
+//! channels give `F(t) = sum_i P_i B_i(s)` where `T(s) = t`. The time control points are kept
+//! non-decreasing from the window's start to its end, which makes `T` monotone (its derivative
+//! is a positive combination of their differences), so `T(s) = t` has exactly one solution.
+//! That solution is found exactly (Newton with a bisection fallback, see [`TimeInverse`]); the
+//! paper's nearest-of-1000-samples lookup is kept as [`Inversion::Lookup`] for comparison.
+//!
+//! ```
+//! use motionenc_core::curve::{Bezier, Curve, Interval, TimeInverse};
+//!
+//! // A quadratic in one dim whose middle time control point sits at 30% of the window.
+//! let curve = Bezier::new(Interval::new(0.0, 2.0), 1, &[0.3], vec![0.0, 4.0, 1.0]).unwrap();
+//! let s = curve.parameter_at(0.7);
+//! assert!((curve.time_at(s) - 0.7).abs() < 1e-12);
+//! let mut out = [0.0];
+//! curve.sample_unchecked(2.0, &mut out);
+//! assert_eq!(out, [1.0]); // a Bezier curve ends at its last control point
+//! ```
+
+use super::{check_params, Curve, Interval, ParamsError};
+
+/// The highest supported degree (so that per-sample work needs no allocation).
+pub const MAX_DEGREE: usize = 16;
+
+/// How [`Bezier`] finds the curve parameter `s` with `T(s) = t`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Inversion {
+    /// Newton's method with a bisection fallback: `|T(s) - t|` to about 1e-13 of the window.
+    #[default]
+    Exact,
+    /// The paper's method: the nearest of this many evenly spaced samples of `s`.
+    Lookup(usize),
+}
+
+/// The ability to map time to the curve parameter and back, for curves whose parameter is
+/// not time itself.
+pub trait TimeInverse {
+    /// The time channel `T(s)` at curve parameter `s in [0, 1]`.
+    fn time_at(&self, s: f64) -> f64;
+
+    /// The curve parameter `s in [0, 1]` with `T(s) = t` (`t` clamped into the domain).
+    fn parameter_at(&self, t: f64) -> f64;
+}
+
+/// A time-channel Bezier curve over one window; see the [module docs](self).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Bezier {
+    dims: usize,
+    domain: Interval,
+    /// Absolute time control points `tau_0 = start <= ... <= tau_n = end`.
+    times: Vec<f64>,
+    /// Data control points, point-major: `P_i` is `points[i * dims..(i + 1) * dims]`.
+    points: Vec<f64>,
+    inversion: Inversion,
+    /// `T(i / (len - 1))`, only for [`Inversion::Lookup`].
+    lookup: Vec<f64>,
+}
+
+impl Bezier {
+    /// A curve over `domain` with `dims` data dims. `free_times` are the interior time control
+    /// points as fractions of the window (non-decreasing in `[0, 1]`), `points` all `n + 1`
+    /// data control points, point-major, where `n = free_times.len() + 1`.
+    pub fn new(
+        domain: Interval,
+        dims: usize,
+        free_times: &[f64],
+        points: Vec<f64>,
+    ) -> Result<Self, ParamsError> {
+        let mut params = free_times.to_vec();
+        params.extend_from_slice(&points);
+        Self::from_params(free_times.len(), dims, domain, &params)
+    }
+
+    /// Number of parameters of a curve with `control_points` free control points.
+    #[must_use]
+    pub fn param_count(control_points: usize, dims: usize) -> usize {
+        control_points + (control_points + 2) * dims
+    }
+
+    /// Rebuilds a curve from [`params`](Bezier::params): the `control_points` interior time
+    /// control points as fractions of the window, then all `control_points + 2` data control
+    /// points (point-major, the endpoints included).
+    pub fn from_params(
+        control_points: usize,
+        dims: usize,
+        domain: Interval,
+        params: &[f64],
+    ) -> Result<Self, ParamsError> {
+        if control_points + 1 > MAX_DEGREE {
+            return Err(ParamsError::TooLarge {
+                what: "control points",
+                got: control_points,
+                max: MAX_DEGREE - 1,
+            });
+        }
+        check_params(
+            "bezier",
+            dims,
+            domain,
+            Self::param_count(control_points, dims),
+            params,
+        )?;
+        let (fractions, points) = params.split_at(control_points);
+        let mut low = 0.0;
+        for (index, &value) in fractions.iter().enumerate() {
+            if !(low..=1.0).contains(&value) {
+                return Err(ParamsError::NonMonotoneTime {
+                    index,
+                    value,
+                    low,
+                    high: 1.0,
+                });
+            }
+            low = value;
+        }
+        let mut times = Vec::with_capacity(control_points + 2);
+        times.push(domain.start);
+        times.extend(fractions.iter().map(|u| domain.start + u * domain.length()));
+        times.push(domain.end);
+        Ok(Self {
+            dims,
+            domain,
+            times,
+            points: points.to_vec(),
+            inversion: Inversion::Exact,
+            lookup: Vec::new(),
+        })
+    }
+
+    /// The interior time control points as fractions of the window, then all data control
+    /// points; see [`from_params`](Bezier::from_params).
+    #[must_use]
+    pub fn params(&self) -> Vec<f64> {
+        let n = self.degree();
+        let mut params: Vec<f64> = self.times[1..n]
+            .iter()
+            .map(|t| ((t - self.domain.start) / self.domain.length()).clamp(0.0, 1.0))
+            .collect();
+        params.extend_from_slice(&self.points);
+        params
+    }
+
+    /// The degree `n` (one less than the number of control points).
+    #[must_use]
+    pub fn degree(&self) -> usize {
+        self.times.len() - 1
+    }
+
+    /// The absolute time control points `tau_0..=tau_n`.
+    #[must_use]
+    pub fn time_controls(&self) -> &[f64] {
+        &self.times
+    }
+
+    /// The data control points, point-major.
+    #[must_use]
+    pub fn points(&self) -> &[f64] {
+        &self.points
+    }
+
+    /// How sampling inverts the time channel.
+    #[must_use]
+    pub fn inversion(&self) -> Inversion {
+        self.inversion
+    }
+
+    /// The same curve, sampled with the given inversion (`Lookup(len)` with `len >= 2`).
+    #[must_use]
+    pub fn with_inversion(mut self, inversion: Inversion) -> Self {
+        self.inversion = inversion;
+        self.lookup = match inversion {
+            Inversion::Exact => Vec::new(),
+            Inversion::Lookup(len) => {
+                let len = len.max(2);
+                (0..len)
+                    .map(|i| self.time_at(i as f64 / (len - 1) as f64))
+                    .collect()
+            }
+        };
+        self
+    }
+
+    /// Writes the data channels `B(s)` at curve parameter `s` into `out`.
+    #[inline]
+    pub fn point_at(&self, s: f64, out: &mut [f64]) {
+        let n = self.degree();
+        let mut basis = [0.0; MAX_DEGREE + 1];
+        bernstein(n, s, &mut basis[..=n]);
+        out.fill(0.0);
+        for (b, p) in basis[..=n].iter().zip(self.points.chunks_exact(self.dims)) {
+            for (o, pi) in out.iter_mut().zip(p) {
+                *o += b * pi;
+            }
+        }
+    }
+}
+
+impl TimeInverse for Bezier {
+    #[inline]
+    fn time_at(&self, s: f64) -> f64 {
+        time_and_slope(&self.times, s).0
+    }
+
+    fn parameter_at(&self, t: f64) -> f64 {
+        match self.inversion {
+            Inversion::Exact => invert_time(&self.times, t, None),
+            Inversion::Lookup(_) => {
+                let len = self.lookup.len();
+                let i = self.lookup.partition_point(|&v| v < t).min(len - 1);
+                let nearest = if i > 0 && (t - self.lookup[i - 1]) <= (self.lookup[i] - t) {
+                    i - 1
+                } else {
+                    i
+                };
+                nearest as f64 / (len - 1) as f64
+            }
+        }
+    }
+}
+
+impl Curve for Bezier {
+    fn dims(&self) -> usize {
+        self.dims
+    }
+
+    fn domain(&self) -> Interval {
+        self.domain
+    }
+
+    #[inline]
+    fn sample_unchecked(&self, t: f64, out: &mut [f64]) {
+        self.point_at(self.parameter_at(t), out);
+    }
+}
+
+/// Writes the `n + 1` Bernstein polynomials of degree `n` at `s` into `out` (the triangle of
+/// Piegl and Tiller, stable for `s in [0, 1]`).
+#[inline]
+pub(crate) fn bernstein(n: usize, s: f64, out: &mut [f64]) {
+    let u = 1.0 - s;
+    out[0] = 1.0;
+    for j in 1..=n {
+        let mut saved = 0.0;
+        for value in &mut out[..j] {
+            let tmp = *value;
+            *value = saved + u * tmp;
+            saved = s * tmp;
+        }
+        out[j] = saved;
+    }
+}
+
+/// `(T(s), T'(s))` for the time control points `times` (degree `times.len() - 1`).
+#[inline]
+pub(crate) fn time_and_slope(times: &[f64], s: f64) -> (f64, f64) {
+    let n = times.len() - 1;
+    let mut basis = [0.0; MAX_DEGREE + 1];
+    // Degree n - 1 first: it gives the slope, one more step of the triangle gives T.
+    bernstein(n - 1, s, &mut basis[..n]);
+    let mut slope = 0.0;
+    for i in 0..n {
+        slope += (times[i + 1] - times[i]) * basis[i];
+    }
+    let u = 1.0 - s;
+    let mut saved = 0.0;
+    for value in &mut basis[..n] {
+        let tmp = *value;
+        *value = saved + u * tmp;
+        saved = s * tmp;
+    }
+    basis[n] = saved;
+    let value = times.iter().zip(&basis[..=n]).map(|(t, b)| t * b).sum();
+    (value, n as f64 * slope)
+}
+
+/// The `s in [0, 1]` with `T(s) = t` for non-decreasing time control points: Newton's method
+/// from `guess` (or the linear guess), kept inside a shrinking bracket, bisecting whenever a
+/// Newton step would leave it.
+#[must_use]
+pub(crate) fn invert_time(times: &[f64], t: f64, guess: Option<f64>) -> f64 {
+    let (start, end) = (times[0], times[times.len() - 1]);
+    if t <= start {
+        return 0.0;
+    }
+    if t >= end {
+        return 1.0;
+    }
+    let tolerance = 1e-13 * (end - start).max(start.abs().max(end.abs()) * 1e-3);
+    let (mut low, mut high) = (0.0, 1.0);
+    let mut s = guess.unwrap_or((t - start) / (end - start)).clamp(0.0, 1.0);
+    for _ in 0..200 {
+        let (value, slope) = time_and_slope(times, s);
+        let error = value - t;
+        if error.abs() <= tolerance {
+            return s;
+        }
+        if error < 0.0 {
+            low = s;
+        } else {
+            high = s;
+        }
+        let newton = s - error / slope;
+        s = if slope > 0.0 && newton > low && newton < high {
+            newton
+        } else {
+            0.5 * (low + high)
+        };
+        if high - low <= f64::EPSILON {
+            break;
+        }
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn skewed() -> Bezier {
+        // Degree 5, time control points bunched at the start, then a plateau.
+        Bezier::new(
+            Interval::new(1.0, 2.0),
+            2,
+            &[0.0, 0.05, 0.9, 0.9],
+            (0..12).map(|i| (i as f64 * 0.7).sin()).collect(),
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn exact_inversion_solves_the_time_channel() {
+        let curve = skewed();
+        let mut worst: f64 = 0.0;
+        for i in 0..=2000 {
+            let t = 1.0 + i as f64 / 2000.0;
+            let s = curve.parameter_at(t);
+            assert!((0.0..=1.0).contains(&s));
+            worst = worst.max((curve.time_at(s) - t).abs());
+        }
+        assert!(worst < 1e-9, "worst |T(s(t)) - t| = {worst}");
+    }
+
+    #[test]
+    fn lookup_inversion_is_coarser_than_exact() {
+        let exact = skewed();
+        let lookup = exact.clone().with_inversion(Inversion::Lookup(1000));
+        let (mut worst_exact, mut worst_lookup): (f64, f64) = (0.0, 0.0);
+        let (mut a, mut b) = ([0.0; 2], [0.0; 2]);
+        for i in 0..=997 {
+            let t = 1.0 + i as f64 / 997.0;
+            worst_exact = worst_exact.max((exact.time_at(exact.parameter_at(t)) - t).abs());
+            worst_lookup = worst_lookup.max((lookup.time_at(lookup.parameter_at(t)) - t).abs());
+            exact.sample_unchecked(t, &mut a);
+            lookup.sample_unchecked(t, &mut b);
+            assert!((a[0] - b[0]).abs() < 0.05, "lookup far from exact at {t}");
+        }
+        assert!(worst_lookup > 1e-5 && worst_lookup < 1e-2, "{worst_lookup}");
+        assert!(worst_exact < 1e-9);
+    }
+
+    #[test]
+    fn interpolates_its_endpoints_and_round_trips_params() {
+        let curve = skewed();
+        let mut out = [0.0; 2];
+        curve.sample_unchecked(1.0, &mut out);
+        assert_eq!(out, [curve.points()[0], curve.points()[1]]);
+        curve.sample_unchecked(2.0, &mut out);
+        assert_eq!(out, [curve.points()[10], curve.points()[11]]);
+        let again = Bezier::from_params(4, 2, curve.domain(), &curve.params()).unwrap();
+        for (a, b) in again.time_controls().iter().zip(curve.time_controls()) {
+            assert!((a - b).abs() < 1e-15);
+        }
+        assert_eq!(again.points(), curve.points());
+    }
+
+    #[test]
+    fn matches_de_casteljau() {
+        let curve = skewed();
+        let n = curve.degree();
+        for i in 0..=10 {
+            let s = i as f64 / 10.0;
+            let mut pts: Vec<f64> = curve.time_controls().to_vec();
+            for r in 1..=n {
+                for k in 0..=n - r {
+                    pts[k] = (1.0 - s) * pts[k] + s * pts[k + 1];
+                }
+            }
+            assert!((pts[0] - curve.time_at(s)).abs() < 1e-14);
+        }
+    }
+
+    #[test]
+    fn rejects_non_monotone_time() {
+        let d = Interval::new(0.0, 1.0);
+        let err = Bezier::new(d, 1, &[0.6, 0.4], vec![0.0; 4]).unwrap_err();
+        assert!(matches!(err, ParamsError::NonMonotoneTime { index: 1, .. }));
+        let err = Bezier::new(d, 1, &[1.2], vec![0.0; 3]).unwrap_err();
+        assert!(matches!(err, ParamsError::NonMonotoneTime { index: 0, .. }));
+        let err = Bezier::from_params(2, 1, d, &[0.1; 3]).unwrap_err();
+        assert!(matches!(err, ParamsError::WrongLength { expected: 6, .. }));
+    }
+}
