@@ -275,6 +275,11 @@ impl CurveFile {
             ));
         }
         let precision = self.precision();
+        let dims = match &self.space {
+            Space::Joint => self.layout.dims(),
+            Space::Latent { dims, .. } => *dims as usize,
+        };
+        let params = self.encoding.param_count(dims);
         for (k, window) in self.windows.iter().enumerate() {
             let first = k * step;
             let last = ((k + 1) * step).min(frames - 1);
@@ -286,6 +291,13 @@ impl CurveFile {
                 return invalid(format!(
                     "window {k} covers {:?}, not frames {first}..={last} at {:?}",
                     window.domain, domain
+                ));
+            }
+            if window.param_count() != params {
+                return invalid(format!(
+                    "window {k} has {} parameters, a {dims}-dim {} window has {params}",
+                    window.param_count(),
+                    self.encoding.name()
                 ));
             }
             if window.precision() != precision {
@@ -499,8 +511,8 @@ mod tests {
     use crate::features::StaticPose;
     use crate::skeleton::{Channel, Joint};
 
-    /// A one-joint, three-frame file: small enough to pin byte for byte (the example of
-    /// `docs/mcurve.md`).
+    /// A one-joint, three-frame file whose only feature is the hips' translation (3 dims),
+    /// one Lerp window: small enough to pin byte for byte (the example of `docs/mcurve.md`).
     fn tiny(precision: Precision) -> CurveFile {
         use Channel::*;
         let hips = Joint {
@@ -517,7 +529,7 @@ mod tests {
             space: Space::Joint,
             layout: FeatureLayout {
                 skeleton,
-                rotation_joints: vec![0],
+                rotation_joints: vec![],
                 translation_joints: vec![0],
                 scale: 100.0,
                 static_pose: StaticPose {
@@ -536,12 +548,16 @@ mod tests {
                     start: 0.0,
                     end: 1.0,
                 },
-                &[1.0, -0.5],
+                &LERP,
                 precision,
             )
             .unwrap()],
         }
     }
+
+    /// The Lerp window of [`tiny`]: hips from (0, 87.5, 0) to (25, 87.5, -50) (in units of
+    /// `scale`), exact in both precisions.
+    const LERP: [f64; 6] = [0.0, 0.875, 0.0, 0.25, 0.875, -0.5];
 
     /// Header plus `payload`, with a correct length and checksum.
     fn framed(payload: &[u8]) -> Vec<u8> {
@@ -565,23 +581,23 @@ mod tests {
             let back = from_bytes(&bytes).unwrap();
             assert_eq!(back, file);
             assert_eq!(back.precision(), precision);
-            assert_eq!(back.windows[0].params(), vec![1.0, -0.5]);
+            assert_eq!(back.windows[0].params(), LERP);
         }
         let f32_len = to_bytes(&tiny(Precision::F32)).unwrap().len();
         let f16_len = to_bytes(&tiny(Precision::F16)).unwrap().len();
-        assert_eq!(f32_len - f16_len, 2 * 2);
+        assert_eq!(f32_len - f16_len, 2 * LERP.len());
     }
 
     /// The example file of `docs/mcurve.md`, annotated: hex bytes, `#` comments.
     const TINY_F16_HEX: &str = "
-        894d43555256450a 01000000 b2000000 27d388e4  # magic, version 1, length 178, CRC-32
+        894d43555256450a 01000000 b9000000 68c089c4  # magic, version 1, length 185, CRC-32
         00                                           # space: Joint
         01                                           # skeleton: 1 joint
         04 48697073 00                               #   name \"Hips\", parent None
         0000000000000000 0000000000805640 0000000000000000 # offset (0, 90, 0)
         06 00 01 02 05 03 04                         #   6 channels: Xp Yp Zp Zr Xr Yr
         01 0000000000000000 0000000000002440 0000000000000000 # end site Some((0, 10, 0))
-        01 00                                        # rotation joints [0]
+        00                                           # rotation joints []
         01 00                                        # translation joints [0]
         0000000000005940                             # scale 100.0
         01 0000000000000000 0000000000000000 0000000000000000 000000000000f03f # static rotations
@@ -591,7 +607,7 @@ mod tests {
         03 00                                        # window frames 3, inversion Exact
         01                                           # 1 window
         0000000000000000 000000000000f03f            #   domain [0, 1]
-        01 02 003c 00b8                              #   F16, 2 params: 1.0, -0.5
+        01 06 0000 003b 0000 0034 003b 00b8          #   F16, 6 params: 0 .875 0 .25 .875 -.5
     ";
 
     /// Pins the wire format: any change to the data model shows here and must bump
@@ -730,9 +746,9 @@ mod tests {
         let file = tiny(Precision::F32);
         let mut payload = postcard::to_allocvec(&file).unwrap();
         let n = payload.len();
-        // The payload ends with: variant F32 (00), count 2 (02), two f32.
-        assert_eq!(&payload[n - 10..n - 8], &[0x00, 0x02]);
-        payload.splice(n - 9..n - 8, [0x80, 0x80, 0x80, 0x80, 0x10]);
+        // The payload ends with: variant F32 (00), count 6 (06), six f32.
+        assert_eq!(&payload[n - 26..n - 24], &[0x00, 0x06]);
+        payload.splice(n - 25..n - 24, [0x80, 0x80, 0x80, 0x80, 0x10]);
         assert!(matches!(
             from_bytes(&framed(&payload)),
             Err(McurveError::Malformed(_))
@@ -742,7 +758,7 @@ mod tests {
     #[test]
     fn rejects_non_finite_parameters() {
         let mut file = tiny(Precision::F32);
-        file.windows[0].params = Params::F32(vec![1.0, f32::NAN]);
+        file.windows[0].params = Params::F32(vec![1.0, f32::NAN, 0.0, 0.0, 0.0, 0.0]);
         assert!(matches!(
             to_bytes(&file),
             Err(McurveError::NonFiniteParameter { .. })
@@ -759,7 +775,7 @@ mod tests {
             ),
             "{e}"
         );
-        file.windows[0].params = Params::F16(vec![half::f16::INFINITY.to_le_bytes()]);
+        file.windows[0].params = Params::F16(vec![half::f16::INFINITY.to_le_bytes(); 6]);
         let e = from_bytes(&framed(&postcard::to_allocvec(&file).unwrap())).unwrap_err();
         assert!(matches!(e, McurveError::NonFiniteParameter { .. }), "{e}");
     }
@@ -767,7 +783,8 @@ mod tests {
     #[test]
     fn rejects_inconsistent_contents() {
         type Spoil = fn(&mut CurveFile);
-        let cases: [(&str, Spoil); 6] = [
+        let cases: [(&str, Spoil); 7] = [
+            ("parameters", |f| f.encoding = Encoding::DEFAULT_SINE),
             ("window", |f| f.fit.window_frames = 2),
             ("window", |f| f.fit.window_frames = MAX_WINDOW_FRAMES + 1),
             ("covers", |f| f.windows[0].domain.end = 0.9),
