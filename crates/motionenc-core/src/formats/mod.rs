@@ -1,2 +1,4 @@
 //! File formats, one module each, reading and writing side by side.
+
+pub mod bvh;
 pub mod mcurve;
