@@ -16,6 +16,7 @@
 pub mod clip;
 pub mod curve;
 pub mod features;
+pub mod fit;
 pub mod fk;
 pub mod formats;
 pub mod rotation;

@@ -1,0 +1,312 @@
+//! The nonlinear half of variable projection: a Levenberg-Marquardt solver, run by argmin's
+//! `Executor`, over the few nonlinear parameters (frequencies, time control points) of a
+//! [`Separable`] problem whose linear parameters are solved exactly inside every evaluation.
+//!
+//! Why our own argmin `Solver` rather than one of argmin's: the projected problem hands out a
+//! cheap Gauss-Newton matrix (Kaufman's approximation `J^T J` of the projected Jacobian,
+//! built from a handful of length-30 vectors), which argmin's `GaussNewton` cannot use without
+//! forming the full `(frames * dims) x p` Jacobian, and argmin's `TrustRegion` stops only on an
+//! iteration limit. Measured on 30-frame, 32-dim windows of real motion, LM with this matrix
+//! converges in about ten evaluations.
+
+use argmin::core::{
+    Error, Executor, IterState, Problem, Solver, State, TerminationReason, TerminationStatus, KV,
+};
+
+/// The most nonlinear parameters a problem may have.
+pub(crate) const MAX_NONLINEAR: usize = 32;
+
+/// A least-squares problem `min_theta min_c |r(theta, c)|^2 / 2` whose inner minimum over the
+/// linear parameters `c` is solved exactly.
+pub(crate) trait Separable {
+    /// Half the squared residual at `theta`, with the linear parameters solved exactly. The
+    /// solve is remembered for [`derivatives`](Separable::derivatives).
+    fn cost(&mut self, theta: &[f64]) -> f64;
+
+    /// Gradient and Gauss-Newton matrix (`p x p`, row-major) of the cost at the `theta` of
+    /// the last [`cost`](Separable::cost) call.
+    fn derivatives(&mut self, gradient: &mut [f64], gauss_newton: &mut [f64]);
+}
+
+/// A small, copyable parameter vector (argmin clones parameters every iteration).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Theta {
+    len: usize,
+    values: [f64; MAX_NONLINEAR],
+}
+
+impl Theta {
+    pub fn new(values: &[f64]) -> Self {
+        let mut theta = Self {
+            len: values.len(),
+            values: [0.0; MAX_NONLINEAR],
+        };
+        theta.values[..values.len()].copy_from_slice(values);
+        theta
+    }
+
+    pub fn as_slice(&self) -> &[f64] {
+        &self.values[..self.len]
+    }
+}
+
+type LmState = IterState<Theta, (), (), (), (), f64>;
+
+/// Levenberg-Marquardt with Marquardt's diagonal scaling and Nielsen's damping update.
+#[derive(Clone, Debug)]
+pub(crate) struct LevenbergMarquardt {
+    /// Stop when an accepted step lowers the cost by less than this fraction.
+    pub ftol: f64,
+    /// Stop when the step is this small relative to the parameters.
+    pub xtol: f64,
+    damping: f64,
+    growth: f64,
+    cost: f64,
+    gradient: [f64; MAX_NONLINEAR],
+    gauss_newton: Vec<f64>,
+    converged: bool,
+}
+
+impl Default for LevenbergMarquardt {
+    fn default() -> Self {
+        Self {
+            ftol: 1e-10,
+            xtol: 1e-10,
+            damping: 0.0,
+            growth: 2.0,
+            cost: f64::INFINITY,
+            gradient: [0.0; MAX_NONLINEAR],
+            gauss_newton: Vec::new(),
+            converged: false,
+        }
+    }
+}
+
+impl LevenbergMarquardt {
+    /// Minimises `problem` from `start` in at most `max_iters` trial steps; returns the best
+    /// parameters and their cost, with `problem` left holding the solve at those parameters.
+    pub fn minimise<P: Separable>(
+        self,
+        problem: P,
+        start: &[f64],
+        max_iters: u64,
+    ) -> Result<(P, Theta, f64), Error> {
+        let result = Executor::new(problem, self)
+            .configure(|state| state.param(Theta::new(start)).max_iters(max_iters))
+            .timer(false)
+            .run()?;
+        let state = result.state();
+        let theta = *state
+            .get_best_param()
+            .ok_or_else(|| missing("no parameters"))?;
+        let cost = state.get_best_cost();
+        let mut problem = result
+            .problem
+            .problem
+            .ok_or_else(|| missing("problem not returned"))?;
+        problem.cost(theta.as_slice());
+        Ok((problem, theta, cost))
+    }
+
+    fn p(&self, state: &LmState) -> usize {
+        state.get_param().map_or(0, |t| t.len)
+    }
+}
+
+impl<P: Separable> Solver<P, LmState> for LevenbergMarquardt {
+    fn name(&self) -> &str {
+        "Levenberg-Marquardt (variable projection)"
+    }
+
+    fn init(
+        &mut self,
+        problem: &mut Problem<P>,
+        state: LmState,
+    ) -> Result<(LmState, Option<KV>), Error> {
+        let theta = *state
+            .get_param()
+            .ok_or_else(|| missing("LevenbergMarquardt needs a start"))?;
+        let p = theta.len;
+        let inner = problem
+            .problem
+            .as_mut()
+            .ok_or_else(|| missing("problem not present"))?;
+        self.cost = inner.cost(theta.as_slice());
+        self.gauss_newton.clear();
+        self.gauss_newton.resize(p * p, 0.0);
+        inner.derivatives(&mut self.gradient[..p], &mut self.gauss_newton);
+        let largest = (0..p)
+            .map(|i| self.gauss_newton[i * p + i])
+            .fold(0.0, f64::max);
+        self.damping = 1e-3 * largest.max(f64::MIN_POSITIVE);
+        self.converged = p == 0 || self.cost == 0.0;
+        Ok((state.cost(self.cost), None))
+    }
+
+    fn next_iter(
+        &mut self,
+        problem: &mut Problem<P>,
+        state: LmState,
+    ) -> Result<(LmState, Option<KV>), Error> {
+        let p = self.p(&state);
+        let theta = *state.get_param().ok_or_else(|| missing("no parameters"))?;
+        let inner = problem
+            .problem
+            .as_mut()
+            .ok_or_else(|| missing("problem not present"))?;
+
+        // Solve (H + mu D) delta = -g, D = diag(H) floored, by Cholesky.
+        let mut system = [0.0; MAX_NONLINEAR * MAX_NONLINEAR];
+        let system = &mut system[..p * p];
+        system.copy_from_slice(&self.gauss_newton);
+        let floor = 1e-12 * (0..p).map(|i| system[i * p + i]).fold(0.0, f64::max);
+        for i in 0..p {
+            system[i * p + i] += self.damping * system[i * p + i].max(floor).max(1e-300);
+        }
+        let mut step = [0.0; MAX_NONLINEAR];
+        for i in 0..p {
+            step[i] = -self.gradient[i];
+        }
+        if !cholesky_solve(system, &mut step[..p], p) {
+            self.damping *= self.growth;
+            self.growth *= 2.0;
+            return Ok((state, None));
+        }
+        let step = &step[..p];
+        let mut trial = theta;
+        for (t, s) in trial.values[..p].iter_mut().zip(step) {
+            *t += s;
+        }
+        let step_norm = step.iter().map(|s| s * s).sum::<f64>().sqrt();
+        let theta_norm = theta.as_slice().iter().map(|t| t * t).sum::<f64>().sqrt();
+        let small_step = step_norm <= self.xtol * (theta_norm + self.xtol);
+
+        let trial_cost = inner.cost(trial.as_slice());
+        // Predicted decrease of the quadratic model: -g.s - s^T H s / 2.
+        let mut quad = 0.0;
+        for i in 0..p {
+            let hs: f64 = (0..p).map(|j| self.gauss_newton[i * p + j] * step[j]).sum();
+            quad += step[i] * hs;
+        }
+        let predicted = -step
+            .iter()
+            .zip(&self.gradient[..p])
+            .map(|(s, g)| s * g)
+            .sum::<f64>()
+            - 0.5 * quad;
+        let actual = self.cost - trial_cost;
+        if trial_cost.is_finite() && actual > 0.0 {
+            let rho = if predicted > 0.0 {
+                actual / predicted
+            } else {
+                1.0
+            };
+            inner.derivatives(&mut self.gradient[..p], &mut self.gauss_newton);
+            self.converged = actual <= self.ftol * self.cost || small_step || trial_cost == 0.0;
+            self.cost = trial_cost;
+            self.damping *= (1.0 / 3.0f64).max(1.0 - (2.0 * rho - 1.0).powi(3));
+            self.growth = 2.0;
+            Ok((state.param(trial).cost(trial_cost), None))
+        } else {
+            self.converged = small_step;
+            self.damping *= self.growth;
+            self.growth *= 2.0;
+            let cost = self.cost;
+            Ok((state.param(theta).cost(cost), None))
+        }
+    }
+
+    fn terminate(&mut self, _state: &LmState) -> TerminationStatus {
+        if self.converged {
+            TerminationStatus::Terminated(TerminationReason::SolverConverged)
+        } else {
+            TerminationStatus::NotTerminated
+        }
+    }
+}
+
+/// The error for a broken invariant of the optimiser (never expected).
+fn missing(what: &str) -> Error {
+    argmin::core::ArgminError::PotentialBug {
+        text: what.to_string(),
+    }
+    .into()
+}
+
+/// Solves `A x = b` in place for symmetric positive definite `A` (`p x p`, row-major,
+/// overwritten by its Cholesky factor). Returns `false` if `A` is not positive definite.
+fn cholesky_solve(a: &mut [f64], b: &mut [f64], p: usize) -> bool {
+    for j in 0..p {
+        let mut d = a[j * p + j];
+        for k in 0..j {
+            d -= a[j * p + k] * a[j * p + k];
+        }
+        if d.is_nan() || d <= 0.0 || !d.is_finite() {
+            return false;
+        }
+        let d = d.sqrt();
+        a[j * p + j] = d;
+        for i in j + 1..p {
+            let mut v = a[i * p + j];
+            for k in 0..j {
+                v -= a[i * p + k] * a[j * p + k];
+            }
+            a[i * p + j] = v / d;
+        }
+    }
+    for i in 0..p {
+        let mut v = b[i];
+        for k in 0..i {
+            v -= a[i * p + k] * b[k];
+        }
+        b[i] = v / a[i * p + i];
+    }
+    for i in (0..p).rev() {
+        let mut v = b[i];
+        for k in i + 1..p {
+            v -= a[k * p + i] * b[k];
+        }
+        b[i] = v / a[i * p + i];
+    }
+    true
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Rosenbrock as a least-squares problem: r = (10 (y - x^2), 1 - x), no linear part.
+    struct Rosenbrock {
+        at: [f64; 2],
+    }
+
+    impl Separable for Rosenbrock {
+        fn cost(&mut self, theta: &[f64]) -> f64 {
+            self.at = [theta[0], theta[1]];
+            let (x, y) = (theta[0], theta[1]);
+            0.5 * ((10.0 * (y - x * x)).powi(2) + (1.0 - x).powi(2))
+        }
+
+        fn derivatives(&mut self, g: &mut [f64], h: &mut [f64]) {
+            let [x, y] = self.at;
+            let r = [10.0 * (y - x * x), 1.0 - x];
+            let j = [[-20.0 * x, 10.0], [-1.0, 0.0]];
+            for a in 0..2 {
+                g[a] = r[0] * j[0][a] + r[1] * j[1][a];
+                for b in 0..2 {
+                    h[a * 2 + b] = j[0][a] * j[0][b] + j[1][a] * j[1][b];
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn finds_the_rosenbrock_minimum() {
+        let (_, theta, cost) = LevenbergMarquardt::default()
+            .minimise(Rosenbrock { at: [0.0; 2] }, &[-1.2, 1.0], 200)
+            .unwrap();
+        assert!(cost < 1e-20, "cost {cost}");
+        assert!((theta.as_slice()[0] - 1.0).abs() < 1e-8);
+        assert!((theta.as_slice()[1] - 1.0).abs() < 1e-8);
+    }
+}
