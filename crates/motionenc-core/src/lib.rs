@@ -14,6 +14,7 @@
 //! sample poses at any time.
 
 pub mod clip;
+pub mod codec;
 pub mod curve;
 pub mod features;
 pub mod fit;

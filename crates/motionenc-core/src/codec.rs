@@ -1,0 +1,606 @@
+//! The joint-space codec: a [`Clip`] to a `.mcurve` [`CurveFile`] and back, at any times.
+//!
+//! Encoding turns the clip into per-frame features ([`FeatureLayout`]), fits them window by
+//! window ([`fit_piecewise`]), rounds the parameters to the file's precision and then measures
+//! the clip decoded from the file's own bytes against the original, so the reported error is
+//! exactly what a reader of the file gets. Decoding samples the curves at any timeline and
+//! rebuilds poses (6D rotations renormalised).
+//!
+//! ```no_run
+//! use motionenc_core::codec::{self, EncodeOptions};
+//! use motionenc_core::formats::bvh;
+//! let clip = bvh::read("walk.bvh").unwrap();
+//! let encoded = codec::encode(&clip, &EncodeOptions::default()).unwrap();
+//! println!("{:.1}x, {:.2} cm", encoded.report.ratio, encoded.report.mean_joint_error_cm);
+//! let (start, _) = clip.timeline().span();
+//! let at_60 = motionenc_core::Timeline::at_rate(start, clip.timeline().duration(), 60.0).unwrap();
+//! let back = codec::decode(&encoded.file, &at_60).unwrap();
+//! ```
+
+use serde::Serialize;
+use thiserror::Error;
+
+use crate::clip::{Clip, ClipError};
+use crate::curve::{
+    Curve, Encoding, Inversion, ParamsError, Piecewise, PiecewiseError, WindowCurve,
+};
+use crate::features::FeatureLayout;
+use crate::fit::{fit_piecewise, FitError};
+use crate::fk;
+use crate::formats::mcurve::{
+    self, CurveFile, FitSettings, McurveError, Precision, Space, TimeInversion, Window,
+};
+use crate::rotation::rotation_angle_deg;
+use crate::skeleton::Skeleton;
+use crate::timeline::Timeline;
+
+/// How to encode a clip.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct EncodeOptions {
+    /// The curve family of every window.
+    pub encoding: Encoding,
+    /// Frames per window, the boundary frame shared with the next window included.
+    pub window_frames: u32,
+    /// Storage precision of the parameters.
+    pub precision: Precision,
+    /// How Bezier windows are sampled.
+    pub inversion: TimeInversion,
+}
+
+impl EncodeOptions {
+    /// The default encoding (see `Default`).
+    pub const DEFAULT_ENCODING: Encoding = Encoding::DEFAULT_BEZIER;
+    /// The paper's window of 30 frames.
+    pub const DEFAULT_WINDOW_FRAMES: u32 = 30;
+}
+
+impl Default for EncodeOptions {
+    /// Bezier with 4 free control points, 30-frame windows, f32 parameters, exact inversion.
+    fn default() -> Self {
+        EncodeOptions {
+            encoding: Self::DEFAULT_ENCODING,
+            window_frames: Self::DEFAULT_WINDOW_FRAMES,
+            precision: Precision::F32,
+            inversion: TimeInversion::Exact,
+        }
+    }
+}
+
+/// An encoded clip: the file, its bytes, and what it cost.
+#[derive(Clone, Debug)]
+pub struct Encoded {
+    pub file: CurveFile,
+    pub bytes: Vec<u8>,
+    pub report: EncodeReport,
+}
+
+/// Size and accuracy of an encoding, measured on the clip decoded from the file's bytes.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct EncodeReport {
+    /// Encoding label, e.g. `bezier-4`, `sine-3+3`, `lerp`.
+    pub encoding: String,
+    /// `f32` or `f16`.
+    pub precision: &'static str,
+    pub window_frames: u32,
+    pub frames: usize,
+    pub windows: usize,
+    /// Values per feature vector.
+    pub dims: usize,
+    /// Animated channels of the skeleton.
+    pub channels: usize,
+    /// Size of the `.mcurve` file.
+    pub encoded_bytes: usize,
+    /// Size of the motion as float32 channels: `4 * channels * frames`.
+    pub raw_bytes: usize,
+    /// `raw_bytes / encoded_bytes`.
+    pub ratio: f64,
+    /// Centimetres per file unit used for the errors (see [`cm_per_unit`]).
+    pub cm_per_unit: f64,
+    /// Mean and maximum world-position error over all joints (root included) and frames.
+    pub mean_joint_error_cm: f64,
+    pub max_joint_error_cm: f64,
+    /// Mean and maximum angle between original and decoded local joint rotations over all
+    /// joints and frames.
+    pub mean_rotation_error_deg: f64,
+    pub max_rotation_error_deg: f64,
+}
+
+/// Why a clip cannot be encoded.
+#[derive(Debug, Error)]
+pub enum EncodeError {
+    #[error("a clip of {0} frame cannot be fitted with curves: at least 2 frames needed")]
+    TooFewFrames(usize),
+    #[error("nothing moves in the clip: no feature to fit")]
+    Static,
+    #[error("windows of {0} frames: 2 to {max} allowed", max = mcurve::MAX_WINDOW_FRAMES)]
+    BadWindow(u32),
+    #[error("window {window}: {source}")]
+    Quantise { window: usize, source: McurveError },
+    #[error("fitting the curves: {0}")]
+    Fit(#[from] FitError),
+    #[error(transparent)]
+    File(#[from] McurveError),
+    #[error(transparent)]
+    Decode(#[from] DecodeError),
+}
+
+/// Why a curve file cannot be decoded into a clip.
+#[derive(Debug, Error)]
+pub enum DecodeError {
+    #[error("the curves are latent codes of model `{model}`: decoding them needs that model")]
+    Latent { model: String },
+    #[error("window {window}: {source}")]
+    Window { window: usize, source: ParamsError },
+    #[error(transparent)]
+    Piecewise(#[from] PiecewiseError),
+    #[error("decoded poses: {0}")]
+    Clip(#[from] ClipError),
+}
+
+/// The features of `clip` and the curves fitted to them, in full precision.
+fn fit(clip: &Clip, options: &EncodeOptions) -> Result<(FeatureLayout, Piecewise), EncodeError> {
+    if clip.frames() < 2 {
+        return Err(EncodeError::TooFewFrames(clip.frames()));
+    }
+    if !(2..=mcurve::MAX_WINDOW_FRAMES).contains(&options.window_frames) {
+        return Err(EncodeError::BadWindow(options.window_frames));
+    }
+    let layout = FeatureLayout::for_clip(clip);
+    if layout.dims() == 0 {
+        return Err(EncodeError::Static);
+    }
+    let z = layout.encode_clip(clip);
+    let times = clip.timeline().times();
+    let curves = fit_piecewise(
+        options.encoding,
+        &times,
+        &z,
+        layout.dims(),
+        options.window_frames as usize,
+    )?;
+    Ok((layout, curves))
+}
+
+/// Encodes a clip and measures the result (on the clip decoded from the file's bytes).
+pub fn encode(clip: &Clip, options: &EncodeOptions) -> Result<Encoded, EncodeError> {
+    let (layout, curves) = fit(clip, options)?;
+    let windows = curves
+        .windows()
+        .iter()
+        .enumerate()
+        .map(|(window, w)| {
+            Window::new(w.domain(), &w.params(), options.precision)
+                .map_err(|source| EncodeError::Quantise { window, source })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let file = CurveFile {
+        space: Space::Joint,
+        layout,
+        timeline: clip.timeline().clone(),
+        encoding: options.encoding,
+        fit: FitSettings {
+            window_frames: options.window_frames,
+            inversion: options.inversion,
+        },
+        windows,
+    };
+    let bytes = mcurve::to_bytes(&file)?;
+    let decoded = decode(&mcurve::from_bytes(&bytes)?, clip.timeline())?;
+    let report = measure(clip, &decoded, &file, bytes.len());
+    Ok(Encoded {
+        file,
+        bytes,
+        report,
+    })
+}
+
+/// The clip fitted with curves and sampled at the times of `timeline` (full precision, no
+/// file): resampling through the curves.
+pub fn resample(
+    clip: &Clip,
+    options: &EncodeOptions,
+    timeline: &Timeline,
+) -> Result<Clip, EncodeError> {
+    let (layout, curves) = fit(clip, options)?;
+    Ok(sample(&layout, &curves, options.inversion, timeline)?)
+}
+
+/// The file's curves, rebuilt window by window.
+pub fn curves(file: &CurveFile) -> Result<Piecewise, DecodeError> {
+    if let Space::Latent { model, .. } = &file.space {
+        return Err(DecodeError::Latent {
+            model: model.clone(),
+        });
+    }
+    let dims = file.layout.dims();
+    let windows = file
+        .windows
+        .iter()
+        .enumerate()
+        .map(|(window, w)| {
+            WindowCurve::from_params(file.encoding, dims, w.domain, &w.params())
+                .map_err(|source| DecodeError::Window { window, source })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(Piecewise::new(windows)?)
+}
+
+/// The clip the file holds, sampled at the times of `timeline` (for example
+/// `file.timeline`, the original times). Times outside the encoded span hold the first or
+/// last pose.
+pub fn decode(file: &CurveFile, timeline: &Timeline) -> Result<Clip, DecodeError> {
+    sample(&file.layout, &curves(file)?, file.fit.inversion, timeline)
+}
+
+/// Poses from `curves` at the times of `timeline`.
+fn sample(
+    layout: &FeatureLayout,
+    curves: &Piecewise,
+    inversion: TimeInversion,
+    timeline: &Timeline,
+) -> Result<Clip, DecodeError> {
+    let curves = with_inversion(curves, inversion);
+    let dims = layout.dims();
+    let mut z = vec![0.0; timeline.len() * dims];
+    for (i, out) in z.chunks_exact_mut(dims).enumerate() {
+        curves.sample_clamped(timeline.time(i), out);
+    }
+    Ok(layout.decode_clip(&z, timeline.clone())?)
+}
+
+/// `curves` with Bezier windows set to sample by `inversion` (borrowed when exact).
+fn with_inversion(curves: &Piecewise, inversion: TimeInversion) -> std::borrow::Cow<'_, Piecewise> {
+    let inversion = match inversion {
+        TimeInversion::Exact => return std::borrow::Cow::Borrowed(curves),
+        TimeInversion::Lookup { samples } => Inversion::Lookup(samples as usize),
+    };
+    let windows = curves
+        .windows()
+        .iter()
+        .map(|w| match w {
+            WindowCurve::Bezier(b) => WindowCurve::Bezier(b.clone().with_inversion(inversion)),
+            other => other.clone(),
+        })
+        .collect();
+    std::borrow::Cow::Owned(Piecewise::new(windows).expect("same windows as a valid curve"))
+}
+
+/// Size and error of `decoded` against `original`.
+fn measure(
+    original: &Clip,
+    decoded: &Clip,
+    file: &CurveFile,
+    encoded_bytes: usize,
+) -> EncodeReport {
+    let skeleton = original.skeleton();
+    let cm = cm_per_unit(skeleton);
+    let (mean_pos, max_pos) = fk::position_error(
+        &fk::clip_world_positions(original),
+        &fk::clip_world_positions(decoded),
+    );
+    let (mut sum_rot, mut max_rot) = (0.0, 0.0_f64);
+    for (a, b) in original.all_rotations().iter().zip(decoded.all_rotations()) {
+        let angle = rotation_angle_deg(*a, *b);
+        sum_rot += angle;
+        max_rot = max_rot.max(angle);
+    }
+    let raw_bytes = 4 * skeleton.channel_count() * original.frames();
+    EncodeReport {
+        encoding: encoding_label(&file.encoding),
+        precision: file.precision().name(),
+        window_frames: file.fit.window_frames,
+        frames: original.frames(),
+        windows: file.windows.len(),
+        dims: file.layout.dims(),
+        channels: skeleton.channel_count(),
+        encoded_bytes,
+        raw_bytes,
+        ratio: raw_bytes as f64 / encoded_bytes as f64,
+        cm_per_unit: cm,
+        mean_joint_error_cm: mean_pos * cm,
+        max_joint_error_cm: max_pos * cm,
+        mean_rotation_error_deg: sum_rot / original.all_rotations().len() as f64,
+        max_rotation_error_deg: max_rot,
+    }
+}
+
+/// A short label of an encoding: `bezier-4`, `sine-3`, `sine-3+3`, `lerp`.
+#[must_use]
+pub fn encoding_label(encoding: &Encoding) -> String {
+    match *encoding {
+        Encoding::Bezier { control_points } => format!("bezier-{control_points}"),
+        Encoding::Sine {
+            curves,
+            local_curves: 0,
+        } => format!("sine-{curves}"),
+        Encoding::Sine {
+            curves,
+            local_curves,
+        } => format!("sine-{curves}+{local_curves}"),
+        Encoding::Lerp => "lerp".into(),
+    }
+}
+
+/// Centimetres per file unit, judged from the size of the rest skeleton, since BVH files do
+/// not state their unit. The size `D` is the skeleton's span: the longest path along the
+/// bones between two of its ends (for a person, hand to foot, about 220 cm for an adult:
+/// 197 to 258 on the cm fixtures and Bandai, 2.2 on CMU's metre files). `1 <= D < 4` is
+/// metres (100 cm per unit), `150 <= D < 400` centimetres (1 cm per unit); any other unit
+/// (CMU's own, about 5.6 cm, or inches) is scaled so that the span is 220 cm.
+#[must_use]
+pub fn cm_per_unit(skeleton: &Skeleton) -> f64 {
+    /// The span of an adult, hand to foot along the bones.
+    const ADULT_SPAN_CM: f64 = 220.0;
+    let span = skeleton_span(skeleton);
+    if (1.0..4.0).contains(&span) {
+        100.0
+    } else if (150.0..400.0).contains(&span) || span <= 0.0 {
+        1.0
+    } else {
+        ADULT_SPAN_CM / span
+    }
+}
+
+/// The longest path along the rest bones (joint and end-site offsets) between two ends of
+/// the skeleton (the tree's diameter), in file units. Ends are end sites and joints without
+/// children; a root with one child is not an end, so the offset of hips placed far from a
+/// `Root` node does not count.
+fn skeleton_span(skeleton: &Skeleton) -> f64 {
+    let joints = skeleton.joints();
+    // The two longest branches down from each joint to an end, children first (they come
+    // after their parents).
+    let mut branches = vec![Branches::default(); joints.len()];
+    let mut span: Option<f64> = None;
+    for (j, joint) in joints.iter().enumerate().rev() {
+        if let Some(end) = joint.end_site {
+            branches[j].push(end.length());
+        }
+        if branches[j].count == 0 {
+            branches[j].push(0.0); // a leaf joint is an end itself
+        }
+        let b = branches[j];
+        if b.count >= 2 {
+            span = Some(span.map_or(b.first + b.second, |s| s.max(b.first + b.second)));
+        }
+        if let Some(p) = joint.parent {
+            branches[p].push(b.first + joint.offset.length());
+        }
+    }
+    span.unwrap_or(branches[0].first)
+}
+
+/// The two longest branches below a joint.
+#[derive(Clone, Copy, Default)]
+struct Branches {
+    first: f64,
+    second: f64,
+    count: usize,
+}
+
+impl Branches {
+    fn push(&mut self, length: f64) {
+        self.count += 1;
+        if length > self.first {
+            self.second = self.first;
+            self.first = length;
+        } else if length > self.second {
+            self.second = length;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use motionenc_testdata::{bandai_sample, fixture_bvhs, skip_unless};
+
+    use super::*;
+    use crate::formats::bvh;
+
+    fn fixtures() -> Option<Vec<(String, Clip)>> {
+        let files = skip_unless(fixture_bvhs(), "fixtures")?;
+        Some(
+            files
+                .iter()
+                .map(|p| {
+                    let name = p.file_name().unwrap().to_string_lossy().into_owned();
+                    (name, bvh::read(p).unwrap())
+                })
+                .collect(),
+        )
+    }
+
+    fn fixture(name: &str) -> Option<Clip> {
+        fixtures()?
+            .into_iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, c)| c)
+    }
+
+    fn at_rate(clip: &Clip, fps: f64) -> Timeline {
+        let (start, _) = clip.timeline().span();
+        Timeline::at_rate(start, clip.timeline().duration(), fps).unwrap()
+    }
+
+    /// Measured with the defaults (Bezier-4, 30 frames, f32): the worst fixture has a mean
+    /// joint error of 0.74 cm (HAPPY.bvh) and a maximum of 9.3 cm (jump-across.bvh).
+    #[test]
+    fn round_trip_and_resample_on_every_fixture() {
+        let Some(clips) = fixtures() else { return };
+        assert!(clips.len() >= 20);
+        for (name, clip) in &clips {
+            let encoded = encode(clip, &EncodeOptions::default()).unwrap();
+            let r = &encoded.report;
+            assert!(r.mean_joint_error_cm < 1.0, "{name}: {r:?}");
+            assert!(r.max_joint_error_cm < 12.0, "{name}: {r:?}");
+            assert!(r.mean_rotation_error_deg < 3.5, "{name}: {r:?}");
+            assert!(r.ratio > 1.0, "{name}: {r:?}");
+            assert_eq!(
+                r.raw_bytes,
+                4 * clip.skeleton().channel_count() * clip.frames()
+            );
+            assert_eq!(r.encoded_bytes, encoded.bytes.len());
+
+            // What a reader of the bytes gets is what was measured.
+            let file = mcurve::from_bytes(&encoded.bytes).unwrap();
+            let back = decode(&file, &file.timeline).unwrap();
+            assert_eq!(back.frames(), clip.frames());
+            let (mean, max) = fk::position_error(
+                &fk::clip_world_positions(clip),
+                &fk::clip_world_positions(&back),
+            );
+            assert!((mean * r.cm_per_unit - r.mean_joint_error_cm).abs() < 1e-9);
+            assert!((max * r.cm_per_unit - r.max_joint_error_cm).abs() < 1e-9);
+
+            // Through the curves at 60 fps, close to slerp between the frames.
+            let timeline = at_rate(clip, 60.0);
+            let resampled = resample(clip, &EncodeOptions::default(), &timeline).unwrap();
+            assert_eq!(resampled.frames(), timeline.len());
+            let slerped = clip.resample_slerp(timeline);
+            let (mean, _) = fk::position_error(
+                &fk::clip_world_positions(&resampled),
+                &fk::clip_world_positions(&slerped),
+            );
+            assert!(mean * r.cm_per_unit < 1.0, "{name}: {mean}");
+        }
+    }
+
+    #[test]
+    fn identical_input_gives_identical_bytes() {
+        let Some(files) = skip_unless(bandai_sample(2), "Bandai set") else {
+            return;
+        };
+        for path in files {
+            let clip = bvh::read(&path).unwrap();
+            for options in [
+                EncodeOptions::default(),
+                EncodeOptions {
+                    encoding: Encoding::DEFAULT_SINE,
+                    precision: Precision::F16,
+                    ..EncodeOptions::default()
+                },
+            ] {
+                let a = encode(&clip, &options).unwrap().bytes;
+                let single = rayon::ThreadPoolBuilder::new()
+                    .num_threads(1)
+                    .build()
+                    .unwrap();
+                let b = single.install(|| encode(&clip, &options).unwrap().bytes);
+                assert_eq!(a, b, "{}", path.display());
+            }
+        }
+    }
+
+    #[test]
+    fn f16_halves_the_parameters_at_little_cost() {
+        let Some(clip) = fixture("walk.bvh") else {
+            return;
+        };
+        let full = encode(&clip, &EncodeOptions::default()).unwrap().report;
+        let half = EncodeOptions {
+            precision: Precision::F16,
+            ..EncodeOptions::default()
+        };
+        let half = encode(&clip, &half).unwrap().report;
+        assert_eq!(half.precision, "f16");
+        assert!(
+            half.ratio > 1.7 * full.ratio,
+            "{} vs {}",
+            half.ratio,
+            full.ratio
+        );
+        assert!(half.mean_joint_error_cm < full.mean_joint_error_cm + 0.05);
+    }
+
+    #[test]
+    fn decodes_at_any_times() {
+        let Some(clip) = fixture("walk.bvh") else {
+            return;
+        };
+        let encoded = encode(&clip, &EncodeOptions::default()).unwrap();
+        let original = decode(&encoded.file, clip.timeline()).unwrap();
+        let (start, end) = clip.timeline().span();
+        // Between frames, at the ends, and beyond them (held).
+        let times = vec![start - 1.0, start, (start + end) / 2.0, end, end + 1.0];
+        let some = decode(&encoded.file, &Timeline::variable(times).unwrap()).unwrap();
+        assert_eq!(some.frames(), 5);
+        for (frame, original_frame) in [
+            (0, 0),
+            (1, 0),
+            (3, clip.frames() - 1),
+            (4, clip.frames() - 1),
+        ] {
+            for (a, b) in some
+                .rotations(frame)
+                .iter()
+                .zip(original.rotations(original_frame))
+            {
+                assert!(rotation_angle_deg(*a, *b) < 1e-6);
+            }
+        }
+        // Mid-clip, the curve is near the slerp of the neighbouring source frames.
+        let cm = cm_per_unit(clip.skeleton());
+        let slerp = clip.pose_at((start + end) / 2.0);
+        let a = fk::world_positions(clip.skeleton(), some.rotations(2), some.translations(2));
+        let b = fk::world_positions(clip.skeleton(), &slerp.rotations, &slerp.translations);
+        assert!(fk::position_error(&a, &b).0 * cm < 2.0);
+    }
+
+    #[test]
+    fn units_follow_the_skeleton_size() {
+        let (Some(cmu), Some(metres), Some(cm)) = (
+            fixture("131_01.bvh"),
+            fixture("scaled_131_01.bvh"),
+            fixture("walk.bvh"),
+        ) else {
+            return;
+        };
+        assert_eq!(cm_per_unit(metres.skeleton()), 100.0);
+        assert_eq!(cm_per_unit(cm.skeleton()), 1.0);
+        // CMU's own unit is 0.056444 m (mocap.cs.cmu.edu FAQ).
+        let cmu_unit = cm_per_unit(cmu.skeleton());
+        assert!((cmu_unit - 5.6444).abs() < 0.1, "{cmu_unit}");
+        let Some(bandai) = bandai_sample(1) else {
+            return;
+        };
+        assert_eq!(cm_per_unit(bvh::read(&bandai[0]).unwrap().skeleton()), 1.0);
+    }
+
+    #[test]
+    fn refuses_what_cannot_be_fitted() {
+        let Some(clip) = fixture("walk.bvh") else {
+            return;
+        };
+        let one = clip.slice(0..1);
+        assert!(matches!(
+            encode(&one, &EncodeOptions::default()),
+            Err(EncodeError::TooFewFrames(1))
+        ));
+        let pose = clip.pose(0);
+        let still = Clip::new(
+            clip.skeleton().clone(),
+            Timeline::uniform(0.0, 0.1, 2).unwrap(),
+            [pose.rotations.clone(), pose.rotations].concat(),
+            [pose.translations.clone(), pose.translations].concat(),
+        )
+        .unwrap();
+        assert!(matches!(
+            encode(&still, &EncodeOptions::default()),
+            Err(EncodeError::Static)
+        ));
+        let short = EncodeOptions {
+            window_frames: 1,
+            ..EncodeOptions::default()
+        };
+        assert!(matches!(
+            encode(&clip, &short),
+            Err(EncodeError::BadWindow(1))
+        ));
+        let mut file = encode(&clip, &EncodeOptions::default()).unwrap().file;
+        file.space = Space::Latent {
+            model: "vae-1".into(),
+            dims: 32,
+        };
+        let e = decode(&file, clip.timeline()).unwrap_err();
+        assert!(e.to_string().contains("vae-1"), "{e}");
+    }
+}
