@@ -28,7 +28,7 @@ use crate::features::FeatureLayout;
 use crate::fit::{fit_piecewise, FitError};
 use crate::fk;
 use crate::formats::mcurve::{
-    self, CurveFile, FitSettings, McurveError, Precision, Space, TimeInversion, Window,
+    self, CurveFile, FitSettings, McurveError, Precision, Space, TimeInversion,
 };
 use crate::rotation::rotation_angle_deg;
 use crate::skeleton::Skeleton;
@@ -83,6 +83,7 @@ pub struct EncodeReport {
     pub precision: &'static str,
     pub window_frames: u32,
     pub frames: usize,
+    pub joints: usize,
     pub windows: usize,
     /// Values per feature vector.
     pub dims: usize,
@@ -114,8 +115,6 @@ pub enum EncodeError {
     Static,
     #[error("windows of {0} frames: 2 to {max} allowed", max = mcurve::MAX_WINDOW_FRAMES)]
     BadWindow(u32),
-    #[error("window {window}: {source}")]
-    Quantise { window: usize, source: McurveError },
     #[error("fitting the curves: {0}")]
     Fit(#[from] FitError),
     #[error(transparent)]
@@ -164,16 +163,7 @@ fn fit(clip: &Clip, options: &EncodeOptions) -> Result<(FeatureLayout, Piecewise
 /// Encodes a clip and measures the result (on the clip decoded from the file's bytes).
 pub fn encode(clip: &Clip, options: &EncodeOptions) -> Result<Encoded, EncodeError> {
     let (layout, curves) = fit(clip, options)?;
-    let windows = curves
-        .windows()
-        .iter()
-        .enumerate()
-        .map(|(window, w)| {
-            Window::new(w.domain(), &w.params(), options.precision)
-                .map_err(|source| EncodeError::Quantise { window, source })
-        })
-        .collect::<Result<Vec<_>, _>>()?;
-    let file = CurveFile {
+    let mut file = CurveFile {
         space: Space::Joint,
         layout,
         timeline: clip.timeline().clone(),
@@ -182,8 +172,11 @@ pub fn encode(clip: &Clip, options: &EncodeOptions) -> Result<Encoded, EncodeErr
             window_frames: options.window_frames,
             inversion: options.inversion,
         },
-        windows,
+        windows: Vec::with_capacity(curves.windows().len()),
     };
+    for window in curves.windows() {
+        file.push_window(window.domain(), &window.params(), options.precision)?;
+    }
     let bytes = mcurve::to_bytes(&file)?;
     let decoded = decode(&mcurve::from_bytes(&bytes)?, clip.timeline())?;
     let report = measure(clip, &decoded, &file, bytes.len());
@@ -212,13 +205,11 @@ pub fn curves(file: &CurveFile) -> Result<Piecewise, DecodeError> {
             model: model.clone(),
         });
     }
-    let dims = file.layout.dims();
-    let windows = file
-        .windows
-        .iter()
-        .enumerate()
-        .map(|(window, w)| {
-            WindowCurve::from_params(file.encoding, dims, w.domain, &w.params())
+    let windows = (0..file.windows.len())
+        .map(|window| {
+            let domain = file.windows[window].domain;
+            let params = file.window_params(window);
+            WindowCurve::from_params(file.encoding, file.dims(), domain, &params)
                 .map_err(|source| DecodeError::Window { window, source })
         })
         .collect::<Result<Vec<_>, _>>()?;
@@ -290,6 +281,7 @@ fn measure(
         precision: file.precision().name(),
         window_frames: file.fit.window_frames,
         frames: original.frames(),
+        joints: skeleton.len(),
         windows: file.windows.len(),
         dims: file.layout.dims(),
         channels: skeleton.channel_count(),

@@ -11,7 +11,7 @@
 //!
 //! ```
 //! use motionenc_core::curve::{Encoding, Interval};
-//! use motionenc_core::formats::mcurve::{self, CurveFile, FitSettings, Precision, Space, TimeInversion, Window};
+//! use motionenc_core::formats::mcurve::{self, CurveFile, FitSettings, Precision, Space, TimeInversion};
 //! use motionenc_core::features::{FeatureLayout, StaticPose};
 //! use motionenc_core::{Joint, Skeleton, Timeline};
 //! use glam::{DQuat, DVec3};
@@ -24,16 +24,17 @@
 //!     static_pose: StaticPose { rotations: vec![DQuat::IDENTITY], translations: vec![DVec3::ZERO] },
 //! };
 //! let timeline = Timeline::uniform(0.0, 0.5, 3).unwrap();
-//! let window = Window::new(Interval { start: 0.0, end: 1.0 }, &[], Precision::F32).unwrap();
-//! let file = CurveFile {
+//! let mut file = CurveFile {
 //!     space: Space::Joint, layout, timeline, encoding: Encoding::Lerp,
-//!     fit: FitSettings { window_frames: 30, inversion: TimeInversion::Exact }, windows: vec![window],
+//!     fit: FitSettings { window_frames: 30, inversion: TimeInversion::Exact }, windows: vec![],
 //! };
+//! file.push_window(Interval { start: 0.0, end: 1.0 }, &[], Precision::F32).unwrap();
 //! let bytes = mcurve::to_bytes(&file).unwrap();
 //! assert_eq!(mcurve::from_bytes(&bytes).unwrap(), file);
 //! assert!(mcurve::from_bytes(&bytes[..bytes.len() - 1]).is_err());
 //! ```
 
+use std::ops::Range;
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
@@ -70,7 +71,9 @@ pub struct CurveFile {
     pub encoding: Encoding,
     /// How the windows were cut.
     pub fit: FitSettings,
-    /// The curves, in time order, each starting where the previous one ends.
+    /// The curves, in time order, each starting where the previous one ends; add them with
+    /// [`push_window`](CurveFile::push_window), read them with
+    /// [`window_params`](CurveFile::window_params).
     pub windows: Vec<Window>,
 }
 
@@ -141,24 +144,36 @@ enum Params {
     F16(Vec<[u8; 2]>),
 }
 
+/// Where a window's first sample sits among its curve parameters, for the encodings whose
+/// curves begin exactly at their window's first sample (Bezier after its time fractions, Lerp
+/// first). Windows after the first do not store these values: they are the previous window's
+/// last sample, its last `dims` parameters.
+#[must_use]
+pub fn shared_start(encoding: &Encoding, dims: usize) -> Option<Range<usize>> {
+    match *encoding {
+        Encoding::Bezier { control_points } => Some(control_points..control_points + dims),
+        Encoding::Lerp => Some(0..dims),
+        Encoding::Sine { .. } => None,
+    }
+}
+
 impl Window {
-    /// A window whose parameters are rounded to `precision` (to nearest). Fails if a parameter
-    /// is not finite or does not fit the precision.
-    pub fn new(
+    /// A window storing `params` (window `window` of its file) rounded to `precision` (to
+    /// nearest). Fails if a parameter is not finite or does not fit the precision.
+    fn new(
+        window: usize,
         domain: Interval,
         params: &[f64],
         precision: Precision,
     ) -> Result<Window, McurveError> {
         let too_big = |index: usize, value: f64| McurveError::OutOfRange {
+            window,
             index,
             value,
             precision: precision.name(),
         };
         if let Some(index) = params.iter().position(|p| !p.is_finite()) {
-            return Err(McurveError::NonFiniteParameter {
-                window: None,
-                index,
-            });
+            return Err(McurveError::NonFiniteParameter { window, index });
         }
         let params = match precision {
             Precision::F32 => Params::F32(
@@ -196,7 +211,7 @@ impl Window {
         }
     }
 
-    /// Number of parameters.
+    /// Number of stored parameters.
     #[must_use]
     pub fn param_count(&self) -> usize {
         match &self.params {
@@ -205,9 +220,10 @@ impl Window {
         }
     }
 
-    /// The parameters widened to `f64` (exactly: both storage precisions are subsets of it).
+    /// The stored parameters widened to `f64` (exactly: both storage precisions are subsets
+    /// of it); see [`CurveFile::window_params`] for the curve's parameters.
     #[must_use]
-    pub fn params(&self) -> Vec<f64> {
+    pub fn stored_params(&self) -> Vec<f64> {
         match &self.params {
             Params::F32(p) => p.iter().map(|&x| f64::from(x)).collect(),
             Params::F16(p) => p
@@ -219,6 +235,57 @@ impl Window {
 }
 
 impl CurveFile {
+    /// Values per sample of the curves.
+    #[must_use]
+    pub fn dims(&self) -> usize {
+        match &self.space {
+            Space::Joint => self.layout.dims(),
+            Space::Latent { dims, .. } => *dims as usize,
+        }
+    }
+
+    /// Appends the next window: its domain and its curve's parameters (as
+    /// [`WindowCurve::params`](crate::curve::WindowCurve::params) gives them), stored rounded
+    /// to `precision`, without the first sample when the previous window ends with it (see
+    /// [`shared_start`]).
+    pub fn push_window(
+        &mut self,
+        domain: Interval,
+        params: &[f64],
+        precision: Precision,
+    ) -> Result<(), McurveError> {
+        let k = self.windows.len();
+        let window = match shared_start(&self.encoding, self.dims()) {
+            Some(start) if k > 0 && start.end <= params.len() => {
+                let kept = [&params[..start.start], &params[start.end..]].concat();
+                Window::new(k, domain, &kept, precision)?
+            }
+            _ => Window::new(k, domain, params, precision)?,
+        };
+        self.windows.push(window);
+        Ok(())
+    }
+
+    /// The curve parameters of window `k` (the layout of
+    /// [`WindowCurve::params`](crate::curve::WindowCurve::params)), its shared first sample
+    /// restored from the previous window.
+    ///
+    /// # Panics
+    /// If `k` is not a window of a validated file.
+    #[must_use]
+    pub fn window_params(&self, k: usize) -> Vec<f64> {
+        let stored = self.windows[k].stored_params();
+        let dims = self.dims();
+        match shared_start(&self.encoding, dims) {
+            Some(start) if k > 0 => {
+                let previous = self.windows[k - 1].stored_params();
+                let end_sample = &previous[previous.len() - dims..];
+                [&stored[..start.start], end_sample, &stored[start.start..]].concat()
+            }
+            _ => stored,
+        }
+    }
+
     /// The precision of the parameters (every window has the same one), F32 for no window.
     #[must_use]
     pub fn precision(&self) -> Precision {
@@ -275,12 +342,11 @@ impl CurveFile {
             ));
         }
         let precision = self.precision();
-        let dims = match &self.space {
-            Space::Joint => self.layout.dims(),
-            Space::Latent { dims, .. } => *dims as usize,
-        };
-        let params = self.encoding.param_count(dims);
+        let dims = self.dims();
+        let full = self.encoding.param_count(dims);
+        let shared = shared_start(&self.encoding, dims).map_or(0, |r| r.len());
         for (k, window) in self.windows.iter().enumerate() {
+            let params = if k > 0 { full - shared } else { full };
             let first = k * step;
             let last = ((k + 1) * step).min(frames - 1);
             let domain = Interval {
@@ -295,7 +361,7 @@ impl CurveFile {
             }
             if window.param_count() != params {
                 return invalid(format!(
-                    "window {k} has {} parameters, a {dims}-dim {} window has {params}",
+                    "window {k} stores {} parameters, a {dims}-dim {} window {params}",
                     window.param_count(),
                     self.encoding.name()
                 ));
@@ -303,11 +369,8 @@ impl CurveFile {
             if window.precision() != precision {
                 return invalid(format!("window {k} mixes f16 and f32 parameters"));
             }
-            if let Some(index) = window.params().iter().position(|p| !p.is_finite()) {
-                return Err(McurveError::NonFiniteParameter {
-                    window: Some(k),
-                    index,
-                });
+            if let Some(index) = window.stored_params().iter().position(|p| !p.is_finite()) {
+                return Err(McurveError::NonFiniteParameter { window: k, index });
             }
         }
         Ok(())
@@ -372,10 +435,11 @@ pub enum McurveError {
     Malformed(postcard::Error),
     #[error("invalid .mcurve contents: {0}")]
     Invalid(String),
-    #[error("{}parameter {index} is not finite", .window.map(|w| format!("window {w}: ")).unwrap_or_default())]
-    NonFiniteParameter { window: Option<usize>, index: usize },
-    #[error("parameter {index} = {value} does not fit in {precision}")]
+    #[error("window {window}: parameter {index} is not finite")]
+    NonFiniteParameter { window: usize, index: usize },
+    #[error("window {window}: parameter {index} = {value} does not fit in {precision}")]
     OutOfRange {
+        window: usize,
         index: usize,
         value: f64,
         precision: &'static str,
@@ -543,17 +607,14 @@ mod tests {
                 window_frames: 3,
                 inversion: TimeInversion::Exact,
             },
-            windows: vec![Window::new(
-                Interval {
-                    start: 0.0,
-                    end: 1.0,
-                },
-                &LERP,
-                precision,
-            )
-            .unwrap()],
+            windows: vec![Window::new(0, UNIT, &LERP, precision).unwrap()],
         }
     }
+
+    const UNIT: Interval = Interval {
+        start: 0.0,
+        end: 1.0,
+    };
 
     /// The Lerp window of [`tiny`]: hips from (0, 87.5, 0) to (25, 87.5, -50) (in units of
     /// `scale`), exact in both precisions.
@@ -581,7 +642,7 @@ mod tests {
             let back = from_bytes(&bytes).unwrap();
             assert_eq!(back, file);
             assert_eq!(back.precision(), precision);
-            assert_eq!(back.windows[0].params(), LERP);
+            assert_eq!(back.window_params(0), LERP);
         }
         let f32_len = to_bytes(&tiny(Precision::F32)).unwrap().len();
         let f16_len = to_bytes(&tiny(Precision::F16)).unwrap().len();
@@ -623,52 +684,46 @@ mod tests {
         assert_eq!(hex(&bytes), expected);
     }
 
+    /// Lerp and Bezier windows after the first store no first sample: it is the previous
+    /// window's last one, restored on reading.
+    #[test]
+    fn shared_starts_are_stored_once() {
+        let mut file = tiny(Precision::F32);
+        file.timeline = Timeline::uniform(0.0, 0.5, 5).unwrap();
+        let second = [0.25, 0.875, -0.5, 0.5, 1.0, 0.0];
+        file.push_window(Interval::new(1.0, 2.0), &second, Precision::F32)
+            .unwrap();
+        assert_eq!(file.windows[1].param_count(), 3);
+        let back = from_bytes(&to_bytes(&file).unwrap()).unwrap();
+        assert_eq!(back.window_params(0), LERP);
+        assert_eq!(back.window_params(1), second);
+        assert_eq!(shared_start(&Encoding::DEFAULT_BEZIER, 3), Some(4..7));
+        assert_eq!(shared_start(&Encoding::DEFAULT_SINE, 3), None);
+        // A second window storing the full sample is refused.
+        file.windows[1] = Window::new(1, Interval::new(1.0, 2.0), &second, Precision::F32).unwrap();
+        let e = from_bytes(&framed(&postcard::to_allocvec(&file).unwrap())).unwrap_err();
+        assert!(
+            e.to_string().contains("window 1 stores 6 parameters"),
+            "{e}"
+        );
+    }
+
     #[test]
     fn quantises_to_nearest() {
-        let w = Window::new(
-            Interval {
-                start: 0.0,
-                end: 1.0,
-            },
-            &[0.1, 1.0 / 3.0],
-            Precision::F16,
-        )
-        .unwrap();
-        for (q, x) in w.params().iter().zip([0.1, 1.0 / 3.0]) {
+        let w = Window::new(0, UNIT, &[0.1, 1.0 / 3.0], Precision::F16).unwrap();
+        for (q, x) in w.stored_params().iter().zip([0.1, 1.0 / 3.0]) {
             assert!((q - x).abs() <= x * 2f64.powi(-11), "{q} vs {x}");
         }
-        let w = Window::new(
-            Interval {
-                start: 0.0,
-                end: 1.0,
-            },
-            &[0.1],
-            Precision::F32,
-        )
-        .unwrap();
-        assert_eq!(w.params()[0], f64::from(0.1f32));
+        let w = Window::new(0, UNIT, &[0.1], Precision::F32).unwrap();
+        assert_eq!(w.stored_params()[0], f64::from(0.1f32));
         assert!(matches!(
-            Window::new(
-                Interval {
-                    start: 0.0,
-                    end: 1.0
-                },
-                &[1e6],
-                Precision::F16
-            ),
+            Window::new(0, UNIT, &[1e6], Precision::F16),
             Err(McurveError::OutOfRange { index: 0, .. })
         ));
         assert!(matches!(
-            Window::new(
-                Interval {
-                    start: 0.0,
-                    end: 1.0
-                },
-                &[0.0, f64::NAN],
-                Precision::F32
-            ),
+            Window::new(0, UNIT, &[0.0, f64::NAN], Precision::F32),
             Err(McurveError::NonFiniteParameter {
-                window: None,
+                window: 0,
                 index: 1
             })
         ));
@@ -769,7 +824,7 @@ mod tests {
             matches!(
                 e,
                 McurveError::NonFiniteParameter {
-                    window: Some(0),
+                    window: 0,
                     index: 1
                 }
             ),
