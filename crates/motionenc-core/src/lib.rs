@@ -14,8 +14,10 @@
 //! sample poses at any time.
 
 pub mod clip;
+pub mod codec;
 pub mod curve;
 pub mod features;
+pub mod fit;
 pub mod fk;
 pub mod formats;
 pub mod rotation;
