@@ -282,3 +282,90 @@ pub fn run(
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn touch(path: &Path) {
+        std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+        std::fs::write(path, "x").unwrap();
+    }
+
+    fn names(dir: &Path) -> Vec<String> {
+        let mut v: Vec<String> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        v.sort();
+        v
+    }
+
+    #[test]
+    fn a_failed_write_leaves_nothing_and_a_good_one_replaces_atomically() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("out.bvh");
+        let err = write_file(&target, &[], |w| {
+            w.write_all(b"partial")?;
+            bail!("stopped halfway")
+        })
+        .unwrap_err();
+        assert!(err.to_string().contains("stopped halfway"));
+        assert!(names(dir.path()).is_empty(), "{:?}", names(dir.path()));
+        write_file(&target, &[], |w| Ok(w.write_all(b"whole")?)).unwrap();
+        assert_eq!(std::fs::read(&target).unwrap(), b"whole");
+        assert_eq!(names(dir.path()), ["out.bvh"]);
+    }
+
+    #[test]
+    fn refuses_an_input_however_it_is_spelled() {
+        let dir = tempfile::tempdir().unwrap();
+        let input = dir.path().join("a.bvh");
+        touch(&input);
+        let spelled = dir.path().join(".").join("a.bvh");
+        let err = write_file(&spelled, std::slice::from_ref(&input), |_| Ok(())).unwrap_err();
+        assert!(err.to_string().contains("refusing to overwrite"), "{err}");
+        assert_eq!(std::fs::read(&input).unwrap(), b"x");
+    }
+
+    #[test]
+    fn plans_single_files_and_directory_batches() {
+        let dir = tempfile::tempdir().unwrap();
+        let src = dir.path().join("src");
+        touch(&src.join("a.bvh"));
+        touch(&src.join("deep/b.BVH"));
+        touch(&src.join("deep/notes.txt"));
+        let one = plan(
+            &[src.join("a.bvh")],
+            &dir.path().join("o.bvh"),
+            "bvh",
+            "bvh",
+        )
+        .unwrap();
+        assert!(!one.batch);
+        assert_eq!(one.jobs[0].output, dir.path().join("o.bvh"));
+
+        let out = dir.path().join("out");
+        let batch = plan(std::slice::from_ref(&src), &out, "bvh", "mcurve").unwrap();
+        assert!(batch.batch);
+        let outputs: Vec<&Path> = batch.jobs.iter().map(|j| j.output.as_path()).collect();
+        assert_eq!(
+            outputs,
+            [out.join("a.mcurve").as_path(), &out.join("deep/b.mcurve")]
+        );
+        assert!(out.join("deep").is_dir());
+
+        // Two inputs of the same name would write the same output.
+        touch(&src.join("deep/a.bvh"));
+        let err = plan(
+            &[src.join("a.bvh"), src.join("deep/a.bvh")],
+            &out,
+            "bvh",
+            "bvh",
+        )
+        .unwrap_err();
+        assert!(err.to_string().contains("would both write"), "{err}");
+        let err = plan(&[src.join("nope.bvh")], &out, "bvh", "bvh").unwrap_err();
+        assert!(err.to_string().contains("no such file"), "{err}");
+    }
+}
