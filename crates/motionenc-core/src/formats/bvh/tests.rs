@@ -686,3 +686,17 @@ fn nesting_100000_levels_deep() {
         k => panic!("{k}"),
     }
 }
+
+#[test]
+fn several_roots_and_joints_without_channels() {
+    let text = "HIERARCHY\nROOT a\n{\n OFFSET 1 2 3\n CHANNELS 3 Xrotation Yrotation Zrotation\n JOINT fixed\n {\n  OFFSET 0 1 0\n }\n}\nROOT b\n{\n OFFSET 0 0 0\n CHANNELS 3 Xposition Yposition Zposition\n End Site\n {\n  OFFSET 0 0 1\n }\n}\nMOTION\nFrames: 2\nFrame Time: 0.5\n10 20 30 4 5 6\n11 21 31 7 8 9\n";
+    let clip = parse_str(text, None).unwrap();
+    let s = clip.skeleton();
+    assert_eq!(s.len(), 3);
+    assert_eq!(s.joints()[2].parent, None);
+    assert_eq!(s.joints()[1].channels, vec![]);
+    assert_eq!(clip.translations(1)[2], DVec3::new(7.0, 8.0, 9.0));
+    assert_eq!(clip.translations(1)[1], DVec3::new(0.0, 1.0, 0.0));
+    let written = assert_round_trip(&clip, "two roots");
+    assert_eq!(written.matches("ROOT").count(), 2);
+}
