@@ -20,6 +20,7 @@ pub mod fk;
 pub mod formats;
 pub mod rotation;
 pub mod skeleton;
+pub mod smpl;
 pub mod timeline;
 
 pub use clip::{Clip, Pose};

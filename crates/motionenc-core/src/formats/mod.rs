@@ -1,1 +1,4 @@
 //! File formats, one module each, reading and writing side by side.
+
+pub mod npy;
+pub mod npz;
