@@ -1,4 +1,5 @@
 //! File formats, one module each, reading and writing side by side.
 
+pub mod bvh;
 pub mod npy;
 pub mod npz;
