@@ -735,3 +735,38 @@ mod tests {
         );
     }
 }
+
+/// Archives written by NumPy itself (`fuzz/seeds/npz`, made by `numpy.savez` and
+/// `numpy.savez_compressed` from synthetic arrays, see docs/fuzzing.md).
+#[cfg(test)]
+mod numpy_files {
+    use super::*;
+
+    fn seed(name: &str) -> AmassMotion {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../fuzz/seeds/npz")
+            .join(name);
+        AmassMotion::read(&path).unwrap()
+    }
+
+    #[test]
+    fn reads_what_numpy_writes() {
+        let smplh = seed("smplh.npz");
+        assert_eq!((smplh.layout, smplh.frames()), (SmplLayout::SmplH, 3));
+        assert_eq!(smplh.timeline.fps(), Some(120.0));
+        assert_eq!(smplh.gender.as_deref(), Some("female"));
+        assert_eq!(smplh.betas, Some(vec![0.0; 16]));
+        let smpl = seed("smpl_f32_compressed.npz");
+        assert_eq!(
+            (smpl.layout, smpl.timeline.fps()),
+            (SmplLayout::Smpl, Some(60.0))
+        );
+        let body = seed("body_times.npz");
+        assert_eq!(body.timeline.times(), [0.0, 0.03, 0.07, 0.1]);
+        // Written back and read again, the same motion.
+        assert_eq!(
+            AmassMotion::parse(&smplh.to_bytes().unwrap(), "x").unwrap(),
+            smplh
+        );
+    }
+}

@@ -1,0 +1,11 @@
+//! The `.npy` reader (the array format of `motionenc fit` and of `.npz` members) on arbitrary
+//! bytes: numbers or text, or an error, never a panic or an allocation the bytes do not back.
+#![no_main]
+
+use libfuzzer_sys::fuzz_target;
+use motionenc_core::formats::npy;
+
+fuzz_target!(|data: &[u8]| {
+    let _ = npy::read_floats(data);
+    let _ = npy::read_text(data);
+});
