@@ -1,5 +1,6 @@
 //! File formats, one module each, reading and writing side by side.
 
 pub mod bvh;
+pub mod mcurve;
 pub mod npy;
 pub mod npz;
