@@ -25,6 +25,9 @@ use std::path::Path;
 use thiserror::Error;
 
 use crate::clip::{Clip, ClipError};
+use crate::codec::{self, DecodeError};
+use crate::fk::{clip_world_positions, position_error};
+use crate::formats::mcurve::CurveFile;
 use crate::timeline::{Timeline, TimelineError};
 
 /// What is wrong with a times file.
@@ -183,6 +186,21 @@ pub fn keep_frames(clip: &Clip, kept: &[usize]) -> Result<Clip, DropFramesError>
         rotations,
         translations,
     )?)
+}
+
+/// Mean and maximum joint position error in centimetres of `file` decoded at every frame time
+/// of `original` (the clip before frames were dropped), against `original`.
+pub fn error_at_original_frames(
+    file: &CurveFile,
+    original: &Clip,
+) -> Result<(f64, f64), DecodeError> {
+    let decoded = codec::decode(file, original.timeline())?;
+    let (mean, max) = position_error(
+        &clip_world_positions(original),
+        &clip_world_positions(&decoded),
+    );
+    let cm = codec::cm_per_unit(original.skeleton());
+    Ok((mean * cm, max * cm))
 }
 
 #[cfg(test)]

@@ -1,0 +1,66 @@
+//! Irregular sampling: a Bandai walk (30 fps) encoded with 30% of its frames dropped at random
+//! and decoded at all the original timestamps stays close to the walk encoded from every frame.
+
+use motionenc_core::codec::{self, EncodeOptions};
+use motionenc_core::curve::Encoding;
+use motionenc_core::formats::bvh;
+use motionenc_core::irregular::{drop_frames, error_at_original_frames, keep_frames};
+use motionenc_testdata::{bandai_dir, skip_unless};
+
+/// How much larger the mean joint error may get when 30% of the frames are missing, with the
+/// default options (30 frames per window, so each window of the thinned clip spans ~43
+/// original frames). The curves are fitted at the remaining frames' own times; what is lost
+/// is the detail between them. Measured: bezier-4 3.06, sine-3 1.25, sine-6 2.27
+/// (docs/variable-rate.md).
+const ALLOWED_FACTOR: f64 = 3.5;
+/// Below this mean error (cm) a change is noise from parameter rounding, not a loss.
+const FLOOR_CM: f64 = 0.05;
+
+#[test]
+fn dropping_30_percent_of_frames_costs_little() {
+    let Some(dir) = skip_unless(bandai_dir(), "Bandai set") else {
+        return;
+    };
+    let clip = bvh::read(dir.join("dataset-2_walk_normal_001.bvh")).unwrap();
+    let kept = drop_frames(clip.frames(), 0.3, 42).unwrap();
+    let thin = keep_frames(&clip, &kept).unwrap();
+    let dropped_frames = (0.3 * (clip.frames() - 2) as f64).round() as usize;
+    assert_eq!(thin.frames(), clip.frames() - dropped_frames);
+    eprintln!("| encoding | all frames | 30% dropped | factor | 30% dropped, 21-frame windows |");
+    for (name, encoding) in [
+        ("bezier-4", Encoding::DEFAULT_BEZIER),
+        ("sine-3", Encoding::DEFAULT_SINE),
+        (
+            "sine-6",
+            Encoding::Sine {
+                curves: 6,
+                local_curves: 0,
+            },
+        ),
+    ] {
+        let options = EncodeOptions {
+            encoding,
+            ..EncodeOptions::default()
+        };
+        let error = |clip_to_encode, options: &EncodeOptions| {
+            let encoded = codec::encode(clip_to_encode, options).unwrap();
+            error_at_original_frames(&encoded.file, &clip).unwrap()
+        };
+        let (full_mean, full_max) = error(&clip, &options);
+        let (drop_mean, drop_max) = error(&thin, &options);
+        // For the table: windows of the same duration as the full clip's (30% fewer frames).
+        let same_duration = EncodeOptions {
+            window_frames: 21,
+            ..options.clone()
+        };
+        let (short_mean, short_max) = error(&thin, &same_duration);
+        let factor = drop_mean / full_mean;
+        eprintln!(
+            "| {name} | {full_mean:.2} / {full_max:.1} | {drop_mean:.2} / {drop_max:.1} | {factor:.2} | {short_mean:.2} / {short_max:.1} |"
+        );
+        assert!(
+            drop_mean <= ALLOWED_FACTOR * full_mean + FLOOR_CM,
+            "{name}: {drop_mean:.3} cm with 30% dropped vs {full_mean:.3} cm"
+        );
+    }
+}
