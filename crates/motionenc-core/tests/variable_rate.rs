@@ -51,7 +51,7 @@ fn dropping_30_percent_of_frames_costs_little() {
         // For the table: windows of the same duration as the full clip's (30% fewer frames).
         let same_duration = EncodeOptions {
             window_frames: 21,
-            ..options.clone()
+            ..options
         };
         let (short_mean, short_max) = error(&thin, &same_duration);
         let factor = drop_mean / full_mean;
