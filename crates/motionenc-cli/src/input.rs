@@ -1,27 +1,78 @@
 //! Reading the clip a command was given, whatever its format (by extension).
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-use anyhow::bail;
-use motionenc_core::formats::bvh;
+use anyhow::{bail, Context};
+use motionenc_core::formats::{bvh, npz};
+use motionenc_core::smpl::SmplLayout;
 use motionenc_core::Clip;
 
 /// The formats commands read clips from, as file extensions.
-pub const CLIP_EXTENSIONS: &[&str] = &["bvh"];
+pub const CLIP_EXTENSIONS: &[&str] = &["bvh", "npz"];
+
+/// Options of the clip inputs that need more than the file itself.
+#[derive(clap::Args, Clone, Debug, Default)]
+pub struct InputArgs {
+    /// Rest skeleton for `.npz` (SMPL) input: a BVH file whose joints carry the SMPL names
+    /// (pelvis, left_hip, ...), offsets in metres. Default: the built-in neutral SMPL body.
+    #[arg(long, value_name = "FILE.bvh")]
+    pub skeleton: Option<PathBuf>,
+}
 
 /// Reads the clip at `path`; errors name the file (and line, where there is one).
 pub fn read_clip(path: &Path) -> anyhow::Result<Clip> {
+    read_clip_with(path, &InputArgs::default())
+}
+
+/// Reads the clip at `path` with the input options of the command.
+pub fn read_clip_with(path: &Path, options: &InputArgs) -> anyhow::Result<Clip> {
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
         .unwrap_or("")
         .to_ascii_lowercase();
+    if ext != "npz" && options.skeleton.is_some() {
+        bail!(
+            "{}: --skeleton applies to .npz (SMPL) input only; a BVH file has its own",
+            path.display()
+        );
+    }
     match ext.as_str() {
         "bvh" => Ok(bvh::read(path)?),
+        "npz" => read_npz(path, options.skeleton.as_deref()),
         _ => bail!(
             "{}: unsupported clip format (expected a file ending in .{})",
             path.display(),
             CLIP_EXTENSIONS.join(", .")
         ),
     }
+}
+
+/// An AMASS-style `.npz` on the built-in SMPL skeleton or the rest pose of `skeleton`.
+fn read_npz(path: &Path, skeleton: Option<&Path>) -> anyhow::Result<Clip> {
+    let motion = npz::AmassMotion::read(path)?;
+    let rest = match skeleton {
+        None => None,
+        Some(file) => {
+            let rest = bvh::read(file)?;
+            let smpl = motion.layout.skeleton_from(rest.skeleton()).with_context(|| {
+                format!(
+                    "{}: cannot use it as the rest skeleton of {} ({} SMPL joints)",
+                    file.display(),
+                    path.display(),
+                    motion.layout.joints()
+                )
+            })?;
+            Some(smpl)
+        }
+    };
+    motion
+        .to_clip(rest.as_ref())
+        .with_context(|| format!("{}: cannot make a clip", path.display()))
+}
+
+/// Whether `clip` can be written as an AMASS `.npz` (its skeleton is an SMPL one).
+#[must_use]
+pub fn is_smpl(clip: &Clip) -> bool {
+    SmplLayout::of_skeleton(clip.skeleton()).is_some()
 }

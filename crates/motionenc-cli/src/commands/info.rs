@@ -7,12 +7,14 @@ use anyhow::Context;
 use motionenc_core::{Clip, Timeline};
 use serde::Serialize;
 
-use crate::input::read_clip;
+use crate::input::{read_clip_with, InputArgs};
 
 #[derive(clap::Args)]
 pub struct InfoArgs {
-    /// The clip to describe (.bvh).
+    /// The clip to describe (.bvh, or AMASS .npz).
     pub file: PathBuf,
+    #[command(flatten)]
+    pub input: InputArgs,
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
@@ -47,7 +49,7 @@ struct JointInfo<'a> {
 const MAX_INDENT: usize = 32;
 
 pub fn run(args: InfoArgs) -> anyhow::Result<()> {
-    let clip = read_clip(&args.file)?;
+    let clip = read_clip_with(&args.file, &args.input)?;
     let file_size = std::fs::metadata(&args.file)
         .with_context(|| format!("{}: cannot read", args.file.display()))?
         .len();

@@ -9,7 +9,7 @@ use anyhow::{bail, Context};
 use motionenc_core::formats::bvh;
 use motionenc_core::{Clip, Timeline};
 
-use crate::input::read_clip;
+use crate::input::{read_clip_with, InputArgs};
 use crate::output::{self, Job};
 
 /// How poses between the source frames are made.
@@ -38,6 +38,8 @@ pub struct ResampleArgs {
     /// Interpolation between the source frames.
     #[arg(long, value_enum, default_value_t = Method::Slerp)]
     pub method: Method,
+    #[command(flatten)]
+    pub input: InputArgs,
 }
 
 /// Output clips larger than this many joint-frames are refused rather than allocated.
@@ -68,7 +70,7 @@ pub fn run(args: ResampleArgs) -> anyhow::Result<()> {
     }
     let plan = output::plan(&args.inputs, &args.output, "bvh", "bvh")?;
     output::run(&plan, "resampled", |job, inputs| {
-        resample_file(job, inputs, &target, args.method)
+        resample_file(job, inputs, &target, args.method, &args.input)
     })
 }
 
@@ -77,8 +79,9 @@ fn resample_file(
     inputs: &[PathBuf],
     target: &Target,
     method: Method,
+    input: &InputArgs,
 ) -> anyhow::Result<()> {
-    let clip = read_clip(&job.input)?;
+    let clip = read_clip_with(&job.input, input)?;
     let timeline = match target {
         Target::Fps(fps) => at_rate(&clip, *fps)
             .with_context(|| format!("{}: cannot resample", job.input.display()))?,
