@@ -24,8 +24,13 @@ enum Command {
     Version,
     /// Describe a clip: skeleton (joints, channels), frames, duration, frame rate, file size.
     Info(commands::info::InfoArgs),
-    /// Resample clips to a new frame rate or to given timestamps (slerp between frames).
+    /// Resample clips to a new frame rate or to given timestamps (through fitted curves, or
+    /// slerp between frames).
     Resample(commands::resample::ResampleArgs),
+    /// Encode clips as continuous-time curves in .mcurve files, reporting size and error.
+    Encode(commands::encode::EncodeArgs),
+    /// Decode .mcurve files into BVH clips, at the original timestamps or any others.
+    Decode(commands::decode::DecodeArgs),
 }
 
 fn main() -> ExitCode {
@@ -48,6 +53,8 @@ fn main() -> ExitCode {
         }
         Command::Info(args) => commands::info::run(args),
         Command::Resample(args) => commands::resample::run(args),
+        Command::Encode(args) => commands::encode::run(args),
+        Command::Decode(args) => commands::decode::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -188,13 +188,19 @@ pub fn encode(clip: &Clip, options: &EncodeOptions) -> Result<Encoded, EncodeErr
 }
 
 /// The clip fitted with curves and sampled at the times of `timeline` (full precision, no
-/// file): resampling through the curves.
+/// file): resampling through the curves. A clip with one frame, or in which nothing moves,
+/// holds its pose (what any curve through it would give).
 pub fn resample(
     clip: &Clip,
     options: &EncodeOptions,
     timeline: &Timeline,
 ) -> Result<Clip, EncodeError> {
-    let (layout, curves) = fit(clip, options)?;
+    let (layout, curves) = match fit(clip, options) {
+        Err(EncodeError::TooFewFrames(_) | EncodeError::Static) => {
+            return Ok(clip.resample_slerp(timeline.clone()));
+        }
+        fitted => fitted?,
+    };
     Ok(sample(&layout, &curves, options.inversion, timeline)?)
 }
 

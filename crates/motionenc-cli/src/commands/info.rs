@@ -11,7 +11,7 @@ use crate::input::read_clip;
 
 #[derive(clap::Args)]
 pub struct InfoArgs {
-    /// The clip to describe (.bvh).
+    /// The clip (.bvh) or curve file (.mcurve) to describe.
     pub file: PathBuf,
     /// Print one JSON object instead of text.
     #[arg(long)]
@@ -47,6 +47,9 @@ struct JointInfo<'a> {
 const MAX_INDENT: usize = 32;
 
 pub fn run(args: InfoArgs) -> anyhow::Result<()> {
+    if crate::commands::curve_info::is_curve_file(&args.file) {
+        return crate::commands::curve_info::run(&args.file, args.json);
+    }
     let clip = read_clip(&args.file)?;
     let file_size = std::fs::metadata(&args.file)
         .with_context(|| format!("{}: cannot read", args.file.display()))?
@@ -61,7 +64,7 @@ pub fn run(args: InfoArgs) -> anyhow::Result<()> {
 }
 
 /// Prints to stdout; a closed pipe (`motionenc info x.bvh | head`) is not an error.
-fn print_stdout(text: &str) -> anyhow::Result<()> {
+pub(crate) fn print_stdout(text: &str) -> anyhow::Result<()> {
     use std::io::Write;
     match std::io::stdout().lock().write_all(text.as_bytes()) {
         Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e.into()),

@@ -1,5 +1,8 @@
 //! One module per subcommand.
 
+pub mod curve_info;
+pub mod decode;
+pub mod encode;
 pub mod info;
 pub mod resample;
 

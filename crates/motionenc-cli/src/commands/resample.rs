@@ -1,13 +1,14 @@
-//! `motionenc resample IN.bvh -o OUT.bvh (--fps F | --times FILE) [--method slerp]`: a clip
-//! at a new frame rate or at given timestamps, by slerp of rotations and lerp of translations
-//! between the neighbouring frames. Several inputs (or directories) with `-o DIR` run as a
-//! batch.
+//! `motionenc resample IN.bvh -o OUT.bvh (--fps F | --times FILE) [--method curve|slerp]`: a
+//! clip at a new frame rate or at given timestamps, sampled from the continuous-time curves
+//! fitted to it (default), or by slerp of rotations and lerp of translations between the
+//! neighbouring frames. Several inputs (or directories) with `-o DIR` run as a batch.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
+use motionenc_core::codec::{self, EncodeOptions};
 use motionenc_core::formats::bvh;
-use motionenc_core::{Clip, Timeline};
+use motionenc_core::Timeline;
 
 use crate::input::read_clip;
 use crate::output::{self, Job};
@@ -15,8 +16,10 @@ use crate::output::{self, Job};
 /// How poses between the source frames are made.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
 pub enum Method {
-    /// Slerp of rotations, lerp of translations between the two neighbouring frames.
+    /// Sample the curves fitted to the clip (Bezier-4, 30-frame windows, as `encode`).
     #[default]
+    Curve,
+    /// Slerp of rotations, lerp of translations between the two neighbouring frames.
     Slerp,
 }
 
@@ -36,7 +39,7 @@ pub struct ResampleArgs {
     #[arg(long)]
     pub times: Option<PathBuf>,
     /// Interpolation between the source frames.
-    #[arg(long, value_enum, default_value_t = Method::Slerp)]
+    #[arg(long, value_enum, default_value_t = Method::Curve)]
     pub method: Method,
 }
 
@@ -59,12 +62,7 @@ pub fn run(args: ResampleArgs) -> anyhow::Result<()> {
         (None, None) => bail!("give --fps or --times"),
     };
     if let Target::Times(times) = &target {
-        if !evenly_spaced(times) {
-            eprintln!(
-                "warning: BVH stores one frame time; the {} uneven timestamps are written at their median spacing",
-                times.len()
-            );
-        }
+        warn_if_uneven(times);
     }
     let plan = output::plan(&args.inputs, &args.output, "bvh", "bvh")?;
     output::run(&plan, "resampled", |job, inputs| {
@@ -80,29 +78,45 @@ fn resample_file(
 ) -> anyhow::Result<()> {
     let clip = read_clip(&job.input)?;
     let timeline = match target {
-        Target::Fps(fps) => at_rate(&clip, *fps)
+        Target::Fps(fps) => at_rate(clip.timeline(), clip.skeleton().len(), *fps)
             .with_context(|| format!("{}: cannot resample", job.input.display()))?,
         Target::Times(times) => Timeline::variable(times.clone())?,
     };
     let resampled = match method {
+        Method::Curve => codec::resample(&clip, &EncodeOptions::default(), &timeline)
+            .with_context(|| format!("{}: cannot fit curves", job.input.display()))?,
         Method::Slerp => clip.resample_slerp(timeline),
     };
     output::write_file(&job.output, inputs, |w| Ok(bvh::write_to(&resampled, w)?))
 }
 
-/// `floor(duration * fps) + 1` frames at `fps` from the clip's first timestamp.
-fn at_rate(clip: &Clip, fps: f64) -> anyhow::Result<Timeline> {
-    let (start, _) = clip.timeline().span();
-    let duration = clip.timeline().duration();
+/// Warns that BVH cannot keep uneven timestamps.
+pub(crate) fn warn_if_uneven(times: &[f64]) {
+    if !evenly_spaced(times) {
+        eprintln!(
+            "warning: BVH stores one frame time; the {} uneven timestamps are written at their median spacing",
+            times.len()
+        );
+    }
+}
+
+/// `floor(duration * fps) + 1` frames at `fps` from the first timestamp of `timeline`, for a
+/// skeleton of `joints` joints.
+pub(crate) fn at_rate(timeline: &Timeline, joints: usize, fps: f64) -> anyhow::Result<Timeline> {
+    if !(fps.is_finite() && fps > 0.0) {
+        bail!("--fps must be a positive number of frames per second, got {fps}");
+    }
+    let (start, _) = timeline.span();
+    let duration = timeline.duration();
     let frames = (duration * fps).floor() + 1.0;
-    if frames * clip.skeleton().len() as f64 > MAX_JOINT_FRAMES {
+    if frames * joints as f64 > MAX_JOINT_FRAMES {
         bail!("{fps} fps over {duration} s would make {frames} frames, too many");
     }
     Ok(Timeline::at_rate(start, duration, fps)?)
 }
 
 /// Reads one timestamp (seconds) per line; blank lines are skipped.
-fn read_times(path: &Path) -> anyhow::Result<Vec<f64>> {
+pub(crate) fn read_times(path: &Path) -> anyhow::Result<Vec<f64>> {
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("{}: cannot read the timestamps", path.display()))?;
     let mut times: Vec<f64> = Vec::new();

@@ -1,0 +1,51 @@
+//! `motionenc decode IN.mcurve -o OUT.bvh [--fps F | --times FILE]`: samples a curve file
+//! into a BVH clip, at the original timestamps by default, or at any frame rate or list of
+//! times. Several inputs (or directories) with `-o DIR` run as a batch.
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use motionenc_core::codec;
+use motionenc_core::formats::{bvh, mcurve};
+use motionenc_core::Timeline;
+
+use crate::commands::resample::{at_rate, read_times, warn_if_uneven};
+use crate::output;
+
+#[derive(clap::Args)]
+#[command(group(clap::ArgGroup::new("rate").args(["fps", "times"])))]
+pub struct DecodeArgs {
+    /// .mcurve files, or directories searched for them.
+    #[arg(required = true)]
+    pub inputs: Vec<PathBuf>,
+    /// Output file (one input) or directory (several inputs or a directory).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Frame rate of the output: floor(duration * F) + 1 frames from the first timestamp
+    /// [default: the original timestamps].
+    #[arg(long)]
+    pub fps: Option<f64>,
+    /// A text file of timestamps in seconds, one per line, strictly increasing (times
+    /// outside the encoded span hold the first or last pose).
+    #[arg(long)]
+    pub times: Option<PathBuf>,
+}
+
+pub fn run(args: DecodeArgs) -> anyhow::Result<()> {
+    let times = args.times.as_deref().map(read_times).transpose()?;
+    if let Some(times) = &times {
+        warn_if_uneven(times);
+    }
+    let plan = output::plan(&args.inputs, &args.output, "mcurve", "bvh")?;
+    output::run(&plan, "decoded", |job, inputs| {
+        let file = mcurve::read(&job.input)?;
+        let timeline = match (&times, args.fps) {
+            (Some(times), _) => Timeline::variable(times.clone())?,
+            (None, Some(fps)) => at_rate(&file.timeline, file.skeleton().len(), fps)?,
+            (None, None) => file.timeline.clone(),
+        };
+        let clip = codec::decode(&file, &timeline)
+            .with_context(|| format!("{}: cannot decode", job.input.display()))?;
+        output::write_file(&job.output, inputs, |w| Ok(bvh::write_to(&clip, w)?))
+    })
+}
