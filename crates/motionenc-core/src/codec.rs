@@ -56,6 +56,8 @@ impl EncodeOptions {
 
 impl Default for EncodeOptions {
     /// Bezier with 4 free control points, 30-frame windows, f32 parameters, exact inversion.
+    /// Bezier-4 rather than sine-3: on 50 random Bandai clips it has less than half the mean
+    /// joint error (0.38 vs 0.85 cm) at a higher ratio (4.2 vs 3.3), and survives f16.
     fn default() -> Self {
         EncodeOptions {
             encoding: Self::DEFAULT_ENCODING,

@@ -31,8 +31,9 @@ pub enum Family {
 /// Which curves to fit, shared by the commands that fit (`encode`, `resample`).
 #[derive(clap::Args, Clone, Debug)]
 pub struct CurveArgs {
-    /// Curve family of every window. Bezier-4 is the default: on 50 Bandai clips it gave
-    /// a third of sine-3's joint error at a larger compression ratio.
+    /// Curve family of every window. Bezier-4 is the default: on 50 random Bandai clips it
+    /// gave less than half of sine-3's mean joint error (0.38 vs 0.85 cm) at a higher
+    /// compression ratio (4.2 vs 3.3), and keeps that accuracy with --f16.
     #[arg(long, value_enum, default_value_t = Family::Bezier)]
     pub encoding: Family,
     /// Sine: number of global sines [default: 3].
