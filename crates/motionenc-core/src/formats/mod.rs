@@ -1,1 +1,2 @@
 //! File formats, one module each, reading and writing side by side.
+pub mod gltf;
