@@ -113,23 +113,27 @@ impl Default for ExportOptions {
 /// A person is about this tall, in metres: the unit guess aims for it.
 const PERSON_HEIGHT_M: f64 = 1.7;
 
-/// Metres per file unit, guessed from the size of the rest skeleton: 1 (metres), 0.01
-/// (centimetres) or 0.001 (millimetres), whichever makes the largest side of the rest pose's
-/// bounding box closest to 1.7 m on a log scale. So a rest figure under 17 units tall is taken
-/// as metres, one of 17 to 537 units as centimetres, anything larger as millimetres.
+/// The units motion-capture files come in, in metres: metres, centimetres, millimetres, inches
+/// and the CMU database's (1/0.45 inch, from its ASF skeletons' `length 0.45`).
+const FILE_UNITS_M: [f64; 5] = [1.0, 0.01, 0.001, 0.0254, 0.0254 / 0.45];
+
+/// Metres per file unit, guessed from the size of the rest figure: the unit of
+/// [`FILE_UNITS_M`] that makes it closest to a person's 1.7 m on a log scale. A figure of under
+/// 7.2 units is taken as metres, 7.2 to 45 as CMU units, 45 to 107 as inches, 107 to 537 as
+/// centimetres and more as millimetres (so a figure in centimetres shorter than 107 cm, a
+/// child, needs `scale`). The size is the largest side of the bounding box of the rest pose
+/// from the first branching joint (the hips) down, end sites included: exporters often put the
+/// hips far from a static root, which says nothing about the unit.
 #[must_use]
 pub fn default_scale(skeleton: &Skeleton) -> f64 {
     let size = rest_size(skeleton);
     if size <= 0.0 || !size.is_finite() {
         return 1.0;
     }
-    [1.0, 0.01, 0.001]
+    let distance = |unit: f64| (size * unit / PERSON_HEIGHT_M).ln().abs();
+    FILE_UNITS_M
         .into_iter()
-        .min_by(|a: &f64, b: &f64| {
-            let da = (size * a / PERSON_HEIGHT_M).ln().abs();
-            let db = (size * b / PERSON_HEIGHT_M).ln().abs();
-            da.total_cmp(&db)
-        })
+        .min_by(|a, b| distance(*a).total_cmp(&distance(*b)))
         .unwrap_or(1.0)
 }
 
@@ -143,21 +147,28 @@ fn rest_positions(skeleton: &Skeleton) -> Vec<DVec3> {
     world
 }
 
-/// Largest side of the bounding box of the rest pose, end sites included.
+/// Largest side of the bounding box of the rest pose of the first joint with two or more
+/// children and everything below it (the whole skeleton if it never branches), end sites
+/// included.
 fn rest_size(skeleton: &Skeleton) -> f64 {
+    let joints = skeleton.joints();
+    let children = |j: usize| joints.iter().filter(|c| c.parent == Some(j)).count();
+    let top = (0..joints.len()).find(|&j| children(j) >= 2).unwrap_or(0);
+    // Parents come first, so one pass marks the subtree.
+    let mut inside = vec![false; joints.len()];
+    inside[top] = true;
+    for (j, joint) in joints.iter().enumerate().skip(top + 1) {
+        inside[j] = joint.parent.is_some_and(|p| inside[p]);
+    }
     let world = rest_positions(skeleton);
-    let ends = skeleton
-        .joints()
-        .iter()
-        .zip(&world)
-        .filter_map(|(j, w)| j.end_site.map(|e| *w + e));
-    let (lo, hi) = world
-        .iter()
-        .copied()
-        .chain(ends)
-        .fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(lo, hi), p| {
-            (lo.min(p), hi.max(p))
-        });
+    let mut lo = DVec3::INFINITY;
+    let mut hi = DVec3::NEG_INFINITY;
+    for ((joint, w), _) in joints.iter().zip(&world).zip(&inside).filter(|(_, i)| **i) {
+        for p in std::iter::once(*w).chain(joint.end_site.map(|e| *w + e)) {
+            lo = lo.min(p);
+            hi = hi.max(p);
+        }
+    }
     (hi - lo).max_element().max(0.0)
 }
 
@@ -876,6 +887,58 @@ mod tests {
         }
     }
 
+    /// Every fixture, bundled clip and a few Bandai clips: the keys read back with `gltf`
+    /// give the clip's own FK (in metres) at the first, middle and last frame.
+    #[test]
+    fn real_clips_read_back_to_their_forward_kinematics() {
+        let mut files = motionenc_testdata::bundled_bvhs();
+        if let Some(fixtures) =
+            motionenc_testdata::skip_unless(motionenc_testdata::fixture_bvhs(), "fixtures")
+        {
+            files.extend(fixtures);
+        }
+        if let Some(bandai) =
+            motionenc_testdata::skip_unless(motionenc_testdata::bandai_sample(3), "Bandai set")
+        {
+            files.extend(bandai);
+        }
+        assert!(files.len() >= 3);
+        for path in &files {
+            let clip = crate::formats::bvh::read(path).unwrap();
+            let scale = default_scale(clip.skeleton());
+            let (doc, blob) = export_glb(&clip, &ExportOptions::default());
+            let n = clip.skeleton().len();
+            let names: Vec<_> = doc
+                .nodes()
+                .take(n)
+                .map(|n| n.name().unwrap().to_owned())
+                .collect();
+            let joints: Vec<_> = clip
+                .skeleton()
+                .joints()
+                .iter()
+                .map(|j| j.name.clone())
+                .collect();
+            assert_eq!(names, joints, "{}", path.display());
+            let size = rest_size(clip.skeleton()) * scale;
+            assert!(
+                (1.2..2.0).contains(&size),
+                "{}: {size} m tall",
+                path.display()
+            );
+            let expected = fk::clip_world_positions(&clip);
+            for k in [0, clip.frames() / 2, clip.frames() - 1] {
+                let got = gltf_world_positions(&doc, &blob, k, n);
+                let want: Vec<DVec3> = expected[k * n..(k + 1) * n]
+                    .iter()
+                    .map(|p| *p * scale)
+                    .collect();
+                let (_, max) = fk::position_error(&got, &want);
+                assert!(max < 1e-4 * size, "{} frame {k}: {max} m", path.display());
+            }
+        }
+    }
+
     #[test]
     fn sticks_are_a_skinned_mesh_bound_in_the_rest_pose() {
         let clip = figure(4);
@@ -972,6 +1035,11 @@ mod tests {
             })
             .collect();
         assert_eq!(default_scale(&Skeleton::new(metres).unwrap()), 1.0);
+        let cmu = crate::formats::bvh::read(
+            motionenc_testdata::workspace_root().join("examples/data/cmu-131_01.bvh"),
+        )
+        .unwrap();
+        assert!((default_scale(cmu.skeleton()) - 0.056_444).abs() < 1e-6);
         let bad = Export::new(
             &clip,
             &ExportOptions {
