@@ -20,6 +20,8 @@ struct Cli {
 enum Command {
     /// Print the version of the motion model and formats.
     Version,
+    /// Export a clip as glTF 2.0 (.glb or .gltf + .bin), optionally with a stick-figure mesh.
+    Export(commands::export::ExportArgs),
 }
 
 fn main() -> ExitCode {
@@ -36,6 +38,7 @@ fn main() -> ExitCode {
         }
     };
     let result: anyhow::Result<()> = match cli.command {
+        Command::Export(args) => commands::export::run(args),
         Command::Version => {
             println!("motionenc {}", env!("CARGO_PKG_VERSION"));
             Ok(())

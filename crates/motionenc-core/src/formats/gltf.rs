@@ -126,7 +126,7 @@ const FILE_UNITS_M: [f64; 5] = [1.0, 0.01, 0.001, 0.0254, 0.0254 / 0.45];
 /// hips far from a static root, which says nothing about the unit.
 #[must_use]
 pub fn default_scale(skeleton: &Skeleton) -> f64 {
-    let size = rest_size(skeleton);
+    let size = figure_size(skeleton);
     if size <= 0.0 || !size.is_finite() {
         return 1.0;
     }
@@ -147,10 +147,11 @@ fn rest_positions(skeleton: &Skeleton) -> Vec<DVec3> {
     world
 }
 
-/// Largest side of the bounding box of the rest pose of the first joint with two or more
-/// children and everything below it (the whole skeleton if it never branches), end sites
-/// included.
-fn rest_size(skeleton: &Skeleton) -> f64 {
+/// The size of the figure in file units: the largest side of the bounding box of the rest
+/// pose of the first joint with two or more children (the hips) and everything below it (the
+/// whole skeleton if it never branches), end sites included. About the height of a person.
+#[must_use]
+pub fn figure_size(skeleton: &Skeleton) -> f64 {
     let joints = skeleton.joints();
     let children = |j: usize| joints.iter().filter(|c| c.parent == Some(j)).count();
     let top = (0..joints.len()).find(|&j| children(j) >= 2).unwrap_or(0);
@@ -511,7 +512,7 @@ impl Builder {
                 bones.push((j, world[j], world[j] + (end * scale).as_vec3()));
             }
         }
-        let thickness = 0.02 * (rest_size(skeleton) * scale) as f32;
+        let thickness = 0.02 * (figure_size(skeleton) * scale) as f32;
         let mut mesh = StickMesh::default();
         for (joint, a, b) in bones {
             mesh.push_box(joint, a, b, thickness);
@@ -920,7 +921,7 @@ mod tests {
                 .map(|j| j.name.clone())
                 .collect();
             assert_eq!(names, joints, "{}", path.display());
-            let size = rest_size(clip.skeleton()) * scale;
+            let size = figure_size(clip.skeleton()) * scale;
             assert!(
                 (1.2..2.0).contains(&size),
                 "{}: {size} m tall",

@@ -1,0 +1,93 @@
+//! `motionenc export`: a clip (or curve file) as glTF 2.0, for engines and viewers.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context};
+use motionenc_core::formats::bvh;
+use motionenc_core::formats::gltf::{Export, ExportOptions, MeshKind};
+use motionenc_core::{Clip, Timeline};
+
+/// Export a clip as glTF 2.0 (`.glb`, or `.gltf` with its buffer in a `.bin` beside it).
+#[derive(clap::Args)]
+pub struct ExportArgs {
+    /// The clip to export (.bvh).
+    pub input: PathBuf,
+    /// The file to write: `.glb` (one binary file) or `.gltf` (JSON + `.bin` beside it).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Frame rate of the animation's keys (default: the clip's own frames).
+    #[arg(long)]
+    pub fps: Option<f64>,
+    /// Geometry to add: `sticks` is a skinned box per bone so viewers show a moving figure.
+    #[arg(long, value_enum, default_value_t = Mesh::None)]
+    pub mesh: Mesh,
+    /// Metres per file unit (default: guessed from the skeleton's height among metres,
+    /// centimetres, millimetres, inches and CMU units).
+    #[arg(long)]
+    pub scale: Option<f64>,
+}
+
+/// `--mesh` values.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum Mesh {
+    None,
+    Sticks,
+}
+
+pub fn run(args: ExportArgs) -> anyhow::Result<()> {
+    let clip = load_clip(&args.input, args.fps)?;
+    let options = ExportOptions {
+        scale: args.scale,
+        mesh: match args.mesh {
+            Mesh::None => MeshKind::None,
+            Mesh::Sticks => MeshKind::Sticks,
+        },
+        animation_name: args.input.file_stem().map_or_else(
+            || String::from("motion"),
+            |s| s.to_string_lossy().into_owned(),
+        ),
+    };
+    let export = Export::new(&clip, &options)
+        .with_context(|| format!("cannot export {}", args.input.display()))?;
+    let extension = args
+        .output
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    match extension.as_deref() {
+        Some("glb") => std::fs::write(&args.output, export.to_glb()?)
+            .with_context(|| format!("cannot write {}", args.output.display()))?,
+        Some("gltf") => {
+            let bin = args.output.with_extension("bin");
+            let bin_name = bin
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            std::fs::write(&bin, export.bin())
+                .with_context(|| format!("cannot write {}", bin.display()))?;
+            std::fs::write(&args.output, export.to_gltf(&bin_name)?)
+                .with_context(|| format!("cannot write {}", args.output.display()))?;
+        }
+        _ => bail!(
+            "{}: unsupported output format (expected a file ending in .glb or .gltf)",
+            args.output.display()
+        ),
+    }
+    Ok(())
+}
+
+/// Reads the clip at `path`, resampled at `fps` frames per second when given.
+pub(crate) fn load_clip(path: &Path, fps: Option<f64>) -> anyhow::Result<Clip> {
+    let clip = bvh::read(path)?;
+    match fps {
+        None => Ok(clip),
+        Some(fps) => {
+            if !(fps.is_finite() && fps > 0.0) {
+                bail!("--fps must be a positive number, got {fps}");
+            }
+            let (start, _) = clip.timeline().span();
+            let timeline = Timeline::at_rate(start, clip.timeline().duration(), fps)?;
+            Ok(clip.resample_slerp(timeline))
+        }
+    }
+}

@@ -1,0 +1,297 @@
+//! End-to-end tests of `motionenc export` with real glTF clients: the Khronos glTF-Validator
+//! and three.js's GLTFLoader + AnimationMixer, both run by Node from `tests/js` (pinned in
+//! its `package.json` and lock file; install with `npm ci` in that folder).
+//!
+//! Without `node` or the installed packages these tests FAIL saying so: a glTF export that no
+//! client has read is not tested.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use glam::DVec3;
+use motionenc_core::formats::{bvh, gltf};
+use motionenc_core::{fk, Clip};
+use motionenc_testdata as testdata;
+use serde_json::Value;
+
+fn motionenc() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_motionenc"))
+}
+
+/// The folder of the Node scripts, checked to be ready to run.
+fn js_dir() -> PathBuf {
+    let dir = testdata::workspace_root().join("tests/js");
+    let node = Command::new("node").arg("--version").output();
+    assert!(
+        node.is_ok_and(|o| o.status.success()),
+        "node is not installed: the glTF client tests need Node.js (>= 18) on the PATH"
+    );
+    for package in ["gltf-validator", "three"] {
+        assert!(
+            dir.join("node_modules").join(package).is_dir(),
+            "npm package `{package}` is missing: run `npm ci` in {}",
+            dir.display()
+        );
+    }
+    dir
+}
+
+/// Runs `node SCRIPT ARGS...` in `tests/js` and returns its standard output.
+fn node(script: &str, args: &[&std::ffi::OsStr]) -> String {
+    let dir = js_dir();
+    let out = Command::new("node")
+        .arg(dir.join(script))
+        .args(args)
+        .current_dir(&dir)
+        .output()
+        .expect("run node");
+    assert!(
+        out.status.success(),
+        "node {script} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).expect("utf-8 output")
+}
+
+/// Every fixture, the bundled clips and a spread of Bandai clips.
+fn clips() -> Vec<PathBuf> {
+    let mut files = testdata::bundled_bvhs();
+    files.extend(testdata::skip_unless(testdata::fixture_bvhs(), "fixtures").unwrap_or_default());
+    files.extend(
+        testdata::skip_unless(testdata::bandai_sample(6), "Bandai set").unwrap_or_default(),
+    );
+    files
+}
+
+fn export(input: &Path, output: &Path, extra: &[&str]) {
+    let out = motionenc()
+        .arg("export")
+        .arg(input)
+        .arg("-o")
+        .arg(output)
+        .args(extra)
+        .output()
+        .expect("run motionenc");
+    assert!(
+        out.status.success(),
+        "export {} failed: {}",
+        input.display(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// A unique output stem for an input, e.g. `m21-zzzark_m21_data_content_walk`.
+fn stem(input: &Path) -> String {
+    let root = testdata::shared_dir().unwrap_or_else(testdata::workspace_root);
+    let rel = input.strip_prefix(&root).unwrap_or(input);
+    rel.with_extension("")
+        .to_string_lossy()
+        .replace(['/', '\\'], "_")
+}
+
+#[test]
+fn every_export_passes_the_khronos_validator() {
+    js_dir();
+    let tmp = tempfile::tempdir().unwrap();
+    let mut outputs = Vec::new();
+    for input in clips() {
+        let stem = stem(&input);
+        for (mesh, ext) in [
+            ("none", "glb"),
+            ("sticks", "glb"),
+            ("none", "gltf"),
+            ("sticks", "gltf"),
+        ] {
+            let output = tmp.path().join(format!("{stem} {mesh}.{ext}"));
+            export(&input, &output, &["--mesh", mesh]);
+            outputs.push(output);
+        }
+    }
+    let args: Vec<_> = outputs.iter().map(|p| p.as_os_str()).collect();
+    let report = node("validate.mjs", &args);
+    let lines: Vec<Value> = report
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("validator JSON line"))
+        .collect();
+    assert_eq!(lines.len(), outputs.len());
+    for (line, output) in lines.iter().zip(&outputs) {
+        assert_eq!(
+            line["errors"],
+            0,
+            "{}: {}",
+            output.display(),
+            line["messages"]
+        );
+        assert_eq!(
+            line["warnings"],
+            0,
+            "{}: {}",
+            output.display(),
+            line["warningMessages"]
+        );
+        if output.extension().is_some_and(|e| e == "gltf") {
+            // The external buffer was found and validated (its name is percent-encoded).
+            let resources = line["resources"].as_array().unwrap();
+            assert!(
+                resources
+                    .iter()
+                    .any(|r| r.as_str().unwrap().ends_with(".bin")),
+                "{}: {resources:?}",
+                output.display()
+            );
+        }
+    }
+    eprintln!("{} exports validated: 0 errors, 0 warnings", outputs.len());
+}
+
+/// World positions three.js computes for `glb` at `times` (seconds from the first frame),
+/// keyed by the file's own node names, in the order of `clip`'s joints.
+fn three_positions(glb: &Path, times: &[f64], clip: &Clip) -> Vec<Vec<DVec3>> {
+    let mut args = vec![glb.as_os_str().to_owned()];
+    args.extend(times.iter().map(|t| t.to_string().into()));
+    let args: Vec<_> = args.iter().map(|a| a.as_os_str()).collect();
+    let out: Value = serde_json::from_str(&node("world_positions.mjs", &args)).unwrap();
+    let names: Vec<&str> = out["names"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|n| n.as_str().unwrap())
+        .collect();
+    let order: Vec<usize> =
+        clip.skeleton()
+            .joints()
+            .iter()
+            .map(|j| {
+                names.iter().position(|n| *n == j.name).unwrap_or_else(|| {
+                    panic!("{}: no node `{}` in {names:?}", glb.display(), j.name)
+                })
+            })
+            .collect();
+    out["positions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|frame| {
+            let frame = frame.as_array().unwrap();
+            order
+                .iter()
+                .map(|&i| {
+                    let p = frame[i].as_array().unwrap();
+                    DVec3::new(
+                        p[0].as_f64().unwrap(),
+                        p[1].as_f64().unwrap(),
+                        p[2].as_f64().unwrap(),
+                    )
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// Checks that three.js's world positions of `glb` at `times` are `clip`'s FK at the same
+/// times (times `scale`), within 1e-3 of the figure's size; returns the largest error (m).
+fn check_three(glb: &Path, clip: &Clip, times: &[f64]) -> f64 {
+    let scale = gltf::default_scale(clip.skeleton());
+    let tolerance = 1e-3 * gltf::figure_size(clip.skeleton()) * scale;
+    let start = clip.timeline().time(0);
+    let got = three_positions(glb, times, clip);
+    let mut worst: f64 = 0.0;
+    for (t, positions) in times.iter().zip(&got) {
+        let pose = clip.pose_at(start + t);
+        let want: Vec<DVec3> =
+            fk::world_positions(clip.skeleton(), &pose.rotations, &pose.translations)
+                .into_iter()
+                .map(|p| p * scale)
+                .collect();
+        for (j, (g, w)) in positions.iter().zip(&want).enumerate() {
+            let d = g.distance(*w);
+            worst = worst.max(d);
+            assert!(
+                d <= tolerance,
+                "{} t={t}: joint `{}` at {g} in three.js, {w} by FK ({d} m > {tolerance} m)",
+                glb.display(),
+                clip.skeleton().joints()[j].name
+            );
+        }
+    }
+    worst
+}
+
+#[test]
+fn three_js_plays_every_export_at_the_clips_world_positions() {
+    js_dir();
+    let tmp = tempfile::tempdir().unwrap();
+    let mut worst: f64 = 0.0;
+    let files = clips();
+    for (i, input) in files.iter().enumerate() {
+        let clip = bvh::read(input).unwrap();
+        // Alternate plain and skinned files: three.js makes Bones of a skin's joints.
+        let mesh = if i % 2 == 0 { "sticks" } else { "none" };
+        let glb = tmp.path().join(format!("{}.glb", stem(input)));
+        export(input, &glb, &["--mesh", mesh]);
+        let d = clip.timeline().duration();
+        // First frame, between keys, three spread times, the last frame and past the end
+        // (LoopOnce + clampWhenFinished holds the last pose).
+        let mid = clip.timeline().time(1) - clip.timeline().time(0);
+        let times = [0.0, 0.5 * mid, 0.31 * d, 0.5 * d, 0.77 * d, d, d + 1.0];
+        worst = worst.max(check_three(&glb, &clip, &times));
+    }
+    eprintln!(
+        "three.js matches FK on {} clips, largest difference {worst:.2e} m",
+        files.len()
+    );
+}
+
+#[test]
+fn fps_resamples_the_keys_three_js_plays() {
+    js_dir();
+    let input = testdata::workspace_root().join("examples/data/cmu-131_01.bvh");
+    let clip = bvh::read(&input).unwrap();
+    let tmp = tempfile::tempdir().unwrap();
+    let glb = tmp.path().join("cmu.glb");
+    export(&input, &glb, &["--fps", "24", "--mesh", "sticks"]);
+    let bytes = std::fs::read(&glb).unwrap();
+    let file = ::gltf::Gltf::from_slice(&bytes).unwrap();
+    let channel = file.animations().next().unwrap().channels().next().unwrap();
+    let keys = channel.sampler().input().count();
+    let expected = (clip.timeline().duration() * 24.0).floor() as usize + 1;
+    assert_eq!(keys, expected);
+    // At the 24 fps keys three.js shows the source's own (slerped) pose.
+    let times: Vec<f64> = [0, 7, 50, expected - 1]
+        .iter()
+        .map(|k| *k as f64 / 24.0)
+        .collect();
+    check_three(&glb, &clip, &times);
+}
+
+#[test]
+fn export_rejects_what_it_cannot_write() {
+    let tmp = tempfile::tempdir().unwrap();
+    let input = testdata::workspace_root().join("examples/data/m21-walk.bvh");
+    for (extra, message) in [
+        (vec!["-o", "x.fbx"], "unsupported output format"),
+        (
+            vec!["-o", "x.glb", "--scale=-2"],
+            "scale must be a positive",
+        ),
+        (
+            vec!["-o", "x.glb", "--fps", "0"],
+            "--fps must be a positive",
+        ),
+    ] {
+        let out = motionenc()
+            .current_dir(tmp.path())
+            .arg("export")
+            .arg(&input)
+            .args(&extra)
+            .output()
+            .unwrap();
+        assert!(!out.status.success());
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            stderr.starts_with("error: ") && stderr.contains(message),
+            "{stderr}"
+        );
+        assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    }
+}
