@@ -6,6 +6,8 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod commands;
+mod figure;
+mod text;
 
 /// Human motion as continuous-time curves: compress, resample, in-between and export
 /// motion-capture clips.
@@ -22,6 +24,9 @@ enum Command {
     Version,
     /// Export a clip as glTF 2.0 (.glb or .gltf + .bin), optionally with a stick-figure mesh.
     Export(commands::export::ExportArgs),
+    /// Draw a clip's stick figure (optionally beside another) as an animated GIF or a PNG
+    /// contact sheet.
+    Render(commands::render::RenderArgs),
 }
 
 fn main() -> ExitCode {
@@ -39,6 +44,7 @@ fn main() -> ExitCode {
     };
     let result: anyhow::Result<()> = match cli.command {
         Command::Export(args) => commands::export::run(args),
+        Command::Render(args) => commands::render::run(args),
         Command::Version => {
             println!("motionenc {}", env!("CARGO_PKG_VERSION"));
             Ok(())

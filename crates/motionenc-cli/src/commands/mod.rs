@@ -1,6 +1,7 @@
 //! One module per subcommand.
 
 pub mod export;
+pub mod render;
 
 /// Prints an error as one `error:` line (the causes joined with `: `), plus a hint line
 /// when the error carries one.

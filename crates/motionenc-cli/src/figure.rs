@@ -1,0 +1,571 @@
+//! Stick figures of clips seen from one fixed camera, drawn with `tiny-skia`: what `render`
+//! puts in its GIFs and contact sheets.
+//!
+//! Everything is in metres (each clip scaled by its guessed or given unit), Y up. The camera
+//! is orthographic and fixed for the whole motion (so nothing jitters): it looks from the side
+//! of the direction of travel (or from the front three-quarters for motion on the spot), 15°
+//! from above, and fits every pose of every figure plus the ground grid in the panel.
+
+use ab_glyph::FontRef;
+use glam::{DQuat, DVec2, DVec3};
+use motionenc_core::formats::gltf::default_scale;
+use motionenc_core::{fk, Clip};
+use tiny_skia::{Color, LineCap, Paint, PathBuilder, Pixmap, Stroke, Transform};
+
+use crate::text::{self, Align};
+
+/// Which side of the body a bone is on, for its colour.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Side {
+    Left,
+    Right,
+    Centre,
+}
+
+/// Side of a joint from its name: `Left…`, `L…` before a capital (CMU's `LHipJoint`),
+/// `…_L`, `….L`, `…Left…` and their right twins.
+fn side_of(name: &str) -> Side {
+    let lower = name.to_ascii_lowercase();
+    let bare = name.rsplit(':').next().unwrap_or(name);
+    let initial = |c: char| {
+        let mut chars = bare.chars();
+        chars.next() == Some(c) && chars.next().is_some_and(|n| n.is_ascii_uppercase())
+    };
+    if lower.contains("left") || lower.ends_with("_l") || lower.ends_with(".l") || initial('L') {
+        Side::Left
+    } else if lower.contains("right")
+        || lower.ends_with("_r")
+        || lower.ends_with(".r")
+        || initial('R')
+    {
+        Side::Right
+    } else {
+        Side::Centre
+    }
+}
+
+/// A clip sampled at the render times: every joint and end site, in metres.
+pub struct Figure {
+    pub title: String,
+    /// Joint names (the first `names.len()` points of a frame are the joints).
+    names: Vec<String>,
+    /// Bones as (from, to) point indices, with the side of the bone's child.
+    bones: Vec<(usize, usize, Side)>,
+    /// Points per frame: joints, then end sites.
+    stride: usize,
+    /// `frames * stride` positions.
+    points: Vec<DVec3>,
+}
+
+impl Figure {
+    /// Samples `clip` at `times` (seconds from its first frame; held at the ends), scaled to
+    /// metres by `scale` (metres per file unit) or the unit guessed from its skeleton.
+    pub fn new(title: String, clip: &Clip, times: &[f64], scale: Option<f64>) -> Figure {
+        let skeleton = clip.skeleton();
+        let scale = scale.unwrap_or_else(|| default_scale(skeleton));
+        let joints = skeleton.joints();
+        let mut bones = Vec::new();
+        let mut ends = Vec::new();
+        for (j, joint) in joints.iter().enumerate() {
+            if let Some(p) = joint.parent {
+                bones.push((p, j, side_of(&joint.name)));
+            }
+            if let Some(end) = joint.end_site {
+                bones.push((j, joints.len() + ends.len(), side_of(&joint.name)));
+                ends.push((j, end));
+            }
+        }
+        let stride = joints.len() + ends.len();
+        let start = clip.timeline().time(0);
+        let mut points = Vec::with_capacity(times.len() * stride);
+        let mut orient = vec![DQuat::IDENTITY; joints.len()];
+        let mut pos = vec![DVec3::ZERO; joints.len()];
+        for t in times {
+            let pose = clip.pose_at(start + t);
+            fk::world_transforms(
+                skeleton,
+                &pose.rotations,
+                &pose.translations,
+                &mut orient,
+                &mut pos,
+            );
+            points.extend(pos.iter().map(|p| *p * scale));
+            points.extend(
+                ends.iter()
+                    .map(|(j, e)| (pos[*j] + orient[*j] * *e) * scale),
+            );
+        }
+        Figure {
+            title,
+            names: joints.iter().map(|j| j.name.clone()).collect(),
+            bones,
+            stride,
+            points,
+        }
+    }
+
+    fn frame(&self, f: usize) -> &[DVec3] {
+        &self.points[f * self.stride..(f + 1) * self.stride]
+    }
+
+    fn frames(&self) -> usize {
+        self.points.len() / self.stride.max(1)
+    }
+
+    /// The direction the figure faces, averaged over frames: left-to-right across the body
+    /// (from its named sides) crossed with up; `None` if it has no named sides.
+    fn facing(&self) -> Option<DVec3> {
+        let (mut left, mut right) = (Vec::new(), Vec::new());
+        for (j, name) in self.names.iter().enumerate() {
+            match side_of(name) {
+                Side::Left => left.push(j),
+                Side::Right => right.push(j),
+                Side::Centre => {}
+            }
+        }
+        if left.is_empty() || right.is_empty() {
+            return None;
+        }
+        let mean = |f: &[DVec3], set: &[usize]| {
+            set.iter().map(|&j| f[j]).sum::<DVec3>() / set.len() as f64
+        };
+        let across: DVec3 = (0..self.frames())
+            .map(|f| mean(self.frame(f), &left) - mean(self.frame(f), &right))
+            .sum();
+        let forward = across.cross(DVec3::Y);
+        let forward = DVec3::new(forward.x, 0.0, forward.z);
+        (forward.length() > 1e-9).then(|| forward.normalize())
+    }
+}
+
+/// Grid spacing in metres for a floor of `extent` metres.
+fn grid_step(extent: f64) -> f64 {
+    match extent {
+        e if e > 20.0 => 2.0,
+        e if e > 8.0 => 1.0,
+        _ => 0.5,
+    }
+}
+
+/// A fixed orthographic camera fitted to some figures, in the pixel frame of one panel.
+pub struct Camera {
+    right: DVec3,
+    up: DVec3,
+    back: DVec3,
+    /// Pixels per metre.
+    zoom: f64,
+    /// The screen-plane point (metres) at the panel's centre.
+    centre: DVec2,
+    width: f64,
+    height: f64,
+    /// Floor height (m) and grid lines on it.
+    grid: Vec<(DVec3, DVec3)>,
+    grid_step: f64,
+}
+
+/// Elevation of the camera above the horizon, and how far it turns from a pure side view
+/// toward the figure's front: enough to see depth and the floor, little enough to read poses.
+const ELEVATION_DEG: f64 = 15.0;
+const AZIMUTH_DEG: f64 = 25.0;
+
+impl Camera {
+    /// The camera that shows every frame of `figures` in a `width` x `height` panel.
+    pub fn fit(figures: &[Figure], width: u32, height: u32) -> Camera {
+        let all = || figures.iter().flat_map(|f| f.points.iter().copied());
+        let centroids: Vec<DVec2> = figures
+            .iter()
+            .flat_map(|fig| {
+                (0..fig.frames()).map(move |f| {
+                    let c = fig.frame(f).iter().sum::<DVec3>() / fig.stride as f64;
+                    DVec2::new(c.x, c.z)
+                })
+            })
+            .collect();
+        let facing = figures.iter().find_map(Figure::facing).unwrap_or(DVec3::Z);
+        let back = view_direction(&centroids, facing);
+
+        // Floor: at the lowest point, spanning the motion plus a margin, on a round grid.
+        let (lo, hi) = all().fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(lo, hi), p| {
+            (lo.min(p), hi.max(p))
+        });
+        let (lo, hi) = if lo.is_finite() {
+            (lo, hi)
+        } else {
+            (DVec3::ZERO, DVec3::ONE)
+        };
+        let step = grid_step((hi.x - lo.x).max(hi.z - lo.z));
+        let snap_lo = |v: f64| ((v - 0.1) / step).floor() * step;
+        let snap_hi = |v: f64| ((v + 0.1) / step).ceil() * step;
+        let (x0, x1, z0, z1) = (snap_lo(lo.x), snap_hi(hi.x), snap_lo(lo.z), snap_hi(hi.z));
+        let floor = lo.y;
+        let mut grid = Vec::new();
+        let lines = |a: f64, b: f64| {
+            let n = ((b - a) / step).round() as usize;
+            (0..=n).map(move |i| a + i as f64 * step)
+        };
+        for x in lines(x0, x1) {
+            grid.push((DVec3::new(x, floor, z0), DVec3::new(x, floor, z1)));
+        }
+        for z in lines(z0, z1) {
+            grid.push((DVec3::new(x0, floor, z), DVec3::new(x1, floor, z)));
+        }
+
+        let mut camera = Camera {
+            right: DVec3::Y.cross(back).normalize(),
+            up: back.cross(DVec3::Y.cross(back).normalize()),
+            back,
+            zoom: 1.0,
+            centre: DVec2::ZERO,
+            width: f64::from(width),
+            height: f64::from(height),
+            grid,
+            grid_step: step,
+        };
+        // Fit the figures (and the floor under them) with a margin for titles and labels.
+        let screen = |p: DVec3| DVec2::new(p.dot(camera.right), p.dot(camera.up));
+        let corners = [
+            DVec3::new(x0, floor, z0),
+            DVec3::new(x1, floor, z0),
+            DVec3::new(x0, floor, z1),
+            DVec3::new(x1, floor, z1),
+        ];
+        let (smin, smax) = all()
+            .chain(corners)
+            .map(screen)
+            .fold((DVec2::INFINITY, DVec2::NEG_INFINITY), |(a, b), p| {
+                (a.min(p), b.max(p))
+            });
+        let span = (smax - smin).max(DVec2::splat(0.1));
+        let usable = DVec2::new(camera.width * 0.9, camera.height * 0.78);
+        camera.zoom = (usable / span).min_element();
+        // Leave more room at the top, where the title goes.
+        camera.centre = 0.5 * (smin + smax) + DVec2::new(0.0, 0.03 * camera.height / camera.zoom);
+        camera
+    }
+
+    /// Pixel position of `p` in the panel (y down).
+    #[inline]
+    fn project(&self, p: DVec3) -> (f32, f32) {
+        let s = DVec2::new(p.dot(self.right), p.dot(self.up)) - self.centre;
+        (
+            (0.5 * self.width + s.x * self.zoom) as f32,
+            (0.5 * self.height - s.y * self.zoom) as f32,
+        )
+    }
+}
+
+/// The horizontal direction from the figure to the camera: a side view of the main direction
+/// of travel turned toward the figure's front, or a front three-quarter view for motion on the
+/// spot; raised by the elevation.
+fn view_direction(centroids: &[DVec2], facing: DVec3) -> DVec3 {
+    let n = centroids.len().max(1) as f64;
+    let mean = centroids.iter().copied().sum::<DVec2>() / n;
+    let (mut xx, mut xz, mut zz) = (0.0, 0.0, 0.0);
+    for c in centroids {
+        let d = *c - mean;
+        xx += d.x * d.x;
+        xz += d.x * d.y;
+        zz += d.y * d.y;
+    }
+    let (xx, xz, zz) = (xx / n, xz / n, zz / n);
+    // Largest eigenvalue and its eigenvector of the 2x2 covariance.
+    let tr = xx + zz;
+    let det = xx * zz - xz * xz;
+    let l1 = 0.5 * tr + (0.25 * tr * tr - det).max(0.0).sqrt();
+    let azimuth = AZIMUTH_DEG.to_radians();
+    let horizontal = if l1.sqrt() > 0.2 {
+        let axis = if xz.abs() > 1e-12 {
+            DVec2::new(l1 - zz, xz)
+        } else if xx >= zz {
+            DVec2::X
+        } else {
+            DVec2::Y
+        }
+        .normalize();
+        // Travel left to right on screen: from the first frame's place to the last's.
+        let (first, last) = (centroids[0], centroids[centroids.len() - 1]);
+        let axis = if (last - first).dot(axis) < 0.0 {
+            -axis
+        } else {
+            axis
+        };
+        let travel = DVec3::new(axis.x, 0.0, axis.y);
+        // The side from which the travel goes left to right (screen right = up x back),
+        // turned toward the figure's front.
+        let side = travel.cross(DVec3::Y);
+        let turned = [azimuth, -azimuth].map(|a| DQuat::from_rotation_y(a) * side);
+        if turned[0].dot(facing) >= turned[1].dot(facing) {
+            turned[0]
+        } else {
+            turned[1]
+        }
+    } else {
+        DQuat::from_rotation_y(azimuth) * facing
+    };
+    let e = ELEVATION_DEG.to_radians();
+    (horizontal * e.cos() + DVec3::Y * e.sin()).normalize()
+}
+
+fn background() -> Color {
+    Color::from_rgba8(250, 250, 247, 255)
+}
+
+fn side_color(side: Side) -> Color {
+    match side {
+        Side::Left => Color::from_rgba8(40, 100, 200, 255),
+        Side::Right => Color::from_rgba8(210, 70, 40, 255),
+        Side::Centre => Color::from_rgba8(60, 60, 60, 255),
+    }
+}
+
+/// What to write on a panel.
+pub struct Labels<'a> {
+    pub title: Option<&'a str>,
+    pub time: Option<f64>,
+    pub joint_names: bool,
+}
+
+/// Draws frame `frame` of `figure` into the panel of `pixmap` whose top-left is `origin`.
+pub fn draw_panel(
+    pixmap: &mut Pixmap,
+    origin: (f32, f32),
+    camera: &Camera,
+    figure: &Figure,
+    frame: usize,
+    labels: &Labels<'_>,
+    font: &FontRef<'_>,
+) {
+    let to_pixmap = Transform::from_translate(origin.0, origin.1);
+    let project = |p: DVec3| camera.project(p);
+    let panel = tiny_skia::Rect::from_xywh(
+        origin.0,
+        origin.1,
+        camera.width as f32,
+        camera.height as f32,
+    );
+    if let Some(rect) = panel {
+        let mut paint = Paint::default();
+        paint.set_color(background());
+        pixmap.fill_rect(rect, &paint, Transform::identity(), None);
+    }
+
+    // Floor grid.
+    let mut grid = PathBuilder::new();
+    for (a, b) in &camera.grid {
+        let (ax, ay) = project(*a);
+        let (bx, by) = project(*b);
+        grid.move_to(ax, ay);
+        grid.line_to(bx, by);
+    }
+    let mut paint = Paint::default();
+    paint.set_color(Color::from_rgba8(205, 205, 200, 255));
+    if let Some(path) = grid.finish() {
+        pixmap.stroke_path(
+            &path,
+            &paint,
+            &Stroke {
+                width: 1.0,
+                ..Stroke::default()
+            },
+            to_pixmap,
+            None,
+        );
+    }
+
+    let points = figure.frame(frame.min(figure.frames().saturating_sub(1)));
+    let bone_width = (camera.zoom * 0.035).clamp(1.5, 9.0) as f32;
+    let round = Stroke {
+        width: bone_width,
+        line_cap: LineCap::Round,
+        ..Stroke::default()
+    };
+
+    // Shadows on the floor (straight down) give depth and contact.
+    let floor = camera.grid.first().map_or(0.0, |(a, _)| a.y);
+    let mut shadow = PathBuilder::new();
+    for &(a, b, _) in &figure.bones {
+        let (ax, ay) = project(DVec3::new(points[a].x, floor, points[a].z));
+        let (bx, by) = project(DVec3::new(points[b].x, floor, points[b].z));
+        shadow.move_to(ax, ay);
+        shadow.line_to(bx, by);
+    }
+    paint.set_color(Color::from_rgba8(0, 0, 0, 40));
+    if let Some(path) = shadow.finish() {
+        pixmap.stroke_path(&path, &paint, &round, to_pixmap, None);
+    }
+
+    // Bones far to near, each in its side's colour.
+    let mut order: Vec<usize> = (0..figure.bones.len()).collect();
+    let depth = |i: usize| {
+        let (a, b, _) = figure.bones[i];
+        (points[a] + points[b]).dot(camera.back)
+    };
+    order.sort_by(|&i, &j| depth(i).total_cmp(&depth(j)));
+    for i in order {
+        let (a, b, side) = figure.bones[i];
+        let (ax, ay) = project(points[a]);
+        let (bx, by) = project(points[b]);
+        let mut path = PathBuilder::new();
+        path.move_to(ax, ay);
+        path.line_to(bx, by);
+        paint.set_color(side_color(side));
+        if let Some(path) = path.finish() {
+            pixmap.stroke_path(&path, &paint, &round, to_pixmap, None);
+        }
+    }
+    // Joints as small dots.
+    paint.set_color(Color::from_rgba8(30, 30, 30, 255));
+    for p in &points[..figure.names.len()] {
+        let (x, y) = project(*p);
+        if let Some(dot) = PathBuilder::from_circle(x, y, 0.45 * bone_width) {
+            pixmap.fill_path(&dot, &paint, tiny_skia::FillRule::Winding, to_pixmap, None);
+        }
+    }
+
+    let ink = Color::from_rgba8(30, 30, 30, 255);
+    let halo = Some(background());
+    let (ox, oy) = origin;
+    let (w, h) = (camera.width as f32, camera.height as f32);
+    let big = (h / 22.0).clamp(11.0, 22.0);
+    let small = (big * 0.72).max(9.0);
+    if labels.joint_names {
+        for (p, name) in points.iter().zip(&figure.names) {
+            let (x, y) = project(*p);
+            text::draw(
+                pixmap,
+                font,
+                &text::Style {
+                    size: small,
+                    align: Align::Left,
+                    color: Color::from_rgba8(70, 70, 70, 255),
+                    halo,
+                },
+                (ox + x + 4.0, oy + y - 3.0),
+                name,
+            );
+        }
+    }
+    if let Some(title) = labels.title {
+        let title = text::elide(font, big, w - 8.0, title);
+        text::draw(
+            pixmap,
+            font,
+            &text::Style {
+                size: big,
+                align: Align::Centre,
+                color: ink,
+                halo,
+            },
+            (ox + 0.5 * w, oy + big * 1.3),
+            &title,
+        );
+    }
+    if let Some(t) = labels.time {
+        text::draw(
+            pixmap,
+            font,
+            &text::Style {
+                size: small,
+                align: Align::Left,
+                color: ink,
+                halo,
+            },
+            (ox + 6.0, oy + h - 6.0),
+            &format!("t = {t:.2} s"),
+        );
+    }
+    let step = format!("grid {} m", camera.grid_step);
+    text::draw(
+        pixmap,
+        font,
+        &text::Style {
+            size: small,
+            align: Align::Right,
+            color: Color::from_rgba8(120, 120, 120, 255),
+            halo,
+        },
+        (ox + w - 6.0, oy + h - 6.0),
+        &step,
+    );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use motionenc_core::formats::bvh;
+
+    fn bundled(name: &str) -> Clip {
+        bvh::read(
+            motionenc_testdata::workspace_root()
+                .join("examples/data")
+                .join(name),
+        )
+        .unwrap()
+    }
+
+    /// Every pose of every bundled clip lands inside the panel, head above feet, and a walk
+    /// goes left to right.
+    #[test]
+    fn camera_fits_the_whole_motion_upright() {
+        for name in [
+            "m21-walk.bvh",
+            "cmu-131_01.bvh",
+            "bandai-raise-up-both-hands_active_033.bvh",
+        ] {
+            let clip = bundled(name);
+            let times: Vec<f64> = (0..40)
+                .map(|i| clip.timeline().duration() * f64::from(i) / 39.0)
+                .collect();
+            let figure = Figure::new(name.into(), &clip, &times, None);
+            let camera = Camera::fit(std::slice::from_ref(&figure), 320, 240);
+            let head = figure
+                .names
+                .iter()
+                .position(|n| n.contains("Head"))
+                .unwrap();
+            let foot = figure
+                .names
+                .iter()
+                .position(|n| n.contains("Foot") || n.contains("Ankle"))
+                .unwrap();
+            for f in 0..figure.frames() {
+                for p in figure.frame(f) {
+                    let (x, y) = camera.project(*p);
+                    assert!(
+                        (0.0..320.0).contains(&x) && (0.0..240.0).contains(&y),
+                        "{name} frame {f}: ({x}, {y})"
+                    );
+                }
+                let (_, head_y) = camera.project(figure.frame(f)[head]);
+                let (_, foot_y) = camera.project(figure.frame(f)[foot]);
+                assert!(
+                    head_y + 20.0 < foot_y,
+                    "{name} frame {f}: head at {head_y}, foot at {foot_y}"
+                );
+            }
+            if name == "m21-walk.bvh" {
+                let hips = |f: usize| camera.project(figure.frame(f)[0]).0;
+                assert!(hips(figure.frames() - 1) > hips(0) + 50.0, "walks right");
+            }
+        }
+    }
+
+    #[test]
+    fn sides_from_the_naming_schemes_of_the_fixtures() {
+        for (name, side) in [
+            ("LeftUpLeg", Side::Left),
+            ("mixamorig:LeftArm", Side::Left),
+            ("LHipJoint", Side::Left),
+            ("UpperArm_L", Side::Left),
+            ("RightFoot", Side::Right),
+            ("RThumb", Side::Right),
+            ("Shoulder_R", Side::Right),
+            ("Hips", Side::Centre),
+            ("LowerBack", Side::Centre),
+            ("Root", Side::Centre),
+            ("Spine", Side::Centre),
+        ] {
+            assert_eq!(side_of(name), side, "{name}");
+        }
+    }
+}
