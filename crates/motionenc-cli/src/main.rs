@@ -7,6 +7,8 @@ use clap::{Parser, Subcommand};
 
 mod commands;
 mod figure;
+mod input;
+mod output;
 mod text;
 
 /// Human motion as continuous-time curves: compress, resample, in-between and export
@@ -27,6 +29,10 @@ enum Command {
     /// Draw a clip's stick figure (optionally beside another) as an animated GIF or a PNG
     /// contact sheet.
     Render(commands::render::RenderArgs),
+    /// Describe a clip: skeleton (joints, channels), frames, duration, frame rate, file size.
+    Info(commands::info::InfoArgs),
+    /// Resample clips to a new frame rate or to given timestamps (slerp between frames).
+    Resample(commands::resample::ResampleArgs),
 }
 
 fn main() -> ExitCode {
@@ -49,6 +55,8 @@ fn main() -> ExitCode {
             println!("motionenc {}", env!("CARGO_PKG_VERSION"));
             Ok(())
         }
+        Command::Info(args) => commands::info::run(args),
+        Command::Resample(args) => commands::resample::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

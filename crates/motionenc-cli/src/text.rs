@@ -178,7 +178,10 @@ mod tests {
         let w = width(&font, 16.0, "t = 1.5 s");
         // A monospaced font: 9 equal advances, about half the pixel height each.
         let one = width(&font, 16.0, "t");
-        assert!((w - 9.0 * one).abs() < 0.01 && (7.0..10.0).contains(&one), "{w} {one}");
+        assert!(
+            (w - 9.0 * one).abs() < 0.01 && (7.0..10.0).contains(&one),
+            "{w} {one}"
+        );
         assert!(dark(4, 4 + w as u32) > 40);
         assert_eq!(dark(4 + w as u32 + 2, 120), 0);
     }

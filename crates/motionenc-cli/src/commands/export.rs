@@ -3,9 +3,11 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
-use motionenc_core::formats::bvh;
 use motionenc_core::formats::gltf::{Export, ExportOptions, MeshKind};
 use motionenc_core::{Clip, Timeline};
+
+use crate::input::read_clip;
+use crate::output::write_file;
 
 /// Export a clip as glTF 2.0 (`.glb`, or `.gltf` with its buffer in a `.bin` beside it).
 #[derive(clap::Args)]
@@ -54,19 +56,20 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
         .extension()
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase);
+    let inputs = [args.input.clone()];
+    let bytes = |bytes: Vec<u8>| {
+        move |w: &mut dyn std::io::Write| -> anyhow::Result<()> { Ok(w.write_all(&bytes)?) }
+    };
     match extension.as_deref() {
-        Some("glb") => std::fs::write(&args.output, export.to_glb()?)
-            .with_context(|| format!("cannot write {}", args.output.display()))?,
+        Some("glb") => write_file(&args.output, &inputs, bytes(export.to_glb()?))?,
         Some("gltf") => {
             let bin = args.output.with_extension("bin");
             let bin_name = bin
                 .file_name()
                 .map(|n| n.to_string_lossy().into_owned())
                 .unwrap_or_default();
-            std::fs::write(&bin, export.bin())
-                .with_context(|| format!("cannot write {}", bin.display()))?;
-            std::fs::write(&args.output, export.to_gltf(&bin_name)?)
-                .with_context(|| format!("cannot write {}", args.output.display()))?;
+            write_file(&bin, &inputs, bytes(export.bin().to_vec()))?;
+            write_file(&args.output, &inputs, bytes(export.to_gltf(&bin_name)?))?;
         }
         _ => bail!(
             "{}: unsupported output format (expected a file ending in .glb or .gltf)",
@@ -78,7 +81,7 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
 
 /// Reads the clip at `path`, resampled at `fps` frames per second when given.
 pub(crate) fn load_clip(path: &Path, fps: Option<f64>) -> anyhow::Result<Clip> {
-    let clip = bvh::read(path)?;
+    let clip = read_clip(path)?;
     match fps {
         None => Ok(clip),
         Some(fps) => {

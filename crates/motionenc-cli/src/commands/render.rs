@@ -8,6 +8,7 @@ use tiny_skia::{Color, Pixmap};
 
 use crate::commands::export::load_clip;
 use crate::figure::{draw_panel, Camera, Figure, Labels};
+use crate::output::write_file;
 use crate::text::{self, Align};
 
 /// Draw a clip's stick figure as an animated GIF, or a PNG contact sheet of frames.
@@ -108,8 +109,8 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         let (w, h) = args.size.unwrap_or((480 * panels, 480));
         animation(&figures, &times, (w, h), delay, args.labels)?
     };
-    std::fs::write(&args.output, bytes)
-        .with_context(|| format!("cannot write {}", args.output.display()))
+    let inputs: Vec<PathBuf> = clips.iter().map(|(p, _)| p.clone()).collect();
+    write_file(&args.output, &inputs, |w| Ok(w.write_all(&bytes)?))
 }
 
 /// Panel titles: the files' names, or their paths when the names are the same.
