@@ -1,0 +1,163 @@
+//! End-to-end tests of `motionenc render` (and `plot`): the pictures decode, have the asked
+//! size and timing, and show a figure that moves.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use motionenc_testdata as testdata;
+
+fn motionenc() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_motionenc"))
+}
+
+fn bundled(name: &str) -> PathBuf {
+    testdata::workspace_root().join("examples/data").join(name)
+}
+
+fn run(args: &[&std::ffi::OsStr]) {
+    let out = motionenc().args(args).output().expect("run motionenc");
+    assert!(
+        out.status.success(),
+        "motionenc {args:?} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// Decoded GIF frames as RGBA, and each frame's delay (1/100 s).
+fn gif_frames(path: &Path) -> (u16, u16, Vec<(Vec<u8>, u16)>) {
+    let mut options = gif::DecodeOptions::new();
+    options.set_color_output(gif::ColorOutput::RGBA);
+    let mut decoder = options
+        .read_info(std::fs::File::open(path).unwrap())
+        .unwrap();
+    let (w, h) = (decoder.width(), decoder.height());
+    let mut frames = Vec::new();
+    while let Some(frame) = decoder.read_next_frame().unwrap() {
+        assert_eq!((frame.width, frame.height), (w, h));
+        frames.push((frame.buffer.to_vec(), frame.delay));
+    }
+    (w, h, frames)
+}
+
+/// Pixels of the bones' side colours (strongly blue or red), i.e. the figure itself.
+fn figure_pixels(rgba: &[u8]) -> usize {
+    rgba.chunks_exact(4)
+        .filter(|p| {
+            let (r, g, b) = (i32::from(p[0]), i32::from(p[1]), i32::from(p[2]));
+            (b - r > 80 && b - g > 40) || (r - b > 80 && r - g > 60)
+        })
+        .count()
+}
+
+#[test]
+fn gif_of_a_walk_has_the_rate_size_and_a_moving_figure() {
+    let tmp = tempfile::tempdir().unwrap();
+    let gif = tmp.path().join("walk.gif");
+    let input = bundled("m21-walk.bvh");
+    run(&[
+        "render".as_ref(),
+        input.as_os_str(),
+        "-o".as_ref(),
+        gif.as_os_str(),
+        "--fps".as_ref(),
+        "20".as_ref(),
+        "--size".as_ref(),
+        "320x240".as_ref(),
+    ]);
+    let clip = motionenc_core::formats::bvh::read(&input).unwrap();
+    let (w, h, frames) = gif_frames(&gif);
+    assert_eq!((w, h), (320, 240));
+    let expected = (clip.timeline().duration() / 0.05).floor() as usize + 1;
+    assert_eq!(frames.len(), expected);
+    assert!(frames.iter().all(|(_, delay)| *delay == 5));
+    for (i, (rgba, _)) in frames.iter().enumerate() {
+        assert!(figure_pixels(rgba) > 200, "frame {i} shows no figure");
+    }
+    let first = &frames[0].0;
+    let last = &frames[frames.len() - 1].0;
+    let changed = first
+        .chunks_exact(4)
+        .zip(last.chunks_exact(4))
+        .filter(|(a, b)| a != b)
+        .count();
+    assert!(
+        changed > 1000,
+        "the figure does not move ({changed} pixels differ)"
+    );
+}
+
+#[test]
+fn compare_gif_shows_two_figures_side_by_side() {
+    let tmp = tempfile::tempdir().unwrap();
+    let gif = tmp.path().join("cmp.gif");
+    let a = bundled("bandai-raise-up-both-hands_active_033.bvh");
+    let b = bundled("m21-walk.bvh");
+    run(&[
+        "render".as_ref(),
+        a.as_os_str(),
+        "--compare".as_ref(),
+        b.as_os_str(),
+        "-o".as_ref(),
+        gif.as_os_str(),
+        "--labels".as_ref(),
+    ]);
+    let (w, h, frames) = gif_frames(&gif);
+    assert_eq!((w, h), (960, 480));
+    // Each half has a figure in it.
+    let (rgba, _) = &frames[frames.len() / 2];
+    let half = |left: bool| -> Vec<u8> {
+        rgba.chunks_exact(4 * w as usize)
+            .flat_map(|row| {
+                let (l, r) = row.split_at(row.len() / 2);
+                if left { l } else { r }.to_vec()
+            })
+            .collect()
+    };
+    assert!(figure_pixels(&half(true)) > 200);
+    assert!(figure_pixels(&half(false)) > 200);
+    let _ = h;
+}
+
+#[test]
+fn png_contact_sheet_decodes_at_the_asked_size() {
+    let tmp = tempfile::tempdir().unwrap();
+    let png = tmp.path().join("sheet.png");
+    let input = bundled("cmu-131_01.bvh");
+    run(&[
+        "render".as_ref(),
+        input.as_os_str(),
+        "-o".as_ref(),
+        png.as_os_str(),
+        "--size".as_ref(),
+        "800x600".as_ref(),
+    ]);
+    let sheet = tiny_skia::Pixmap::load_png(&png).unwrap();
+    assert_eq!((sheet.width(), sheet.height()), (800, 600));
+    assert!(figure_pixels(sheet.data()) > 12 * 50);
+}
+
+#[test]
+fn render_refuses_bad_sizes_and_formats_with_one_error_line() {
+    let tmp = tempfile::tempdir().unwrap();
+    let input = bundled("m21-walk.bvh");
+    for (extra, message) in [
+        (vec!["-o", "x.jpg"], "unsupported picture format"),
+        (vec!["-o", "x.gif", "--size", "12x9000"], "out of range"),
+        (vec!["-o", "x.gif", "--size", "big"], "WIDTHxHEIGHT"),
+        (
+            vec!["-o", "x.gif", "--fps", "0"],
+            "--fps must be a positive",
+        ),
+    ] {
+        let out = motionenc()
+            .current_dir(tmp.path())
+            .arg("render")
+            .arg(&input)
+            .args(&extra)
+            .output()
+            .unwrap();
+        assert!(!out.status.success());
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(stderr.contains(message), "{extra:?}: {stderr}");
+    }
+}
