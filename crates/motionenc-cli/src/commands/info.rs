@@ -7,12 +7,14 @@ use anyhow::Context;
 use motionenc_core::{Clip, Timeline};
 use serde::Serialize;
 
-use crate::input::read_clip;
+use crate::input::{read_clip_with, InputArgs};
 
 #[derive(clap::Args)]
 pub struct InfoArgs {
-    /// The clip to describe (.bvh).
+    /// The clip (.bvh, AMASS .npz) or curve file (.mcurve) to describe.
     pub file: PathBuf,
+    #[command(flatten)]
+    pub input: InputArgs,
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
@@ -47,7 +49,10 @@ struct JointInfo<'a> {
 const MAX_INDENT: usize = 32;
 
 pub fn run(args: InfoArgs) -> anyhow::Result<()> {
-    let clip = read_clip(&args.file)?;
+    if crate::commands::curve_info::is_curve_file(&args.file) {
+        return crate::commands::curve_info::run(&args.file, args.json);
+    }
+    let clip = read_clip_with(&args.file, &args.input)?;
     let file_size = std::fs::metadata(&args.file)
         .with_context(|| format!("{}: cannot read", args.file.display()))?
         .len();
@@ -61,7 +66,7 @@ pub fn run(args: InfoArgs) -> anyhow::Result<()> {
 }
 
 /// Prints to stdout; a closed pipe (`motionenc info x.bvh | head`) is not an error.
-fn print_stdout(text: &str) -> anyhow::Result<()> {
+pub(crate) fn print_stdout(text: &str) -> anyhow::Result<()> {
     use std::io::Write;
     match std::io::stdout().lock().write_all(text.as_bytes()) {
         Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e.into()),
