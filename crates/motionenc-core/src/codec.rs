@@ -203,7 +203,18 @@ pub fn resample(
         }
         fitted => fitted?,
     };
-    Ok(sample(&layout, &curves, options.inversion, timeline)?)
+    let curves = match options.inversion {
+        TimeInversion::Exact => curves,
+        inversion => Piecewise::new(
+            curves
+                .into_windows()
+                .into_iter()
+                .map(|w| with_inversion(w, inversion))
+                .collect(),
+        )
+        .map_err(DecodeError::from)?,
+    };
+    Ok(sample(&layout, &curves, timeline)?)
 }
 
 /// The file's curves, rebuilt window by window.
@@ -218,6 +229,7 @@ pub fn curves(file: &CurveFile) -> Result<Piecewise, DecodeError> {
             let domain = file.windows[window].domain;
             let params = file.window_params(window);
             WindowCurve::from_params(file.encoding, file.dims(), domain, &params)
+                .map(|curve| with_inversion(curve, file.fit.inversion))
                 .map_err(|source| DecodeError::Window { window, source })
         })
         .collect::<Result<Vec<_>, _>>()?;
@@ -228,40 +240,33 @@ pub fn curves(file: &CurveFile) -> Result<Piecewise, DecodeError> {
 /// `file.timeline`, the original times). Times outside the encoded span hold the first or
 /// last pose.
 pub fn decode(file: &CurveFile, timeline: &Timeline) -> Result<Clip, DecodeError> {
-    sample(&file.layout, &curves(file)?, file.fit.inversion, timeline)
+    sample(&file.layout, &curves(file)?, timeline)
 }
 
 /// Poses from `curves` at the times of `timeline`.
 fn sample(
     layout: &FeatureLayout,
     curves: &Piecewise,
-    inversion: TimeInversion,
     timeline: &Timeline,
 ) -> Result<Clip, DecodeError> {
-    let curves = with_inversion(curves, inversion);
     let dims = layout.dims();
     let mut z = vec![0.0; timeline.len() * dims];
-    for (i, out) in z.chunks_exact_mut(dims).enumerate() {
-        curves.sample_clamped(timeline.time(i), out);
+    if dims > 0 {
+        for (i, out) in z.chunks_exact_mut(dims).enumerate() {
+            curves.sample_clamped(timeline.time(i), out);
+        }
     }
     Ok(layout.decode_clip(&z, timeline.clone())?)
 }
 
-/// `curves` with Bezier windows set to sample by `inversion` (borrowed when exact).
-fn with_inversion(curves: &Piecewise, inversion: TimeInversion) -> std::borrow::Cow<'_, Piecewise> {
-    let inversion = match inversion {
-        TimeInversion::Exact => return std::borrow::Cow::Borrowed(curves),
-        TimeInversion::Lookup { samples } => Inversion::Lookup(samples as usize),
-    };
-    let windows = curves
-        .windows()
-        .iter()
-        .map(|w| match w {
-            WindowCurve::Bezier(b) => WindowCurve::Bezier(b.clone().with_inversion(inversion)),
-            other => other.clone(),
-        })
-        .collect();
-    std::borrow::Cow::Owned(Piecewise::new(windows).expect("same windows as a valid curve"))
+/// `window` set to sample by `inversion` when it is a Bezier curve.
+fn with_inversion(window: WindowCurve, inversion: TimeInversion) -> WindowCurve {
+    match (window, inversion) {
+        (WindowCurve::Bezier(b), TimeInversion::Lookup { samples }) => {
+            WindowCurve::Bezier(b.with_inversion(Inversion::Lookup(samples as usize)))
+        }
+        (window, _) => window,
+    }
 }
 
 /// Size and error of `decoded` against `original`.
@@ -543,6 +548,29 @@ mod tests {
         let a = fk::world_positions(clip.skeleton(), some.rotations(2), some.translations(2));
         let b = fk::world_positions(clip.skeleton(), &slerp.rotations, &slerp.translations);
         assert!(fk::position_error(&a, &b).0 * cm < 2.0);
+    }
+
+    /// The paper's nearest-of-1000 lookup, kept for comparison, samples close to the exact
+    /// inversion, and a file remembers which one it was encoded with.
+    #[test]
+    fn lookup_inversion_is_stored_and_close_to_exact() {
+        let Some(clip) = fixture("walk.bvh") else {
+            return;
+        };
+        let lookup = EncodeOptions {
+            inversion: TimeInversion::Lookup { samples: 1000 },
+            ..EncodeOptions::default()
+        };
+        let exact = encode(&clip, &EncodeOptions::default()).unwrap().report;
+        let encoded = encode(&clip, &lookup).unwrap();
+        let file = mcurve::from_bytes(&encoded.bytes).unwrap();
+        assert_eq!(file.fit.inversion, TimeInversion::Lookup { samples: 1000 });
+        let r = encoded.report;
+        assert!(
+            r.mean_joint_error_cm < exact.mean_joint_error_cm + 0.05,
+            "{r:?}"
+        );
+        assert!(r.mean_joint_error_cm != exact.mean_joint_error_cm);
     }
 
     #[test]
