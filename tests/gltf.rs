@@ -265,6 +265,52 @@ fn fps_resamples_the_keys_three_js_plays() {
 }
 
 #[test]
+fn a_curve_file_exports_its_decoded_motion() {
+    js_dir();
+    let tmp = tempfile::tempdir().unwrap();
+    let input = testdata::workspace_root().join("examples/data/m21-walk.bvh");
+    let curves = tmp.path().join("walk.mcurve");
+    let out = motionenc()
+        .arg("encode")
+        .arg(&input)
+        .arg("-o")
+        .arg(&curves)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let file = motionenc_core::formats::mcurve::read(&curves).unwrap();
+    for (fps, glb) in [(None, "walk.glb"), (Some("24"), "walk24.glb")] {
+        let glb = tmp.path().join(glb);
+        let mut extra = vec!["--mesh", "sticks"];
+        extra.extend(fps.iter().flat_map(|f| ["--fps", *f]));
+        export(&curves, &glb, &extra);
+        let report: Value =
+            serde_json::from_str(&node("validate.mjs", &[glb.as_os_str()])).unwrap();
+        assert_eq!(report["errors"], 0, "{}", report["messages"]);
+        // The keys are the curves sampled at the original times (or at 24 fps).
+        let timeline = match fps {
+            None => file.timeline.clone(),
+            Some(_) => motionenc_core::Timeline::at_rate(
+                file.timeline.time(0),
+                file.timeline.duration(),
+                24.0,
+            )
+            .unwrap(),
+        };
+        let decoded = motionenc_core::codec::decode(&file, &timeline).unwrap();
+        let times: Vec<f64> = [0, 5, timeline.len() / 2, timeline.len() - 1]
+            .iter()
+            .map(|&k| timeline.time(k) - timeline.time(0))
+            .collect();
+        check_three(&glb, &decoded, &times);
+    }
+}
+
+#[test]
 fn export_rejects_what_it_cannot_write() {
     let tmp = tempfile::tempdir().unwrap();
     let input = testdata::workspace_root().join("examples/data/m21-walk.bvh");

@@ -3,8 +3,12 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
+use motionenc_core::codec;
 use motionenc_core::formats::gltf::{Export, ExportOptions, MeshKind};
-use motionenc_core::{Clip, Timeline};
+use motionenc_core::formats::mcurve;
+use motionenc_core::Clip;
+
+use crate::commands::resample::at_rate;
 
 use crate::input::read_clip;
 use crate::output::write_file;
@@ -12,12 +16,13 @@ use crate::output::write_file;
 /// Export a clip as glTF 2.0 (`.glb`, or `.gltf` with its buffer in a `.bin` beside it).
 #[derive(clap::Args)]
 pub struct ExportArgs {
-    /// The clip to export (.bvh).
+    /// The clip to export (.bvh), or a curve file (.mcurve) to sample.
     pub input: PathBuf,
     /// The file to write: `.glb` (one binary file) or `.gltf` (JSON + `.bin` beside it).
     #[arg(short, long)]
     pub output: PathBuf,
-    /// Frame rate of the animation's keys (default: the clip's own frames).
+    /// Frame rate of the animation's keys (default: the clip's own frames; for a .mcurve, the
+    /// encoded clip's timestamps).
     #[arg(long)]
     pub fps: Option<f64>,
     /// Geometry to add: `sticks` is a skinned box per bone so viewers show a moving figure.
@@ -79,17 +84,26 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Reads the clip at `path`, resampled at `fps` frames per second when given.
+/// The clip at `path`: a `.mcurve` sampled at `fps` (default: the encoded clip's own
+/// times), or any other clip file resampled at `fps` by slerp when given.
 pub(crate) fn load_clip(path: &Path, fps: Option<f64>) -> anyhow::Result<Clip> {
+    let is_curve = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("mcurve"));
+    if is_curve {
+        let file = mcurve::read(path)?;
+        let timeline = match fps {
+            Some(fps) => at_rate(&file.timeline, file.skeleton().len(), fps)?,
+            None => file.timeline.clone(),
+        };
+        return codec::decode(&file, &timeline)
+            .with_context(|| format!("{}: cannot decode", path.display()));
+    }
     let clip = read_clip(path)?;
     match fps {
         None => Ok(clip),
         Some(fps) => {
-            if !(fps.is_finite() && fps > 0.0) {
-                bail!("--fps must be a positive number, got {fps}");
-            }
-            let (start, _) = clip.timeline().span();
-            let timeline = Timeline::at_rate(start, clip.timeline().duration(), fps)?;
+            let timeline = at_rate(clip.timeline(), clip.skeleton().len(), fps)?;
             Ok(clip.resample_slerp(timeline))
         }
     }

@@ -14,12 +14,13 @@ use crate::text::{self, Align};
 /// Draw a clip's stick figure as an animated GIF, or a PNG contact sheet of frames.
 #[derive(clap::Args)]
 pub struct RenderArgs {
-    /// The clip to draw (.bvh).
+    /// The clip to draw (.bvh), or a curve file (.mcurve), sampled at the GIF's frame times.
     pub input: PathBuf,
     /// The picture to write: `.gif` (animated) or `.png` (contact sheet of 12 frames).
     #[arg(short, long)]
     pub output: PathBuf,
-    /// A second clip drawn beside the first, from the same camera.
+    /// A second clip or curve file drawn beside the first, from the same camera (e.g. input
+    /// vs reconstruction).
     #[arg(long)]
     pub compare: Option<PathBuf>,
     /// Frames per second of the GIF (default 25; GIF delays are whole hundredths of a second).
@@ -72,9 +73,21 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
             args.output.display()
         ),
     };
-    let mut clips = vec![(args.input.clone(), load_clip(&args.input, None)?)];
+    // GIF delays are whole centiseconds (browsers slow anything under 2 to 10): the frame
+    // step is the delay, and clips (curve files above all) are sampled at that rate.
+    let delay = if sheet {
+        None
+    } else {
+        let fps = args.fps.unwrap_or(DEFAULT_FPS);
+        if !(fps.is_finite() && fps > 0.0) {
+            bail!("--fps must be a positive number, got {fps}");
+        }
+        Some((100.0 / fps).round().clamp(2.0, 65535.0) as u16)
+    };
+    let rate = delay.map(|d| 100.0 / f64::from(d));
+    let mut clips = vec![(args.input.clone(), load_clip(&args.input, rate)?)];
     if let Some(other) = &args.compare {
-        clips.push((other.clone(), load_clip(other, None)?));
+        clips.push((other.clone(), load_clip(other, rate)?));
     }
     let duration = clips
         .iter()
@@ -96,12 +109,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
         let (w, h) = args.size.unwrap_or((1200, 900));
         contact_sheet(&figures, &times, (w, h), (cols, rows), args.labels)?
     } else {
-        let fps = args.fps.unwrap_or(DEFAULT_FPS);
-        if !(fps.is_finite() && fps > 0.0) {
-            bail!("--fps must be a positive number, got {fps}");
-        }
-        // GIF delays are whole centiseconds (browsers slow anything under 2 to 10).
-        let delay = (100.0 / fps).round().clamp(2.0, 65535.0) as u16;
+        let delay = delay.unwrap_or(4);
         let step = f64::from(delay) / 100.0;
         let frames = (duration / step).floor() as usize + 1;
         let times: Vec<f64> = (0..frames).map(|i| i as f64 * step).collect();
