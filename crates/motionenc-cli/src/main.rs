@@ -20,6 +20,22 @@ struct Cli {
 enum Command {
     /// Print the version of the motion model and formats.
     Version,
+    /// Write the per-frame latent codes of a clip (`.npy`).
+    Latents(commands::latents::LatentsArgs),
+    /// Score the model on clips: the paper's Table 1 (reconstruction and generation).
+    Eval(commands::eval::EvalArgs),
+    /// Generate the motion between two frames of a clip.
+    Inbetween(commands::inbetween::InbetweenArgs),
+    /// Train the pose VAE or the curve generators (builds with the `train` feature).
+    #[cfg(feature = "train")]
+    Train(commands::train::TrainArgs),
+    /// Train the pose VAE or the curve generators (this build has no training: rebuild with
+    /// `cargo install motionenc-cli --features train`).
+    #[cfg(not(feature = "train"))]
+    Train {
+        #[arg(trailing_var_arg = true, allow_hyphen_values = true, hide = true)]
+        args: Vec<String>,
+    },
 }
 
 fn main() -> ExitCode {
@@ -40,6 +56,16 @@ fn main() -> ExitCode {
             println!("motionenc {}", env!("CARGO_PKG_VERSION"));
             Ok(())
         }
+        Command::Latents(args) => commands::latents::run(args),
+        Command::Inbetween(args) => commands::inbetween::run(args),
+        Command::Eval(args) => commands::eval::run(args),
+        #[cfg(feature = "train")]
+        Command::Train(args) => commands::train::run(args),
+        #[cfg(not(feature = "train"))]
+        Command::Train { .. } => Err(anyhow::anyhow!(
+            "this motionenc was built without training; build it with `--features train` \
+             (cargo build -p motionenc-cli --features train)"
+        )),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -18,6 +18,7 @@ pub mod curve;
 pub mod features;
 pub mod fk;
 pub mod formats;
+pub mod model;
 pub mod rotation;
 pub mod skeleton;
 pub mod timeline;

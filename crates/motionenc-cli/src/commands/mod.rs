@@ -1,5 +1,13 @@
 //! One module per subcommand.
 
+pub mod eval;
+pub mod fit_latent;
+pub mod inbetween;
+pub mod latents;
+pub mod model;
+#[cfg(feature = "train")]
+pub mod train;
+
 /// Prints an error as one `error:` line (the causes joined with `: `), plus a hint line
 /// when the error carries one.
 pub fn report(e: &anyhow::Error) {

@@ -1,0 +1,85 @@
+//! `motionenc inbetween`: the motion between two frames of a clip, generated from the two
+//! poses alone and sampled at any rate.
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use motionenc_core::formats::bvh;
+use motionenc_core::model::{inbetween, Method};
+use motionenc_core::Timeline;
+
+/// Arguments of `motionenc inbetween`.
+#[derive(clap::Args)]
+pub struct InbetweenArgs {
+    /// The BVH clip holding the two poses.
+    pub input: PathBuf,
+    /// First pose (0-based frame).
+    #[arg(long)]
+    pub from: usize,
+    /// Last pose (0-based frame).
+    #[arg(long)]
+    pub to: usize,
+    /// Where to write the generated motion (BVH), from the first pose to the last.
+    #[arg(short = 'o', long)]
+    pub output: PathBuf,
+    /// bezier, sine, sine6 (the generators), lerp (straight line in latent space) or slerp
+    /// (joint-space interpolation, no model).
+    #[arg(long, default_value = "bezier")]
+    pub method: Method,
+    /// Output frame rate (default: the clip's).
+    #[arg(long, conflicts_with = "frames")]
+    pub fps: Option<f64>,
+    /// Number of output frames over the span, both poses included.
+    #[arg(long)]
+    pub frames: Option<usize>,
+    /// Sample the generator's Gaussian with this seed (default: its mean).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Model file (default: the embedded model).
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+}
+
+/// Runs `motionenc inbetween`.
+pub fn run(args: InbetweenArgs) -> anyhow::Result<()> {
+    let clip = bvh::read(&args.input)?;
+    anyhow::ensure!(
+        args.from < args.to && args.to < clip.frames(),
+        "--from {} --to {}: need two increasing frames of the clip's {}",
+        args.from,
+        args.to,
+        clip.frames()
+    );
+    let (t0, t1) = (
+        clip.timeline().time(args.from),
+        clip.timeline().time(args.to),
+    );
+    let times = match (args.frames, args.fps) {
+        (Some(n), _) => {
+            anyhow::ensure!(n >= 2, "--frames {n}: need at least 2");
+            Timeline::uniform(t0, (t1 - t0) / (n - 1) as f64, n)?
+        }
+        (None, fps) => {
+            let fps = fps.or(clip.timeline().fps()).unwrap_or(30.0);
+            anyhow::ensure!(
+                fps > 0.0 && fps.is_finite(),
+                "--fps {fps}: must be positive"
+            );
+            Timeline::at_rate(t0, t1 - t0, fps)?
+        }
+    };
+    let model = super::model::load(args.model.as_deref())?;
+    let out = inbetween(
+        &model,
+        &clip,
+        args.from,
+        args.to,
+        args.method,
+        times,
+        args.seed,
+    )
+    .with_context(|| format!("{}", args.input.display()))?;
+    std::fs::write(&args.output, bvh::write(&out))
+        .with_context(|| format!("cannot write {}", args.output.display()))?;
+    Ok(())
+}

@@ -1,0 +1,21 @@
+//! The model a command runs: the embedded default one, or a file given with `--model`.
+
+use std::borrow::Cow;
+use std::path::Path;
+
+use anyhow::Context;
+use motionenc_core::model::PoseModel;
+
+/// The model at `path`, or the embedded default model.
+pub fn load(path: Option<&Path>) -> anyhow::Result<Cow<'static, PoseModel>> {
+    match path {
+        Some(p) => {
+            Ok(Cow::Owned(PoseModel::load(p).with_context(|| {
+                format!("cannot read model {}", p.display())
+            })?))
+        }
+        None => PoseModel::embedded()
+            .map(Cow::Borrowed)
+            .map_err(|e| anyhow::anyhow!("the embedded model is unreadable: {e}")),
+    }
+}

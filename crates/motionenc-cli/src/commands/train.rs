@@ -1,0 +1,169 @@
+//! `motionenc train vae|generator`: trains the pose VAE, then the curve generators on top of
+//! it, with burn on the CPU (only in builds with the `train` feature).
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use motionenc_core::model::{GeneratorKind, PoseModel};
+use motionenc_train::data::{Dataset, Windowing};
+use motionenc_train::nets::{GeneratorNet, VaeNet};
+use motionenc_train::train::{train_generator, train_vae, TrainConfig};
+use motionenc_train::{assemble, training_record, TrainReport};
+
+/// What to train.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Stage {
+    /// The pose VAE (writes a model without generators).
+    Vae,
+    /// The curve generators, on the VAE of an existing model (`--vae`, default `-o`).
+    Generator,
+}
+
+/// Arguments of `motionenc train`.
+#[derive(clap::Args)]
+pub struct TrainArgs {
+    /// vae or generator.
+    pub stage: Stage,
+    /// Folders of BVH clips of one skeleton (takes numbered ..0 are held out for validation).
+    #[arg(long, num_args = 1.., required = true)]
+    pub data: Vec<PathBuf>,
+    /// The model file to write.
+    #[arg(short = 'o', long)]
+    pub output: PathBuf,
+    /// The model whose VAE the generators learn through (default: the output file).
+    #[arg(long)]
+    pub vae: Option<PathBuf>,
+    /// Generators to train (comma-separated).
+    #[arg(long, value_delimiter = ',', default_value = "bezier4,sine3,sine6")]
+    pub generators: Vec<String>,
+    #[arg(long, default_value_t = 20)]
+    pub epochs: usize,
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    #[arg(long, default_value_t = 32)]
+    pub latent: usize,
+    #[arg(long, default_value_t = 256)]
+    pub hidden: usize,
+    /// Weight of the KL term (the VAE's, or the generators' with `generator`).
+    #[arg(long, default_value_t = 1e-4)]
+    pub kl_weight: f64,
+    /// Frames per batch (the generators take a quarter as many windows).
+    #[arg(long, default_value_t = 256)]
+    pub batch: usize,
+    #[arg(long, default_value_t = 1e-3)]
+    pub lr: f64,
+    /// Keep every K-th frame of the clips.
+    #[arg(long, default_value_t = 1)]
+    pub subsample: usize,
+    /// Use only the first N clips (sorted by path).
+    #[arg(long)]
+    pub limit: Option<usize>,
+    /// Checkpoint folder, resumed when it exists (default: `<output>.ckpt`).
+    #[arg(long)]
+    pub checkpoint: Option<PathBuf>,
+}
+
+/// Runs `motionenc train`.
+pub fn run(args: TrainArgs) -> anyhow::Result<()> {
+    let windowing = Windowing {
+        subsample: args.subsample.max(1),
+        ..Windowing::default()
+    };
+    let checkpoint = args
+        .checkpoint
+        .clone()
+        .unwrap_or_else(|| args.output.with_extension("ckpt"));
+    let mut config = TrainConfig {
+        latent: args.latent,
+        hidden: args.hidden,
+        kl_weight: args.kl_weight,
+        generator_kl_weight: args.kl_weight,
+        epochs: args.epochs,
+        batch: args.batch,
+        learning_rate: args.lr,
+        seed: args.seed,
+    };
+    let progress = std::io::IsTerminal::is_terminal(&std::io::stderr());
+    match args.stage {
+        Stage::Vae => {
+            let data = Dataset::load(&args.data, windowing, args.limit)?;
+            eprintln!(
+                "{} training clips, {} validation clips, {} features per frame",
+                data.train.len(),
+                data.valid.len(),
+                data.dims()
+            );
+            let (mean, std) = data.normalisation();
+            let (vae, stats) = train_vae(&data, &mean, &std, &config, Some(&checkpoint), progress)?;
+            eprintln!(
+                "vae: {} steps in {:.1} s ({:.2} ms/step), validation reconstruction MSE {:.5}",
+                stats.steps,
+                stats.seconds,
+                1e3 * stats.seconds / stats.steps.max(1) as f64,
+                stats.valid_loss
+            );
+            let report = TrainReport {
+                vae: stats,
+                generators: Vec::new(),
+            };
+            let record = training_record(&data, &config, &report);
+            let model = assemble(&data, mean, std, &config, &vae, &[], record);
+            write(&model, &args.output)
+        }
+        Stage::Generator => {
+            let vae_path = args.vae.clone().unwrap_or_else(|| args.output.clone());
+            let base = PoseModel::load(&vae_path)
+                .with_context(|| format!("cannot read the VAE model {}", vae_path.display()))?;
+            config.latent = base.info.latent;
+            config.kl_weight = base.info.kl_weight;
+            let data =
+                Dataset::load_with_layout(&args.data, base.layout.clone(), windowing, args.limit)?;
+            let device = burn::tensor::Device::flex();
+            let vae = VaeNet::from_core(&base.vae, &device);
+            let kinds = args
+                .generators
+                .iter()
+                .map(|s| s.parse::<GeneratorKind>())
+                .collect::<Result<Vec<_>, _>>()?;
+            let mut training = base.info.training.clone();
+            let mut generators: Vec<(GeneratorKind, GeneratorNet)> = Vec::new();
+            for kind in kinds {
+                let (g, stats) = train_generator(
+                    &data,
+                    &vae,
+                    base.mean(),
+                    base.std(),
+                    kind,
+                    &config,
+                    Some(&checkpoint),
+                    progress,
+                )?;
+                eprintln!(
+                    "{kind}: {} steps in {:.1} s, validation loss {:.5}",
+                    stats.steps, stats.seconds, stats.valid_loss
+                );
+                training.insert(
+                    format!("generator_{kind}"),
+                    serde_json::json!({
+                        "config": &config, "stats": stats,
+                    }),
+                );
+                generators.push((kind, g));
+            }
+            let mut model = base.clone();
+            for (kind, g) in &generators {
+                model.generators.retain(|(k, _)| k != kind);
+                model.generators.push((*kind, g.to_core()));
+            }
+            model.info.training = training;
+            write(&model, &args.output)
+        }
+    }
+}
+
+fn write(model: &PoseModel, path: &std::path::Path) -> anyhow::Result<()> {
+    let bytes = model.to_bytes()?;
+    std::fs::write(path, &bytes).with_context(|| format!("cannot write {}", path.display()))?;
+    eprintln!("wrote {} ({} bytes)", path.display(), bytes.len());
+    Ok(())
+}

@@ -1,0 +1,189 @@
+//! Latent curves for point-to-point generation: the curve families the generators predict
+//! and how their parameters are laid out.
+//!
+//! A generator maps the two endpoint codes `(z_0, z_M)` of a window to a Gaussian over the
+//! parameters of one latent curve. Curves are written in the window's normalised time
+//! `s = (t - t_0) / (t_M - t_0)` in `[0, 1]`: the Bezier's time channel is taken as linear
+//! (evenly spaced control-point times), so `s` is the frame's own time and no inversion of the
+//! time channel is needed, at training or at sampling time. Any frame rate samples the same
+//! curve.
+//!
+//! - `bezier4`: degree-5 Bezier through `z_0` and `z_M` whose 4 inner control points are
+//!   `lerp(z_0, z_M, k/5) + d_k` (the generator predicts the offsets `d_k`).
+//! - `sine3` / `sine6`: `c + sum_k a_k sin(w_k s + phi_k)` with `c = (z_0 + z_M)/2 + d_c` and
+//!   `w_k = pi (k + 1) + d_w` (the generator predicts `d_c`, `a`, `d_w`, `phi`).
+//!
+//! ```
+//! use motionenc_core::model::GeneratorKind;
+//! let kind = GeneratorKind::Bezier4;
+//! let (z0, z1) = ([0.0f32, 1.0], [2.0f32, 1.0]);
+//! let params = vec![0.0f32; kind.param_count(2)];
+//! let mut out = [0.0f32; 2];
+//! kind.sample(&params, &z0, &z1, 0.5, &mut out);
+//! assert!((out[0] - 1.0).abs() < 1e-6 && (out[1] - 1.0).abs() < 1e-6);
+//! ```
+
+use std::f32::consts::PI;
+use std::fmt;
+use std::str::FromStr;
+
+/// The curve family a generator predicts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum GeneratorKind {
+    /// Degree-5 Bezier, 4 free inner control points.
+    Bezier4,
+    /// 3 sines per latent dimension.
+    Sine3,
+    /// 6 sines per latent dimension.
+    Sine6,
+}
+
+impl GeneratorKind {
+    /// Every kind, in the order of the paper's table.
+    pub const ALL: [GeneratorKind; 3] = [
+        GeneratorKind::Bezier4,
+        GeneratorKind::Sine3,
+        GeneratorKind::Sine6,
+    ];
+
+    /// The name used in model files and on the command line.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            GeneratorKind::Bezier4 => "bezier4",
+            GeneratorKind::Sine3 => "sine3",
+            GeneratorKind::Sine6 => "sine6",
+        }
+    }
+
+    /// Sines per dimension (0 for the Bezier).
+    #[must_use]
+    pub fn sines(self) -> usize {
+        match self {
+            GeneratorKind::Bezier4 => 0,
+            GeneratorKind::Sine3 => 3,
+            GeneratorKind::Sine6 => 6,
+        }
+    }
+
+    /// Number of curve parameters for a latent of `latent` dimensions.
+    #[must_use]
+    pub fn param_count(self, latent: usize) -> usize {
+        match self {
+            GeneratorKind::Bezier4 => 4 * latent,
+            _ => latent + 3 * self.sines() * latent,
+        }
+    }
+
+    /// Writes the curve at normalised time `s` into `out` (of the latent's length).
+    pub fn sample(self, params: &[f32], z0: &[f32], z1: &[f32], s: f32, out: &mut [f32]) {
+        let l = out.len();
+        match self {
+            GeneratorKind::Bezier4 => {
+                let basis = bernstein5(s);
+                for d in 0..l {
+                    let mut v = basis[0] * z0[d] + basis[5] * z1[d];
+                    for k in 0..4 {
+                        let u = (k + 1) as f32 / 5.0;
+                        let p = z0[d] + (z1[d] - z0[d]) * u + params[k * l + d];
+                        v += basis[k + 1] * p;
+                    }
+                    out[d] = v;
+                }
+            }
+            _ => {
+                let n = self.sines();
+                let (c, rest) = params.split_at(l);
+                let (a, rest) = rest.split_at(n * l);
+                let (w, phi) = rest.split_at(n * l);
+                for d in 0..l {
+                    let mut v = 0.5 * (z0[d] + z1[d]) + c[d];
+                    for k in 0..n {
+                        let i = k * l + d;
+                        let freq = base_frequency(k) + w[i];
+                        v += a[i] * (freq * s + phi[i]).sin();
+                    }
+                    out[d] = v;
+                }
+            }
+        }
+    }
+}
+
+/// The frequency (radians per window) sine `k` starts from: `k + 1` half turns.
+#[must_use]
+#[inline]
+pub fn base_frequency(k: usize) -> f32 {
+    PI * (k + 1) as f32
+}
+
+/// The six Bernstein polynomials of degree 5 at `s`.
+#[must_use]
+#[inline]
+pub fn bernstein5(s: f32) -> [f32; 6] {
+    const BINOMIAL: [f32; 6] = [1.0, 5.0, 10.0, 10.0, 5.0, 1.0];
+    std::array::from_fn(|k| BINOMIAL[k] * s.powi(k as i32) * (1.0 - s).powi(5 - k as i32))
+}
+
+impl fmt::Display for GeneratorKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A generator name that is none of `bezier4`, `sine3`, `sine6`.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown generator `{0}` (expected bezier4, sine3 or sine6)")]
+pub struct UnknownGenerator(pub String);
+
+impl FromStr for GeneratorKind {
+    type Err = UnknownGenerator;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        GeneratorKind::ALL
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| UnknownGenerator(s.to_string()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bernstein_basis_sums_to_one_and_interpolates_the_ends() {
+        for s in [0.0, 0.3, 0.77, 1.0] {
+            let b = bernstein5(s);
+            assert!((b.iter().sum::<f32>() - 1.0).abs() < 1e-6);
+        }
+        assert_eq!(bernstein5(0.0)[0], 1.0);
+        assert_eq!(bernstein5(1.0)[5], 1.0);
+    }
+
+    #[test]
+    fn zero_bezier_offsets_give_the_straight_line() {
+        let (z0, z1) = ([1.0f32, -2.0, 0.5], [3.0f32, 0.0, 0.5]);
+        let params = vec![0.0; GeneratorKind::Bezier4.param_count(3)];
+        let mut out = [0.0; 3];
+        for s in [0.0f32, 0.25, 0.6, 1.0] {
+            GeneratorKind::Bezier4.sample(&params, &z0, &z1, s, &mut out);
+            for d in 0..3 {
+                assert!((out[d] - (z0[d] + (z1[d] - z0[d]) * s)).abs() < 1e-5);
+            }
+        }
+    }
+
+    #[test]
+    fn sine_curve_adds_its_waves_to_the_midpoint() {
+        let kind = GeneratorKind::Sine3;
+        let mut params = vec![0.0; kind.param_count(1)];
+        params[1] = 2.0; // a_0
+        let mut out = [0.0];
+        kind.sample(&params, &[0.0], &[2.0], 0.5, &mut out);
+        // 1 + 2 sin(pi * 0.5)
+        assert!((out[0] - 3.0).abs() < 1e-6);
+        assert_eq!("sine6".parse::<GeneratorKind>(), Ok(GeneratorKind::Sine6));
+        assert!("sine4".parse::<GeneratorKind>().is_err());
+    }
+}

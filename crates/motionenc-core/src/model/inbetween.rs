@@ -1,0 +1,244 @@
+//! Point-to-point generation: the motion between two poses of a clip, from the generators'
+//! latent curves, a straight line in latent space, or a joint-space SLERP.
+//!
+//! Only the two endpoint poses are used. The body comes from the method; the global part
+//! (root translation and heading) is interpolated linearly between the endpoints for every
+//! method, so methods differ only where the latent does. The result is sampled at any times
+//! in the span, which is how a 12 fps window is re-generated at 24 fps.
+//!
+//! ```
+//! use motionenc_core::model::{inbetween, Method, PoseModel};
+//! # use motionenc_core::{Clip, Timeline};
+//! let model = PoseModel::embedded().unwrap();
+//! # let skeleton = model.layout.skeleton.clone();
+//! # let n = skeleton.len();
+//! # let rotations = vec![glam::DQuat::IDENTITY; 2 * n];
+//! # let translations: Vec<glam::DVec3> = (0..2 * n).map(|i| skeleton.joints()[i % n].offset).collect();
+//! # let clip = Clip::new(skeleton, Timeline::uniform(0.0, 1.0, 2).unwrap(), rotations, translations).unwrap();
+//! let times = Timeline::uniform(0.0, 0.1, 11).unwrap();
+//! let out = inbetween(model, &clip, 0, 1, Method::Bezier, times, None).unwrap();
+//! assert_eq!(out.frames(), 11);
+//! ```
+
+use std::fmt;
+use std::str::FromStr;
+
+use glam::DVec3;
+use rand::{RngExt, SeedableRng};
+use thiserror::Error;
+
+use super::{GeneratorKind, PoseModel, SkeletonMismatch, GLOBAL_DIMS};
+use crate::clip::{Clip, ClipError};
+use crate::timeline::Timeline;
+
+/// How the in-between motion is made.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Method {
+    /// The Bezier generator's curve.
+    Bezier,
+    /// The sine-3 generator's curve.
+    Sine,
+    /// The sine-6 generator's curve.
+    Sine6,
+    /// A straight line between the endpoint codes.
+    Lerp,
+    /// Joint-space SLERP of every joint's rotation between the two poses (no model).
+    Slerp,
+}
+
+impl Method {
+    /// Every method, in the order of the evaluation table.
+    pub const ALL: [Method; 5] = [
+        Method::Lerp,
+        Method::Bezier,
+        Method::Sine,
+        Method::Sine6,
+        Method::Slerp,
+    ];
+
+    /// The generator the method uses, if any.
+    #[must_use]
+    pub fn generator(self) -> Option<GeneratorKind> {
+        match self {
+            Method::Bezier => Some(GeneratorKind::Bezier4),
+            Method::Sine => Some(GeneratorKind::Sine3),
+            Method::Sine6 => Some(GeneratorKind::Sine6),
+            Method::Lerp | Method::Slerp => None,
+        }
+    }
+
+    /// The command-line name.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Bezier => "bezier",
+            Method::Sine => "sine",
+            Method::Sine6 => "sine6",
+            Method::Lerp => "lerp",
+            Method::Slerp => "slerp",
+        }
+    }
+}
+
+impl fmt::Display for Method {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Method {
+    type Err = InbetweenError;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Method::ALL
+            .into_iter()
+            .find(|m| m.name() == s)
+            .ok_or_else(|| InbetweenError::UnknownMethod(s.to_string()))
+    }
+}
+
+/// Why no in-between motion could be made.
+#[derive(Debug, Error)]
+pub enum InbetweenError {
+    #[error("unknown method `{0}` (expected bezier, sine, sine6, lerp or slerp)")]
+    UnknownMethod(String),
+    #[error("frames {from}..{to} are not an increasing pair of frames of a {frames}-frame clip")]
+    BadFrames {
+        from: usize,
+        to: usize,
+        frames: usize,
+    },
+    #[error(transparent)]
+    Skeleton(#[from] SkeletonMismatch),
+    #[error("the model has no {0} generator (train one with `motionenc train generator`)")]
+    NoGenerator(GeneratorKind),
+    #[error(transparent)]
+    Clip(#[from] ClipError),
+}
+
+/// Standard normal samples from a seeded generator (Box-Muller).
+fn gaussians(seed: u64, n: usize) -> Vec<f32> {
+    let mut rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(seed);
+    (0..n)
+        .map(|_| {
+            let u1: f32 = rng.random::<f32>().max(f32::MIN_POSITIVE);
+            let u2: f32 = rng.random();
+            (-2.0 * u1.ln()).sqrt() * (std::f32::consts::TAU * u2).cos()
+        })
+        .collect()
+}
+
+/// The latent curve parameters a generator gives for two endpoint codes: the mean, or with
+/// `seed` a sample of the predicted Gaussian.
+pub fn curve_params(
+    model: &PoseModel,
+    kind: GeneratorKind,
+    z0: &[f32],
+    z1: &[f32],
+    seed: Option<u64>,
+) -> Result<Vec<f32>, InbetweenError> {
+    let endpoints: Vec<f32> = z0.iter().chain(z1).copied().collect();
+    let (mut mean, logvar) = model
+        .generate(kind, &endpoints, 1)
+        .ok_or(InbetweenError::NoGenerator(kind))?;
+    if let Some(seed) = seed {
+        for ((m, lv), e) in mean
+            .iter_mut()
+            .zip(&logvar)
+            .zip(gaussians(seed, logvar.len()))
+        {
+            *m += (0.5 * lv).exp() * e;
+        }
+    }
+    Ok(mean)
+}
+
+/// Latent codes at normalised times `s` (each in `[0, 1]`) between `z0` and `z1`: the
+/// generator's curve, or the straight line for `Method::Lerp`.
+pub fn latent_path(
+    model: &PoseModel,
+    method: Method,
+    z0: &[f32],
+    z1: &[f32],
+    s: &[f32],
+    seed: Option<u64>,
+) -> Result<Vec<f32>, InbetweenError> {
+    let l = z0.len();
+    let mut out = vec![0.0; s.len() * l];
+    match method.generator() {
+        Some(kind) => {
+            let params = curve_params(model, kind, z0, z1, seed)?;
+            for (row, &t) in out.chunks_exact_mut(l).zip(s) {
+                kind.sample(&params, z0, z1, t, row);
+            }
+        }
+        None => {
+            for (row, &t) in out.chunks_exact_mut(l).zip(s) {
+                for ((v, a), b) in row.iter_mut().zip(z0).zip(z1) {
+                    *v = a + (b - a) * t;
+                }
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// The motion between frames `from` and `to` of `clip`, sampled at the times of `times`
+/// (seconds, usually within the two frames' times; times outside are clamped).
+pub fn inbetween(
+    model: &PoseModel,
+    clip: &Clip,
+    from: usize,
+    to: usize,
+    method: Method,
+    times: Timeline,
+    seed: Option<u64>,
+) -> Result<Clip, InbetweenError> {
+    if from >= to || to >= clip.frames() {
+        return Err(InbetweenError::BadFrames {
+            from,
+            to,
+            frames: clip.frames(),
+        });
+    }
+    let (t0, t1) = (clip.timeline().time(from), clip.timeline().time(to));
+    let s: Vec<f64> = times
+        .times()
+        .iter()
+        .map(|&t| ((t - t0) / (t1 - t0)).clamp(0.0, 1.0))
+        .collect();
+    let skeleton = clip.skeleton();
+    if method == Method::Slerp {
+        let (a, b) = (clip.pose(from), clip.pose(to));
+        let n = skeleton.len();
+        let mut rotations = Vec::with_capacity(s.len() * n);
+        let mut translations = Vec::with_capacity(s.len() * n);
+        for &u in &s {
+            rotations.extend(a.rotations.iter().zip(&b.rotations).map(|(p, q)| {
+                let q = if p.dot(*q) < 0.0 { -*q } else { *q };
+                p.slerp(q, u)
+            }));
+            translations.extend(
+                a.translations
+                    .iter()
+                    .zip(&b.translations)
+                    .map(|(p, q): (&DVec3, &DVec3)| p.lerp(*q, u)),
+            );
+        }
+        return Ok(Clip::new(skeleton.clone(), times, rotations, translations)?);
+    }
+    model.check_skeleton(skeleton)?;
+    let ends = clip.slice(from..to + 1);
+    let (global, z) = model.encode_clip(&ends)?;
+    let l = model.info.latent;
+    let last = ends.frames() - 1;
+    let (z0, z1) = (&z[..l], &z[last * l..(last + 1) * l]);
+    let s32: Vec<f32> = s.iter().map(|&u| u as f32).collect();
+    let path = latent_path(model, method, z0, z1, &s32, seed)?;
+    let (g0, g1) = (&global[..GLOBAL_DIMS], &global[last * GLOBAL_DIMS..]);
+    let global: Vec<f64> = s
+        .iter()
+        .flat_map(|&u| (0..GLOBAL_DIMS).map(move |k| g0[k] + (g1[k] - g0[k]) * u))
+        .collect();
+    Ok(model.decode_clip(&global, &path, skeleton, times)?)
+}

@@ -1,0 +1,499 @@
+//! The learnt pose model, run without a deep-learning framework: a pose VAE (body features
+//! <-> latent codes) and the curve generators, read from a safetensors file (layout in
+//! `docs/model.md`).
+//!
+//! Training happens in `motionenc-train` (burn); this module only reads the weights and runs
+//! them, with [`Dense`] layers on `gemm`. The default model, trained on the Bandai-Namco
+//! dataset, is embedded in the crate ([`PoseModel::embedded`]).
+//!
+//! ```
+//! use motionenc_core::model::PoseModel;
+//! let model = PoseModel::embedded().unwrap();
+//! let d = model.layout.body_dims();
+//! let rest = model.mean().to_vec(); // the mean pose, one frame
+//! let z = model.encode(&rest, 1);
+//! assert_eq!(z.len(), model.info.latent);
+//! assert_eq!(model.decode(&z, 1).len(), d);
+//! ```
+
+mod dense;
+mod eval;
+mod generator;
+mod inbetween;
+mod pose;
+
+use std::collections::HashMap;
+use std::path::Path;
+use std::sync::OnceLock;
+
+use safetensors::{Dtype, SafeTensors};
+
+use crate::clip::{Clip, ClipError};
+use crate::skeleton::Skeleton;
+use crate::timeline::Timeline;
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+pub use dense::{elu_in_place, Dense};
+pub use eval::Scores;
+pub use generator::{base_frequency, bernstein5, GeneratorKind, UnknownGenerator};
+pub use inbetween::{curve_params, inbetween, latent_path, InbetweenError, Method};
+pub use pose::{describe_skeleton, BodyLayout, LayoutError, GLOBAL_DIMS};
+
+/// The value of the `format` metadata entry of a model file.
+pub const FORMAT: &str = "motionenc-model";
+/// The version of the file layout this crate reads and writes.
+pub const VERSION: &str = "1";
+
+/// The default model (trained on the Bandai-Namco motion dataset 2; see `models/MODEL.md`).
+static EMBEDDED: &[u8] = include_bytes!("../../models/default.safetensors");
+
+/// What is wrong with a model file.
+#[derive(Debug, Error)]
+pub enum ModelError {
+    #[error("{path}: {source}")]
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
+    #[error("not a safetensors file: {0}")]
+    Safetensors(#[from] safetensors::SafeTensorError),
+    #[error("not a motionenc model (metadata `format` is {0:?})")]
+    NotAModel(Option<String>),
+    #[error("model file version {found}, this build reads version {VERSION}")]
+    Version { found: String },
+    #[error("metadata `{key}`: {message}")]
+    Metadata { key: &'static str, message: String },
+    #[error("tensor `{name}` is missing")]
+    MissingTensor { name: String },
+    #[error("tensor `{name}` has dtype {dtype:?} and shape {shape:?}, expected F32 {expected:?}")]
+    BadTensor {
+        name: String,
+        dtype: Dtype,
+        shape: Vec<usize>,
+        expected: Vec<usize>,
+    },
+}
+
+/// A clip whose skeleton is not the one a model was trained on.
+#[derive(Debug, Clone, PartialEq, Eq, Error)]
+#[error(
+    "the clip's skeleton ({clip}) is not the model's ({model}); use `--space joint`, or train a \
+     model on this skeleton with `motionenc train vae --data DIR -o MODEL` and pass `--model MODEL`"
+)]
+pub struct SkeletonMismatch {
+    pub clip: String,
+    pub model: String,
+}
+
+/// Sizes and training settings of a model, stored as JSON in the `info` metadata entry.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ModelInfo {
+    /// Latent dimensions.
+    pub latent: usize,
+    /// Hidden width of the VAE and generator layers.
+    pub hidden: usize,
+    /// Weight of the VAE's KL term.
+    pub kl_weight: f64,
+    /// Frames per generator window.
+    pub window: usize,
+    /// Free-form training record: data, epochs, seed, metrics, time (see MODEL.md).
+    #[serde(default)]
+    pub training: serde_json::Map<String, serde_json::Value>,
+}
+
+/// Encoder, decoder and the heads of one VAE.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Vae {
+    pub enc1: Dense,
+    pub enc2: Dense,
+    pub mu: Dense,
+    pub logvar: Dense,
+    pub dec1: Dense,
+    pub dec2: Dense,
+    pub out: Dense,
+}
+
+/// A generator: `(z_0, z_M)` -> mean and log-variance of the curve parameters.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Generator {
+    pub l1: Dense,
+    pub l2: Dense,
+    pub mean: Dense,
+    pub logvar: Dense,
+}
+
+/// The whole model: body layout, feature normalisation, VAE and generators.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PoseModel {
+    pub layout: BodyLayout,
+    pub info: ModelInfo,
+    mean: Vec<f32>,
+    std: Vec<f32>,
+    pub vae: Vae,
+    pub generators: Vec<(GeneratorKind, Generator)>,
+}
+
+/// Runs `x -> elu(l1) -> elu(l2)` for `rows` rows, returning the hidden activations.
+fn hidden_pass(l1: &Dense, l2: &Dense, x: &[f32], rows: usize) -> Vec<f32> {
+    let mut h1 = Vec::new();
+    l1.forward(x, rows, &mut h1);
+    elu_in_place(&mut h1);
+    let mut h2 = Vec::new();
+    l2.forward(&h1, rows, &mut h2);
+    elu_in_place(&mut h2);
+    h2
+}
+
+impl PoseModel {
+    /// Assembles a model; `None` when the parts' sizes disagree with each other.
+    #[must_use]
+    pub fn new(
+        layout: BodyLayout,
+        info: ModelInfo,
+        mean: Vec<f32>,
+        std: Vec<f32>,
+        vae: Vae,
+        generators: Vec<(GeneratorKind, Generator)>,
+    ) -> Option<PoseModel> {
+        let d = layout.body_dims();
+        let ok = mean.len() == d
+            && std.len() == d
+            && vae.enc1.inputs() == d
+            && vae.out.outputs() == d
+            && vae.mu.outputs() == info.latent
+            && vae.dec1.inputs() == info.latent
+            && generators.iter().all(|(k, g)| {
+                g.l1.inputs() == 2 * info.latent && g.mean.outputs() == k.param_count(info.latent)
+            });
+        ok.then_some(PoseModel {
+            layout,
+            info,
+            mean,
+            std,
+            vae,
+            generators,
+        })
+    }
+
+    /// The embedded default model, read once.
+    pub fn embedded() -> Result<&'static PoseModel, &'static ModelError> {
+        static MODEL: OnceLock<Result<PoseModel, ModelError>> = OnceLock::new();
+        MODEL
+            .get_or_init(|| PoseModel::from_bytes(EMBEDDED))
+            .as_ref()
+    }
+
+    /// Reads a model file.
+    pub fn load(path: &Path) -> Result<PoseModel, ModelError> {
+        let bytes = std::fs::read(path).map_err(|source| ModelError::Io {
+            path: path.display().to_string(),
+            source,
+        })?;
+        PoseModel::from_bytes(&bytes)
+    }
+
+    /// Checks that a clip's skeleton has the names and parents the model was trained on.
+    pub fn check_skeleton(&self, skeleton: &Skeleton) -> Result<(), SkeletonMismatch> {
+        if self.layout.matches(skeleton) {
+            Ok(())
+        } else {
+            Err(SkeletonMismatch {
+                clip: describe_skeleton(skeleton),
+                model: describe_skeleton(&self.layout.skeleton),
+            })
+        }
+    }
+
+    /// Latent codes (posterior means) of every frame of a clip, frame-major, with its global
+    /// features (`frames * GLOBAL_DIMS`, see [`BodyLayout::split_clip`]).
+    pub fn encode_clip(&self, clip: &Clip) -> Result<(Vec<f64>, Vec<f32>), SkeletonMismatch> {
+        self.check_skeleton(clip.skeleton())?;
+        let (global, body) = self.layout.split_clip(clip);
+        let body: Vec<f32> = body.into_iter().map(|v| v as f32).collect();
+        Ok((global, self.encode(&body, clip.frames())))
+    }
+
+    /// A clip on `skeleton` from frame-major global features and latent codes.
+    ///
+    /// # Panics
+    /// If the lengths do not match the timeline.
+    pub fn decode_clip(
+        &self,
+        global: &[f64],
+        z: &[f32],
+        skeleton: &Skeleton,
+        timeline: Timeline,
+    ) -> Result<Clip, ClipError> {
+        let body: Vec<f64> = self
+            .decode(z, timeline.len())
+            .into_iter()
+            .map(f64::from)
+            .collect();
+        self.layout.compose_clip(global, &body, skeleton, timeline)
+    }
+
+    /// Feature means (body features are normalised as `(x - mean) / std`).
+    #[must_use]
+    pub fn mean(&self) -> &[f32] {
+        &self.mean
+    }
+
+    /// Feature standard deviations.
+    #[must_use]
+    pub fn std(&self) -> &[f32] {
+        &self.std
+    }
+
+    /// The generator of a curve family, if the model has one.
+    #[must_use]
+    pub fn generator(&self, kind: GeneratorKind) -> Option<&Generator> {
+        self.generators
+            .iter()
+            .find(|(k, _)| *k == kind)
+            .map(|(_, g)| g)
+    }
+
+    /// The latent codes (posterior means) of `rows` frames of body features.
+    #[must_use]
+    pub fn encode(&self, body: &[f32], rows: usize) -> Vec<f32> {
+        self.encode_full(body, rows).0
+    }
+
+    /// Posterior means and log-variances of `rows` frames of body features.
+    #[must_use]
+    pub fn encode_full(&self, body: &[f32], rows: usize) -> (Vec<f32>, Vec<f32>) {
+        let d = self.layout.body_dims();
+        let mut x = body.to_vec();
+        for row in x.chunks_exact_mut(d) {
+            for ((v, m), s) in row.iter_mut().zip(&self.mean).zip(&self.std) {
+                *v = (*v - m) / s;
+            }
+        }
+        let h = hidden_pass(&self.vae.enc1, &self.vae.enc2, &x, rows);
+        let (mut mu, mut logvar) = (Vec::new(), Vec::new());
+        self.vae.mu.forward(&h, rows, &mut mu);
+        self.vae.logvar.forward(&h, rows, &mut logvar);
+        (mu, logvar)
+    }
+
+    /// Body features of `rows` latent codes.
+    #[must_use]
+    pub fn decode(&self, z: &[f32], rows: usize) -> Vec<f32> {
+        let mut x = self.decode_normalised(z, rows);
+        let d = self.layout.body_dims();
+        for row in x.chunks_exact_mut(d) {
+            for ((v, m), s) in row.iter_mut().zip(&self.mean).zip(&self.std) {
+                *v = *v * s + m;
+            }
+        }
+        x
+    }
+
+    /// The decoder's raw (normalised) output for `rows` latent codes.
+    #[must_use]
+    pub fn decode_normalised(&self, z: &[f32], rows: usize) -> Vec<f32> {
+        let h = hidden_pass(&self.vae.dec1, &self.vae.dec2, z, rows);
+        let mut x = Vec::new();
+        self.vae.out.forward(&h, rows, &mut x);
+        x
+    }
+
+    /// Mean and log-variance of the curve parameters for `rows` endpoint pairs
+    /// (`[z_0, z_M]` concatenated per row), or `None` when the model has no such generator.
+    #[must_use]
+    pub fn generate(
+        &self,
+        kind: GeneratorKind,
+        endpoints: &[f32],
+        rows: usize,
+    ) -> Option<(Vec<f32>, Vec<f32>)> {
+        let g = self.generator(kind)?;
+        let h = hidden_pass(&g.l1, &g.l2, endpoints, rows);
+        let (mut mean, mut logvar) = (Vec::new(), Vec::new());
+        g.mean.forward(&h, rows, &mut mean);
+        g.logvar.forward(&h, rows, &mut logvar);
+        Some((mean, logvar))
+    }
+
+    /// Every layer with its tensor-name prefix, in file order.
+    fn layers(&self) -> Vec<(String, &Dense)> {
+        let v = &self.vae;
+        let mut out: Vec<(String, &Dense)> = [
+            ("enc1", &v.enc1),
+            ("enc2", &v.enc2),
+            ("mu", &v.mu),
+            ("logvar", &v.logvar),
+            ("dec1", &v.dec1),
+            ("dec2", &v.dec2),
+            ("out", &v.out),
+        ]
+        .into_iter()
+        .map(|(n, l)| (format!("vae.{n}"), l))
+        .collect();
+        for (kind, g) in &self.generators {
+            for (n, l) in [
+                ("l1", &g.l1),
+                ("l2", &g.l2),
+                ("mean", &g.mean),
+                ("logvar", &g.logvar),
+            ] {
+                out.push((format!("generator.{kind}.{n}"), l));
+            }
+        }
+        out
+    }
+
+    /// The model as a safetensors file (F32 tensors; layout in `docs/model.md`).
+    pub fn to_bytes(&self) -> Result<Vec<u8>, ModelError> {
+        let to_bytes = |v: &[f32]| -> Vec<u8> { v.iter().flat_map(|x| x.to_le_bytes()).collect() };
+        let mut owned: Vec<(String, Vec<usize>, Vec<u8>)> = vec![
+            (
+                "norm.mean".into(),
+                vec![self.mean.len()],
+                to_bytes(&self.mean),
+            ),
+            ("norm.std".into(), vec![self.std.len()], to_bytes(&self.std)),
+        ];
+        for (name, layer) in self.layers() {
+            owned.push((
+                format!("{name}.weight"),
+                vec![layer.inputs(), layer.outputs()],
+                to_bytes(layer.weight()),
+            ));
+            owned.push((
+                format!("{name}.bias"),
+                vec![layer.outputs()],
+                to_bytes(layer.bias()),
+            ));
+        }
+        let views = owned
+            .iter()
+            .map(|(n, shape, data)| {
+                safetensors::tensor::TensorView::new(Dtype::F32, shape.clone(), data)
+                    .map(|v| (n.clone(), v))
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let json = |key: &'static str, v: serde_json::Result<String>| {
+            v.map_err(|e| ModelError::Metadata {
+                key,
+                message: e.to_string(),
+            })
+        };
+        let generators: Vec<&str> = self.generators.iter().map(|(k, _)| k.name()).collect();
+        let metadata = HashMap::from([
+            ("format".to_string(), FORMAT.to_string()),
+            ("version".to_string(), VERSION.to_string()),
+            (
+                "layout".to_string(),
+                json("layout", serde_json::to_string(&self.layout))?,
+            ),
+            (
+                "info".to_string(),
+                json("info", serde_json::to_string(&self.info))?,
+            ),
+            ("generators".to_string(), generators.join(",")),
+        ]);
+        Ok(safetensors::serialize(views, Some(metadata))?)
+    }
+
+    /// Reads a model from the bytes of a safetensors file.
+    pub fn from_bytes(bytes: &[u8]) -> Result<PoseModel, ModelError> {
+        let (_, header) = SafeTensors::read_metadata(bytes)?;
+        let meta = header.metadata().clone().unwrap_or_default();
+        let format = meta.get("format").cloned();
+        if format.as_deref() != Some(FORMAT) {
+            return Err(ModelError::NotAModel(format));
+        }
+        let version = meta.get("version").cloned().unwrap_or_default();
+        if version != VERSION {
+            return Err(ModelError::Version { found: version });
+        }
+        fn parse<T: serde::de::DeserializeOwned>(
+            meta: &HashMap<String, String>,
+            key: &'static str,
+        ) -> Result<T, ModelError> {
+            let text = meta.get(key).ok_or(ModelError::Metadata {
+                key,
+                message: "missing".into(),
+            })?;
+            serde_json::from_str(text).map_err(|e| ModelError::Metadata {
+                key,
+                message: e.to_string(),
+            })
+        }
+        let layout: BodyLayout = parse(&meta, "layout")?;
+        let info: ModelInfo = parse(&meta, "info")?;
+        let generators: Vec<GeneratorKind> = meta
+            .get("generators")
+            .map(String::as_str)
+            .unwrap_or("")
+            .split(',')
+            .filter(|s| !s.is_empty())
+            .map(str::parse)
+            .collect::<Result<_, _>>()
+            .map_err(|e: UnknownGenerator| ModelError::Metadata {
+                key: "generators",
+                message: e.to_string(),
+            })?;
+        let tensors = SafeTensors::deserialize(bytes)?;
+        let read = |name: &str, expected: &[usize]| -> Result<Vec<f32>, ModelError> {
+            let t = tensors
+                .tensor(name)
+                .map_err(|_| ModelError::MissingTensor { name: name.into() })?;
+            if t.dtype() != Dtype::F32 || t.shape() != expected {
+                return Err(ModelError::BadTensor {
+                    name: name.into(),
+                    dtype: t.dtype(),
+                    shape: t.shape().to_vec(),
+                    expected: expected.to_vec(),
+                });
+            }
+            Ok(t.data()
+                .chunks_exact(4)
+                .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+                .collect())
+        };
+        let dense = |name: &str, inputs: usize, outputs: usize| -> Result<Dense, ModelError> {
+            let weight = read(&format!("{name}.weight"), &[inputs, outputs])?;
+            let bias = read(&format!("{name}.bias"), &[outputs])?;
+            Ok(Dense::new(inputs, outputs, weight, bias).expect("lengths checked by `read`"))
+        };
+        let (d, h, l) = (layout.body_dims(), info.hidden, info.latent);
+        let vae = Vae {
+            enc1: dense("vae.enc1", d, h)?,
+            enc2: dense("vae.enc2", h, h)?,
+            mu: dense("vae.mu", h, l)?,
+            logvar: dense("vae.logvar", h, l)?,
+            dec1: dense("vae.dec1", l, h)?,
+            dec2: dense("vae.dec2", h, h)?,
+            out: dense("vae.out", h, d)?,
+        };
+        let generators = generators
+            .into_iter()
+            .map(|kind| {
+                let p = kind.param_count(l);
+                let name = |n: &str| format!("generator.{kind}.{n}");
+                Ok((
+                    kind,
+                    Generator {
+                        l1: dense(&name("l1"), 2 * l, h)?,
+                        l2: dense(&name("l2"), h, h)?,
+                        mean: dense(&name("mean"), h, p)?,
+                        logvar: dense(&name("logvar"), h, p)?,
+                    },
+                ))
+            })
+            .collect::<Result<Vec<_>, ModelError>>()?;
+        let mean = read("norm.mean", &[d])?;
+        let std = read("norm.std", &[d])?;
+        Ok(PoseModel {
+            layout,
+            info,
+            mean,
+            std,
+            vae,
+            generators,
+        })
+    }
+}

@@ -1,0 +1,322 @@
+//! Training data: folders of BVH clips turned into body features, split into a training and a
+//! validation part, and cut into the windows the generators learn from.
+//!
+//! The split is by take, so no frame of a validation take is ever seen in training: a clip
+//! whose file name ends in a take number divisible by 10 (`..._010.bvh`, `..._020.bvh`) is a
+//! validation clip. Every motion and style of the Bandai-Namco set has takes numbered from 1,
+//! so each keeps about a tenth of its takes out.
+//!
+//! Windows are `window` frames long and start every `stride` frames (30 and 10, as in the
+//! paper), after an optional subsampling that keeps every `subsample`-th frame (the paper
+//! subsampled 5x for long-term motion).
+
+use std::path::{Path, PathBuf};
+
+use motionenc_core::formats::bvh;
+use motionenc_core::model::{BodyLayout, LayoutError};
+use motionenc_core::rotation::Axis;
+use motionenc_core::{Clip, Timeline};
+use rayon::prelude::*;
+use thiserror::Error;
+
+/// Why the training data could not be loaded.
+#[derive(Debug, Error)]
+pub enum DataError {
+    #[error("{path}: {source}")]
+    ReadDir {
+        path: String,
+        source: std::io::Error,
+    },
+    #[error("no .bvh files in {0}")]
+    NoClips(String),
+    #[error(transparent)]
+    Bvh(#[from] bvh::BvhError),
+    #[error(transparent)]
+    Layout(#[from] LayoutError),
+    #[error("no validation clips (no take number divisible by 10) among {0} clips")]
+    NoValidation(usize),
+}
+
+/// How clips become training samples.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Windowing {
+    /// Frames per window.
+    pub window: usize,
+    /// Frames between window starts.
+    pub stride: usize,
+    /// Keep every `subsample`-th frame (1 keeps all).
+    pub subsample: usize,
+}
+
+impl Default for Windowing {
+    fn default() -> Self {
+        Windowing {
+            window: 30,
+            stride: 10,
+            subsample: 1,
+        }
+    }
+}
+
+/// One clip's features.
+#[derive(Clone, Debug)]
+pub struct ClipFeatures {
+    /// Where the clip came from.
+    pub path: PathBuf,
+    /// The clip itself (after subsampling).
+    pub clip: Clip,
+    /// Body features, `frames * body_dims`, frame-major.
+    pub body: Vec<f32>,
+}
+
+impl ClipFeatures {
+    /// Number of frames.
+    #[must_use]
+    pub fn frames(&self) -> usize {
+        self.clip.frames()
+    }
+}
+
+/// Training and validation clips sharing one body layout.
+#[derive(Clone, Debug)]
+pub struct Dataset {
+    pub layout: BodyLayout,
+    pub windowing: Windowing,
+    pub train: Vec<ClipFeatures>,
+    pub valid: Vec<ClipFeatures>,
+}
+
+/// The take number at the end of a file stem (`dataset-2_walk_normal_010` -> 10).
+#[must_use]
+pub fn take_number(path: &Path) -> Option<u32> {
+    let stem = path.file_stem()?.to_str()?;
+    let digits: String = stem
+        .chars()
+        .rev()
+        .take_while(char::is_ascii_digit)
+        .collect::<Vec<_>>()
+        .into_iter()
+        .rev()
+        .collect();
+    digits.parse().ok()
+}
+
+/// Whether a clip belongs to the validation part.
+#[must_use]
+pub fn is_validation(path: &Path) -> bool {
+    take_number(path).is_some_and(|n| n % 10 == 0)
+}
+
+/// Every `.bvh` file directly in the folders, sorted (the order fixes the training run).
+pub fn bvh_files(dirs: &[PathBuf]) -> Result<Vec<PathBuf>, DataError> {
+    let mut files = Vec::new();
+    for dir in dirs {
+        let entries = std::fs::read_dir(dir).map_err(|source| DataError::ReadDir {
+            path: dir.display().to_string(),
+            source,
+        })?;
+        let before = files.len();
+        for entry in entries.flatten() {
+            let path = entry.path();
+            if path
+                .extension()
+                .is_some_and(|e| e.eq_ignore_ascii_case("bvh"))
+            {
+                files.push(path);
+            }
+        }
+        if files.len() == before {
+            return Err(DataError::NoClips(dir.display().to_string()));
+        }
+    }
+    files.sort();
+    Ok(files)
+}
+
+/// Keeps every `k`-th frame of a clip (the timeline keeps the kept frames' own times).
+#[must_use]
+pub fn subsample(clip: &Clip, k: usize) -> Clip {
+    if k <= 1 {
+        return clip.clone();
+    }
+    let keep: Vec<usize> = (0..clip.frames()).step_by(k).collect();
+    let times: Vec<f64> = keep.iter().map(|&f| clip.timeline().time(f)).collect();
+    let timeline = match clip.timeline().step() {
+        Some(step) => Timeline::uniform(times[0], step * k as f64, keep.len()),
+        None => Timeline::variable(times),
+    }
+    .expect("subsampled times of a valid timeline stay increasing");
+    let rotations = keep
+        .iter()
+        .flat_map(|&f| clip.rotations(f).iter().copied())
+        .collect();
+    let translations = keep
+        .iter()
+        .flat_map(|&f| clip.translations(f).iter().copied())
+        .collect();
+    Clip::new(clip.skeleton().clone(), timeline, rotations, translations)
+        .expect("frames of a valid clip stay valid")
+}
+
+/// A clip with the file it came from.
+pub type NamedClip = (PathBuf, Clip);
+
+/// Reads (in parallel) and subsamples the clips of the folders, split into training and
+/// validation clips.
+pub fn read_split(
+    dirs: &[PathBuf],
+    windowing: Windowing,
+    limit: Option<usize>,
+) -> Result<(Vec<NamedClip>, Vec<NamedClip>), DataError> {
+    let mut files = bvh_files(dirs)?;
+    if let Some(n) = limit {
+        files.truncate(n);
+    }
+    let clips = files
+        .par_iter()
+        .map(|p| bvh::read(p).map(|c| (p.clone(), subsample(&c, windowing.subsample))))
+        .collect::<Result<Vec<_>, _>>()?;
+    let (valid, train): (Vec<_>, Vec<_>) = clips.into_iter().partition(|(p, _)| is_validation(p));
+    if valid.is_empty() {
+        return Err(DataError::NoValidation(train.len()));
+    }
+    Ok((train, valid))
+}
+
+impl Dataset {
+    /// Reads every BVH file of the folders (in parallel), builds the body layout from the
+    /// training clips, and extracts the features. `limit` keeps only the first clips of the
+    /// sorted list (tests and quick runs).
+    pub fn load(
+        dirs: &[PathBuf],
+        windowing: Windowing,
+        limit: Option<usize>,
+    ) -> Result<Dataset, DataError> {
+        let (train, valid) = read_split(dirs, windowing, limit)?;
+        let refs: Vec<&Clip> = train.iter().map(|(_, c)| c).collect();
+        let layout = BodyLayout::for_clips(&refs, Axis::Y)?;
+        Dataset::with_layout(layout, windowing, train, valid)
+    }
+
+    /// Like [`load`](Self::load), with the body layout of an existing model.
+    pub fn load_with_layout(
+        dirs: &[PathBuf],
+        layout: BodyLayout,
+        windowing: Windowing,
+        limit: Option<usize>,
+    ) -> Result<Dataset, DataError> {
+        let (train, valid) = read_split(dirs, windowing, limit)?;
+        Dataset::with_layout(layout, windowing, train, valid)
+    }
+
+    /// Features of clips under a given layout (every clip must have its skeleton).
+    pub fn with_layout(
+        layout: BodyLayout,
+        windowing: Windowing,
+        train: Vec<NamedClip>,
+        valid: Vec<NamedClip>,
+    ) -> Result<Dataset, DataError> {
+        let features = |clips: Vec<NamedClip>| -> Result<Vec<ClipFeatures>, DataError> {
+            clips
+                .into_par_iter()
+                .map(|(path, clip)| {
+                    if !layout.matches(clip.skeleton()) {
+                        return Err(DataError::Layout(LayoutError::MixedSkeletons {
+                            index: 0,
+                            expected: motionenc_core::model::describe_skeleton(&layout.skeleton),
+                            found: motionenc_core::model::describe_skeleton(clip.skeleton()),
+                        }));
+                    }
+                    let (_, body) = layout.split_clip(&clip);
+                    let body = body.into_iter().map(|v| v as f32).collect();
+                    Ok(ClipFeatures { path, clip, body })
+                })
+                .collect()
+        };
+        Ok(Dataset {
+            train: features(train)?,
+            valid: features(valid)?,
+            layout,
+            windowing,
+        })
+    }
+
+    /// Values per frame.
+    #[must_use]
+    pub fn dims(&self) -> usize {
+        self.layout.body_dims()
+    }
+
+    /// Every training frame's features, frame-major.
+    #[must_use]
+    pub fn train_frames(&self) -> Vec<f32> {
+        self.train
+            .iter()
+            .flat_map(|c| c.body.iter().copied())
+            .collect()
+    }
+
+    /// Every validation frame's features, frame-major.
+    #[must_use]
+    pub fn valid_frames(&self) -> Vec<f32> {
+        self.valid
+            .iter()
+            .flat_map(|c| c.body.iter().copied())
+            .collect()
+    }
+
+    /// Per-dimension mean and standard deviation of the training frames (the standard
+    /// deviation floored at 1e-3 so near-constant channels are not blown up).
+    #[must_use]
+    pub fn normalisation(&self) -> (Vec<f32>, Vec<f32>) {
+        let d = self.dims();
+        let mut sum = vec![0.0f64; d];
+        let mut sq = vec![0.0f64; d];
+        let mut n = 0usize;
+        for c in &self.train {
+            for row in c.body.chunks_exact(d) {
+                for (k, &v) in row.iter().enumerate() {
+                    sum[k] += f64::from(v);
+                    sq[k] += f64::from(v) * f64::from(v);
+                }
+                n += 1;
+            }
+        }
+        let n = n.max(1) as f64;
+        let mean: Vec<f32> = sum.iter().map(|s| (s / n) as f32).collect();
+        let std = sum
+            .iter()
+            .zip(&sq)
+            .map(|(s, q)| ((q / n - (s / n).powi(2)).max(0.0).sqrt().max(1e-3)) as f32)
+            .collect();
+        (mean, std)
+    }
+}
+
+/// Start frames `(clip index, first frame)` of every full window of the clips.
+#[must_use]
+pub fn windows(clips: &[ClipFeatures], windowing: Windowing) -> Vec<(usize, usize)> {
+    let mut out = Vec::new();
+    for (i, c) in clips.iter().enumerate() {
+        let mut start = 0;
+        while start + windowing.window <= c.frames() {
+            out.push((i, start));
+            start += windowing.stride.max(1);
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn take_numbers_split_every_tenth_take() {
+        let p = Path::new("x/dataset-2_walk_normal_010.bvh");
+        assert_eq!(take_number(p), Some(10));
+        assert!(is_validation(p));
+        assert!(!is_validation(Path::new("dataset-2_walk_normal_011.bvh")));
+        assert!(!is_validation(Path::new("clip.bvh")));
+    }
+}

@@ -1,0 +1,116 @@
+//! # motionenc-train
+//!
+//! Trains the pose VAE and the curve generators of motionenc with burn on the CPU (the flex
+//! backend, autodiff, Adam; a hand-written loop, no `train` feature) and exports them as the
+//! safetensors model file that `motionenc_core::model` reads and runs without burn.
+//!
+//! ```text
+//! BVH folders -> Dataset (body features, train/valid split, windows)
+//!             -> train_vae -> train_generator (bezier4, sine3, sine6) -> PoseModel file
+//! ```
+//!
+//! ```no_run
+//! use motionenc_train::{data::{Dataset, Windowing}, train::TrainConfig, train_model};
+//! let data = Dataset::load(&["data/Bandai-Namco-Research-Motiondataset-2/data".into()],
+//!                          Windowing::default(), None).unwrap();
+//! let (model, report) = train_model(&data, &TrainConfig::default(), None, true).unwrap();
+//! std::fs::write("model.safetensors", model.to_bytes().unwrap()).unwrap();
+//! ```
+
+pub mod data;
+pub mod nets;
+pub mod train;
+
+use std::path::Path;
+
+use motionenc_core::model::{GeneratorKind, ModelInfo, PoseModel};
+use serde_json::json;
+
+use crate::data::Dataset;
+use crate::nets::{GeneratorNet, VaeNet};
+use crate::train::{train_generator, train_vae, TrainConfig, TrainError, TrainStats};
+
+/// What a full training run measured, per stage.
+#[derive(Clone, Debug, Default)]
+pub struct TrainReport {
+    pub vae: TrainStats,
+    pub generators: Vec<(GeneratorKind, TrainStats)>,
+}
+
+/// Assembles the core model from trained networks.
+#[must_use]
+pub fn assemble(
+    data: &Dataset,
+    mean: Vec<f32>,
+    std: Vec<f32>,
+    config: &TrainConfig,
+    vae: &VaeNet,
+    generators: &[(GeneratorKind, GeneratorNet)],
+    training: serde_json::Map<String, serde_json::Value>,
+) -> PoseModel {
+    let info = ModelInfo {
+        latent: config.latent,
+        hidden: config.hidden,
+        kl_weight: config.kl_weight,
+        window: data.windowing.window,
+        training,
+    };
+    let generators = generators.iter().map(|(k, g)| (*k, g.to_core())).collect();
+    PoseModel::new(
+        data.layout.clone(),
+        info,
+        mean,
+        std,
+        vae.to_core(),
+        generators,
+    )
+    .expect("networks built from the dataset's sizes")
+}
+
+/// The training record stored in the model file.
+#[must_use]
+pub fn training_record(
+    data: &Dataset,
+    config: &TrainConfig,
+    report: &TrainReport,
+) -> serde_json::Map<String, serde_json::Value> {
+    let value = json!({
+        "config": config,
+        "windowing": {"window": data.windowing.window, "stride": data.windowing.stride,
+                       "subsample": data.windowing.subsample},
+        "train_clips": data.train.len(),
+        "valid_clips": data.valid.len(),
+        "vae": report.vae,
+        "generators": report.generators.iter()
+            .map(|(k, s)| (k.name().to_string(), json!(s))).collect::<serde_json::Map<_, _>>(),
+    });
+    match value {
+        serde_json::Value::Object(map) => map,
+        _ => serde_json::Map::new(),
+    }
+}
+
+/// Trains the VAE and then every generator, and assembles the model.
+pub fn train_model(
+    data: &Dataset,
+    config: &TrainConfig,
+    checkpoint: Option<&Path>,
+    progress: bool,
+) -> Result<(PoseModel, TrainReport), TrainError> {
+    let (mean, std) = data.normalisation();
+    let (vae, vae_stats) = train_vae(data, &mean, &std, config, checkpoint, progress)?;
+    let mut report = TrainReport {
+        vae: vae_stats,
+        generators: Vec::new(),
+    };
+    let mut generators = Vec::new();
+    for kind in GeneratorKind::ALL {
+        let (g, stats) =
+            train_generator(data, &vae, &mean, &std, kind, config, checkpoint, progress)?;
+        generators.push((kind, g));
+        report.generators.push((kind, stats));
+    }
+    let record = training_record(data, config, &report);
+    let model = assemble(data, mean, std, config, &vae, &generators, record);
+    Ok((model, report))
+}

@@ -1,0 +1,385 @@
+//! The networks in burn: the pose VAE and the curve generators, with their losses, and their
+//! conversion to the framework-free layers of `motionenc_core::model`.
+//!
+//! Both are the same shape as their core counterparts (two ELU hidden layers, then a mean and
+//! a log-variance head), so exporting is copying each `Linear`'s weight (`[inputs, outputs]`)
+//! and bias.
+
+use burn::module::Param;
+use burn::nn::{Linear, LinearConfig};
+use burn::prelude::*;
+use burn::tensor::activation::elu;
+use burn::tensor::Distribution;
+use motionenc_core::model::{base_frequency, bernstein5, Dense, Generator, GeneratorKind, Vae};
+
+/// Reads a tensor's values (f32) back to the host.
+pub fn to_vec<const D: usize>(t: Tensor<D>) -> Vec<f32> {
+    t.into_data()
+        .as_slice::<f32>()
+        .map(<[f32]>::to_vec)
+        .unwrap_or_default()
+}
+
+/// A host matrix as a tensor.
+#[must_use]
+pub fn matrix(values: Vec<f32>, rows: usize, cols: usize, device: &Device) -> Tensor<2> {
+    Tensor::from_data(TensorData::new(values, [rows, cols]), device)
+}
+
+/// A host vector as a tensor.
+#[must_use]
+pub fn vector(values: Vec<f32>, device: &Device) -> Tensor<1> {
+    let n = values.len();
+    Tensor::from_data(TensorData::new(values, [n]), device)
+}
+
+/// A burn `Linear` as a core `Dense` layer.
+#[must_use]
+pub fn dense(linear: &Linear) -> Dense {
+    let [inputs, outputs] = linear.weight.val().dims();
+    let weight = to_vec(linear.weight.val());
+    let bias = linear
+        .bias
+        .as_ref()
+        .map_or_else(|| vec![0.0; outputs], |b| to_vec(b.val()));
+    Dense::new(inputs, outputs, weight, bias).expect("a Linear's weight and bias agree")
+}
+
+/// A core `Dense` layer as a burn `Linear` on `device`.
+#[must_use]
+pub fn linear(dense: &Dense, device: &Device) -> Linear {
+    let mut l = LinearConfig::new(dense.inputs(), dense.outputs()).init(device);
+    l.weight = Param::from_tensor(matrix(
+        dense.weight().to_vec(),
+        dense.inputs(),
+        dense.outputs(),
+        device,
+    ));
+    l.bias = Some(Param::from_tensor(vector(dense.bias().to_vec(), device)));
+    l
+}
+
+fn elu1<const D: usize>(t: Tensor<D>) -> Tensor<D> {
+    elu(t, 1.0)
+}
+
+/// The pose VAE: `x -> 2 x (Linear, ELU) -> (mu, logvar)`, `z -> 2 x (Linear, ELU) -> x`.
+#[derive(Module, Debug)]
+pub struct VaeNet {
+    pub enc1: Linear,
+    pub enc2: Linear,
+    pub mu: Linear,
+    pub logvar: Linear,
+    pub dec1: Linear,
+    pub dec2: Linear,
+    pub out: Linear,
+}
+
+impl VaeNet {
+    /// A VAE for `dims` features, `hidden` units and `latent` codes, initialised from the
+    /// device's seed.
+    #[must_use]
+    pub fn new(dims: usize, hidden: usize, latent: usize, device: &Device) -> VaeNet {
+        let lin = |i, o| LinearConfig::new(i, o).init(device);
+        VaeNet {
+            enc1: lin(dims, hidden),
+            enc2: lin(hidden, hidden),
+            mu: lin(hidden, latent),
+            logvar: lin(hidden, latent),
+            dec1: lin(latent, hidden),
+            dec2: lin(hidden, hidden),
+            out: lin(hidden, dims),
+        }
+    }
+
+    /// Posterior mean and log-variance of normalised features `[batch, dims]`.
+    pub fn encode(&self, x: Tensor<2>) -> (Tensor<2>, Tensor<2>) {
+        let h = elu1(self.enc2.forward(elu1(self.enc1.forward(x))));
+        (self.mu.forward(h.clone()), self.logvar.forward(h))
+    }
+
+    /// Normalised features of codes `[batch, latent]`.
+    pub fn decode(&self, z: Tensor<2>) -> Tensor<2> {
+        self.out
+            .forward(elu1(self.dec2.forward(elu1(self.dec1.forward(z)))))
+    }
+
+    /// The VAE loss of a batch: mean squared reconstruction error plus `kl_weight` times the
+    /// KL divergence to N(0, I) (summed over latent dimensions, averaged over the batch),
+    /// the loss of `tools/torch_vae.py`. Returns (loss, reconstruction).
+    pub fn loss(&self, x: Tensor<2>, kl_weight: f64) -> (Tensor<1>, Tensor<1>) {
+        let (mu, logvar) = self.encode(x.clone());
+        let std = logvar.clone().mul_scalar(0.5).exp();
+        let eps = Tensor::random(mu.dims(), Distribution::Normal(0.0, 1.0), &mu.device());
+        let z = mu.clone() + eps * std;
+        let recon = (self.decode(z) - x).powi_scalar(2).mean();
+        let kl = kl_to_standard_normal(mu, logvar);
+        (recon.clone() + kl.mul_scalar(kl_weight), recon)
+    }
+
+    /// A VAE with the weights of a core model's.
+    #[must_use]
+    pub fn from_core(vae: &Vae, device: &Device) -> VaeNet {
+        VaeNet {
+            enc1: linear(&vae.enc1, device),
+            enc2: linear(&vae.enc2, device),
+            mu: linear(&vae.mu, device),
+            logvar: linear(&vae.logvar, device),
+            dec1: linear(&vae.dec1, device),
+            dec2: linear(&vae.dec2, device),
+            out: linear(&vae.out, device),
+        }
+    }
+
+    /// The VAE as core layers.
+    #[must_use]
+    pub fn to_core(&self) -> Vae {
+        Vae {
+            enc1: dense(&self.enc1),
+            enc2: dense(&self.enc2),
+            mu: dense(&self.mu),
+            logvar: dense(&self.logvar),
+            dec1: dense(&self.dec1),
+            dec2: dense(&self.dec2),
+            out: dense(&self.out),
+        }
+    }
+}
+
+/// `KL(N(mu, exp(logvar)) || N(0, I))`, summed over dimensions and averaged over the batch.
+pub fn kl_to_standard_normal(mu: Tensor<2>, logvar: Tensor<2>) -> Tensor<1> {
+    let terms = logvar.clone().add_scalar(1.0) - mu.powi_scalar(2) - logvar.exp();
+    terms.sum_dim(1).mean().mul_scalar(-0.5)
+}
+
+/// A generator: `[z_0, z_M] -> 2 x (Linear, ELU) -> (mean, logvar)` of curve parameters.
+#[derive(Module, Debug)]
+pub struct GeneratorNet {
+    pub l1: Linear,
+    pub l2: Linear,
+    pub mean: Linear,
+    pub logvar: Linear,
+}
+
+impl GeneratorNet {
+    /// A generator of `kind` curves in a latent of `latent` dimensions. The mean head starts
+    /// at zero weights, so an untrained generator gives the base curve (the straight line for
+    /// the Bezier, the midpoint for the sines).
+    #[must_use]
+    pub fn new(kind: GeneratorKind, latent: usize, hidden: usize, device: &Device) -> Self {
+        let lin = |i, o| LinearConfig::new(i, o).init(device);
+        let p = kind.param_count(latent);
+        let mut mean = lin(hidden, p);
+        mean.weight = mean.weight.map(|w| w.mul_scalar(0.01));
+        let mut logvar = lin(hidden, p);
+        logvar.weight = logvar.weight.map(|w| w.mul_scalar(0.01));
+        logvar.bias = logvar
+            .bias
+            .map(|b| b.map(|b| b.mul_scalar(0.0).add_scalar(-4.0)));
+        GeneratorNet {
+            l1: lin(2 * latent, hidden),
+            l2: lin(hidden, hidden),
+            mean,
+            logvar,
+        }
+    }
+
+    /// Mean and log-variance of the curve parameters for endpoints `[batch, 2 latent]`.
+    pub fn forward(&self, endpoints: Tensor<2>) -> (Tensor<2>, Tensor<2>) {
+        let h = elu1(self.l2.forward(elu1(self.l1.forward(endpoints))));
+        (self.mean.forward(h.clone()), self.logvar.forward(h))
+    }
+
+    /// The generator as core layers.
+    #[must_use]
+    pub fn to_core(&self) -> Generator {
+        Generator {
+            l1: dense(&self.l1),
+            l2: dense(&self.l2),
+            mean: dense(&self.mean),
+            logvar: dense(&self.logvar),
+        }
+    }
+}
+
+/// Evaluates curves of `kind` (parameters `[batch, P]`) between `z0`, `z1` (`[batch, L]`) at
+/// the normalised times `s`: `[batch, frames, L]`. The same formulas as
+/// `GeneratorKind::sample` in core, written with tensors so gradients flow to the parameters.
+pub fn eval_curves(
+    kind: GeneratorKind,
+    params: Tensor<2>,
+    z0: Tensor<2>,
+    z1: Tensor<2>,
+    s: &[f32],
+) -> Tensor<3> {
+    let device = params.device();
+    let [batch, latent] = z0.dims();
+    let frames = s.len();
+    match kind {
+        GeneratorKind::Bezier4 => {
+            // Control points [batch, 6, L]: z0, lerp + offsets, z1.
+            let offsets = params.reshape([batch, 4, latent]);
+            let u: Vec<f32> = (1..=4).map(|k| k as f32 / 5.0).collect();
+            let u = vector(u, &device).reshape([1, 4, 1]);
+            let delta: Tensor<3> = (z1.clone() - z0.clone()).unsqueeze_dim(1);
+            let inner = z0.clone().unsqueeze_dim::<3>(1) + delta * u + offsets;
+            let points = Tensor::cat(vec![z0.unsqueeze_dim(1), inner, z1.unsqueeze_dim(1)], 1);
+            let basis: Vec<f32> = s.iter().flat_map(|&t| bernstein5(t)).collect();
+            let basis = matrix(basis, frames, 6, &device)
+                .unsqueeze_dim::<3>(0)
+                .expand([batch, frames, 6]);
+            basis.matmul(points)
+        }
+        _ => {
+            let n = kind.sines();
+            let c = params.clone().narrow(1, 0, latent);
+            let a = params
+                .clone()
+                .narrow(1, latent, n * latent)
+                .reshape([batch, 1, n, latent]);
+            let w = params.clone().narrow(1, latent + n * latent, n * latent);
+            let phi = params
+                .narrow(1, latent + 2 * n * latent, n * latent)
+                .reshape([batch, 1, n, latent]);
+            let base: Vec<f32> = (0..n)
+                .flat_map(|k| std::iter::repeat_n(base_frequency(k), latent))
+                .collect();
+            let base = vector(base, &device).reshape([1, n * latent]);
+            let freq = (w + base).reshape([batch, 1, n, latent]);
+            let s = vector(s.to_vec(), &device).reshape([1, frames, 1, 1]);
+            let waves = (freq * s + phi).sin() * a; // [batch, frames, n, L]
+            let mid = (z0 + z1).mul_scalar(0.5) + c;
+            waves.sum_dim(2).reshape([batch, frames, latent]) + mid.unsqueeze_dim(1)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::{DQuat, DVec3};
+    use motionenc_core::model::{BodyLayout, ModelInfo, PoseModel};
+    use motionenc_core::rotation::Axis;
+    use motionenc_core::{Joint, Skeleton};
+
+    /// A chain skeleton whose every joint is a body joint: `6 * joints` features.
+    fn layout(joints: usize) -> BodyLayout {
+        let skeleton = Skeleton::new(
+            (0..joints)
+                .map(|j| Joint {
+                    name: format!("j{j}"),
+                    parent: j.checked_sub(1),
+                    offset: DVec3::Y,
+                    channels: Vec::new(),
+                    end_site: None,
+                })
+                .collect(),
+        )
+        .unwrap();
+        BodyLayout {
+            skeleton,
+            root: 0,
+            up: Axis::Y,
+            body_joints: (0..joints).collect(),
+            rest_rotations: vec![DQuat::IDENTITY; joints],
+        }
+    }
+
+    fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
+        assert_eq!(a.len(), b.len());
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f32::max)
+    }
+
+    /// burn and the framework-free core model give the same encoder, decoder and generator
+    /// outputs (and the same curves) on the same weights, to 1e-5.
+    #[test]
+    fn burn_and_core_agree_on_vae_and_generators() {
+        let device = Device::flex();
+        device.seed(7);
+        let (joints, hidden, latent, rows) = (5, 64, 8, 300);
+        let dims = 6 * joints;
+        let vae = VaeNet::new(dims, hidden, latent, &device);
+        let generators: Vec<(GeneratorKind, GeneratorNet)> = GeneratorKind::ALL
+            .into_iter()
+            .map(|k| (k, GeneratorNet::new(k, latent, hidden, &device)))
+            .collect();
+        let mean: Vec<f32> = (0..dims).map(|i| 0.1 * (i as f32).sin()).collect();
+        let std: Vec<f32> = (0..dims).map(|i| 0.5 + 0.01 * i as f32).collect();
+        let info = ModelInfo {
+            latent,
+            hidden,
+            kl_weight: 1e-3,
+            window: 30,
+            training: Default::default(),
+        };
+        let core = PoseModel::new(
+            layout(joints),
+            info,
+            mean.clone(),
+            std.clone(),
+            vae.to_core(),
+            generators.iter().map(|(k, g)| (*k, g.to_core())).collect(),
+        )
+        .unwrap();
+        // The file round trip is exact.
+        let core = PoseModel::from_bytes(&core.to_bytes().unwrap()).unwrap();
+
+        let x: Vec<f32> = (0..rows * dims).map(|i| (i as f32 * 0.013).sin()).collect();
+        let normalised: Vec<f32> = x
+            .chunks(dims)
+            .flat_map(|r| r.iter().zip(&mean).zip(&std).map(|((v, m), s)| (v - m) / s))
+            .collect();
+        let (mu, logvar) = vae.encode(matrix(normalised, rows, dims, &device));
+        let (core_mu, core_logvar) = core.encode_full(&x, rows);
+        assert!(max_abs_diff(&to_vec(mu.clone()), &core_mu) <= 1e-5);
+        assert!(max_abs_diff(&to_vec(logvar), &core_logvar) <= 1e-5);
+
+        let decoded = to_vec(vae.decode(mu));
+        assert!(max_abs_diff(&decoded, &core.decode_normalised(&core_mu, rows)) <= 1e-5);
+
+        let endpoints: Vec<f32> = core_mu[..rows / 2 * 2 * latent].to_vec();
+        let pairs = rows / 2;
+        let s: Vec<f32> = (0..30).map(|i| i as f32 / 29.0).collect();
+        for (kind, g) in &generators {
+            let (m, lv) = g.forward(matrix(endpoints.clone(), pairs, 2 * latent, &device));
+            let (core_m, core_lv) = core.generate(*kind, &endpoints, pairs).unwrap();
+            assert!(max_abs_diff(&to_vec(m.clone()), &core_m) <= 1e-5, "{kind}");
+            assert!(max_abs_diff(&to_vec(lv), &core_lv) <= 1e-5, "{kind}");
+            // Curves evaluated in burn and in core at the same times.
+            let z0: Vec<f32> = endpoints
+                .chunks(2 * latent)
+                .flat_map(|e| e[..latent].to_vec())
+                .collect();
+            let z1: Vec<f32> = endpoints
+                .chunks(2 * latent)
+                .flat_map(|e| e[latent..].to_vec())
+                .collect();
+            let curves = to_vec(eval_curves(
+                *kind,
+                m,
+                matrix(z0.clone(), pairs, latent, &device),
+                matrix(z1.clone(), pairs, latent, &device),
+                &s,
+            ));
+            let p = kind.param_count(latent);
+            let mut out = vec![0.0; latent];
+            let mut core_curves = Vec::new();
+            for b in 0..pairs {
+                for &t in &s {
+                    kind.sample(
+                        &core_m[b * p..(b + 1) * p],
+                        &z0[b * latent..(b + 1) * latent],
+                        &z1[b * latent..(b + 1) * latent],
+                        t,
+                        &mut out,
+                    );
+                    core_curves.extend_from_slice(&out);
+                }
+            }
+            assert!(max_abs_diff(&curves, &core_curves) <= 1e-5, "{kind} curves");
+        }
+    }
+}

@@ -1,0 +1,512 @@
+//! The training loops (hand-written, without burn's `train` feature): the pose VAE on frames,
+//! then one generator per curve family on windows through the frozen decoder.
+//!
+//! Runs are deterministic: the device is seeded with `seed` (and `seed + epoch` at each epoch,
+//! so a resumed run draws the same noise as an uninterrupted one) and batches are shuffled by
+//! a generator seeded the same way. After every epoch the model and optimiser state are
+//! written to a checkpoint folder; a run started again with the same checkpoint folder
+//! continues after the last finished epoch.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use burn::module::Module;
+use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer, OptimizerRecord};
+use burn::prelude::*;
+use burn::tensor::Distribution;
+use indicatif::{ProgressBar, ProgressStyle};
+use motionenc_core::model::GeneratorKind;
+use rand::seq::SliceRandom;
+use rand::SeedableRng;
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use crate::data::{windows, Dataset};
+use crate::nets::{eval_curves, kl_to_standard_normal, matrix, to_vec, GeneratorNet, VaeNet};
+
+/// Why a training run stopped.
+#[derive(Debug, Error)]
+pub enum TrainError {
+    #[error("checkpoint {path}: {message}")]
+    Checkpoint { path: String, message: String },
+    #[error("no training windows of {window} frames (clips too short?)")]
+    NoWindows { window: usize },
+}
+
+/// Settings of a training run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrainConfig {
+    pub latent: usize,
+    pub hidden: usize,
+    /// Weight of the VAE's KL term.
+    pub kl_weight: f64,
+    /// Weight of the generators' KL term.
+    pub generator_kl_weight: f64,
+    pub epochs: usize,
+    pub batch: usize,
+    pub learning_rate: f64,
+    pub seed: u64,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        TrainConfig {
+            latent: 32,
+            hidden: 256,
+            kl_weight: 1e-4,
+            generator_kl_weight: 1e-4,
+            epochs: 20,
+            batch: 256,
+            learning_rate: 1e-3,
+            seed: 0,
+        }
+    }
+}
+
+/// What a training run measured.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TrainStats {
+    pub steps: usize,
+    pub seconds: f64,
+    /// Mean training loss of the last epoch.
+    pub train_loss: f64,
+    /// Validation loss after the last epoch (reconstruction MSE of normalised features for
+    /// the VAE, the generator loss for generators).
+    pub valid_loss: f64,
+}
+
+/// Where a run's checkpoint lives and what it has done.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct CheckpointState {
+    config: TrainConfig,
+    epochs_done: usize,
+    stats: TrainStats,
+}
+
+fn checkpoint_error(path: &Path, message: impl ToString) -> TrainError {
+    TrainError::Checkpoint {
+        path: path.display().to_string(),
+        message: message.to_string(),
+    }
+}
+
+/// A checkpoint folder: `<name>.model.bpk`, `<name>.optim.bpk`, `<name>.json`.
+struct Checkpoint {
+    dir: PathBuf,
+    name: String,
+}
+
+impl Checkpoint {
+    fn path(&self, suffix: &str) -> PathBuf {
+        self.dir.join(format!("{}{suffix}", self.name))
+    }
+
+    fn load<M: Module>(
+        &self,
+        config: &TrainConfig,
+        model: M,
+        optim: ModuleOptimizer,
+    ) -> Result<(M, ModuleOptimizer, usize, TrainStats), TrainError> {
+        let state_path = self.path(".json");
+        let Ok(text) = std::fs::read_to_string(&state_path) else {
+            return Ok((model, optim, 0, TrainStats::default()));
+        };
+        let state: CheckpointState =
+            serde_json::from_str(&text).map_err(|e| checkpoint_error(&state_path, e))?;
+        // Only the epoch count may change between runs: a run can be extended or cut short.
+        let same = TrainConfig {
+            epochs: config.epochs,
+            ..state.config.clone()
+        };
+        if &same != config {
+            return Err(checkpoint_error(
+                &state_path,
+                "was written with other settings; remove it or use the same settings",
+            ));
+        }
+        let model = model
+            .try_load_file(self.path(".model.bpk"))
+            .map_err(|e| checkpoint_error(&self.path(".model.bpk"), format!("{e:?}")))?;
+        let record = OptimizerRecord::load(self.path(".optim.bpk"))
+            .map_err(|e| checkpoint_error(&self.path(".optim.bpk"), format!("{e:?}")))?;
+        Ok((
+            model,
+            optim.load_record(record),
+            state.epochs_done,
+            state.stats,
+        ))
+    }
+
+    fn save<M: Module + Clone>(
+        &self,
+        config: &TrainConfig,
+        model: &M,
+        optim: &ModuleOptimizer,
+        epochs_done: usize,
+        stats: &TrainStats,
+    ) -> Result<(), TrainError> {
+        std::fs::create_dir_all(&self.dir).map_err(|e| checkpoint_error(&self.dir, e))?;
+        model
+            .clone()
+            .save_file(self.path(".model.bpk"))
+            .map_err(|e| checkpoint_error(&self.path(".model.bpk"), format!("{e:?}")))?;
+        optim
+            .to_record()
+            .save(self.path(".optim.bpk"))
+            .map_err(|e| checkpoint_error(&self.path(".optim.bpk"), format!("{e:?}")))?;
+        let state = CheckpointState {
+            config: config.clone(),
+            epochs_done,
+            stats: stats.clone(),
+        };
+        let text =
+            serde_json::to_string_pretty(&state).map_err(|e| checkpoint_error(&self.dir, e))?;
+        std::fs::write(self.path(".json"), text).map_err(|e| checkpoint_error(&self.dir, e))
+    }
+}
+
+/// Prints a line above the bar, or on stderr when there is no bar (not a terminal).
+fn log(bar: &ProgressBar, line: String) {
+    if bar.is_hidden() {
+        eprintln!("{line}");
+    } else {
+        bar.println(line);
+    }
+}
+
+fn progress_bar(len: usize, what: &str, show: bool) -> ProgressBar {
+    if !show {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::new(len as u64);
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{prefix} [{elapsed_precise}] {bar:30} {pos}/{len} steps, {msg} ({eta} left)",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar.set_prefix(what.to_string());
+    bar
+}
+
+/// Normalises frame-major rows in place.
+fn normalise(rows: &mut [f32], mean: &[f32], std: &[f32]) {
+    for row in rows.chunks_exact_mut(mean.len()) {
+        for ((v, m), s) in row.iter_mut().zip(mean).zip(std) {
+            *v = (*v - m) / s;
+        }
+    }
+}
+
+/// Training frames of a dataset, normalised.
+#[must_use]
+pub fn normalised_frames(frames: &[f32], mean: &[f32], std: &[f32]) -> Vec<f32> {
+    let mut x = frames.to_vec();
+    normalise(&mut x, mean, std);
+    x
+}
+
+/// The base seed of an epoch (device noise and shuffling).
+fn epoch_seed(seed: u64, epoch: usize) -> u64 {
+    seed.wrapping_mul(1_000_003).wrapping_add(epoch as u64)
+}
+
+/// Mean VAE reconstruction MSE (normalised features) of frames, in chunks, without autodiff.
+#[must_use]
+pub fn vae_reconstruction_mse(vae: &VaeNet, x: &[f32], dims: usize, device: &Device) -> f64 {
+    let rows = x.len() / dims;
+    let mut sum = 0.0;
+    for chunk in x.chunks(4096 * dims) {
+        let n = chunk.len() / dims;
+        let t = matrix(chunk.to_vec(), n, dims, device);
+        let (mu, _) = vae.encode(t.clone());
+        let err = (vae.decode(mu) - t).powi_scalar(2).sum();
+        sum += f64::from(err.into_scalar::<f32>());
+    }
+    sum / (rows.max(1) * dims) as f64
+}
+
+/// Trains the pose VAE on every training frame. `checkpoint` is a folder for resumable
+/// checkpoints. Returns the model (without autodiff) and its statistics.
+pub fn train_vae(
+    data: &Dataset,
+    mean: &[f32],
+    std: &[f32],
+    config: &TrainConfig,
+    checkpoint: Option<&Path>,
+    progress: bool,
+) -> Result<(VaeNet, TrainStats), TrainError> {
+    let device = Device::flex().autodiff();
+    let plain = Device::flex();
+    device.seed(config.seed);
+    let dims = data.dims();
+    let x = normalised_frames(&data.train_frames(), mean, std);
+    let valid = normalised_frames(&data.valid_frames(), mean, std);
+    let rows = x.len() / dims;
+    let mut model = VaeNet::new(dims, config.hidden, config.latent, &device);
+    let mut optim = AdamConfig::new().with_epsilon(1e-5).init();
+    let ckpt = checkpoint.map(|dir| Checkpoint {
+        dir: dir.to_path_buf(),
+        name: "vae".into(),
+    });
+    let (mut start, mut stats) = (0, TrainStats::default());
+    if let Some(c) = &ckpt {
+        (model, optim, start, stats) = c.load(config, model, optim)?;
+    }
+    let steps_per_epoch = rows.div_ceil(config.batch);
+    let bar = progress_bar(steps_per_epoch * config.epochs, "vae", progress);
+    bar.set_position((steps_per_epoch * start) as u64);
+    let (clock, earlier) = (Instant::now(), stats.seconds);
+    let mut order: Vec<usize> = (0..rows).collect();
+    let mut batch = Vec::with_capacity(config.batch * dims);
+    for epoch in start..config.epochs {
+        device.seed(epoch_seed(config.seed, epoch));
+        let mut rng =
+            rand::rngs::Xoshiro256PlusPlus::seed_from_u64(epoch_seed(config.seed, epoch));
+        order.sort_unstable();
+        order.shuffle(&mut rng);
+        let mut epoch_loss = 0.0;
+        for (step, idx) in order.chunks(config.batch).enumerate() {
+            batch.clear();
+            for &i in idx {
+                batch.extend_from_slice(&x[i * dims..(i + 1) * dims]);
+            }
+            let xb = matrix(batch.clone(), idx.len(), dims, &device);
+            let (loss, recon) = model.loss(xb, config.kl_weight);
+            let recon = f64::from(recon.clone().into_scalar::<f32>());
+            let grads = GradientsParams::from_grads(loss.backward(), &model);
+            model = optim.step(config.learning_rate, model, grads);
+            epoch_loss += recon;
+            stats.steps += 1;
+            bar.inc(1);
+            if step % 20 == 0 {
+                bar.set_message(format!("epoch {}, recon {recon:.4}", epoch + 1));
+            }
+        }
+        stats.train_loss = epoch_loss / steps_per_epoch as f64;
+        stats.valid_loss = vae_reconstruction_mse(&model.valid(), &valid, dims, &plain);
+        log(&bar, format!(
+            "vae epoch {}: train recon {:.5}, valid recon {:.5}",
+            epoch + 1,
+            stats.train_loss,
+            stats.valid_loss
+        ));
+        stats.seconds = earlier + clock.elapsed().as_secs_f64();
+        if let Some(c) = &ckpt {
+            c.save(config, &model, &optim, epoch + 1, &stats)?;
+        }
+    }
+    bar.finish_and_clear();
+    stats.seconds = earlier + clock.elapsed().as_secs_f64();
+    Ok((model.valid(), stats))
+}
+
+/// Per-clip latent codes (posterior means) of normalised features, with the VAE.
+fn clip_latents(vae: &VaeNet, clips: &[Vec<f32>], dims: usize, device: &Device) -> Vec<Vec<f32>> {
+    clips
+        .iter()
+        .map(|x| {
+            let n = x.len() / dims;
+            let (mu, _) = vae.encode(matrix(x.clone(), n, dims, device));
+            to_vec(mu)
+        })
+        .collect()
+}
+
+/// Windows as batches of tensors: endpoints `[B, 2L]`, latent targets `[B, W, L]`, feature
+/// targets `[B * W, D]`.
+struct WindowBatch {
+    endpoints: Tensor<2>,
+    z0: Tensor<2>,
+    z1: Tensor<2>,
+    latents: Tensor<3>,
+    features: Tensor<2>,
+}
+
+#[allow(clippy::too_many_arguments)]
+fn window_batch(
+    idx: &[(usize, usize)],
+    latents: &[Vec<f32>],
+    features: &[Vec<f32>],
+    window: usize,
+    latent: usize,
+    dims: usize,
+    device: &Device,
+) -> WindowBatch {
+    let b = idx.len();
+    let (mut z0, mut z1, mut zs, mut xs) = (
+        Vec::with_capacity(b * latent),
+        Vec::with_capacity(b * latent),
+        Vec::with_capacity(b * window * latent),
+        Vec::with_capacity(b * window * dims),
+    );
+    for &(c, start) in idx {
+        let z = &latents[c];
+        z0.extend_from_slice(&z[start * latent..(start + 1) * latent]);
+        let last = start + window - 1;
+        z1.extend_from_slice(&z[last * latent..(last + 1) * latent]);
+        zs.extend_from_slice(&z[start * latent..(start + window) * latent]);
+        xs.extend_from_slice(&features[c][start * dims..(start + window) * dims]);
+    }
+    let z0 = matrix(z0, b, latent, device);
+    let z1 = matrix(z1, b, latent, device);
+    WindowBatch {
+        endpoints: Tensor::cat(vec![z0.clone(), z1.clone()], 1),
+        z0,
+        z1,
+        latents: Tensor::from_data(TensorData::new(zs, [b, window, latent]), device),
+        features: matrix(xs, b * window, dims, device),
+    }
+}
+
+/// The normalised times of a window's frames (frames are taken as evenly spaced).
+#[must_use]
+pub fn window_times(window: usize) -> Vec<f32> {
+    (0..window)
+        .map(|i| i as f32 / (window - 1).max(1) as f32)
+        .collect()
+}
+
+/// The generator loss of a batch: latent curve reconstruction (MSE against the true codes)
+/// + pose reconstruction (MSE of the decoded curve against the true normalised features)
+/// + `kl_weight` times the KL of the parameter Gaussian to N(0, I). With `sample` false the
+/// mean parameters are used (validation). Returns (loss, latent, pose).
+fn generator_loss(
+    net: &GeneratorNet,
+    decoder: &VaeNet,
+    kind: GeneratorKind,
+    batch: WindowBatch,
+    s: &[f32],
+    kl_weight: f64,
+    sample: bool,
+) -> (Tensor<1>, Tensor<1>, Tensor<1>) {
+    let (mean, logvar) = net.forward(batch.endpoints);
+    let params = if sample {
+        let eps = Tensor::random(mean.dims(), Distribution::Normal(0.0, 1.0), &mean.device());
+        mean.clone() + eps * logvar.clone().mul_scalar(0.5).exp()
+    } else {
+        mean.clone()
+    };
+    let curves = eval_curves(kind, params, batch.z0, batch.z1, s);
+    let [b, w, l] = curves.dims();
+    let latent = (curves.clone() - batch.latents).powi_scalar(2).mean();
+    let decoded = decoder.decode(curves.reshape([b * w, l]));
+    let pose = (decoded - batch.features).powi_scalar(2).mean();
+    let kl = kl_to_standard_normal(mean, logvar);
+    (
+        latent.clone() + pose.clone() + kl.mul_scalar(kl_weight),
+        latent,
+        pose,
+    )
+}
+
+/// Trains the generator of one curve family through the frozen decoder of `vae`.
+pub fn train_generator(
+    data: &Dataset,
+    vae: &VaeNet,
+    mean: &[f32],
+    std: &[f32],
+    kind: GeneratorKind,
+    config: &TrainConfig,
+    checkpoint: Option<&Path>,
+    progress: bool,
+) -> Result<(GeneratorNet, TrainStats), TrainError> {
+    let plain = Device::flex();
+    let device = Device::flex().autodiff();
+    device.seed(config.seed);
+    let dims = data.dims();
+    let (window, latent) = (data.windowing.window, config.latent);
+    let norm = |clips: &[crate::data::ClipFeatures]| -> Vec<Vec<f32>> {
+        clips
+            .iter()
+            .map(|c| normalised_frames(&c.body, mean, std))
+            .collect()
+    };
+    let (train_x, valid_x) = (norm(&data.train), norm(&data.valid));
+    let train_z = clip_latents(vae, &train_x, dims, &plain);
+    let valid_z = clip_latents(vae, &valid_x, dims, &plain);
+    let train_w = windows(&data.train, data.windowing);
+    let valid_w = windows(&data.valid, data.windowing);
+    if train_w.is_empty() {
+        return Err(TrainError::NoWindows { window });
+    }
+    // The decoder takes part in the graph (gradients flow through it to the curve) but its
+    // weights are not trained: only the generator's gradients are handed to the optimiser.
+    let decoder = vae.clone().to_device(&device).no_grad();
+    let s = window_times(window);
+    let mut net = GeneratorNet::new(kind, latent, config.hidden, &device);
+    let mut optim = AdamConfig::new().with_epsilon(1e-5).init();
+    let ckpt = checkpoint.map(|dir| Checkpoint {
+        dir: dir.to_path_buf(),
+        name: format!("generator-{kind}"),
+    });
+    let (mut start, mut stats) = (0, TrainStats::default());
+    if let Some(c) = &ckpt {
+        (net, optim, start, stats) = c.load(config, net, optim)?;
+    }
+    let batch_windows = (config.batch / 4).max(1);
+    let steps_per_epoch = train_w.len().div_ceil(batch_windows);
+    let bar = progress_bar(steps_per_epoch * config.epochs, kind.name(), progress);
+    bar.set_position((steps_per_epoch * start) as u64);
+    let (clock, earlier) = (Instant::now(), stats.seconds);
+    let mut order = train_w.clone();
+    for epoch in start..config.epochs {
+        device.seed(epoch_seed(config.seed, epoch));
+        let mut rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(epoch_seed(config.seed, epoch));
+        order.clone_from(&train_w);
+        order.shuffle(&mut rng);
+        let mut epoch_loss = 0.0;
+        for (step, idx) in order.chunks(batch_windows).enumerate() {
+            let batch = window_batch(idx, &train_z, &train_x, window, latent, dims, &device);
+            let (loss, lat, pose) = generator_loss(
+                &net,
+                &decoder,
+                kind,
+                batch,
+                &s,
+                config.generator_kl_weight,
+                true,
+            );
+            let value = f64::from(loss.clone().into_scalar::<f32>());
+            let grads = GradientsParams::from_grads(loss.backward(), &net);
+            net = optim.step(config.learning_rate, net, grads);
+            epoch_loss += value;
+            stats.steps += 1;
+            bar.inc(1);
+            if step % 20 == 0 {
+                let lat = lat.into_scalar::<f32>();
+                let pose = pose.into_scalar::<f32>();
+                bar.set_message(format!(
+                    "epoch {}, latent {lat:.4}, pose {pose:.4}",
+                    epoch + 1
+                ));
+            }
+        }
+        stats.train_loss = epoch_loss / steps_per_epoch as f64;
+        let valid_net = net.valid();
+        let valid_decoder = decoder.valid();
+        let mut sum = 0.0;
+        let mut n = 0;
+        for idx in valid_w.chunks(256) {
+            let batch = window_batch(idx, &valid_z, &valid_x, window, latent, dims, &plain);
+            let (loss, _, _) =
+                generator_loss(&valid_net, &valid_decoder, kind, batch, &s, 0.0, false);
+            sum += f64::from(loss.into_scalar::<f32>()) * idx.len() as f64;
+            n += idx.len();
+        }
+        stats.valid_loss = sum / n.max(1) as f64;
+        log(&bar, format!(
+            "{kind} epoch {}: train loss {:.5}, valid loss {:.5}",
+            epoch + 1,
+            stats.train_loss,
+            stats.valid_loss
+        ));
+        stats.seconds = earlier + clock.elapsed().as_secs_f64();
+        if let Some(c) = &ckpt {
+            c.save(config, &net, &optim, epoch + 1, &stats)?;
+        }
+    }
+    bar.finish_and_clear();
+    stats.seconds = earlier + clock.elapsed().as_secs_f64();
+    Ok((net.valid(), stats))
+}
