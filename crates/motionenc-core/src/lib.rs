@@ -21,6 +21,7 @@ pub mod fit;
 pub mod fk;
 pub mod formats;
 pub mod irregular;
+pub mod model;
 pub mod rotation;
 pub mod skeleton;
 pub mod smpl;

@@ -3,10 +3,17 @@
 pub mod curve_info;
 pub mod decode;
 pub mod encode;
+pub mod eval;
 pub mod export;
+pub mod fit_latent;
+pub mod inbetween;
 pub mod info;
+pub mod latents;
+pub mod model;
 pub mod render;
 pub mod resample;
+#[cfg(feature = "train")]
+pub mod train;
 
 /// Prints an error as one `error:` line (the causes joined with `: `), unless it only says
 /// that a batch's failures were already reported one by one.
