@@ -20,6 +20,8 @@ struct Cli {
 enum Command {
     /// Print the version of the motion model and formats.
     Version,
+    /// Fit curves to a [frames, dims] trajectory (.npy) and report windows/s and MSE.
+    Fit(commands::fit::FitArgs),
 }
 
 fn main() -> ExitCode {
@@ -40,6 +42,7 @@ fn main() -> ExitCode {
             println!("motionenc {}", env!("CARGO_PKG_VERSION"));
             Ok(())
         }
+        Command::Fit(args) => commands::fit::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,5 +1,7 @@
 //! One module per subcommand.
 
+pub mod fit;
+
 /// Prints an error as one `error:` line (the causes joined with `: `), plus a hint line
 /// when the error carries one.
 pub fn report(e: &anyhow::Error) {

@@ -2,9 +2,10 @@
 //!
 //! A curve of degree `n` has control points `(tau_i, P_i)` in `R^{1+dims}`; the time channel
 //! `T(s) = sum_i tau_i B_i(s)` maps the curve parameter `s in [0, 1]` to time, and the data
-//! channels give `F(t) = sum_i P_i B_i(s)` where `T(s) = t`. The time control points are kept
-//! non-decreasing from the window's start to its end, which makes `T` monotone (its derivative
-//! is a positive combination of their differences), so `T(s) = t` has exactly one solution.
+//! channels give `F(t) = sum_i P_i B_i(s)` where `T(s) = t`. The time channel must be
+//! monotone, so that `T(s) = t` has exactly one solution: `T'(s) >= 0` on `[0, 1]`, checked
+//! exactly by subdividing `T'` in Bernstein form (non-decreasing time control points are
+//! enough but not needed; the fitter may use any that keep `T` monotone).
 //! That solution is found exactly (Newton with a bisection fallback, see [`TimeInverse`]); the
 //! paper's nearest-of-1000-samples lookup is kept as [`Inversion::Lookup`] for comparison.
 //!
@@ -61,7 +62,7 @@ pub struct Bezier {
 
 impl Bezier {
     /// A curve over `domain` with `dims` data dims. `free_times` are the interior time control
-    /// points as fractions of the window (non-decreasing in `[0, 1]`), `points` all `n + 1`
+    /// points as fractions of the window (they must keep `T` monotone), `points` all `n + 1`
     /// data control points, point-major, where `n = free_times.len() + 1`.
     pub fn new(
         domain: Interval,
@@ -104,22 +105,15 @@ impl Bezier {
             params,
         )?;
         let (fractions, points) = params.split_at(control_points);
-        let mut low = 0.0;
-        for (index, &value) in fractions.iter().enumerate() {
-            if !(low..=1.0).contains(&value) {
-                return Err(ParamsError::NonMonotoneTime {
-                    index,
-                    value,
-                    low,
-                    high: 1.0,
-                });
-            }
-            low = value;
-        }
         let mut times = Vec::with_capacity(control_points + 2);
         times.push(domain.start);
         times.extend(fractions.iter().map(|u| domain.start + u * domain.length()));
         times.push(domain.end);
+        if !is_monotone(&times) {
+            return Err(ParamsError::NonMonotoneTime {
+                fractions: fractions.to_vec(),
+            });
+        }
         Ok(Self {
             dims,
             domain,
@@ -137,7 +131,7 @@ impl Bezier {
         let n = self.degree();
         let mut params: Vec<f64> = self.times[1..n]
             .iter()
-            .map(|t| ((t - self.domain.start) / self.domain.length()).clamp(0.0, 1.0))
+            .map(|t| (t - self.domain.start) / self.domain.length())
             .collect();
         params.extend_from_slice(&self.points);
         params
@@ -251,6 +245,46 @@ pub(crate) fn bernstein(n: usize, s: f64, out: &mut [f64]) {
         }
         out[j] = saved;
     }
+}
+
+/// Whether `T(s) = sum_i times_i B_i(s)` is non-decreasing on `[0, 1]`: `T'` in Bernstein
+/// form has coefficients `n (times_{i+1} - times_i)`; if all are non-negative it is
+/// non-negative, if an end one is negative it is not, and otherwise both halves of a de
+/// Casteljau split are checked (the control polygon converges to the polynomial).
+#[must_use]
+pub(crate) fn is_monotone(times: &[f64]) -> bool {
+    let n = times.len() - 1;
+    let mut slope = [0.0; MAX_DEGREE];
+    for i in 0..n {
+        slope[i] = times[i + 1] - times[i];
+    }
+    let scale = slope[..n].iter().map(|v| v.abs()).fold(0.0, f64::max);
+    times[n] > times[0] && nonnegative(&slope[..n], 1e-12 * scale, 24)
+}
+
+/// Whether the Bernstein polynomial with `coefficients` is `>= -tolerance` on `[0, 1]`.
+fn nonnegative(coefficients: &[f64], tolerance: f64, depth: usize) -> bool {
+    let n = coefficients.len();
+    if coefficients.iter().all(|&c| c >= -tolerance) {
+        return true;
+    }
+    if coefficients[0] < -tolerance || coefficients[n - 1] < -tolerance || depth == 0 {
+        return false;
+    }
+    // de Casteljau at 1/2: the left half's coefficients are the triangle's first column,
+    // the right half's its last diagonal.
+    let mut work = [0.0; MAX_DEGREE];
+    work[..n].copy_from_slice(coefficients);
+    let mut left = [0.0; MAX_DEGREE];
+    let mut right = [0.0; MAX_DEGREE];
+    for r in 0..n {
+        left[r] = work[0];
+        right[n - 1 - r] = work[n - 1 - r];
+        for k in 0..n - 1 - r {
+            work[k] = 0.5 * (work[k] + work[k + 1]);
+        }
+    }
+    nonnegative(&left[..n], tolerance, depth - 1) && nonnegative(&right[..n], tolerance, depth - 1)
 }
 
 /// `(T(s), T'(s))` for the time control points `times` (degree `times.len() - 1`).
@@ -377,6 +411,22 @@ mod tests {
     }
 
     #[test]
+    fn monotonicity_check_agrees_with_dense_sampling() {
+        let mut disagreements = 0;
+        for a in -10..=20 {
+            for b in -10..=20 {
+                let times = [0.0, a as f64 * 0.1, b as f64 * 0.1, 1.0];
+                let dense =
+                    (0..=4000).all(|i| time_and_slope(&times, i as f64 / 4000.0).1 >= -1e-9);
+                if dense != is_monotone(&times) {
+                    disagreements += 1;
+                }
+            }
+        }
+        assert_eq!(disagreements, 0);
+    }
+
+    #[test]
     fn matches_de_casteljau() {
         let curve = skewed();
         let n = curve.degree();
@@ -395,10 +445,15 @@ mod tests {
     #[test]
     fn rejects_non_monotone_time() {
         let d = Interval::new(0.0, 1.0);
-        let err = Bezier::new(d, 1, &[0.6, 0.4], vec![0.0; 4]).unwrap_err();
-        assert!(matches!(err, ParamsError::NonMonotoneTime { index: 1, .. }));
+        // Unordered time control points may still make a monotone time channel...
+        assert!(Bezier::new(d, 1, &[0.6, 0.4], vec![0.0; 4]).is_ok());
+        // ... but not these: T'(1/2) = 3 (1.2 / 4 - 1.4 / 2 + 1.2 / 4) < 0.
+        let err = Bezier::new(d, 1, &[1.2, -0.2], vec![0.0; 4]).unwrap_err();
+        assert!(matches!(err, ParamsError::NonMonotoneTime { .. }));
         let err = Bezier::new(d, 1, &[1.2], vec![0.0; 3]).unwrap_err();
-        assert!(matches!(err, ParamsError::NonMonotoneTime { index: 0, .. }));
+        assert!(matches!(err, ParamsError::NonMonotoneTime { .. }));
+        // Touching zero slope inside is still monotone.
+        assert!(Bezier::new(d, 1, &[1.0, 0.0], vec![0.0; 4]).is_ok());
         let err = Bezier::from_params(2, 1, d, &[0.1; 3]).unwrap_err();
         assert!(matches!(err, ParamsError::WrongLength { expected: 6, .. }));
     }

@@ -166,15 +166,11 @@ pub enum ParamsError {
     /// A curve needs at least one dimension.
     #[error("a curve needs at least one dimension")]
     NoDims,
-    /// The Bezier time control points do not increase from the window's start to its end,
-    /// so time would not be monotone along the curve.
-    #[error("Bezier time control point {index} ({value}) is outside [{low}, {high}]: time would not be monotone")]
-    NonMonotoneTime {
-        index: usize,
-        value: f64,
-        low: f64,
-        high: f64,
-    },
+    /// The Bezier time control points make a time channel that goes back somewhere.
+    #[error(
+        "Bezier time control points {fractions:?} (fractions of the window) make time go backwards"
+    )]
+    NonMonotoneTime { fractions: Vec<f64> },
     /// The encoding asks for more curves or control points than a window supports.
     #[error("{what} = {got} is more than the supported {max}")]
     TooLarge {

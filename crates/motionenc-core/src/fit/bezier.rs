@@ -1,8 +1,11 @@
 //! Fitting [`Bezier`] windows: only the free time control points are nonlinear.
 //!
-//! The time control points are parametrised so that every parameter vector is valid: the
-//! `n` gaps between consecutive time control points are `length * softmax(0, u_1..u_{n-1})`,
-//! so they are positive and sum to the window; `u = 0` (the start) spaces them uniformly.
+//! The nonlinear parameters are the interior time control points as fractions of the window,
+//! starting evenly spaced. They are free as long as the time channel stays monotone (a convex
+//! set: `T'(s) >= 0` is linear in them for every `s`); a step that leaves it is rejected, which
+//! makes the damped solver shorten it. Requiring ordered control points instead would be
+//! simpler but fits worse: many real windows are best fitted with a time channel that
+//! slows almost to a stop, which needs unordered control points.
 //! For fixed time control points each sample time is inverted exactly (`T(s_m) = tau_m`),
 //! and the data control points follow by linear least squares; the endpoints are the
 //! window's first and last samples, so the unknowns are the interior points' offsets from the
@@ -12,7 +15,7 @@
 use super::lm::{LevenbergMarquardt, Separable, MAX_NONLINEAR};
 use super::lsq::Linear;
 use super::{FitError, Window};
-use crate::curve::bezier::{bernstein, invert_time, MAX_DEGREE};
+use crate::curve::bezier::{bernstein, invert_time, is_monotone, MAX_DEGREE};
 use crate::curve::Bezier;
 
 /// The projected Bezier problem of one window.
@@ -21,8 +24,6 @@ struct BezierProblem<'a> {
     degree: usize,
     /// Window-local time control points `tau_0 = 0 ..= tau_n = length`.
     times: [f64; MAX_DEGREE + 1],
-    /// `softmax(0, u)`: the gaps as fractions of the window.
-    fractions: [f64; MAX_DEGREE],
     /// Curve parameter of each sample, kept to warm-start the next inversion.
     s: Vec<f64>,
     /// Interior Bernstein columns `B_1..B_{n-1}` at `s_m`, column-major.
@@ -67,19 +68,14 @@ impl Separable for BezierProblem<'_> {
     fn cost(&mut self, u: &[f64]) -> f64 {
         let (n, rows, dims) = (self.degree, self.window.rows, self.window.dims);
         let length = self.window.tau[rows - 1];
-        // Softmax with the first logit fixed at zero, shifted for stability.
-        let top = u.iter().copied().fold(0.0, f64::max);
-        self.fractions[0] = (-top).exp();
-        for (f, ui) in self.fractions[1..n].iter_mut().zip(u) {
-            *f = (ui - top).exp();
-        }
-        let total: f64 = self.fractions[..n].iter().sum();
         self.times[0] = 0.0;
-        for i in 0..n {
-            self.fractions[i] /= total;
-            self.times[i + 1] = self.times[i] + length * self.fractions[i];
+        for (t, f) in self.times[1..n].iter_mut().zip(u) {
+            *t = f * length;
         }
         self.times[n] = length;
+        if !is_monotone(&self.times[..=n]) {
+            return f64::INFINITY;
+        }
         let (first, last) = self.window.ends();
         let mut basis = [0.0; MAX_DEGREE + 1];
         for m in 0..rows {
@@ -101,6 +97,7 @@ impl Separable for BezierProblem<'_> {
     fn derivatives(&mut self, gradient: &mut [f64], gauss_newton: &mut [f64]) {
         let (n, rows, dims) = (self.degree, self.window.rows, self.window.dims);
         let p = n - 1;
+        let length = self.window.tau[rows - 1];
         let points = self.points();
         let delta = self.linear.coefficients();
         let free = self.linear.free_columns();
@@ -143,7 +140,7 @@ impl Separable for BezierProblem<'_> {
                 q += r * slope[d];
             }
             speed2[m] = slope.iter().map(|v| v * v).sum();
-            if time_slope > 0.0 && m > 0 && m + 1 < rows {
+            if time_slope > 1e-12 * length && m > 0 && m + 1 < rows {
                 for j in 0..p {
                     let w = -self.design[j * rows + m] / time_slope;
                     ds[j * rows + m] = w;
@@ -179,28 +176,11 @@ impl Separable for BezierProblem<'_> {
                 h_tau[l * p + j] = v;
             }
         }
-        // Chain rule to u: d tau_i / d u_l = [l < i] gap_l - fraction_l tau_i (i, l = 1..n-1).
-        let length = self.window.tau[rows - 1];
-        let mut jac = [0.0; MAX_NONLINEAR * MAX_NONLINEAR];
-        for i in 0..p {
+        // Chain rule to the fractions: tau_j = length * u_j.
+        for j in 0..p {
+            gradient[j] = length * g_tau[j];
             for l in 0..p {
-                let gap = length * self.fractions[l + 1];
-                let before = if l + 1 < i + 1 { gap } else { 0.0 };
-                jac[i * p + l] = before - self.fractions[l + 1] * self.times[i + 1];
-            }
-        }
-        for l in 0..p {
-            gradient[l] = (0..p).map(|i| jac[i * p + l] * g_tau[i]).sum();
-        }
-        for a in 0..p {
-            for b in 0..p {
-                let mut v = 0.0;
-                for i in 0..p {
-                    for j in 0..p {
-                        v += jac[i * p + a] * h_tau[i * p + j] * jac[j * p + b];
-                    }
-                }
-                gauss_newton[a * p + b] = v;
+                gauss_newton[j * p + l] = length * length * h_tau[j * p + l];
             }
         }
     }
@@ -223,7 +203,6 @@ pub(super) fn fit(window: Window<'_>, control_points: usize) -> Result<(Bezier, 
         window,
         degree,
         times: [0.0; MAX_DEGREE + 1],
-        fractions: [0.0; MAX_DEGREE],
         s: window.tau.iter().map(|t| t / length).collect(),
         design: vec![0.0; control_points * rows],
         rhs: vec![0.0; rows * dims],
@@ -234,12 +213,75 @@ pub(super) fn fit(window: Window<'_>, control_points: usize) -> Result<(Bezier, 
         speed2: Vec::new(),
         linear: Linear::default(),
     };
-    let start = vec![0.0; control_points];
+    let start: Vec<f64> = (1..degree).map(|i| i as f64 / degree as f64).collect();
     let (problem, _theta, cost) = LevenbergMarquardt::default().minimise(problem, &start, 100)?;
     let fractions: Vec<f64> = problem.times[1..degree]
         .iter()
-        .map(|t| (t / length).clamp(0.0, 1.0))
+        .map(|t| t / length)
         .collect();
     let curve = Bezier::new(window.domain, dims, &fractions, problem.points())?;
     Ok((curve, cost))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::curve::Interval;
+
+    /// The analytic gradient of the projected objective against central differences.
+    #[test]
+    fn gradient_matches_finite_differences() {
+        let (rows, dims) = (30, 3);
+        let tau: Vec<f64> = (0..rows).map(|i| i as f64 / 30.0).collect();
+        let z: Vec<f64> = tau
+            .iter()
+            .flat_map(|t| {
+                [
+                    (3.0 * t).sin() + t,
+                    (5.0 * t).cos(),
+                    (9.0 * t + 1.0).sin() * t,
+                ]
+            })
+            .collect();
+        let window = Window {
+            domain: Interval::new(0.0, tau[rows - 1]),
+            tau: &tau,
+            z: &z,
+            rows,
+            dims,
+        };
+        let control_points = 4;
+        let mut problem = BezierProblem {
+            window,
+            degree: control_points + 1,
+            times: [0.0; MAX_DEGREE + 1],
+            s: tau.iter().map(|t| t / tau[rows - 1]).collect(),
+            design: vec![0.0; control_points * rows],
+            rhs: vec![0.0; rows * dims],
+            slope: vec![0.0; rows * dims],
+            scaled: vec![0.0; rows * dims],
+            projected: Vec::new(),
+            ds: Vec::new(),
+            speed2: Vec::new(),
+            linear: Linear::default(),
+        };
+        let theta = [0.3, 0.25, 0.5, 0.9];
+        problem.cost(&theta);
+        let mut g = [0.0; 4];
+        let mut h = [0.0; 16];
+        problem.derivatives(&mut g, &mut h);
+        for k in 0..4 {
+            let e = 1e-6;
+            let mut plus = theta;
+            plus[k] += e;
+            let mut minus = theta;
+            minus[k] -= e;
+            let numeric = (problem.cost(&plus) - problem.cost(&minus)) / (2.0 * e);
+            assert!(
+                (numeric - g[k]).abs() < 1e-5 * (1.0 + numeric.abs()),
+                "k {k}: {numeric} vs {}",
+                g[k]
+            );
+        }
+    }
 }

@@ -115,8 +115,18 @@ impl Linear {
     }
 
     /// Removes from `v` (length `rows`) its part in the span of the (reduced) design:
-    /// `v - Q Q^T v`, the projection Kaufman's Gauss-Newton approximation uses.
+    /// `v - Q Q^T v`, the projection Kaufman's Gauss-Newton approximation uses. When pinned,
+    /// the change of the constrained part is removed first (`v - A E^+ v_boundary`), so that
+    /// the result is the Jacobian column of the constrained residual.
     pub fn project_out(&self, v: &mut [f64]) {
+        if self.pinned {
+            let (rows, cols) = (self.rows, self.cols);
+            let w0 = v[0] / self.re[0];
+            let w1 = (v[rows - 1] - self.re[1] * w0) / self.re[3];
+            for (m, vm) in v.iter_mut().enumerate() {
+                *vm -= self.ah[m * cols] * w0 + self.ah[m * cols + 1] * w1;
+            }
+        }
         let height = self.rows + self.free;
         for j in 0..self.free {
             let qj = &self.q[j * height..j * height + self.rows];

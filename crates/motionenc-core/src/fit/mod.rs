@@ -19,12 +19,12 @@
 //!
 //! // 100 frames at 30 fps of a 2-dim trajectory.
 //! let times: Vec<f64> = (0..100).map(|i| i as f64 / 30.0).collect();
-//! let z: Vec<f64> = times.iter().flat_map(|t| [(3.0 * t).sin(), 0.5 * t]).collect();
+//! let z: Vec<f64> = times.iter().flat_map(|t| [(3.0 * t).sin(), (5.0 * t).cos()]).collect();
 //! let curve = fit_piecewise(Encoding::DEFAULT_SINE, &times, &z, 2, 30).unwrap();
 //! assert_eq!(curve.windows().len(), 4); // 0..=29, 29..=58, 58..=87, 87..=99
 //! let mut out = [0.0; 2];
 //! curve.sample_unchecked(1.0, &mut out);
-//! assert!((out[0] - 3f64.sin()).abs() < 1e-3 && (out[1] - 0.5).abs() < 1e-3);
+//! assert!((out[0] - 3f64.sin()).abs() < 1e-6 && (out[1] - 5f64.cos()).abs() < 1e-6);
 //! ```
 
 // Dense numerical kernels read best with explicit indices.

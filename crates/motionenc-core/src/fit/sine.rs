@@ -240,3 +240,74 @@ fn spectrum_peaks(window: &Window<'_>, count: usize) -> Vec<f64> {
     }
     peaks
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::curve::Interval;
+
+    /// The analytic gradient of the projected objective against central differences.
+    #[test]
+    fn gradient_matches_finite_differences() {
+        let rows = 30;
+        let dims = 3;
+        let tau: Vec<f64> = (0..rows).map(|i| i as f64 / 30.0).collect();
+        let z: Vec<f64> = tau
+            .iter()
+            .flat_map(|t| {
+                [
+                    (3.0 * t).sin() + t,
+                    (5.0 * t).cos(),
+                    (9.0 * t + 1.0).sin() * t,
+                ]
+            })
+            .collect();
+        for (global, local) in [(3, 0), (2, 2)] {
+            for pinned in [false, true] {
+                let window = Window {
+                    domain: Interval::new(0.0, tau[rows - 1]),
+                    tau: &tau,
+                    z: &z,
+                    rows,
+                    dims,
+                };
+                let curves = global + local;
+                let mut weights = vec![1.0; curves * rows];
+                for j in 0..local {
+                    for (m, &t) in tau.iter().enumerate() {
+                        weights[(global + j) * rows + m] =
+                            local_weight(j, local, t / tau[rows - 1]);
+                    }
+                }
+                let mut problem = SineProblem {
+                    window,
+                    pinned,
+                    weights,
+                    design: vec![0.0; (1 + 2 * curves) * rows],
+                    dsin: vec![0.0; curves * rows],
+                    dcos: vec![0.0; curves * rows],
+                    residual: Vec::new(),
+                    linear: Linear::default(),
+                };
+                let theta: Vec<f64> = [4.0, 6.5, 11.0, 7.5][..curves].to_vec();
+                problem.cost(&theta);
+                let mut g = vec![0.0; curves];
+                let mut h = vec![0.0; curves * curves];
+                problem.derivatives(&mut g, &mut h);
+                for k in 0..curves {
+                    let e = 1e-6;
+                    let mut plus = theta.clone();
+                    plus[k] += e;
+                    let mut minus = theta.clone();
+                    minus[k] -= e;
+                    let numeric = (problem.cost(&plus) - problem.cost(&minus)) / (2.0 * e);
+                    assert!(
+                        (numeric - g[k]).abs() < 1e-5 * (1.0 + numeric.abs()),
+                        "pinned {pinned} local {local} k {k}: {numeric} vs {}",
+                        g[k]
+                    );
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,131 @@
+//! End-to-end tests of `motionenc fit`.
+
+use std::path::Path;
+use std::process::Command;
+
+use ndarray::{Array1, Array2};
+use ndarray_npy::write_npy;
+
+fn motionenc() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_motionenc"))
+}
+
+/// The real trajectory bundled for the benchmarks (PCA-32 of Bandai clips), if present.
+fn bundled() -> &'static Path {
+    Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../motionenc-core/benches/data/bandai_pca32.npy"
+    ))
+}
+
+fn fit_json(args: &[&str]) -> serde_json::Value {
+    let out = motionenc()
+        .arg("fit")
+        .args(args)
+        .arg("--json")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "stderr: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+#[test]
+fn fits_a_real_trajectory_with_every_encoding() {
+    let path = bundled();
+    let path = path.to_str().unwrap();
+    // 1857 frames: 64 windows of 30 frames sharing their boundary frame.
+    let mut errors = Vec::new();
+    for args in [
+        vec!["--encoding", "lerp"],
+        vec!["--encoding", "sine"],
+        vec!["--encoding", "sine", "--local-curves", "3"],
+        vec!["--encoding", "bezier"],
+    ] {
+        let mut all = vec![path, "--threads", "1"];
+        all.extend(&args);
+        let report = fit_json(&all);
+        assert_eq!(report["frames"], 1857);
+        assert_eq!(report["dims"], 32);
+        assert_eq!(report["windows"], 64);
+        assert!(report["windows_per_s"].as_f64().unwrap() > 0.0);
+        errors.push(report["mse"].as_f64().unwrap());
+    }
+    // Every curve family beats the straight line, and more sines fit better.
+    assert!(errors[1] < 0.2 * errors[0], "{errors:?}");
+    assert!(errors[2] < errors[1], "{errors:?}");
+    assert!(errors[3] < 0.2 * errors[0], "{errors:?}");
+}
+
+#[test]
+fn uses_the_given_timestamps() {
+    let dir = tempfile::tempdir().unwrap();
+    let frames = 61;
+    // Variable frame rate: a sine sampled at uneven times is still fitted exactly.
+    let times: Array1<f64> = (0..frames)
+        .map(|i| (i as f64 / 30.0) + 0.004 * (i as f64).sin())
+        .collect();
+    let z = Array2::from_shape_fn((frames, 2), |(i, d)| ((3.0 + d as f64) * times[i]).sin());
+    write_npy(dir.path().join("z.npy"), &z).unwrap();
+    write_npy(dir.path().join("t.npy"), &times).unwrap();
+    let z_path = dir.path().join("z.npy");
+    let t_path = dir.path().join("t.npy");
+    let report = fit_json(&[
+        z_path.to_str().unwrap(),
+        "--times",
+        t_path.to_str().unwrap(),
+        "--encoding",
+        "sine",
+    ]);
+    assert_eq!(report["windows"], 3);
+    assert!(report["mse"].as_f64().unwrap() < 1e-12, "{report}");
+}
+
+#[test]
+fn rejects_bad_input_with_one_error_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let flat = dir.path().join("flat.npy");
+    write_npy(&flat, &Array1::<f64>::zeros(10)).unwrap();
+    let nan = dir.path().join("nan.npy");
+    let mut z = Array2::<f32>::zeros((5, 2));
+    z[[3, 1]] = f32::NAN;
+    write_npy(&nan, &z).unwrap();
+    let ints = dir.path().join("ints.npy");
+    write_npy(&ints, &Array2::<i32>::zeros((5, 2))).unwrap();
+    let good = dir.path().join("good.npy");
+    write_npy(&good, &Array2::<f64>::zeros((5, 2))).unwrap();
+    let back = dir.path().join("back.npy");
+    write_npy(&back, &Array1::from(vec![0.0, 1.0, 0.5, 2.0, 3.0])).unwrap();
+    let short = dir.path().join("short.npy");
+    write_npy(&short, &Array1::from(vec![0.0, 1.0])).unwrap();
+    let missing = dir.path().join("missing.npy");
+    let p = |p: &Path| p.to_str().unwrap().to_string();
+    for (args, expected) in [
+        (vec![p(&flat)], "expected a [frames, dims] array"),
+        (vec![p(&nan)], "frame 3, dim 1 is not finite"),
+        (vec![p(&ints)], "expected float32 or float64"),
+        (
+            vec![p(&good), "--times".into(), p(&back)],
+            "strictly increasing",
+        ),
+        (
+            vec![p(&good), "--times".into(), p(&short)],
+            "2 timestamps for 5 frames",
+        ),
+        (vec![p(&missing)], "missing.npy"),
+        (
+            vec![p(&good), "--window".into(), "1".into()],
+            "at least 2 frames",
+        ),
+    ] {
+        let out = motionenc().arg("fit").args(&args).output().unwrap();
+        assert!(!out.status.success());
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(stderr.starts_with("error: "), "{stderr}");
+        assert_eq!(stderr.lines().count(), 1, "{stderr}");
+        assert!(stderr.contains(expected), "{expected:?} not in {stderr}");
+    }
+}
