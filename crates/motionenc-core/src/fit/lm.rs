@@ -70,8 +70,10 @@ pub(crate) struct LevenbergMarquardt {
 impl Default for LevenbergMarquardt {
     fn default() -> Self {
         Self {
-            ftol: 1e-10,
-            xtol: 1e-10,
+            // Measured on real windows: tighter tolerances change the fitted MSE in the fifth
+            // digit only, at twice the evaluations.
+            ftol: 1e-5,
+            xtol: 1e-6,
             damping: 0.0,
             growth: 2.0,
             cost: f64::INFINITY,
@@ -305,8 +307,8 @@ mod tests {
         let (_, theta, cost) = LevenbergMarquardt::default()
             .minimise(Rosenbrock { at: [0.0; 2] }, &[-1.2, 1.0], 200)
             .unwrap();
-        assert!(cost < 1e-20, "cost {cost}");
-        assert!((theta.as_slice()[0] - 1.0).abs() < 1e-8);
-        assert!((theta.as_slice()[1] - 1.0).abs() < 1e-8);
+        assert!(cost < 1e-16, "cost {cost}");
+        assert!((theta.as_slice()[0] - 1.0).abs() < 1e-6);
+        assert!((theta.as_slice()[1] - 1.0).abs() < 1e-6);
     }
 }
