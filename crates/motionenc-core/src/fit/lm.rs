@@ -6,8 +6,8 @@
 //! cheap Gauss-Newton matrix (Kaufman's approximation `J^T J` of the projected Jacobian,
 //! built from a handful of length-30 vectors), which argmin's `GaussNewton` cannot use without
 //! forming the full `(frames * dims) x p` Jacobian, and argmin's `TrustRegion` stops only on an
-//! iteration limit. Measured on 30-frame, 32-dim windows of real motion, LM with this matrix
-//! converges in about ten evaluations.
+//! iteration limit. Measured on 376 real 30-frame, 32-dim windows, LM with this matrix needs
+//! 12 (sine), 13 (Bezier) and 16 (sine with pinned ends) evaluations per window on average.
 
 use argmin::core::{
     Error, Executor, IterState, Problem, Solver, State, TerminationReason, TerminationStatus, KV,

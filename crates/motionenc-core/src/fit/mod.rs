@@ -448,6 +448,25 @@ mod tests {
     }
 
     #[test]
+    fn parallel_fits_do_not_depend_on_the_thread_count() {
+        let times = frames(300, 30.0);
+        let z: Vec<f64> = times
+            .iter()
+            .flat_map(|t| [(4.0 * t).sin() + (1.3 * t).cos(), (7.0 * t).sin() * t])
+            .collect();
+        let fit_on = |threads| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| fit_piecewise(Encoding::DEFAULT_SINE, &times, &z, 2, 30).unwrap())
+        };
+        let one = fit_on(1);
+        assert!(one.windows().len() >= 8, "long enough to run in parallel");
+        assert_eq!(one, fit_on(2));
+    }
+
+    #[test]
     fn window_ranges_share_boundaries() {
         assert_eq!(window_ranges(59, 30), vec![0..30, 29..59]);
         assert_eq!(window_ranges(60, 30), vec![0..30, 29..59, 58..60]);
