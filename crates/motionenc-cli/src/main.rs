@@ -54,6 +54,8 @@ enum Command {
         #[arg(trailing_var_arg = true, allow_hyphen_values = true, hide = true)]
         args: Vec<String>,
     },
+    /// Fit curves to a [frames, dims] trajectory (.npy) and report windows/s and MSE.
+    Fit(commands::fit::FitArgs),
 }
 
 fn main() -> ExitCode {
@@ -90,6 +92,7 @@ fn main() -> ExitCode {
             "this motionenc was built without training; build it with `--features train` \
              (cargo build -p motionenc-cli --features train)"
         )),
+        Command::Fit(args) => commands::fit::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

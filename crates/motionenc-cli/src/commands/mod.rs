@@ -5,6 +5,7 @@ pub mod decode;
 pub mod encode;
 pub mod eval;
 pub mod export;
+pub mod fit;
 pub mod fit_latent;
 pub mod inbetween;
 pub mod info;
