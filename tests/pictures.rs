@@ -161,3 +161,98 @@ fn render_refuses_bad_sizes_and_formats_with_one_error_line() {
         assert!(stderr.contains(message), "{extra:?}: {stderr}");
     }
 }
+
+/// A curve file of the bundled walk, encoded by the CLI, in `dir`.
+fn encoded_walk(dir: &Path) -> (PathBuf, PathBuf) {
+    let input = bundled("m21-walk.bvh");
+    let curves = dir.join("walk.mcurve");
+    run(&[
+        "encode".as_ref(),
+        input.as_os_str(),
+        "-o".as_ref(),
+        curves.as_os_str(),
+    ]);
+    (input, curves)
+}
+
+#[test]
+fn plot_draws_every_frame_as_a_dot_and_the_curves_in_svg_and_png() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (input, curves) = encoded_walk(tmp.path());
+    let svg = tmp.path().join("plot.svg");
+    run(&[
+        "plot".as_ref(),
+        curves.as_os_str(),
+        "-o".as_ref(),
+        svg.as_os_str(),
+        "--dims".as_ref(),
+        "0,5,120".as_ref(),
+        "--against".as_ref(),
+        input.as_os_str(),
+    ]);
+    let text = std::fs::read_to_string(&svg).unwrap();
+    let frames = motionenc_core::formats::bvh::read(&input).unwrap().frames();
+    // One dot per frame and dimension, plus the legend's.
+    assert_eq!(text.matches("<circle").count(), 3 * frames + 1);
+    assert!(text.contains("Hips rot6d[0]") && text.contains("Hips rot6d[5]"));
+    assert!(
+        text.contains("Hips pos.x"),
+        "dim 120 is the hips' translation"
+    );
+    assert!(text.contains("window boundaries") && text.contains("time (s)"));
+    // One fitted polyline per dimension, in the curve colour (the legend's swatch is a fourth).
+    let curves_drawn = text
+        .matches(r##"<polyline fill="none" opacity="1" stroke="#2864C8""##)
+        .count();
+    assert_eq!(curves_drawn, 4);
+
+    let png = tmp.path().join("plot.png");
+    run(&[
+        "plot".as_ref(),
+        curves.as_os_str(),
+        "-o".as_ref(),
+        png.as_os_str(),
+        "--size".as_ref(),
+        "700x500".as_ref(),
+    ]);
+    let picture = tiny_skia::Pixmap::load_png(&png).unwrap();
+    assert_eq!((picture.width(), picture.height()), (700, 500));
+    let blue = picture
+        .pixels()
+        .iter()
+        .filter(|p| p.blue() > 150 && p.red() < 100)
+        .count();
+    assert!(
+        blue > 500,
+        "the fitted curves are drawn ({blue} blue pixels)"
+    );
+}
+
+#[test]
+fn plot_refuses_missing_dims_and_foreign_clips() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (_, curves) = encoded_walk(tmp.path());
+    let other = bundled("cmu-131_01.bvh");
+    for (extra, message) in [
+        (vec!["--dims", "500"], "does not exist"),
+        (
+            vec!["--against", other.to_str().unwrap()],
+            "not the skeleton",
+        ),
+    ] {
+        let out = motionenc()
+            .arg("plot")
+            .arg(&curves)
+            .arg("-o")
+            .arg(tmp.path().join("p.svg"))
+            .args(&extra)
+            .output()
+            .unwrap();
+        assert!(!out.status.success());
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            stderr.starts_with("error: ") && stderr.contains(message),
+            "{stderr}"
+        );
+    }
+}

@@ -29,6 +29,9 @@ enum Command {
     /// Draw a clip's stick figure (optionally beside another) as an animated GIF or a PNG
     /// contact sheet.
     Render(commands::render::RenderArgs),
+    /// Plot the fitted curves of a few feature dimensions of a .mcurve over time, with the
+    /// frames they were fitted to and the window boundaries.
+    Plot(commands::plot::PlotArgs),
     /// Describe a clip: skeleton (joints, channels), frames, duration, frame rate, file size.
     Info(commands::info::InfoArgs),
     /// Resample clips to a new frame rate or to given timestamps (through fitted curves, or
@@ -56,6 +59,7 @@ fn main() -> ExitCode {
     let result: anyhow::Result<()> = match cli.command {
         Command::Export(args) => commands::export::run(args),
         Command::Render(args) => commands::render::run(args),
+        Command::Plot(args) => commands::plot::run(args),
         Command::Version => {
             println!("motionenc {}", env!("CARGO_PKG_VERSION"));
             Ok(())

@@ -5,6 +5,7 @@ pub mod decode;
 pub mod encode;
 pub mod export;
 pub mod info;
+pub mod plot;
 pub mod render;
 pub mod resample;
 
