@@ -56,16 +56,12 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
     };
     let export = Export::new(&clip, &options)
         .with_context(|| format!("cannot export {}", args.input.display()))?;
-    let extension = args
-        .output
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase);
+
     let inputs = [args.input.clone()];
     let bytes = |bytes: Vec<u8>| {
         move |w: &mut dyn std::io::Write| -> anyhow::Result<()> { Ok(w.write_all(&bytes)?) }
     };
-    match extension.as_deref() {
+    match extension(&args.output).as_deref() {
         Some("glb") => write_file(&args.output, &inputs, bytes(export.to_glb()?))?,
         Some("gltf") => {
             let bin = args.output.with_extension("bin");
@@ -82,6 +78,13 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
         ),
     }
     Ok(())
+}
+
+/// The lower-case extension of `path`, which says what format to write.
+pub(crate) fn extension(path: &Path) -> Option<String> {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
 }
 
 /// The clip at `path`: a `.mcurve` sampled at `fps` (default: the encoded clip's own

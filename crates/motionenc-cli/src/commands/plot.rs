@@ -64,12 +64,7 @@ struct Series {
 }
 
 pub fn run(args: PlotArgs) -> anyhow::Result<()> {
-    let extension = args
-        .output
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase);
-    let svg = match extension.as_deref() {
+    let svg = match super::export::extension(&args.output).as_deref() {
         Some("svg") => true,
         Some("png") => false,
         _ => bail!(

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context};
 use tiny_skia::{Color, Pixmap};
 
-use crate::commands::export::load_clip;
+use crate::commands::export::{extension, load_clip};
 use crate::figure::{draw_panel, Camera, Figure, Labels};
 use crate::output::write_file;
 use crate::text::{self, Align};
@@ -60,12 +60,7 @@ const SHEET_SINGLE: (u32, u32) = (4, 3);
 const SHEET_COMPARE: (u32, u32) = (3, 4);
 
 pub fn run(args: RenderArgs) -> anyhow::Result<()> {
-    let extension = args
-        .output
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase);
-    let sheet = match extension.as_deref() {
+    let sheet = match extension(&args.output).as_deref() {
         Some("gif") => false,
         Some("png") => true,
         _ => bail!(
@@ -160,6 +155,7 @@ struct Scene<'a> {
     figures: &'a [Figure],
     camera: Camera,
     panel_width: u32,
+    panel_height: u32,
     joint_names: bool,
     font: ab_glyph::FontRef<'static>,
 }
@@ -171,6 +167,7 @@ impl<'a> Scene<'a> {
             figures,
             camera: Camera::fit(figures, panel_width, panel_height),
             panel_width,
+            panel_height,
             joint_names,
             font: text::font(),
         }
@@ -195,6 +192,17 @@ impl<'a> Scene<'a> {
                 &labels,
                 &self.font,
             );
+            if i > 0 {
+                // A thin line between the figures (over the panel's edge), so the two floors do not
+                // run together.
+                let mut paint = tiny_skia::Paint::default();
+                paint.set_color(Color::from_rgba8(225, 225, 222, 255));
+                if let Some(rect) =
+                    tiny_skia::Rect::from_xywh(x, origin.1, 1.0, self.panel_height as f32)
+                {
+                    pixmap.fill_rect(rect, &paint, tiny_skia::Transform::identity(), None);
+                }
+            }
         }
     }
 }
@@ -265,12 +273,12 @@ fn contact_sheet(
     }
     // Cell borders, so moments do not run into each other.
     let mut paint = tiny_skia::Paint::default();
-    paint.set_color(Color::from_rgba8(180, 180, 180, 255));
+    paint.set_color(Color::from_rgba8(110, 110, 110, 255));
     for c in 1..cols {
         if let Some(r) = tiny_skia::Rect::from_xywh(
             (c * cell_w) as f32,
             header as f32,
-            1.0,
+            2.0,
             (rows * cell_h) as f32,
         ) {
             pixmap.fill_rect(r, &paint, tiny_skia::Transform::identity(), None);
@@ -278,7 +286,7 @@ fn contact_sheet(
     }
     for r in 0..=rows {
         if let Some(rect) =
-            tiny_skia::Rect::from_xywh(0.0, (header + r * cell_h) as f32, w as f32, 1.0)
+            tiny_skia::Rect::from_xywh(0.0, (header + r * cell_h) as f32, w as f32, 2.0)
         {
             pixmap.fill_rect(rect, &paint, tiny_skia::Transform::identity(), None);
         }
