@@ -11,6 +11,7 @@ pub mod inbetween;
 pub mod info;
 pub mod latents;
 pub mod model;
+pub mod plot;
 pub mod render;
 pub mod resample;
 #[cfg(feature = "train")]
