@@ -63,31 +63,27 @@ impl Separable for SineProblem<'_> {
         let (rows, dims) = (self.window.rows, self.window.dims);
         let p = self.curves();
         let coef = self.linear.coefficients();
-        residual(
-            &self.design,
-            coef,
-            self.window.z,
-            rows,
-            dims,
-            &mut self.residual,
-        );
-        self.linear.add_multipliers(&mut self.residual);
         let alpha = |k: usize| &coef[(1 + 2 * k) * dims..(2 + 2 * k) * dims];
         let beta = |k: usize| &coef[(2 + 2 * k) * dims..(3 + 2 * k) * dims];
-        // g_k = alpha_k . (R^T u_k) + beta_k . (R^T v_k).
-        for (k, g) in gradient.iter_mut().enumerate() {
-            let (u, v) = (
-                &self.dsin[k * rows..(k + 1) * rows],
-                &self.dcos[k * rows..(k + 1) * rows],
+        // g_k = alpha_k . (R^T u_k) + beta_k . (R^T v_k) for the residual R = A c - Z.
+        if self.pinned {
+            // The constrained residual plus the boundary multipliers (envelope theorem).
+            residual(
+                &self.design,
+                coef,
+                self.window.z,
+                rows,
+                dims,
+                &mut self.residual,
             );
-            let mut sum = 0.0;
-            for (m, r) in self.residual.chunks_exact(dims).enumerate() {
-                let (um, vm) = (u[m], v[m]);
-                for ((ri, a), b) in r.iter().zip(alpha(k)).zip(beta(k)) {
-                    sum += ri * (um * a + vm * b);
-                }
+            self.linear.add_multipliers(&mut self.residual);
+            for (k, g) in gradient.iter_mut().enumerate() {
+                let (u, v) = (
+                    &self.dsin[k * rows..(k + 1) * rows],
+                    &self.dcos[k * rows..(k + 1) * rows],
+                );
+                *g = rank_two_dot(&self.residual, u, v, alpha(k), beta(k));
             }
-            *g = sum;
         }
         // Kaufman: J_k = P (u_k alpha_k^T + v_k beta_k^T) with P the projection off the design.
         for k in 0..p {
@@ -95,6 +91,17 @@ impl Separable for SineProblem<'_> {
                 .project_out(&mut self.dsin[k * rows..(k + 1) * rows]);
             self.linear
                 .project_out(&mut self.dcos[k * rows..(k + 1) * rows]);
+        }
+        if !self.pinned {
+            // Unconstrained, R = -P Z (up to the tiny ridge), so R^T u = -Z^T (P u): no
+            // residual needed.
+            for (k, g) in gradient.iter_mut().enumerate() {
+                let (u, v) = (
+                    &self.dsin[k * rows..(k + 1) * rows],
+                    &self.dcos[k * rows..(k + 1) * rows],
+                );
+                *g = -rank_two_dot(self.window.z, u, v, alpha(k), beta(k));
+            }
         }
         let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
         for j in 0..p {
@@ -116,6 +123,17 @@ impl Separable for SineProblem<'_> {
             }
         }
     }
+}
+
+/// `<X, u a^T + v b^T>` for `X` of `rows x dims` (row-major): the gradient's inner product.
+fn rank_two_dot(x: &[f64], u: &[f64], v: &[f64], a: &[f64], b: &[f64]) -> f64 {
+    let mut sum = 0.0;
+    for ((xm, um), vm) in x.chunks_exact(a.len()).zip(u).zip(v) {
+        for ((xi, ai), bi) in xm.iter().zip(a).zip(b) {
+            sum += xi * (um * ai + vm * bi);
+        }
+    }
+    sum
 }
 
 /// `out = A c - Z` for design `a` (column-major), coefficients `c` (row per column).
