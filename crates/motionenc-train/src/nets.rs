@@ -169,13 +169,16 @@ impl GeneratorNet {
     pub fn new(kind: GeneratorKind, latent: usize, hidden: usize, device: &Device) -> Self {
         let lin = |i, o| LinearConfig::new(i, o).init(device);
         let p = kind.param_count(latent);
+        // Scaled initial values are detached into fresh leaves: a parameter that is itself a
+        // computation would have its graph consumed by the first backward pass.
+        let fresh2 = |w: Tensor<2>, k: f64| w.mul_scalar(k).detach().require_grad();
         let mut mean = lin(hidden, p);
-        mean.weight = mean.weight.map(|w| w.mul_scalar(0.01));
+        mean.weight = mean.weight.map(|w| fresh2(w, 0.01));
         let mut logvar = lin(hidden, p);
-        logvar.weight = logvar.weight.map(|w| w.mul_scalar(0.01));
+        logvar.weight = logvar.weight.map(|w| fresh2(w, 0.01));
         logvar.bias = logvar
             .bias
-            .map(|b| b.map(|b| b.mul_scalar(0.0).add_scalar(-4.0)));
+            .map(|b| b.map(|b| b.zeros_like().add_scalar(-4.0).detach().require_grad()));
         GeneratorNet {
             l1: lin(2 * latent, hidden),
             l2: lin(hidden, hidden),

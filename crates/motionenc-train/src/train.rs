@@ -261,8 +261,7 @@ pub fn train_vae(
     let mut batch = Vec::with_capacity(config.batch * dims);
     for epoch in start..config.epochs {
         device.seed(epoch_seed(config.seed, epoch));
-        let mut rng =
-            rand::rngs::Xoshiro256PlusPlus::seed_from_u64(epoch_seed(config.seed, epoch));
+        let mut rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(epoch_seed(config.seed, epoch));
         order.sort_unstable();
         order.shuffle(&mut rng);
         let mut epoch_loss = 0.0;
@@ -285,12 +284,15 @@ pub fn train_vae(
         }
         stats.train_loss = epoch_loss / steps_per_epoch as f64;
         stats.valid_loss = vae_reconstruction_mse(&model.valid(), &valid, dims, &plain);
-        log(&bar, format!(
-            "vae epoch {}: train recon {:.5}, valid recon {:.5}",
-            epoch + 1,
-            stats.train_loss,
-            stats.valid_loss
-        ));
+        log(
+            &bar,
+            format!(
+                "vae epoch {}: train recon {:.5}, valid recon {:.5}",
+                epoch + 1,
+                stats.train_loss,
+                stats.valid_loss
+            ),
+        );
         stats.seconds = earlier + clock.elapsed().as_secs_f64();
         if let Some(c) = &ckpt {
             c.save(config, &model, &optim, epoch + 1, &stats)?;
@@ -432,7 +434,8 @@ pub fn train_generator(
     }
     // The decoder takes part in the graph (gradients flow through it to the curve) but its
     // weights are not trained: only the generator's gradients are handed to the optimiser.
-    let decoder = vae.clone().to_device(&device).no_grad();
+    let frozen = vae.to_core();
+    let decoder = VaeNet::from_core(&frozen, &device).no_grad();
     let s = window_times(window);
     let mut net = GeneratorNet::new(kind, latent, config.hidden, &device);
     let mut optim = AdamConfig::new().with_epsilon(1e-5).init();
@@ -484,7 +487,7 @@ pub fn train_generator(
         }
         stats.train_loss = epoch_loss / steps_per_epoch as f64;
         let valid_net = net.valid();
-        let valid_decoder = decoder.valid();
+        let valid_decoder = VaeNet::from_core(&frozen, &plain);
         let mut sum = 0.0;
         let mut n = 0;
         for idx in valid_w.chunks(256) {
@@ -495,12 +498,15 @@ pub fn train_generator(
             n += idx.len();
         }
         stats.valid_loss = sum / n.max(1) as f64;
-        log(&bar, format!(
-            "{kind} epoch {}: train loss {:.5}, valid loss {:.5}",
-            epoch + 1,
-            stats.train_loss,
-            stats.valid_loss
-        ));
+        log(
+            &bar,
+            format!(
+                "{kind} epoch {}: train loss {:.5}, valid loss {:.5}",
+                epoch + 1,
+                stats.train_loss,
+                stats.valid_loss
+            ),
+        );
         stats.seconds = earlier + clock.elapsed().as_secs_f64();
         if let Some(c) = &ckpt {
             c.save(config, &net, &optim, epoch + 1, &stats)?;

@@ -119,6 +119,14 @@ fn score_window(model: &PoseModel, window: &Clip) -> anyhow::Result<(Vec<Scores>
     let (z0, z1) = (&z[..l], &z[(n - 1) * l..]);
     let mut generation = Vec::new();
     for method in Method::ALL {
+        if method
+            .generator()
+            .is_some_and(|k| model.generator(k).is_none())
+        {
+            // A model without this generator: the row stays empty.
+            generation.push(Scores::default());
+            continue;
+        }
         let predicted = if method == Method::Slerp {
             slerp_body(
                 &body[..d],
@@ -191,6 +199,10 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
         generation.iter_mut().zip(g).for_each(|(a, b)| a.merge(b));
     }
     let row = |name: &str, s: &Scores| {
+        if s.sequences() == 0 {
+            return json!({"method": name, "joint_angle_mse_per_sequence": null,
+                          "mean_joint_position_error": null, "mean_rotation_error_deg": null});
+        }
         json!({
             "method": name,
             "joint_angle_mse_per_sequence": s.angle_mse_per_sequence(),

@@ -1,0 +1,192 @@
+//! End-to-end tests of the latent commands with the embedded model: `latents`, `inbetween`,
+//! `eval`, the skeleton check, and (with the `train` feature) a tiny `train` run.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use motionenc_core::formats::bvh;
+
+fn motionenc() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_motionenc"))
+}
+
+fn example(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../examples/data")
+        .join(name)
+}
+
+const BANDAI: &str = "bandai-raise-up-both-hands_active_033.bvh";
+
+fn run(cmd: &mut Command) -> Output {
+    let out = cmd.output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+/// A folder holding the Bandai clip twice: as a training take and a validation take.
+fn bandai_folder() -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    for take in ["001", "010"] {
+        std::fs::copy(
+            example(BANDAI),
+            dir.path().join(format!("dataset-2_raise_{take}.bvh")),
+        )
+        .unwrap();
+    }
+    dir
+}
+
+#[test]
+fn latents_of_a_bandai_clip_are_one_row_per_frame() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("z.npy");
+    run(motionenc()
+        .arg("latents")
+        .arg(example(BANDAI))
+        .arg("-o")
+        .arg(&out));
+    let bytes = std::fs::read(&out).unwrap();
+    let header = String::from_utf8_lossy(&bytes[..128]);
+    assert!(header.contains("'shape': (54, 32)"), "{header}");
+    assert_eq!(bytes.len() % 64, (54 * 32 * 8) % 64);
+    let values: Vec<f64> = bytes[bytes.len() - 54 * 32 * 8..]
+        .chunks_exact(8)
+        .map(|b| f64::from_le_bytes(b.try_into().unwrap()))
+        .collect();
+    assert!(values.iter().all(|v| v.is_finite()));
+    // Codes of a moving clip move.
+    let spread = values.iter().cloned().fold(f64::MIN, f64::max)
+        - values.iter().cloned().fold(f64::MAX, f64::min);
+    assert!(spread > 0.1, "{spread}");
+}
+
+#[test]
+fn a_clip_of_another_skeleton_is_refused_with_what_to_do() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = motionenc()
+        .arg("latents")
+        .arg(example("cmu-131_01.bvh"))
+        .arg("-o")
+        .arg(dir.path().join("z.npy"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.starts_with("error: "), "{err}");
+    assert!(
+        err.contains("31 joints") && err.contains("22 joints"),
+        "{err}"
+    );
+    assert!(
+        err.contains("--space joint") && err.contains("motionenc train"),
+        "{err}"
+    );
+}
+
+#[test]
+fn inbetween_fills_the_span_at_any_rate_and_meets_both_poses() {
+    let dir = tempfile::tempdir().unwrap();
+    let clip = bvh::read(example(BANDAI)).unwrap();
+    for method in ["bezier", "sine", "sine6", "lerp", "slerp"] {
+        let out = dir.path().join(format!("{method}.bvh"));
+        run(motionenc()
+            .arg("inbetween")
+            .arg(example(BANDAI))
+            .args([
+                "--from", "10", "--to", "40", "--fps", "60", "--method", method,
+            ])
+            .arg("-o")
+            .arg(&out));
+        let made = bvh::read(&out).unwrap();
+        // One second at 60 fps: 61 frames, first and last at the two poses' times.
+        assert_eq!(made.frames(), 61, "{method}");
+        let first = motionenc_core::fk::world_positions(
+            made.skeleton(),
+            made.rotations(0),
+            made.translations(0),
+        );
+        let truth = motionenc_core::fk::world_positions(
+            clip.skeleton(),
+            clip.rotations(10),
+            clip.translations(10),
+        );
+        let (mean, _) = motionenc_core::fk::position_error(&first, &truth);
+        // The latent methods start at the decoded first pose (the VAE's error), SLERP exactly.
+        assert!(mean < 3.0, "{method}: first pose off by {mean} cm");
+    }
+}
+
+#[test]
+fn eval_prints_every_row_as_json() {
+    let data = bandai_folder();
+    let out = run(motionenc()
+        .arg("eval")
+        .arg("--data")
+        .arg(data.path())
+        .arg("--json"));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["clips"], 1);
+    assert_eq!(v["sequences"], 1);
+    let recon = v["reconstruction"].as_array().unwrap();
+    let generation = v["generation"].as_array().unwrap();
+    assert_eq!(recon.len(), 4);
+    assert_eq!(generation.len(), 5);
+    let vae = recon[0]["mean_joint_position_error"].as_f64().unwrap();
+    assert!(vae > 0.0 && vae < 3.0, "VAE error {vae} cm");
+    for row in recon.iter().chain(generation) {
+        assert!(
+            row["joint_angle_mse_per_sequence"].as_f64().unwrap() >= 0.0,
+            "{row}"
+        );
+    }
+}
+
+#[cfg(feature = "train")]
+#[test]
+fn a_tiny_training_run_gives_a_model_the_commands_use() {
+    let data = bandai_folder();
+    let dir = tempfile::tempdir().unwrap();
+    let model = dir.path().join("m.safetensors");
+    for (stage, extra) in [
+        ("vae", vec![]),
+        ("generator", vec!["--generators", "bezier4"]),
+    ] {
+        run(motionenc()
+            .args(["train", stage, "--data"])
+            .arg(data.path())
+            .arg("-o")
+            .arg(&model)
+            .args([
+                "--epochs", "2", "--hidden", "16", "--latent", "4", "--seed", "3",
+            ])
+            .args(extra));
+    }
+    let out = dir.path().join("z.npy");
+    run(motionenc()
+        .arg("latents")
+        .arg(example(BANDAI))
+        .arg("-o")
+        .arg(&out)
+        .arg("--model")
+        .arg(&model));
+    let header = String::from_utf8_lossy(&std::fs::read(&out).unwrap()[..128]).to_string();
+    assert!(header.contains("'shape': (54, 4)"), "{header}");
+    // Same seed, same weights.
+    let again = dir.path().join("again.safetensors");
+    run(motionenc()
+        .args(["train", "vae", "--data"])
+        .arg(data.path())
+        .arg("-o")
+        .arg(&again)
+        .args([
+            "--epochs", "2", "--hidden", "16", "--latent", "4", "--seed", "3",
+        ]));
+    let first = motionenc_core::model::PoseModel::load(&model).unwrap();
+    let second = motionenc_core::model::PoseModel::load(&again).unwrap();
+    assert_eq!(first.vae, second.vae);
+}
