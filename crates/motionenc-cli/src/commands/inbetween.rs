@@ -26,7 +26,8 @@ pub struct InbetweenArgs {
     /// (joint-space interpolation, no model).
     #[arg(long, default_value = "bezier")]
     pub method: Method,
-    /// Output frame rate (default: the clip's).
+    /// Output frame rate (default: the clip's); the span is divided into the nearest whole
+    /// number of frames at this rate, both poses included.
     #[arg(long, conflicts_with = "frames")]
     pub fps: Option<f64>,
     /// Number of output frames over the span, both poses included.
@@ -65,7 +66,10 @@ pub fn run(args: InbetweenArgs) -> anyhow::Result<()> {
                 fps > 0.0 && fps.is_finite(),
                 "--fps {fps}: must be positive"
             );
-            Timeline::at_rate(t0, t1 - t0, fps)?
+            // Both poses included: the nearest whole number of steps at this rate (a BVH
+            // frame time like 0.0333333 makes 30 frames last 0.99999 s).
+            let n = ((t1 - t0) * fps).round().max(1.0) as usize + 1;
+            Timeline::uniform(t0, (t1 - t0) / (n - 1) as f64, n)?
         }
     };
     let model = super::model::load(args.model.as_deref())?;
