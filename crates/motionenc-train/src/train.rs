@@ -369,10 +369,10 @@ pub fn window_times(window: usize) -> Vec<f32> {
         .collect()
 }
 
-/// The generator loss of a batch: latent curve reconstruction (MSE against the true codes)
-/// + pose reconstruction (MSE of the decoded curve against the true normalised features)
-/// + `kl_weight` times the KL of the parameter Gaussian to N(0, I). With `sample` false the
-/// mean parameters are used (validation). Returns (loss, latent, pose).
+/// The generator loss of a batch: latent curve reconstruction (MSE against the true codes),
+/// plus pose reconstruction (MSE of the decoded curve against the true normalised features),
+/// plus `kl_weight` times the KL of the parameter Gaussian to N(0, I). With `sample` false
+/// the mean parameters are used (validation). Returns (loss, latent, pose).
 fn generator_loss(
     net: &GeneratorNet,
     decoder: &VaeNet,
@@ -403,6 +403,7 @@ fn generator_loss(
 }
 
 /// Trains the generator of one curve family through the frozen decoder of `vae`.
+#[allow(clippy::too_many_arguments)]
 pub fn train_generator(
     data: &Dataset,
     vae: &VaeNet,
