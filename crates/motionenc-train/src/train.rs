@@ -261,8 +261,7 @@ pub fn train_vae(
     let mut batch = Vec::with_capacity(config.batch * dims);
     for epoch in start..config.epochs {
         device.seed(epoch_seed(config.seed, epoch));
-        let mut rng =
-            rand::rngs::Xoshiro256PlusPlus::seed_from_u64(epoch_seed(config.seed, epoch));
+        let mut rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(epoch_seed(config.seed, epoch));
         order.sort_unstable();
         order.shuffle(&mut rng);
         let mut epoch_loss = 0.0;
@@ -285,12 +284,15 @@ pub fn train_vae(
         }
         stats.train_loss = epoch_loss / steps_per_epoch as f64;
         stats.valid_loss = vae_reconstruction_mse(&model.valid(), &valid, dims, &plain);
-        log(&bar, format!(
-            "vae epoch {}: train recon {:.5}, valid recon {:.5}",
-            epoch + 1,
-            stats.train_loss,
-            stats.valid_loss
-        ));
+        log(
+            &bar,
+            format!(
+                "vae epoch {}: train recon {:.5}, valid recon {:.5}",
+                epoch + 1,
+                stats.train_loss,
+                stats.valid_loss
+            ),
+        );
         stats.seconds = earlier + clock.elapsed().as_secs_f64();
         if let Some(c) = &ckpt {
             c.save(config, &model, &optim, epoch + 1, &stats)?;
@@ -367,10 +369,10 @@ pub fn window_times(window: usize) -> Vec<f32> {
         .collect()
 }
 
-/// The generator loss of a batch: latent curve reconstruction (MSE against the true codes)
-/// + pose reconstruction (MSE of the decoded curve against the true normalised features)
-/// + `kl_weight` times the KL of the parameter Gaussian to N(0, I). With `sample` false the
-/// mean parameters are used (validation). Returns (loss, latent, pose).
+/// The generator loss of a batch: latent curve reconstruction (MSE against the true codes),
+/// plus pose reconstruction (MSE of the decoded curve against the true normalised features),
+/// plus `kl_weight` times the KL of the parameter Gaussian to N(0, I). With `sample` false
+/// the mean parameters are used (validation). Returns (loss, latent, pose).
 fn generator_loss(
     net: &GeneratorNet,
     decoder: &VaeNet,
@@ -401,6 +403,7 @@ fn generator_loss(
 }
 
 /// Trains the generator of one curve family through the frozen decoder of `vae`.
+#[allow(clippy::too_many_arguments)]
 pub fn train_generator(
     data: &Dataset,
     vae: &VaeNet,
@@ -432,7 +435,8 @@ pub fn train_generator(
     }
     // The decoder takes part in the graph (gradients flow through it to the curve) but its
     // weights are not trained: only the generator's gradients are handed to the optimiser.
-    let decoder = vae.clone().to_device(&device).no_grad();
+    let frozen = vae.to_core();
+    let decoder = VaeNet::from_core(&frozen, &device).no_grad();
     let s = window_times(window);
     let mut net = GeneratorNet::new(kind, latent, config.hidden, &device);
     let mut optim = AdamConfig::new().with_epsilon(1e-5).init();
@@ -484,7 +488,7 @@ pub fn train_generator(
         }
         stats.train_loss = epoch_loss / steps_per_epoch as f64;
         let valid_net = net.valid();
-        let valid_decoder = decoder.valid();
+        let valid_decoder = VaeNet::from_core(&frozen, &plain);
         let mut sum = 0.0;
         let mut n = 0;
         for idx in valid_w.chunks(256) {
@@ -495,12 +499,15 @@ pub fn train_generator(
             n += idx.len();
         }
         stats.valid_loss = sum / n.max(1) as f64;
-        log(&bar, format!(
-            "{kind} epoch {}: train loss {:.5}, valid loss {:.5}",
-            epoch + 1,
-            stats.train_loss,
-            stats.valid_loss
-        ));
+        log(
+            &bar,
+            format!(
+                "{kind} epoch {}: train loss {:.5}, valid loss {:.5}",
+                epoch + 1,
+                stats.train_loss,
+                stats.valid_loss
+            ),
+        );
         stats.seconds = earlier + clock.elapsed().as_secs_f64();
         if let Some(c) = &ckpt {
             c.save(config, &net, &optim, epoch + 1, &stats)?;
