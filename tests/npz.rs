@@ -37,7 +37,9 @@ fn synthetic(dir: &Path) -> PathBuf {
     let motion = AmassMotion {
         layout: SmplLayout::SmplH,
         poses,
-        trans: (0..frames).map(|f| DVec3::new(0.0, 0.9, 0.02 * f as f64)).collect(),
+        trans: (0..frames)
+            .map(|f| DVec3::new(0.0, 0.9, 0.02 * f as f64))
+            .collect(),
         timeline: Timeline::uniform(0.0, 1.0 / 30.0, frames).unwrap(),
         betas: Some(vec![0.0; 16]),
         gender: Some("neutral".into()),
@@ -73,10 +75,20 @@ fn resample_writes_the_smpl_body_as_bvh_and_takes_it_back_as_rest_skeleton() {
     // The BVH's rest pose, given back as --skeleton, is the same body: same result.
     let again = dir.path().join("again.bvh");
     let out = motionenc(&[
-        &"resample", &npz, &"-o", &again, &"--fps", &"60", &"--skeleton", &bvh_out,
+        &"resample",
+        &npz,
+        &"-o",
+        &again,
+        &"--fps",
+        &"60",
+        &"--skeleton",
+        &bvh_out,
     ]);
     assert!(out.status.success(), "{}", stderr(&out));
-    assert_eq!(std::fs::read(&again).unwrap(), std::fs::read(&bvh_out).unwrap());
+    assert_eq!(
+        std::fs::read(&again).unwrap(),
+        std::fs::read(&bvh_out).unwrap()
+    );
 
     // A skeleton with other joint names is refused, naming the file and the joint.
     let bandai = motionenc_testdata::bundled_bvhs()
@@ -87,11 +99,18 @@ fn resample_writes_the_smpl_body_as_bvh_and_takes_it_back_as_rest_skeleton() {
     assert_eq!(out.status.code(), Some(1));
     let err = stderr(&out);
     assert!(err.starts_with("error: "), "{err}");
-    assert!(err.contains("no joint `pelvis`") && err.contains("bandai"), "{err}");
+    assert!(
+        err.contains("no joint `pelvis`") && err.contains("bandai"),
+        "{err}"
+    );
     assert_eq!(err.lines().count(), 1, "{err}");
     // --skeleton is for .npz only.
     let out = motionenc(&[&"info", &bandai, &"--skeleton", &bvh_out]);
-    assert!(stderr(&out).contains("--skeleton applies to .npz"), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("--skeleton applies to .npz"),
+        "{}",
+        stderr(&out)
+    );
 }
 
 #[test]
@@ -105,7 +124,10 @@ fn broken_npz_files_give_one_error_line() {
         let out = motionenc(&[&"info", file]);
         let err = stderr(&out);
         assert_eq!(out.status.code(), Some(1), "{err}");
-        assert!(err.starts_with(&format!("error: {}: ", file.display())), "{err}");
+        assert!(
+            err.starts_with(&format!("error: {}: ", file.display())),
+            "{err}"
+        );
         assert!(err.contains(expected), "{err}");
         assert!(!err.contains("panicked"), "{err}");
     }

@@ -1,4 +1,9 @@
-//! The joint-space codec: a [`Clip`] to a `.mcurve` [`CurveFile`] and back, at any times.
+//! The codec: a [`Clip`] to a `.mcurve` [`CurveFile`] and back, at any times.
+//!
+//! Two spaces: in joint space ([`encode`]) the curves run through the clip's own features and
+//! work for any skeleton; in latent space ([`encode_latent`]) they run through the pose VAE's
+//! per-frame codes plus four joint-space channels for the global part (root translation,
+//! divided by the skeleton's size, and heading), as in the paper.
 //!
 //! Encoding turns the clip into per-frame features ([`FeatureLayout`]), fits them window by
 //! window ([`fit_piecewise`]), rounds the parameters to the file's precision and then measures
@@ -30,6 +35,7 @@ use crate::fk;
 use crate::formats::mcurve::{
     self, CurveFile, FitSettings, McurveError, Precision, Space, TimeInversion,
 };
+use crate::model::{PoseModel, SkeletonMismatch, GLOBAL_DIMS};
 use crate::rotation::rotation_angle_deg;
 use crate::skeleton::Skeleton;
 use crate::timeline::Timeline;
@@ -123,13 +129,24 @@ pub enum EncodeError {
     File(#[from] McurveError),
     #[error(transparent)]
     Decode(#[from] DecodeError),
+    #[error(transparent)]
+    Skeleton(#[from] SkeletonMismatch),
 }
 
 /// Why a curve file cannot be decoded into a clip.
 #[derive(Debug, Error)]
 pub enum DecodeError {
-    #[error("the curves are latent codes of model `{model}`: decoding them needs that model")]
+    #[error(
+        "the curves are latent codes of model `{model}`, not the embedded one: \
+         pass that model (--model PATH)"
+    )]
     Latent { model: String },
+    #[error("the curves are latent codes of model `{file}`, but the model given is `{given}`")]
+    WrongModel { file: String, given: String },
+    #[error("the embedded model cannot be read: {0}")]
+    Model(String),
+    #[error("the file holds {file} values per frame, the model needs {model}")]
+    LatentDims { file: usize, model: usize },
     #[error("window {window}: {source}")]
     Window { window: usize, source: ParamsError },
     #[error(transparent)]
@@ -219,11 +236,6 @@ pub fn resample(
 
 /// The file's curves, rebuilt window by window.
 pub fn curves(file: &CurveFile) -> Result<Piecewise, DecodeError> {
-    if let Space::Latent { model, .. } = &file.space {
-        return Err(DecodeError::Latent {
-            model: model.clone(),
-        });
-    }
     let windows = (0..file.windows.len())
         .map(|window| {
             let domain = file.windows[window].domain;
@@ -239,8 +251,148 @@ pub fn curves(file: &CurveFile) -> Result<Piecewise, DecodeError> {
 /// The clip the file holds, sampled at the times of `timeline` (for example
 /// `file.timeline`, the original times). Times outside the encoded span hold the first or
 /// last pose.
+///
+/// Latent files are decoded with the embedded model when they were made with it; files of
+/// another model need [`decode_with_model`].
 pub fn decode(file: &CurveFile, timeline: &Timeline) -> Result<Clip, DecodeError> {
-    sample(&file.layout, &curves(file)?, timeline)
+    match &file.space {
+        Space::Joint => sample(&file.layout, &curves(file)?, timeline),
+        Space::Latent { model, .. } => {
+            if *model != crate::model::embedded_id() {
+                return Err(DecodeError::Latent {
+                    model: model.clone(),
+                });
+            }
+            let embedded = PoseModel::embedded().map_err(|e| DecodeError::Model(e.to_string()))?;
+            sample_latent(file, embedded, &curves(file)?, timeline)
+        }
+    }
+}
+
+/// Like [`decode`], with `model` (whose identifier is `model_id`) for latent files.
+pub fn decode_with_model(
+    file: &CurveFile,
+    timeline: &Timeline,
+    model: &PoseModel,
+    model_id: &str,
+) -> Result<Clip, DecodeError> {
+    match &file.space {
+        Space::Joint => decode(file, timeline),
+        Space::Latent { model: id, .. } if id != model_id => Err(DecodeError::WrongModel {
+            file: id.clone(),
+            given: model_id.to_string(),
+        }),
+        Space::Latent { .. } => sample_latent(file, model, &curves(file)?, timeline),
+    }
+}
+
+/// Encodes a clip in the latent space of `model` (identified in the file by `model_id`, see
+/// [`crate::model::model_id`]): the curves run through `[global; latent]` per frame, where
+/// global is the root translation divided by the skeleton's size and the heading in radians.
+/// The report is measured on the clip decoded from the file's bytes, like [`encode`].
+pub fn encode_latent(
+    clip: &Clip,
+    options: &EncodeOptions,
+    model: &PoseModel,
+    model_id: &str,
+) -> Result<Encoded, EncodeError> {
+    if clip.frames() < 2 {
+        return Err(EncodeError::TooFewFrames(clip.frames()));
+    }
+    if !(2..=mcurve::MAX_WINDOW_FRAMES).contains(&options.window_frames) {
+        return Err(EncodeError::BadWindow(options.window_frames));
+    }
+    let (global, latent) = model.encode_clip(clip)?;
+    let layout = FeatureLayout::for_clip(clip);
+    let l = latent.len() / clip.frames();
+    let dims = GLOBAL_DIMS + l;
+    let mut z = vec![0.0; clip.frames() * dims];
+    for (f, row) in z.chunks_exact_mut(dims).enumerate() {
+        let g = &global[f * GLOBAL_DIMS..(f + 1) * GLOBAL_DIMS];
+        for k in 0..3 {
+            row[k] = g[k] / layout.scale;
+        }
+        row[3] = g[3];
+        for (out, &v) in row[GLOBAL_DIMS..]
+            .iter_mut()
+            .zip(&latent[f * l..(f + 1) * l])
+        {
+            *out = f64::from(v);
+        }
+    }
+    let curves = fit_piecewise(
+        options.encoding,
+        &clip.timeline().times(),
+        &z,
+        dims,
+        options.window_frames as usize,
+    )?;
+    let mut file = CurveFile {
+        space: Space::Latent {
+            model: model_id.to_string(),
+            dims: dims as u32,
+        },
+        layout,
+        timeline: clip.timeline().clone(),
+        encoding: options.encoding,
+        fit: FitSettings {
+            window_frames: options.window_frames,
+            inversion: options.inversion,
+        },
+        windows: Vec::with_capacity(curves.windows().len()),
+    };
+    for window in curves.windows() {
+        file.push_window(window.domain(), &window.params(), options.precision)?;
+    }
+    let bytes = mcurve::to_bytes(&file)?;
+    let decoded = decode_with_model(
+        &mcurve::from_bytes(&bytes)?,
+        clip.timeline(),
+        model,
+        model_id,
+    )?;
+    let report = measure(clip, &decoded, &file, bytes.len());
+    Ok(Encoded {
+        file,
+        bytes,
+        report,
+    })
+}
+
+/// Poses of a latent file from its `curves` at the times of `timeline`, through `model`.
+fn sample_latent(
+    file: &CurveFile,
+    model: &PoseModel,
+    curves: &Piecewise,
+    timeline: &Timeline,
+) -> Result<Clip, DecodeError> {
+    let dims = file.dims();
+    let l = dims.saturating_sub(GLOBAL_DIMS);
+    if l != model.info.latent {
+        return Err(DecodeError::LatentDims {
+            file: dims,
+            model: GLOBAL_DIMS + model.info.latent,
+        });
+    }
+    let frames = timeline.len();
+    let mut row = vec![0.0; dims];
+    let mut global = vec![0.0; frames * GLOBAL_DIMS];
+    let mut latent = vec![0.0f32; frames * l];
+    for f in 0..frames {
+        curves.sample_clamped(timeline.time(f), &mut row);
+        let g = &mut global[f * GLOBAL_DIMS..(f + 1) * GLOBAL_DIMS];
+        for k in 0..3 {
+            g[k] = row[k] * file.layout.scale;
+        }
+        g[3] = row[3];
+        for (out, &v) in latent[f * l..(f + 1) * l]
+            .iter_mut()
+            .zip(&row[GLOBAL_DIMS..])
+        {
+            *out = v as f32;
+        }
+    }
+    Ok(model.decode_clip(&global, &latent, &file.layout.skeleton, timeline.clone())?)
 }
 
 /// Poses from `curves` at the times of `timeline`.
@@ -296,7 +448,7 @@ fn measure(
         frames: original.frames(),
         joints: skeleton.len(),
         windows: file.windows.len(),
-        dims: file.layout.dims(),
+        dims: file.dims(),
         channels: skeleton.channel_count(),
         encoded_bytes,
         raw_bytes,

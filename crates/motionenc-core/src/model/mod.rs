@@ -48,6 +48,19 @@ pub const VERSION: &str = "1";
 /// The default model (trained on the Bandai-Namco motion dataset 2; see `models/MODEL.md`).
 static EMBEDDED: &[u8] = include_bytes!("../../models/default.safetensors");
 
+/// The identifier a `.mcurve` file stores for the model its latent curves belong to: the
+/// CRC-32 of the model file, so a file is only ever decoded with the very model that made it.
+#[must_use]
+pub fn model_id(model_file: &[u8]) -> String {
+    format!("crc32:{:08x}", crc32fast::hash(model_file))
+}
+
+/// The identifier of the embedded default model (see [`model_id`]).
+#[must_use]
+pub fn embedded_id() -> String {
+    model_id(EMBEDDED)
+}
+
 /// What is wrong with a model file.
 #[derive(Debug, Error)]
 pub enum ModelError {
