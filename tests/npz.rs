@@ -37,7 +37,9 @@ fn synthetic(dir: &Path) -> PathBuf {
     let motion = AmassMotion {
         layout: SmplLayout::SmplH,
         poses,
-        trans: (0..frames).map(|f| DVec3::new(0.0, 0.9, 0.02 * f as f64)).collect(),
+        trans: (0..frames)
+            .map(|f| DVec3::new(0.0, 0.9, 0.02 * f as f64))
+            .collect(),
         timeline: Timeline::uniform(0.0, 1.0 / 30.0, frames).unwrap(),
         betas: Some(vec![0.0; 16]),
         gender: Some("neutral".into()),
@@ -73,10 +75,20 @@ fn resample_writes_the_smpl_body_as_bvh_and_takes_it_back_as_rest_skeleton() {
     // The BVH's rest pose, given back as --skeleton, is the same body: same result.
     let again = dir.path().join("again.bvh");
     let out = motionenc(&[
-        &"resample", &npz, &"-o", &again, &"--fps", &"60", &"--skeleton", &bvh_out,
+        &"resample",
+        &npz,
+        &"-o",
+        &again,
+        &"--fps",
+        &"60",
+        &"--skeleton",
+        &bvh_out,
     ]);
     assert!(out.status.success(), "{}", stderr(&out));
-    assert_eq!(std::fs::read(&again).unwrap(), std::fs::read(&bvh_out).unwrap());
+    assert_eq!(
+        std::fs::read(&again).unwrap(),
+        std::fs::read(&bvh_out).unwrap()
+    );
 
     // A skeleton with other joint names is refused, naming the file and the joint.
     let bandai = motionenc_testdata::bundled_bvhs()
@@ -87,11 +99,18 @@ fn resample_writes_the_smpl_body_as_bvh_and_takes_it_back_as_rest_skeleton() {
     assert_eq!(out.status.code(), Some(1));
     let err = stderr(&out);
     assert!(err.starts_with("error: "), "{err}");
-    assert!(err.contains("no joint `pelvis`") && err.contains("bandai"), "{err}");
+    assert!(
+        err.contains("no joint `pelvis`") && err.contains("bandai"),
+        "{err}"
+    );
     assert_eq!(err.lines().count(), 1, "{err}");
     // --skeleton is for .npz only.
     let out = motionenc(&[&"info", &bandai, &"--skeleton", &bvh_out]);
-    assert!(stderr(&out).contains("--skeleton applies to .npz"), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("--skeleton applies to .npz"),
+        "{}",
+        stderr(&out)
+    );
 }
 
 #[test]
@@ -105,8 +124,166 @@ fn broken_npz_files_give_one_error_line() {
         let out = motionenc(&[&"info", file]);
         let err = stderr(&out);
         assert_eq!(out.status.code(), Some(1), "{err}");
-        assert!(err.starts_with(&format!("error: {}: ", file.display())), "{err}");
+        assert!(
+            err.starts_with(&format!("error: {}: ", file.display())),
+            "{err}"
+        );
         assert!(err.contains(expected), "{err}");
         assert!(!err.contains("panicked"), "{err}");
     }
+}
+
+fn run_ok(args: &[&dyn AsRef<std::ffi::OsStr>]) -> String {
+    let out = motionenc(args);
+    assert!(out.status.success(), "{}", stderr(&out));
+    String::from_utf8(out.stdout).unwrap()
+}
+
+#[test]
+fn smplh_npz_round_trips_through_encode_and_decode() {
+    let dir = tempfile::tempdir().unwrap();
+    let npz = synthetic(dir.path());
+    let curves = dir.path().join("wave.mcurve");
+    let json = run_ok(&[&"encode", &npz, &"-o", &curves, &"--json"]);
+    let report: serde_json::Value = serde_json::from_str(&json).unwrap();
+    assert_eq!(report["frames"], 61);
+    let mean_cm = report["mean_joint_error_cm"].as_f64().unwrap();
+    assert!(mean_cm < 0.5, "{json}");
+
+    let back = dir.path().join("back.npz");
+    run_ok(&[&"decode", &curves, &"-o", &back]);
+    let original = AmassMotion::read(&npz).unwrap();
+    let decoded = AmassMotion::read(&back).unwrap();
+    assert_eq!(decoded.layout, SmplLayout::SmplH);
+    assert_eq!(decoded.timeline, original.timeline);
+    // The knee and the waving arm come back within a degree; the root walks the same path.
+    let mut worst: f64 = 0.0;
+    for (a, b) in decoded.poses.iter().zip(&original.poses) {
+        let (qa, qb) = (
+            glam::DQuat::from_scaled_axis(*a),
+            glam::DQuat::from_scaled_axis(*b),
+        );
+        worst = worst.max(qa.angle_between(qb).to_degrees());
+    }
+    assert!(worst < 1.0, "worst joint rotation error {worst} deg");
+    for (a, b) in decoded.trans.iter().zip(&original.trans) {
+        assert!(a.distance(*b) < 0.005, "{a} vs {b}");
+    }
+    // A BVH clip cannot be written as .npz: it is not an SMPL body.
+    let bandai = motionenc_testdata::bundled_bvhs()
+        .into_iter()
+        .find(|p| p.to_string_lossy().contains("bandai"))
+        .unwrap();
+    let bandai_curves = dir.path().join("bandai.mcurve");
+    run_ok(&[&"encode", &bandai, &"-o", &bandai_curves]);
+    let out = motionenc(&[
+        &"decode",
+        &bandai_curves,
+        &"-o",
+        &dir.path().join("bandai.npz"),
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        stderr(&out).contains("only SMPL skeletons"),
+        "{}",
+        stderr(&out)
+    );
+}
+
+#[test]
+fn uneven_times_are_encoded_and_decoded_at_their_true_times() {
+    let dir = tempfile::tempdir().unwrap();
+    let npz = synthetic(dir.path());
+    // 61 frames captured unevenly: gaps of 20 to 47 ms.
+    let times: Vec<f64> = (0..61)
+        .map(|i| f64::from(i) / 30.0 + 0.01 * (f64::from(i) * 1.7).sin())
+        .collect();
+    let times_file = dir.path().join("wave.times");
+    let text: String = times.iter().map(|t| format!("{t}\n")).collect();
+    std::fs::write(&times_file, text).unwrap();
+    let curves = dir.path().join("wave.mcurve");
+    run_ok(&[&"encode", &npz, &"-o", &curves, &"--times", &times_file]);
+    let back = dir.path().join("back.npz");
+    run_ok(&[&"decode", &curves, &"-o", &back]);
+    let decoded = AmassMotion::read(&back).unwrap();
+    for (a, b) in decoded.timeline.times().iter().zip(&times) {
+        assert!((a - b).abs() < 1e-6, "{a} vs {b}");
+    }
+    // Wrong count and non-increasing times are refused with the file (and line).
+    std::fs::write(&times_file, "0\n0.1\n0.2\n").unwrap();
+    let out = motionenc(&[&"encode", &npz, &"-o", &curves, &"--times", &times_file]);
+    assert!(
+        stderr(&out).contains("3 timestamps for a clip of 61 frames"),
+        "{}",
+        stderr(&out)
+    );
+    std::fs::write(&times_file, "0\n0.1\n0.1\n").unwrap();
+    let out = motionenc(&[&"encode", &npz, &"-o", &curves, &"--times", &times_file]);
+    let err = stderr(&out);
+    assert!(
+        err.contains("wave.times:3: timestamp 0.1 is not after"),
+        "{err}"
+    );
+    assert_eq!(err.lines().count(), 1, "{err}");
+}
+
+#[test]
+fn dropped_frames_are_reported_against_all_original_frames() {
+    let dir = tempfile::tempdir().unwrap();
+    let npz = synthetic(dir.path());
+    let curves = dir.path().join("wave.mcurve");
+    let encode = |seed: &str| -> serde_json::Value {
+        let json = run_ok(&[
+            &"encode",
+            &npz,
+            &"-o",
+            &curves,
+            &"--json",
+            &"--drop-frames",
+            &"0.3",
+            &"--seed",
+            &seed,
+        ]);
+        serde_json::from_str(&json).unwrap()
+    };
+    let report = encode("7");
+    // 59 interior frames, round(0.3 * 59) = 18 dropped; the error is over all 61.
+    assert_eq!(report["dropped_frames"], 18);
+    assert_eq!(report["frames"], 61);
+    assert!(
+        report["mean_joint_error_cm"].as_f64().unwrap() < 1.0,
+        "{report}"
+    );
+    assert_eq!(encode("7"), report, "the same seed drops the same frames");
+    let out = motionenc(&[&"encode", &npz, &"-o", &curves, &"--drop-frames", &"1.5"]);
+    assert!(
+        stderr(&out).contains("--drop-frames must be a fraction"),
+        "{}",
+        stderr(&out)
+    );
+}
+
+#[test]
+fn npz_exports_to_a_gltf_the_khronos_validator_accepts() {
+    let dir = tempfile::tempdir().unwrap();
+    let npz = synthetic(dir.path());
+    let glb = dir.path().join("wave.glb");
+    run_ok(&[&"export", &npz, &"-o", &glb, &"--mesh", &"sticks"]);
+    let js = motionenc_testdata::workspace_root().join("tests/js");
+    if !js.join("node_modules/gltf-validator").is_dir() {
+        panic!(
+            "npm package gltf-validator is missing: run `npm ci` in {}",
+            js.display()
+        );
+    }
+    let out = Command::new("node")
+        .arg(js.join("validate.mjs"))
+        .arg(&glb)
+        .current_dir(&js)
+        .output()
+        .expect("run node");
+    assert!(out.status.success(), "{}", stderr(&out));
+    let line: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(line["errors"], 0, "{}", line["messages"]);
+    assert_eq!(line["warnings"], 0, "{}", line["warningMessages"]);
 }

@@ -4,7 +4,6 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
 use motionenc_core::formats::{bvh, npz};
-use motionenc_core::smpl::SmplLayout;
 use motionenc_core::Clip;
 
 /// The formats commands read clips from, as file extensions.
@@ -26,11 +25,7 @@ pub fn read_clip(path: &Path) -> anyhow::Result<Clip> {
 
 /// Reads the clip at `path` with the input options of the command.
 pub fn read_clip_with(path: &Path, options: &InputArgs) -> anyhow::Result<Clip> {
-    let ext = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .unwrap_or("")
-        .to_ascii_lowercase();
+    let ext = extension(path);
     if ext != "npz" && options.skeleton.is_some() {
         bail!(
             "{}: --skeleton applies to .npz (SMPL) input only; a BVH file has its own",
@@ -55,14 +50,17 @@ fn read_npz(path: &Path, skeleton: Option<&Path>) -> anyhow::Result<Clip> {
         None => None,
         Some(file) => {
             let rest = bvh::read(file)?;
-            let smpl = motion.layout.skeleton_from(rest.skeleton()).with_context(|| {
-                format!(
-                    "{}: cannot use it as the rest skeleton of {} ({} SMPL joints)",
-                    file.display(),
-                    path.display(),
-                    motion.layout.joints()
-                )
-            })?;
+            let smpl = motion
+                .layout
+                .skeleton_from(rest.skeleton())
+                .with_context(|| {
+                    format!(
+                        "{}: cannot use it as the rest skeleton of {} ({} SMPL joints)",
+                        file.display(),
+                        path.display(),
+                        motion.layout.joints()
+                    )
+                })?;
             Some(smpl)
         }
     };
@@ -71,8 +69,16 @@ fn read_npz(path: &Path, skeleton: Option<&Path>) -> anyhow::Result<Clip> {
         .with_context(|| format!("{}: cannot make a clip", path.display()))
 }
 
-/// Whether `clip` can be written as an AMASS `.npz` (its skeleton is an SMPL one).
+/// The lower-case extension of `path` ("" when it has none).
+fn extension(path: &Path) -> String {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase()
+}
+
+/// Whether `path` ends in `.{ext}` (any case).
 #[must_use]
-pub fn is_smpl(clip: &Clip) -> bool {
-    SmplLayout::of_skeleton(clip.skeleton()).is_some()
+pub fn has_extension(path: &Path, ext: &str) -> bool {
+    extension(path) == ext
 }

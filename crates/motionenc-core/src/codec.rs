@@ -264,8 +264,10 @@ fn with_inversion(curves: &Piecewise, inversion: TimeInversion) -> std::borrow::
     std::borrow::Cow::Owned(Piecewise::new(windows).expect("same windows as a valid curve"))
 }
 
-/// Size and error of `decoded` against `original`.
-fn measure(
+/// Size and error of `decoded` against `original` (public so that a clip encoded from part of
+/// its frames can be measured against all of them).
+#[must_use]
+pub fn measure(
     original: &Clip,
     decoded: &Clip,
     file: &CurveFile,

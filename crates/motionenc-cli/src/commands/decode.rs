@@ -1,11 +1,12 @@
 //! `motionenc decode IN.mcurve -o OUT.bvh [--fps F | --times FILE]`: samples a curve file
-//! into a BVH clip, at the original timestamps by default, or at any frame rate or list of
+//! into a BVH clip (or an AMASS `.npz` for `-o OUT.npz` when the skeleton is SMPL's), at the original timestamps by default, or at any frame rate or list of
 //! times. Several inputs (or directories) with `-o DIR` run as a batch.
 
 use std::path::PathBuf;
 
 use anyhow::Context;
 use motionenc_core::codec;
+use motionenc_core::formats::npz::AmassMotion;
 use motionenc_core::formats::{bvh, mcurve};
 use motionenc_core::Timeline;
 
@@ -46,6 +47,12 @@ pub fn run(args: DecodeArgs) -> anyhow::Result<()> {
         };
         let clip = codec::decode(&file, &timeline)
             .with_context(|| format!("{}: cannot decode", job.input.display()))?;
+        if crate::input::has_extension(&job.output, "npz") {
+            let npz = AmassMotion::from_clip(&clip)
+                .with_context(|| format!("cannot write {}", job.output.display()))?
+                .to_bytes()?;
+            return output::write_file(&job.output, inputs, |w| Ok(w.write_all(&npz)?));
+        }
         output::write_file(&job.output, inputs, |w| Ok(bvh::write_to(&clip, w)?))
     })
 }

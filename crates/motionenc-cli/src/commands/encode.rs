@@ -14,8 +14,10 @@ use motionenc_core::formats::mcurve::Precision;
 use serde::Serialize;
 
 use crate::commands::info::print_stdout;
-use crate::input::read_clip;
-use crate::output;
+use crate::input::{read_clip_with, InputArgs};
+use crate::output::{self, Job};
+use motionenc_core::irregular;
+use motionenc_core::Clip;
 
 /// The curve family, as named on the command line.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -116,6 +118,20 @@ pub struct EncodeArgs {
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub input: InputArgs,
+    /// The true capture times of the input's frames: a text file with one timestamp in
+    /// seconds per frame, strictly increasing (for clips not captured evenly).
+    #[arg(long, value_name = "FILE")]
+    pub times: Option<PathBuf>,
+    /// Drop this fraction of the frames at random before encoding (the first and last are
+    /// kept), to study irregular sampling; the errors reported are then against ALL the
+    /// original frames.
+    #[arg(long, value_name = "P")]
+    pub drop_frames: Option<f64>,
+    /// Seed of --drop-frames: the same seed drops the same frames.
+    #[arg(long, default_value_t = 0, requires = "drop_frames")]
+    pub seed: u64,
 }
 
 /// One encoded file in the output.
@@ -123,6 +139,10 @@ pub struct EncodeArgs {
 struct FileReport {
     input: String,
     output: String,
+    /// Frames dropped by --drop-frames before encoding (the error fields are measured on
+    /// all original frames).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    dropped_frames: Option<usize>,
     #[serde(flatten)]
     report: EncodeReport,
 }
@@ -152,19 +172,43 @@ pub fn run(args: EncodeArgs) -> anyhow::Result<()> {
         Precision::F32
     };
     let options = args.curves.options(precision)?;
+    if let Some(p) = args.drop_frames {
+        irregular::drop_frames(3, p, args.seed)?;
+    }
+    let times = args
+        .times
+        .as_deref()
+        .map(irregular::read_times)
+        .transpose()?;
     let plan = output::plan(&args.inputs, &args.output, "bvh", "mcurve")?;
     let done = Mutex::new(Vec::new());
     let result = output::run(&plan, "encoded", |job, inputs| {
-        let clip = read_clip(&job.input)?;
+        let original = input_clip(job, &args, times.as_deref())?;
+        let (clip, dropped_frames) = match args.drop_frames {
+            None => (original.clone(), None),
+            Some(p) => {
+                let kept = irregular::drop_frames(original.frames(), p, args.seed)?;
+                let dropped = original.frames() - kept.len();
+                (irregular::keep_frames(&original, &kept)?, Some(dropped))
+            }
+        };
         let encoded = codec::encode(&clip, &options).with_context(|| {
             let hint = if args.f16 { " (try without --f16)" } else { "" };
             format!("{}: cannot encode{hint}", job.input.display())
         })?;
         output::write_file(&job.output, inputs, |w| Ok(w.write_all(&encoded.bytes)?))?;
+        let report = match dropped_frames {
+            None => encoded.report,
+            Some(_) => {
+                let decoded = codec::decode(&encoded.file, original.timeline())?;
+                codec::measure(&original, &decoded, &encoded.file, encoded.bytes.len())
+            }
+        };
         let report = FileReport {
             input: job.input.display().to_string(),
             output: job.output.display().to_string(),
-            report: encoded.report,
+            dropped_frames,
+            report,
         };
         done.lock()
             .map_err(|_| anyhow::anyhow!("a worker panicked"))?
@@ -186,6 +230,19 @@ pub fn run(args: EncodeArgs) -> anyhow::Result<()> {
     };
     print_stdout(&text)?;
     result
+}
+
+/// The clip of `job`, at the times of `--times` when given.
+fn input_clip(job: &Job, args: &EncodeArgs, times: Option<&[f64]>) -> anyhow::Result<Clip> {
+    let clip = read_clip_with(&job.input, &args.input)?;
+    match (times, &args.times) {
+        (Some(times), Some(file)) => Ok(irregular::with_times(
+            &clip,
+            times.to_vec(),
+            &file.display().to_string(),
+        )?),
+        _ => Ok(clip),
+    }
 }
 
 /// Totals of a batch.
