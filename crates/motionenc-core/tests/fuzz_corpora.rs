@@ -1,0 +1,58 @@
+//! Replays the committed fuzzing corpora (`fuzz/corpus/<target>/`) and regression inputs
+//! (`fuzz/regressions/<target>/`) through the readers the fuzz targets exercise, so a change
+//! that makes any of them panic fails the normal test suite without a fuzzer. Each reader
+//! must return `Ok` or `Err`; which one is not the point.
+
+use std::path::PathBuf;
+
+use motionenc_core::formats::npz::AmassMotion;
+use motionenc_core::formats::{bvh, npy};
+
+/// Every file of the corpus and regression folders of `target`.
+fn inputs(target: &str) -> Vec<PathBuf> {
+    let fuzz = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../fuzz");
+    let mut files = Vec::new();
+    for folder in ["corpus", "regressions", "seeds"] {
+        if let Ok(entries) = std::fs::read_dir(fuzz.join(folder).join(target)) {
+            files.extend(entries.flatten().map(|e| e.path()).filter(|p| p.is_file()));
+        }
+    }
+    files.sort();
+    files
+}
+
+fn replay(target: &str, read: fn(&[u8])) {
+    let files = inputs(target);
+    assert!(!files.is_empty(), "no corpus for `{target}`");
+    for file in &files {
+        let bytes = std::fs::read(file).unwrap();
+        let outcome = std::panic::catch_unwind(|| read(&bytes));
+        assert!(outcome.is_ok(), "{} panicked the {target} reader", file.display());
+    }
+}
+
+#[test]
+fn bvh_corpus_never_panics() {
+    replay("bvh", |data| {
+        if let Ok(clip) = bvh::parse(data, None) {
+            let _ = bvh::parse_str(&bvh::write(&clip), None);
+        }
+    });
+}
+
+#[test]
+fn npy_corpus_never_panics() {
+    replay("npy", |data| {
+        let _ = npy::read_floats(data);
+        let _ = npy::read_text(data);
+    });
+}
+
+#[test]
+fn npz_corpus_never_panics() {
+    replay("npz", |data| {
+        if let Ok(motion) = AmassMotion::parse(data, "corpus.npz") {
+            let _ = motion.to_clip(None);
+        }
+    });
+}
