@@ -421,8 +421,10 @@ fn with_inversion(window: WindowCurve, inversion: TimeInversion) -> WindowCurve 
     }
 }
 
-/// Size and error of `decoded` against `original`.
-fn measure(
+/// Size and error of `decoded` against `original` (public so that a clip encoded from part of
+/// its frames can be measured against all of them).
+#[must_use]
+pub fn measure(
     original: &Clip,
     decoded: &Clip,
     file: &CurveFile,
