@@ -30,28 +30,36 @@ pub fn write_file(
     check_not_an_input(path, inputs)?;
     let dir = parent_dir(path);
     if !dir.is_dir() {
+        let what = if dir.exists() {
+            "is not a directory"
+        } else {
+            "does not exist"
+        };
         bail!(
-            "cannot write {}: output directory {} does not exist",
+            "{}: cannot write: output directory {} {what}",
             path.display(),
             dir.display()
         );
     }
+    if path.is_dir() {
+        bail!("{}: cannot write: it is a directory", path.display());
+    }
     let mut tmp = tempfile::Builder::new()
-        .prefix(".motionenc-")
-        .suffix(".tmp")
+        .prefix(TEMP_PREFIX)
+        .suffix(TEMP_SUFFIX)
         .tempfile_in(dir)
         .with_context(|| {
             format!(
-                "cannot write {}: cannot create a file in {}",
+                "{}: cannot write: cannot create a file in {}",
                 path.display(),
                 dir.display()
             )
         })?;
     let mut buffered = std::io::BufWriter::new(tmp.as_file_mut());
-    write(&mut buffered)?;
+    write(&mut buffered).with_context(|| format!("{}: cannot write", path.display()))?;
     buffered
         .flush()
-        .with_context(|| format!("cannot write {}", path.display()))?;
+        .with_context(|| format!("{}: cannot write", path.display()))?;
     drop(buffered);
     #[cfg(unix)]
     {
@@ -62,9 +70,17 @@ pub fn write_file(
             .set_permissions(std::fs::Permissions::from_mode(0o644));
     }
     tmp.persist(path)
-        .with_context(|| format!("cannot write {}", path.display()))?;
+        .with_context(|| format!("{}: cannot write", path.display()))?;
     Ok(())
 }
+
+/// Names of the temporary files [`write_file`] writes beside its target: hidden, and ending
+/// in neither an input nor an output extension, so a batch never picks one up. A process
+/// killed mid-write (SIGKILL, power loss) leaves its temporary file behind; it is harmless
+/// (the target is untouched, and each run picks a fresh random name) and safe to delete.
+pub const TEMP_PREFIX: &str = ".motionenc-";
+/// See [`TEMP_PREFIX`].
+pub const TEMP_SUFFIX: &str = ".tmp";
 
 /// The directory a file path lives in (`.` for a bare file name).
 fn parent_dir(path: &Path) -> &Path {
@@ -86,16 +102,36 @@ fn canonical(path: &Path) -> PathBuf {
     }
 }
 
-/// Fails when `output` is one of `inputs`.
+/// Fails when `output` is one of `inputs`: the same path however spelled (`..`, symlinks)
+/// or, on Unix, the same file under another name (a hard link).
 pub fn check_not_an_input(output: &Path, inputs: &[PathBuf]) -> anyhow::Result<()> {
     let out = canonical(output);
-    if let Some(input) = inputs.iter().find(|i| canonical(i) == out) {
+    let out_id = file_id(output);
+    if let Some(input) = inputs
+        .iter()
+        .find(|i| canonical(i) == out || out_id.is_some() && file_id(i) == out_id)
+    {
         bail!(
-            "refusing to overwrite the input {} (choose another output path)",
+            "{}: refusing to overwrite the input {} (choose another -o)",
+            output.display(),
             input.display()
         );
     }
     Ok(())
+}
+
+/// The device and inode of an existing file, which name it whatever the path.
+fn file_id(path: &Path) -> Option<(u64, u64)> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        std::fs::metadata(path).ok().map(|m| (m.dev(), m.ino()))
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = path;
+        None
+    }
 }
 
 /// One input file and the file its result goes to.
@@ -129,9 +165,13 @@ pub fn plan(
     if inputs.is_empty() {
         bail!("no input files given");
     }
+    let mut given = HashSet::new();
     for input in inputs {
         if !input.exists() {
             bail!("{}: no such file or directory", input.display());
+        }
+        if !given.insert(canonical(input)) {
+            bail!("{}: given twice", input.display());
         }
     }
     let single = inputs.len() == 1 && !inputs[0].is_dir();
@@ -145,20 +185,30 @@ pub fn plan(
             batch: false,
         });
     }
-    if !output.is_dir() {
-        if output.exists() {
-            bail!(
-                "with several inputs, -o must be a directory; {} is a file",
-                output.display()
-            );
-        }
-        std::fs::create_dir(output)
-            .with_context(|| format!("cannot create output directory {}", output.display()))?;
+    if output.exists() && !output.is_dir() {
+        bail!(
+            "{}: with several inputs or a directory, -o must be a directory, and this is a file",
+            output.display()
+        );
+    }
+    if !output.exists()
+        && output
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case(output_ext))
+    {
+        bail!(
+            "{}: with several inputs or a directory, -o must be a directory, not a .{output_ext} file name",
+            output.display()
+        );
     }
     let mut jobs = Vec::new();
     for input in inputs {
         if input.is_dir() {
-            for file in files_with_extension(input, input_ext)? {
+            let files = files_with_extension(input, input_ext)?;
+            if files.is_empty() && inputs.len() == 1 {
+                bail!("{}: no .{input_ext} files in this directory", input.display());
+            }
+            for file in files {
                 let relative = file.strip_prefix(input).unwrap_or(&file).to_path_buf();
                 let output = output.join(relative).with_extension(output_ext);
                 jobs.push(Job {
@@ -179,15 +229,19 @@ pub fn plan(
     }
     let mut seen = HashSet::new();
     for job in &jobs {
-        let dir = parent_dir(&job.output);
-        std::fs::create_dir_all(dir)
-            .with_context(|| format!("cannot create output directory {}", dir.display()))?;
         if !seen.insert(canonical(&job.output)) {
             bail!(
-                "two inputs would both write {} (rename one of them)",
+                "{}: two inputs would both write {} (rename one of them)",
+                job.input.display(),
                 job.output.display()
             );
         }
+    }
+    // Directories are made only once the whole plan is known to be good.
+    for job in &jobs {
+        let dir = parent_dir(&job.output);
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("{}: cannot create this output directory", dir.display()))?;
     }
     Ok(Plan {
         inputs: jobs.iter().map(|j| j.input.clone()).collect(),

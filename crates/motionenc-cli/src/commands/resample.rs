@@ -103,6 +103,7 @@ fn at_rate(clip: &Clip, fps: f64) -> anyhow::Result<Timeline> {
 
 /// Reads one timestamp (seconds) per line; blank lines are skipped.
 fn read_times(path: &Path) -> anyhow::Result<Vec<f64>> {
+    crate::input::check_file(path)?;
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("{}: cannot read the timestamps", path.display()))?;
     let mut times: Vec<f64> = Vec::new();

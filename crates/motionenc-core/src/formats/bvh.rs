@@ -31,6 +31,7 @@ use glam::{DQuat, DVec3};
 use thiserror::Error;
 
 use crate::clip::{Clip, ClipError};
+use crate::formats::sniff;
 use crate::rotation::{unwrap_near, Axis, EulerOrder};
 use crate::skeleton::{Channel, Joint, Skeleton, SkeletonError};
 use crate::timeline::Timeline;
@@ -40,6 +41,8 @@ use crate::timeline::Timeline;
 pub enum BvhErrorKind {
     #[error("cannot read the file: {0}")]
     Io(#[from] std::io::Error),
+    #[error("not a BVH file: this is {0}")]
+    NotBvh(&'static str),
     #[error("not UTF-8 text (invalid byte 0x{byte:02x})")]
     NotUtf8 { byte: u8 },
     #[error("empty file (expected `HIERARCHY`)")]
@@ -130,6 +133,13 @@ pub fn read(path: impl AsRef<Path>) -> Result<Clip, BvhError> {
 
 /// Parses BVH bytes; `path` only labels errors.
 pub fn parse(bytes: &[u8], path: Option<&Path>) -> Result<Clip, BvhError> {
+    if let Some(kind) = sniff::kind(bytes).filter(|&kind| kind != sniff::BVH) {
+        return Err(BvhError {
+            path: path.map(Path::to_path_buf),
+            line: 1,
+            kind: BvhErrorKind::NotBvh(kind),
+        });
+    }
     let text = std::str::from_utf8(bytes).map_err(|e| {
         let at = e.valid_up_to();
         BvhError {
@@ -693,15 +703,22 @@ const MAX_INDENT: usize = 32;
 /// time, since BVH has only a frame rate.
 #[must_use]
 pub fn write(clip: &Clip) -> String {
-    let mut out = String::new();
+    let mut out = String::with_capacity(clip.frames() * clip.skeleton().channel_count() * 11);
     write_hierarchy(clip.skeleton(), &mut out);
-    write_motion(clip, &mut out);
+    let Ok(()) = write_motion(clip, |text| {
+        out.push_str(text);
+        Ok::<(), std::convert::Infallible>(())
+    });
     out
 }
 
-/// Writes [`write`]'s text to `w`.
+/// Writes [`write`]'s text to `w` as it is made, a few rows at a time, so writing a long clip
+/// needs no memory beyond the clip itself.
 pub fn write_to(clip: &Clip, mut w: impl std::io::Write) -> std::io::Result<()> {
-    w.write_all(write(clip).as_bytes())
+    let mut hierarchy = String::new();
+    write_hierarchy(clip.skeleton(), &mut hierarchy);
+    w.write_all(hierarchy.as_bytes())?;
+    write_motion(clip, |text| w.write_all(text.as_bytes()))
 }
 
 fn indent(out: &mut String, depth: usize) {
@@ -822,16 +839,27 @@ impl AngleLayout {
     }
 }
 
-fn write_motion(clip: &Clip, out: &mut String) {
+/// Text is handed to `emit` in pieces of about this many bytes.
+const MOTION_CHUNK: usize = 1 << 16;
+
+/// The `MOTION` section, handed to `emit` in pieces of about [`MOTION_CHUNK`] bytes.
+fn write_motion<E>(
+    clip: &Clip,
+    mut emit: impl FnMut(&str) -> Result<(), E>,
+) -> Result<(), E> {
     use std::fmt::Write;
     let joints = clip.skeleton().joints();
     let layouts: Vec<AngleLayout> = joints.iter().map(AngleLayout::of).collect();
     let mut previous = vec![[0.0; 3]; joints.len()];
+    let mut out = String::with_capacity(2 * MOTION_CHUNK);
     let _ = writeln!(out, "MOTION\nFrames: {}", clip.frames());
     // `{}` of an f64 is the shortest text that parses back to the same number.
     let _ = writeln!(out, "Frame Time: {}", clip.timeline().nominal_step());
-    out.reserve(clip.frames() * clip.skeleton().channel_count() * 11);
     for f in 0..clip.frames() {
+        if out.len() >= MOTION_CHUNK {
+            emit(&out)?;
+            out.clear();
+        }
         let (rotations, translations) = (clip.rotations(f), clip.translations(f));
         let mut first = true;
         for (j, joint) in joints.iter().enumerate() {
@@ -858,6 +886,7 @@ fn write_motion(clip: &Clip, out: &mut String) {
         }
         out.push('\n');
     }
+    emit(&out)
 }
 
 #[cfg(test)]

@@ -42,6 +42,7 @@ use thiserror::Error;
 
 use crate::curve::{Encoding, Interval};
 use crate::features::FeatureLayout;
+use crate::formats::sniff;
 use crate::skeleton::Skeleton;
 use crate::timeline::Timeline;
 
@@ -462,15 +463,7 @@ pub enum McurveFileError {
 
 /// Names what a non-`.mcurve` file looks like, for the error message.
 fn describe_start(start: &[u8]) -> String {
-    let kind = if start.starts_with(b"HIERARCH") {
-        " (a BVH file)"
-    } else if start.starts_with(b"\x89PNG") {
-        " (a PNG image)"
-    } else if start.starts_with(b"glTF") || start.starts_with(b"{") {
-        " (a glTF or JSON file)"
-    } else {
-        ""
-    };
+    let kind = sniff::kind(start).map_or(String::new(), |kind| format!(" ({kind})"));
     let hex: Vec<String> = start.iter().map(|b| format!("{b:02x}")).collect();
     format!("bytes {}{kind}", hex.join(" "))
 }

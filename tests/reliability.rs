@@ -1,0 +1,700 @@
+//! Reliability of the `motionenc` binary under faults and hostile inputs:
+//!
+//! - nothing lost: a write killed with SIGKILL leaves the old file or the new one, never a
+//!   truncated one; an input is never overwritten, however the output path spells it; an
+//!   unusable output path is one clear error; a batch finishes every good file;
+//! - deterministic: the same input and options give the same bytes, run after run and with
+//!   one worker thread or many;
+//! - bounded: memory follows the size of the input, never a number the input claims.
+//!
+//! Peak memory is the child's maximum resident set, as `wait4` reports it.
+
+use std::ffi::OsStr;
+use std::io::{Read, Seek};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use motionenc_testdata::{bandai_dir, bundled_bvhs, skip_unless};
+
+fn motionenc() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_motionenc"))
+}
+
+/// How a run of the binary ended.
+#[derive(Debug)]
+struct Outcome {
+    /// The exit code, or minus the signal that ended the process.
+    code: i32,
+    stdout: String,
+    stderr: String,
+    /// Peak resident memory of the process, in KiB.
+    max_rss_kib: u64,
+}
+
+impl Outcome {
+    fn ok(&self) -> bool {
+        self.code == 0
+    }
+}
+
+/// Runs `cmd` to its end, its output captured in files (no pipe to fill up), and measures its
+/// peak memory with `wait4`.
+fn measured(cmd: &mut Command) -> Outcome {
+    let mut out = tempfile::tempfile().unwrap();
+    let mut err = tempfile::tempfile().unwrap();
+    let child = cmd
+        .stdin(Stdio::null())
+        .stdout(out.try_clone().unwrap())
+        .stderr(err.try_clone().unwrap())
+        .spawn()
+        .expect("runs the binary");
+    let pid = libc::pid_t::try_from(child.id()).unwrap();
+    let mut status = 0;
+    // SAFETY: `rusage` is plain old data, and `wait4` only writes it and `status`.
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    let waited = unsafe { libc::wait4(pid, &mut status, 0, &mut usage) };
+    assert_eq!(waited, pid, "wait4: {}", std::io::Error::last_os_error());
+    let code = if libc::WIFEXITED(status) {
+        libc::WEXITSTATUS(status)
+    } else {
+        -libc::WTERMSIG(status)
+    };
+    let mut text = |f: &mut std::fs::File| {
+        let mut s = String::new();
+        f.rewind().unwrap();
+        f.read_to_string(&mut s).unwrap();
+        s
+    };
+    Outcome {
+        code,
+        stdout: text(&mut out),
+        stderr: text(&mut err),
+        max_rss_kib: u64::try_from(usage.ru_maxrss).unwrap(),
+    }
+}
+
+fn run<S: AsRef<OsStr>>(args: impl IntoIterator<Item = S>) -> Outcome {
+    measured(motionenc().args(args))
+}
+
+/// Asserts a failed run: non-zero exit, one `error:` line containing `needle`, no panic.
+fn assert_one_error(outcome: &Outcome, needle: &str) {
+    let err = &outcome.stderr;
+    assert!(!outcome.ok(), "should fail: {outcome:?}");
+    assert!(outcome.code > 0, "killed by a signal: {outcome:?}");
+    let lines: Vec<&str> = err.lines().collect();
+    assert_eq!(lines.len(), 1, "one line expected: {err}");
+    assert!(lines[0].starts_with("error: "), "{err}");
+    assert!(lines[0].contains(needle), "`{needle}` not in: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+/// Every name in `dir`, sorted.
+fn names_in(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+fn is_temp_name(name: &str) -> bool {
+    name.starts_with(".motionenc-") && name.ends_with(".tmp")
+}
+
+/// One BVH clip made of the motion rows of `clips` (all of the first clip's skeleton; the
+/// others are checked to have the same joints and channels, and skipped if not), repeated
+/// or cut, to exactly `frames` frames. Offsets are the first clip's: every joint of the
+/// clips this is used with has position channels, which replace them.
+fn concatenate(clips: &[PathBuf], frames: usize) -> String {
+    let split = |path: &Path| -> (String, f64, Vec<String>) {
+        let text = std::fs::read_to_string(path).unwrap();
+        let at = text.find("MOTION").unwrap();
+        let (hierarchy, motion) = text.split_at(at);
+        let mut lines = motion.lines();
+        let mut step = None;
+        for line in lines.by_ref() {
+            if let Some(rest) = line.trim().strip_prefix("Frame Time:") {
+                step = rest.trim().parse().ok();
+                break;
+            }
+        }
+        let rows = lines
+            .filter(|l| !l.trim().is_empty())
+            .map(str::to_owned)
+            .collect();
+        (hierarchy.to_string(), step.unwrap(), rows)
+    };
+    let shape = |hierarchy: &str| -> String {
+        hierarchy
+            .lines()
+            .filter(|l| !l.trim_start().starts_with("OFFSET"))
+            .map(str::trim)
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
+    let (hierarchy, step, mut rows) = split(&clips[0]);
+    let skeleton = shape(&hierarchy);
+    for clip in &clips[1..] {
+        if rows.len() >= frames {
+            break;
+        }
+        let (h, s, r) = split(clip);
+        if shape(&h) == skeleton && (s - step).abs() < 1e-9 {
+            rows.extend(r);
+        }
+    }
+    let one_pass = rows.len();
+    while rows.len() < frames {
+        let next = rows[rows.len() % one_pass].clone();
+        rows.push(next);
+    }
+    rows.truncate(frames);
+    let mut text = hierarchy;
+    text += &format!("MOTION\nFrames: {}\nFrame Time: {step}\n", rows.len());
+    for row in rows {
+        text += &row;
+        text.push('\n');
+    }
+    text
+}
+
+/// The bundled Bandai clip, repeated to `frames` frames, written to `path`.
+fn long_bandai_clip(path: &Path, frames: usize) {
+    let bandai = bundled_bvhs()
+        .into_iter()
+        .find(|p| p.to_string_lossy().contains("bandai"))
+        .unwrap();
+    std::fs::write(path, concatenate(&[bandai], frames)).unwrap();
+}
+
+/// The value after `key` in a BVH text.
+fn declared<'a>(text: &'a str, key: &str) -> &'a str {
+    let at = text.find(key).unwrap() + key.len();
+    text[at..].split_whitespace().next().unwrap()
+}
+
+/// Whether `bytes` is a whole BVH file: every declared motion row present, and a final
+/// newline.
+fn is_complete_bvh(bytes: &[u8]) -> bool {
+    let Ok(text) = std::str::from_utf8(bytes) else {
+        return false;
+    };
+    let Some(at) = text.find("Frame Time:") else {
+        return false;
+    };
+    let frames: usize = declared(text, "Frames:").parse().unwrap_or(usize::MAX);
+    let rows = text[at..].lines().skip(1).filter(|l| !l.is_empty()).count();
+    text.ends_with('\n') && rows == frames
+}
+
+// ---------------------------------------------------------------------------------------
+// Nothing lost
+// ---------------------------------------------------------------------------------------
+
+#[test]
+fn a_write_killed_midway_leaves_the_old_file_and_the_next_run_succeeds() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("long.bvh");
+    // 36 s of motion; at 1000 fps the output is about 50 MB of text.
+    long_bandai_clip(&input, 1080);
+    let out_dir = dir.path().join("out");
+    std::fs::create_dir(&out_dir).unwrap();
+    let target = out_dir.join("dense.bvh");
+    let old = b"the previous result, which must survive\n";
+    std::fs::write(&target, old).unwrap();
+    let args = [
+        OsStr::new("resample"),
+        input.as_os_str(),
+        OsStr::new("-o"),
+        target.as_os_str(),
+        OsStr::new("--fps"),
+        OsStr::new("1000"),
+    ];
+
+    let mut child = motionenc()
+        .args(args)
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let started = Instant::now();
+    // Wait until the temporary file holds part of the output, then SIGKILL.
+    let temp = loop {
+        let partial = names_in(&out_dir)
+            .into_iter()
+            .filter(|n| is_temp_name(n))
+            .map(|n| out_dir.join(n))
+            .find(|p| std::fs::metadata(p).is_ok_and(|m| m.len() > 0));
+        if let Some(temp) = partial {
+            break Some(temp);
+        }
+        if child.try_wait().unwrap().is_some() {
+            break None;
+        }
+        assert!(started.elapsed() < Duration::from_secs(120), "no temp file");
+        std::thread::sleep(Duration::from_millis(2));
+    };
+    child.kill().unwrap(); // SIGKILL
+    let status = child.wait().unwrap();
+    let Some(temp) = temp else {
+        panic!("the run ended ({status}) before its temporary file was seen");
+    };
+    let partial_len = std::fs::metadata(&temp).map(|m| m.len()).unwrap_or(0);
+    eprintln!(
+        "killed after {:?} with {partial_len} bytes in {}",
+        started.elapsed(),
+        temp.display()
+    );
+
+    // The target is the old file, or (had the rename won the race) the whole new one.
+    let now = std::fs::read(&target).unwrap();
+    assert!(
+        now == old || is_complete_bvh(&now),
+        "truncated target: {} bytes",
+        now.len()
+    );
+    // SIGKILL gives no chance to clean up: the hidden temporary file stays, and is the only
+    // other file in the directory.
+    let left = names_in(&out_dir);
+    assert!(
+        left.iter().all(|n| n == "dense.bvh" || is_temp_name(n)),
+        "{left:?}"
+    );
+
+    // The next run is not disturbed by it and replaces the target with a whole file.
+    let again = run(args);
+    assert!(again.ok(), "{again:?}");
+    let written = std::fs::read(&target).unwrap();
+    assert!(is_complete_bvh(&written));
+    let text = std::str::from_utf8(&written).unwrap();
+    assert_eq!(declared(text, "Frames:"), "35967", "floor(35.966 s * 1000) + 1");
+    // A batch over the directory ignores the leftover (it is not a .bvh file).
+    let batch_out = dir.path().join("batch");
+    let batch = run([
+        OsStr::new("resample"),
+        out_dir.as_os_str(),
+        OsStr::new("-o"),
+        batch_out.as_os_str(),
+        OsStr::new("--fps"),
+        OsStr::new("10"),
+    ]);
+    assert!(batch.ok(), "{batch:?}");
+    assert!(batch.stderr.contains("resampled 1 of 1 files"), "{batch:?}");
+}
+
+#[test]
+fn an_input_is_never_overwritten_however_the_output_names_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("clip.bvh");
+    std::fs::copy(&bundled_bvhs()[0], &input).unwrap();
+    let before = std::fs::read(&input).unwrap();
+    let sub = dir.path().join("sub");
+    std::fs::create_dir(&sub).unwrap();
+    let symlink = dir.path().join("link.bvh");
+    std::os::unix::fs::symlink(&input, &symlink).unwrap();
+    let hard_link = dir.path().join("hard.bvh");
+    std::fs::hard_link(&input, &hard_link).unwrap();
+    let outputs = [
+        input.clone(),
+        sub.join("../clip.bvh"),
+        dir.path().join("./clip.bvh"),
+        symlink.clone(),
+        hard_link,
+    ];
+    for output in &outputs {
+        let outcome = run([
+            OsStr::new("resample"),
+            input.as_os_str(),
+            OsStr::new("-o"),
+            output.as_os_str(),
+            OsStr::new("--fps"),
+            OsStr::new("10"),
+        ]);
+        assert_one_error(&outcome, "refusing to overwrite the input");
+    }
+    // The input named through the symlink, the output as the file itself; and a relative
+    // output path from another working directory.
+    let outcome = run([
+        OsStr::new("resample"),
+        symlink.as_os_str(),
+        OsStr::new("-o"),
+        input.as_os_str(),
+        OsStr::new("--fps"),
+        OsStr::new("10"),
+    ]);
+    assert_one_error(&outcome, "refusing to overwrite the input");
+    let outcome = measured(
+        motionenc()
+            .current_dir(&sub)
+            .args(["resample", "../clip.bvh", "-o", "../sub/../clip.bvh"])
+            .args(["--fps", "10"]),
+    );
+    assert_one_error(&outcome, "refusing to overwrite the input");
+    assert_eq!(std::fs::read(&input).unwrap(), before);
+    assert!(names_in(dir.path()).iter().all(|n| !is_temp_name(n)));
+}
+
+/// Whether this process can write into a directory without write permission (root can).
+fn writes_ignore_permissions(dir: &Path) -> bool {
+    let probe = dir.join("probe");
+    let wrote = std::fs::write(&probe, "x").is_ok();
+    let _ = std::fs::remove_file(probe);
+    wrote
+}
+
+#[test]
+fn unusable_output_directories_are_one_clear_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let source = &bundled_bvhs()[0];
+    let resample_to = |out: &Path| {
+        run([
+            OsStr::new("resample"),
+            source.as_os_str(),
+            OsStr::new("-o"),
+            out.as_os_str(),
+            OsStr::new("--fps"),
+            OsStr::new("10"),
+        ])
+    };
+    let missing = dir.path().join("no/such/dir/out.bvh");
+    assert_one_error(
+        &resample_to(&missing),
+        &format!(
+            "{}: cannot write: output directory {} does not exist",
+            missing.display(),
+            missing.parent().unwrap().display()
+        ),
+    );
+    // A path under a regular file: no one, root included, can create it.
+    let file = dir.path().join("some_file.bvh");
+    std::fs::write(&file, "x").unwrap();
+    let under_file = file.join("out.bvh");
+    assert_one_error(
+        &resample_to(&under_file),
+        &format!("output directory {} is not a directory", file.display()),
+    );
+    // `-o` naming a directory with one input writes into it, keeping the input's name.
+    let into = dir.path().join("into");
+    std::fs::create_dir(&into).unwrap();
+    assert!(resample_to(&into).ok());
+    assert!(is_complete_bvh(
+        &std::fs::read(into.join(source.file_name().unwrap())).unwrap()
+    ));
+
+    // A read-only directory; root writes there regardless of permissions (the kernel skips
+    // the check for CAP_DAC_OVERRIDE), so as root this part cannot fail and is skipped; the
+    // path under a regular file above is the failure root cannot get round.
+    let locked = dir.path().join("locked");
+    std::fs::create_dir(&locked).unwrap();
+    let mut perms = std::fs::metadata(&locked).unwrap().permissions();
+    perms.set_readonly(true);
+    std::fs::set_permissions(&locked, perms).unwrap();
+    if writes_ignore_permissions(&locked) {
+        eprintln!("read-only directory part skipped: this user (root) writes in any directory");
+        return;
+    }
+    assert_one_error(
+        &resample_to(&locked.join("out.bvh")),
+        "cannot write: cannot create a file in",
+    );
+    assert!(names_in(&locked).is_empty());
+}
+
+#[test]
+fn a_batch_finishes_every_good_file_and_reports_each_bad_one_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let inputs = dir.path().join("in");
+    std::fs::create_dir_all(inputs.join("deeper")).unwrap();
+    let bundled = bundled_bvhs();
+    let mut good = Vec::new();
+    for i in 0..9 {
+        let name = format!("{}good-{i}.bvh", if i % 3 == 0 { "deeper/" } else { "" });
+        std::fs::copy(&bundled[i % bundled.len()], inputs.join(&name)).unwrap();
+        good.push(name);
+    }
+    let clip = std::fs::read_to_string(&bundled[0]).unwrap();
+    let bad: [(&str, Vec<u8>, &str); 4] = [
+        ("empty.bvh", Vec::new(), ":1: empty file"),
+        (
+            "image.bvh",
+            b"\x89PNG\r\n\x1a\n\0\0\0\rIHDR".to_vec(),
+            ":1: not a BVH file: this is a PNG image",
+        ),
+        (
+            "truncated.bvh",
+            clip.as_bytes()[..clip.len() * 2 / 3].to_vec(),
+            "motion row has",
+        ),
+        (
+            "deeper/curves.bvh",
+            b"\x89MCURVE\n\x01\0\0\0".to_vec(),
+            ":1: not a BVH file: this is a .mcurve curve file",
+        ),
+    ];
+    for (name, bytes, _) in &bad {
+        std::fs::write(inputs.join(name), bytes).unwrap();
+    }
+    let out = dir.path().join("out");
+    let outcome = run([
+        OsStr::new("resample"),
+        inputs.as_os_str(),
+        OsStr::new("-o"),
+        out.as_os_str(),
+        OsStr::new("--fps"),
+        OsStr::new("20"),
+    ]);
+    assert_ne!(outcome.code, 0, "a failed file makes the exit code non-zero");
+    assert!(outcome.code > 0, "{outcome:?}");
+    let lines: Vec<&str> = outcome.stderr.lines().collect();
+    assert_eq!(lines.len(), bad.len() + 1, "{}", outcome.stderr);
+    for (name, _, needle) in &bad {
+        let path = inputs.join(name).display().to_string();
+        let mine: Vec<&&str> = lines
+            .iter()
+            .filter(|l| l.starts_with(&format!("error: {path}:")))
+            .collect();
+        assert_eq!(mine.len(), 1, "{name}: {}", outcome.stderr);
+        assert!(mine[0].contains(needle), "{name}: {}", mine[0]);
+    }
+    assert_eq!(
+        lines.last().copied(),
+        Some("resampled 9 of 13 files, 4 failed")
+    );
+    for name in &good {
+        let bytes = std::fs::read(out.join(name)).unwrap();
+        assert!(is_complete_bvh(&bytes), "{name}");
+    }
+    for (name, _, _) in &bad {
+        assert!(!out.join(name).exists(), "{name}");
+    }
+    assert!(!outcome.stderr.contains("panicked"));
+}
+
+// ---------------------------------------------------------------------------------------
+// Deterministic
+// ---------------------------------------------------------------------------------------
+
+/// Runs `args` with `RAYON_NUM_THREADS` set to `threads` (unset for `None`), asserting
+/// success.
+fn run_with_threads(args: &[&OsStr], threads: Option<usize>) {
+    let mut cmd = motionenc();
+    cmd.args(args);
+    match threads {
+        Some(n) => cmd.env("RAYON_NUM_THREADS", n.to_string()),
+        None => cmd.env_remove("RAYON_NUM_THREADS"),
+    };
+    let outcome = measured(&mut cmd);
+    assert!(outcome.ok(), "{args:?}: {outcome:?}");
+}
+
+/// Every file under `dir` with its bytes, sorted by path.
+fn tree(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for entry in std::fs::read_dir(&d).unwrap() {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                stack.push(path);
+            } else {
+                let bytes = std::fs::read(&path).unwrap();
+                out.push((path.strip_prefix(dir).unwrap().to_path_buf(), bytes));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+/// Runs `make(out)` (a command writing into the fresh directory `out`) three times: twice
+/// with the default thread count and once with one thread; the three trees must be the same
+/// bytes. Returns the tree.
+fn same_bytes_every_time(
+    what: &str,
+    make: impl Fn(&Path) -> Vec<std::ffi::OsString>,
+) -> Vec<(PathBuf, Vec<u8>)> {
+    let dir = tempfile::tempdir().unwrap();
+    let mut trees = Vec::new();
+    for (i, threads) in [None, Some(1), None].into_iter().enumerate() {
+        let out = dir.path().join(format!("run-{i}"));
+        std::fs::create_dir(&out).unwrap();
+        let args = make(&out);
+        let args: Vec<&OsStr> = args.iter().map(|a| a.as_os_str()).collect();
+        run_with_threads(&args, threads);
+        trees.push(tree(&out));
+    }
+    assert!(!trees[0].is_empty(), "{what}: nothing written");
+    for (i, t) in trees.iter().enumerate().skip(1) {
+        let names = |t: &[(PathBuf, Vec<u8>)]| t.iter().map(|f| f.0.clone()).collect::<Vec<_>>();
+        assert_eq!(names(t), names(&trees[0]), "{what}: run {i}");
+        for (a, b) in t.iter().zip(&trees[0]) {
+            assert!(a.1 == b.1, "{what}: {} differs in run {i}", a.0.display());
+        }
+    }
+    trees.swap_remove(0)
+}
+
+#[test]
+fn resampled_bvh_is_byte_identical_across_runs_and_thread_counts() {
+    let inputs = bundled_bvhs();
+    let tree = same_bytes_every_time("resample batch", |out| {
+        let mut args: Vec<std::ffi::OsString> = vec!["resample".into()];
+        args.extend(inputs.iter().map(|p| p.clone().into_os_string()));
+        args.extend(["-o".into(), out.into(), "--fps".into(), "47".into()]);
+        args
+    });
+    assert_eq!(tree.len(), inputs.len());
+    for (name, bytes) in &tree {
+        assert!(is_complete_bvh(bytes), "{}", name.display());
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Bounded resources
+// ---------------------------------------------------------------------------------------
+
+/// Peak memory allowed for reading a small hostile file: the binary's own footprint (a few
+/// MiB) with room to spare, far below what any of the claims below would need.
+const SMALL_INPUT_LIMIT_KIB: u64 = 48 * 1024;
+
+/// A valid two-joint BVH file with `frames_line` for its `Frames:` line and `rows` rows.
+fn bvh_claiming(frames_line: &str, rows: usize) -> String {
+    let mut text = String::from(
+        "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n JOINT Knee\n {\n  OFFSET 0 -40 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n  End Site\n  {\n   OFFSET 0 -40 0\n  }\n }\n}\nMOTION\n",
+    );
+    text += frames_line;
+    text += "\nFrame Time: 0.04\n";
+    for i in 0..rows {
+        text += &format!("{i} 90 0 5 0 0 20 0 0\n");
+    }
+    text
+}
+
+/// Runs `info` and the memory-hungriest command on `path`, asserting each fails with one
+/// error line containing `needle` within `limit_kib` of memory.
+fn assert_refused_within(path: &Path, needle: &str, limit_kib: u64) {
+    let out = path.with_extension("out.bvh");
+    for args in [
+        vec![OsStr::new("info"), path.as_os_str()],
+        vec![
+            OsStr::new("resample"),
+            path.as_os_str(),
+            OsStr::new("-o"),
+            out.as_os_str(),
+            OsStr::new("--fps"),
+            OsStr::new("30"),
+        ],
+    ] {
+        let outcome = run(&args);
+        assert_one_error(&outcome, needle);
+        assert!(
+            outcome.max_rss_kib < limit_kib,
+            "{args:?}: {} KiB, limit {limit_kib} KiB",
+            outcome.max_rss_kib
+        );
+        eprintln!("{args:?}: peak {} KiB", outcome.max_rss_kib);
+    }
+    assert!(!out.exists());
+}
+
+#[test]
+fn bvh_claims_cost_no_memory() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases = [
+        (
+            "frames",
+            bvh_claiming("Frames: 18446744073709551615", 3),
+            ":21: file ends after 3 motion rows, but `Frames:` declares 18446744073709551615",
+        ),
+        (
+            "frames-overflow",
+            bvh_claiming("Frames: 99999999999999999999999", 3),
+            ":17: `99999999999999999999999` is not a number",
+        ),
+        (
+            "channels",
+            bvh_claiming("Frames: 3", 3).replace("CHANNELS 3", "CHANNELS 4000000000"),
+            ":9: CHANNELS declares 4000000000 channels but names 3",
+        ),
+    ];
+    for (name, text, needle) in cases {
+        let path = dir.path().join(format!("{name}.bvh"));
+        std::fs::write(&path, text).unwrap();
+        assert_refused_within(&path, needle, SMALL_INPUT_LIMIT_KIB);
+    }
+}
+
+#[test]
+fn deep_nesting_costs_memory_in_proportion_to_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let depth = 100_000;
+    let mut text = String::from("HIERARCHY\n");
+    for i in 0..depth {
+        let kw = if i == 0 { "ROOT" } else { "JOINT" };
+        text += &format!("{kw} j{i}\n{{\nOFFSET 0 1 0\nCHANNELS 1 Zrotation\n");
+    }
+    // Unclosed: the reader must say so without recursing 100 000 deep.
+    let unclosed = dir.path().join("unclosed.bvh");
+    std::fs::write(&unclosed, &text).unwrap();
+    let size_kib = text.len() as u64 / 1024;
+    let limit = SMALL_INPUT_LIMIT_KIB + 32 * size_kib;
+    assert_refused_within(&unclosed, "missing `}`: joint `j99999`", limit);
+    // Closed, with motion: read and resampled within the same bound.
+    text += &"}\n".repeat(depth);
+    text += "MOTION\nFrames: 2\nFrame Time: 0.5\n";
+    text += &format!("{}\n{}\n", "1 ".repeat(depth), "2 ".repeat(depth));
+    let deep = dir.path().join("deep.bvh");
+    std::fs::write(&deep, &text).unwrap();
+    let out = dir.path().join("deep-out.bvh");
+    let outcome = run([
+        OsStr::new("resample"),
+        deep.as_os_str(),
+        OsStr::new("-o"),
+        out.as_os_str(),
+        OsStr::new("--fps"),
+        OsStr::new("4"),
+    ]);
+    assert!(outcome.ok(), "{outcome:?}");
+    eprintln!(
+        "{depth}-deep resample of {size_kib} KiB: peak {} KiB",
+        outcome.max_rss_kib
+    );
+    assert!(outcome.max_rss_kib < limit, "{} KiB", outcome.max_rss_kib);
+    assert!(is_complete_bvh(&std::fs::read(&out).unwrap()));
+}
+
+// ---------------------------------------------------------------------------------------
+// One hour of motion, for the measurements of docs/reliability.md (not run by default)
+// ---------------------------------------------------------------------------------------
+
+/// Writes one hour of 30 fps Bandai motion (108 000 frames, clips of one skeleton
+/// concatenated) to `$MOTIONENC_HOUR_BVH` or `target/tmp/one-hour.bvh`:
+/// `cargo test -p motionenc-cli --test reliability -- --ignored one_hour --nocapture`.
+#[test]
+#[ignore = "writes a 140 MB file; run on demand for the one-hour measurement"]
+fn one_hour_of_bandai_motion() {
+    let Some(dir) = skip_unless(bandai_dir(), "Bandai set") else {
+        return;
+    };
+    let mut clips: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "bvh"))
+        .collect();
+    clips.sort();
+    let frames = 30 * 3600;
+    let text = concatenate(&clips, frames);
+    let path = std::env::var_os("MOTIONENC_HOUR_BVH").map_or_else(
+        || Path::new(env!("CARGO_TARGET_TMPDIR")).join("one-hour.bvh"),
+        PathBuf::from,
+    );
+    std::fs::write(&path, &text).unwrap();
+    eprintln!(
+        "{}: {} frames, {} bytes",
+        path.display(),
+        declared(&text, "Frames:"),
+        text.len()
+    );
+}
