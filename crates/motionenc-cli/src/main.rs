@@ -6,8 +6,10 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod commands;
+mod figure;
 mod input;
 mod output;
+mod text;
 
 /// Human motion as continuous-time curves: compress, resample, in-between and export
 /// motion-capture clips.
@@ -22,6 +24,11 @@ struct Cli {
 enum Command {
     /// Print the version of the motion model and formats.
     Version,
+    /// Export a clip as glTF 2.0 (.glb or .gltf + .bin), optionally with a stick-figure mesh.
+    Export(commands::export::ExportArgs),
+    /// Draw a clip's stick figure (optionally beside another) as an animated GIF or a PNG
+    /// contact sheet.
+    Render(commands::render::RenderArgs),
     /// Describe a clip: skeleton (joints, channels), frames, duration, frame rate, file size.
     Info(commands::info::InfoArgs),
     /// Resample clips to a new frame rate or to given timestamps (through fitted curves, or
@@ -47,6 +54,8 @@ fn main() -> ExitCode {
         }
     };
     let result: anyhow::Result<()> = match cli.command {
+        Command::Export(args) => commands::export::run(args),
+        Command::Render(args) => commands::render::run(args),
         Command::Version => {
             println!("motionenc {}", env!("CARGO_PKG_VERSION"));
             Ok(())

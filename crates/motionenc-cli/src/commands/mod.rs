@@ -3,7 +3,9 @@
 pub mod curve_info;
 pub mod decode;
 pub mod encode;
+pub mod export;
 pub mod info;
+pub mod render;
 pub mod resample;
 
 /// Prints an error as one `error:` line (the causes joined with `: `), unless it only says

@@ -1,5 +1,6 @@
 //! File formats, one module each, reading and writing side by side.
 
 pub mod bvh;
+pub mod gltf;
 pub mod mcurve;
 pub mod sniff;
