@@ -20,8 +20,10 @@ pub mod features;
 pub mod fit;
 pub mod fk;
 pub mod formats;
+pub mod irregular;
 pub mod rotation;
 pub mod skeleton;
+pub mod smpl;
 pub mod timeline;
 
 pub use clip::{Clip, Pose};

@@ -7,12 +7,14 @@ use anyhow::Context;
 use motionenc_core::{Clip, Timeline};
 use serde::Serialize;
 
-use crate::input::read_clip;
+use crate::input::{read_clip_with, InputArgs};
 
 #[derive(clap::Args)]
 pub struct InfoArgs {
-    /// The clip (.bvh) or curve file (.mcurve) to describe.
+    /// The clip (.bvh, AMASS .npz) or curve file (.mcurve) to describe.
     pub file: PathBuf,
+    #[command(flatten)]
+    pub input: InputArgs,
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
@@ -50,7 +52,7 @@ pub fn run(args: InfoArgs) -> anyhow::Result<()> {
     if crate::commands::curve_info::is_curve_file(&args.file) {
         return crate::commands::curve_info::run(&args.file, args.json);
     }
-    let clip = read_clip(&args.file)?;
+    let clip = read_clip_with(&args.file, &args.input)?;
     let file_size = std::fs::metadata(&args.file)
         .with_context(|| format!("{}: cannot read", args.file.display()))?
         .len();

@@ -10,7 +10,7 @@ use motionenc_core::codec::{self, EncodeOptions};
 use motionenc_core::formats::bvh;
 use motionenc_core::Timeline;
 
-use crate::input::read_clip;
+use crate::input::{read_clip_with, InputArgs};
 use crate::output::{self, Job};
 
 /// How poses between the source frames are made.
@@ -41,6 +41,8 @@ pub struct ResampleArgs {
     /// Interpolation between the source frames.
     #[arg(long, value_enum, default_value_t = Method::Curve)]
     pub method: Method,
+    #[command(flatten)]
+    pub input: InputArgs,
 }
 
 /// Output clips larger than this many joint-frames are refused rather than allocated.
@@ -66,7 +68,7 @@ pub fn run(args: ResampleArgs) -> anyhow::Result<()> {
     }
     let plan = output::plan(&args.inputs, &args.output, "bvh", "bvh")?;
     output::run(&plan, "resampled", |job, inputs| {
-        resample_file(job, inputs, &target, args.method)
+        resample_file(job, inputs, &target, args.method, &args.input)
     })
 }
 
@@ -75,8 +77,9 @@ fn resample_file(
     inputs: &[PathBuf],
     target: &Target,
     method: Method,
+    input: &InputArgs,
 ) -> anyhow::Result<()> {
-    let clip = read_clip(&job.input)?;
+    let clip = read_clip_with(&job.input, input)?;
     let timeline = match target {
         Target::Fps(fps) => at_rate(clip.timeline(), clip.skeleton().len(), *fps)
             .with_context(|| format!("{}: cannot resample", job.input.display()))?,

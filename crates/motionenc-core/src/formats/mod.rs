@@ -3,4 +3,6 @@
 pub mod bvh;
 pub mod gltf;
 pub mod mcurve;
+pub mod npy;
+pub mod npz;
 pub mod sniff;
