@@ -698,3 +698,141 @@ fn one_hour_of_bandai_motion() {
         text.len()
     );
 }
+
+/// `.mcurve` bytes of `file` without the checks of `mcurve::to_bytes` (which refuses what
+/// these tests need to write): header with a correct length and checksum, then `payload`.
+fn mcurve_bytes(payload: &[u8]) -> Vec<u8> {
+    use motionenc_core::formats::mcurve::{FORMAT_VERSION, MAGIC};
+    let mut bytes = MAGIC.to_vec();
+    bytes.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+    bytes.extend_from_slice(&u32::try_from(payload.len()).unwrap().to_le_bytes());
+    bytes.extend_from_slice(&crc32fast::hash(payload).to_le_bytes());
+    bytes.extend_from_slice(payload);
+    bytes
+}
+
+#[test]
+fn mcurve_claims_cost_no_memory() {
+    use motionenc_core::formats::mcurve;
+    use motionenc_core::Timeline;
+    let dir = tempfile::tempdir().unwrap();
+    let clip = dir.path().join("clip.bvh");
+    std::fs::copy(&bundled_bvhs()[0], &clip).unwrap();
+    let real = dir.path().join("real.mcurve");
+    let outcome = run([
+        OsStr::new("encode"),
+        clip.as_os_str(),
+        OsStr::new("-o"),
+        real.as_os_str(),
+    ]);
+    assert!(outcome.ok(), "{outcome:?}");
+    let bytes = std::fs::read(&real).unwrap();
+    let file = mcurve::from_bytes(&bytes).unwrap();
+
+    // The header claims a 4 GiB payload.
+    let mut huge_length = bytes.clone();
+    huge_length[12..16].copy_from_slice(&u32::MAX.to_le_bytes());
+    // The payload claims 2^62 windows (the window list is the payload's last field; an empty
+    // one is the single byte 0, replaced here by the varint of 2^62).
+    let mut no_windows = file.clone();
+    no_windows.windows.clear();
+    let mut payload = postcard::to_allocvec(&no_windows).unwrap();
+    assert_eq!(payload.pop(), Some(0));
+    let mut n = 1u64 << 62;
+    while n >= 0x80 {
+        payload.push((n as u8) | 0x80);
+        n >>= 7;
+    }
+    payload.push(n as u8);
+    let many_windows = mcurve_bytes(&payload);
+    // The timeline claims 10^15 frames, and windows 1000 frames long.
+    let mut long_timeline = file.clone();
+    long_timeline.timeline = Timeline::Uniform {
+        start: 0.0,
+        step: 1.0 / 30.0,
+        len: 1_000_000_000_000_000,
+    };
+    let long_timeline = mcurve_bytes(&postcard::to_allocvec(&long_timeline).unwrap());
+    let mut long_windows = file.clone();
+    long_windows.fit.window_frames = u32::MAX;
+    let long_windows = mcurve_bytes(&postcard::to_allocvec(&long_windows).unwrap());
+
+    let cases = [
+        ("huge-length", huge_length, "truncated .mcurve file"),
+        ("many-windows", many_windows, "malformed .mcurve payload"),
+        (
+            "long-timeline",
+            long_timeline,
+            "for 1000000000000000 frames of 30-frame windows",
+        ),
+        (
+            "long-windows",
+            long_windows,
+            "window of 4294967295 frames (2 to 1024 allowed)",
+        ),
+    ];
+    for (name, bytes, needle) in cases {
+        let path = dir.path().join(format!("{name}.mcurve"));
+        std::fs::write(&path, bytes).unwrap();
+        let out = dir.path().join(format!("{name}.bvh"));
+        for args in [
+            vec![OsStr::new("info"), path.as_os_str()],
+            vec![
+                OsStr::new("decode"),
+                path.as_os_str(),
+                OsStr::new("-o"),
+                out.as_os_str(),
+            ],
+        ] {
+            let outcome = run(&args);
+            assert_one_error(&outcome, needle);
+            assert!(
+                outcome.max_rss_kib < SMALL_INPUT_LIMIT_KIB,
+                "{args:?}: {} KiB",
+                outcome.max_rss_kib
+            );
+        }
+        assert!(!out.exists());
+    }
+}
+
+#[test]
+fn encoded_and_decoded_files_are_byte_identical_across_runs_and_thread_counts() {
+    let inputs = bundled_bvhs();
+    let encoded = same_bytes_every_time("encode batch", |out| {
+        let mut args: Vec<std::ffi::OsString> = vec!["encode".into()];
+        args.extend(inputs.iter().map(|p| p.clone().into_os_string()));
+        args.extend(["-o".into(), out.into()]);
+        args
+    });
+    assert_eq!(encoded.len(), inputs.len());
+    let dir = tempfile::tempdir().unwrap();
+    let curves: Vec<PathBuf> = encoded
+        .iter()
+        .map(|(name, bytes)| {
+            let path = dir.path().join(name);
+            std::fs::write(&path, bytes).unwrap();
+            path
+        })
+        .collect();
+    let decoded = same_bytes_every_time("decode batch", |out| {
+        let mut args: Vec<std::ffi::OsString> = vec!["decode".into()];
+        args.extend(curves.iter().map(|p| p.clone().into_os_string()));
+        args.extend(["-o".into(), out.into(), "--fps".into(), "60".into()]);
+        args
+    });
+    for (name, bytes) in &decoded {
+        assert!(is_complete_bvh(bytes), "{}", name.display());
+    }
+    let exported = same_bytes_every_time("export", |out| {
+        vec![
+            "export".into(),
+            inputs[0].clone().into_os_string(),
+            "-o".into(),
+            out.join("clip.glb").into_os_string(),
+            "--mesh".into(),
+            "sticks".into(),
+        ]
+    });
+    assert_eq!(exported.len(), 1);
+}

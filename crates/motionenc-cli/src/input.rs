@@ -53,6 +53,10 @@ pub fn read_clip_with(path: &Path, options: &InputArgs) -> anyhow::Result<Clip> 
     }
     match ext.as_str() {
         "bvh" => Ok(bvh::read(path)?),
+        "mcurve" => bail!(
+            "{}: a curve file, not a clip (`motionenc decode` turns it into a BVH clip)",
+            path.display()
+        ),
         "npz" => read_npz(path, options.skeleton.as_deref()),
         _ => bail!(
             "{}: unsupported clip format (expected a file ending in .{})",

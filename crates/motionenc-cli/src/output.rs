@@ -185,22 +185,6 @@ pub fn plan(
             batch: false,
         });
     }
-    if output.exists() && !output.is_dir() {
-        bail!(
-            "{}: with several inputs or a directory, -o must be a directory, and this is a file",
-            output.display()
-        );
-    }
-    if !output.exists()
-        && output
-            .extension()
-            .is_some_and(|e| e.eq_ignore_ascii_case(output_ext))
-    {
-        bail!(
-            "{}: with several inputs or a directory, -o must be a directory, not a .{output_ext} file name",
-            output.display()
-        );
-    }
     let mut jobs = Vec::new();
     for input in inputs {
         if input.is_dir() {
@@ -226,6 +210,22 @@ pub fn plan(
     }
     if jobs.is_empty() {
         bail!("no .{input_ext} files in the inputs given");
+    }
+    if output.exists() && !output.is_dir() {
+        bail!(
+            "{}: with several inputs or a directory, -o must be a directory, and this is a file",
+            output.display()
+        );
+    }
+    if !output.exists()
+        && output
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case(output_ext))
+    {
+        bail!(
+            "{}: with several inputs or a directory, -o must be a directory, not a .{output_ext} file name",
+            output.display()
+        );
     }
     let mut seen = HashSet::new();
     for job in &jobs {

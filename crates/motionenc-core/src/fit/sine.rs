@@ -151,6 +151,14 @@ pub(super) fn fit(
 ) -> Result<(Sine, f64), FitError> {
     let rows = window.rows;
     let curves = global + local;
+    if curves > crate::curve::sine::MAX_CURVES {
+        return Err(crate::curve::ParamsError::TooLarge {
+            what: "sine curves",
+            got: curves,
+            max: crate::curve::sine::MAX_CURVES,
+        }
+        .into());
+    }
     let length = window.tau[rows - 1];
     let mut weights = vec![1.0; curves * rows];
     for j in 0..local {

@@ -418,7 +418,7 @@ fn validate_layout(layout: &FeatureLayout) -> Result<(), McurveError> {
 pub enum McurveError {
     #[error("empty file, not a .mcurve file")]
     Empty,
-    #[error("not a .mcurve file (it starts with {})", describe_start(.start))]
+    #[error("not a .mcurve file: {}", describe_start(.start))]
     NotMcurve { start: Vec<u8> },
     #[error(
         "unsupported .mcurve format version {found} (this build reads version {FORMAT_VERSION})"
@@ -463,9 +463,11 @@ pub enum McurveFileError {
 
 /// Names what a non-`.mcurve` file looks like, for the error message.
 fn describe_start(start: &[u8]) -> String {
-    let kind = sniff::kind(start).map_or(String::new(), |kind| format!(" ({kind})"));
     let hex: Vec<String> = start.iter().map(|b| format!("{b:02x}")).collect();
-    format!("bytes {}{kind}", hex.join(" "))
+    match sniff::kind(start) {
+        Some(kind) => format!("this is {kind} (it starts with bytes {})", hex.join(" ")),
+        None => format!("it starts with bytes {}", hex.join(" ")),
+    }
 }
 
 /// The file's bytes: header then postcard payload. Validates first.

@@ -1,0 +1,106 @@
+#!/usr/bin/env bash
+# Runs every motionenc command on bad arguments and bad files and prints a Markdown table of
+# what each prints on stderr and its exit code (the table of docs/errors.md).
+#   tools/error_survey.sh [path/to/motionenc] > table.md
+set -uo pipefail
+root="$(cd "$(dirname "$0")/.." && pwd)"
+bin="${1:-$root/target/debug/motionenc}"
+work="$(mktemp -d)"
+trap 'rm -rf "$work"' EXIT
+cd "$work"
+
+# The bad inputs, made fresh in an empty folder.
+cp "$root/examples/data/m21-walk.bvh" walk.bvh
+printf '\x89PNG\r\n\x1a\n\0\0\0\rIHDR\0\0\0\1' > image.bvh
+cp walk.bvh clip.mcurve
+: > empty.bvh
+: > empty.mcurve
+mkdir dir.bvh emptydir sub
+echo "hello" > notes.txt
+head -c 5000 walk.bvh > truncated.bvh
+"$bin" encode walk.bvh -o walk.mcurve > /dev/null 2>&1
+head -c 300 walk.mcurve > truncated.mcurve
+echo x > a_file
+printf '0.0\n0.5\n0.25\n' > times.txt
+
+cases=(
+  "motionenc"
+  "motionenc frobnicate walk.bvh"
+  "motionenc info"
+  "motionenc info missing.bvh"
+  "motionenc info image.bvh"
+  "motionenc info empty.bvh"
+  "motionenc info truncated.bvh"
+  "motionenc info dir.bvh"
+  "motionenc info emptydir"
+  "motionenc info notes.txt"
+  "motionenc info clip.mcurve"
+  "motionenc info empty.mcurve"
+  "motionenc info truncated.mcurve"
+  "motionenc resample walk.bvh -o out.bvh"
+  "motionenc resample walk.bvh -o out.bvh --fps 0"
+  "motionenc resample walk.bvh -o out.bvh --fps abc"
+  "motionenc resample walk.bvh -o out.bvh --fps 1e12"
+  "motionenc resample walk.bvh -o walk.bvh --fps 10"
+  "motionenc resample walk.bvh -o ./sub/../walk.bvh --fps 10"
+  "motionenc resample walk.bvh -o nodir/out.bvh --fps 10"
+  "motionenc resample walk.bvh -o a_file/out.bvh --fps 10"
+  "motionenc resample walk.bvh -o out.bvh --times missing.txt"
+  "motionenc resample walk.bvh -o out.bvh --times times.txt"
+  "motionenc resample image.bvh -o out.bvh --fps 10"
+  "motionenc resample emptydir -o outdir --fps 10"
+  "motionenc resample walk.bvh walk.bvh -o outdir --fps 10"
+  "motionenc resample walk.bvh truncated.bvh -o out.bvh --fps 10"
+  "motionenc resample walk.bvh image.bvh -o outdir --fps 10"
+  "motionenc encode walk.bvh"
+  "motionenc encode missing.bvh -o out.mcurve"
+  "motionenc encode image.bvh -o out.mcurve"
+  "motionenc encode clip.mcurve -o out.mcurve"
+  "motionenc encode dir.bvh -o out.mcurve"
+  "motionenc encode walk.bvh -o out.mcurve --window 1"
+  "motionenc encode walk.bvh -o out.mcurve --window 100000"
+  "motionenc encode walk.bvh -o out.mcurve --encoding spline"
+  "motionenc encode walk.bvh -o out.mcurve --curves 3"
+  "motionenc encode walk.bvh -o out.mcurve --control-points 0"
+  "motionenc encode walk.bvh -o out.mcurve --encoding sine --curves 100000"
+  "motionenc encode walk.bvh -o walk.bvh"
+  "motionenc decode walk.mcurve"
+  "motionenc decode missing.mcurve -o out.bvh"
+  "motionenc decode walk.bvh -o out.bvh"
+  "motionenc decode clip.mcurve -o out.bvh"
+  "motionenc decode empty.mcurve -o out.bvh"
+  "motionenc decode truncated.mcurve -o out.bvh"
+  "motionenc decode walk.mcurve -o out.bvh --fps -5"
+  "motionenc decode walk.mcurve -o walk.mcurve"
+  "motionenc decode emptydir -o outdir"
+  "motionenc export walk.bvh"
+  "motionenc export missing.bvh -o out.glb"
+  "motionenc export image.bvh -o out.glb"
+  "motionenc export walk.bvh -o out.txt"
+  "motionenc export walk.bvh -o out.glb --scale -1"
+  "motionenc export walk.bvh -o out.glb --mesh cubes"
+  "motionenc export walk.bvh -o out.glb --fps 0"
+  "motionenc export walk.bvh -o nodir/out.glb"
+  "motionenc export walk.mcurve -o out.glb"
+  "motionenc render walk.bvh"
+  "motionenc render missing.bvh -o out.gif"
+  "motionenc render image.bvh -o out.gif"
+  "motionenc render walk.bvh -o out.jpg"
+  "motionenc render walk.bvh -o out.gif --size 0x0"
+  "motionenc render walk.bvh -o out.gif --size big"
+  "motionenc render walk.bvh -o out.gif --fps 0"
+  "motionenc render walk.bvh -o out.gif --compare image.bvh"
+  "motionenc render walk.bvh -o walk.bvh"
+)
+
+echo "| Command | stderr | exit |"
+echo "|---|---|---|"
+for c in "${cases[@]}"; do
+  # shellcheck disable=SC2086
+  err="$("$bin" ${c#motionenc} 2>&1 >/dev/null)"
+  code=$?
+  shown="$(printf '%s' "$err" | head -n 6 | sed -e 's/|/\\|/g' | awk 'NR>1{printf "<br>"}{printf "%s", $0}')"
+  [ -z "$shown" ] && shown="(nothing)"
+  echo "| \`$c\` | $shown | $code |"
+  rm -rf out.bvh out.mcurve out.glb out.gif outdir
+done
