@@ -287,7 +287,11 @@ fn a_write_killed_midway_leaves_the_old_file_and_the_next_run_succeeds() {
     let written = std::fs::read(&target).unwrap();
     assert!(is_complete_bvh(&written));
     let text = std::str::from_utf8(&written).unwrap();
-    assert_eq!(declared(text, "Frames:"), "35967", "floor(35.966 s * 1000) + 1");
+    assert_eq!(
+        declared(text, "Frames:"),
+        "35967",
+        "floor(35.966 s * 1000) + 1"
+    );
     // A batch over the directory ignores the leftover (it is not a .bvh file).
     let batch_out = dir.path().join("batch");
     let batch = run([
@@ -463,7 +467,10 @@ fn a_batch_finishes_every_good_file_and_reports_each_bad_one_once() {
         OsStr::new("--fps"),
         OsStr::new("20"),
     ]);
-    assert_ne!(outcome.code, 0, "a failed file makes the exit code non-zero");
+    assert_ne!(
+        outcome.code, 0,
+        "a failed file makes the exit code non-zero"
+    );
     assert!(outcome.code > 0, "{outcome:?}");
     let lines: Vec<&str> = outcome.stderr.lines().collect();
     assert_eq!(lines.len(), bad.len() + 1, "{}", outcome.stderr);
@@ -682,7 +689,11 @@ fn deep_nesting_costs_memory_in_proportion_to_the_file() {
     // Resampling fits curves to 600 000 feature dimensions (6 per joint): measured 290 MB
     // for this 4.7 MB file, proportional to it but a large factor (see docs/reliability.md).
     let fit_limit = SMALL_INPUT_LIMIT_KIB + 80 * size_kib;
-    assert!(outcome.max_rss_kib < fit_limit, "{} KiB", outcome.max_rss_kib);
+    assert!(
+        outcome.max_rss_kib < fit_limit,
+        "{} KiB",
+        outcome.max_rss_kib
+    );
     assert!(is_complete_bvh(&std::fs::read(&out).unwrap()));
 }
 

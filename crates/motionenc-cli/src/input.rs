@@ -73,14 +73,17 @@ fn read_npz(path: &Path, skeleton: Option<&Path>) -> anyhow::Result<Clip> {
         None => None,
         Some(file) => {
             let rest = bvh::read(file)?;
-            let smpl = motion.layout.skeleton_from(rest.skeleton()).with_context(|| {
-                format!(
-                    "{}: cannot use it as the rest skeleton of {} ({} SMPL joints)",
-                    file.display(),
-                    path.display(),
-                    motion.layout.joints()
-                )
-            })?;
+            let smpl = motion
+                .layout
+                .skeleton_from(rest.skeleton())
+                .with_context(|| {
+                    format!(
+                        "{}: cannot use it as the rest skeleton of {} ({} SMPL joints)",
+                        file.display(),
+                        path.display(),
+                        motion.layout.joints()
+                    )
+                })?;
             Some(smpl)
         }
     };

@@ -190,7 +190,10 @@ pub fn plan(
         if input.is_dir() {
             let files = files_with_extension(input, input_ext)?;
             if files.is_empty() && inputs.len() == 1 {
-                bail!("{}: no .{input_ext} files in this directory", input.display());
+                bail!(
+                    "{}: no .{input_ext} files in this directory",
+                    input.display()
+                );
             }
             for file in files {
                 let relative = file.strip_prefix(input).unwrap_or(&file).to_path_buf();

@@ -843,10 +843,7 @@ impl AngleLayout {
 const MOTION_CHUNK: usize = 1 << 16;
 
 /// The `MOTION` section, handed to `emit` in pieces of about [`MOTION_CHUNK`] bytes.
-fn write_motion<E>(
-    clip: &Clip,
-    mut emit: impl FnMut(&str) -> Result<(), E>,
-) -> Result<(), E> {
+fn write_motion<E>(clip: &Clip, mut emit: impl FnMut(&str) -> Result<(), E>) -> Result<(), E> {
     use std::fmt::Write;
     let joints = clip.skeleton().joints();
     let layouts: Vec<AngleLayout> = joints.iter().map(AngleLayout::of).collect();

@@ -58,12 +58,19 @@ mod tests {
         ))
         .unwrap();
         assert_eq!(kind(&bundled), Some("a BVH file"));
-        assert_eq!(kind(b"\x89MCURVE\n\x01\0\0\0"), Some("a .mcurve curve file"));
+        assert_eq!(
+            kind(b"\x89MCURVE\n\x01\0\0\0"),
+            Some("a .mcurve curve file")
+        );
         assert_eq!(kind(b"PK\x03\x04\x14\0"), Some("a zip archive (.npz?)"));
         assert_eq!(kind(b"\x93NUMPY\x01\0"), Some("a NumPy .npy array"));
         assert_eq!(kind(b" \n{\"asset\":{}}"), Some("a JSON (or .gltf) file"));
         assert_eq!(kind(b""), None);
-        assert_eq!(kind(b"\x89PN"), None, "a prefix of a signature is not a match");
+        assert_eq!(
+            kind(b"\x89PN"),
+            None,
+            "a prefix of a signature is not a match"
+        );
         assert_eq!(kind(b"ROOT Hips"), None);
     }
 }
