@@ -367,7 +367,7 @@ mod tests {
             bail!("stopped halfway")
         })
         .unwrap_err();
-        assert!(err.to_string().contains("stopped halfway"));
+        assert!(format!("{err:#}").contains("stopped halfway"), "{err:#}");
         assert!(names(dir.path()).is_empty(), "{:?}", names(dir.path()));
         write_file(&target, &[], |w| Ok(w.write_all(b"whole")?)).unwrap();
         assert_eq!(std::fs::read(&target).unwrap(), b"whole");
