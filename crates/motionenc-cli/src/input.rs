@@ -18,6 +18,19 @@ pub struct InputArgs {
     pub skeleton: Option<PathBuf>,
 }
 
+/// Checks that `path` names a file that can be opened, with the plain words a user expects
+/// (`no such file`, `is a directory`) rather than an operating system error code.
+pub fn check_file(path: &Path) -> anyhow::Result<()> {
+    match std::fs::metadata(path) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            bail!("{}: no such file", path.display())
+        }
+        Err(e) => bail!("{}: cannot read: {e}", path.display()),
+        Ok(m) if m.is_dir() => bail!("{}: is a directory, not a file", path.display()),
+        Ok(_) => Ok(()),
+    }
+}
+
 /// Reads the clip at `path`; errors name the file (and line, where there is one).
 pub fn read_clip(path: &Path) -> anyhow::Result<Clip> {
     read_clip_with(path, &InputArgs::default())
@@ -25,6 +38,7 @@ pub fn read_clip(path: &Path) -> anyhow::Result<Clip> {
 
 /// Reads the clip at `path` with the input options of the command.
 pub fn read_clip_with(path: &Path, options: &InputArgs) -> anyhow::Result<Clip> {
+    check_file(path)?;
     let ext = extension(path);
     if ext != "npz" && options.skeleton.is_some() {
         bail!(
@@ -34,6 +48,10 @@ pub fn read_clip_with(path: &Path, options: &InputArgs) -> anyhow::Result<Clip> 
     }
     match ext.as_str() {
         "bvh" => Ok(bvh::read(path)?),
+        "mcurve" => bail!(
+            "{}: a curve file, not a clip (`motionenc decode` turns it into a BVH clip)",
+            path.display()
+        ),
         "npz" => read_npz(path, options.skeleton.as_deref()),
         _ => bail!(
             "{}: unsupported clip format (expected a file ending in .{})",

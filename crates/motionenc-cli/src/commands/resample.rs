@@ -120,6 +120,7 @@ pub(crate) fn at_rate(timeline: &Timeline, joints: usize, fps: f64) -> anyhow::R
 
 /// Reads one timestamp (seconds) per line; blank lines are skipped.
 pub(crate) fn read_times(path: &Path) -> anyhow::Result<Vec<f64>> {
+    crate::input::check_file(path)?;
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("{}: cannot read the timestamps", path.display()))?;
     let mut times: Vec<f64> = Vec::new();

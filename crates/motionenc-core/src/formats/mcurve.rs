@@ -42,6 +42,7 @@ use thiserror::Error;
 
 use crate::curve::{Encoding, Interval};
 use crate::features::FeatureLayout;
+use crate::formats::sniff;
 use crate::skeleton::Skeleton;
 use crate::timeline::Timeline;
 
@@ -417,7 +418,7 @@ fn validate_layout(layout: &FeatureLayout) -> Result<(), McurveError> {
 pub enum McurveError {
     #[error("empty file, not a .mcurve file")]
     Empty,
-    #[error("not a .mcurve file (it starts with {})", describe_start(.start))]
+    #[error("not a .mcurve file: {}", describe_start(.start))]
     NotMcurve { start: Vec<u8> },
     #[error(
         "unsupported .mcurve format version {found} (this build reads version {FORMAT_VERSION})"
@@ -462,17 +463,11 @@ pub enum McurveFileError {
 
 /// Names what a non-`.mcurve` file looks like, for the error message.
 fn describe_start(start: &[u8]) -> String {
-    let kind = if start.starts_with(b"HIERARCH") {
-        " (a BVH file)"
-    } else if start.starts_with(b"\x89PNG") {
-        " (a PNG image)"
-    } else if start.starts_with(b"glTF") || start.starts_with(b"{") {
-        " (a glTF or JSON file)"
-    } else {
-        ""
-    };
     let hex: Vec<String> = start.iter().map(|b| format!("{b:02x}")).collect();
-    format!("bytes {}{kind}", hex.join(" "))
+    match sniff::kind(start) {
+        Some(kind) => format!("this is {kind} (it starts with bytes {})", hex.join(" ")),
+        None => format!("it starts with bytes {}", hex.join(" ")),
+    }
 }
 
 /// The file's bytes: header then postcard payload. Validates first.

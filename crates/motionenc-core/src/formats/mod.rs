@@ -5,3 +5,4 @@ pub mod gltf;
 pub mod mcurve;
 pub mod npy;
 pub mod npz;
+pub mod sniff;
