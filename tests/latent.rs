@@ -190,3 +190,48 @@ fn a_tiny_training_run_gives_a_model_the_commands_use() {
     let second = motionenc_core::model::PoseModel::load(&again).unwrap();
     assert_eq!(first.vae, second.vae);
 }
+
+#[test]
+fn a_bandai_clip_encodes_in_latent_space_with_the_embedded_model_and_decodes_at_any_rate() {
+    let dir = tempfile::tempdir().unwrap();
+    let clip = example("bandai-raise-up-both-hands_active_033.bvh");
+    let curves = dir.path().join("clip.mcurve");
+    let out = run(motionenc()
+        .arg("encode")
+        .arg(&clip)
+        .arg("-o")
+        .arg(&curves)
+        .arg("--json"));
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    // Latent by default: 32 latent dims plus 4 global channels per frame.
+    assert_eq!(report["dims"], 36);
+    let mean = report["mean_joint_error_cm"].as_f64().unwrap();
+    assert!(mean > 0.0 && mean < 2.0, "mean joint error {mean} cm");
+    assert!(report["ratio"].as_f64().unwrap() > 5.0);
+    let info = run(motionenc().arg("info").arg(&curves).arg("--json"));
+    let info: serde_json::Value = serde_json::from_slice(&info.stdout).unwrap();
+    assert!(info["space"].as_str().unwrap().starts_with("latent:"));
+
+    // Joint space stays available, and is more accurate at a lower ratio.
+    let joint = dir.path().join("joint.mcurve");
+    let out = run(motionenc()
+        .arg("encode")
+        .arg(&clip)
+        .arg("-o")
+        .arg(&joint)
+        .args(["--space", "joint", "--json"]));
+    let joint_report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(joint_report["mean_joint_error_cm"].as_f64().unwrap() < mean);
+
+    let decoded = dir.path().join("clip60.bvh");
+    run(motionenc()
+        .arg("decode")
+        .arg(&curves)
+        .arg("-o")
+        .arg(&decoded)
+        .args(["--fps", "60"]));
+    let back = bvh::read(&decoded).unwrap();
+    let original = bvh::read(&clip).unwrap();
+    let expected = (original.timeline().duration() * 60.0 + 1e-9).floor() as usize + 1;
+    assert_eq!(back.frames(), expected);
+}

@@ -27,7 +27,11 @@ fn replay(target: &str, read: fn(&[u8])) {
     for file in &files {
         let bytes = std::fs::read(file).unwrap();
         let outcome = std::panic::catch_unwind(|| read(&bytes));
-        assert!(outcome.is_ok(), "{} panicked the {target} reader", file.display());
+        assert!(
+            outcome.is_ok(),
+            "{} panicked the {target} reader",
+            file.display()
+        );
     }
 }
 

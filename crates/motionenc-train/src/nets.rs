@@ -300,7 +300,7 @@ mod tests {
     /// outputs (and the same curves) on the same weights, to 1e-5.
     #[test]
     fn burn_and_core_agree_on_vae_and_generators() {
-        let device = Device::flex();
+        let device = Device::flex().autodiff();
         device.seed(7);
         let (joints, hidden, latent, rows) = (5, 64, 8, 300);
         let dims = 6 * joints;

@@ -30,6 +30,9 @@ pub struct DecodeArgs {
     /// outside the encoded span hold the first or last pose).
     #[arg(long)]
     pub times: Option<PathBuf>,
+    /// The model a latent-space file was made with, when it is not the embedded one.
+    #[arg(long, value_name = "PATH")]
+    pub model: Option<PathBuf>,
 }
 
 pub fn run(args: DecodeArgs) -> anyhow::Result<()> {
@@ -37,6 +40,11 @@ pub fn run(args: DecodeArgs) -> anyhow::Result<()> {
     if let Some(times) = &times {
         warn_if_uneven(times);
     }
+    let model = args
+        .model
+        .as_deref()
+        .map(|p| crate::commands::model::load_with_id(Some(p)))
+        .transpose()?;
     let plan = output::plan(&args.inputs, &args.output, "mcurve", "bvh")?;
     output::run(&plan, "decoded", |job, inputs| {
         let file = mcurve::read(&job.input)?;
@@ -45,8 +53,11 @@ pub fn run(args: DecodeArgs) -> anyhow::Result<()> {
             (None, Some(fps)) => at_rate(&file.timeline, file.skeleton().len(), fps)?,
             (None, None) => file.timeline.clone(),
         };
-        let clip = codec::decode(&file, &timeline)
-            .with_context(|| format!("{}: cannot decode", job.input.display()))?;
+        let clip = match &model {
+            Some((model, id)) => codec::decode_with_model(&file, &timeline, model, id),
+            None => codec::decode(&file, &timeline),
+        };
+        let clip = clip.with_context(|| format!("{}: cannot decode", job.input.display()))?;
         if crate::input::has_extension(&job.output, "npz") {
             let npz = AmassMotion::from_clip(&clip)
                 .with_context(|| format!("cannot write {}", job.output.display()))?

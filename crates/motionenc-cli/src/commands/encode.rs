@@ -132,6 +132,20 @@ pub struct EncodeArgs {
     /// Seed of --drop-frames: the same seed drops the same frames.
     #[arg(long, default_value_t = 0, requires = "drop_frames")]
     pub seed: u64,
+    /// What the curves run through: the pose model's latent codes (the default when the
+    /// clip's skeleton is the model's) or the clip's own joint-space features (any skeleton).
+    #[arg(long, value_enum)]
+    pub space: Option<SpaceArg>,
+    /// A model file made by `motionenc train` (default: the embedded model).
+    #[arg(long, value_name = "PATH")]
+    pub model: Option<PathBuf>,
+}
+
+/// `--space`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum SpaceArg {
+    Latent,
+    Joint,
 }
 
 /// One encoded file in the output.
@@ -172,6 +186,10 @@ pub fn run(args: EncodeArgs) -> anyhow::Result<()> {
         Precision::F32
     };
     let options = args.curves.options(precision)?;
+    let (model, model_id) = crate::commands::model::load_with_id(args.model.as_deref())?;
+    if args.model.is_some() && args.space == Some(SpaceArg::Joint) {
+        anyhow::bail!("--model is for latent space; it does nothing with --space joint");
+    }
     if let Some(p) = args.drop_frames {
         irregular::drop_frames(3, p, args.seed)?;
     }
@@ -192,7 +210,18 @@ pub fn run(args: EncodeArgs) -> anyhow::Result<()> {
                 (irregular::keep_frames(&original, &kept)?, Some(dropped))
             }
         };
-        let encoded = codec::encode(&clip, &options).with_context(|| {
+        let latent = match args.space {
+            Some(SpaceArg::Latent) => true,
+            Some(SpaceArg::Joint) => false,
+            // Latent when the model knows this skeleton; joint space works for any.
+            None => model.check_skeleton(clip.skeleton()).is_ok(),
+        };
+        let encoded = if latent {
+            codec::encode_latent(&clip, &options, &model, &model_id)
+        } else {
+            codec::encode(&clip, &options)
+        };
+        let encoded = encoded.with_context(|| {
             let hint = if args.f16 { " (try without --f16)" } else { "" };
             format!("{}: cannot encode{hint}", job.input.display())
         })?;
@@ -200,7 +229,12 @@ pub fn run(args: EncodeArgs) -> anyhow::Result<()> {
         let report = match dropped_frames {
             None => encoded.report,
             Some(_) => {
-                let decoded = codec::decode(&encoded.file, original.timeline())?;
+                let decoded = codec::decode_with_model(
+                    &encoded.file,
+                    original.timeline(),
+                    &model,
+                    &model_id,
+                )?;
                 codec::measure(&original, &decoded, &encoded.file, encoded.bytes.len())
             }
         };

@@ -4,7 +4,7 @@ use std::borrow::Cow;
 use std::path::Path;
 
 use anyhow::Context;
-use motionenc_core::model::PoseModel;
+use motionenc_core::model::{self, PoseModel};
 
 /// The model at `path`, or the embedded default model.
 pub fn load(path: Option<&Path>) -> anyhow::Result<Cow<'static, PoseModel>> {
@@ -17,5 +17,19 @@ pub fn load(path: Option<&Path>) -> anyhow::Result<Cow<'static, PoseModel>> {
         None => PoseModel::embedded()
             .map(Cow::Borrowed)
             .map_err(|e| anyhow::anyhow!("the embedded model is unreadable: {e}")),
+    }
+}
+
+/// The model at `path` (or the embedded one) with the identifier `.mcurve` files store for it.
+pub fn load_with_id(path: Option<&Path>) -> anyhow::Result<(Cow<'static, PoseModel>, String)> {
+    match path {
+        Some(p) => {
+            let bytes =
+                std::fs::read(p).with_context(|| format!("cannot read model {}", p.display()))?;
+            let loaded = PoseModel::from_bytes(&bytes)
+                .with_context(|| format!("cannot read model {}", p.display()))?;
+            Ok((Cow::Owned(loaded), model::model_id(&bytes)))
+        }
+        None => Ok((load(None)?, model::embedded_id())),
     }
 }
