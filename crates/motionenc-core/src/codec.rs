@@ -302,24 +302,8 @@ pub fn encode_latent(
     if !(2..=mcurve::MAX_WINDOW_FRAMES).contains(&options.window_frames) {
         return Err(EncodeError::BadWindow(options.window_frames));
     }
-    let (global, latent) = model.encode_clip(clip)?;
     let layout = FeatureLayout::for_clip(clip);
-    let l = latent.len() / clip.frames();
-    let dims = GLOBAL_DIMS + l;
-    let mut z = vec![0.0; clip.frames() * dims];
-    for (f, row) in z.chunks_exact_mut(dims).enumerate() {
-        let g = &global[f * GLOBAL_DIMS..(f + 1) * GLOBAL_DIMS];
-        for k in 0..3 {
-            row[k] = g[k] / layout.scale;
-        }
-        row[3] = g[3];
-        for (out, &v) in row[GLOBAL_DIMS..]
-            .iter_mut()
-            .zip(&latent[f * l..(f + 1) * l])
-        {
-            *out = f64::from(v);
-        }
-    }
+    let (z, dims) = latent_trajectory(clip, model, layout.scale)?;
     let curves = fit_piecewise(
         options.encoding,
         &clip.timeline().times(),
@@ -357,6 +341,33 @@ pub fn encode_latent(
         bytes,
         report,
     })
+}
+
+/// The per-frame vectors latent curves run through, frame-major, and their width:
+/// `[tx, ty, tz] / scale`, the heading in radians, then the latent code.
+pub fn latent_trajectory(
+    clip: &Clip,
+    model: &PoseModel,
+    scale: f64,
+) -> Result<(Vec<f64>, usize), SkeletonMismatch> {
+    let (global, latent) = model.encode_clip(clip)?;
+    let l = latent.len() / clip.frames().max(1);
+    let dims = GLOBAL_DIMS + l;
+    let mut z = vec![0.0; clip.frames() * dims];
+    for (f, row) in z.chunks_exact_mut(dims).enumerate() {
+        let g = &global[f * GLOBAL_DIMS..(f + 1) * GLOBAL_DIMS];
+        for k in 0..3 {
+            row[k] = g[k] / scale;
+        }
+        row[3] = g[3];
+        for (out, &v) in row[GLOBAL_DIMS..]
+            .iter_mut()
+            .zip(&latent[f * l..(f + 1) * l])
+        {
+            *out = f64::from(v);
+        }
+    }
+    Ok((z, dims))
 }
 
 /// Poses of a latent file from its `curves` at the times of `timeline`, through `model`.

@@ -55,6 +55,16 @@ fn dim_name(layout: &FeatureLayout, d: usize) -> String {
     }
 }
 
+/// The name of dimension `d` of a latent-space file: the four global channels, then the
+/// latent code.
+fn latent_dim_name(d: usize) -> String {
+    match d {
+        0..=2 => format!("root pos.{} / size", ["x", "y", "z"][d]),
+        3 => "heading (rad)".into(),
+        _ => format!("latent[{}]", d - 4),
+    }
+}
+
 /// The values to draw: per dimension, the curve sampled densely and (with a source clip)
 /// the frames' own values.
 struct Series {
@@ -75,7 +85,8 @@ pub fn run(args: PlotArgs) -> anyhow::Result<()> {
     let file = mcurve::read(&args.input)?;
     let curves = codec::curves(&file)
         .with_context(|| format!("{}: cannot rebuild the curves", args.input.display()))?;
-    let dims = file.layout.dims();
+    let dims = file.dims();
+    let latent = matches!(file.space, mcurve::Space::Latent { .. });
     if args.dims.is_empty() || args.dims.len() > MAX_DIMS {
         bail!("--dims: give 1 to {MAX_DIMS} dimensions");
     }
@@ -109,7 +120,11 @@ pub fn run(args: PlotArgs) -> anyhow::Result<()> {
         .dims
         .iter()
         .map(|&d| Series {
-            name: dim_name(&file.layout, d),
+            name: if latent {
+                latent_dim_name(d)
+            } else {
+                dim_name(&file.layout, d)
+            },
             curve: Vec::with_capacity(n),
             frames: Vec::new(),
         })
@@ -122,7 +137,14 @@ pub fn run(args: PlotArgs) -> anyhow::Result<()> {
         }
     }
     if let Some(clip) = &source {
-        let values = file.layout.encode_clip(clip);
+        let values = if latent {
+            // The latent codes of the source, through the embedded model (the one `encode`
+            // uses by default).
+            let model = super::model::load(None)?;
+            codec::latent_trajectory(clip, &model, file.layout.scale)?.0
+        } else {
+            file.layout.encode_clip(clip)
+        };
         for f in 0..clip.frames() {
             let t = clip.timeline().time(f);
             for (s, &d) in series.iter_mut().zip(&args.dims) {
