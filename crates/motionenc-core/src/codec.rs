@@ -179,11 +179,17 @@ fn fit(clip: &Clip, options: &EncodeOptions) -> Result<(FeatureLayout, Piecewise
     Ok((layout, curves))
 }
 
-/// Encodes a clip and measures the result (on the clip decoded from the file's bytes).
-pub fn encode(clip: &Clip, options: &EncodeOptions) -> Result<Encoded, EncodeError> {
-    let (layout, curves) = fit(clip, options)?;
+/// The curve file of `curves` fitted to `clip`, with its bytes (parameters rounded to the
+/// options' precision).
+fn store(
+    space: Space,
+    layout: FeatureLayout,
+    clip: &Clip,
+    options: &EncodeOptions,
+    curves: &Piecewise,
+) -> Result<(CurveFile, Vec<u8>), EncodeError> {
     let mut file = CurveFile {
-        space: Space::Joint,
+        space,
         layout,
         timeline: clip.timeline().clone(),
         encoding: options.encoding,
@@ -197,6 +203,13 @@ pub fn encode(clip: &Clip, options: &EncodeOptions) -> Result<Encoded, EncodeErr
         file.push_window(window.domain(), &window.params(), options.precision)?;
     }
     let bytes = mcurve::to_bytes(&file)?;
+    Ok((file, bytes))
+}
+
+/// Encodes a clip and measures the result (on the clip decoded from the file's bytes).
+pub fn encode(clip: &Clip, options: &EncodeOptions) -> Result<Encoded, EncodeError> {
+    let (layout, curves) = fit(clip, options)?;
+    let (file, bytes) = store(Space::Joint, layout, clip, options, &curves)?;
     let decoded = decode(&mcurve::from_bytes(&bytes)?, clip.timeline())?;
     let report = measure(clip, &decoded, &file, bytes.len());
     Ok(Encoded {
@@ -311,24 +324,11 @@ pub fn encode_latent(
         dims,
         options.window_frames as usize,
     )?;
-    let mut file = CurveFile {
-        space: Space::Latent {
-            model: model_id.to_string(),
-            dims: dims as u32,
-        },
-        layout,
-        timeline: clip.timeline().clone(),
-        encoding: options.encoding,
-        fit: FitSettings {
-            window_frames: options.window_frames,
-            inversion: options.inversion,
-        },
-        windows: Vec::with_capacity(curves.windows().len()),
+    let space = Space::Latent {
+        model: model_id.to_string(),
+        dims: dims as u32,
     };
-    for window in curves.windows() {
-        file.push_window(window.domain(), &window.params(), options.precision)?;
-    }
-    let bytes = mcurve::to_bytes(&file)?;
+    let (file, bytes) = store(space, layout, clip, options, &curves)?;
     let decoded = decode_with_model(
         &mcurve::from_bytes(&bytes)?,
         clip.timeline(),
