@@ -6,7 +6,8 @@
 use std::path::PathBuf;
 
 use motionenc_core::formats::npz::AmassMotion;
-use motionenc_core::formats::{bvh, npy};
+use motionenc_core::formats::{bvh, mcurve, npy};
+use motionenc_core::timeline::Timeline;
 
 /// Every file of the corpus and regression folders of `target`.
 fn inputs(target: &str) -> Vec<PathBuf> {
@@ -57,6 +58,31 @@ fn npz_corpus_never_panics() {
     replay("npz", |data| {
         if let Ok(motion) = AmassMotion::parse(data, "corpus.npz") {
             let _ = motion.to_clip(None);
+        }
+    });
+}
+
+#[test]
+fn mcurve_corpus_never_panics() {
+    replay("mcurve", |data| {
+        // As the fuzz target does: as given, then with the header's length and CRC repaired.
+        let _ = mcurve::from_bytes(data);
+        if data.len() < 20 {
+            return;
+        }
+        let mut fixed = data.to_vec();
+        let payload = &data[20..];
+        fixed[12..16].copy_from_slice(&(payload.len() as u32).to_le_bytes());
+        fixed[16..20].copy_from_slice(&crc32fast::hash(payload).to_le_bytes());
+        if let Ok(file) = mcurve::from_bytes(&fixed) {
+            if let Ok(bytes) = mcurve::to_bytes(&file) {
+                let again = mcurve::from_bytes(&bytes).expect("a written file reads back");
+                assert_eq!(mcurve::to_bytes(&again).ok(), Some(bytes));
+            }
+            let (start, end) = file.timeline.span();
+            if let Ok(times) = Timeline::at_rate(start, (end - start).min(2.0), 16.0) {
+                let _ = motionenc_core::codec::decode(&file, &times);
+            }
         }
     });
 }
