@@ -93,8 +93,21 @@ fn rejects_bad_input_with_one_error_line() {
     let mut z = Array2::<f32>::zeros((5, 2));
     z[[3, 1]] = f32::NAN;
     write_npy(&nan, &z).unwrap();
-    let ints = dir.path().join("ints.npy");
-    write_npy(&ints, &Array2::<i32>::zeros((5, 2))).unwrap();
+    let text = dir.path().join("text.npy");
+    std::fs::write(
+        &text,
+        motionenc_core::formats::npy::text_bytes("walk").unwrap(),
+    )
+    .unwrap();
+    let lying = dir.path().join("lying.npy");
+    // A header claiming 10^9 values over 80 bytes of data: the padding gives up the spaces
+    // the longer shape takes, so the header length stays valid.
+    let bytes = motionenc_core::formats::npy::float_bytes(&[5, 2], &[0.0; 10]).unwrap();
+    let (head, data) = bytes.split_at(bytes.len() - 80);
+    let head = String::from_utf8_lossy(&head[10..])
+        .replace("(5, 2)", "(500000000, 2)")
+        .replacen("        \n", "\n", 1);
+    std::fs::write(&lying, [&bytes[..10], head.as_bytes(), data].concat()).unwrap();
     let good = dir.path().join("good.npy");
     write_npy(&good, &Array2::<f64>::zeros((5, 2))).unwrap();
     let back = dir.path().join("back.npy");
@@ -106,7 +119,14 @@ fn rejects_bad_input_with_one_error_line() {
     for (args, expected) in [
         (vec![p(&flat)], "expected a [frames, dims] array"),
         (vec![p(&nan)], "frame 3, dim 1 is not finite"),
-        (vec![p(&ints)], "expected float32 or float64"),
+        (
+            vec![p(&text)],
+            "where a float or integer dtype was expected",
+        ),
+        (
+            vec![p(&lying)],
+            "needs 8000000000 data bytes, the array has 80",
+        ),
         (
             vec![p(&good), "--times".into(), p(&back)],
             "strictly increasing",

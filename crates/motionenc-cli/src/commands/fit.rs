@@ -6,10 +6,9 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{bail, Context};
-use motionenc_core::curve::{Curve, Encoding};
+use motionenc_core::curve::{Curve, Encoding, Piecewise};
 use motionenc_core::fit::{self, Ends, DEFAULT_WINDOW};
-use ndarray::{Array1, Array2};
-use ndarray_npy::{read_npy, ReadNpyError};
+use motionenc_core::formats::npy;
 
 /// The curve family and its settings, as flags (shared by the commands that fit curves).
 #[derive(clap::Args, Debug, Clone)]
@@ -55,7 +54,7 @@ impl EncodingArgs {
 
 #[derive(clap::Args, Debug)]
 pub struct FitArgs {
-    /// Trajectory: a `[frames, dims]` array of float32 or float64 (.npy).
+    /// Trajectory: a `[frames, dims]` array of floats or integers (.npy).
     pub traj: PathBuf,
     /// Timestamps in seconds: a `[frames]` strictly increasing array (.npy); default 30 fps.
     #[arg(long)]
@@ -68,6 +67,9 @@ pub struct FitArgs {
     /// Worker threads (default: all cores, or RAYON_NUM_THREADS).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Runs to time; the fastest is reported.
+    #[arg(long, default_value_t = 3)]
+    pub repeat: usize,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
@@ -87,11 +89,23 @@ pub fn run(args: FitArgs) -> anyhow::Result<()> {
         None => rayon::ThreadPoolBuilder::new().build()?,
     };
     let threads = pool.current_num_threads();
+    if args.repeat == 0 {
+        bail!("--repeat must be at least 1");
+    }
+    // The fastest of `repeat` runs, so one-time costs (page faults, the first call's SIMD
+    // kernel selection) and a busy neighbour do not count; every run gives the same curve.
     let timed = |ends: Ends| {
         pool.install(|| {
-            let start = Instant::now();
-            let curve = fit::fit_piecewise_with(encoding, &times, &z, dims, args.window, ends);
-            curve.map(|c| (c, start.elapsed().as_secs_f64()))
+            let mut best: Option<(Piecewise, f64)> = None;
+            for _ in 0..args.repeat {
+                let start = Instant::now();
+                let curve = fit::fit_piecewise_with(encoding, &times, &z, dims, args.window, ends)?;
+                let seconds = start.elapsed().as_secs_f64();
+                if best.as_ref().is_none_or(|(_, s)| seconds < *s) {
+                    best = Some((curve, seconds));
+                }
+            }
+            Ok::<_, fit::FitError>(best.expect("at least one run"))
         })
     };
     let (curve, seconds) =
@@ -118,6 +132,7 @@ pub fn run(args: FitArgs) -> anyhow::Result<()> {
         "window": args.window,
         "windows": windows,
         "threads": threads,
+        "repeat": args.repeat,
         "seconds": seconds,
         "windows_per_s": windows as f64 / seconds,
         "mse": mse,
@@ -146,44 +161,53 @@ pub fn run(args: FitArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Reads a `[frames, dims]` float32 or float64 array as row-major f64 values and its dims.
+/// Reads a `.npy` array through core's bounded reader, which checks the header's shape
+/// against the bytes present before allocating anything.
+fn read_array(path: &Path) -> anyhow::Result<npy::FloatArray> {
+    let bytes = std::fs::read(path).with_context(|| format!("{}: cannot read", path.display()))?;
+    npy::read_floats(&bytes).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
+}
+
+/// Reads a `[frames, dims]` numeric array as row-major f64 values and its dims.
 fn read_trajectory(path: &Path) -> anyhow::Result<(Vec<f64>, usize)> {
-    let array: Array2<f64> = match read_npy::<_, Array2<f64>>(path) {
-        Ok(a) => a,
-        Err(ReadNpyError::WrongDescriptor(_)) => read_npy::<_, Array2<f32>>(path)
-            .map_err(|e| npy_error(path, e, "[frames, dims]"))?
-            .mapv(f64::from),
-        Err(e) => return Err(npy_error(path, e, "[frames, dims]")),
+    let array = read_array(path)?;
+    let &[frames, dims] = array.shape.as_slice() else {
+        bail!(
+            "{}: expected a [frames, dims] array, got {} dimension(s) (shape {:?})",
+            path.display(),
+            array.shape.len(),
+            array.shape
+        );
     };
-    let (frames, dims) = array.dim();
     if frames < 2 || dims == 0 {
         bail!(
             "{}: a trajectory needs at least 2 frames and 1 dim, got shape [{frames}, {dims}]",
             path.display()
         );
     }
-    let values: Vec<f64> = array.iter().copied().collect();
-    if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+    if let Some(i) = array.data.iter().position(|v| !v.is_finite()) {
         bail!(
             "{}: value at frame {}, dim {} is not finite ({})",
             path.display(),
             i / dims,
             i % dims,
-            values[i]
+            array.data[i]
         );
     }
-    Ok((values, dims))
+    Ok((array.data, dims))
 }
 
-/// Reads `[frames]` strictly increasing timestamps (float32 or float64).
+/// Reads `[frames]` strictly increasing timestamps.
 fn read_times(path: &Path, frames: usize) -> anyhow::Result<Vec<f64>> {
-    let times: Array1<f64> = match read_npy::<_, Array1<f64>>(path) {
-        Ok(a) => a,
-        Err(ReadNpyError::WrongDescriptor(_)) => read_npy::<_, Array1<f32>>(path)
-            .map_err(|e| npy_error(path, e, "[frames]"))?
-            .mapv(f64::from),
-        Err(e) => return Err(npy_error(path, e, "[frames]")),
-    };
+    let array = read_array(path)?;
+    if array.shape.len() != 1 {
+        bail!(
+            "{}: expected a [frames] array of timestamps, got shape {:?}",
+            path.display(),
+            array.shape
+        );
+    }
+    let times = array.data;
     if times.len() != frames {
         bail!(
             "{}: {} timestamps for {frames} frames",
@@ -191,9 +215,8 @@ fn read_times(path: &Path, frames: usize) -> anyhow::Result<Vec<f64>> {
             times.len()
         );
     }
-    let times = times.to_vec();
     for (i, pair) in times.windows(2).enumerate() {
-        if pair[1] <= pair[0] || !pair[1].is_finite() || !pair[0].is_finite() || pair[1].is_nan() {
+        if !(pair[0].is_finite() && pair[1].is_finite() && pair[1] > pair[0]) {
             bail!(
                 "{}: timestamps must be finite and strictly increasing, but t[{}] = {} and t[{}] = {}",
                 path.display(),
@@ -205,18 +228,4 @@ fn read_times(path: &Path, frames: usize) -> anyhow::Result<Vec<f64>> {
         }
     }
     Ok(times)
-}
-
-/// A clear message for an unreadable .npy file.
-fn npy_error(path: &Path, e: ReadNpyError, shape: &str) -> anyhow::Error {
-    let what = match &e {
-        ReadNpyError::WrongNdim(_, got) => {
-            format!("expected a {shape} array, got {got} dimension(s)")
-        }
-        ReadNpyError::WrongDescriptor(d) => {
-            format!("expected float32 or float64 values, got dtype {d:?}")
-        }
-        other => other.to_string(),
-    };
-    anyhow::anyhow!("{}: {what}", path.display())
 }

@@ -315,7 +315,23 @@ pub(crate) fn time_and_slope(times: &[f64], s: f64) -> (f64, f64) {
 /// Newton step would leave it.
 #[must_use]
 pub(crate) fn invert_time(times: &[f64], t: f64, guess: Option<f64>) -> f64 {
-    let (start, end) = (times[0], times[times.len() - 1]);
+    invert_monotone(
+        |s| time_and_slope(times, s),
+        (times[0], times[times.len() - 1]),
+        t,
+        guess,
+    )
+}
+
+/// The `s in [0, 1]` with `T(s) = t` for a non-decreasing `T` given as `time_and_slope(s) =
+/// (T(s), T'(s))` with `T(0), T(1) = span`: safeguarded Newton, as [`invert_time`] describes.
+#[must_use]
+pub(crate) fn invert_monotone(
+    time_and_slope: impl Fn(f64) -> (f64, f64),
+    (start, end): (f64, f64),
+    t: f64,
+    guess: Option<f64>,
+) -> f64 {
     if t <= start {
         return 0.0;
     }
@@ -326,7 +342,7 @@ pub(crate) fn invert_time(times: &[f64], t: f64, guess: Option<f64>) -> f64 {
     let (mut low, mut high) = (0.0, 1.0);
     let mut s = guess.unwrap_or((t - start) / (end - start)).clamp(0.0, 1.0);
     for _ in 0..200 {
-        let (value, slope) = time_and_slope(times, s);
+        let (value, slope) = time_and_slope(s);
         let error = value - t;
         if error.abs() <= tolerance {
             return s;

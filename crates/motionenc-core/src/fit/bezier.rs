@@ -12,11 +12,55 @@
 //! straight line between them (`B(s) = z_0 + s (z_n - z_0) + sum_i B_i(s) delta_i`, by the
 //! linear precision of Bernstein polynomials).
 
+use super::dense::dot;
 use super::lm::{LevenbergMarquardt, Separable, MAX_NONLINEAR};
 use super::lsq::Linear;
 use super::{FitError, Window};
-use crate::curve::bezier::{bernstein, invert_time, is_monotone, MAX_DEGREE};
+use crate::curve::bezier::{bernstein, invert_monotone, is_monotone, MAX_DEGREE};
 use crate::curve::Bezier;
+
+/// A polynomial in the power basis, `sum_k c_k s^k`: the time channel as the inner loop of
+/// the fit inverts it (Horner's rule costs a tenth of the Bernstein triangle per step).
+struct PowerPolynomial {
+    degree: usize,
+    coefficients: [f64; MAX_DEGREE + 1],
+}
+
+impl PowerPolynomial {
+    /// The power form of the Bernstein polynomial with control values `values`:
+    /// `c_k = C(n, k) sum_{i<=k} (-1)^(k-i) C(k, i) values_i`.
+    fn from_bernstein(values: &[f64]) -> Self {
+        let degree = values.len() - 1;
+        let mut coefficients = [0.0; MAX_DEGREE + 1];
+        // Forward differences: the k-th difference at 0 times C(n, k).
+        let mut diff = [0.0; MAX_DEGREE + 1];
+        diff[..=degree].copy_from_slice(values);
+        let mut binomial = 1.0;
+        for k in 0..=degree {
+            coefficients[k] = binomial * diff[0];
+            for i in 0..degree - k {
+                diff[i] = diff[i + 1] - diff[i];
+            }
+            binomial = binomial * (degree - k) as f64 / (k + 1) as f64;
+        }
+        Self {
+            degree,
+            coefficients,
+        }
+    }
+
+    /// `(p(s), p'(s))` by Horner's rule.
+    #[inline]
+    fn value_and_slope(&self, s: f64) -> (f64, f64) {
+        let c = &self.coefficients;
+        let (mut value, mut slope) = (c[self.degree], 0.0);
+        for k in (0..self.degree).rev() {
+            slope = slope * s + value;
+            value = value * s + c[k];
+        }
+        (value, slope)
+    }
+}
 
 /// The projected Bezier problem of one window.
 struct BezierProblem<'a> {
@@ -30,11 +74,14 @@ struct BezierProblem<'a> {
     design: Vec<f64>,
     /// `z_m - (z_0 + s_m (z_last - z_0))`, row-major.
     rhs: Vec<f64>,
-    /// Per sample: `dF/ds`, row-major, and scratch of the same size.
-    slope: Vec<f64>,
-    scaled: Vec<f64>,
-    /// `Q^T diag(ds/dtau_j) F'` per interior time control point.
+    /// `[z_last - z_0, delta_1..delta_p]`, the vectors every slope `F'(s)` is made of.
+    span: Vec<f64>,
+    /// The coordinates of `F'(s_m)` in `span`, coordinate-major.
+    coords: Vec<f64>,
+    /// `Q^T diag(ds/dtau_j) F'` per interior time control point, in `span` coordinates, then
+    /// the same times the Gram matrix of `span`; and scratch of `rows`.
     projected: Vec<f64>,
+    weighted: Vec<f64>,
     /// `d s_m / d tau_j` per interior time control point, and `|F'(s_m)|^2`.
     ds: Vec<f64>,
     speed2: Vec<f64>,
@@ -78,8 +125,14 @@ impl Separable for BezierProblem<'_> {
         }
         let (first, last) = self.window.ends();
         let mut basis = [0.0; MAX_DEGREE + 1];
+        let time = PowerPolynomial::from_bernstein(&self.times[..=n]);
         for m in 0..rows {
-            let s = invert_time(&self.times[..=n], self.window.tau[m], Some(self.s[m]));
+            let s = invert_monotone(
+                |s| time.value_and_slope(s),
+                (0.0, length),
+                self.window.tau[m],
+                Some(self.s[m]),
+            );
             self.s[m] = s;
             bernstein(n, s, &mut basis[..=n]);
             for i in 1..n {
@@ -98,48 +151,71 @@ impl Separable for BezierProblem<'_> {
         let (n, rows, dims) = (self.degree, self.window.rows, self.window.dims);
         let p = n - 1;
         let length = self.window.tau[rows - 1];
-        let points = self.points();
         let delta = self.linear.coefficients();
-        let free = self.linear.free_columns();
-        let mut basis = [0.0; MAX_DEGREE + 1];
-        // d s_m / d tau_j = -B_j(s_m) / T'(s_m), j = 1..n-1.
+        let (first, last) = self.window.ends();
+        // F'(s) = Delta + sum_j D_j(s) delta_j with Delta = z_last - z_0 and
+        // D_j = n (B^{n-1}_{j-1} - B^{n-1}_j): every slope lies in the span of the p + 1
+        // vectors b = [Delta, delta_1..delta_p], so all that the derivatives need of the
+        // dims is their Gram matrix and their products with the right-hand side.
+        let basis_vectors = p + 1;
+        let b = &mut self.span;
+        b.clear();
+        b.extend(last.iter().zip(first).map(|(l, f)| l - f));
+        b.extend_from_slice(&delta[..p * dims]);
+        let mut gram = [0.0; MAX_DEGREE * MAX_DEGREE];
+        for k in 0..basis_vectors {
+            for l in k..basis_vectors {
+                let v = dot(&b[k * dims..(k + 1) * dims], &b[l * dims..(l + 1) * dims]);
+                gram[k * basis_vectors + l] = v;
+                gram[l * basis_vectors + k] = v;
+            }
+        }
+        // Per sample: e_m (coordinates of F'(s_m) in b), the residual's product with the
+        // slope q_m = r_m . F'_m, |F'_m|^2, and d s_m / d tau_j = -B_j(s_m) / T'(s_m).
         let ds = &mut self.ds;
         ds.clear();
         ds.resize(p * rows, 0.0);
+        let coords = &mut self.coords;
+        coords.clear();
+        coords.resize(basis_vectors * rows, 0.0);
         let speed2 = &mut self.speed2;
         speed2.resize(rows, 0.0);
         let mut g_tau = [0.0; MAX_NONLINEAR];
-        let mut h_tau = [0.0; MAX_NONLINEAR * MAX_NONLINEAR];
+        let mut lower = [0.0; MAX_DEGREE + 1];
         for m in 0..rows {
             let s = self.s[m];
-            bernstein(n - 1, s, &mut basis[..n]);
+            bernstein(n - 1, s, &mut lower[..n]);
             let mut time_slope = 0.0;
             for i in 0..n {
-                time_slope += (self.times[i + 1] - self.times[i]) * basis[i];
+                time_slope += (self.times[i + 1] - self.times[i]) * lower[i];
             }
             time_slope *= n as f64;
-            let slope = &mut self.slope[m * dims..(m + 1) * dims];
-            slope.fill(0.0);
-            for i in 0..n {
-                let b = n as f64 * basis[i];
-                let (a, c) = (
-                    &points[i * dims..(i + 1) * dims],
-                    &points[(i + 1) * dims..(i + 2) * dims],
-                );
-                for d in 0..dims {
-                    slope[d] += b * (c[d] - a[d]);
+            let mut e = [0.0; MAX_DEGREE];
+            e[0] = 1.0;
+            for j in 1..=p {
+                e[j] = n as f64 * (lower[j - 1] - lower[j]);
+            }
+            let mut ge = [0.0; MAX_DEGREE];
+            for k in 0..basis_vectors {
+                for l in 0..basis_vectors {
+                    ge[k] += gram[k * basis_vectors + l] * e[l];
                 }
             }
-            // Residual r_m = sum_i B_i delta_i - rhs_m, and q_m = r_m . F'(s_m).
+            let mut speed = 0.0;
+            for k in 0..basis_vectors {
+                speed += ge[k] * e[k];
+                coords[k * rows + m] = e[k];
+            }
+            speed2[m] = speed;
+            // r_m . F'_m = sum_i A_mi (delta_i . F'_m) - rhs_m . F'_m.
+            let rhs = &self.rhs[m * dims..(m + 1) * dims];
             let mut q = 0.0;
-            for d in 0..dims {
-                let mut r = -self.rhs[m * dims + d];
-                for i in 0..p {
-                    r += self.design[i * rows + m] * delta[i * dims + d];
-                }
-                q += r * slope[d];
+            for k in 0..basis_vectors {
+                q -= e[k] * dot(rhs, &b[k * dims..(k + 1) * dims]);
             }
-            speed2[m] = slope.iter().map(|v| v * v).sum();
+            for i in 0..p {
+                q += self.design[i * rows + m] * ge[1 + i];
+            }
             if time_slope > 1e-12 * length && m > 0 && m + 1 < rows {
                 for j in 0..p {
                     let w = -self.design[j * rows + m] / time_slope;
@@ -148,32 +224,50 @@ impl Separable for BezierProblem<'_> {
                 }
             }
         }
-        // Gauss-Newton in tau: <P D_j, P D_l> = <D_j, D_l> - <Q^T D_j, Q^T D_l>.
-        self.projected.clear();
-        self.projected.resize(p * free * dims, 0.0);
+        // Gauss-Newton in tau: <P D_j, P D_l> = <D_j, D_l> - <Q^T D_j, Q^T D_l> for
+        // D_j = diag(ds_j) F', where Q^T D_j = V_j b with V_j = Q^T diag(ds_j) E
+        // (free x (p + 1)) for the coordinates E of the slopes.
+        let free = self.linear.free_columns();
+        let size = free * basis_vectors;
+        let v = &mut self.projected;
+        v.clear();
+        v.resize(2 * p * size, 0.0);
+        let (v, gv) = v.split_at_mut(p * size);
+        let weighted = &mut self.weighted;
+        weighted.clear();
+        weighted.resize(rows, 0.0);
         for j in 0..p {
-            for m in 0..rows {
-                let w = ds[j * rows + m];
-                for d in 0..dims {
-                    self.scaled[m * dims + d] = w * self.slope[m * dims + d];
+            let ds_j = &ds[j * rows..(j + 1) * rows];
+            for k in 0..basis_vectors {
+                let e_k = &coords[k * rows..(k + 1) * rows];
+                for ((w, d), e) in weighted.iter_mut().zip(ds_j).zip(e_k) {
+                    *w = d * e;
+                }
+                for i in 0..free {
+                    v[j * size + i * basis_vectors + k] = dot(self.linear.q_column(i), weighted);
                 }
             }
-            self.linear.project_matrix(
-                &self.scaled,
-                &mut self.projected[j * free * dims..(j + 1) * free * dims],
-            );
+            // (V_j Gamma), row by row.
+            for i in 0..free {
+                for k in 0..basis_vectors {
+                    let mut value = 0.0;
+                    for l in 0..basis_vectors {
+                        value += v[j * size + i * basis_vectors + l] * gram[l * basis_vectors + k];
+                    }
+                    gv[j * size + i * basis_vectors + k] = value;
+                }
+            }
         }
+        let mut h_tau = [0.0; MAX_NONLINEAR * MAX_NONLINEAR];
         for j in 0..p {
             for l in j..p {
-                let mut v = 0.0;
+                let mut value = 0.0;
                 for m in 0..rows {
-                    v += ds[j * rows + m] * ds[l * rows + m] * speed2[m];
+                    value += ds[j * rows + m] * ds[l * rows + m] * speed2[m];
                 }
-                let xj = &self.projected[j * free * dims..(j + 1) * free * dims];
-                let xl = &self.projected[l * free * dims..(l + 1) * free * dims];
-                v -= xj.iter().zip(xl).map(|(a, b)| a * b).sum::<f64>();
-                h_tau[j * p + l] = v;
-                h_tau[l * p + j] = v;
+                value -= dot(&gv[j * size..(j + 1) * size], &v[l * size..(l + 1) * size]);
+                h_tau[j * p + l] = value;
+                h_tau[l * p + j] = value;
             }
         }
         // Chain rule to the fractions: tau_j = length * u_j.
@@ -206,9 +300,10 @@ pub(super) fn fit(window: Window<'_>, control_points: usize) -> Result<(Bezier, 
         s: window.tau.iter().map(|t| t / length).collect(),
         design: vec![0.0; control_points * rows],
         rhs: vec![0.0; rows * dims],
-        slope: vec![0.0; rows * dims],
-        scaled: vec![0.0; rows * dims],
+        span: Vec::new(),
+        coords: Vec::new(),
         projected: Vec::new(),
+        weighted: Vec::new(),
         ds: Vec::new(),
         speed2: Vec::new(),
         linear: Linear::default(),
@@ -227,6 +322,20 @@ pub(super) fn fit(window: Window<'_>, control_points: usize) -> Result<(Bezier, 
 mod tests {
     use super::*;
     use crate::curve::Interval;
+
+    #[test]
+    fn the_power_form_matches_the_bernstein_form() {
+        use crate::curve::bezier::time_and_slope;
+        let times = [0.0, 0.05, 0.9, 0.9, 0.95, 1.3];
+        let power = PowerPolynomial::from_bernstein(&times);
+        for i in 0..=50 {
+            let s = i as f64 / 50.0;
+            let (value, slope) = power.value_and_slope(s);
+            let (want_value, want_slope) = time_and_slope(&times, s);
+            assert!((value - want_value).abs() < 1e-13, "T({s})");
+            assert!((slope - want_slope).abs() < 1e-12, "T'({s})");
+        }
+    }
 
     /// The analytic gradient of the projected objective against central differences.
     #[test]
@@ -258,9 +367,10 @@ mod tests {
             s: tau.iter().map(|t| t / tau[rows - 1]).collect(),
             design: vec![0.0; control_points * rows],
             rhs: vec![0.0; rows * dims],
-            slope: vec![0.0; rows * dims],
-            scaled: vec![0.0; rows * dims],
+            span: Vec::new(),
+            coords: Vec::new(),
             projected: Vec::new(),
+            weighted: Vec::new(),
             ds: Vec::new(),
             speed2: Vec::new(),
             linear: Linear::default(),

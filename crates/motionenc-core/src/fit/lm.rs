@@ -65,6 +65,10 @@ pub(crate) struct LevenbergMarquardt {
     gradient: [f64; MAX_NONLINEAR],
     gauss_newton: Vec<f64>,
     converged: bool,
+    /// Bounds of the parameters (infinite where free); a step is cut back to them and a
+    /// parameter held at a bound by the gradient leaves the step's system (active set).
+    lower: [f64; MAX_NONLINEAR],
+    upper: [f64; MAX_NONLINEAR],
 }
 
 impl Default for LevenbergMarquardt {
@@ -80,11 +84,21 @@ impl Default for LevenbergMarquardt {
             gradient: [0.0; MAX_NONLINEAR],
             gauss_newton: Vec::new(),
             converged: false,
+            lower: [f64::NEG_INFINITY; MAX_NONLINEAR],
+            upper: [f64::INFINITY; MAX_NONLINEAR],
         }
     }
 }
 
 impl LevenbergMarquardt {
+    /// The solver with bounds on the parameters (the start is moved inside them).
+    #[must_use]
+    pub fn with_bounds(mut self, lower: &[f64], upper: &[f64]) -> Self {
+        self.lower[..lower.len()].copy_from_slice(lower);
+        self.upper[..upper.len()].copy_from_slice(upper);
+        self
+    }
+
     /// Minimises `problem` from `start` in at most `max_iters` trial steps; returns the best
     /// parameters and their cost, with `problem` left holding the solve at those parameters.
     pub fn minimise<P: Separable>(
@@ -93,8 +107,16 @@ impl LevenbergMarquardt {
         start: &[f64],
         max_iters: u64,
     ) -> Result<(P, Theta, f64), Error> {
+        let mut start = Theta::new(start);
+        for ((t, low), high) in start.values[..start.len]
+            .iter_mut()
+            .zip(&self.lower)
+            .zip(&self.upper)
+        {
+            *t = t.max(*low).min(*high);
+        }
         let result = Executor::new(problem, self)
-            .configure(|state| state.param(Theta::new(start)).max_iters(max_iters))
+            .configure(|state| state.param(start).max_iters(max_iters))
             .timer(false)
             .run()?;
         let state = result.state();
@@ -136,6 +158,7 @@ impl<P: Separable> Solver<P, LmState> for LevenbergMarquardt {
         self.cost = inner.cost(theta.as_slice());
         self.gauss_newton.clear();
         self.gauss_newton.resize(p * p, 0.0);
+
         inner.derivatives(&mut self.gradient[..p], &mut self.gauss_newton);
         let largest = (0..p)
             .map(|i| self.gauss_newton[i * p + i])
@@ -157,7 +180,8 @@ impl<P: Separable> Solver<P, LmState> for LevenbergMarquardt {
             .as_mut()
             .ok_or_else(|| missing("problem not present"))?;
 
-        // Solve (H + mu D) delta = -g, D = diag(H) floored, by Cholesky.
+        // Solve (H + mu D) delta = -g, D = diag(H) floored, by Cholesky; parameters at their
+        // bound that the gradient pushes further out stay where they are.
         let mut system = [0.0; MAX_NONLINEAR * MAX_NONLINEAR];
         let system = &mut system[..p * p];
         system.copy_from_slice(&self.gauss_newton);
@@ -169,10 +193,28 @@ impl<P: Separable> Solver<P, LmState> for LevenbergMarquardt {
         for i in 0..p {
             step[i] = -self.gradient[i];
         }
+        for i in 0..p {
+            let held_low = theta.values[i] <= self.lower[i] && self.gradient[i] > 0.0;
+            let held_high = theta.values[i] >= self.upper[i] && self.gradient[i] < 0.0;
+            if held_low || held_high {
+                for j in 0..p {
+                    system[i * p + j] = 0.0;
+                    system[j * p + i] = 0.0;
+                }
+                system[i * p + i] = 1.0;
+                step[i] = 0.0;
+            }
+        }
         if !cholesky_solve(system, &mut step[..p], p) {
             self.damping *= self.growth;
             self.growth *= 2.0;
             return Ok((state, None));
+        }
+        for i in 0..p {
+            step[i] = (theta.values[i] + step[i])
+                .max(self.lower[i])
+                .min(self.upper[i])
+                - theta.values[i];
         }
         let step = &step[..p];
         let mut trial = theta;

@@ -12,11 +12,10 @@
 //! short last window) and keeps coefficients bounded when two basis functions nearly
 //! coincide; its weight is far below anything that shows in the fitted error.
 
+use super::dense::{axpy, dot, sum_squares};
+
 /// Relative ridge weight: `ridge = RIDGE * sqrt(rows)`, for basis functions of size ~1.
 const RIDGE: f64 = 1e-6;
-
-/// The most design columns a solve supports (a sine window of `MAX_CURVES` curves).
-pub(crate) const MAX_COLUMNS: usize = 1 + 2 * crate::curve::sine::MAX_CURVES;
 
 /// A reusable solver for `min |A c - Y|^2 + ridge^2 |c|^2` (see the module docs).
 #[derive(Debug, Default)]
@@ -37,7 +36,7 @@ pub(crate) struct Linear {
     proj: Vec<f64>,
     /// The solution `c`, `cols x dims`, row-major (coefficient of column `j` in row `j`).
     coef: Vec<f64>,
-    /// Pinned only: `A H` (`rows x cols`, row-major), the reflectors of `E^T = H [R_e; 0]`,
+    /// Pinned only: `A H` (`rows x cols`, column-major), the reflectors of `E^T = H [R_e; 0]`,
     /// `R_e`, the constrained part `y1 = R_e^-T Y_b` and the reduced right-hand side.
     ah: Vec<f64>,
     reflectors: [Vec<f64>; 2],
@@ -47,6 +46,9 @@ pub(crate) struct Linear {
     rhs: Vec<f64>,
     /// Pinned only: the boundary rows of `A` (the columns of `E^T`).
     boundary: [Vec<f64>; 2],
+    /// The data-to-coefficients operator of [`operator`](Linear::operator), and scratch.
+    op: Vec<f64>,
+    scratch: Vec<f64>,
 }
 
 impl Linear {
@@ -55,6 +57,34 @@ impl Linear {
     /// `(|A c - Y|^2 + ridge^2 |c|^2) / 2`. With `pinned`, the first and last rows are fitted
     /// exactly (needs `cols >= 2` and two distinct boundary rows).
     pub fn solve(&mut self, a: &[f64], y: &[f64], rows: usize, dims: usize, pinned: bool) -> f64 {
+        self.factor(a, rows, dims, pinned);
+        let (free, cols, height) = (self.free, self.cols, rows + self.free);
+        self.proj.clear();
+        self.proj.resize(free * dims, 0.0);
+        self.coef.clear();
+        self.coef.resize(cols * dims, 0.0);
+        let mut extra = 0.0;
+        if self.pinned {
+            extra = self.reduce_data(y);
+        }
+        let y = if self.pinned { &self.rhs[..] } else { y };
+        for j in 0..free {
+            let qj = &self.q[j * height..j * height + rows];
+            let pj = &mut self.proj[j * dims..(j + 1) * dims];
+            for (&qm, ym) in qj.iter().zip(y.chunks_exact(dims)) {
+                axpy(qm, ym, pj);
+            }
+        }
+        let total = sum_squares(&y[..rows * dims]);
+        let explained = sum_squares(&self.proj);
+        self.back_substitute();
+        0.5 * ((total - explained).max(0.0) + extra)
+    }
+
+    /// Factors the design alone: the constraint reflectors when pinned, and the QR of the
+    /// ridge-augmented (reduced) design. [`solve`](Linear::solve) and
+    /// [`operator`](Linear::operator) start from it.
+    pub fn factor(&mut self, a: &[f64], rows: usize, dims: usize, pinned: bool) {
         let cols = a.len() / rows;
         self.rows = rows;
         self.dims = dims;
@@ -68,19 +98,11 @@ impl Linear {
         self.q.resize(height * free, 0.0);
         self.r.clear();
         self.r.resize(free * free, 0.0);
-        self.proj.clear();
-        self.proj.resize(free * dims, 0.0);
-        self.coef.clear();
-        self.coef.resize(cols * dims, 0.0);
-
-        let mut extra = 0.0;
         if self.pinned {
-            extra = self.eliminate_constraints(a, y);
+            self.eliminate_constraints(a);
             for j in 0..free {
                 let column = &mut self.q[j * height..(j + 1) * height];
-                for m in 0..rows {
-                    column[m] = self.ah[m * cols + 2 + j];
-                }
+                column[..rows].copy_from_slice(&self.ah[(2 + j) * rows..(3 + j) * rows]);
                 column[rows + j] = self.ridge;
             }
         } else {
@@ -91,21 +113,96 @@ impl Linear {
             }
         }
         self.orthonormalise(height);
+    }
 
-        let y = if self.pinned { &self.rhs[..] } else { y };
+    /// After [`factor`](Linear::factor): the linear map from data to coefficients, `c = C Y`
+    /// for any right-hand sides `Y` (`C` is `cols x rows`, row-major). It lets an objective
+    /// work from the data's Gram matrix `Y Y^T` alone, whatever the number of dims.
+    pub fn operator(&mut self) -> &[f64] {
+        let (rows, cols, free) = (self.rows, self.cols, self.free);
+        let height = rows + free;
+        let offset = if self.pinned { 2 } else { 0 };
+        self.op.clear();
+        self.op.resize(cols * rows, 0.0);
+        // The reduced right-hand side's operator L = I - (A H)[:, :2] R_e^-T S differs from the
+        // identity in its first and last columns only; Q^T L then differs from Q^T there.
+        let last = rows - 1;
         for j in 0..free {
             let qj = &self.q[j * height..j * height + rows];
-            let pj = &mut self.proj[j * dims..(j + 1) * dims];
-            for (qm, ym) in qj.iter().zip(y.chunks_exact(dims)) {
-                for (p, v) in pj.iter_mut().zip(ym) {
-                    *p += qm * v;
-                }
+            let row = &mut self.op[(offset + j) * rows..(offset + j + 1) * rows];
+            row.copy_from_slice(qj);
+            if self.pinned {
+                let (ah0, ah1) = (&self.ah[..rows], &self.ah[rows..2 * rows]);
+                let (q_ah0, q_ah1) = (dot(qj, ah0), dot(qj, ah1));
+                // Y1 = R_e^-T S: y1_0 = y_0 / re0, y1_1 = (y_last - re1 y1_0) / re3.
+                let y1_0_first = 1.0 / self.re[0];
+                let y1_1_first = -self.re[1] / (self.re[0] * self.re[3]);
+                let y1_1_last = 1.0 / self.re[3];
+                row[0] -= q_ah0 * y1_0_first + q_ah1 * y1_1_first;
+                row[last] -= q_ah1 * y1_1_last;
             }
         }
-        let total: f64 = y.iter().map(|v| v * v).sum();
-        let explained: f64 = self.proj.iter().map(|v| v * v).sum();
-        self.back_substitute();
-        0.5 * ((total - explained).max(0.0) + extra)
+        // W = R^-1 (Q^T L), row by row from the bottom.
+        for j in (0..free).rev() {
+            let (head, solved) = self.op.split_at_mut((offset + j + 1) * rows);
+            let row = &mut head[(offset + j) * rows..];
+            for l in j + 1..free {
+                axpy(
+                    -self.r[j * free + l],
+                    &solved[(l - j - 1) * rows..(l - j) * rows],
+                    row,
+                );
+            }
+            let inv = 1.0 / self.r[j * free + j];
+            for v in row.iter_mut() {
+                *v *= inv;
+            }
+        }
+        if self.pinned {
+            self.op[..2 * rows].fill(0.0);
+            self.op[0] = 1.0 / self.re[0];
+            self.op[rows] = -self.re[1] / (self.re[0] * self.re[3]);
+            self.op[rows + last] = 1.0 / self.re[3];
+            // C = H1 H2 [Y1; W].
+            let mut vc = std::mem::take(&mut self.scratch);
+            for h in [1, 0] {
+                let (v, beta) = (&self.reflectors[h], self.betas[h]);
+                vc.clear();
+                vc.resize(rows, 0.0);
+                for j in 0..cols {
+                    axpy(v[j], &self.op[j * rows..(j + 1) * rows], &mut vc);
+                }
+                for j in 0..cols {
+                    axpy(-beta * v[j], &vc, &mut self.op[j * rows..(j + 1) * rows]);
+                }
+            }
+            self.scratch = vc;
+        }
+        &self.op
+    }
+
+    /// The operator of the last [`operator`](Linear::operator) call.
+    #[must_use]
+    pub fn operator_values(&self) -> &[f64] {
+        &self.op
+    }
+
+    /// The ridge weight of the last factorisation.
+    #[must_use]
+    pub fn ridge(&self) -> f64 {
+        self.ridge
+    }
+
+    /// Pinned only: `R_e`, the triangle of the constraint rows (`[r00, r01, 0, r11]`).
+    #[must_use]
+    pub fn constraint_triangle(&self) -> [f64; 4] {
+        self.re
+    }
+
+    /// Whether the last factorisation pins the boundary rows.
+    #[must_use]
+    pub fn is_pinned(&self) -> bool {
+        self.pinned
     }
 
     /// The coefficients `c` of the last solve, `cols x dims`, row-major.
@@ -120,36 +217,24 @@ impl Linear {
     /// the result is the Jacobian column of the constrained residual.
     pub fn project_out(&self, v: &mut [f64]) {
         if self.pinned {
-            let (rows, cols) = (self.rows, self.cols);
+            let rows = self.rows;
             let w0 = v[0] / self.re[0];
             let w1 = (v[rows - 1] - self.re[1] * w0) / self.re[3];
-            for (m, vm) in v.iter_mut().enumerate() {
-                *vm -= self.ah[m * cols] * w0 + self.ah[m * cols + 1] * w1;
-            }
+            axpy(-w0, &self.ah[..rows], v);
+            axpy(-w1, &self.ah[rows..2 * rows], v);
         }
         let height = self.rows + self.free;
         for j in 0..self.free {
             let qj = &self.q[j * height..j * height + self.rows];
-            let dot: f64 = qj.iter().zip(v.iter()).map(|(a, b)| a * b).sum();
-            for (vm, qm) in v.iter_mut().zip(qj) {
-                *vm -= dot * qm;
-            }
+            axpy(-dot(qj, v), qj, v);
         }
     }
 
-    /// `Q^T M` for `m` of `rows x dims` (row-major) into `out` (`free x dims`, row-major).
-    pub fn project_matrix(&self, m: &[f64], out: &mut [f64]) {
-        let (height, dims) = (self.rows + self.free, self.dims);
-        out.fill(0.0);
-        for j in 0..self.free {
-            let qj = &self.q[j * height..j * height + self.rows];
-            let oj = &mut out[j * dims..(j + 1) * dims];
-            for (qm, row) in qj.iter().zip(m.chunks_exact(dims)) {
-                for (o, v) in oj.iter_mut().zip(row) {
-                    *o += qm * v;
-                }
-            }
-        }
+    /// Column `j` of `Q` at the samples (its first `rows` entries, without the ridge rows).
+    #[must_use]
+    pub fn q_column(&self, j: usize) -> &[f64] {
+        let height = self.rows + self.free;
+        &self.q[j * height..j * height + self.rows]
     }
 
     /// Number of columns of `Q`.
@@ -158,38 +243,16 @@ impl Linear {
         self.free
     }
 
-    /// For a pinned solve and its residual `res = A c - Y` (`rows x dims`), adds the Lagrange
-    /// multipliers of the boundary constraints to the first and last rows of `res`. The
-    /// gradient of the constrained optimum with respect to the design is then `res^T dA c`
-    /// (envelope theorem), exactly as in the unconstrained case.
-    pub fn add_multipliers(&self, res: &mut [f64]) {
-        if !self.pinned {
-            return;
-        }
-        let (rows, dims, cols) = (self.rows, self.dims, self.cols);
-        // g = (A H)[:, :2]^T res + ridge^2 y1, then lambda = -R_e^-1 g.
-        let ridge2 = self.ridge * self.ridge;
-        let last = (rows - 1) * dims;
-        for i in 0..dims {
-            let mut g = [0.0; 2];
-            for m in 0..rows {
-                let rm = res[m * dims + i];
-                g[0] += self.ah[m * cols] * rm;
-                g[1] += self.ah[m * cols + 1] * rm;
-            }
-            g[0] += ridge2 * self.y1[i];
-            g[1] += ridge2 * self.y1[dims + i];
-            let l1 = -g[1] / self.re[3];
-            let l0 = -(g[0] + self.re[1] * l1) / self.re[0];
-            res[i] += l0;
-            res[last + i] += l1;
-        }
+    /// Pinned only: column `h` (0 or 1) of `A H`, the sample-space directions of the two
+    /// constraints.
+    #[must_use]
+    pub fn constraint_column(&self, h: usize) -> &[f64] {
+        &self.ah[h * self.rows..(h + 1) * self.rows]
     }
 
-    /// QR of `E^T = [a(row 0), a(row last)]` by two reflectors, `A H`, `y1` and the reduced
-    /// right-hand side `Y - (A H)[:, :2] y1`. Returns `ridge^2 |y1|^2`.
-    fn eliminate_constraints(&mut self, a: &[f64], y: &[f64]) -> f64 {
-        let (rows, dims, cols) = (self.rows, self.dims, self.cols);
+    /// QR of `E^T = [a(row 0), a(row last)]` by two reflectors, and `A H`.
+    fn eliminate_constraints(&mut self, a: &[f64]) {
+        let (rows, cols) = (self.rows, self.cols);
         let last = rows - 1;
         let e = &mut self.boundary;
         for (h, v) in e.iter_mut().enumerate() {
@@ -208,12 +271,12 @@ impl Linear {
                 reflect(v0, b0, &mut e[1]);
             }
             let x = &e[h];
-            let norm: f64 = x[h..].iter().map(|v| v * v).sum::<f64>().sqrt();
+            let norm = sum_squares(&x[h..]).sqrt();
             let alpha = if x[h] > 0.0 { -norm } else { norm };
             let v = &mut self.reflectors[h];
             v[h..].copy_from_slice(&x[h..]);
             v[h] -= alpha;
-            let vv: f64 = v.iter().map(|a| a * a).sum();
+            let vv = sum_squares(v);
             self.betas[h] = if vv > 0.0 { 2.0 / vv } else { 0.0 };
             if h == 0 {
                 self.re[0] = alpha;
@@ -230,17 +293,29 @@ impl Linear {
                 self.re[d] = 1e-300;
             }
         }
+        // A H = A H1 H2, column-major: A (I - beta v v^T) = A - beta (A v) v^T.
         self.ah.clear();
-        self.ah.resize(rows * cols, 0.0);
-        for m in 0..rows {
-            let row = &mut self.ah[m * cols..(m + 1) * cols];
-            for (j, v) in row.iter_mut().enumerate() {
-                *v = a[j * rows + m];
+        self.ah.extend_from_slice(&a[..rows * cols]);
+        let mut av = std::mem::take(&mut self.scratch);
+        for h in 0..2 {
+            let (v, beta) = (&self.reflectors[h], self.betas[h]);
+            av.clear();
+            av.resize(rows, 0.0);
+            for (j, &vj) in v.iter().enumerate() {
+                axpy(vj, &self.ah[j * rows..(j + 1) * rows], &mut av);
             }
-            for h in 0..2 {
-                reflect(&self.reflectors[h], self.betas[h], row);
+            for (j, &vj) in v.iter().enumerate() {
+                axpy(-beta * vj, &av, &mut self.ah[j * rows..(j + 1) * rows]);
             }
         }
+        self.scratch = av;
+    }
+
+    /// Pinned only: `y1 = R_e^-T [y_0; y_last]` and the reduced right-hand side
+    /// `Y - (A H)[:, :2] y1`. Returns `ridge^2 |y1|^2`.
+    fn reduce_data(&mut self, y: &[f64]) -> f64 {
+        let (rows, dims) = (self.rows, self.dims);
+        let last = rows - 1;
         // R_e^T y1 = [y_0; y_last]: forward substitution with the lower triangle R_e^T.
         self.y1.clear();
         self.y1.resize(2 * dims, 0.0);
@@ -252,14 +327,13 @@ impl Linear {
         }
         self.rhs.clear();
         self.rhs.extend_from_slice(&y[..rows * dims]);
-        for m in 0..rows {
-            let (h0, h1) = (self.ah[m * cols], self.ah[m * cols + 1]);
-            for i in 0..dims {
-                self.rhs[m * dims + i] -= h0 * self.y1[i] + h1 * self.y1[dims + i];
-            }
+        let (y0, y1) = self.y1.split_at(dims);
+        for (m, rhs) in self.rhs.chunks_exact_mut(dims).enumerate() {
+            axpy(-self.ah[m], y0, rhs);
+            axpy(-self.ah[rows + m], y1, rhs);
         }
         let ridge2 = self.ridge * self.ridge;
-        ridge2 * self.y1.iter().map(|v| v * v).sum::<f64>()
+        ridge2 * sum_squares(&self.y1)
     }
 
     /// Classical Gram-Schmidt, twice, on the columns of `q` (each of length `height`).
@@ -271,14 +345,12 @@ impl Linear {
             for _pass in 0..2 {
                 for i in 0..j {
                     let qi = &done[i * height..(i + 1) * height];
-                    let dot: f64 = qi.iter().zip(column.iter()).map(|(a, b)| a * b).sum();
-                    for (c, q) in column.iter_mut().zip(qi) {
-                        *c -= dot * q;
-                    }
-                    self.r[i * free + j] += dot;
+                    let d = dot(qi, column);
+                    axpy(-d, qi, column);
+                    self.r[i * free + j] += d;
                 }
             }
-            let norm = column.iter().map(|v| v * v).sum::<f64>().sqrt();
+            let norm = sum_squares(column).sqrt();
             self.r[j * free + j] = norm;
             let inv = 1.0 / norm;
             for c in column.iter_mut() {
@@ -292,30 +364,35 @@ impl Linear {
         let (free, dims) = (self.free, self.dims);
         let offset = if self.pinned { 2 } else { 0 };
         for j in (0..free).rev() {
-            for i in 0..dims {
-                let mut v = self.proj[j * dims + i];
-                for l in j + 1..free {
-                    v -= self.r[j * free + l] * self.coef[(offset + l) * dims + i];
-                }
-                self.coef[(offset + j) * dims + i] = v / self.r[j * free + j];
+            let (head, solved) = self.coef.split_at_mut((offset + j + 1) * dims);
+            let row = &mut head[(offset + j) * dims..];
+            row.copy_from_slice(&self.proj[j * dims..(j + 1) * dims]);
+            for l in j + 1..free {
+                let done = &solved[(l - j - 1) * dims..(l - j) * dims];
+                axpy(-self.r[j * free + l], done, row);
+            }
+            let inv = 1.0 / self.r[j * free + j];
+            for v in row.iter_mut() {
+                *v *= inv;
             }
         }
         if self.pinned {
             self.coef[..2 * dims].copy_from_slice(&self.y1);
-            // c = H1 H2 w, column by column.
+            // c = H1 H2 w, a reflector at a time on all dims: c -= beta v (v^T c).
             let cols = self.cols;
-            let mut w = [0.0; MAX_COLUMNS];
-            let w = &mut w[..cols];
-            for i in 0..dims {
-                for (j, v) in w.iter_mut().enumerate() {
-                    *v = self.coef[j * dims + i];
+            let mut vc = std::mem::take(&mut self.proj);
+            for h in [1, 0] {
+                let (v, beta) = (&self.reflectors[h], self.betas[h]);
+                vc.clear();
+                vc.resize(dims, 0.0);
+                for j in 0..cols {
+                    axpy(v[j], &self.coef[j * dims..(j + 1) * dims], &mut vc);
                 }
-                reflect(&self.reflectors[1], self.betas[1], w);
-                reflect(&self.reflectors[0], self.betas[0], w);
-                for (j, v) in w.iter().enumerate() {
-                    self.coef[j * dims + i] = *v;
+                for j in 0..cols {
+                    axpy(-beta * v[j], &vc, &mut self.coef[j * dims..(j + 1) * dims]);
                 }
             }
+            self.proj = vc;
         }
     }
 }
@@ -323,8 +400,7 @@ impl Linear {
 /// `x <- (I - beta v v^T) x`.
 #[inline]
 fn reflect(v: &[f64], beta: f64, x: &mut [f64]) {
-    let dot: f64 = v.iter().zip(x.iter()).map(|(a, b)| a * b).sum();
-    let s = beta * dot;
+    let s = beta * dot(v, x);
     for (xi, vi) in x.iter_mut().zip(v) {
         *xi -= s * vi;
     }
@@ -395,5 +471,26 @@ mod tests {
         // (here: perturbing c and re-pinning is hard, so compare with the free fit) costs.
         let free = Linear::default().solve(&a, &y, 6, 2, false);
         assert!(half >= free - 1e-12);
+    }
+
+    #[test]
+    fn the_operator_maps_data_to_the_coefficients() {
+        let (a, y) = problem();
+        for pinned in [false, true] {
+            let mut lin = Linear::default();
+            lin.solve(&a, &y, 6, 2, pinned);
+            let c = lin.coefficients().to_vec();
+            let op = lin.operator().to_vec();
+            for j in 0..3 {
+                for i in 0..2 {
+                    let mapped: f64 = (0..6).map(|m| op[j * 6 + m] * y[m * 2 + i]).sum();
+                    assert!(
+                        (mapped - c[j * 2 + i]).abs() < 1e-9,
+                        "pinned {pinned}: c[{j}][{i}] = {} but C Y gives {mapped}",
+                        c[j * 2 + i]
+                    );
+                }
+            }
+        }
     }
 }

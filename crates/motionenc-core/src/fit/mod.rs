@@ -7,7 +7,14 @@
 //! ones are solved exactly by least squares inside the objective ([`lsq`]); the nonlinear
 //! ones are refined by Levenberg-Marquardt run by argmin ([`lm`]) with analytic gradients
 //! and Gauss-Newton matrices of the projected objective. Starts: the spectrum's largest peaks
-//! for sines, uniformly spaced time control points for Bezier.
+//! for sines, uniformly spaced time control points for Bezier. Sine frequencies are kept
+//! between an eighth of a cycle over the window and the Nyquist frequency of its mean sample
+//! spacing (outside that band a fit buys a tiny gain with huge cancelling amplitudes or with
+//! aliasing that rings between the samples).
+//!
+//! Speed comes from never touching the data's dims inside the solver loop where it can be
+//! avoided: the sine objective reads the data through its `rows x rows` Gram matrix only, and
+//! the Bezier derivatives through the Gram matrix of the few vectors every slope is made of.
 //!
 //! A long clip is cut into windows that share their boundary frame (frames `0..=29`,
 //! `29..=58`, ... for 30-frame windows); in a [`Piecewise`] fit every window passes through
@@ -31,6 +38,7 @@
 #![allow(clippy::needless_range_loop)]
 
 mod bezier;
+mod dense;
 mod lm;
 mod lsq;
 mod sine;
@@ -432,6 +440,43 @@ mod tests {
                 1e-3
             };
             assert!(error < limit, "{encoding:?}: {error}");
+        }
+    }
+
+    /// A trend that a near-zero frequency would chase (sin(w t) ~ w t) and a window too short
+    /// for six sines: frequencies stay between an eighth of a cycle over the window and the
+    /// Nyquist frequency, parameters stay of the data's size (so float16 can hold them), and
+    /// the curve does not ring between the samples.
+    #[test]
+    fn sine_frequencies_stay_in_band_on_trends_and_short_windows() {
+        for (count, local_curves) in [(30, 0), (12, 3), (21, 3)] {
+            let times = frames(count, 30.0);
+            let z: Vec<f64> = times
+                .iter()
+                .flat_map(|t| [2.0 * t + 0.5 * t * t, (1.7 * t).cos() - t])
+                .collect();
+            let encoding = Encoding::Sine {
+                curves: 3,
+                local_curves,
+            };
+            let WindowCurve::Sine(fit) = fit_window(encoding, &times, &z, 2).unwrap() else {
+                panic!("not a sine")
+            };
+            let length = times[count - 1];
+            for &w in fit.frequencies() {
+                assert!(w * length >= std::f64::consts::PI / 4.0 - 1e-9, "{w}");
+                assert!(
+                    w <= std::f64::consts::PI * (count - 1) as f64 / length + 1e-9,
+                    "{w}"
+                );
+            }
+            let largest = fit.params().iter().fold(0.0f64, |a, p| a.max(p.abs()));
+            assert!(largest < 1e3, "{count} frames: parameter {largest}");
+            let mut out = [0.0; 2];
+            for i in 0..=300 {
+                fit.sample_unchecked(length * i as f64 / 300.0, &mut out);
+                assert!(out.iter().all(|v| v.abs() < 5.0), "{count} frames: {out:?}");
+            }
         }
     }
 

@@ -4,86 +4,202 @@
 //! `h_k = 1` for global sines and the Hann bump for local ones), and constants, `alpha =
 //! a cos(phi)` and `beta = a sin(phi)` follow by linear least squares. Frequencies start at
 //! the largest peaks of the window's spectrum (summed over dims, as the reference does) and
-//! are refined by Levenberg-Marquardt on the projected objective.
+//! are refined by Levenberg-Marquardt on the projected objective, within the band
+//! [`LOWEST_PHASE`] to Nyquist. Evenly spaced samples get their sines by rotation rather
+//! than one libm call each.
 
 use std::f64::consts::PI;
 
+use super::dense::{axpy, dot, matmul};
 use super::lm::{LevenbergMarquardt, Separable};
 use super::lsq::Linear;
 use super::{FitError, Window};
 use crate::curve::sine::local_weight;
 use crate::curve::Sine;
 
+/// The lowest frequency a fit may use, as the phase it turns through over the window: an
+/// eighth of a cycle. Below it a sine is nearly a straight line over the window, the design
+/// turns singular, and the fit pays for a tiny gain with huge, cancelling amplitudes (which
+/// then fail in float16 and ring between samples). Measured on 376 real windows, the bound
+/// also lowers the mean error: unbounded frequencies drifted to zero and stalled the solver.
+const LOWEST_PHASE: f64 = PI / 4.0;
+
 /// The projected sine problem of one window.
+///
+/// The objective sees the data only through its Gram matrix `G = Z Z^T` (`rows x rows`):
+/// for a design `A` the coefficients are `c = C Z` for a `cols x rows` operator `C`, so the
+/// cost and its derivatives need `G C^T` and `C G C^T` only, and one evaluation costs the same
+/// for 3 dims or 300. The coefficients themselves are solved once, at the end.
 struct SineProblem<'a> {
     window: Window<'a>,
     pinned: bool,
     /// `h_k(tau_m)`, curve-major.
     weights: Vec<f64>,
+    /// `Z Z^T`, `rows x rows`, and its trace.
+    gram: Vec<f64>,
+    trace: f64,
     /// `rows x (1 + 2p)`, column-major.
     design: Vec<f64>,
     /// Derivatives of the sin and cos columns with respect to their frequency, curve-major.
     dsin: Vec<f64>,
     dcos: Vec<f64>,
-    residual: Vec<f64>,
+    /// `(G C^T)^T`, `cols x rows`, and `C G C^T` (`c c^T`), `cols x cols`, of the last cost.
+    gc: Vec<f64>,
+    cgc: Vec<f64>,
+    /// `A^T A` and a transpose buffer.
+    ata: Vec<f64>,
+    transposed: Vec<f64>,
+    /// Pinned only: the multipliers' operator `Lambda` (`2 x rows`, `lambda = Lambda Z`).
+    multipliers: Vec<f64>,
+    /// `(sin, cos)` of one frequency at every sample.
+    phase: Vec<(f64, f64)>,
+    /// The sample spacing when the samples are evenly spaced.
+    step: Option<f64>,
     linear: Linear,
 }
 
-impl SineProblem<'_> {
+impl<'a> SineProblem<'a> {
+    fn new(window: Window<'a>, global: usize, local: usize, pinned: bool) -> Self {
+        let (rows, dims) = (window.rows, window.dims);
+        let curves = global + local;
+        let length = window.tau[rows - 1];
+        let mut weights = vec![1.0; curves * rows];
+        for j in 0..local {
+            for (m, &t) in window.tau.iter().enumerate() {
+                weights[(global + j) * rows + m] = local_weight(j, local, t / length);
+            }
+        }
+        let mut transposed = Vec::new();
+        transpose(window.z, rows, dims, &mut transposed);
+        let mut gram = vec![0.0; rows * rows];
+        matmul(rows, dims, rows, window.z, &transposed, &mut gram);
+        let trace = (0..rows).map(|m| gram[m * rows + m]).sum();
+        Self {
+            window,
+            pinned,
+            weights,
+            gram,
+            trace,
+            design: vec![0.0; (1 + 2 * curves) * rows],
+            dsin: vec![0.0; curves * rows],
+            dcos: vec![0.0; curves * rows],
+            gc: Vec::new(),
+            cgc: Vec::new(),
+            ata: Vec::new(),
+            transposed,
+            multipliers: Vec::new(),
+            phase: Vec::with_capacity(rows),
+            step: even_step(window.tau),
+            linear: Linear::default(),
+        }
+    }
+
     fn curves(&self) -> usize {
         self.weights.len() / self.window.rows
+    }
+
+    /// The design `[1, h_k sin(w_k tau), h_k cos(w_k tau)]` and its frequency derivatives.
+    fn build_design(&mut self, freqs: &[f64]) {
+        let rows = self.window.rows;
+        let tau = self.window.tau;
+        self.design[..rows].fill(1.0);
+        for (k, &w) in freqs.iter().enumerate() {
+            sin_cos_at(w, tau, self.step, &mut self.phase);
+            let weights = &self.weights[k * rows..(k + 1) * rows];
+            let (sin_col, rest) = self.design[(1 + 2 * k) * rows..].split_at_mut(rows);
+            let cos_col = &mut rest[..rows];
+            let dsin = &mut self.dsin[k * rows..(k + 1) * rows];
+            let dcos = &mut self.dcos[k * rows..(k + 1) * rows];
+            for m in 0..rows {
+                let (h, (s, c)) = (weights[m], self.phase[m]);
+                sin_col[m] = h * s;
+                cos_col[m] = h * c;
+                dsin[m] = h * tau[m] * c;
+                dcos[m] = -h * tau[m] * s;
+            }
+        }
+    }
+
+    /// The coefficients at `freqs` (`cols x dims`), by a direct solve on the data.
+    fn coefficients(&mut self, freqs: &[f64]) -> &[f64] {
+        self.build_design(freqs);
+        let (rows, dims) = (self.window.rows, self.window.dims);
+        self.linear
+            .solve(&self.design, self.window.z, rows, dims, self.pinned);
+        self.linear.coefficients()
     }
 }
 
 impl Separable for SineProblem<'_> {
     fn cost(&mut self, freqs: &[f64]) -> f64 {
-        let rows = self.window.rows;
-        let tau = self.window.tau;
-        self.design[..rows].fill(1.0);
-        for (k, &w) in freqs.iter().enumerate() {
-            for m in 0..rows {
-                let h = self.weights[k * rows + m];
-                let (s, c) = (w * tau[m]).sin_cos();
-                self.design[(1 + 2 * k) * rows + m] = h * s;
-                self.design[(2 + 2 * k) * rows + m] = h * c;
-                self.dsin[k * rows + m] = h * tau[m] * c;
-                self.dcos[k * rows + m] = -h * tau[m] * s;
-            }
-        }
-        self.linear.solve(
-            &self.design,
-            self.window.z,
+        let (rows, dims) = (self.window.rows, self.window.dims);
+        self.build_design(freqs);
+        self.linear.factor(&self.design, rows, dims, self.pinned);
+        let cols = self.design.len() / rows;
+        let op = self.linear.operator();
+        // (G C^T)^T row j = G C_j (G is symmetric), then C G C^T.
+        self.gc.clear();
+        self.gc.resize(cols * rows, 0.0);
+        matmul(cols, rows, rows, op, &self.gram, &mut self.gc);
+        // C G C^T = (C G) C^T and A^T A, with the transposes of C and A as row-major inputs.
+        transpose(op, cols, rows, &mut self.transposed);
+        self.cgc.clear();
+        self.cgc.resize(cols * cols, 0.0);
+        matmul(cols, rows, cols, &self.gc, &self.transposed, &mut self.cgc);
+        transpose(&self.design, cols, rows, &mut self.transposed);
+        self.ata.clear();
+        self.ata.resize(cols * cols, 0.0);
+        matmul(
+            cols,
             rows,
-            self.window.dims,
-            self.pinned,
-        )
+            cols,
+            &self.design,
+            &self.transposed,
+            &mut self.ata,
+        );
+        let fit_term = dot(&self.ata, &self.cgc);
+        let cross: f64 = (0..cols)
+            .map(|j| {
+                dot(
+                    &self.design[j * rows..(j + 1) * rows],
+                    &self.gc[j * rows..(j + 1) * rows],
+                )
+            })
+            .sum();
+        let norm: f64 = (0..cols).map(|j| self.cgc[j * cols + j]).sum();
+        if self.linear.is_pinned() {
+            self.multiplier_operator(cols);
+        }
+        // |A c - Z|^2 + ridge^2 |c|^2 = tr G - 2 tr(A C G) + tr(A^T A C G C^T) + ridge^2 tr(C G C^T).
+        let ridge = self.linear.ridge();
+        0.5 * (self.trace - 2.0 * cross + fit_term + ridge * ridge * norm).max(0.0)
     }
 
     fn derivatives(&mut self, gradient: &mut [f64], gauss_newton: &mut [f64]) {
-        let (rows, dims) = (self.window.rows, self.window.dims);
+        let rows = self.window.rows;
         let p = self.curves();
-        let coef = self.linear.coefficients();
-        let alpha = |k: usize| &coef[(1 + 2 * k) * dims..(2 + 2 * k) * dims];
-        let beta = |k: usize| &coef[(2 + 2 * k) * dims..(3 + 2 * k) * dims];
-        // g_k = alpha_k . (R^T u_k) + beta_k . (R^T v_k) for the residual R = A c - Z.
-        if self.pinned {
-            // The constrained residual plus the boundary multipliers (envelope theorem).
-            residual(
-                &self.design,
-                coef,
-                self.window.z,
-                rows,
-                dims,
-                &mut self.residual,
-            );
-            self.linear.add_multipliers(&mut self.residual);
-            for (k, g) in gradient.iter_mut().enumerate() {
-                let (u, v) = (
-                    &self.dsin[k * rows..(k + 1) * rows],
-                    &self.dcos[k * rows..(k + 1) * rows],
-                );
-                *g = rank_two_dot(&self.residual, u, v, alpha(k), beta(k));
+        let cols = 1 + 2 * p;
+        let pinned = self.linear.is_pinned();
+        let (gc, cgc) = (&self.gc, &self.cgc);
+        // dC/dw_k = <A c - Z + S^T lambda, u_k alpha_k^T + v_k beta_k^T> (envelope theorem),
+        // each product of two data-linear factors read off G C^T and C G C^T.
+        for (k, g) in gradient.iter_mut().enumerate() {
+            let mut value = 0.0;
+            for (x, col) in [
+                (&self.dsin[k * rows..(k + 1) * rows], 1 + 2 * k),
+                (&self.dcos[k * rows..(k + 1) * rows], 2 + 2 * k),
+            ] {
+                let gc_col = &gc[col * rows..(col + 1) * rows];
+                for j in 0..cols {
+                    value += dot(&self.design[j * rows..(j + 1) * rows], x) * cgc[j * cols + col];
+                }
+                value -= dot(x, gc_col);
+                if pinned {
+                    value += x[0] * dot(&self.multipliers[..rows], gc_col);
+                    value += x[rows - 1] * dot(&self.multipliers[rows..2 * rows], gc_col);
+                }
             }
+            *g = value;
         }
         // Kaufman: J_k = P (u_k alpha_k^T + v_k beta_k^T) with P the projection off the design.
         for k in 0..p {
@@ -92,18 +208,6 @@ impl Separable for SineProblem<'_> {
             self.linear
                 .project_out(&mut self.dcos[k * rows..(k + 1) * rows]);
         }
-        if !self.pinned {
-            // Unconstrained, R = -P Z (up to the tiny ridge), so R^T u = -Z^T (P u): no
-            // residual needed.
-            for (k, g) in gradient.iter_mut().enumerate() {
-                let (u, v) = (
-                    &self.dsin[k * rows..(k + 1) * rows],
-                    &self.dcos[k * rows..(k + 1) * rows],
-                );
-                *g = -rank_two_dot(self.window.z, u, v, alpha(k), beta(k));
-            }
-        }
-        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
         for j in 0..p {
             for l in j..p {
                 let (uj, vj) = (
@@ -114,10 +218,11 @@ impl Separable for SineProblem<'_> {
                     &self.dsin[l * rows..(l + 1) * rows],
                     &self.dcos[l * rows..(l + 1) * rows],
                 );
-                let value = dot(uj, ul) * dot(alpha(j), alpha(l))
-                    + dot(uj, vl) * dot(alpha(j), beta(l))
-                    + dot(vj, ul) * dot(beta(j), alpha(l))
-                    + dot(vj, vl) * dot(beta(j), beta(l));
+                let (aj, bj, al, bl) = (1 + 2 * j, 2 + 2 * j, 1 + 2 * l, 2 + 2 * l);
+                let value = dot(uj, ul) * cgc[aj * cols + al]
+                    + dot(uj, vl) * cgc[aj * cols + bl]
+                    + dot(vj, ul) * cgc[bj * cols + al]
+                    + dot(vj, vl) * cgc[bj * cols + bl];
                 gauss_newton[j * p + l] = value;
                 gauss_newton[l * p + j] = value;
             }
@@ -125,37 +230,77 @@ impl Separable for SineProblem<'_> {
     }
 }
 
-/// `<X, u a^T + v b^T>` for `X` of `rows x dims` (row-major): the gradient's inner product.
-fn rank_two_dot(x: &[f64], u: &[f64], v: &[f64], a: &[f64], b: &[f64]) -> f64 {
-    let mut sum = 0.0;
-    for ((xm, um), vm) in x.chunks_exact(a.len()).zip(u).zip(v) {
-        for ((xi, ai), bi) in xm.iter().zip(a).zip(b) {
-            sum += xi * (um * ai + vm * bi);
+impl SineProblem<'_> {
+    /// Pinned only: `Lambda` with `lambda = Lambda Z` for the boundary multipliers,
+    /// `lambda = -R_e^-1 [(A H)[:, :2]^T (A c - Z) + ridge^2 y1]`, as operators on `Z`.
+    fn multiplier_operator(&mut self, cols: usize) {
+        let rows = self.window.rows;
+        let last = rows - 1;
+        let re = self.linear.constraint_triangle();
+        let ridge2 = self.linear.ridge() * self.linear.ridge();
+        let op = self.linear.operator_values();
+        self.multipliers.clear();
+        self.multipliers.resize(2 * rows, 0.0);
+        for h in 0..2 {
+            let column = self.linear.constraint_column(h);
+            let out = &mut self.multipliers[h * rows..(h + 1) * rows];
+            for j in 0..cols {
+                let k = dot(column, &self.design[j * rows..(j + 1) * rows]);
+                axpy(k, &op[j * rows..(j + 1) * rows], out);
+            }
+            axpy(-1.0, column, out);
+        }
+        // + ridge^2 y1 with y1 = R_e^-T S Z.
+        self.multipliers[0] += ridge2 / re[0];
+        self.multipliers[rows] -= ridge2 * re[1] / (re[0] * re[3]);
+        self.multipliers[rows + last] += ridge2 / re[3];
+        let (g0, g1) = self.multipliers.split_at_mut(rows);
+        for (a, b) in g0.iter_mut().zip(g1.iter_mut()) {
+            let l1 = -*b / re[3];
+            *a = -(*a + re[1] * l1) / re[0];
+            *b = l1;
         }
     }
-    sum
 }
 
-/// `out = A c - Z` for design `a` (column-major), coefficients `c` (row per column).
-pub(super) fn residual(
-    a: &[f64],
-    c: &[f64],
-    z: &[f64],
-    rows: usize,
-    dims: usize,
-    out: &mut Vec<f64>,
-) {
+/// `out = M^T` for row-major `M` of `rows x cols` (so `out` is `cols x rows`).
+fn transpose(m: &[f64], rows: usize, cols: usize, out: &mut Vec<f64>) {
     out.clear();
-    out.extend(z.iter().map(|v| -v));
-    for (col, cj) in c.chunks_exact(dims).enumerate() {
-        let column = &a[col * rows..(col + 1) * rows];
-        for (r, &am) in out.chunks_exact_mut(dims).zip(column) {
-            if am != 0.0 {
-                for (ri, ci) in r.iter_mut().zip(cj) {
-                    *ri += am * ci;
-                }
-            }
+    out.resize(rows * cols, 0.0);
+    for (i, row) in m.chunks_exact(cols).take(rows).enumerate() {
+        for (j, v) in row.iter().enumerate() {
+            out[j * rows + i] = *v;
         }
+    }
+}
+
+/// The spacing of `tau` when its samples are evenly spaced (to a billionth of the window).
+fn even_step(tau: &[f64]) -> Option<f64> {
+    let last = *tau.last()?;
+    let step = last / (tau.len() - 1).max(1) as f64;
+    let tolerance = 1e-9 * last;
+    tau.iter()
+        .enumerate()
+        .all(|(m, t)| (t - m as f64 * step).abs() <= tolerance)
+        .then_some(step)
+}
+
+/// `(sin w tau_m, cos w tau_m)` for every sample into `out`. Evenly spaced samples are
+/// rotated on from the previous one (a few multiplications instead of a libm call), restarted
+/// from the exact value every 32 samples so rounding cannot build up.
+fn sin_cos_at(w: f64, tau: &[f64], step: Option<f64>, out: &mut Vec<(f64, f64)>) {
+    out.clear();
+    let Some(step) = step else {
+        out.extend(tau.iter().map(|t| (w * t).sin_cos()));
+        return;
+    };
+    let (s1, c1) = (w * step).sin_cos();
+    for m in 0..tau.len() {
+        let value = match out.last() {
+            Some(&(s, c)) if m % 32 != 0 => (s * c1 + c * s1, c * c1 - s * s1),
+            _ => (w * step * m as f64).sin_cos(),
+        };
+        out.push(value);
     }
 }
 
@@ -178,28 +323,19 @@ pub(super) fn fit(
         .into());
     }
     let length = window.tau[rows - 1];
-    let mut weights = vec![1.0; curves * rows];
-    for j in 0..local {
-        for (m, &t) in window.tau.iter().enumerate() {
-            weights[(global + j) * rows + m] = local_weight(j, local, t / length);
-        }
-    }
-    let problem = SineProblem {
-        window,
-        pinned,
-        weights,
-        design: vec![0.0; (1 + 2 * curves) * rows],
-        dsin: vec![0.0; curves * rows],
-        dcos: vec![0.0; curves * rows],
-        residual: Vec::with_capacity(rows * window.dims),
-        linear: Linear::default(),
-    };
+    let problem = SineProblem::new(window, global, local, pinned);
     let peaks = spectrum_peaks(&window, global.max(local));
     let mut start: Vec<f64> = peaks[..global].to_vec();
     start.extend_from_slice(&peaks[..local]);
-    let (problem, theta, cost) = LevenbergMarquardt::default().minimise(problem, &start, 100)?;
+    // Between an eighth of a cycle over the window and the Nyquist frequency of its mean
+    // sample spacing: above it a sine aliases, fitting the samples with noise in between.
+    let lower = vec![LOWEST_PHASE / length; curves];
+    let upper = vec![PI * (rows - 1) as f64 / length; curves];
+    let (mut problem, theta, cost) = LevenbergMarquardt::default()
+        .with_bounds(&lower, &upper)
+        .minimise(problem, &start, 100)?;
     let dims = window.dims;
-    let coef = problem.linear.coefficients();
+    let coef = problem.coefficients(theta.as_slice());
     let mut freqs = theta.as_slice().to_vec();
     let mut alpha = Vec::with_capacity(curves * dims);
     let mut beta = Vec::with_capacity(curves * dims);
@@ -234,27 +370,33 @@ fn spectrum_peaks(window: &Window<'_>, count: usize) -> Vec<f64> {
     let base = 2.0 * PI / (rows as f64 * step);
     let mut mean = vec![0.0; dims];
     for z in window.z.chunks_exact(dims) {
-        for (m, v) in mean.iter_mut().zip(z) {
-            *m += v / rows as f64;
+        axpy(1.0 / rows as f64, z, &mut mean);
+    }
+    let centred: Vec<f64> = window
+        .z
+        .chunks_exact(dims)
+        .flat_map(|z| z.iter().zip(&mean).map(|(v, m)| v - m))
+        .collect();
+    // The DFT at the bins as one product: rows (cos, -sin) of every bin times the data.
+    let bins = rows / 2;
+    let even = even_step(window.tau);
+    let mut phase = Vec::with_capacity(rows);
+    let mut waves = vec![0.0; 2 * bins * rows];
+    for j in 0..bins {
+        sin_cos_at(base * (j + 1) as f64, window.tau, even, &mut phase);
+        for (m, &(s, c)) in phase.iter().enumerate() {
+            waves[2 * j * rows + m] = c;
+            waves[(2 * j + 1) * rows + m] = -s;
         }
     }
-    let mut re = vec![0.0; dims];
-    let mut im = vec![0.0; dims];
-    let mut bins: Vec<(f64, f64)> = (1..=rows / 2)
+    let mut spectrum = vec![0.0; 2 * bins * dims];
+    matmul(2 * bins, rows, dims, &waves, &centred, &mut spectrum);
+    let mut bins: Vec<(f64, f64)> = (0..bins)
         .map(|j| {
-            let w = base * j as f64;
-            re.fill(0.0);
-            im.fill(0.0);
-            for (z, &t) in window.z.chunks_exact(dims).zip(window.tau) {
-                let (s, c) = (w * t).sin_cos();
-                for i in 0..dims {
-                    let v = z[i] - mean[i];
-                    re[i] += v * c;
-                    im[i] -= v * s;
-                }
-            }
-            let power: f64 = re.iter().zip(&im).map(|(a, b)| a.hypot(*b)).sum();
-            (w, power)
+            let re = &spectrum[2 * j * dims..(2 * j + 1) * dims];
+            let im = &spectrum[(2 * j + 1) * dims..(2 * j + 2) * dims];
+            let power: f64 = re.iter().zip(im).map(|(a, b)| (a * a + b * b).sqrt()).sum();
+            (base * (j + 1) as f64, power)
         })
         .collect();
     bins.sort_by(|a, b| b.1.total_cmp(&a.1));
@@ -298,25 +440,18 @@ mod tests {
                     dims,
                 };
                 let curves = global + local;
-                let mut weights = vec![1.0; curves * rows];
-                for j in 0..local {
-                    for (m, &t) in tau.iter().enumerate() {
-                        weights[(global + j) * rows + m] =
-                            local_weight(j, local, t / tau[rows - 1]);
-                    }
-                }
-                let mut problem = SineProblem {
-                    window,
-                    pinned,
-                    weights,
-                    design: vec![0.0; (1 + 2 * curves) * rows],
-                    dsin: vec![0.0; curves * rows],
-                    dcos: vec![0.0; curves * rows],
-                    residual: Vec::new(),
-                    linear: Linear::default(),
-                };
+                let mut problem = SineProblem::new(window, global, local, pinned);
                 let theta: Vec<f64> = [4.0, 6.5, 11.0, 7.5][..curves].to_vec();
-                problem.cost(&theta);
+                let direct = {
+                    problem.build_design(&theta);
+                    let design = problem.design.clone();
+                    Linear::default().solve(&design, &z, rows, dims, pinned)
+                };
+                let from_gram = problem.cost(&theta);
+                assert!(
+                    (from_gram - direct).abs() < 1e-9 * (1.0 + direct),
+                    "pinned {pinned} local {local}: Gram cost {from_gram} vs direct {direct}"
+                );
                 let mut g = vec![0.0; curves];
                 let mut h = vec![0.0; curves * curves];
                 problem.derivatives(&mut g, &mut h);

@@ -1,0 +1,109 @@
+//! Reductions for the fitters' small dense kernels.
+//!
+//! A plain `iter().sum()` adds one term after the other, so every addition waits for the
+//! previous one (about 4 cycles) and nothing vectorises; these keep eight independent partial
+//! sums, which the compiler turns into SIMD lanes. Results differ from the sequential sum in
+//! the last bits only, and do not depend on the thread count.
+
+/// `sum_i a_i b_i` over the shorter of the two.
+#[inline]
+#[must_use]
+pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut acc = [0.0; 8];
+    let (a8, b8) = (a.chunks_exact(8), b.chunks_exact(8));
+    let (ra, rb) = (a8.remainder(), b8.remainder());
+    for (x, y) in a8.zip(b8) {
+        for k in 0..8 {
+            acc[k] += x[k] * y[k];
+        }
+    }
+    let mut tail = 0.0;
+    for (x, y) in ra.iter().zip(rb) {
+        tail += x * y;
+    }
+    let [a0, a1, a2, a3, a4, a5, a6, a7] = acc;
+    ((a0 + a4) + (a1 + a5)) + ((a2 + a6) + (a3 + a7)) + tail
+}
+
+/// `sum_i a_i^2`.
+#[inline]
+#[must_use]
+pub(crate) fn sum_squares(a: &[f64]) -> f64 {
+    dot(a, a)
+}
+
+/// `y += alpha x` over the shorter of the two.
+#[inline]
+pub(crate) fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += alpha * xi;
+    }
+}
+
+/// `out = A B` for row-major `A` (`m x k`), `B` (`k x n`) and `out` (`m x n`), by the
+/// `gemm` crate (SIMD kernels chosen at run time; far faster than loops at these sizes).
+pub(crate) fn matmul(m: usize, k: usize, n: usize, a: &[f64], b: &[f64], out: &mut [f64]) {
+    assert!(a.len() >= m * k && b.len() >= k * n && out.len() >= m * n);
+    if m == 0 || n == 0 {
+        return;
+    }
+    // SAFETY: the asserts above bound every index gemm reads or writes (row-major strides
+    // k, n and n); `out` is a unique borrow, so it aliases neither input.
+    unsafe {
+        gemm::gemm(
+            m,
+            n,
+            k,
+            out.as_mut_ptr(),
+            1,
+            n as isize,
+            false,
+            a.as_ptr(),
+            1,
+            k as isize,
+            b.as_ptr(),
+            1,
+            n as isize,
+            0.0,
+            1.0,
+            false,
+            false,
+            false,
+            gemm::Parallelism::None,
+        );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn matches_the_sequential_sums() {
+        for n in [0, 1, 7, 8, 9, 30, 37] {
+            let a: Vec<f64> = (0..n).map(|i| (i as f64 * 0.7).sin()).collect();
+            let b: Vec<f64> = (0..n).map(|i| (i as f64 * 1.3).cos()).collect();
+            let plain: f64 = a.iter().zip(&b).map(|(x, y)| x * y).sum();
+            assert!((dot(&a, &b) - plain).abs() < 1e-13, "n = {n}");
+            let squares: f64 = a.iter().map(|x| x * x).sum();
+            assert!((sum_squares(&a) - squares).abs() < 1e-13);
+        }
+    }
+
+    #[test]
+    fn matmul_multiplies() {
+        let (m, k, n) = (3, 4, 2);
+        let a: Vec<f64> = (0..m * k).map(|i| i as f64 - 3.0).collect();
+        let b: Vec<f64> = (0..k * n).map(|i| (i as f64).sqrt()).collect();
+        let mut out = vec![f64::NAN; m * n];
+        matmul(m, k, n, &a, &b, &mut out);
+        for i in 0..m {
+            for j in 0..n {
+                let want: f64 = (0..k).map(|l| a[i * k + l] * b[l * n + j]).sum();
+                assert!((out[i * n + j] - want).abs() < 1e-12);
+            }
+        }
+    }
+}
