@@ -12,7 +12,7 @@
 //! straight line between them (`B(s) = z_0 + s (z_n - z_0) + sum_i B_i(s) delta_i`, by the
 //! linear precision of Bernstein polynomials).
 
-use super::dense::dot;
+use super::dense::{dot, matmul};
 use super::lm::{LevenbergMarquardt, Separable, MAX_NONLINEAR};
 use super::lsq::Linear;
 use super::{FitError, Window};
@@ -62,6 +62,45 @@ impl PowerPolynomial {
     }
 }
 
+/// A window's data as the Bezier objective reads it, whatever its number of dims: with
+/// `Y' = Y - 1 z_0^T` (offsets from the first sample) and `Delta = z_last - z_0`, the Gram
+/// matrix `G' = Y' Y'^T`, `h = Y' Delta` and `|Delta|^2`.
+struct BezierData {
+    gram: Vec<f64>,
+    h: Vec<f64>,
+    delta2: f64,
+}
+
+impl BezierData {
+    fn new(window: &Window<'_>) -> Self {
+        let (rows, dims) = (window.rows, window.dims);
+        let (first, last) = window.ends();
+        let delta: Vec<f64> = last.iter().zip(first).map(|(l, f)| l - f).collect();
+        let offsets: Vec<f64> = window
+            .z
+            .chunks_exact(dims)
+            .flat_map(|z| z.iter().zip(first).map(|(v, f)| v - f))
+            .collect();
+        let mut transposed = vec![0.0; rows * dims];
+        for (m, row) in offsets.chunks_exact(dims).enumerate() {
+            for (d, v) in row.iter().enumerate() {
+                transposed[d * rows + m] = *v;
+            }
+        }
+        let mut gram = vec![0.0; rows * rows];
+        matmul(rows, dims, rows, &offsets, &transposed, &mut gram);
+        let h = offsets
+            .chunks_exact(dims)
+            .map(|row| dot(row, &delta))
+            .collect();
+        Self {
+            gram,
+            h,
+            delta2: dot(&delta, &delta),
+        }
+    }
+}
+
 /// The projected Bezier problem of one window.
 struct BezierProblem<'a> {
     window: Window<'a>,
@@ -74,8 +113,14 @@ struct BezierProblem<'a> {
     design: Vec<f64>,
     /// `z_m - (z_0 + s_m (z_last - z_0))`, row-major.
     rhs: Vec<f64>,
-    /// `[z_last - z_0, delta_1..delta_p]`, the vectors every slope `F'(s)` is made of.
-    span: Vec<f64>,
+    /// The data in the form the objective reads it.
+    data: BezierData,
+    /// Of the last cost: `C G'` (`p x rows`), `C s`, `C h` and the offsets' Gram matrix
+    /// `delta delta^T` (`p x p`).
+    cg: Vec<f64>,
+    cs: [f64; MAX_DEGREE],
+    ch: [f64; MAX_DEGREE],
+    dd: [f64; MAX_DEGREE * MAX_DEGREE],
     /// The coordinates of `F'(s_m)` in `span`, coordinate-major.
     coords: Vec<f64>,
     /// `Q^T diag(ds/dtau_j) F'` per interior time control point, in `span` coordinates, then
@@ -89,7 +134,23 @@ struct BezierProblem<'a> {
 }
 
 impl BezierProblem<'_> {
-    /// The data control points `P_0..=P_n` from the last solve, point-major.
+    /// Solves the offsets directly on the data at the last cost's sample parameters, for
+    /// [`points`](BezierProblem::points).
+    fn solve_offsets(&mut self) {
+        let (rows, dims) = (self.window.rows, self.window.dims);
+        let (first, last) = self.window.ends();
+        for m in 0..rows {
+            let s = self.s[m];
+            let z = &self.window.z[m * dims..(m + 1) * dims];
+            for d in 0..dims {
+                self.rhs[m * dims + d] = z[d] - (first[d] + s * (last[d] - first[d]));
+            }
+        }
+        self.linear
+            .solve(&self.design, &self.rhs, rows, dims, false);
+    }
+
+    /// The data control points `P_0..=P_n` from the last direct solve, point-major.
     fn points(&self) -> Vec<f64> {
         let (n, dims) = (self.degree, self.window.dims);
         let (first, last) = self.window.ends();
@@ -123,7 +184,6 @@ impl Separable for BezierProblem<'_> {
         if !is_monotone(&self.times[..=n]) {
             return f64::INFINITY;
         }
-        let (first, last) = self.window.ends();
         let mut basis = [0.0; MAX_DEGREE + 1];
         let time = PowerPolynomial::from_bernstein(&self.times[..=n]);
         for m in 0..rows {
@@ -138,36 +198,71 @@ impl Separable for BezierProblem<'_> {
             for i in 1..n {
                 self.design[(i - 1) * rows + m] = basis[i];
             }
-            let z = &self.window.z[m * dims..(m + 1) * dims];
-            for d in 0..dims {
-                self.rhs[m * dims + d] = z[d] - (first[d] + s * (last[d] - first[d]));
+        }
+        // The right-hand side is rhs = Y' - s Delta^T with Y' = Y - 1 z_0^T, the offsets
+        // delta = C rhs for the operator C of the design: everything below is a product of
+        // two such data-linear factors, read off G' = Y' Y'^T, h = Y' Delta and |Delta|^2.
+        let p = n - 1;
+        self.linear.factor(&self.design, rows, dims, false);
+        let op = self.linear.operator();
+        let d2 = self.data.delta2;
+        self.cg.clear();
+        self.cg.resize(p * rows, 0.0);
+        matmul(p, rows, rows, op, &self.data.gram, &mut self.cg);
+        for i in 0..p {
+            self.cs[i] = dot(&op[i * rows..(i + 1) * rows], &self.s);
+            self.ch[i] = dot(&op[i * rows..(i + 1) * rows], &self.data.h);
+        }
+        for i in 0..p {
+            for j in i..p {
+                let v = dot(
+                    &self.cg[i * rows..(i + 1) * rows],
+                    &op[j * rows..(j + 1) * rows],
+                ) - self.cs[i] * self.ch[j]
+                    - self.ch[i] * self.cs[j]
+                    + self.cs[i] * self.cs[j] * d2;
+                self.dd[i * p + j] = v;
+                self.dd[j * p + i] = v;
             }
         }
-        self.linear
-            .solve(&self.design, &self.rhs, rows, dims, false)
+        // |rhs|^2 - |Q^T rhs|^2 with Q^T rhs = R delta.
+        let total: f64 = (0..rows)
+            .map(|m| {
+                let s = self.s[m];
+                self.data.gram[m * rows + m] - 2.0 * s * self.data.h[m] + s * s * d2
+            })
+            .sum();
+        let r = self.linear.triangle();
+        let mut explained = 0.0;
+        for i in 0..p {
+            for j in 0..p {
+                // (R^T R)_ij = sum_k r_ki r_kj over k <= min(i, j).
+                let rtr: f64 = (0..=i.min(j)).map(|k| r[k * p + i] * r[k * p + j]).sum();
+                explained += rtr * self.dd[i * p + j];
+            }
+        }
+        0.5 * (total - explained).max(0.0)
     }
 
     fn derivatives(&mut self, gradient: &mut [f64], gauss_newton: &mut [f64]) {
-        let (n, rows, dims) = (self.degree, self.window.rows, self.window.dims);
+        let (n, rows) = (self.degree, self.window.rows);
         let p = n - 1;
         let length = self.window.tau[rows - 1];
-        let delta = self.linear.coefficients();
-        let (first, last) = self.window.ends();
         // F'(s) = Delta + sum_j D_j(s) delta_j with Delta = z_last - z_0 and
         // D_j = n (B^{n-1}_{j-1} - B^{n-1}_j): every slope lies in the span of the p + 1
         // vectors b = [Delta, delta_1..delta_p], so all that the derivatives need of the
-        // dims is their Gram matrix and their products with the right-hand side.
+        // dims is their Gram matrix and their products with the right-hand side, both left
+        // by the cost in data-free form.
         let basis_vectors = p + 1;
-        let b = &mut self.span;
-        b.clear();
-        b.extend(last.iter().zip(first).map(|(l, f)| l - f));
-        b.extend_from_slice(&delta[..p * dims]);
+        let d2 = self.data.delta2;
         let mut gram = [0.0; MAX_DEGREE * MAX_DEGREE];
-        for k in 0..basis_vectors {
-            for l in k..basis_vectors {
-                let v = dot(&b[k * dims..(k + 1) * dims], &b[l * dims..(l + 1) * dims]);
-                gram[k * basis_vectors + l] = v;
-                gram[l * basis_vectors + k] = v;
+        gram[0] = d2;
+        for i in 0..p {
+            let v = self.ch[i] - self.cs[i] * d2;
+            gram[1 + i] = v;
+            gram[(1 + i) * basis_vectors] = v;
+            for j in 0..p {
+                gram[(1 + i) * basis_vectors + 1 + j] = self.dd[i * p + j];
             }
         }
         // Per sample: e_m (coordinates of F'(s_m) in b), the residual's product with the
@@ -208,10 +303,13 @@ impl Separable for BezierProblem<'_> {
             }
             speed2[m] = speed;
             // r_m . F'_m = sum_i A_mi (delta_i . F'_m) - rhs_m . F'_m.
-            let rhs = &self.rhs[m * dims..(m + 1) * dims];
-            let mut q = 0.0;
-            for k in 0..basis_vectors {
-                q -= e[k] * dot(rhs, &b[k * dims..(k + 1) * dims]);
+            // rhs_m . Delta and rhs_m . delta_i.
+            let (s, h) = (self.s[m], self.data.h[m]);
+            let mut q = -e[0] * (h - s * d2);
+            for i in 0..p {
+                let rhs_delta =
+                    self.cg[i * rows + m] - self.cs[i] * h - s * self.ch[i] + s * self.cs[i] * d2;
+                q -= e[1 + i] * rhs_delta;
             }
             for i in 0..p {
                 q += self.design[i * rows + m] * ge[1 + i];
@@ -300,7 +398,11 @@ pub(super) fn fit(window: Window<'_>, control_points: usize) -> Result<(Bezier, 
         s: window.tau.iter().map(|t| t / length).collect(),
         design: vec![0.0; control_points * rows],
         rhs: vec![0.0; rows * dims],
-        span: Vec::new(),
+        data: BezierData::new(&window),
+        cg: Vec::new(),
+        cs: [0.0; MAX_DEGREE],
+        ch: [0.0; MAX_DEGREE],
+        dd: [0.0; MAX_DEGREE * MAX_DEGREE],
         coords: Vec::new(),
         projected: Vec::new(),
         weighted: Vec::new(),
@@ -309,7 +411,9 @@ pub(super) fn fit(window: Window<'_>, control_points: usize) -> Result<(Bezier, 
         linear: Linear::default(),
     };
     let start: Vec<f64> = (1..degree).map(|i| i as f64 / degree as f64).collect();
-    let (problem, _theta, cost) = LevenbergMarquardt::default().minimise(problem, &start, 100)?;
+    let (mut problem, _theta, cost) =
+        LevenbergMarquardt::default().minimise(problem, &start, 100)?;
+    problem.solve_offsets();
     let fractions: Vec<f64> = problem.times[1..degree]
         .iter()
         .map(|t| t / length)
@@ -367,7 +471,11 @@ mod tests {
             s: tau.iter().map(|t| t / tau[rows - 1]).collect(),
             design: vec![0.0; control_points * rows],
             rhs: vec![0.0; rows * dims],
-            span: Vec::new(),
+            data: BezierData::new(&window),
+            cg: Vec::new(),
+            cs: [0.0; MAX_DEGREE],
+            ch: [0.0; MAX_DEGREE],
+            dd: [0.0; MAX_DEGREE * MAX_DEGREE],
             coords: Vec::new(),
             projected: Vec::new(),
             weighted: Vec::new(),

@@ -187,6 +187,12 @@ impl Linear {
         &self.op
     }
 
+    /// The upper-triangular factor `R` of the last factorisation (`free x free`, row-major).
+    #[must_use]
+    pub fn triangle(&self) -> &[f64] {
+        &self.r
+    }
+
     /// The ridge weight of the last factorisation.
     #[must_use]
     pub fn ridge(&self) -> f64 {
