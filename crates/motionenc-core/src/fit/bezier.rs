@@ -13,7 +13,7 @@
 //! linear precision of Bernstein polynomials).
 
 use super::dense::{dot, matmul};
-use super::lm::{LevenbergMarquardt, Separable, MAX_NONLINEAR};
+use super::lm::{LevenbergMarquardt, Separable};
 use super::lsq::Linear;
 use super::{FitError, Window};
 use crate::curve::bezier::{bernstein, invert_monotone, is_monotone, MAX_DEGREE};
@@ -275,7 +275,7 @@ impl Separable for BezierProblem<'_> {
         coords.resize(basis_vectors * rows, 0.0);
         let speed2 = &mut self.speed2;
         speed2.resize(rows, 0.0);
-        let mut g_tau = [0.0; MAX_NONLINEAR];
+        let mut g_tau = [0.0; MAX_DEGREE];
         let mut lower = [0.0; MAX_DEGREE + 1];
         for m in 0..rows {
             let s = self.s[m];
@@ -356,7 +356,7 @@ impl Separable for BezierProblem<'_> {
                 }
             }
         }
-        let mut h_tau = [0.0; MAX_NONLINEAR * MAX_NONLINEAR];
+        let mut h_tau = [0.0; MAX_DEGREE * MAX_DEGREE];
         for j in 0..p {
             for l in j..p {
                 let mut value = 0.0;

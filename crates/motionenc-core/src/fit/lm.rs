@@ -64,6 +64,7 @@ pub(crate) struct LevenbergMarquardt {
     cost: f64,
     gradient: [f64; MAX_NONLINEAR],
     gauss_newton: Vec<f64>,
+    system: Vec<f64>,
     converged: bool,
     /// Bounds of the parameters (infinite where free); a step is cut back to them and a
     /// parameter held at a bound by the gradient leaves the step's system (active set).
@@ -83,6 +84,7 @@ impl Default for LevenbergMarquardt {
             cost: f64::INFINITY,
             gradient: [0.0; MAX_NONLINEAR],
             gauss_newton: Vec::new(),
+            system: Vec::new(),
             converged: false,
             lower: [f64::NEG_INFINITY; MAX_NONLINEAR],
             upper: [f64::INFINITY; MAX_NONLINEAR],
@@ -182,9 +184,12 @@ impl<P: Separable> Solver<P, LmState> for LevenbergMarquardt {
 
         // Solve (H + mu D) delta = -g, D = diag(H) floored, by Cholesky; parameters at their
         // bound that the gradient pushes further out stay where they are.
-        let mut system = [0.0; MAX_NONLINEAR * MAX_NONLINEAR];
-        let system = &mut system[..p * p];
-        system.copy_from_slice(&self.gauss_newton);
+        // A reused buffer: a fresh `MAX_NONLINEAR^2` array per step cost more to zero than
+        // the step itself.
+        let mut buffer = std::mem::take(&mut self.system);
+        buffer.clear();
+        buffer.extend_from_slice(&self.gauss_newton);
+        let system = &mut buffer[..p * p];
         let floor = 1e-12 * (0..p).map(|i| system[i * p + i]).fold(0.0, f64::max);
         for i in 0..p {
             system[i * p + i] += self.damping * system[i * p + i].max(floor).max(1e-300);
@@ -205,7 +210,9 @@ impl<P: Separable> Solver<P, LmState> for LevenbergMarquardt {
                 step[i] = 0.0;
             }
         }
-        if !cholesky_solve(system, &mut step[..p], p) {
+        let solved = cholesky_solve(system, &mut step[..p], p);
+        self.system = buffer;
+        if !solved {
             self.damping *= self.growth;
             self.growth *= 2.0;
             return Ok((state, None));

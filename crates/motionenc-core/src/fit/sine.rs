@@ -46,9 +46,8 @@ struct SineProblem<'a> {
     /// `(G C^T)^T`, `cols x rows`, and `C G C^T` (`c c^T`), `cols x cols`, of the last cost.
     gc: Vec<f64>,
     cgc: Vec<f64>,
-    /// `A^T A` and a transpose buffer.
+    /// `A^T A`.
     ata: Vec<f64>,
-    transposed: Vec<f64>,
     /// Pinned only: the multipliers' operator `Lambda` (`2 x rows`, `lambda = Lambda Z`).
     multipliers: Vec<f64>,
     /// `(sin, cos)` of one frequency at every sample.
@@ -86,7 +85,6 @@ impl<'a> SineProblem<'a> {
             gc: Vec::new(),
             cgc: Vec::new(),
             ata: Vec::new(),
-            transposed,
             multipliers: Vec::new(),
             phase: Vec::with_capacity(rows),
             step: even_step(window.tau),
@@ -141,22 +139,25 @@ impl Separable for SineProblem<'_> {
         self.gc.clear();
         self.gc.resize(cols * rows, 0.0);
         matmul(cols, rows, rows, op, &self.gram, &mut self.gc);
-        // C G C^T = (C G) C^T and A^T A, with the transposes of C and A as row-major inputs.
-        transpose(op, cols, rows, &mut self.transposed);
+        // C G C^T and A^T A (symmetric, small: plain products).
         self.cgc.clear();
         self.cgc.resize(cols * cols, 0.0);
-        matmul(cols, rows, cols, &self.gc, &self.transposed, &mut self.cgc);
-        transpose(&self.design, cols, rows, &mut self.transposed);
         self.ata.clear();
         self.ata.resize(cols * cols, 0.0);
-        matmul(
-            cols,
-            rows,
-            cols,
-            &self.design,
-            &self.transposed,
-            &mut self.ata,
-        );
+        for j in 0..cols {
+            let (cj, aj) = (
+                &op[j * rows..(j + 1) * rows],
+                &self.design[j * rows..(j + 1) * rows],
+            );
+            for l in j..cols {
+                let v = dot(cj, &self.gc[l * rows..(l + 1) * rows]);
+                self.cgc[j * cols + l] = v;
+                self.cgc[l * cols + j] = v;
+                let w = dot(aj, &self.design[l * rows..(l + 1) * rows]);
+                self.ata[j * cols + l] = w;
+                self.ata[l * cols + j] = w;
+            }
+        }
         let fit_term = dot(&self.ata, &self.cgc);
         let cross: f64 = (0..cols)
             .map(|j| {
