@@ -62,8 +62,9 @@ impl EncodeOptions {
 
 impl Default for EncodeOptions {
     /// Bezier with 4 free control points, 30-frame windows, f32 parameters, exact inversion.
-    /// Bezier-4 rather than sine-3: on 50 random Bandai clips it has less than half the mean
-    /// joint error (0.38 vs 0.85 cm) at a higher ratio (4.2 vs 3.3), and survives f16.
+    /// Bezier-4 rather than sine-3: on 51 Bandai clips (`tests/float16.rs`) it has half the
+    /// mean joint error per clip (0.48 vs 0.94 cm) at a higher ratio, and loses almost nothing
+    /// in f16 (sine-3 loses 40%).
     fn default() -> Self {
         EncodeOptions {
             encoding: Self::DEFAULT_ENCODING,

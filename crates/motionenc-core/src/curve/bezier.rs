@@ -262,6 +262,19 @@ pub(crate) fn is_monotone(times: &[f64]) -> bool {
     times[n] > times[0] && nonnegative(&slope[..n], 1e-12 * scale, 24)
 }
 
+/// Whether `T(s) = sum_i times_i B_i(s)` rises at least at `slope` everywhere on `[0, 1]`
+/// (`T'(s) >= slope`): as [`is_monotone`], on the coefficients `n (times_{i+1} - times_i) -
+/// slope` (the Bernstein basis sums to one).
+#[must_use]
+pub(crate) fn rises_at_least(times: &[f64], slope: f64) -> bool {
+    let n = times.len() - 1;
+    let mut coefficients = [0.0; MAX_DEGREE];
+    for i in 0..n {
+        coefficients[i] = n as f64 * (times[i + 1] - times[i]) - slope;
+    }
+    times[n] > times[0] && nonnegative(&coefficients[..n], 0.0, 24)
+}
+
 /// Whether the Bernstein polynomial with `coefficients` is `>= -tolerance` on `[0, 1]`.
 fn nonnegative(coefficients: &[f64], tolerance: f64, depth: usize) -> bool {
     let n = coefficients.len();

@@ -16,8 +16,15 @@ use super::dense::{dot, matmul};
 use super::lm::{LevenbergMarquardt, Separable};
 use super::lsq::Linear;
 use super::{FitError, Window};
-use crate::curve::bezier::{bernstein, invert_monotone, is_monotone, MAX_DEGREE};
+use crate::curve::bezier::{bernstein, invert_monotone, rises_at_least, MAX_DEGREE};
 use crate::curve::Bezier;
+
+/// The slowest the fitted time channel may run, per degree, as a fraction of its mean rate:
+/// `T'(s) >= MIN_TIME_SLOPE * n * length`. Rounding the time fractions to float16 (relative
+/// error `2^-11`) moves `T'` by at most about `n * 1e-3 * length`, so a fit that keeps this
+/// margin stays monotone when stored with `--f16` (without it, 1 of 50 Bandai clips failed
+/// to store). It costs 0.1% of fitted MSE on the 376 benchmark windows.
+const MIN_TIME_SLOPE: f64 = 1e-3;
 
 /// A polynomial in the power basis, `sum_k c_k s^k`: the time channel as the inner loop of
 /// the fit inverts it (Horner's rule costs a tenth of the Bernstein triangle per step).
@@ -181,7 +188,7 @@ impl Separable for BezierProblem<'_> {
             *t = f * length;
         }
         self.times[n] = length;
-        if !is_monotone(&self.times[..=n]) {
+        if !rises_at_least(&self.times[..=n], MIN_TIME_SLOPE * n as f64 * length) {
             return f64::INFINITY;
         }
         let mut basis = [0.0; MAX_DEGREE + 1];
