@@ -135,7 +135,15 @@ fn rejects_bad_input_with_one_error_line() {
             vec![p(&good), "--times".into(), p(&short)],
             "2 timestamps for 5 frames",
         ),
-        (vec![p(&missing)], "missing.npy"),
+        (vec![p(&missing)], "missing.npy: no such file"),
+        (
+            vec![concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../../examples/data/m21-walk.bvh"
+            )
+            .into()],
+            "not a NumPy array (.npy): this is a BVH file",
+        ),
         (
             vec![p(&good), "--window".into(), "1".into()],
             "at least 2 frames",

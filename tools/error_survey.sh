@@ -22,6 +22,17 @@ head -c 5000 walk.bvh > truncated.bvh
 head -c 300 walk.mcurve > truncated.mcurve
 echo x > a_file
 printf '0.0\n0.5\n0.25\n' > times.txt
+# .npy arrays for `fit`: a [5, 2] float64 array, one whose header claims 10^9 rows, and a
+# 1-dimensional one (header padded to 64 bytes as NumPy writes it).
+npy() {
+  local header="{'descr': '<f8', 'fortran_order': False, 'shape': $1, }"
+  printf '\x93NUMPY\x01\x00\x76\x00'
+  printf '%-117s\n' "$header"
+  head -c "$2" /dev/zero
+}
+npy "(5, 2)" 80 > traj.npy
+npy "(1000000000, 2)" 80 > lying.npy
+npy "(10,)" 80 > flat.npy
 
 cases=(
   "motionenc"
@@ -91,6 +102,14 @@ cases=(
   "motionenc render walk.bvh -o out.gif --fps 0"
   "motionenc render walk.bvh -o out.gif --compare image.bvh"
   "motionenc render walk.bvh -o walk.bvh"
+  "motionenc fit missing.npy"
+  "motionenc fit walk.bvh"
+  "motionenc fit image.bvh"
+  "motionenc fit lying.npy"
+  "motionenc fit flat.npy"
+  "motionenc fit traj.npy --times flat.npy"
+  "motionenc fit traj.npy --window 1"
+  "motionenc fit traj.npy --encoding sine --curves 100000"
 )
 
 echo "| Command | stderr | exit |"

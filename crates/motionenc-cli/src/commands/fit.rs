@@ -8,7 +8,7 @@ use std::time::Instant;
 use anyhow::{bail, Context};
 use motionenc_core::curve::{Curve, Encoding, Piecewise};
 use motionenc_core::fit::{self, Ends, DEFAULT_WINDOW};
-use motionenc_core::formats::npy;
+use motionenc_core::formats::{npy, sniff};
 
 /// The curve family and its settings, as flags (shared by the commands that fit curves).
 #[derive(clap::Args, Debug, Clone)]
@@ -164,7 +164,16 @@ pub fn run(args: FitArgs) -> anyhow::Result<()> {
 /// Reads a `.npy` array through core's bounded reader, which checks the header's shape
 /// against the bytes present before allocating anything.
 fn read_array(path: &Path) -> anyhow::Result<npy::FloatArray> {
+    crate::input::check_file(path)?;
     let bytes = std::fs::read(path).with_context(|| format!("{}: cannot read", path.display()))?;
+    if !bytes.starts_with(b"\x93NUMPY") {
+        if let Some(kind) = sniff::kind(&bytes) {
+            bail!(
+                "{}: not a NumPy array (.npy): this is {kind}",
+                path.display()
+            );
+        }
+    }
     npy::read_floats(&bytes).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
 }
 
