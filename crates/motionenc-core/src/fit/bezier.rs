@@ -140,7 +140,32 @@ struct BezierProblem<'a> {
     linear: Linear,
 }
 
-impl BezierProblem<'_> {
+impl<'a> BezierProblem<'a> {
+    /// The problem of fitting a degree-`degree` curve to `window`, time running evenly.
+    fn new(window: Window<'a>, degree: usize) -> Self {
+        let (rows, dims) = (window.rows, window.dims);
+        let length = window.tau[rows - 1];
+        BezierProblem {
+            window,
+            degree,
+            times: [0.0; MAX_DEGREE + 1],
+            s: window.tau.iter().map(|t| t / length).collect(),
+            design: vec![0.0; (degree - 1) * rows],
+            rhs: vec![0.0; rows * dims],
+            data: BezierData::new(&window),
+            cg: Vec::new(),
+            cs: [0.0; MAX_DEGREE],
+            ch: [0.0; MAX_DEGREE],
+            dd: [0.0; MAX_DEGREE * MAX_DEGREE],
+            coords: Vec::new(),
+            projected: Vec::new(),
+            weighted: Vec::new(),
+            ds: Vec::new(),
+            speed2: Vec::new(),
+            linear: Linear::default(),
+        }
+    }
+
     /// Solves the offsets directly on the data at the last cost's sample parameters, for
     /// [`points`](BezierProblem::points).
     fn solve_offsets(&mut self) {
@@ -398,25 +423,7 @@ pub(super) fn fit(window: Window<'_>, control_points: usize) -> Result<(Bezier, 
     }
     let (rows, dims) = (window.rows, window.dims);
     let length = window.tau[rows - 1];
-    let problem = BezierProblem {
-        window,
-        degree,
-        times: [0.0; MAX_DEGREE + 1],
-        s: window.tau.iter().map(|t| t / length).collect(),
-        design: vec![0.0; control_points * rows],
-        rhs: vec![0.0; rows * dims],
-        data: BezierData::new(&window),
-        cg: Vec::new(),
-        cs: [0.0; MAX_DEGREE],
-        ch: [0.0; MAX_DEGREE],
-        dd: [0.0; MAX_DEGREE * MAX_DEGREE],
-        coords: Vec::new(),
-        projected: Vec::new(),
-        weighted: Vec::new(),
-        ds: Vec::new(),
-        speed2: Vec::new(),
-        linear: Linear::default(),
-    };
+    let problem = BezierProblem::new(window, degree);
     let start: Vec<f64> = (1..degree).map(|i| i as f64 / degree as f64).collect();
     let (mut problem, _theta, cost) =
         LevenbergMarquardt::default().minimise(problem, &start, 100)?;
@@ -470,26 +477,7 @@ mod tests {
             rows,
             dims,
         };
-        let control_points = 4;
-        let mut problem = BezierProblem {
-            window,
-            degree: control_points + 1,
-            times: [0.0; MAX_DEGREE + 1],
-            s: tau.iter().map(|t| t / tau[rows - 1]).collect(),
-            design: vec![0.0; control_points * rows],
-            rhs: vec![0.0; rows * dims],
-            data: BezierData::new(&window),
-            cg: Vec::new(),
-            cs: [0.0; MAX_DEGREE],
-            ch: [0.0; MAX_DEGREE],
-            dd: [0.0; MAX_DEGREE * MAX_DEGREE],
-            coords: Vec::new(),
-            projected: Vec::new(),
-            weighted: Vec::new(),
-            ds: Vec::new(),
-            speed2: Vec::new(),
-            linear: Linear::default(),
-        };
+        let mut problem = BezierProblem::new(window, 5);
         let theta = [0.3, 0.25, 0.5, 0.9];
         problem.cost(&theta);
         let mut g = [0.0; 4];
