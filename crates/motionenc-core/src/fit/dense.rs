@@ -42,6 +42,17 @@ pub(crate) fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
     }
 }
 
+/// `out = M^T` for row-major `M` of `rows x cols` (so `out` is `cols x rows`).
+pub(crate) fn transpose(m: &[f64], rows: usize, cols: usize, out: &mut Vec<f64>) {
+    out.clear();
+    out.resize(rows * cols, 0.0);
+    for (i, row) in m.chunks_exact(cols).take(rows).enumerate() {
+        for (j, v) in row.iter().enumerate() {
+            out[j * rows + i] = *v;
+        }
+    }
+}
+
 /// `out = A B` for row-major `A` (`m x k`), `B` (`k x n`) and `out` (`m x n`), by the
 /// `gemm` crate (SIMD kernels chosen at run time; far faster than loops at these sizes).
 pub(crate) fn matmul(m: usize, k: usize, n: usize, a: &[f64], b: &[f64], out: &mut [f64]) {

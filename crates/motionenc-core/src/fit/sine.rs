@@ -10,7 +10,7 @@
 
 use std::f64::consts::PI;
 
-use super::dense::{axpy, dot, matmul};
+use super::dense::{axpy, dot, matmul, transpose};
 use super::lm::{LevenbergMarquardt, Separable};
 use super::lsq::Linear;
 use super::{FitError, Window};
@@ -260,17 +260,6 @@ impl SineProblem<'_> {
             let l1 = -*b / re[3];
             *a = -(*a + re[1] * l1) / re[0];
             *b = l1;
-        }
-    }
-}
-
-/// `out = M^T` for row-major `M` of `rows x cols` (so `out` is `cols x rows`).
-fn transpose(m: &[f64], rows: usize, cols: usize, out: &mut Vec<f64>) {
-    out.clear();
-    out.resize(rows * cols, 0.0);
-    for (i, row) in m.chunks_exact(cols).take(rows).enumerate() {
-        for (j, v) in row.iter().enumerate() {
-            out[j * rows + i] = *v;
         }
     }
 }
