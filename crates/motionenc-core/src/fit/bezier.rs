@@ -455,17 +455,7 @@ mod tests {
     #[test]
     fn gradient_matches_finite_differences() {
         let (rows, dims) = (30, 3);
-        let tau: Vec<f64> = (0..rows).map(|i| i as f64 / 30.0).collect();
-        let z: Vec<f64> = tau
-            .iter()
-            .flat_map(|t| {
-                [
-                    (3.0 * t).sin() + t,
-                    (5.0 * t).cos(),
-                    (9.0 * t + 1.0).sin() * t,
-                ]
-            })
-            .collect();
+        let (tau, z) = crate::fit::gradient_test_trajectory(rows);
         let window = Window {
             domain: Interval::new(0.0, tau[rows - 1]),
             tau: &tau,

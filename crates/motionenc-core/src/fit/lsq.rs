@@ -126,6 +126,7 @@ impl Linear {
         self.op.resize(cols * rows, 0.0);
         // The reduced right-hand side's operator L = I - (A H)[:, :2] R_e^-T S differs from the
         // identity in its first and last columns only; Q^T L then differs from Q^T there.
+        let weights = self.boundary_weights();
         let last = rows - 1;
         for j in 0..free {
             let qj = &self.q[j * height..j * height + rows];
@@ -134,10 +135,7 @@ impl Linear {
             if self.pinned {
                 let (ah0, ah1) = (&self.ah[..rows], &self.ah[rows..2 * rows]);
                 let (q_ah0, q_ah1) = (dot(qj, ah0), dot(qj, ah1));
-                // Y1 = R_e^-T S: y1_0 = y_0 / re0, y1_1 = (y_last - re1 y1_0) / re3.
-                let y1_0_first = 1.0 / self.re[0];
-                let y1_1_first = -self.re[1] / (self.re[0] * self.re[3]);
-                let y1_1_last = 1.0 / self.re[3];
+                let [y1_0_first, y1_1_first, y1_1_last] = weights;
                 row[0] -= q_ah0 * y1_0_first + q_ah1 * y1_1_first;
                 row[last] -= q_ah1 * y1_1_last;
             }
@@ -159,26 +157,29 @@ impl Linear {
             }
         }
         if self.pinned {
+            let [y1_0_first, y1_1_first, y1_1_last] = weights;
             self.op[..2 * rows].fill(0.0);
-            self.op[0] = 1.0 / self.re[0];
-            self.op[rows] = -self.re[1] / (self.re[0] * self.re[3]);
-            self.op[rows + last] = 1.0 / self.re[3];
+            self.op[0] = y1_0_first;
+            self.op[rows] = y1_1_first;
+            self.op[rows + last] = y1_1_last;
             // C = H1 H2 [Y1; W].
-            let mut vc = std::mem::take(&mut self.scratch);
-            for h in [1, 0] {
-                let (v, beta) = (&self.reflectors[h], self.betas[h]);
-                vc.clear();
-                vc.resize(rows, 0.0);
-                for j in 0..cols {
-                    axpy(v[j], &self.op[j * rows..(j + 1) * rows], &mut vc);
-                }
-                for j in 0..cols {
-                    axpy(-beta * v[j], &vc, &mut self.op[j * rows..(j + 1) * rows]);
-                }
-            }
-            self.scratch = vc;
+            reflect_rows(
+                &self.reflectors,
+                self.betas,
+                &mut self.op,
+                rows,
+                &mut self.scratch,
+            );
         }
         &self.op
+    }
+
+    /// Pinned only: `y1 = R_e^-T [y_0; y_last]` as weights of the boundary samples:
+    /// `y1_0 = w0 y_0` and `y1_1 = w1 y_0 + w2 y_last`, returned as `[w0, w1, w2]`.
+    #[must_use]
+    pub fn boundary_weights(&self) -> [f64; 3] {
+        let re = self.re;
+        [1.0 / re[0], -re[1] / (re[0] * re[3]), 1.0 / re[3]]
     }
 
     /// The operator of the last [`operator`](Linear::operator) call.
@@ -322,14 +323,14 @@ impl Linear {
     fn reduce_data(&mut self, y: &[f64]) -> f64 {
         let (rows, dims) = (self.rows, self.dims);
         let last = rows - 1;
-        // R_e^T y1 = [y_0; y_last]: forward substitution with the lower triangle R_e^T.
+        // R_e^T y1 = [y_0; y_last], solved by the lower triangle R_e^T.
+        let [w0, w1, w2] = self.boundary_weights();
         self.y1.clear();
         self.y1.resize(2 * dims, 0.0);
         for i in 0..dims {
-            let y0 = y[i] / self.re[0];
-            let y1 = (y[last * dims + i] - self.re[1] * y0) / self.re[3];
-            self.y1[i] = y0;
-            self.y1[dims + i] = y1;
+            let (at_first, at_last) = (y[i], y[last * dims + i]);
+            self.y1[i] = w0 * at_first;
+            self.y1[dims + i] = w1 * at_first + w2 * at_last;
         }
         self.rhs.clear();
         self.rhs.extend_from_slice(&y[..rows * dims]);
@@ -384,21 +385,36 @@ impl Linear {
         }
         if self.pinned {
             self.coef[..2 * dims].copy_from_slice(&self.y1);
-            // c = H1 H2 w, a reflector at a time on all dims: c -= beta v (v^T c).
-            let cols = self.cols;
-            let mut vc = std::mem::take(&mut self.proj);
-            for h in [1, 0] {
-                let (v, beta) = (&self.reflectors[h], self.betas[h]);
-                vc.clear();
-                vc.resize(dims, 0.0);
-                for j in 0..cols {
-                    axpy(v[j], &self.coef[j * dims..(j + 1) * dims], &mut vc);
-                }
-                for j in 0..cols {
-                    axpy(-beta * v[j], &vc, &mut self.coef[j * dims..(j + 1) * dims]);
-                }
-            }
-            self.proj = vc;
+            // c = H1 H2 w.
+            reflect_rows(
+                &self.reflectors,
+                self.betas,
+                &mut self.coef,
+                dims,
+                &mut self.proj,
+            );
+        }
+    }
+}
+
+/// `M <- H1 H2 M` for `M` of `cols x width` (row-major, `cols` the reflectors' length), a
+/// reflector at a time on whole rows: `M -= beta v (v^T M)`. `scratch` holds `v^T M`.
+fn reflect_rows(
+    reflectors: &[Vec<f64>; 2],
+    betas: [f64; 2],
+    m: &mut [f64],
+    width: usize,
+    scratch: &mut Vec<f64>,
+) {
+    for h in [1, 0] {
+        let (v, beta) = (&reflectors[h], betas[h]);
+        scratch.clear();
+        scratch.resize(width, 0.0);
+        for (j, &vj) in v.iter().enumerate() {
+            axpy(vj, &m[j * width..(j + 1) * width], scratch);
+        }
+        for (j, &vj) in v.iter().enumerate() {
+            axpy(-beta * vj, scratch, &mut m[j * width..(j + 1) * width]);
         }
     }
 }

@@ -286,6 +286,24 @@ fn check(times: &[f64], z: &[f64], dims: usize) -> Result<(), FitError> {
     Ok(())
 }
 
+/// The 3-dim trajectory (times from 0 at 30 fps, values row-major) on which the sine and
+/// Bezier tests check their analytic gradients against finite differences.
+#[cfg(test)]
+fn gradient_test_trajectory(rows: usize) -> (Vec<f64>, Vec<f64>) {
+    let tau: Vec<f64> = (0..rows).map(|i| i as f64 / 30.0).collect();
+    let z = tau
+        .iter()
+        .flat_map(|t| {
+            [
+                (3.0 * t).sin() + t,
+                (5.0 * t).cos(),
+                (9.0 * t + 1.0).sin() * t,
+            ]
+        })
+        .collect();
+    (tau, z)
+}
+
 /// Fits a checked window; returns the curve and half its squared residual.
 fn fit_checked(
     encoding: Encoding,

@@ -252,9 +252,10 @@ impl SineProblem<'_> {
             axpy(-1.0, column, out);
         }
         // + ridge^2 y1 with y1 = R_e^-T S Z.
-        self.multipliers[0] += ridge2 / re[0];
-        self.multipliers[rows] -= ridge2 * re[1] / (re[0] * re[3]);
-        self.multipliers[rows + last] += ridge2 / re[3];
+        let [y1_0_first, y1_1_first, y1_1_last] = self.linear.boundary_weights();
+        self.multipliers[0] += ridge2 * y1_0_first;
+        self.multipliers[rows] += ridge2 * y1_1_first;
+        self.multipliers[rows + last] += ridge2 * y1_1_last;
         let (g0, g1) = self.multipliers.split_at_mut(rows);
         for (a, b) in g0.iter_mut().zip(g1.iter_mut()) {
             let l1 = -*b / re[3];
@@ -409,17 +410,7 @@ mod tests {
     fn gradient_matches_finite_differences() {
         let rows = 30;
         let dims = 3;
-        let tau: Vec<f64> = (0..rows).map(|i| i as f64 / 30.0).collect();
-        let z: Vec<f64> = tau
-            .iter()
-            .flat_map(|t| {
-                [
-                    (3.0 * t).sin() + t,
-                    (5.0 * t).cos(),
-                    (9.0 * t + 1.0).sin() * t,
-                ]
-            })
-            .collect();
+        let (tau, z) = crate::fit::gradient_test_trajectory(rows);
         for (global, local) in [(3, 0), (2, 2)] {
             for pinned in [false, true] {
                 let window = Window {
