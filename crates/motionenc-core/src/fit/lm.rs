@@ -66,6 +66,11 @@ pub(crate) struct LevenbergMarquardt {
     gauss_newton: Vec<f64>,
     system: Vec<f64>,
     converged: bool,
+    /// Whether the problem holds the solve at the current parameters (not at a rejected
+    /// trial), so that the caller need not evaluate them again.
+    at_current: bool,
+    /// The last step's ratio of actual to predicted decrease (0 after a rejection).
+    last_ratio: f64,
     /// Bounds of the parameters (infinite where free); a step is cut back to them and a
     /// parameter held at a bound by the gradient leaves the step's system (active set).
     lower: [f64; MAX_NONLINEAR],
@@ -86,6 +91,8 @@ impl Default for LevenbergMarquardt {
             gauss_newton: Vec::new(),
             system: Vec::new(),
             converged: false,
+            at_current: true,
+            last_ratio: 0.0,
             lower: [f64::NEG_INFINITY; MAX_NONLINEAR],
             upper: [f64::INFINITY; MAX_NONLINEAR],
         }
@@ -126,11 +133,15 @@ impl LevenbergMarquardt {
             .get_best_param()
             .ok_or_else(|| missing("no parameters"))?;
         let cost = state.get_best_cost();
+        // The solver only ever moves to a better point, so the best is the current one.
+        let at_best = result.solver.at_current && state.get_param() == Some(&theta);
         let mut problem = result
             .problem
             .problem
             .ok_or_else(|| missing("problem not returned"))?;
-        problem.cost(theta.as_slice());
+        if !at_best {
+            problem.cost(theta.as_slice());
+        }
         Ok((problem, theta, cost))
     }
 
@@ -167,6 +178,8 @@ impl<P: Separable> Solver<P, LmState> for LevenbergMarquardt {
             .fold(0.0, f64::max);
         self.damping = 1e-3 * largest.max(f64::MIN_POSITIVE);
         self.converged = p == 0 || self.cost == 0.0;
+        self.at_current = true;
+        self.last_ratio = 0.0;
         Ok((state.cost(self.cost), None))
     }
 
@@ -213,15 +226,16 @@ impl<P: Separable> Solver<P, LmState> for LevenbergMarquardt {
         let solved = cholesky_solve(system, &mut step[..p], p);
         self.system = buffer;
         if !solved {
+            self.last_ratio = 0.0;
             self.damping *= self.growth;
             self.growth *= 2.0;
             return Ok((state, None));
         }
+        let mut clamped = false;
         for i in 0..p {
-            step[i] = (theta.values[i] + step[i])
-                .max(self.lower[i])
-                .min(self.upper[i])
-                - theta.values[i];
+            let to = theta.values[i] + step[i];
+            clamped |= to < self.lower[i] || to > self.upper[i];
+            step[i] = to.max(self.lower[i]).min(self.upper[i]) - theta.values[i];
         }
         let step = &step[..p];
         let mut trial = theta;
@@ -232,7 +246,6 @@ impl<P: Separable> Solver<P, LmState> for LevenbergMarquardt {
         let theta_norm = theta.as_slice().iter().map(|t| t * t).sum::<f64>().sqrt();
         let small_step = step_norm <= self.xtol * (theta_norm + self.xtol);
 
-        let trial_cost = inner.cost(trial.as_slice());
         // Predicted decrease of the quadratic model: -g.s - s^T H s / 2.
         let mut quad = 0.0;
         for i in 0..p {
@@ -245,6 +258,18 @@ impl<P: Separable> Solver<P, LmState> for LevenbergMarquardt {
             .map(|(s, g)| s * g)
             .sum::<f64>()
             - 0.5 * quad;
+        // Right after a step the model predicted well, a step it expects to gain less than
+        // the tolerance is not worth an evaluation: stop here (one evaluation and one
+        // derivative per fit saved, for a cost within the tolerance of the next one's). A step
+        // cut back at a bound is tried: its model value says little.
+        if !clamped
+            && self.last_ratio > 0.5
+            && predicted * self.last_ratio.max(1.0) <= self.ftol * self.cost
+        {
+            self.converged = true;
+            return Ok((state, None));
+        }
+        let trial_cost = inner.cost(trial.as_slice());
         let actual = self.cost - trial_cost;
         if trial_cost.is_finite() && actual > 0.0 {
             let rho = if predicted > 0.0 {
@@ -252,14 +277,20 @@ impl<P: Separable> Solver<P, LmState> for LevenbergMarquardt {
             } else {
                 1.0
             };
-            inner.derivatives(&mut self.gradient[..p], &mut self.gauss_newton);
             self.converged = actual <= self.ftol * self.cost || small_step || trial_cost == 0.0;
+            if !self.converged {
+                inner.derivatives(&mut self.gradient[..p], &mut self.gauss_newton);
+            }
+            self.at_current = true;
+            self.last_ratio = rho;
             self.cost = trial_cost;
             self.damping *= (1.0 / 3.0f64).max(1.0 - (2.0 * rho - 1.0).powi(3));
             self.growth = 2.0;
             Ok((state.param(trial).cost(trial_cost), None))
         } else {
             self.converged = small_step;
+            self.at_current = false;
+            self.last_ratio = 0.0;
             self.damping *= self.growth;
             self.growth *= 2.0;
             let cost = self.cost;
