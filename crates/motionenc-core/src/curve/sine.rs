@@ -126,7 +126,30 @@ impl Sine {
                 max: curves,
             });
         }
-        let sine = Self {
+        if curves > MAX_CURVES {
+            return Err(ParamsError::TooLarge {
+                what: "curves",
+                got: curves,
+                max: MAX_CURVES,
+            });
+        }
+        // The checks `from_params` makes, on the coefficients rather than on a trigonometric
+        // round trip through amplitudes and phases (which cost more than the fit's last
+        // solve). An amplitude `|(alpha, beta)|` is at most `|alpha| + |beta|`.
+        let values: Vec<f64> = [&freqs, &constant, &alpha, &beta]
+            .into_iter()
+            .flatten()
+            .copied()
+            .collect();
+        check_params("sine", dims, domain, Self::param_count(curves, dims), &values)?;
+        let amplitudes = alpha.iter().zip(&beta).map(|(a, b)| a.abs() + b.abs());
+        if let Some((i, value)) = amplitudes.enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(ParamsError::NotFinite {
+                index: curves + dims + i,
+                value,
+            });
+        }
+        Ok(Self {
             dims,
             domain,
             global,
@@ -134,10 +157,7 @@ impl Sine {
             constant,
             alpha,
             beta,
-        };
-        // Validate exactly as a curve read back from its parameters would be.
-        Self::from_params(global, curves - global, dims, domain, &sine.params())?;
-        Ok(sine)
+        })
     }
 
     /// Frequencies, constants, amplitudes and phases; see [`from_params`](Sine::from_params).

@@ -53,11 +53,25 @@ pub(crate) fn transpose(m: &[f64], rows: usize, cols: usize, out: &mut Vec<f64>)
     }
 }
 
-/// `out = A B` for row-major `A` (`m x k`), `B` (`k x n`) and `out` (`m x n`), by the
-/// `gemm` crate (SIMD kernels chosen at run time; far faster than loops at these sizes).
+/// Below this many multiply-adds a product runs as plain loops: the `gemm` crate allocates
+/// and zeroes packing buffers on every call, which costs more than the whole product for
+/// the handful of columns inside a fit's objective.
+const GEMM_FROM: usize = 1 << 12;
+
+/// `out = A B` for row-major `A` (`m x k`), `B` (`k x n`) and `out` (`m x n`); large products
+/// by the `gemm` crate (SIMD kernels chosen at run time), small ones row by row.
 pub(crate) fn matmul(m: usize, k: usize, n: usize, a: &[f64], b: &[f64], out: &mut [f64]) {
     assert!(a.len() >= m * k && b.len() >= k * n && out.len() >= m * n);
     if m == 0 || n == 0 {
+        return;
+    }
+    if m * k * n < GEMM_FROM {
+        for (row, a_row) in out.chunks_exact_mut(n).zip(a.chunks_exact(k)).take(m) {
+            row.fill(0.0);
+            for (&x, b_row) in a_row.iter().zip(b.chunks_exact(n)) {
+                axpy(x, b_row, row);
+            }
+        }
         return;
     }
     // SAFETY: the asserts above bound every index gemm reads or writes (row-major strides
@@ -87,6 +101,28 @@ pub(crate) fn matmul(m: usize, k: usize, n: usize, a: &[f64], b: &[f64], out: &m
     }
 }
 
+/// `out = A B^T` for row-major `A` (`m x k`), `B` (`n x k`) and `out` (`m x n`): products
+/// of two operators stored row by row, without transposing one first (small sizes only:
+/// one dot product per entry).
+pub(crate) fn matmul_transposed(
+    m: usize,
+    k: usize,
+    n: usize,
+    a: &[f64],
+    b: &[f64],
+    out: &mut [f64],
+) {
+    assert!(a.len() >= m * k && b.len() >= n * k && out.len() >= m * n);
+    if n == 0 {
+        return;
+    }
+    for (row, a_row) in out.chunks_exact_mut(n).zip(a.chunks_exact(k)).take(m) {
+        for (o, b_row) in row.iter_mut().zip(b.chunks_exact(k)) {
+            *o = dot(a_row, b_row);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -105,15 +141,25 @@ mod tests {
 
     #[test]
     fn matmul_multiplies() {
-        let (m, k, n) = (3, 4, 2);
+        for (m, k, n) in [(3, 4, 2), (30, 32, 30)] {
+            check_products(m, k, n);
+        }
+    }
+
+    fn check_products(m: usize, k: usize, n: usize) {
         let a: Vec<f64> = (0..m * k).map(|i| i as f64 - 3.0).collect();
         let b: Vec<f64> = (0..k * n).map(|i| (i as f64).sqrt()).collect();
         let mut out = vec![f64::NAN; m * n];
         matmul(m, k, n, &a, &b, &mut out);
+        let mut bt = Vec::new();
+        transpose(&b, k, n, &mut bt);
+        let mut out_t = vec![f64::NAN; m * n];
+        matmul_transposed(m, k, n, &a, &bt, &mut out_t);
         for i in 0..m {
             for j in 0..n {
                 let want: f64 = (0..k).map(|l| a[i * k + l] * b[l * n + j]).sum();
-                assert!((out[i * n + j] - want).abs() < 1e-12);
+                assert!((out[i * n + j] - want).abs() < 1e-12 * (1.0 + want.abs()));
+                assert!((out_t[i * n + j] - want).abs() < 1e-12 * (1.0 + want.abs()));
             }
         }
     }

@@ -10,7 +10,7 @@
 
 use std::f64::consts::PI;
 
-use super::dense::{axpy, dot, matmul, transpose};
+use super::dense::{axpy, dot, matmul, matmul_transposed, transpose};
 use super::lm::{LevenbergMarquardt, Separable};
 use super::lsq::Linear;
 use super::{FitError, Window};
@@ -28,7 +28,7 @@ const LOWEST_PHASE: f64 = PI / 4.0;
 ///
 /// The objective sees the data only through its Gram matrix `G = Z Z^T` (`rows x rows`):
 /// for a design `A` the coefficients are `c = C Z` for a `cols x rows` operator `C`, so the
-/// cost and its derivatives need `G C^T` and `C G C^T` only, and one evaluation costs the same
+/// cost and its derivatives need `C G` and `C G C^T` only, and one evaluation costs the same
 /// for 3 dims or 300. The coefficients themselves are solved once, at the end.
 struct SineProblem<'a> {
     window: Window<'a>,
@@ -38,16 +38,17 @@ struct SineProblem<'a> {
     /// `Z Z^T`, `rows x rows`, and its trace.
     gram: Vec<f64>,
     trace: f64,
-    /// `rows x (1 + 2p)`, column-major.
+    /// `rows x (1 + 2p)`, column-major (so row-major `A^T`).
     design: Vec<f64>,
     /// Derivatives of the sin and cos columns with respect to their frequency, curve-major.
     dsin: Vec<f64>,
     dcos: Vec<f64>,
-    /// `(G C^T)^T`, `cols x rows`, and `C G C^T` (`c c^T`), `cols x cols`, of the last cost.
-    gc: Vec<f64>,
+    /// Of the last cost: `C G` (`cols x rows`), `C G C^T` (`c c^T`, `cols x cols`) and the
+    /// residual's products with the coefficients, `E^T = C G C^T A^T - C G` (row `j` is
+    /// `sum_d (A c - Z)[:, d] c[j, d]`, `cols x rows`).
+    cg: Vec<f64>,
     cgc: Vec<f64>,
-    /// `A^T A`.
-    ata: Vec<f64>,
+    residual: Vec<f64>,
     /// Pinned only: the multipliers' operator `Lambda` (`2 x rows`, `lambda = Lambda Z`).
     multipliers: Vec<f64>,
     /// `(sin, cos)` of one frequency at every sample.
@@ -73,18 +74,19 @@ impl<'a> SineProblem<'a> {
         let mut gram = vec![0.0; rows * rows];
         matmul(rows, dims, rows, window.z, &transposed, &mut gram);
         let trace = (0..rows).map(|m| gram[m * rows + m]).sum();
+        let cols = 1 + 2 * curves;
         Self {
             window,
             pinned,
             weights,
             gram,
             trace,
-            design: vec![0.0; (1 + 2 * curves) * rows],
+            design: vec![0.0; cols * rows],
             dsin: vec![0.0; curves * rows],
             dcos: vec![0.0; curves * rows],
-            gc: Vec::new(),
-            cgc: Vec::new(),
-            ata: Vec::new(),
+            cg: vec![0.0; cols * rows],
+            cgc: vec![0.0; cols * cols],
+            residual: vec![0.0; cols * rows],
             multipliers: Vec::new(),
             phase: Vec::with_capacity(rows),
             step: even_step(window.tau),
@@ -96,24 +98,22 @@ impl<'a> SineProblem<'a> {
         self.weights.len() / self.window.rows
     }
 
-    /// The design `[1, h_k sin(w_k tau), h_k cos(w_k tau)]` and its frequency derivatives.
+    /// The design `[1, h_k sin(w_k tau), h_k cos(w_k tau)]`.
     fn build_design(&mut self, freqs: &[f64]) {
         let rows = self.window.rows;
-        let tau = self.window.tau;
         self.design[..rows].fill(1.0);
         for (k, &w) in freqs.iter().enumerate() {
-            sin_cos_at(w, tau, self.step, &mut self.phase);
+            sin_cos_at(w, self.window.tau, self.step, &mut self.phase);
             let weights = &self.weights[k * rows..(k + 1) * rows];
             let (sin_col, rest) = self.design[(1 + 2 * k) * rows..].split_at_mut(rows);
-            let cos_col = &mut rest[..rows];
-            let dsin = &mut self.dsin[k * rows..(k + 1) * rows];
-            let dcos = &mut self.dcos[k * rows..(k + 1) * rows];
-            for m in 0..rows {
-                let (h, (s, c)) = (weights[m], self.phase[m]);
-                sin_col[m] = h * s;
-                cos_col[m] = h * c;
-                dsin[m] = h * tau[m] * c;
-                dcos[m] = -h * tau[m] * s;
+            for (((s, c), h), &(sin, cos)) in sin_col
+                .iter_mut()
+                .zip(&mut rest[..rows])
+                .zip(weights)
+                .zip(&self.phase)
+            {
+                *s = h * sin;
+                *c = h * cos;
             }
         }
     }
@@ -135,43 +135,18 @@ impl Separable for SineProblem<'_> {
         self.linear.factor(&self.design, rows, dims, self.pinned);
         let cols = self.design.len() / rows;
         let op = self.linear.operator();
-        // (G C^T)^T row j = G C_j (G is symmetric), then C G C^T.
-        self.gc.clear();
-        self.gc.resize(cols * rows, 0.0);
-        matmul(cols, rows, rows, op, &self.gram, &mut self.gc);
-        // C G C^T and A^T A (symmetric, small: plain products).
-        self.cgc.clear();
-        self.cgc.resize(cols * cols, 0.0);
-        self.ata.clear();
-        self.ata.resize(cols * cols, 0.0);
-        for j in 0..cols {
-            let (cj, aj) = (
-                &op[j * rows..(j + 1) * rows],
-                &self.design[j * rows..(j + 1) * rows],
-            );
-            for l in j..cols {
-                let v = dot(cj, &self.gc[l * rows..(l + 1) * rows]);
-                self.cgc[j * cols + l] = v;
-                self.cgc[l * cols + j] = v;
-                let w = dot(aj, &self.design[l * rows..(l + 1) * rows]);
-                self.ata[j * cols + l] = w;
-                self.ata[l * cols + j] = w;
-            }
-        }
-        let fit_term = dot(&self.ata, &self.cgc);
-        let cross: f64 = (0..cols)
-            .map(|j| {
-                dot(
-                    &self.design[j * rows..(j + 1) * rows],
-                    &self.gc[j * rows..(j + 1) * rows],
-                )
-            })
-            .sum();
+        // C G (G is symmetric), C G C^T, and C G C^T A^T.
+        matmul(cols, rows, rows, op, &self.gram, &mut self.cg);
+        matmul_transposed(cols, rows, cols, &self.cg, op, &mut self.cgc);
+        matmul(cols, cols, rows, &self.cgc, &self.design, &mut self.residual);
+        // |A c - Z|^2 + ridge^2 |c|^2 = tr G - 2 tr(A C G) + tr(A C G C^T A^T)
+        //                              + ridge^2 tr(C G C^T).
+        let cross = dot(&self.design, &self.cg);
+        let fit_term = dot(&self.design, &self.residual);
         let norm: f64 = (0..cols).map(|j| self.cgc[j * cols + j]).sum();
-        if self.linear.is_pinned() {
-            self.multiplier_operator(cols);
+        for (e, cg) in self.residual.iter_mut().zip(&self.cg) {
+            *e -= cg;
         }
-        // |A c - Z|^2 + ridge^2 |c|^2 = tr G - 2 tr(A C G) + tr(A^T A C G C^T) + ridge^2 tr(C G C^T).
         let ridge = self.linear.ridge();
         0.5 * (self.trace - 2.0 * cross + fit_term + ridge * ridge * norm).max(0.0)
     }
@@ -180,27 +155,38 @@ impl Separable for SineProblem<'_> {
         let rows = self.window.rows;
         let p = self.curves();
         let cols = 1 + 2 * p;
-        let pinned = self.linear.is_pinned();
-        let (gc, cgc) = (&self.gc, &self.cgc);
-        // dC/dw_k = <A c - Z + S^T lambda, u_k alpha_k^T + v_k beta_k^T> (envelope theorem),
-        // each product of two data-linear factors read off G C^T and C G C^T.
-        for (k, g) in gradient.iter_mut().enumerate() {
-            let mut value = 0.0;
-            for (x, col) in [
-                (&self.dsin[k * rows..(k + 1) * rows], 1 + 2 * k),
-                (&self.dcos[k * rows..(k + 1) * rows], 2 + 2 * k),
-            ] {
-                let gc_col = &gc[col * rows..(col + 1) * rows];
-                for j in 0..cols {
-                    value += dot(&self.design[j * rows..(j + 1) * rows], x) * cgc[j * cols + col];
-                }
-                value -= dot(x, gc_col);
-                if pinned {
-                    value += x[0] * dot(&self.multipliers[..rows], gc_col);
-                    value += x[rows - 1] * dot(&self.multipliers[rows..2 * rows], gc_col);
-                }
+        let tau = self.window.tau;
+        // d/dw (h sin(w tau)) = tau * (h cos(w tau)), d/dw (h cos(w tau)) = -tau * (h sin).
+        for k in 0..p {
+            let sin_col = &self.design[(1 + 2 * k) * rows..(2 + 2 * k) * rows];
+            let cos_col = &self.design[(2 + 2 * k) * rows..(3 + 2 * k) * rows];
+            let dsin = &mut self.dsin[k * rows..(k + 1) * rows];
+            let dcos = &mut self.dcos[k * rows..(k + 1) * rows];
+            for m in 0..rows {
+                dsin[m] = tau[m] * cos_col[m];
+                dcos[m] = -tau[m] * sin_col[m];
             }
-            *g = value;
+        }
+        if self.linear.is_pinned() {
+            // The multipliers add S^T lambda to the residual (rows 0 and last).
+            self.multiplier_operator(cols);
+            let last = rows - 1;
+            for j in 0..cols {
+                let cg = &self.cg[j * rows..(j + 1) * rows];
+                self.residual[j * rows] += dot(&self.multipliers[..rows], cg);
+                self.residual[j * rows + last] += dot(&self.multipliers[rows..], cg);
+            }
+        }
+        // dC/dw_k = <A c - Z + S^T lambda, u_k alpha_k^T + v_k beta_k^T> (envelope theorem).
+        for (k, g) in gradient.iter_mut().enumerate() {
+            let (sin, cos) = (1 + 2 * k, 2 + 2 * k);
+            *g = dot(
+                &self.dsin[k * rows..(k + 1) * rows],
+                &self.residual[sin * rows..(sin + 1) * rows],
+            ) + dot(
+                &self.dcos[k * rows..(k + 1) * rows],
+                &self.residual[cos * rows..(cos + 1) * rows],
+            );
         }
         // Kaufman: J_k = P (u_k alpha_k^T + v_k beta_k^T) with P the projection off the design.
         for k in 0..p {
@@ -209,6 +195,7 @@ impl Separable for SineProblem<'_> {
             self.linear
                 .project_out(&mut self.dcos[k * rows..(k + 1) * rows]);
         }
+        let cgc = &self.cgc;
         for j in 0..p {
             for l in j..p {
                 let (uj, vj) = (
