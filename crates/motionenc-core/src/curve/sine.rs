@@ -141,7 +141,13 @@ impl Sine {
             .flatten()
             .copied()
             .collect();
-        check_params("sine", dims, domain, Self::param_count(curves, dims), &values)?;
+        check_params(
+            "sine",
+            dims,
+            domain,
+            Self::param_count(curves, dims),
+            &values,
+        )?;
         let amplitudes = alpha.iter().zip(&beta).map(|(a, b)| a.abs() + b.abs());
         if let Some((i, value)) = amplitudes.enumerate().find(|(_, v)| !v.is_finite()) {
             return Err(ParamsError::NotFinite {

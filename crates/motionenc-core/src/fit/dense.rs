@@ -56,7 +56,7 @@ pub(crate) fn transpose(m: &[f64], rows: usize, cols: usize, out: &mut Vec<f64>)
 /// Below this many multiply-adds a product runs as plain loops: the `gemm` crate allocates
 /// and zeroes packing buffers on every call, which costs more than the whole product for
 /// the handful of columns inside a fit's objective.
-const GEMM_FROM: usize = 1 << 12;
+const GEMM_FROM: usize = 1 << 11;
 
 /// `out = A B` for row-major `A` (`m x k`), `B` (`k x n`) and `out` (`m x n`); large products
 /// by the `gemm` crate (SIMD kernels chosen at run time), small ones row by row.

@@ -7,7 +7,8 @@
 //! built from a handful of length-30 vectors), which argmin's `GaussNewton` cannot use without
 //! forming the full `(frames * dims) x p` Jacobian, and argmin's `TrustRegion` stops only on an
 //! iteration limit. Measured on 376 real 30-frame, 32-dim windows, LM with this matrix needs
-//! 12 (sine), 13 (Bezier) and 16 (sine with pinned ends) evaluations per window on average.
+//! on average 9.1 cost and 7.2 derivative evaluations per window for free-ended sines, 12.5
+//! and 10.5 for sines with pinned ends and 13.1 and 9.6 for Bezier curves.
 
 use argmin::core::{
     Error, Executor, IterState, Problem, Solver, State, TerminationReason, TerminationStatus, KV,

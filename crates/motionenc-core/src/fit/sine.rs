@@ -138,7 +138,14 @@ impl Separable for SineProblem<'_> {
         // C G (G is symmetric), C G C^T, and C G C^T A^T.
         matmul(cols, rows, rows, op, &self.gram, &mut self.cg);
         matmul_transposed(cols, rows, cols, &self.cg, op, &mut self.cgc);
-        matmul(cols, cols, rows, &self.cgc, &self.design, &mut self.residual);
+        matmul(
+            cols,
+            cols,
+            rows,
+            &self.cgc,
+            &self.design,
+            &mut self.residual,
+        );
         // |A c - Z|^2 + ridge^2 |c|^2 = tr G - 2 tr(A C G) + tr(A C G C^T A^T)
         //                              + ridge^2 tr(C G C^T).
         let cross = dot(&self.design, &self.cg);
