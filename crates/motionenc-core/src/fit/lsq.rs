@@ -4,8 +4,8 @@
 //! so that neighbouring windows meet).
 //!
 //! Sizes are tiny (about 30 rows, a handful of columns, a few dozen right-hand sides), so
-//! this is written out directly: classical Gram-Schmidt run twice (as accurate as Householder
-//! for such sizes), a triangular solve, and two Householder reflectors for the constraints.
+//! this is written out directly: Gram-Schmidt with reorthogonalisation (as accurate as
+//! Householder for such sizes), a triangular solve, and two Householder reflectors for the constraints.
 //! All buffers are kept between calls: no allocation per solve.
 //!
 //! The tiny ridge keeps the solve defined when there are fewer samples than coefficients (a
@@ -343,12 +343,16 @@ impl Linear {
         ridge2 * sum_squares(&self.y1)
     }
 
-    /// Classical Gram-Schmidt, twice, on the columns of `q` (each of length `height`).
+    /// Gram-Schmidt on the columns of `q` (each of length `height`), with a second pass for
+    /// a column that lost more than a factor `sqrt(2)` of its norm to the first (the
+    /// Daniel-Gragg-Kaufman-Stewart test: the second pass restores orthogonality to working
+    /// precision, and a column that kept its norm has nothing to restore).
     fn orthonormalise(&mut self, height: usize) {
         let free = self.free;
         for j in 0..free {
             let (done, rest) = self.q.split_at_mut(j * height);
             let column = &mut rest[..height];
+            let mut before = sum_squares(column);
             for _pass in 0..2 {
                 for i in 0..j {
                     let qi = &done[i * height..(i + 1) * height];
@@ -356,6 +360,11 @@ impl Linear {
                     axpy(-d, qi, column);
                     self.r[i * free + j] += d;
                 }
+                let after = sum_squares(column);
+                if j == 0 || after > 0.5 * before {
+                    break;
+                }
+                before = after;
             }
             let norm = sum_squares(column).sqrt();
             self.r[j * free + j] = norm;

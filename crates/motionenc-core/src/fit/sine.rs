@@ -33,6 +33,8 @@ const LOWEST_PHASE: f64 = PI / 4.0;
 struct SineProblem<'a> {
     window: Window<'a>,
     pinned: bool,
+    /// Number of global sines (the first ones; the rest are local, weighted by `h_k`).
+    global: usize,
     /// `h_k(tau_m)`, curve-major.
     weights: Vec<f64>,
     /// `Z Z^T`, `rows x rows`, and its trace.
@@ -51,8 +53,6 @@ struct SineProblem<'a> {
     residual: Vec<f64>,
     /// Pinned only: the multipliers' operator `Lambda` (`2 x rows`, `lambda = Lambda Z`).
     multipliers: Vec<f64>,
-    /// `(sin, cos)` of one frequency at every sample.
-    phase: Vec<(f64, f64)>,
     /// The sample spacing when the samples are evenly spaced.
     step: Option<f64>,
     linear: Linear,
@@ -78,6 +78,7 @@ impl<'a> SineProblem<'a> {
         Self {
             window,
             pinned,
+            global,
             weights,
             gram,
             trace,
@@ -88,7 +89,6 @@ impl<'a> SineProblem<'a> {
             cgc: vec![0.0; cols * cols],
             residual: vec![0.0; cols * rows],
             multipliers: Vec::new(),
-            phase: Vec::with_capacity(rows),
             step: even_step(window.tau),
             linear: Linear::default(),
         }
@@ -103,17 +103,15 @@ impl<'a> SineProblem<'a> {
         let rows = self.window.rows;
         self.design[..rows].fill(1.0);
         for (k, &w) in freqs.iter().enumerate() {
-            sin_cos_at(w, self.window.tau, self.step, &mut self.phase);
-            let weights = &self.weights[k * rows..(k + 1) * rows];
             let (sin_col, rest) = self.design[(1 + 2 * k) * rows..].split_at_mut(rows);
-            for (((s, c), h), &(sin, cos)) in sin_col
-                .iter_mut()
-                .zip(&mut rest[..rows])
-                .zip(weights)
-                .zip(&self.phase)
-            {
-                *s = h * sin;
-                *c = h * cos;
+            let cos_col = &mut rest[..rows];
+            sin_cos_at(w, self.window.tau, self.step, sin_col, cos_col);
+            if k >= self.global {
+                let weights = &self.weights[k * rows..(k + 1) * rows];
+                for ((s, c), h) in sin_col.iter_mut().zip(cos_col.iter_mut()).zip(weights) {
+                    *s *= h;
+                    *c *= h;
+                }
             }
         }
     }
@@ -270,22 +268,26 @@ fn even_step(tau: &[f64]) -> Option<f64> {
         .then_some(step)
 }
 
-/// `(sin w tau_m, cos w tau_m)` for every sample into `out`. Evenly spaced samples are
-/// rotated on from the previous one (a few multiplications instead of a libm call), restarted
-/// from the exact value every 32 samples so rounding cannot build up.
-fn sin_cos_at(w: f64, tau: &[f64], step: Option<f64>, out: &mut Vec<(f64, f64)>) {
-    out.clear();
+/// `sin w tau_m` and `cos w tau_m` for every sample, into `sin` and `cos`. Evenly spaced
+/// samples are rotated on from the previous one (a few multiplications instead of a libm
+/// call), restarted from the exact value every 32 samples so rounding cannot build up.
+fn sin_cos_at(w: f64, tau: &[f64], step: Option<f64>, sin: &mut [f64], cos: &mut [f64]) {
+    let values = sin.iter_mut().zip(cos.iter_mut()).zip(tau).enumerate();
     let Some(step) = step else {
-        out.extend(tau.iter().map(|t| (w * t).sin_cos()));
+        for (_, ((s, c), t)) in values {
+            (*s, *c) = (w * t).sin_cos();
+        }
         return;
     };
     let (s1, c1) = (w * step).sin_cos();
-    for m in 0..tau.len() {
-        let value = match out.last() {
-            Some(&(s, c)) if m % 32 != 0 => (s * c1 + c * s1, c * c1 - s * s1),
-            _ => (w * step * m as f64).sin_cos(),
+    let (mut s, mut c) = (0.0, 1.0);
+    for (m, ((s_out, c_out), _)) in values {
+        (s, c) = if m % 32 == 0 {
+            (w * step * m as f64).sin_cos()
+        } else {
+            (s * c1 + c * s1, c * c1 - s * s1)
         };
-        out.push(value);
+        (*s_out, *c_out) = (s, c);
     }
 }
 
@@ -365,13 +367,12 @@ fn spectrum_peaks(window: &Window<'_>, count: usize) -> Vec<f64> {
     // The DFT at the bins as one product: rows (cos, -sin) of every bin times the data.
     let bins = rows / 2;
     let even = even_step(window.tau);
-    let mut phase = Vec::with_capacity(rows);
     let mut waves = vec![0.0; 2 * bins * rows];
-    for j in 0..bins {
-        sin_cos_at(base * (j + 1) as f64, window.tau, even, &mut phase);
-        for (m, &(s, c)) in phase.iter().enumerate() {
-            waves[2 * j * rows + m] = c;
-            waves[(2 * j + 1) * rows + m] = -s;
+    for (j, pair) in waves.chunks_exact_mut(2 * rows).enumerate() {
+        let (cos, sin) = pair.split_at_mut(rows);
+        sin_cos_at(base * (j + 1) as f64, window.tau, even, sin, cos);
+        for s in sin {
+            *s = -*s;
         }
     }
     let mut spectrum = vec![0.0; 2 * bins * dims];
