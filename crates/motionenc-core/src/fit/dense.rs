@@ -101,28 +101,6 @@ pub(crate) fn matmul(m: usize, k: usize, n: usize, a: &[f64], b: &[f64], out: &m
     }
 }
 
-/// `out = A B^T` for row-major `A` (`m x k`), `B` (`n x k`) and `out` (`m x n`): products
-/// of two operators stored row by row, without transposing one first (small sizes only:
-/// one dot product per entry).
-pub(crate) fn matmul_transposed(
-    m: usize,
-    k: usize,
-    n: usize,
-    a: &[f64],
-    b: &[f64],
-    out: &mut [f64],
-) {
-    assert!(a.len() >= m * k && b.len() >= n * k && out.len() >= m * n);
-    if n == 0 {
-        return;
-    }
-    for (row, a_row) in out.chunks_exact_mut(n).zip(a.chunks_exact(k)).take(m) {
-        for (o, b_row) in row.iter_mut().zip(b.chunks_exact(k)) {
-            *o = dot(a_row, b_row);
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -151,15 +129,10 @@ mod tests {
         let b: Vec<f64> = (0..k * n).map(|i| (i as f64).sqrt()).collect();
         let mut out = vec![f64::NAN; m * n];
         matmul(m, k, n, &a, &b, &mut out);
-        let mut bt = Vec::new();
-        transpose(&b, k, n, &mut bt);
-        let mut out_t = vec![f64::NAN; m * n];
-        matmul_transposed(m, k, n, &a, &bt, &mut out_t);
         for i in 0..m {
             for j in 0..n {
                 let want: f64 = (0..k).map(|l| a[i * k + l] * b[l * n + j]).sum();
                 assert!((out[i * n + j] - want).abs() < 1e-12 * (1.0 + want.abs()));
-                assert!((out_t[i * n + j] - want).abs() < 1e-12 * (1.0 + want.abs()));
             }
         }
     }

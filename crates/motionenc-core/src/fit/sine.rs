@@ -10,7 +10,7 @@
 
 use std::f64::consts::PI;
 
-use super::dense::{axpy, dot, matmul, matmul_transposed, transpose};
+use super::dense::{axpy, dot, matmul, transpose};
 use super::lm::{LevenbergMarquardt, Separable};
 use super::lsq::Linear;
 use super::{FitError, Window};
@@ -133,17 +133,18 @@ impl Separable for SineProblem<'_> {
         self.linear.factor(&self.design, rows, dims, self.pinned);
         let cols = self.design.len() / rows;
         let op = self.linear.operator();
-        // C G (G is symmetric), C G C^T, and C G C^T A^T.
+        // C G (G is symmetric), C G C^T (symmetric too), and C G C^T A^T.
         matmul(cols, rows, rows, op, &self.gram, &mut self.cg);
-        matmul_transposed(cols, rows, cols, &self.cg, op, &mut self.cgc);
-        matmul(
-            cols,
-            cols,
-            rows,
-            &self.cgc,
-            &self.design,
-            &mut self.residual,
-        );
+        for j in 0..cols {
+            let cg = &self.cg[j * rows..(j + 1) * rows];
+            for l in j..cols {
+                let v = dot(cg, &op[l * rows..(l + 1) * rows]);
+                self.cgc[j * cols + l] = v;
+                self.cgc[l * cols + j] = v;
+            }
+        }
+        let (cgc, design) = (&self.cgc, &self.design);
+        matmul(cols, cols, rows, cgc, design, &mut self.residual);
         // |A c - Z|^2 + ridge^2 |c|^2 = tr G - 2 tr(A C G) + tr(A C G C^T A^T)
         //                              + ridge^2 tr(C G C^T).
         let cross = dot(&self.design, &self.cg);
