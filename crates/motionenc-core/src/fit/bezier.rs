@@ -127,7 +127,8 @@ struct BezierProblem<'a> {
     /// The coordinates of `F'(s_m)` in `span`, coordinate-major.
     coords: Vec<f64>,
     /// `Q^T diag(ds/dtau_j) F'` per interior time control point, in `span` coordinates, then
-    /// the same times the Gram matrix of `span`; and scratch of `rows`.
+    /// the same times the Gram matrix of `span`; and the per-sample products they are
+    /// summed from.
     projected: Vec<f64>,
     weighted: Vec<f64>,
     /// `d s_m / d tau_j` per interior time control point, and `|F'(s_m)|^2`.
@@ -359,20 +360,22 @@ impl Separable for BezierProblem<'_> {
         v.clear();
         v.resize(2 * p * size, 0.0);
         let (v, gv) = v.split_at_mut(p * size);
-        let weighted = &mut self.weighted;
-        weighted.clear();
-        weighted.resize(rows, 0.0);
-        for j in 0..p {
-            let ds_j = &ds[j * rows..(j + 1) * rows];
+        // V_j[i][k] = sum_m ds_j[m] (Q[m][i] E[m][k]): all of them as one product of
+        // ds (p x rows) and the per-sample products W[m][i * (p + 1) + k] (rows x size).
+        let products = &mut self.weighted;
+        products.clear();
+        products.resize(rows * size, 0.0);
+        for i in 0..free {
+            let q = self.linear.q_column(i);
             for k in 0..basis_vectors {
                 let e_k = &coords[k * rows..(k + 1) * rows];
-                for ((w, d), e) in weighted.iter_mut().zip(ds_j).zip(e_k) {
-                    *w = d * e;
-                }
-                for i in 0..free {
-                    v[j * size + i * basis_vectors + k] = dot(self.linear.q_column(i), weighted);
+                for m in 0..rows {
+                    products[m * size + i * basis_vectors + k] = q[m] * e_k[m];
                 }
             }
+        }
+        matmul(p, rows, size, ds, products, v);
+        for j in 0..p {
             // (V_j Gamma), row by row.
             for i in 0..free {
                 for k in 0..basis_vectors {
