@@ -12,7 +12,7 @@
 //! straight line between them (`B(s) = z_0 + s (z_n - z_0) + sum_i B_i(s) delta_i`, by the
 //! linear precision of Bernstein polynomials).
 
-use super::dense::{dot, matmul, transpose};
+use super::dense::{dot, matmul, row_gram};
 use super::lm::{LevenbergMarquardt, Separable};
 use super::lsq::Linear;
 use super::{FitError, Window};
@@ -142,10 +142,7 @@ impl BezierData {
             .chunks_exact(dims)
             .flat_map(|z| z.iter().zip(first).map(|(v, f)| v - f))
             .collect();
-        let mut transposed = Vec::new();
-        transpose(&offsets, rows, dims, &mut transposed);
-        let mut gram = vec![0.0; rows * rows];
-        matmul(rows, dims, rows, &offsets, &transposed, &mut gram);
+        let gram = row_gram(rows, dims, &offsets);
         let h = offsets
             .chunks_exact(dims)
             .map(|row| dot(row, &delta))

@@ -42,15 +42,41 @@ pub(crate) fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
     }
 }
 
-/// `out = M^T` for row-major `M` of `rows x cols` (so `out` is `cols x rows`).
-pub(crate) fn transpose(m: &[f64], rows: usize, cols: usize, out: &mut Vec<f64>) {
-    out.clear();
-    out.resize(rows * cols, 0.0);
-    for (i, row) in m.chunks_exact(cols).take(rows).enumerate() {
-        for (j, v) in row.iter().enumerate() {
-            out[j * rows + i] = *v;
-        }
+/// The Gram matrix `A A^T` (`m x m`) of the rows of row-major `A` (`m x k`), by `gemm` reading
+/// `A^T` in place through its strides.
+#[must_use]
+pub(crate) fn row_gram(m: usize, k: usize, a: &[f64]) -> Vec<f64> {
+    assert!(a.len() >= m * k);
+    let mut out = vec![0.0; m * m];
+    if m == 0 || k == 0 {
+        return out;
     }
+    // SAFETY: the assert bounds every read of `A` (row-major: strides k and 1) and of `A^T`
+    // (the same values, strides swapped); `out` holds exactly `m x m` values.
+    unsafe {
+        gemm::gemm(
+            m,
+            m,
+            k,
+            out.as_mut_ptr(),
+            1,
+            m as isize,
+            false,
+            a.as_ptr(),
+            1,
+            k as isize,
+            a.as_ptr(),
+            k as isize,
+            1,
+            0.0,
+            1.0,
+            false,
+            false,
+            false,
+            gemm::Parallelism::None,
+        );
+    }
+    out
 }
 
 /// Below this many multiply-adds a product runs as plain loops: the `gemm` crate allocates
@@ -114,6 +140,19 @@ mod tests {
             assert!((dot(&a, &b) - plain).abs() < 1e-13, "n = {n}");
             let squares: f64 = a.iter().map(|x| x * x).sum();
             assert!((sum_squares(&a) - squares).abs() < 1e-13);
+        }
+    }
+
+    #[test]
+    fn row_gram_is_a_a_transposed() {
+        let (m, k) = (30, 32);
+        let a: Vec<f64> = (0..m * k).map(|i| (i as f64 * 0.37).sin()).collect();
+        let gram = row_gram(m, k, &a);
+        for i in 0..m {
+            for j in 0..m {
+                let want = dot(&a[i * k..(i + 1) * k], &a[j * k..(j + 1) * k]);
+                assert!((gram[i * m + j] - want).abs() < 1e-12 * (1.0 + want.abs()));
+            }
         }
     }
 

@@ -10,7 +10,7 @@
 
 use std::f64::consts::PI;
 
-use super::dense::{axpy, dot, matmul, transpose};
+use super::dense::{axpy, dot, matmul, row_gram};
 use super::lm::{LevenbergMarquardt, Separable};
 use super::lsq::Linear;
 use super::{FitError, Window};
@@ -69,10 +69,7 @@ impl<'a> SineProblem<'a> {
                 weights[(global + j) * rows + m] = local_weight(j, local, t / length);
             }
         }
-        let mut transposed = Vec::new();
-        transpose(window.z, rows, dims, &mut transposed);
-        let mut gram = vec![0.0; rows * rows];
-        matmul(rows, dims, rows, window.z, &transposed, &mut gram);
+        let gram = row_gram(rows, dims, window.z);
         let trace = (0..rows).map(|m| gram[m * rows + m]).sum();
         let cols = 1 + 2 * curves;
         Self {
