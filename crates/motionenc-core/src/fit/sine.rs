@@ -270,16 +270,16 @@ fn even_step(tau: &[f64]) -> Option<f64> {
 /// samples are rotated on from the previous one (a few multiplications instead of a libm
 /// call), restarted from the exact value every 32 samples so rounding cannot build up.
 fn sin_cos_at(w: f64, tau: &[f64], step: Option<f64>, sin: &mut [f64], cos: &mut [f64]) {
-    let values = sin.iter_mut().zip(cos.iter_mut()).zip(tau).enumerate();
+    let outputs = sin.iter_mut().zip(cos.iter_mut());
     let Some(step) = step else {
-        for (_, ((s, c), t)) in values {
+        for ((s, c), t) in outputs.zip(tau) {
             (*s, *c) = (w * t).sin_cos();
         }
         return;
     };
     let (s1, c1) = (w * step).sin_cos();
     let (mut s, mut c) = (0.0, 1.0);
-    for (m, ((s_out, c_out), _)) in values {
+    for (m, (s_out, c_out)) in outputs.take(tau.len()).enumerate() {
         (s, c) = if m % 32 == 0 {
             (w * step * m as f64).sin_cos()
         } else {
