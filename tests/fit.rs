@@ -51,7 +51,11 @@ fn fits_a_real_trajectory_with_every_encoding() {
         assert_eq!(report["frames"], 1857);
         assert_eq!(report["dims"], 32);
         assert_eq!(report["windows"], 64);
-        assert!(report["windows_per_s"].as_f64().unwrap() > 0.0);
+        let (fastest, median) = (
+            report["windows_per_s"].as_f64().unwrap(),
+            report["windows_per_s_median"].as_f64().unwrap(),
+        );
+        assert!(fastest >= median && median > 0.0, "{fastest} {median}");
         errors.push(report["mse"].as_f64().unwrap());
     }
     // Every curve family beats the straight line, and more sines fit better.

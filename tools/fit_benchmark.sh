@@ -5,6 +5,8 @@
 # windows of 30 frames that share their boundary frame (10,905 frames).
 #   tools/fit_benchmark.sh [rounds]        (the Bandai set must be unpacked in data/: run
 #                                           `cargo test` once, or see the README)
+# Ours reports the fastest and the median of 10 runs (`fit --repeat 10`); the reference
+# times one run.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 shared="${MOTIONENC_SHARED:-$root/../shared}"
@@ -25,12 +27,14 @@ for round in $(seq "$rounds"); do
     python3 "$shared/tools/ref_fit.py" --npy "$work/z.npy" --only sine-varpro,bezier-varpro \
     --windows 376 | sed 's/^/  python /'
   for encoding in sine bezier; do
-    "$bin" fit "$work/z.npy" --encoding "$encoding" --threads 1 --json | python3 -c "
+    "$bin" fit "$work/z.npy" --encoding "$encoding" --threads 1 --repeat 10 --json | python3 -c "
 import json, sys
 d = json.load(sys.stdin)
 free = d['windows_per_s_free_ends']
-extra = '' if free is None else ', free ends %.0f windows/s mse %.7f' % (free, d['mse_free_ends'])
-print('  motionenc %s: windows=%d windows_per_s=%.0f mse=%.7f%s'
-      % (d['encoding'], d['windows'], d['windows_per_s'], d['mse'], extra))"
+extra = '' if free is None else ', free ends %.0f (median %.0f) windows/s mse %.7f' % (
+    free, d['windows_per_s_free_ends_median'], d['mse_free_ends'])
+print('  motionenc %s: windows=%d windows_per_s=%.0f (median %.0f) mse=%.7f%s'
+      % (d['encoding'], d['windows'], d['windows_per_s'], d['windows_per_s_median'], d['mse'],
+         extra))"
   done
 done

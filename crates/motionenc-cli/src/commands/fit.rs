@@ -67,7 +67,7 @@ pub struct FitArgs {
     /// Worker threads (default: all cores, or RAYON_NUM_THREADS).
     #[arg(long)]
     pub threads: Option<usize>,
-    /// Runs to time; the fastest is reported.
+    /// Runs to time; the fastest is reported (and, in the JSON, the median too).
     #[arg(long, default_value_t = 3)]
     pub repeat: usize,
     /// Print one JSON object.
@@ -93,32 +93,35 @@ pub fn run(args: FitArgs) -> anyhow::Result<()> {
         bail!("--repeat must be at least 1");
     }
     // The fastest of `repeat` runs, so one-time costs (page faults, the first call's SIMD
-    // kernel selection) and a busy neighbour do not count; every run gives the same curve.
+    // kernel selection) and a busy neighbour do not count, and their median, which shows how
+    // much a busy machine did; every run gives the same curve.
     let timed = |ends: Ends| {
         pool.install(|| {
-            let mut best: Option<(Piecewise, f64)> = None;
+            let mut first: Option<Piecewise> = None;
+            let mut seconds = Vec::with_capacity(args.repeat);
             for _ in 0..args.repeat {
                 let start = Instant::now();
                 let curve = fit::fit_piecewise_with(encoding, &times, &z, dims, args.window, ends)?;
-                let seconds = start.elapsed().as_secs_f64();
-                if best.as_ref().is_none_or(|(_, s)| seconds < *s) {
-                    best = Some((curve, seconds));
-                }
+                seconds.push(start.elapsed().as_secs_f64());
+                first.get_or_insert(curve);
             }
-            Ok::<_, fit::FitError>(best.expect("at least one run"))
+            seconds.sort_by(f64::total_cmp);
+            Ok::<_, fit::FitError>((first.expect("at least one run"), Timing(seconds)))
         })
     };
-    let (curve, seconds) =
+    let (curve, timing) =
         timed(Ends::Pinned).with_context(|| format!("cannot fit {}", args.traj.display()))?;
+    let seconds = timing.fastest();
     let windows = curve.windows().len();
     let mse = fit::mean_window_mse(&curve, &times, &z, dims, args.window);
     let mse_all = fit::mse(&curve, &times, &z, dims);
     // Sines are pinned to their boundary samples for continuity; report what that costs.
     let free = if matches!(encoding, Encoding::Sine { .. }) {
-        let (free, free_seconds) = timed(Ends::Free)?;
+        let (free, free_timing) = timed(Ends::Free)?;
         Some((
             fit::mean_window_mse(&free, &times, &z, dims, args.window),
-            windows as f64 / free_seconds,
+            windows as f64 / free_timing.fastest(),
+            windows as f64 / free_timing.median(),
         ))
     } else {
         None
@@ -135,10 +138,12 @@ pub fn run(args: FitArgs) -> anyhow::Result<()> {
         "repeat": args.repeat,
         "seconds": seconds,
         "windows_per_s": windows as f64 / seconds,
+        "windows_per_s_median": windows as f64 / timing.median(),
         "mse": mse,
         "mse_all_frames": mse_all,
         "mse_free_ends": free.map(|f| f.0),
         "windows_per_s_free_ends": free.map(|f| f.1),
+        "windows_per_s_free_ends_median": free.map(|f| f.2),
         "duration_s": curve.domain().length(),
     });
     if args.json {
@@ -154,7 +159,7 @@ pub fn run(args: FitArgs) -> anyhow::Result<()> {
             "{encoding:?}: {:.1} windows/s on {threads} thread(s), mse {mse:.6} (all frames {mse_all:.6})",
             windows as f64 / seconds
         );
-        if let Some((free_mse, free_rate)) = free {
+        if let Some((free_mse, free_rate, _)) = free {
             println!("free ends (not continuous): {free_rate:.1} windows/s, mse {free_mse:.6}");
         }
     }
@@ -237,4 +242,17 @@ fn read_times(path: &Path, frames: usize) -> anyhow::Result<Vec<f64>> {
         }
     }
     Ok(times)
+}
+
+/// The run times of one fit, sorted (at least one).
+struct Timing(Vec<f64>);
+
+impl Timing {
+    fn fastest(&self) -> f64 {
+        self.0[0]
+    }
+
+    fn median(&self) -> f64 {
+        self.0[self.0.len() / 2]
+    }
 }
