@@ -279,7 +279,7 @@ fn sin_cos_at(w: f64, tau: &[f64], step: Option<f64>, sin: &mut [f64], cos: &mut
     };
     let (s1, c1) = (w * step).sin_cos();
     let (mut s, mut c) = (0.0, 1.0);
-    for (m, (s_out, c_out)) in outputs.take(tau.len()).enumerate() {
+    for (m, ((s_out, c_out), _)) in outputs.zip(tau).enumerate() {
         (s, c) = if m % 32 == 0 {
             (w * step * m as f64).sin_cos()
         } else {
