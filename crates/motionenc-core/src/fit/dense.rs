@@ -51,31 +51,8 @@ pub(crate) fn row_gram(m: usize, k: usize, a: &[f64]) -> Vec<f64> {
     if m == 0 || k == 0 {
         return out;
     }
-    // SAFETY: the assert bounds every read of `A` (row-major: strides k and 1) and of `A^T`
-    // (the same values, strides swapped); `out` holds exactly `m x m` values.
-    unsafe {
-        gemm::gemm(
-            m,
-            m,
-            k,
-            out.as_mut_ptr(),
-            1,
-            m as isize,
-            false,
-            a.as_ptr(),
-            1,
-            k as isize,
-            a.as_ptr(),
-            k as isize,
-            1,
-            0.0,
-            1.0,
-            false,
-            false,
-            false,
-            gemm::Parallelism::None,
-        );
-    }
+    // `A^T` is `A` read with its strides swapped.
+    gemm_strided(m, m, k, &mut out, (a, 1, k), (a, k, 1));
     out
 }
 
@@ -100,8 +77,25 @@ pub(crate) fn matmul(m: usize, k: usize, n: usize, a: &[f64], b: &[f64], out: &m
         }
         return;
     }
-    // SAFETY: the asserts above bound every index gemm reads or writes (row-major strides
-    // k, n and n); `out` is a unique borrow, so it aliases neither input.
+    gemm_strided(m, n, k, out, (a, 1, k), (b, 1, n));
+}
+
+/// `out = L R` for an `m x k` operand `L` and a `k x n` operand `R`, each given as
+/// `(values, column stride, row stride)`, into row-major `out` (`m x n`), by the `gemm`
+/// crate on one thread.
+fn gemm_strided(
+    m: usize,
+    n: usize,
+    k: usize,
+    out: &mut [f64],
+    (lhs, lhs_cs, lhs_rs): (&[f64], usize, usize),
+    (rhs, rhs_cs, rhs_rs): (&[f64], usize, usize),
+) {
+    let last = |rows: usize, cols: usize, cs: usize, rs: usize| (rows - 1) * rs + (cols - 1) * cs;
+    assert!(m > 0 && n > 0 && k > 0 && out.len() >= m * n);
+    assert!(lhs.len() > last(m, k, lhs_cs, lhs_rs) && rhs.len() > last(k, n, rhs_cs, rhs_rs));
+    // SAFETY: the asserts bound the furthest element gemm reads of either operand and
+    // writes of `out`; `out` is a unique borrow, so it aliases neither operand.
     unsafe {
         gemm::gemm(
             m,
@@ -111,12 +105,12 @@ pub(crate) fn matmul(m: usize, k: usize, n: usize, a: &[f64], b: &[f64], out: &m
             1,
             n as isize,
             false,
-            a.as_ptr(),
-            1,
-            k as isize,
-            b.as_ptr(),
-            1,
-            n as isize,
+            lhs.as_ptr(),
+            lhs_cs as isize,
+            lhs_rs as isize,
+            rhs.as_ptr(),
+            rhs_cs as isize,
+            rhs_rs as isize,
             0.0,
             1.0,
             false,
