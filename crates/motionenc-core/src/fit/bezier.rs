@@ -175,7 +175,7 @@ struct BezierProblem<'a> {
     cs: [f64; MAX_DEGREE],
     ch: [f64; MAX_DEGREE],
     dd: [f64; MAX_DEGREE * MAX_DEGREE],
-    /// The coordinates of `F'(s_m)` in `span`, coordinate-major.
+    /// The coordinates of `F'(s_m)` in `span`, sample-major (`(p + 1)` per sample).
     coords: Vec<f64>,
     /// `Q^T diag(ds/dtau_j) F'` per interior time control point, in `span` coordinates, then
     /// the same times the Gram matrix of `span`; and the per-sample products they are
@@ -374,7 +374,7 @@ impl Separable for BezierProblem<'_> {
             let mut speed = 0.0;
             for k in 0..basis_vectors {
                 speed += ge[k] * e[k];
-                coords[k * rows + m] = e[k];
+                coords[m * basis_vectors + k] = e[k];
             }
             speed2[m] = speed;
             // r_m . F'_m = sum_i A_mi (delta_i . F'_m) - rhs_m . F'_m.
@@ -413,26 +413,23 @@ impl Separable for BezierProblem<'_> {
         products.resize(rows * size, 0.0);
         for i in 0..free {
             let q = self.linear.q_column(i);
-            for k in 0..basis_vectors {
-                let e_k = &coords[k * rows..(k + 1) * rows];
-                for m in 0..rows {
-                    products[m * size + i * basis_vectors + k] = q[m] * e_k[m];
+            let rows_of_products = products.chunks_exact_mut(size);
+            for ((row, e), &qm) in rows_of_products
+                .zip(coords.chunks_exact(basis_vectors))
+                .zip(q)
+            {
+                for (out, e) in row[i * basis_vectors..(i + 1) * basis_vectors]
+                    .iter_mut()
+                    .zip(e)
+                {
+                    *out = qm * e;
                 }
             }
         }
         matmul(p, rows, size, ds, products, v);
-        for j in 0..p {
-            // (V_j Gamma), row by row.
-            for i in 0..free {
-                for k in 0..basis_vectors {
-                    let mut value = 0.0;
-                    for l in 0..basis_vectors {
-                        value += v[j * size + i * basis_vectors + l] * gram[l * basis_vectors + k];
-                    }
-                    gv[j * size + i * basis_vectors + k] = value;
-                }
-            }
-        }
+        // (V_j Gamma) for every j and row of V_j at once.
+        let gamma = &gram[..basis_vectors * basis_vectors];
+        matmul(p * free, basis_vectors, basis_vectors, v, gamma, gv);
         let mut h_tau = [0.0; MAX_DEGREE * MAX_DEGREE];
         for j in 0..p {
             for l in j..p {
