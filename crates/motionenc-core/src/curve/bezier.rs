@@ -328,54 +328,69 @@ pub(crate) fn time_and_slope(times: &[f64], s: f64) -> (f64, f64) {
 /// Newton step would leave it.
 #[must_use]
 pub(crate) fn invert_time(times: &[f64], t: f64, guess: Option<f64>) -> f64 {
-    invert_monotone(
-        |s| time_and_slope(times, s),
-        (times[0], times[times.len() - 1]),
-        t,
-        guess,
-    )
+    let (start, end) = (times[0], times[times.len() - 1]);
+    let mut s = [guess.unwrap_or((t - start) / (end - start))];
+    invert_monotone(|s| time_and_slope(times, s), (start, end), &[t], &mut s);
+    s[0]
 }
 
-/// The `s in [0, 1]` with `T(s) = t` for a non-decreasing `T` given as `time_and_slope(s) =
-/// (T(s), T'(s))` with `T(0), T(1) = span`: safeguarded Newton, as [`invert_time`] describes.
-#[must_use]
+/// For every `t_m`, the `s_m in [0, 1]` with `T(s_m) = t_m`, for a non-decreasing `T` given
+/// as `time_and_slope(s) = (T(s), T'(s))` with `T(0), T(1) = span`, starting from the values
+/// in `s`: safeguarded Newton, as [`invert_time`] describes. Eight samples run side by side,
+/// so that their steps (each a chain of dependent multiplications and a division) overlap
+/// instead of waiting on one another; every sample takes the same steps as it would alone.
 pub(crate) fn invert_monotone(
     time_and_slope: impl Fn(f64) -> (f64, f64),
     (start, end): (f64, f64),
-    t: f64,
-    guess: Option<f64>,
-) -> f64 {
-    if t <= start {
-        return 0.0;
-    }
-    if t >= end {
-        return 1.0;
-    }
+    t: &[f64],
+    s: &mut [f64],
+) {
+    const LANES: usize = 8;
     let tolerance = 1e-13 * (end - start).max(start.abs().max(end.abs()) * 1e-3);
-    let (mut low, mut high) = (0.0, 1.0);
-    let mut s = guess.unwrap_or((t - start) / (end - start)).clamp(0.0, 1.0);
-    for _ in 0..200 {
-        let (value, slope) = time_and_slope(s);
-        let error = value - t;
-        if error.abs() <= tolerance {
-            return s;
+    for (t, s) in t.chunks(LANES).zip(s.chunks_mut(LANES)) {
+        let (mut low, mut high) = ([0.0; LANES], [1.0; LANES]);
+        let mut active = [false; LANES];
+        for ((&t, s), active) in t.iter().zip(s.iter_mut()).zip(&mut active) {
+            *s = if t <= start {
+                0.0
+            } else if t >= end {
+                1.0
+            } else {
+                *active = true;
+                s.clamp(0.0, 1.0)
+            };
         }
-        if error < 0.0 {
-            low = s;
-        } else {
-            high = s;
-        }
-        let newton = s - error / slope;
-        s = if slope > 0.0 && newton > low && newton < high {
-            newton
-        } else {
-            0.5 * (low + high)
-        };
-        if high - low <= f64::EPSILON {
-            break;
+        for _ in 0..200 {
+            let mut running = false;
+            for i in 0..t.len() {
+                if !active[i] {
+                    continue;
+                }
+                let (value, slope) = time_and_slope(s[i]);
+                let error = value - t[i];
+                if error.abs() <= tolerance {
+                    active[i] = false;
+                    continue;
+                }
+                if error < 0.0 {
+                    low[i] = s[i];
+                } else {
+                    high[i] = s[i];
+                }
+                let newton = s[i] - error / slope;
+                s[i] = if slope > 0.0 && newton > low[i] && newton < high[i] {
+                    newton
+                } else {
+                    0.5 * (low[i] + high[i])
+                };
+                active[i] = high[i] - low[i] > f64::EPSILON;
+                running |= active[i];
+            }
+            if !running {
+                break;
+            }
         }
     }
-    s
 }
 
 #[cfg(test)]

@@ -64,13 +64,7 @@ impl Sine {
         params: &[f64],
     ) -> Result<Self, ParamsError> {
         let curves = global + local;
-        if curves > MAX_CURVES {
-            return Err(ParamsError::TooLarge {
-                what: "curves",
-                got: curves,
-                max: MAX_CURVES,
-            });
-        }
+        check_curve_count(curves)?;
         check_params(
             "sine",
             dims,
@@ -126,13 +120,7 @@ impl Sine {
                 max: curves,
             });
         }
-        if curves > MAX_CURVES {
-            return Err(ParamsError::TooLarge {
-                what: "curves",
-                got: curves,
-                max: MAX_CURVES,
-            });
-        }
+        check_curve_count(curves)?;
         // The checks `from_params` makes, on the coefficients rather than on a trigonometric
         // round trip through amplitudes and phases (which cost more than the fit's last
         // solve). An amplitude `|(alpha, beta)|` is at most `|alpha| + |beta|`.
@@ -237,6 +225,18 @@ impl Curve for Sine {
             }
         }
     }
+}
+
+/// At most [`MAX_CURVES`] sines.
+fn check_curve_count(curves: usize) -> Result<(), ParamsError> {
+    if curves > MAX_CURVES {
+        return Err(ParamsError::TooLarge {
+            what: "curves",
+            got: curves,
+            max: MAX_CURVES,
+        });
+    }
+    Ok(())
 }
 
 /// The Hann bump of local sine `j` of `local` at window fraction `x`; see the module docs.

@@ -16,7 +16,7 @@ use super::dense::{dot, matmul, row_gram};
 use super::lm::{LevenbergMarquardt, Separable};
 use super::lsq::Linear;
 use super::{FitError, Window};
-use crate::curve::bezier::{bernstein, rises_at_least, MAX_DEGREE};
+use crate::curve::bezier::{bernstein, invert_monotone, rises_at_least, MAX_DEGREE};
 use crate::curve::Bezier;
 
 /// The slowest the fitted time channel may run, per degree, as a fraction of its mean rate:
@@ -66,60 +66,6 @@ impl PowerPolynomial {
             value = value * s + c[k];
         }
         (value, slope)
-    }
-}
-
-/// `s_m` with `T(s_m) = tau_m` for every sample, `T` running from 0 to `length`, each
-/// starting from its value in `s`: the safeguarded Newton of
-/// [`invert_time`](crate::curve::bezier::invert_time), step for step, but on eight samples
-/// side by side, so that their steps (a chain of dependent multiplications and a division
-/// each) overlap instead of waiting on one another.
-fn invert_samples(time: &PowerPolynomial, length: f64, tau: &[f64], s: &mut [f64]) {
-    const LANES: usize = 8;
-    let tolerance = 1e-13 * length;
-    for (tau, s) in tau.chunks(LANES).zip(s.chunks_mut(LANES)) {
-        let (mut low, mut high) = ([0.0; LANES], [1.0; LANES]);
-        let mut active = [false; LANES];
-        for ((&t, s), active) in tau.iter().zip(s.iter_mut()).zip(&mut active) {
-            *s = if t <= 0.0 {
-                0.0
-            } else if t >= length {
-                1.0
-            } else {
-                *active = true;
-                s.clamp(0.0, 1.0)
-            };
-        }
-        for _ in 0..200 {
-            let mut running = false;
-            for i in 0..tau.len() {
-                if !active[i] {
-                    continue;
-                }
-                let (value, slope) = time.value_and_slope(s[i]);
-                let error = value - tau[i];
-                if error.abs() <= tolerance {
-                    active[i] = false;
-                    continue;
-                }
-                if error < 0.0 {
-                    low[i] = s[i];
-                } else {
-                    high[i] = s[i];
-                }
-                let newton = s[i] - error / slope;
-                s[i] = if slope > 0.0 && newton > low[i] && newton < high[i] {
-                    newton
-                } else {
-                    0.5 * (low[i] + high[i])
-                };
-                active[i] = high[i] - low[i] > f64::EPSILON;
-                running |= active[i];
-            }
-            if !running {
-                break;
-            }
-        }
     }
 }
 
@@ -266,7 +212,13 @@ impl Separable for BezierProblem<'_> {
         }
         let mut basis = [0.0; MAX_DEGREE + 1];
         let time = PowerPolynomial::from_bernstein(&self.times[..=n]);
-        invert_samples(&time, length, self.window.tau, &mut self.s);
+        let span = (0.0, length);
+        invert_monotone(
+            |s| time.value_and_slope(s),
+            span,
+            self.window.tau,
+            &mut self.s,
+        );
         for m in 0..rows {
             let s = self.s[m];
             bernstein(n, s, &mut basis[..=n]);

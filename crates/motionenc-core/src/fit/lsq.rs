@@ -5,7 +5,8 @@
 //!
 //! Sizes are tiny (about 30 rows, a handful of columns, a few dozen right-hand sides), so
 //! this is written out directly: Gram-Schmidt with reorthogonalisation (as accurate as
-//! Householder for such sizes), a triangular solve, and two Householder reflectors for the constraints.
+//! Householder for such sizes), a triangular solve, and two Householder reflectors for the
+//! constraints.
 //! All buffers are kept between calls: no allocation per solve.
 //!
 //! The tiny ridge keeps the solve defined when there are fewer samples than coefficients (a

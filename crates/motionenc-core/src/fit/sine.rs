@@ -170,26 +170,24 @@ impl Separable for SineProblem<'_> {
                 dcos[m] = -tau[m] * sin_col[m];
             }
         }
-        if self.linear.is_pinned() {
-            // The multipliers add S^T lambda to the residual (rows 0 and last).
+        let pinned = self.linear.is_pinned();
+        if pinned {
             self.multiplier_operator(cols);
-            let last = rows - 1;
-            for j in 0..cols {
-                let cg = &self.cg[j * rows..(j + 1) * rows];
-                self.residual[j * rows] += dot(&self.multipliers[..rows], cg);
-                self.residual[j * rows + last] += dot(&self.multipliers[rows..], cg);
-            }
         }
-        // dC/dw_k = <A c - Z + S^T lambda, u_k alpha_k^T + v_k beta_k^T> (envelope theorem).
+        // dC/dw_k = <A c - Z + S^T lambda, u_k alpha_k^T + v_k beta_k^T> (envelope theorem);
+        // the multipliers' term S^T lambda lives in rows 0 and last.
+        let last = rows - 1;
         for (k, g) in gradient.iter_mut().enumerate() {
-            let (sin, cos) = (1 + 2 * k, 2 + 2 * k);
-            *g = dot(
-                &self.dsin[k * rows..(k + 1) * rows],
-                &self.residual[sin * rows..(sin + 1) * rows],
-            ) + dot(
-                &self.dcos[k * rows..(k + 1) * rows],
-                &self.residual[cos * rows..(cos + 1) * rows],
-            );
+            *g = 0.0;
+            for (x, col) in [(&self.dsin, 1 + 2 * k), (&self.dcos, 2 + 2 * k)] {
+                let x = &x[k * rows..(k + 1) * rows];
+                *g += dot(x, &self.residual[col * rows..(col + 1) * rows]);
+                if pinned {
+                    let cg = &self.cg[col * rows..(col + 1) * rows];
+                    *g += x[0] * dot(&self.multipliers[..rows], cg)
+                        + x[last] * dot(&self.multipliers[rows..], cg);
+                }
+            }
         }
         // Kaufman: J_k = P (u_k alpha_k^T + v_k beta_k^T) with P the projection off the design.
         for k in 0..p {
