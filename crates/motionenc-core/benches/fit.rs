@@ -3,6 +3,14 @@
 //! into 64 windows of 30 frames that share their boundary frame.
 //!
 //! `cargo bench -p motionenc-core --bench fit`; criterion's `elem/s` is windows/s.
+//!
+//! The timed loop runs inside the one-thread pool, as a long encode keeps its worker busy.
+//! Entering the pool once per iteration lets the worker fall asleep between iterations, and on
+//! the shared VMs here every fit then ran 20 to 40% slower, timed inside the pool (so not the
+//! hand-over itself, which took 0.2 ms: the core came back cold).
+
+use std::hint::black_box;
+use std::time::Instant;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use motionenc_core::curve::Encoding;
@@ -39,8 +47,14 @@ fn bench(c: &mut Criterion) {
         ("lerp", Encoding::Lerp),
     ] {
         group.bench_function(name, |b| {
-            b.iter(|| {
-                one_core.install(|| fit_piecewise(encoding, &times, &z, dims, 30).expect("fit"))
+            b.iter_custom(|iters| {
+                one_core.install(|| {
+                    let start = Instant::now();
+                    for _ in 0..iters {
+                        black_box(fit_piecewise(encoding, &times, &z, dims, 30).expect("fit"));
+                    }
+                    start.elapsed()
+                })
             })
         });
     }
