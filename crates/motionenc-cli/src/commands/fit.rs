@@ -156,11 +156,14 @@ pub fn run(args: FitArgs) -> anyhow::Result<()> {
             args.window
         );
         println!(
-            "{encoding:?}: {:.1} windows/s on {threads} thread(s), mse {mse:.6} (all frames {mse_all:.6})",
-            windows as f64 / seconds
+            "{encoding:?}: {:.1} windows/s (median {:.1}) on {threads} thread(s), mse {mse:.6} (all frames {mse_all:.6})",
+            windows as f64 / seconds,
+            windows as f64 / timing.median()
         );
-        if let Some((free_mse, free_rate, _)) = free {
-            println!("free ends (not continuous): {free_rate:.1} windows/s, mse {free_mse:.6}");
+        if let Some((free_mse, free_rate, free_median)) = free {
+            println!(
+                "free ends (not continuous): {free_rate:.1} windows/s (median {free_median:.1}), mse {free_mse:.6}"
+            );
         }
     }
     Ok(())
