@@ -7,8 +7,8 @@
 //! built from a handful of length-30 vectors), which argmin's `GaussNewton` cannot use without
 //! forming the full `(frames * dims) x p` Jacobian, and argmin's `TrustRegion` stops only on an
 //! iteration limit. Measured on 376 real 30-frame, 32-dim windows, LM with this matrix needs
-//! on average 9.1 cost and 7.2 derivative evaluations per window for free-ended sines, 12.5
-//! and 10.5 for sines with pinned ends and 13.1 and 9.6 for Bezier curves.
+//! on average 9.1 cost and 7.1 derivative evaluations per window for free-ended sines, 11.0
+//! and 10.1 for sines with pinned ends and 13.7 and 9.7 for Bezier curves.
 
 use argmin::core::{
     Error, Executor, IterState, Problem, Solver, State, TerminationReason, TerminationStatus, KV,
@@ -53,7 +53,8 @@ impl Theta {
 
 type LmState = IterState<Theta, (), (), (), (), f64>;
 
-/// Levenberg-Marquardt with Marquardt's diagonal scaling and Nielsen's damping update.
+/// Levenberg-Marquardt with Marquardt's diagonal scaling (kept monotone, as MINPACK does) and
+/// Nielsen's damping update.
 #[derive(Clone, Debug)]
 pub(crate) struct LevenbergMarquardt {
     /// Stop when an accepted step lowers the cost by less than this fraction.
@@ -64,6 +65,11 @@ pub(crate) struct LevenbergMarquardt {
     growth: f64,
     cost: f64,
     gradient: [f64; MAX_NONLINEAR],
+    /// The damping's scale `D`: the largest diagonal of the Gauss-Newton matrix seen so far
+    /// (MINPACK's rule). Scaling by the current diagonal instead lets a parameter whose
+    /// curvature fades take ever longer steps: on real windows the solver then zig-zagged in
+    /// narrow valleys and 2% of the fits ran to the iteration limit.
+    scale: [f64; MAX_NONLINEAR],
     gauss_newton: Vec<f64>,
     system: Vec<f64>,
     converged: bool,
@@ -89,6 +95,7 @@ impl Default for LevenbergMarquardt {
             growth: 2.0,
             cost: f64::INFINITY,
             gradient: [0.0; MAX_NONLINEAR],
+            scale: [0.0; MAX_NONLINEAR],
             gauss_newton: Vec::new(),
             system: Vec::new(),
             converged: false,
@@ -177,7 +184,11 @@ impl<P: Separable> Solver<P, LmState> for LevenbergMarquardt {
         let largest = (0..p)
             .map(|i| self.gauss_newton[i * p + i])
             .fold(0.0, f64::max);
-        self.damping = 1e-3 * largest.max(f64::MIN_POSITIVE);
+        // With the monotone scale, the textbook start of 1e-3 damps too long: measured on
+        // three real trajectories of 64 to 376 windows, 1e-5 needs a quarter fewer
+        // evaluations for pinned sines, at the same fitted error.
+        self.damping = 1e-5 * largest.max(f64::MIN_POSITIVE);
+        self.scale = [0.0; MAX_NONLINEAR];
         self.converged = p == 0 || self.cost == 0.0;
         self.at_current = true;
         self.last_ratio = 0.0;
@@ -196,8 +207,8 @@ impl<P: Separable> Solver<P, LmState> for LevenbergMarquardt {
             .as_mut()
             .ok_or_else(|| missing("problem not present"))?;
 
-        // Solve (H + mu D) delta = -g, D = diag(H) floored, by Cholesky; parameters at their
-        // bound that the gradient pushes further out stay where they are.
+        // Solve (H + mu D) delta = -g, D the largest diag(H) so far, floored, by Cholesky;
+        // parameters at their bound that the gradient pushes further out stay where they are.
         // A reused buffer: a fresh `MAX_NONLINEAR^2` array per step cost more to zero than
         // the step itself.
         let mut buffer = std::mem::take(&mut self.system);
@@ -206,7 +217,8 @@ impl<P: Separable> Solver<P, LmState> for LevenbergMarquardt {
         let system = &mut buffer[..p * p];
         let floor = 1e-12 * (0..p).map(|i| system[i * p + i]).fold(0.0, f64::max);
         for i in 0..p {
-            system[i * p + i] += self.damping * system[i * p + i].max(floor).max(1e-300);
+            self.scale[i] = self.scale[i].max(system[i * p + i]).max(floor).max(1e-300);
+            system[i * p + i] += self.damping * self.scale[i];
         }
         let mut step = [0.0; MAX_NONLINEAR];
         for i in 0..p {
