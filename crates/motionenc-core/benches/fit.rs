@@ -6,7 +6,7 @@
 //!
 //! The timed loop runs inside the one-thread pool, as a long encode keeps its worker busy.
 //! Entering the pool once per iteration lets the worker fall asleep between iterations, and on
-//! the shared VMs here every fit then ran 20 to 40% slower, timed inside the pool (so not the
+//! the shared VMs here every fit then ran 15 to 35% slower, timed inside the pool (so not the
 //! hand-over itself, which took 0.2 ms: the core came back cold).
 
 use std::hint::black_box;
