@@ -353,7 +353,8 @@ impl Linear {
         for j in 0..free {
             let (done, rest) = self.q.split_at_mut(j * height);
             let column = &mut rest[..height];
-            let mut before = sum_squares(column);
+            // The column's squared norm, before a pass and then after the last one.
+            let mut norm2 = sum_squares(column);
             for _pass in 0..2 {
                 for i in 0..j {
                     let qi = &done[i * height..(i + 1) * height];
@@ -362,12 +363,13 @@ impl Linear {
                     self.r[i * free + j] += d;
                 }
                 let after = sum_squares(column);
-                if j == 0 || after > 0.5 * before {
+                let kept_its_norm = after > 0.5 * norm2;
+                norm2 = after;
+                if j == 0 || kept_its_norm {
                     break;
                 }
-                before = after;
             }
-            let norm = sum_squares(column).sqrt();
+            let norm = norm2.sqrt();
             self.r[j * free + j] = norm;
             let inv = 1.0 / norm;
             for c in column.iter_mut() {
