@@ -37,8 +37,11 @@ enum Command {
     /// Resample clips to a new frame rate or to given timestamps (through fitted curves, or
     /// slerp between frames).
     Resample(commands::resample::ResampleArgs),
-    /// Encode clips as continuous-time curves in .mcurve files, reporting size and error.
+    /// Encode clips as .mcurve files within an error bound (1 cm by default), reporting size
+    /// and error.
     Encode(commands::encode::EncodeArgs),
+    /// Measure one clip against another: shell error and joint-position error.
+    Compare(commands::compare::CompareArgs),
     /// Decode .mcurve files into BVH clips, at the original timestamps or any others.
     Decode(commands::decode::DecodeArgs),
     /// Write the per-frame latent codes of a clip (`.npy`).
@@ -86,6 +89,7 @@ fn main() -> ExitCode {
         Command::Resample(args) => commands::resample::run(args),
         Command::Encode(args) => commands::encode::run(args),
         Command::Decode(args) => commands::decode::run(args),
+        Command::Compare(args) => commands::compare::run(args),
         Command::Latents(args) => commands::latents::run(args),
         Command::Inbetween(args) => commands::inbetween::run(args),
         Command::Eval(args) => commands::eval::run(args),

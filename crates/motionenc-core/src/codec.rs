@@ -37,8 +37,8 @@ use crate::formats::mcurve::{
 };
 use crate::model::{PoseModel, SkeletonMismatch, GLOBAL_DIMS};
 use crate::rotation::rotation_angle_deg;
-use crate::skeleton::Skeleton;
 use crate::timeline::Timeline;
+use crate::units::cm_per_unit;
 
 /// How to encode a clip.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -211,13 +211,21 @@ fn store(
 pub fn encode(clip: &Clip, options: &EncodeOptions) -> Result<Encoded, EncodeError> {
     let (layout, curves) = fit(clip, options)?;
     let (file, bytes) = store(Space::Joint, layout, clip, options, &curves)?;
-    let decoded = decode(&mcurve::from_bytes(&bytes)?, clip.timeline())?;
+    let decoded = decode(&read_windows(&bytes)?, clip.timeline())?;
     let report = measure(clip, &decoded, &file, bytes.len());
     Ok(Encoded {
         file,
         bytes,
         report,
     })
+}
+
+/// The windows file of `bytes` this module wrote.
+fn read_windows(bytes: &[u8]) -> Result<CurveFile, McurveError> {
+    match mcurve::from_bytes(bytes)? {
+        mcurve::Mcurve::Windows(file) => Ok(file),
+        mcurve::Mcurve::Tracks(_) => Err(McurveError::Invalid("tracks, not windows".into())),
+    }
 }
 
 /// The clip fitted with curves and sampled at the times of `timeline` (full precision, no
@@ -283,6 +291,25 @@ pub fn decode(file: &CurveFile, timeline: &Timeline) -> Result<Clip, DecodeError
     }
 }
 
+/// The clip any `.mcurve` file holds at the times of `timeline`: error-bounded tracks, or
+/// windows (latent windows through `model` and its identifier when given, else the
+/// embedded model).
+pub fn decode_file(
+    file: &mcurve::Mcurve,
+    timeline: &Timeline,
+    model: Option<(&PoseModel, &str)>,
+) -> Result<Clip, DecodeError> {
+    match (file, model) {
+        (mcurve::Mcurve::Tracks(tracks), _) => {
+            Ok(crate::sample::Sampler::new(tracks).clip(timeline)?)
+        }
+        (mcurve::Mcurve::Windows(w), Some((model, id))) => {
+            decode_with_model(w, timeline, model, id)
+        }
+        (mcurve::Mcurve::Windows(w), None) => decode(w, timeline),
+    }
+}
+
 /// Like [`decode`], with `model` (whose identifier is `model_id`) for latent files.
 pub fn decode_with_model(
     file: &CurveFile,
@@ -330,12 +357,7 @@ pub fn encode_latent(
         dims: dims as u32,
     };
     let (file, bytes) = store(space, layout, clip, options, &curves)?;
-    let decoded = decode_with_model(
-        &mcurve::from_bytes(&bytes)?,
-        clip.timeline(),
-        model,
-        model_id,
-    )?;
+    let decoded = decode_with_model(&read_windows(&bytes)?, clip.timeline(), model, model_id)?;
     let report = measure(clip, &decoded, &file, bytes.len());
     Ok(Encoded {
         file,
@@ -489,74 +511,6 @@ pub fn encoding_label(encoding: &Encoding) -> String {
             local_curves,
         } => format!("sine-{curves}+{local_curves}"),
         Encoding::Lerp => "lerp".into(),
-    }
-}
-
-/// Centimetres per file unit, judged from the size of the rest skeleton, since BVH files do
-/// not state their unit. The size `D` is the skeleton's span: the longest path along the
-/// bones between two of its ends (for a person, hand to foot, about 220 cm for an adult:
-/// 197 to 258 on the cm fixtures and Bandai, 2.2 on CMU's metre files). `1 <= D < 4` is
-/// metres (100 cm per unit), `150 <= D < 400` centimetres (1 cm per unit); any other unit
-/// (CMU's own, about 5.6 cm, or inches) is scaled so that the span is 220 cm.
-#[must_use]
-pub fn cm_per_unit(skeleton: &Skeleton) -> f64 {
-    /// The span of an adult, hand to foot along the bones.
-    const ADULT_SPAN_CM: f64 = 220.0;
-    let span = skeleton_span(skeleton);
-    if (1.0..4.0).contains(&span) {
-        100.0
-    } else if (150.0..400.0).contains(&span) || span <= 0.0 {
-        1.0
-    } else {
-        ADULT_SPAN_CM / span
-    }
-}
-
-/// The longest path along the rest bones (joint and end-site offsets) between two ends of
-/// the skeleton (the tree's diameter), in file units. Ends are end sites and joints without
-/// children; a root with one child is not an end, so the offset of hips placed far from a
-/// `Root` node does not count.
-fn skeleton_span(skeleton: &Skeleton) -> f64 {
-    let joints = skeleton.joints();
-    // The two longest branches down from each joint to an end, children first (they come
-    // after their parents).
-    let mut branches = vec![Branches::default(); joints.len()];
-    let mut span: Option<f64> = None;
-    for (j, joint) in joints.iter().enumerate().rev() {
-        if let Some(end) = joint.end_site {
-            branches[j].push(end.length());
-        }
-        if branches[j].count == 0 {
-            branches[j].push(0.0); // a leaf joint is an end itself
-        }
-        let b = branches[j];
-        if b.count >= 2 {
-            span = Some(span.map_or(b.first + b.second, |s| s.max(b.first + b.second)));
-        }
-        if let Some(p) = joint.parent {
-            branches[p].push(b.first + joint.offset.length());
-        }
-    }
-    span.unwrap_or(branches[0].first)
-}
-
-/// The two longest branches below a joint.
-#[derive(Clone, Copy, Default)]
-struct Branches {
-    first: f64,
-    second: f64,
-    count: usize,
-}
-
-impl Branches {
-    fn push(&mut self, length: f64) {
-        self.count += 1;
-        if length > self.first {
-            self.second = self.first;
-            self.first = length;
-        } else if length > self.second {
-            self.second = length;
-        }
     }
 }
 

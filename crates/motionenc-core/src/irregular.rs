@@ -199,7 +199,7 @@ pub fn error_at_original_frames(
         &clip_world_positions(original),
         &clip_world_positions(&decoded),
     );
-    let cm = codec::cm_per_unit(original.skeleton());
+    let cm = crate::units::cm_per_unit(original.skeleton());
     Ok((mean * cm, max * cm))
 }
 

@@ -15,17 +15,21 @@
 
 pub mod clip;
 pub mod codec;
+pub mod compress;
 pub mod curve;
 pub mod features;
 pub mod fit;
 pub mod fk;
 pub mod formats;
 pub mod irregular;
+pub mod metric;
 pub mod model;
 pub mod rotation;
+pub mod sample;
 pub mod skeleton;
 pub mod smpl;
 pub mod timeline;
+pub mod units;
 
 pub use clip::{Clip, Pose};
 pub use skeleton::{Channel, Joint, Skeleton};

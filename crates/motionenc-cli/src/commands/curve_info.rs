@@ -5,6 +5,7 @@ use std::path::Path;
 
 use motionenc_core::codec::encoding_label;
 use motionenc_core::formats::mcurve::{self, CurveFile, Space, TimeInversion};
+use motionenc_core::formats::tracks::TrackFile;
 use serde::Serialize;
 
 use crate::commands::info::print_stdout;
@@ -46,7 +47,10 @@ struct CurveInfo {
 pub fn run(path: &Path, json: bool) -> anyhow::Result<()> {
     let file = mcurve::read(path)?;
     let file_size = std::fs::metadata(path)?.len();
-    let info = describe(&file, path, file_size);
+    let info = match &file {
+        mcurve::Mcurve::Windows(windows) => describe(windows, path, file_size),
+        mcurve::Mcurve::Tracks(tracks) => describe_tracks(tracks, path, file_size),
+    };
     let text = if json {
         serde_json::to_string(&info)? + "\n"
     } else {
@@ -85,11 +89,64 @@ fn describe(file: &CurveFile, path: &Path, file_size: u64) -> CurveInfo {
     }
 }
 
+fn describe_tracks(file: &TrackFile, path: &Path, file_size: u64) -> CurveInfo {
+    use motionenc_core::formats::tracks::{RotationTrack as R, TranslationTrack as T};
+    let skeleton = &file.skeleton;
+    let raw_bytes = 4 * skeleton.channel_count() * file.timeline.len();
+    let animated = file
+        .joints
+        .iter()
+        .map(|j| {
+            usize::from(matches!(j.rotation, R::Animated { .. }))
+                + usize::from(matches!(j.translation, T::Animated(_)))
+        })
+        .sum::<usize>();
+    CurveInfo {
+        file: path.display().to_string(),
+        file_size,
+        format_version: mcurve::FORMAT_VERSION,
+        space: "joint".into(),
+        encoding: "bounded".into(),
+        precision: "quantised",
+        window_frames: 0,
+        windows: animated,
+        dims: 0,
+        inversion: "none".into(),
+        frames: file.timeline.len(),
+        duration_s: file.timeline.duration(),
+        fps: file.timeline.fps(),
+        joints: skeleton.len(),
+        channels: skeleton.channel_count(),
+        raw_bytes,
+        ratio: raw_bytes as f64 / file_size as f64,
+    }
+}
+
 fn text(info: &CurveInfo) -> String {
     let rate = match info.fps {
         Some(fps) => format!("{fps:.3} fps"),
         None => "variable".into(),
     };
+    if info.encoding == "bounded" {
+        return format!(
+            "file:       {}\n\
+             size:       {} bytes (.mcurve version {})\n\
+             encoding:   error-bounded tracks ({} animated)\n\
+             frames:     {} over {:.4} s ({rate})\n\
+             joints:     {} ({} channels)\n\
+             ratio:      {:.2} against float32 channels ({} bytes)\n",
+            info.file,
+            info.file_size,
+            info.format_version,
+            info.windows,
+            info.frames,
+            info.duration_s,
+            info.joints,
+            info.channels,
+            info.ratio,
+            info.raw_bytes,
+        );
+    }
     format!(
         "file:       {}\n\
          size:       {} bytes (.mcurve version {})\n\

@@ -50,13 +50,11 @@ pub fn run(args: DecodeArgs) -> anyhow::Result<()> {
         let file = mcurve::read(&job.input)?;
         let timeline = match (&times, args.fps) {
             (Some(times), _) => Timeline::variable(times.clone())?,
-            (None, Some(fps)) => at_rate(&file.timeline, file.skeleton().len(), fps)?,
-            (None, None) => file.timeline.clone(),
+            (None, Some(fps)) => at_rate(file.timeline(), file.skeleton().len(), fps)?,
+            (None, None) => file.timeline().clone(),
         };
-        let clip = match &model {
-            Some((model, id)) => codec::decode_with_model(&file, &timeline, model, id),
-            None => codec::decode(&file, &timeline),
-        };
+        let model = model.as_ref().map(|(m, id)| (&**m, id.as_str()));
+        let clip = codec::decode_file(&file, &timeline, model);
         let clip = clip.with_context(|| format!("{}: cannot decode", job.input.display()))?;
         if crate::input::has_extension(&job.output, "npz") {
             let npz = AmassMotion::from_clip(&clip)

@@ -1,6 +1,8 @@
-//! `motionenc encode IN.bvh -o OUT.mcurve [--encoding bezier|sine|lerp] [--curves N]
-//! [--local-curves N] [--control-points N] [--window FRAMES] [--f16] [--json]`: clips to
-//! `.mcurve` curve files, reporting size and error (measured on what the file decodes to).
+//! `motionenc encode IN.bvh -o OUT.mcurve [--max-error CM] [--shell CM] [--json]`: clips to
+//! `.mcurve` files whose every frame and joint decodes within `--max-error` (1 cm by default)
+//! under the shell metric, reporting size and error (measured on what the file decodes to).
+//! The paper's fixed-shape encodings (`--encoding`, `--control-points`, `--curves`,
+//! `--local-curves`, `--window`, `--f16`, `--space latent`) stay available for experiments.
 //! Several inputs (or directories) with `-o DIR` run as a batch; `--json` then prints one
 //! object with the totals and a `clips` list.
 
@@ -9,13 +11,16 @@ use std::sync::Mutex;
 
 use anyhow::{bail, Context};
 use motionenc_core::codec::{self, EncodeOptions, EncodeReport};
+use motionenc_core::compress::{self, Bound};
 use motionenc_core::curve::Encoding;
 use motionenc_core::formats::mcurve::Precision;
+use motionenc_core::metric::ShellReference;
 use serde::Serialize;
 
 use crate::commands::info::print_stdout;
 use crate::input::{read_clip_with, InputArgs};
 use crate::output::{self, Job};
+use motionenc_core::formats::mcurve;
 use motionenc_core::irregular;
 use motionenc_core::Clip;
 
@@ -30,14 +35,13 @@ pub enum Family {
     Lerp,
 }
 
-/// Which curves to fit, shared by the commands that fit (`encode`, `resample`).
+/// The paper's fixed-shape encodings: every window of the same curve family and size.
+/// Giving any of these flags encodes with fixed shapes instead of the error-bounded tracks.
 #[derive(clap::Args, Clone, Debug)]
 pub struct CurveArgs {
-    /// Curve family of every window. Bezier-4 is the default: on 50 random Bandai clips it
-    /// gave less than half of sine-3's mean joint error (0.38 vs 0.85 cm) at a higher
-    /// compression ratio (4.2 vs 3.3), and keeps that accuracy with --f16.
-    #[arg(long, value_enum, default_value_t = Family::Bezier)]
-    pub encoding: Family,
+    /// Fixed shapes: the curve family of every window [default: bezier].
+    #[arg(long, value_enum)]
+    pub encoding: Option<Family>,
     /// Sine: number of global sines [default: 3].
     #[arg(long)]
     pub curves: Option<usize>,
@@ -47,18 +51,28 @@ pub struct CurveArgs {
     /// Bezier: number of free control points between the window's ends [default: 4].
     #[arg(long)]
     pub control_points: Option<usize>,
-    /// Frames per window, the boundary frame shared with the next window included.
-    #[arg(long, default_value_t = EncodeOptions::DEFAULT_WINDOW_FRAMES)]
-    pub window: u32,
+    /// Fixed shapes: frames per window, the boundary frame shared with the next window
+    /// included [default: 30].
+    #[arg(long)]
+    pub window: Option<u32>,
 }
 
 impl CurveArgs {
+    /// Whether any fixed-shape flag was given.
+    pub fn given(&self) -> bool {
+        self.encoding.is_some()
+            || self.curves.is_some()
+            || self.local_curves.is_some()
+            || self.control_points.is_some()
+            || self.window.is_some()
+    }
+
     /// The options these arguments ask for, refusing settings of another family.
     pub fn options(&self, precision: Precision) -> anyhow::Result<EncodeOptions> {
         let misplaced = |flag: &str, family: &str| {
             anyhow::anyhow!("{flag} applies to --encoding {family} only")
         };
-        let encoding = match self.encoding {
+        let encoding = match self.encoding.unwrap_or(Family::Bezier) {
             Family::Bezier => {
                 if self.curves.is_some() || self.local_curves.is_some() {
                     return Err(misplaced("--curves and --local-curves", "sine"));
@@ -95,7 +109,7 @@ impl CurveArgs {
         }
         Ok(EncodeOptions {
             encoding,
-            window_frames: self.window,
+            window_frames: self.window.unwrap_or(EncodeOptions::DEFAULT_WINDOW_FRAMES),
             precision,
             ..EncodeOptions::default()
         })
@@ -110,9 +124,23 @@ pub struct EncodeArgs {
     /// Output file (one input) or directory (several inputs or a directory).
     #[arg(short, long)]
     pub output: PathBuf,
+    /// The promise: every frame and joint of the input decodes within this many centimetres
+    /// under the shell metric (the error of virtual vertices --shell cm along each joint's
+    /// local X and Y axes, as ACL measures it). The encoder checks its own output and never
+    /// writes a file that breaks it. With fixed-shape flags it is checked only when given, and
+    /// a fixed-shape file that breaks it is replaced by error-bounded tracks [default: 1].
+    #[arg(long, value_name = "CM")]
+    pub max_error: Option<f64>,
+    /// Distance of the shell metric's virtual vertices from each joint, in centimetres.
+    #[arg(long, value_name = "CM", default_value_t = Bound::DEFAULT_SHELL_CM)]
+    pub shell: f64,
+    /// Centimetres per unit of the input files [default: guessed from the skeleton's size:
+    /// centimetres, metres, or a body of 220 cm from hand to foot].
+    #[arg(long, value_name = "CM")]
+    pub unit_cm: Option<f64>,
     #[command(flatten)]
     pub curves: CurveArgs,
-    /// Store parameters as float16 (half the size) instead of float32.
+    /// Fixed shapes: store parameters as float16 (half the size) instead of float32.
     #[arg(long)]
     pub f16: bool,
     /// Print one JSON object instead of text.
@@ -132,8 +160,9 @@ pub struct EncodeArgs {
     /// Seed of --drop-frames: the same seed drops the same frames.
     #[arg(long, default_value_t = 0, requires = "drop_frames")]
     pub seed: u64,
-    /// What the curves run through: the pose model's latent codes (the default when the
-    /// clip's skeleton is the model's) or the clip's own joint-space features (any skeleton).
+    /// Fixed shapes: what the curves run through, the pose model's latent codes or the
+    /// clip's own joint-space features (any skeleton) [default: joint; the error-bounded
+    /// tracks are always in joint space].
     #[arg(long, value_enum)]
     pub space: Option<SpaceArg>,
     /// A model file made by `motionenc train` (default: the embedded model).
@@ -157,8 +186,27 @@ struct FileReport {
     /// all original frames).
     #[serde(skip_serializing_if = "Option::is_none")]
     dropped_frames: Option<usize>,
-    #[serde(flatten)]
-    report: EncodeReport,
+    /// Why a fixed-shape encoding was replaced by error-bounded tracks.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    fallback: Option<String>,
+    frames: usize,
+    joints: usize,
+    encoded_bytes: usize,
+    raw_bytes: usize,
+    ratio: f64,
+    /// The largest shell error (--shell cm vertices) over every frame and joint.
+    max_shell_error_cm: f64,
+    mean_joint_error_cm: f64,
+    max_joint_error_cm: f64,
+    /// The bound asked for, if any.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    max_error_bound_cm: Option<f64>,
+    /// The error-bounded encoder's report.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    bounded: Option<compress::Report>,
+    /// The fixed-shape encoder's report.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    fixed: Option<EncodeReport>,
 }
 
 /// A batch in the JSON output: totals over all clips, then each clip.
@@ -170,12 +218,11 @@ struct BatchReport<'a> {
     raw_bytes: usize,
     /// Total raw bytes over total encoded bytes.
     ratio: f64,
+    /// The largest over the clips.
+    max_shell_error_cm: f64,
     /// Frame-weighted mean over the clips.
     mean_joint_error_cm: f64,
     max_joint_error_cm: f64,
-    /// Weighted by joints times frames.
-    mean_rotation_error_deg: f64,
-    max_rotation_error_deg: f64,
     clips: &'a [FileReport],
 }
 
@@ -185,11 +232,27 @@ pub fn run(args: EncodeArgs) -> anyhow::Result<()> {
     } else {
         Precision::F32
     };
-    let options = args.curves.options(precision)?;
-    let (model, model_id) = crate::commands::model::load_with_id(args.model.as_deref())?;
-    if args.model.is_some() && args.space == Some(SpaceArg::Joint) {
-        anyhow::bail!("--model is for latent space; it does nothing with --space joint");
+    let fixed = args.curves.given() || args.f16 || args.space.is_some();
+    let options = if fixed {
+        Some(args.curves.options(precision)?)
+    } else {
+        None
+    };
+    let bound = Bound {
+        max_error_cm: args.max_error.unwrap_or(Bound::DEFAULT_MAX_ERROR_CM),
+        shell_cm: args.shell,
+        cm_per_unit: args.unit_cm,
+    };
+    bound.validate()?;
+    let latent = args.space == Some(SpaceArg::Latent);
+    if args.model.is_some() && !latent {
+        anyhow::bail!("--model is for --space latent; the other encodings do not use it");
     }
+    let model = if latent {
+        Some(crate::commands::model::load_with_id(args.model.as_deref())?)
+    } else {
+        None
+    };
     if let Some(p) = args.drop_frames {
         irregular::drop_frames(3, p, args.seed)?;
     }
@@ -210,39 +273,73 @@ pub fn run(args: EncodeArgs) -> anyhow::Result<()> {
                 (irregular::keep_frames(&original, &kept)?, Some(dropped))
             }
         };
-        let latent = match args.space {
-            Some(SpaceArg::Latent) => true,
-            Some(SpaceArg::Joint) => false,
-            // Latent when the model knows this skeleton; joint space works for any.
-            None => model.check_skeleton(clip.skeleton()).is_ok(),
-        };
-        let encoded = if latent {
-            codec::encode_latent(&clip, &options, &model, &model_id)
-        } else {
-            codec::encode(&clip, &options)
-        };
-        let encoded = encoded.with_context(|| {
-            let hint = if args.f16 { " (try without --f16)" } else { "" };
-            format!("{}: cannot encode{hint}", job.input.display())
-        })?;
-        output::write_file(&job.output, inputs, |w| Ok(w.write_all(&encoded.bytes)?))?;
-        let report = match dropped_frames {
-            None => encoded.report,
-            Some(_) => {
-                let decoded = codec::decode_with_model(
-                    &encoded.file,
-                    original.timeline(),
-                    &model,
-                    &model_id,
-                )?;
-                codec::measure(&original, &decoded, &encoded.file, encoded.bytes.len())
+        let cm = bound
+            .cm_per_unit
+            .unwrap_or_else(|| motionenc_core::units::cm_per_unit(clip.skeleton()));
+        let cannot = || format!("{}: cannot encode", job.input.display());
+        let mut fallback = None;
+        let mut fixed_report = None;
+        let mut bytes = None;
+        if let Some(options) = &options {
+            let encoded = match &model {
+                Some((model, id)) => codec::encode_latent(&clip, options, model, id),
+                None => codec::encode(&clip, options),
+            };
+            let encoded = encoded.with_context(|| {
+                let hint = if args.f16 { " (try without --f16)" } else { "" };
+                format!("{}{hint}", cannot())
+            })?;
+            let file = mcurve::Mcurve::Windows(encoded.file.clone());
+            let decoded = decode(&file, clip.timeline(), model.as_ref())?;
+            let shell = ShellReference::new(&clip, bound.shell_cm / cm).measure(&decoded);
+            match args.max_error {
+                Some(max) if shell.max_shell * cm > max => {
+                    fallback = Some(format!(
+                        "{} misses --max-error {max} cm ({:.3} cm); stored as error-bounded tracks",
+                        encoded.report.encoding,
+                        shell.max_shell * cm
+                    ));
+                }
+                _ => {
+                    bytes = Some(encoded.bytes);
+                    fixed_report = Some(encoded.report);
+                }
+            }
+        }
+        let mut bounded = None;
+        let bytes = match bytes {
+            Some(bytes) => bytes,
+            None => {
+                let encoded = compress::encode(&clip, &bound).with_context(cannot)?;
+                bounded = Some(encoded.report);
+                encoded.bytes
             }
         };
+        if let Some(note) = &fallback {
+            eprintln!("note: {}: {note}", job.input.display());
+        }
+        output::write_file(&job.output, inputs, |w| Ok(w.write_all(&bytes)?))?;
+        // Measured again from the bytes, against every original frame.
+        let file = mcurve::from_bytes(&bytes)?;
+        let decoded = decode(&file, original.timeline(), model.as_ref())?;
+        let errors = ShellReference::new(&original, bound.shell_cm / cm).measure(&decoded);
+        let raw_bytes = 4 * original.skeleton().channel_count() * original.frames();
         let report = FileReport {
             input: job.input.display().to_string(),
             output: job.output.display().to_string(),
             dropped_frames,
-            report,
+            fallback,
+            frames: original.frames(),
+            joints: original.skeleton().len(),
+            encoded_bytes: bytes.len(),
+            raw_bytes,
+            ratio: raw_bytes as f64 / bytes.len() as f64,
+            max_shell_error_cm: errors.max_shell * cm,
+            mean_joint_error_cm: errors.mean_joint * cm,
+            max_joint_error_cm: errors.max_joint * cm,
+            max_error_bound_cm: (args.max_error.is_some() || !fixed).then_some(bound.max_error_cm),
+            bounded,
+            fixed: fixed_report,
         };
         done.lock()
             .map_err(|_| anyhow::anyhow!("a worker panicked"))?
@@ -266,6 +363,19 @@ pub fn run(args: EncodeArgs) -> anyhow::Result<()> {
     result
 }
 
+/// The clip `file` holds at the times of `timeline`.
+fn decode(
+    file: &mcurve::Mcurve,
+    timeline: &motionenc_core::Timeline,
+    model: Option<&(
+        std::borrow::Cow<'_, motionenc_core::model::PoseModel>,
+        String,
+    )>,
+) -> anyhow::Result<Clip> {
+    let model = model.map(|(m, id)| (&**m, id.as_str()));
+    Ok(codec::decode_file(file, timeline, model)?)
+}
+
 /// The clip of `job`, at the times of `--times` when given.
 fn input_clip(job: &Job, args: &EncodeArgs, times: Option<&[f64]>) -> anyhow::Result<Clip> {
     let clip = read_clip_with(&job.input, &args.input)?;
@@ -281,42 +391,42 @@ fn input_clip(job: &Job, args: &EncodeArgs, times: Option<&[f64]>) -> anyhow::Re
 
 /// Totals of a batch.
 fn batch(clips: &[FileReport]) -> BatchReport<'_> {
-    let sum = |f: fn(&EncodeReport) -> f64| clips.iter().map(|c| f(&c.report)).sum::<f64>();
-    let max = |f: fn(&EncodeReport) -> f64| clips.iter().map(|c| f(&c.report)).fold(0.0, f64::max);
-    let frames: usize = clips.iter().map(|c| c.report.frames).sum();
-    let encoded_bytes = clips.iter().map(|c| c.report.encoded_bytes).sum();
-    let raw_bytes = clips.iter().map(|c| c.report.raw_bytes).sum();
-    let joint_frames = sum(|r| (r.frames * r.joints) as f64);
+    let frames: usize = clips.iter().map(|c| c.frames).sum();
+    let encoded_bytes = clips.iter().map(|c| c.encoded_bytes).sum();
+    let raw_bytes = clips.iter().map(|c| c.raw_bytes).sum();
+    let max = |f: fn(&FileReport) -> f64| clips.iter().map(f).fold(0.0, f64::max);
     BatchReport {
         files: clips.len(),
         frames,
         encoded_bytes,
         raw_bytes,
         ratio: raw_bytes as f64 / encoded_bytes as f64,
-        mean_joint_error_cm: sum(|r| r.mean_joint_error_cm * r.frames as f64) / frames as f64,
-        max_joint_error_cm: max(|r| r.max_joint_error_cm),
-        mean_rotation_error_deg: sum(|r| r.mean_rotation_error_deg * (r.frames * r.joints) as f64)
-            / joint_frames,
-        max_rotation_error_deg: max(|r| r.max_rotation_error_deg),
+        max_shell_error_cm: max(|c| c.max_shell_error_cm),
+        mean_joint_error_cm: clips
+            .iter()
+            .map(|c| c.mean_joint_error_cm * c.frames as f64)
+            .sum::<f64>()
+            / frames.max(1) as f64,
+        max_joint_error_cm: max(|c| c.max_joint_error_cm),
         clips,
     }
 }
 
 /// The text line of one encoded file.
 fn line(file: &FileReport) -> String {
-    let r = &file.report;
+    let what = match (&file.fixed, &file.max_error_bound_cm) {
+        (Some(r), _) => format!("{} ({}), {} windows", r.encoding, r.precision, r.windows),
+        (None, Some(b)) => format!("error-bounded tracks within {b} cm"),
+        (None, None) => "error-bounded tracks".into(),
+    };
     format!(
-        "{} -> {}: {} ({}), {} windows, {} bytes, ratio {:.2}, joint error mean {:.3} cm max {:.3} cm, rotation error mean {:.3} deg max {:.3} deg\n",
+        "{} -> {}: {what}, {} bytes, ratio {:.2}, max shell error {:.4} cm, joint error mean {:.4} cm max {:.4} cm\n",
         file.input,
         file.output,
-        r.encoding,
-        r.precision,
-        r.windows,
-        r.encoded_bytes,
-        r.ratio,
-        r.mean_joint_error_cm,
-        r.max_joint_error_cm,
-        r.mean_rotation_error_deg,
-        r.max_rotation_error_deg
+        file.encoded_bytes,
+        file.ratio,
+        file.max_shell_error_cm,
+        file.mean_joint_error_cm,
+        file.max_joint_error_cm,
     )
 }

@@ -96,10 +96,10 @@ pub(crate) fn load_clip(path: &Path, fps: Option<f64>) -> anyhow::Result<Clip> {
     if is_curve {
         let file = mcurve::read(path)?;
         let timeline = match fps {
-            Some(fps) => at_rate(&file.timeline, file.skeleton().len(), fps)?,
-            None => file.timeline.clone(),
+            Some(fps) => at_rate(file.timeline(), file.skeleton().len(), fps)?,
+            None => file.timeline().clone(),
         };
-        return codec::decode(&file, &timeline)
+        return codec::decode_file(&file, &timeline, None)
             .with_context(|| format!("{}: cannot decode", path.display()));
     }
     let clip = read_clip(path)?;

@@ -1,5 +1,6 @@
 //! One module per subcommand.
 
+pub mod compare;
 pub mod curve_info;
 pub mod decode;
 pub mod encode;

@@ -82,7 +82,13 @@ pub fn run(args: PlotArgs) -> anyhow::Result<()> {
             args.output.display()
         ),
     };
-    let file = mcurve::read(&args.input)?;
+    let Some(file) = mcurve::read(&args.input)?.into_windows() else {
+        bail!(
+            "{}: plot draws fixed-shape windows; this file holds error-bounded tracks \
+             (encode with --encoding to plot the paper's curves)",
+            args.input.display()
+        );
+    };
     let curves = codec::curves(&file)
         .with_context(|| format!("{}: cannot rebuild the curves", args.input.display()))?;
     let dims = file.dims();

@@ -26,6 +26,7 @@
 use serde::{Deserialize, Serialize};
 
 pub mod bezier;
+pub mod bspline;
 pub mod lerp;
 pub mod piecewise;
 pub mod sine;

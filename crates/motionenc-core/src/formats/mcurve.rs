@@ -43,14 +43,17 @@ use thiserror::Error;
 use crate::curve::{Encoding, Interval};
 use crate::features::FeatureLayout;
 use crate::formats::sniff;
+use crate::formats::tracks::{TrackError, TrackFile, TrackWire};
 use crate::skeleton::Skeleton;
 use crate::timeline::Timeline;
 
 /// The first 8 bytes of every `.mcurve` file. The high first byte and the line feed catch
 /// files mangled by text-mode transfers (as PNG's signature does).
 pub const MAGIC: [u8; 8] = *b"\x89MCURVE\n";
-/// The format version this crate writes and the only one it reads.
-pub const FORMAT_VERSION: u32 = 1;
+/// The format version this crate writes.
+pub const FORMAT_VERSION: u32 = 2;
+/// The format versions this crate reads: 1 (fixed-shape windows only) and 2.
+pub const READ_VERSIONS: [u32; 2] = [1, 2];
 /// Bytes before the payload: magic, version, payload length, CRC-32.
 pub const HEADER_LEN: usize = 20;
 /// The longest window, in frames, a file may declare. Windows are short (30 frames by
@@ -59,7 +62,85 @@ pub const MAX_WINDOW_FRAMES: u32 = 1024;
 /// The most curves (Bezier control points, sines) an encoding may declare.
 pub const MAX_CURVES: usize = 256;
 
-/// What a `.mcurve` file holds. Fields are in wire order (see `docs/mcurve.md`).
+/// What a `.mcurve` file holds: fixed-shape windows (the paper's encodings) or error-bounded
+/// tracks (`encode --max-error`).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Mcurve {
+    Windows(CurveFile),
+    Tracks(TrackFile),
+}
+
+/// A borrowed [`Mcurve`], what [`to_bytes`] writes.
+#[derive(Clone, Copy, Debug)]
+pub enum McurveRef<'a> {
+    Windows(&'a CurveFile),
+    Tracks(&'a TrackFile),
+}
+
+impl<'a> From<&'a CurveFile> for McurveRef<'a> {
+    fn from(file: &'a CurveFile) -> Self {
+        McurveRef::Windows(file)
+    }
+}
+
+impl<'a> From<&'a TrackFile> for McurveRef<'a> {
+    fn from(file: &'a TrackFile) -> Self {
+        McurveRef::Tracks(file)
+    }
+}
+
+impl<'a> From<&'a Mcurve> for McurveRef<'a> {
+    fn from(file: &'a Mcurve) -> Self {
+        match file {
+            Mcurve::Windows(w) => McurveRef::Windows(w),
+            Mcurve::Tracks(t) => McurveRef::Tracks(t),
+        }
+    }
+}
+
+impl Mcurve {
+    /// The skeleton the file animates.
+    #[must_use]
+    pub fn skeleton(&self) -> &Skeleton {
+        match self {
+            Mcurve::Windows(w) => w.skeleton(),
+            Mcurve::Tracks(t) => &t.skeleton,
+        }
+    }
+
+    /// The timestamps of the clip that was encoded.
+    #[must_use]
+    pub fn timeline(&self) -> &Timeline {
+        match self {
+            Mcurve::Windows(w) => &w.timeline,
+            Mcurve::Tracks(t) => &t.timeline,
+        }
+    }
+
+    /// The fixed-shape windows, if the file holds them.
+    #[must_use]
+    pub fn into_windows(self) -> Option<CurveFile> {
+        match self {
+            Mcurve::Windows(w) => Some(w),
+            Mcurve::Tracks(_) => None,
+        }
+    }
+}
+
+/// The version-2 payload: which kind of file, then its record.
+#[derive(Serialize)]
+enum PayloadOut<'a> {
+    Windows(&'a CurveFile),
+    Tracks(TrackWire),
+}
+
+#[derive(Deserialize)]
+enum PayloadIn {
+    Windows(CurveFile),
+    Tracks(TrackWire),
+}
+
+/// Fixed-shape windows of curves. Fields are in wire order (see `docs/mcurve.md`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CurveFile {
     /// What the curves' values are.
@@ -309,11 +390,7 @@ impl CurveFile {
         Skeleton::new(self.skeleton().joints().to_vec())
             .map_err(|e| McurveError::Invalid(format!("skeleton: {e}")))?;
         validate_layout(&self.layout)?;
-        let timeline = match &self.timeline {
-            Timeline::Uniform { start, step, len } => Timeline::uniform(*start, *step, *len),
-            Timeline::Variable(times) => Timeline::variable(times.clone()),
-        }
-        .map_err(|e| McurveError::Invalid(format!("timeline: {e}")))?;
+        let timeline = validate_timeline(&self.timeline)?;
         match self.encoding {
             Encoding::Bezier { control_points } if control_points > MAX_CURVES => {
                 return invalid(format!("{control_points} Bezier control points"));
@@ -420,9 +497,7 @@ pub enum McurveError {
     Empty,
     #[error("not a .mcurve file: {}", describe_start(.start))]
     NotMcurve { start: Vec<u8> },
-    #[error(
-        "unsupported .mcurve format version {found} (this build reads version {FORMAT_VERSION})"
-    )]
+    #[error("unsupported .mcurve format version {found} (this build reads versions 1 and 2)")]
     UnsupportedVersion { found: u32 },
     #[error("truncated .mcurve file: {got} bytes, expected {expected}")]
     Truncated { expected: u64, got: u64 },
@@ -447,6 +522,8 @@ pub enum McurveError {
     },
     #[error("{0} bytes is too large for a .mcurve file")]
     TooLarge(u64),
+    #[error("invalid .mcurve tracks: {0}")]
+    Tracks(#[from] TrackError),
 }
 
 /// A read or write error with the file it concerns.
@@ -470,10 +547,19 @@ fn describe_start(start: &[u8]) -> String {
     }
 }
 
-/// The file's bytes: header then postcard payload. Validates first.
-pub fn to_bytes(file: &CurveFile) -> Result<Vec<u8>, McurveError> {
-    file.validate()?;
-    let payload = postcard::to_allocvec(file).map_err(McurveError::Malformed)?;
+/// The file's bytes (format version 2): header then postcard payload. Validates first.
+pub fn to_bytes<'a>(file: impl Into<McurveRef<'a>>) -> Result<Vec<u8>, McurveError> {
+    let payload = match file.into() {
+        McurveRef::Windows(w) => {
+            w.validate()?;
+            PayloadOut::Windows(w)
+        }
+        McurveRef::Tracks(t) => {
+            t.validate()?;
+            PayloadOut::Tracks(t.to_wire())
+        }
+    };
+    let payload = postcard::to_allocvec(&payload).map_err(McurveError::Malformed)?;
     let len =
         u32::try_from(payload.len()).map_err(|_| McurveError::TooLarge(payload.len() as u64))?;
     let mut bytes = Vec::with_capacity(HEADER_LEN + payload.len());
@@ -492,8 +578,8 @@ fn le_u32(bytes: &[u8], at: usize) -> u32 {
     u32::from_le_bytes(word)
 }
 
-/// Parses and validates a file's bytes.
-pub fn from_bytes(bytes: &[u8]) -> Result<CurveFile, McurveError> {
+/// Parses and validates a file's bytes (format version 1 or 2).
+pub fn from_bytes(bytes: &[u8]) -> Result<Mcurve, McurveError> {
     if bytes.is_empty() {
         return Err(McurveError::Empty);
     }
@@ -510,7 +596,7 @@ pub fn from_bytes(bytes: &[u8]) -> Result<CurveFile, McurveError> {
         });
     }
     let version = le_u32(bytes, 8);
-    if version != FORMAT_VERSION {
+    if !READ_VERSIONS.contains(&version) {
         return Err(McurveError::UnsupportedVersion { found: version });
     }
     let expected = HEADER_LEN as u64 + u64::from(le_u32(bytes, 12));
@@ -531,19 +617,48 @@ pub fn from_bytes(bytes: &[u8]) -> Result<CurveFile, McurveError> {
     }
     // postcard never preallocates more than the remaining bytes can hold, so a corrupt
     // length inside the payload fails as end-of-input instead of allocating.
-    let (file, rest): (CurveFile, &[u8]) =
+    if version == 1 {
+        let file: CurveFile = take_all(payload)?;
+        file.validate()?;
+        return Ok(Mcurve::Windows(file));
+    }
+    match take_all(payload)? {
+        PayloadIn::Windows(file) => {
+            file.validate()?;
+            Ok(Mcurve::Windows(file))
+        }
+        PayloadIn::Tracks(wire) => {
+            Skeleton::new(wire.skeleton.joints().to_vec())
+                .map_err(|e| McurveError::Invalid(format!("skeleton: {e}")))?;
+            validate_timeline(&wire.timeline)?;
+            Ok(Mcurve::Tracks(TrackFile::from_wire(wire)?))
+        }
+    }
+}
+
+/// The record `payload` holds, refusing bytes after it.
+fn take_all<T: serde::de::DeserializeOwned>(payload: &[u8]) -> Result<T, McurveError> {
+    let (value, rest): (T, &[u8]) =
         postcard::take_from_bytes(payload).map_err(McurveError::Malformed)?;
     if !rest.is_empty() {
         return Err(McurveError::TrailingBytes {
             extra: rest.len() as u64,
         });
     }
-    file.validate()?;
-    Ok(file)
+    Ok(value)
+}
+
+/// Checks a decoded timeline as its constructors would.
+pub(crate) fn validate_timeline(timeline: &Timeline) -> Result<Timeline, McurveError> {
+    match timeline {
+        Timeline::Uniform { start, step, len } => Timeline::uniform(*start, *step, *len),
+        Timeline::Variable(times) => Timeline::variable(times.clone()),
+    }
+    .map_err(|e| McurveError::Invalid(format!("timeline: {e}")))
 }
 
 /// Reads and validates a `.mcurve` file.
-pub fn read(path: &Path) -> Result<CurveFile, McurveFileError> {
+pub fn read(path: &Path) -> Result<Mcurve, McurveFileError> {
     let io = |source| McurveFileError::Io {
         path: path.to_owned(),
         source,

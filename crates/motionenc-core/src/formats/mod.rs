@@ -6,3 +6,4 @@ pub mod mcurve;
 pub mod npy;
 pub mod npz;
 pub mod sniff;
+pub mod tracks;

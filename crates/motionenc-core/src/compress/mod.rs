@@ -1,0 +1,322 @@
+//! Error-bounded compression: a [`Clip`] to the smallest [`TrackFile`] this encoder finds
+//! whose every frame, every joint decodes within a bound of the shell error
+//! ([`crate::metric`]).
+//!
+//! The bound is split into per-track budgets by where each joint sits in the hierarchy
+//! ([`budget`]): a joint's rotation error moves its whole subtree by the error times the
+//! subtree's reach (its lever arm), and the errors of the tracks along a chain from the root
+//! to a leaf add up. Each track then takes the cheapest representation that keeps within its
+//! budget ([`track`]): its rest value, a constant, or quantised control points of a uniform
+//! cubic or linear spline or of the frames themselves, Rice-coded. Because the per-track
+//! budgets assume that the errors of a chain align, which they rarely do, the encoder then
+//! scales all budgets by one factor, as far as the shell error of the file really decoded
+//! from its bytes allows (closed loop). If no factor meets the bound, the frames are stored
+//! nearly losslessly; if even that misses, encoding fails instead of writing a file that
+//! breaks the promise.
+//!
+//! ```no_run
+//! use motionenc_core::compress::{self, Bound};
+//! use motionenc_core::formats::bvh;
+//! let clip = bvh::read("walk.bvh").unwrap();
+//! let encoded = compress::encode(&clip, &Bound::default()).unwrap();
+//! assert!(encoded.report.max_shell_error_cm <= 1.0);
+//! ```
+
+pub(crate) mod budget;
+pub(crate) mod track;
+
+use serde::Serialize;
+use thiserror::Error;
+
+use crate::clip::Clip;
+use crate::formats::mcurve::{self, Mcurve, McurveError};
+use crate::formats::tracks::{JointTracks, TrackFile};
+use crate::metric::{ShellErrors, ShellReference};
+use crate::sample::{At, Sampler};
+use crate::units::cm_per_unit;
+
+use budget::Budgets;
+use track::{RotationSearch, TranslationSearch};
+
+/// The promise an encoding keeps.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Bound {
+    /// The largest shell error allowed anywhere, in centimetres.
+    pub max_error_cm: f64,
+    /// Distance of the virtual vertices from each joint, in centimetres.
+    pub shell_cm: f64,
+    /// Centimetres per file unit; `None` guesses it from the skeleton's size
+    /// ([`cm_per_unit`]).
+    pub cm_per_unit: Option<f64>,
+}
+
+impl Bound {
+    /// The default bound, 1 cm.
+    pub const DEFAULT_MAX_ERROR_CM: f64 = 1.0;
+    /// ACL's default shell distance, 3 cm.
+    pub const DEFAULT_SHELL_CM: f64 = 3.0;
+    /// The smallest bound accepted: below it the f32 samples of a file cannot be trusted to
+    /// hold it on a body-sized skeleton.
+    pub const MIN_MAX_ERROR_CM: f64 = 1e-4;
+}
+
+impl Bound {
+    /// Checks the numbers before any clip is read.
+    pub fn validate(&self) -> Result<(), CompressError> {
+        if !(self.max_error_cm.is_finite() && self.max_error_cm >= Bound::MIN_MAX_ERROR_CM) {
+            return Err(CompressError::BadBound(self.max_error_cm));
+        }
+        if !(self.shell_cm.is_finite() && self.shell_cm > 0.0) {
+            return Err(CompressError::BadShell(self.shell_cm));
+        }
+        match self.cm_per_unit {
+            Some(cm) if !(cm.is_finite() && cm > 0.0) => Err(CompressError::BadUnit(cm)),
+            _ => Ok(()),
+        }
+    }
+}
+
+impl Default for Bound {
+    fn default() -> Self {
+        Bound {
+            max_error_cm: Self::DEFAULT_MAX_ERROR_CM,
+            shell_cm: Self::DEFAULT_SHELL_CM,
+            cm_per_unit: None,
+        }
+    }
+}
+
+/// Why a clip cannot be encoded within its bound.
+#[derive(Debug, Error)]
+pub enum CompressError {
+    #[error(
+        "--max-error {0} cm: must be a number of centimetres from {min}",
+        min = Bound::MIN_MAX_ERROR_CM
+    )]
+    BadBound(f64),
+    #[error("--shell {0} cm: must be a positive number of centimetres")]
+    BadShell(f64),
+    #[error("--unit-cm {0}: must be a positive number of centimetres per file unit")]
+    BadUnit(f64),
+    #[error(
+        "cannot meet {bound} cm: even the frames stored losslessly decode {got:.6} cm away \
+         (f32 precision of this clip's values)"
+    )]
+    Unreachable { bound: f64, got: f64 },
+    #[error(transparent)]
+    File(#[from] McurveError),
+    #[error("decoding the encoded tracks: {0}")]
+    Decode(#[from] crate::clip::ClipError),
+}
+
+/// An encoded clip: the file, its bytes, what it cost.
+#[derive(Clone, Debug)]
+pub struct Encoded {
+    pub file: TrackFile,
+    pub bytes: Vec<u8>,
+    pub report: Report,
+}
+
+/// Size and accuracy of an encoding, measured on the clip decoded from the file's bytes.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Report {
+    /// `bounded` (this encoder).
+    pub encoding: &'static str,
+    pub frames: usize,
+    pub joints: usize,
+    /// Animated channels of the skeleton.
+    pub channels: usize,
+    /// Size of the `.mcurve` file.
+    pub encoded_bytes: usize,
+    /// Size of the motion as float32 channels: `4 * channels * frames`.
+    pub raw_bytes: usize,
+    /// `raw_bytes / encoded_bytes`.
+    pub ratio: f64,
+    pub max_error_bound_cm: f64,
+    pub shell_cm: f64,
+    pub cm_per_unit: f64,
+    /// The largest shell error over all frames and joints.
+    pub max_shell_error_cm: f64,
+    /// Mean and largest world-position error over all joints and frames.
+    pub mean_joint_error_cm: f64,
+    pub max_joint_error_cm: f64,
+    /// Tracks stored as rest value, constant, or curve.
+    pub rest_tracks: usize,
+    pub constant_tracks: usize,
+    pub animated_tracks: usize,
+    /// The factor the per-track budgets were scaled by (see the module docs).
+    pub budget_scale: f64,
+}
+
+/// The encoder of one clip: what does not depend on the budgets, computed once.
+struct Encoder<'a> {
+    clip: &'a Clip,
+    reference: ShellReference,
+    budgets: Budgets,
+    rotations: Vec<RotationSearch>,
+    translations: Vec<TranslationSearch>,
+}
+
+/// Encodes `clip` within `bound`; see the module docs.
+pub fn encode(clip: &Clip, bound: &Bound) -> Result<Encoded, CompressError> {
+    bound.validate()?;
+    let cm = bound
+        .cm_per_unit
+        .unwrap_or_else(|| cm_per_unit(clip.skeleton()));
+    if !(cm.is_finite() && cm > 0.0) {
+        return Err(CompressError::BadUnit(cm));
+    }
+    let max_error = bound.max_error_cm / cm;
+    let shell = bound.shell_cm / cm;
+    let mut encoder = Encoder::new(clip, shell);
+
+    // The first-order budgets (scale 1) assume aligned errors: find the largest scale whose
+    // decoded file still meets the bound, doubling and then bisecting geometrically.
+    let mut best: Option<(f64, TrackFile, Vec<u8>, ShellErrors)> = None;
+    let mut failed: Option<f64> = None;
+    let mut scale = 1.0;
+    for _ in 0..16 {
+        let (file, bytes, errors) = encoder.try_scale(scale * max_error)?;
+        let ok = errors.max_shell <= max_error;
+        if ok {
+            if best.as_ref().is_none_or(|b| bytes.len() <= b.2.len()) {
+                best = Some((scale, file, bytes, errors));
+            }
+        } else {
+            failed = Some(failed.map_or(scale, |f: f64| f.min(scale)));
+        }
+        let good = best.as_ref().map(|b| b.0);
+        scale = match (good, failed) {
+            (Some(g), None) if g < 64.0 => g * 2.0,
+            (Some(_), None) => break,
+            (None, Some(f)) if f > 1.0 / 256.0 => f / 4.0,
+            (None, Some(_)) => break,
+            (Some(g), Some(f)) if f / g > 1.15 => (g * f).sqrt(),
+            _ => break,
+        };
+    }
+    let (scale, file, bytes, errors) = match best {
+        Some(found) => found,
+        None => {
+            let (file, bytes, errors) = encoder.try_scale(0.0)?;
+            if errors.max_shell > max_error {
+                return Err(CompressError::Unreachable {
+                    bound: bound.max_error_cm,
+                    got: errors.max_shell * cm,
+                });
+            }
+            (0.0, file, bytes, errors)
+        }
+    };
+    let report = encoder.report(&file, bytes.len(), &errors, cm, bound, scale);
+    Ok(Encoded {
+        file,
+        bytes,
+        report,
+    })
+}
+
+impl<'a> Encoder<'a> {
+    fn new(clip: &'a Clip, shell: f64) -> Encoder<'a> {
+        let timeline = clip.timeline();
+        let at: Vec<At> = (0..clip.frames())
+            .map(|i| At::new(timeline, timeline.time(i)))
+            .collect();
+        let at = std::sync::Arc::new(at);
+        let joints = clip.skeleton().joints();
+        let rotations = (0..joints.len())
+            .map(|j| RotationSearch::new(clip, j, at.clone()))
+            .collect();
+        let translations = (0..joints.len())
+            .map(|j| TranslationSearch::new(clip, j, at.clone()))
+            .collect();
+        Encoder {
+            clip,
+            reference: ShellReference::new(clip, shell),
+            budgets: Budgets::new(clip, shell),
+            rotations,
+            translations,
+        }
+    }
+
+    /// The file with every budget computed for a total of `error` file units (0: the frames
+    /// nearly losslessly), its bytes, and its measured errors.
+    fn try_scale(
+        &mut self,
+        error: f64,
+    ) -> Result<(TrackFile, Vec<u8>, ShellErrors), CompressError> {
+        let budgets = &self.budgets;
+        let joints = self
+            .rotations
+            .iter_mut()
+            .zip(self.translations.iter_mut())
+            .enumerate()
+            .map(|(j, (r, t))| {
+                let position = error * budgets.share(j);
+                JointTracks {
+                    rotation: r.best(position / budgets.lever(j)),
+                    translation: t.best(position),
+                }
+            })
+            .collect();
+        let file = TrackFile {
+            skeleton: self.clip.skeleton().clone(),
+            timeline: self.clip.timeline().clone(),
+            joints,
+        };
+        let file = Mcurve::Tracks(file);
+        let bytes = mcurve::to_bytes(&file)?;
+        let Mcurve::Tracks(read) = mcurve::from_bytes(&bytes)? else {
+            unreachable!("a track file reads back as one");
+        };
+        let decoded = Sampler::new(&read).clip(self.clip.timeline())?;
+        let errors = self.reference.measure(&decoded);
+        Ok((read, bytes, errors))
+    }
+
+    fn report(
+        &self,
+        file: &TrackFile,
+        encoded_bytes: usize,
+        errors: &ShellErrors,
+        cm: f64,
+        bound: &Bound,
+        scale: f64,
+    ) -> Report {
+        use crate::formats::tracks::{RotationTrack as R, TranslationTrack as T};
+        let skeleton = self.clip.skeleton();
+        let raw_bytes = 4 * skeleton.channel_count() * self.clip.frames();
+        let (mut rest, mut constant, mut animated) = (0, 0, 0);
+        for j in &file.joints {
+            match j.rotation {
+                R::Rest => rest += 1,
+                R::Constant(_) => constant += 1,
+                R::Animated { .. } => animated += 1,
+            }
+            match j.translation {
+                T::Rest => rest += 1,
+                T::Constant(_) => constant += 1,
+                T::Animated(_) => animated += 1,
+            }
+        }
+        Report {
+            encoding: "bounded",
+            frames: self.clip.frames(),
+            joints: skeleton.len(),
+            channels: skeleton.channel_count(),
+            encoded_bytes,
+            raw_bytes,
+            ratio: raw_bytes as f64 / encoded_bytes as f64,
+            max_error_bound_cm: bound.max_error_cm,
+            shell_cm: bound.shell_cm,
+            cm_per_unit: cm,
+            max_shell_error_cm: errors.max_shell * cm,
+            mean_joint_error_cm: errors.mean_joint * cm,
+            max_joint_error_cm: errors.max_joint * cm,
+            rest_tracks: rest,
+            constant_tracks: constant,
+            animated_tracks: animated,
+            budget_scale: scale,
+        }
+    }
+}

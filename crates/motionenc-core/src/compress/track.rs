@@ -1,0 +1,465 @@
+//! The cheapest representation of one track within a tolerance.
+//!
+//! A track is tried as its rest value, as a constant, and as quantised control points of
+//! each candidate curve: the frames themselves (linear in between), and uniform cubic and
+//! linear splines with knots every 2 to 64 frames, fitted by least squares at the frames' own
+//! times. For each curve the coarsest quantisation step on a grid of quarter powers of two
+//! that keeps every frame within the tolerance is found by decoding through the sampler's own
+//! code; the candidate with the fewest bits wins. Errors are remembered per curve and step,
+//! so searching again with another tolerance mostly reuses them.
+
+use std::collections::HashMap;
+use std::sync::Arc;
+
+use glam::{DQuat, DVec3, Quat};
+
+use crate::clip::Clip;
+use crate::curve::bspline::{self, Spline};
+use crate::formats::tracks::{
+    channel_bits, residuals, Basis, Body, RotationTrack, TranslationTrack,
+};
+use crate::sample::{reference_rotation, At, Controls, RotationCurve, TranslationCurve};
+
+/// Knot spacings tried, in frames.
+const SPACINGS: [usize; 14] = [2, 3, 4, 5, 6, 8, 10, 12, 16, 20, 24, 32, 48, 64];
+/// Quantised values are kept below this magnitude.
+const MAX_QUANTISED: f64 = (1u64 << 30) as f64;
+
+/// A curve candidate: its basis, its fitted control points (f64), their fit error.
+#[derive(Clone, Debug)]
+struct Candidate {
+    basis: Basis,
+    controls: Vec<f64>,
+    fit_error: f64,
+}
+
+/// What one track's values are and how its error is measured.
+#[derive(Clone, Debug)]
+enum Kind {
+    /// Errors are `|vec(conj(original) * decoded)|`, the sine of half the angle between them.
+    Rotation {
+        original: Vec<DQuat>,
+        stored_reference: [i16; 3],
+        reference: Quat,
+        full: bool,
+        constant: [f32; 4],
+    },
+    /// Errors are distances.
+    Translation {
+        original: Vec<DVec3>,
+        offset: DVec3,
+        constant: [f32; 3],
+    },
+}
+
+/// The search for one track of one clip.
+#[derive(Clone, Debug)]
+struct Search {
+    kind: Kind,
+    at: Arc<Vec<At>>,
+    channels: usize,
+    candidates: Vec<Candidate>,
+    rest_error: f64,
+    constant_error: f64,
+    /// Values `[channels]` per frame, for the lossless fallback.
+    lossless_step: u16,
+    /// Error and bits per (candidate, step exponent).
+    tried: HashMap<(usize, i32), Option<(f64, u64, Body)>>,
+}
+
+/// The search for a joint's rotation track.
+#[derive(Clone, Debug)]
+pub struct RotationSearch(Search);
+
+/// The search for a joint's translation track.
+#[derive(Clone, Debug)]
+pub struct TranslationSearch(Search);
+
+impl RotationSearch {
+    /// The search for the rotation of joint `j` of `clip`; `at` locates each frame's time.
+    #[must_use]
+    pub fn new(clip: &Clip, j: usize, at: Arc<Vec<At>>) -> RotationSearch {
+        let n = clip.skeleton().len();
+        // Signs made continuous, so that the components are smooth.
+        let mut original: Vec<DQuat> = Vec::with_capacity(clip.frames());
+        for q in clip.all_rotations().iter().skip(j).step_by(n) {
+            let q = match original.last() {
+                Some(p) if p.dot(*q) < 0.0 => -*q,
+                _ => *q,
+            };
+            original.push(q);
+        }
+        let sum = original
+            .iter()
+            .fold(DQuat::from_xyzw(0.0, 0.0, 0.0, 0.0), |s, q| s + *q);
+        let mean = if sum.length_squared() > 1e-12 {
+            sum.normalize()
+        } else {
+            original[0]
+        };
+        let mean = if mean.w < 0.0 { -mean } else { mean };
+        let stored_reference = [mean.x, mean.y, mean.z].map(|c| (c * 32767.0).round() as i16);
+        let reference = reference_rotation(stored_reference);
+        let conj = reference.as_dquat().conjugate();
+        let mut relative: Vec<DQuat> = original.iter().map(|q| conj * *q).collect();
+        if relative[0].w < 0.0 {
+            for r in &mut relative {
+                *r = -*r;
+            }
+        }
+        // The vector part alone is enough while the rotation stays well within half a turn
+        // of the reference; beyond, all four components are stored.
+        let full = relative.iter().any(|r| r.w < 0.2);
+        let channels = if full { 4 } else { 3 };
+        let values: Vec<f64> = relative
+            .iter()
+            .flat_map(|r| {
+                let v = [r.x, r.y, r.z, r.w];
+                v.into_iter().take(channels)
+            })
+            .collect();
+        let constant = mean.as_quat().to_array();
+        let kind = Kind::Rotation {
+            original,
+            stored_reference,
+            reference,
+            full,
+            constant,
+        };
+        RotationSearch(Search::new(kind, clip, at, channels, values, 1.0))
+    }
+
+    /// The cheapest track within `angle` radians at every frame (0: nearly lossless).
+    pub fn best(&mut self, angle: f64) -> RotationTrack {
+        let tolerance = (angle.min(std::f64::consts::PI) / 2.0).sin();
+        let Kind::Rotation {
+            stored_reference,
+            full,
+            constant,
+            ..
+        } = self.0.kind
+        else {
+            unreachable!()
+        };
+        match self.0.best(tolerance) {
+            Choice::Rest => RotationTrack::Rest,
+            Choice::Constant => RotationTrack::Constant(constant),
+            Choice::Animated(body) => RotationTrack::Animated {
+                reference: stored_reference,
+                full,
+                body,
+            },
+        }
+    }
+}
+
+impl TranslationSearch {
+    /// The search for the translation of joint `j` of `clip`.
+    #[must_use]
+    pub fn new(clip: &Clip, j: usize, at: Arc<Vec<At>>) -> TranslationSearch {
+        let n = clip.skeleton().len();
+        let original: Vec<DVec3> = clip
+            .all_translations()
+            .iter()
+            .skip(j)
+            .step_by(n)
+            .copied()
+            .collect();
+        let mean = original.iter().copied().sum::<DVec3>() / original.len() as f64;
+        let values: Vec<f64> = original.iter().flat_map(|t| t.to_array()).collect();
+        let magnitude = original
+            .iter()
+            .map(|t| t.abs().max_element())
+            .fold(1.0, f64::max);
+        let kind = Kind::Translation {
+            original,
+            offset: clip.skeleton().joints()[j].offset,
+            constant: mean.as_vec3().to_array(),
+        };
+        TranslationSearch(Search::new(kind, clip, at, 3, values, magnitude))
+    }
+
+    /// The cheapest track within `distance` file units at every frame (0: nearly lossless).
+    pub fn best(&mut self, distance: f64) -> TranslationTrack {
+        let Kind::Translation { constant, .. } = self.0.kind else {
+            unreachable!()
+        };
+        match self.0.best(distance) {
+            Choice::Rest => TranslationTrack::Rest,
+            Choice::Constant => TranslationTrack::Constant(constant),
+            Choice::Animated(body) => TranslationTrack::Animated(body),
+        }
+    }
+}
+
+/// What a search chose.
+enum Choice {
+    Rest,
+    Constant,
+    Animated(Body),
+}
+
+/// The f16 bit pattern of the step `2^(exponent / 4)` (saturating at f16's range).
+fn step_bits(exponent: i32) -> u16 {
+    let step = 2f64.powf(f64::from(exponent) / 4.0).clamp(6e-8, 60000.0);
+    half::f16::from_f64(step).to_bits()
+}
+
+impl Search {
+    fn new(
+        kind: Kind,
+        clip: &Clip,
+        at: Arc<Vec<At>>,
+        channels: usize,
+        values: Vec<f64>,
+        magnitude: f64,
+    ) -> Search {
+        let times = clip.timeline().times();
+        let (start, end) = clip.timeline().span();
+        let frames = times.len();
+        let mut candidates = vec![Candidate {
+            basis: Basis::Samples,
+            controls: values.clone(),
+            fit_error: 0.0,
+        }];
+        let mut seen = Vec::new();
+        for degree in [3, 1] {
+            for k in SPACINGS {
+                let segments = (frames.saturating_sub(1)).div_ceil(k) as u32;
+                let spline = Spline { degree, segments };
+                if segments == 0 || spline.controls() + 1 >= frames || seen.contains(&spline) {
+                    continue;
+                }
+                seen.push(spline);
+                let Ok(controls) = bspline::fit(spline, start, end, &times, &values, channels)
+                else {
+                    continue;
+                };
+                candidates.push(Candidate {
+                    basis: Basis::Spline(spline),
+                    controls,
+                    fit_error: f64::INFINITY,
+                });
+            }
+        }
+        // Fine enough for the f32 values a reader computes: about 2^-22 of the magnitude.
+        let lossless = (4.0 * (magnitude * 2f64.powi(-22)).log2()).floor() as i32;
+        let mut search = Search {
+            kind,
+            at,
+            channels,
+            candidates,
+            rest_error: 0.0,
+            constant_error: 0.0,
+            lossless_step: step_bits(lossless),
+            tried: HashMap::new(),
+        };
+        search.rest_error = search.fixed_error(true);
+        search.constant_error = search.fixed_error(false);
+        for i in 1..search.candidates.len() {
+            search.candidates[i].fit_error = search.fit_error(i);
+        }
+        search
+    }
+
+    /// The error of the rest value (`rest`) or the constant.
+    fn fixed_error(&self, rest: bool) -> f64 {
+        match &self.kind {
+            Kind::Rotation {
+                original, constant, ..
+            } => {
+                let q = if rest {
+                    DQuat::IDENTITY
+                } else {
+                    Quat::from_array(*constant).normalize().as_dquat()
+                };
+                original
+                    .iter()
+                    .map(|o| rotation_error(*o, q))
+                    .fold(0.0, f64::max)
+            }
+            Kind::Translation {
+                original,
+                offset,
+                constant,
+            } => {
+                let t = if rest {
+                    offset.as_vec3().as_dvec3()
+                } else {
+                    glam::Vec3::from_array(*constant).as_dvec3()
+                };
+                original.iter().map(|o| o.distance(t)).fold(0.0, f64::max)
+            }
+        }
+    }
+
+    /// The error of candidate `i`'s unquantised curve (f64), where it does not depend on
+    /// rounding.
+    fn fit_error(&self, i: usize) -> f64 {
+        let c = &self.candidates[i];
+        let Basis::Spline(spline) = c.basis else {
+            return 0.0;
+        };
+        let ch = self.channels;
+        let mut max: f64 = 0.0;
+        let mut value = [0.0f64; 4];
+        for (f, at) in self.at.iter().enumerate() {
+            let (first, w) = spline.weights(at.u() * f64::from(spline.segments));
+            for (k, v) in value.iter_mut().enumerate().take(ch) {
+                *v = (0..=spline.degree as usize)
+                    .map(|m| w[m] * c.controls[(first + m) * ch + k])
+                    .sum();
+            }
+            max = max.max(self.value_error(f, &value));
+        }
+        max
+    }
+
+    /// The error at frame `f` of a relative value (rotation) or a translation, in f64.
+    fn value_error(&self, f: usize, value: &[f64; 4]) -> f64 {
+        match &self.kind {
+            Kind::Rotation {
+                original,
+                reference,
+                full,
+                ..
+            } => {
+                let relative = if *full {
+                    DQuat::from_array(*value).normalize()
+                } else {
+                    let v = DVec3::new(value[0], value[1], value[2]);
+                    let w = (1.0 - v.length_squared()).max(0.0).sqrt();
+                    DQuat::from_xyzw(v.x, v.y, v.z, w).normalize()
+                };
+                rotation_error(original[f], reference.as_dquat() * relative)
+            }
+            Kind::Translation { original, .. } => {
+                original[f].distance(DVec3::new(value[0], value[1], value[2]))
+            }
+        }
+    }
+
+    /// The largest error over the frames of `body` decoded as a reader decodes it.
+    fn decoded_error(&self, body: &Body) -> f64 {
+        let controls = Controls::new(body, self.channels);
+        match &self.kind {
+            Kind::Rotation {
+                original,
+                reference,
+                full,
+                ..
+            } => {
+                let curve = RotationCurve::Relative {
+                    reference: *reference,
+                    full: *full,
+                    controls,
+                };
+                self.at
+                    .iter()
+                    .zip(original)
+                    .map(|(at, o)| rotation_error(*o, curve.eval(at).as_dquat()))
+                    .fold(0.0, f64::max)
+            }
+            Kind::Translation { original, .. } => {
+                let curve = TranslationCurve::Curve(controls);
+                self.at
+                    .iter()
+                    .zip(original)
+                    .map(|(at, o)| o.distance(curve.eval(at).as_dvec3()))
+                    .fold(0.0, f64::max)
+            }
+        }
+    }
+
+    /// Candidate `i` quantised with step `2^(exponent/4)`: its decoded error, bits and body;
+    /// `None` if its values do not fit.
+    fn quantised(&mut self, i: usize, exponent: i32) -> Option<(f64, u64, Body)> {
+        if let Some(known) = self.tried.get(&(i, exponent)) {
+            return known.clone();
+        }
+        let result = self.quantise(i, step_bits(exponent));
+        self.tried.insert((i, exponent), result.clone());
+        result
+    }
+
+    fn quantise(&self, i: usize, step: u16) -> Option<(f64, u64, Body)> {
+        let c = &self.candidates[i];
+        let s = f64::from(half::f16::from_bits(step).to_f32());
+        let mut values = Vec::with_capacity(c.controls.len());
+        for &x in &c.controls {
+            let n = (x / s).round();
+            if n.abs() >= MAX_QUANTISED {
+                return None;
+            }
+            values.push(n as i32);
+        }
+        let ch = self.channels;
+        let bits_of = |order| -> u64 {
+            (0..ch)
+                .map(|k| channel_bits(&residuals(&values, ch, k, order)))
+                .sum()
+        };
+        let (first, second) = (bits_of(1), bits_of(2));
+        let order = if second < first { 2 } else { 1 };
+        let header = match c.basis {
+            Basis::Samples => 2 + 16 + 1,
+            Basis::Spline(_) => 2 + 24 + 16 + 1,
+        };
+        let body = Body {
+            basis: c.basis,
+            step,
+            order,
+            values,
+        };
+        let error = self.decoded_error(&body);
+        Some((error, header + first.min(second), body))
+    }
+
+    /// The cheapest choice within `tolerance` (0: the frames at the finest step).
+    fn best(&mut self, tolerance: f64) -> Choice {
+        if tolerance <= 0.0 {
+            let body = self.quantise(0, self.lossless_step).map(|q| q.2);
+            return Choice::Animated(body.expect("the finest step fits in range"));
+        }
+        if self.rest_error <= tolerance {
+            return Choice::Rest;
+        }
+        if self.constant_error <= tolerance {
+            return Choice::Constant;
+        }
+        let mut best: Option<(u64, Body)> = None;
+        let root3 = if self.channels == 4 { 2.0 } else { 3f64.sqrt() };
+        for i in 0..self.candidates.len() {
+            let fit = self.candidates[i].fit_error;
+            if fit >= 0.9 * tolerance {
+                continue;
+            }
+            // Rounding moves a sample by at most sqrt(channels) / 2 steps; the measured error
+            // is usually well below that, so a few coarser steps are tried first.
+            let guess = 2.0 * (tolerance - fit) / root3;
+            let start = (4.0 * guess.log2()).floor() as i32;
+            for exponent in (start - 4..=start + 6).rev() {
+                match self.quantised(i, exponent) {
+                    Some((error, bits, body)) if error <= tolerance => {
+                        if best.as_ref().is_none_or(|b| bits < b.0) {
+                            best = Some((bits, body));
+                        }
+                        break;
+                    }
+                    _ => {}
+                }
+            }
+        }
+        match best {
+            Some((_, body)) => Choice::Animated(body),
+            None => self.best(0.0),
+        }
+    }
+}
+
+/// `|vec(conj(a) * b)|`: the sine of half the angle between two rotations.
+#[inline]
+fn rotation_error(a: DQuat, b: DQuat) -> f64 {
+    let d = a.conjugate() * b;
+    DVec3::new(d.x, d.y, d.z).length()
+}

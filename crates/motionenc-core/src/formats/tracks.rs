@@ -1,0 +1,566 @@
+//! The error-bounded track file (the body of a `.mcurve` file of version 2 made by
+//! `encode --max-error`): one rotation and one translation track per joint, each either the
+//! rest value, a constant, or quantised control points of a curve through the frames.
+//!
+//! A [`TrackFile`] is what the bits say, losslessly: quantised integers, steps, curve shapes.
+//! [`crate::sample::Sampler`] turns it into poses at any time; `crate::compress` makes it.
+//! The bit layout is specified in `docs/mcurve.md` (section "Tracks").
+//!
+//! Every animated track stores integers `n` whose values are `n * step` (f32), coded as
+//! Rice codes of the zig-zagged residuals of a first- or second-order predictor, one Rice
+//! parameter per channel. A rotation track stores the vector part of its rotation relative to
+//! a reference (`q = reference * (v, sqrt(1 - |v|^2))`), or all four components when the
+//! rotation strays more than a quarter turn from any one reference.
+
+use bitstream_io::{BigEndian, BitRead, BitReader, BitWrite, BitWriter};
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use crate::curve::bspline::Spline;
+use crate::skeleton::Skeleton;
+use crate::timeline::Timeline;
+
+/// The most spline segments a track may declare per frame of its clip (a bound that keeps a
+/// corrupt file from declaring a huge allocation; the encoder uses at most one per frame).
+pub const MAX_SEGMENTS_PER_FRAME: usize = 4;
+/// Rice quotients from this value on are escaped and stored in binary.
+const RICE_ESCAPE: u32 = 24;
+
+/// A clip as error-bounded tracks.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TrackFile {
+    pub skeleton: Skeleton,
+    pub timeline: Timeline,
+    /// One entry per joint of the skeleton.
+    pub joints: Vec<JointTracks>,
+}
+
+/// The two tracks of one joint.
+#[derive(Clone, Debug, PartialEq)]
+pub struct JointTracks {
+    pub rotation: RotationTrack,
+    pub translation: TranslationTrack,
+}
+
+/// A joint's local rotation over the clip.
+#[derive(Clone, Debug, PartialEq)]
+pub enum RotationTrack {
+    /// The identity.
+    Rest,
+    /// One rotation for the whole clip, `[x, y, z, w]`.
+    Constant([f32; 4]),
+    /// A curve of the vector part relative to `reference` (3 channels, `w` restored), or of
+    /// the whole relative quaternion (4 channels, normalised after sampling).
+    Animated {
+        /// `x, y, z` of the reference rotation times 32767 (`w >= 0` restored).
+        reference: [i16; 3],
+        full: bool,
+        body: Body,
+    },
+}
+
+/// A joint's local translation over the clip.
+#[derive(Clone, Debug, PartialEq)]
+pub enum TranslationTrack {
+    /// The joint's rest offset.
+    Rest,
+    /// One translation for the whole clip.
+    Constant([f32; 3]),
+    /// A curve of the translation (3 channels).
+    Animated(Body),
+}
+
+/// The quantised control points of one animated track.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Body {
+    /// What the control points are: the frames' own values, interpolated linearly between
+    /// frames, or the control points of a uniform spline over the clip's span.
+    pub basis: Basis,
+    /// The quantisation step, an IEEE binary16 bit pattern (positive, finite).
+    pub step: u16,
+    /// Order of the predictor the residuals were coded against (1 or 2); it changes the size
+    /// of the bits, not the values.
+    pub order: u8,
+    /// Control-major, `channels` integers per control point.
+    pub values: Vec<i32>,
+}
+
+/// The curve an animated track's control points define.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Basis {
+    /// One control point per frame of the timeline, linear in between.
+    Samples,
+    /// A uniform spline over `[first frame, last frame]`.
+    Spline(Spline),
+}
+
+impl Basis {
+    /// Control points of this basis for a clip of `frames` frames.
+    #[must_use]
+    pub fn controls(self, frames: usize) -> usize {
+        match self {
+            Basis::Samples => frames,
+            Basis::Spline(s) => s.controls(),
+        }
+    }
+}
+
+impl Body {
+    /// The step as an f32.
+    #[must_use]
+    pub fn step(&self) -> f32 {
+        half::f16::from_bits(self.step).to_f32()
+    }
+}
+
+/// What is wrong with a track file's bits.
+#[derive(Debug, Error)]
+pub enum TrackError {
+    #[error("the track bits end early")]
+    Truncated,
+    #[error("joint {joint} (`{name}`): {what}")]
+    Invalid {
+        joint: usize,
+        name: String,
+        what: String,
+    },
+    #[error("{0} bytes after the last track")]
+    Trailing(usize),
+}
+
+/// The wire form: the skeleton and timeline by postcard, the tracks as one bit string.
+#[derive(Serialize, Deserialize)]
+pub(crate) struct TrackWire {
+    pub skeleton: Skeleton,
+    pub timeline: Timeline,
+    pub bits: Vec<u8>,
+}
+
+impl TrackFile {
+    /// The wire form (tracks packed to bits).
+    pub(crate) fn to_wire(&self) -> TrackWire {
+        let mut w = BitWriter::endian(Vec::new(), BigEndian);
+        for joint in &self.joints {
+            write_rotation(&mut w, &joint.rotation);
+            write_translation(&mut w, &joint.translation);
+        }
+        w.byte_align().expect("writing to memory");
+        TrackWire {
+            skeleton: self.skeleton.clone(),
+            timeline: self.timeline.clone(),
+            bits: w.into_writer(),
+        }
+    }
+
+    /// The file a wire form holds, checked (the skeleton and timeline are checked by the
+    /// caller).
+    pub(crate) fn from_wire(wire: TrackWire) -> Result<TrackFile, TrackError> {
+        let frames = wire.timeline.len();
+        let mut r = BitReader::endian(std::io::Cursor::new(&wire.bits[..]), BigEndian);
+        let mut joints = Vec::with_capacity(wire.skeleton.len());
+        for (j, joint) in wire.skeleton.joints().iter().enumerate() {
+            let invalid = |what: String| TrackError::Invalid {
+                joint: j,
+                name: joint.name.clone(),
+                what,
+            };
+            let rotation = read_rotation(&mut r, frames).map_err(|e| e.into_error(&invalid))?;
+            let translation =
+                read_translation(&mut r, frames).map_err(|e| e.into_error(&invalid))?;
+            joints.push(JointTracks {
+                rotation,
+                translation,
+            });
+        }
+        r.byte_align();
+        let used = r
+            .position_in_bits()
+            .map_or(wire.bits.len(), |b| (b / 8) as usize);
+        if used < wire.bits.len() {
+            return Err(TrackError::Trailing(wire.bits.len() - used));
+        }
+        Ok(TrackFile {
+            skeleton: wire.skeleton,
+            timeline: wire.timeline,
+            joints,
+        })
+    }
+
+    /// Checks what the bits cannot express wrongly but a caller can: one entry per joint,
+    /// control points of the declared shape, valid steps and splines.
+    pub fn validate(&self) -> Result<(), TrackError> {
+        let frames = self.timeline.len();
+        let joints = self.skeleton.joints();
+        if self.joints.len() != joints.len() {
+            return Err(TrackError::Invalid {
+                joint: self.joints.len().min(joints.len()),
+                name: String::new(),
+                what: format!(
+                    "{} joint tracks for {} joints",
+                    self.joints.len(),
+                    joints.len()
+                ),
+            });
+        }
+        for (j, (tracks, joint)) in self.joints.iter().zip(joints).enumerate() {
+            let invalid = |what: String| TrackError::Invalid {
+                joint: j,
+                name: joint.name.clone(),
+                what,
+            };
+            let bodies = [
+                match &tracks.rotation {
+                    RotationTrack::Animated { full, body, .. } => {
+                        Some((body, if *full { 4 } else { 3 }))
+                    }
+                    _ => None,
+                },
+                match &tracks.translation {
+                    TranslationTrack::Animated(body) => Some((body, 3)),
+                    _ => None,
+                },
+            ];
+            for (body, channels) in bodies.into_iter().flatten() {
+                if let Basis::Spline(s) = body.basis {
+                    if !(s.degree == 1 || s.degree == 3)
+                        || s.segments == 0
+                        || s.segments as usize > MAX_SEGMENTS_PER_FRAME * frames.max(1)
+                    {
+                        return Err(invalid(format!("spline {s:?} for {frames} frames")));
+                    }
+                }
+                let expected = body.basis.controls(frames) * channels;
+                if body.values.len() != expected {
+                    return Err(invalid(format!(
+                        "{} quantised values, expected {expected}",
+                        body.values.len()
+                    )));
+                }
+                let step = half::f16::from_bits(body.step);
+                if !(step.is_finite() && step.to_f32() > 0.0) || !(1..=2).contains(&body.order) {
+                    return Err(invalid(format!("step {step}, order {}", body.order)));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Size of the packed tracks in bytes.
+    #[must_use]
+    pub fn track_bytes(&self) -> usize {
+        self.to_wire().bits.len()
+    }
+}
+
+/// A reading failure before it is tied to a joint.
+enum ReadFail {
+    Truncated,
+    Invalid(String),
+}
+
+impl ReadFail {
+    fn into_error(self, invalid: &dyn Fn(String) -> TrackError) -> TrackError {
+        match self {
+            ReadFail::Truncated => TrackError::Truncated,
+            ReadFail::Invalid(what) => invalid(what),
+        }
+    }
+}
+
+impl From<std::io::Error> for ReadFail {
+    fn from(_: std::io::Error) -> Self {
+        ReadFail::Truncated
+    }
+}
+
+type Writer = BitWriter<Vec<u8>, BigEndian>;
+type Reader<'a> = BitReader<std::io::Cursor<&'a [u8]>, BigEndian>;
+
+fn bits(w: &mut Writer, count: u32, value: u64) {
+    w.write_var(count, value).expect("writing to memory");
+}
+
+fn write_rotation(w: &mut Writer, track: &RotationTrack) {
+    match track {
+        RotationTrack::Rest => bits(w, 2, 0),
+        RotationTrack::Constant(q) => {
+            bits(w, 2, 1);
+            for v in q {
+                bits(w, 32, u64::from(v.to_bits()));
+            }
+        }
+        RotationTrack::Animated {
+            reference,
+            full,
+            body,
+        } => {
+            bits(w, 2, if *full { 3 } else { 2 });
+            for &c in reference {
+                bits(w, 16, u64::from(c as u16));
+            }
+            write_body(w, body, if *full { 4 } else { 3 });
+        }
+    }
+}
+
+fn write_translation(w: &mut Writer, track: &TranslationTrack) {
+    match track {
+        TranslationTrack::Rest => bits(w, 2, 0),
+        TranslationTrack::Constant(t) => {
+            bits(w, 2, 1);
+            for v in t {
+                bits(w, 32, u64::from(v.to_bits()));
+            }
+        }
+        TranslationTrack::Animated(body) => {
+            bits(w, 2, 2);
+            write_body(w, body, 3);
+        }
+    }
+}
+
+fn write_body(w: &mut Writer, body: &Body, channels: usize) {
+    match body.basis {
+        Basis::Samples => bits(w, 2, 0),
+        Basis::Spline(s) => {
+            bits(w, 2, if s.degree == 1 { 1 } else { 2 });
+            bits(w, 24, u64::from(s.segments));
+        }
+    }
+    bits(w, 16, u64::from(body.step));
+    bits(w, 1, u64::from(body.order == 2));
+    for c in 0..channels {
+        let residuals = residuals(&body.values, channels, c, body.order);
+        let k = best_rice_parameter(&residuals);
+        bits(w, 5, u64::from(k));
+        for u in residuals {
+            write_rice(w, u, k);
+        }
+    }
+}
+
+fn read_rotation(r: &mut Reader, frames: usize) -> Result<RotationTrack, ReadFail> {
+    Ok(match r.read_var::<u8>(2)? {
+        0 => RotationTrack::Rest,
+        1 => {
+            let mut q = [0.0f32; 4];
+            for v in &mut q {
+                *v = f32::from_bits(r.read_var(32)?);
+            }
+            let norm = q.iter().map(|v| v * v).sum::<f32>();
+            if !(norm.is_finite() && norm > 0.0) {
+                return Err(ReadFail::Invalid(format!("constant rotation {q:?}")));
+            }
+            RotationTrack::Constant(q)
+        }
+        kind => {
+            let full = kind == 3;
+            let mut reference = [0i16; 3];
+            for c in &mut reference {
+                *c = r.read_var::<u16>(16)? as i16;
+            }
+            let body = read_body(r, frames, if full { 4 } else { 3 })?;
+            RotationTrack::Animated {
+                reference,
+                full,
+                body,
+            }
+        }
+    })
+}
+
+fn read_translation(r: &mut Reader, frames: usize) -> Result<TranslationTrack, ReadFail> {
+    Ok(match r.read_var::<u8>(2)? {
+        0 => TranslationTrack::Rest,
+        1 => {
+            let mut t = [0.0f32; 3];
+            for v in &mut t {
+                *v = f32::from_bits(r.read_var(32)?);
+            }
+            if !t.iter().all(|v| v.is_finite()) {
+                return Err(ReadFail::Invalid(format!("constant translation {t:?}")));
+            }
+            TranslationTrack::Constant(t)
+        }
+        2 => TranslationTrack::Animated(read_body(r, frames, 3)?),
+        _ => return Err(ReadFail::Invalid("unknown translation track kind 3".into())),
+    })
+}
+
+fn read_body(r: &mut Reader, frames: usize, channels: usize) -> Result<Body, ReadFail> {
+    let basis = match r.read_var::<u8>(2)? {
+        0 => Basis::Samples,
+        kind @ (1 | 2) => {
+            let segments: u32 = r.read_var(24)?;
+            let degree = if kind == 1 { 1 } else { 3 };
+            if segments == 0 || segments as usize > MAX_SEGMENTS_PER_FRAME * frames.max(1) {
+                return Err(ReadFail::Invalid(format!(
+                    "{segments} spline segments for {frames} frames"
+                )));
+            }
+            Basis::Spline(Spline { degree, segments })
+        }
+        _ => return Err(ReadFail::Invalid("unknown curve basis 3".into())),
+    };
+    let step: u16 = r.read_var(16)?;
+    let s = half::f16::from_bits(step);
+    if !(s.is_finite() && s.to_f32() > 0.0) {
+        return Err(ReadFail::Invalid(format!("quantisation step {s}")));
+    }
+    let order = if r.read_bit()? { 2 } else { 1 };
+    let controls = basis.controls(frames);
+    let mut values = vec![0i32; controls * channels];
+    for c in 0..channels {
+        let k: u32 = r.read_var(5)?;
+        let (mut a, mut b) = (0i64, 0i64); // the two previous values
+        for i in 0..controls {
+            let u = read_rice(r, k)?;
+            let residual = unzigzag(u);
+            let prediction = if order == 2 && i >= 2 { 2 * a - b } else { a };
+            let value = prediction
+                .checked_add(residual)
+                .and_then(|v| i32::try_from(v).ok())
+                .ok_or_else(|| ReadFail::Invalid("a quantised value overflows".into()))?;
+            values[i * channels + c] = value;
+            b = a;
+            a = i64::from(value);
+        }
+    }
+    Ok(Body {
+        basis,
+        step,
+        order,
+        values,
+    })
+}
+
+/// The zig-zagged prediction residuals of channel `c` of control-major `values`.
+pub(crate) fn residuals(values: &[i32], channels: usize, c: usize, order: u8) -> Vec<u64> {
+    let mut out = Vec::with_capacity(values.len() / channels);
+    let (mut a, mut b) = (0i64, 0i64);
+    for (i, v) in values.iter().skip(c).step_by(channels).enumerate() {
+        let v = i64::from(*v);
+        let prediction = if order == 2 && i >= 2 { 2 * a - b } else { a };
+        out.push(zigzag(v - prediction));
+        b = a;
+        a = v;
+    }
+    out
+}
+
+#[inline]
+fn zigzag(v: i64) -> u64 {
+    ((v << 1) ^ (v >> 63)) as u64
+}
+
+#[inline]
+fn unzigzag(u: u64) -> i64 {
+    ((u >> 1) as i64) ^ -((u & 1) as i64)
+}
+
+/// Bits of `u` as a Rice code with parameter `k` (escape included).
+#[inline]
+pub(crate) fn rice_bits(u: u64, k: u32) -> u64 {
+    let q = u >> k;
+    if q < u64::from(RICE_ESCAPE) {
+        q + 1 + u64::from(k)
+    } else {
+        u64::from(RICE_ESCAPE) + 1 + 6 + u64::from(64 - u.leading_zeros())
+    }
+}
+
+/// The Rice parameter that codes `residuals` in the fewest bits.
+pub(crate) fn best_rice_parameter(residuals: &[u64]) -> u32 {
+    (0..31)
+        .min_by_key(|&k| residuals.iter().map(|&u| rice_bits(u, k)).sum::<u64>())
+        .unwrap_or(0)
+}
+
+/// Bits of a whole channel: the parameter and the codes.
+pub(crate) fn channel_bits(residuals: &[u64]) -> u64 {
+    let k = best_rice_parameter(residuals);
+    5 + residuals.iter().map(|&u| rice_bits(u, k)).sum::<u64>()
+}
+
+fn write_rice(w: &mut Writer, u: u64, k: u32) {
+    let q = u >> k;
+    if q < u64::from(RICE_ESCAPE) {
+        w.write_unary::<0>(q as u32).expect("writing to memory");
+        if k > 0 {
+            bits(w, k, u & ((1u64 << k) - 1));
+        }
+    } else {
+        w.write_unary::<0>(RICE_ESCAPE).expect("writing to memory");
+        let len = 64 - u.leading_zeros();
+        bits(w, 6, u64::from(len - 1));
+        bits(w, len, u);
+    }
+}
+
+fn read_rice(r: &mut Reader, k: u32) -> Result<u64, ReadFail> {
+    let mut q = 0u32;
+    while q < RICE_ESCAPE && r.read_bit()? {
+        q += 1;
+    }
+    if q < RICE_ESCAPE {
+        let low: u64 = if k > 0 { r.read_var(k)? } else { 0 };
+        Ok((u64::from(q) << k) | low)
+    } else {
+        if r.read_bit()? {
+            return Err(ReadFail::Invalid("a Rice code runs past its escape".into()));
+        }
+        let len = r.read_var::<u32>(6)? + 1;
+        Ok(r.read_var(len)?)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rice_codes_round_trip_with_escapes() {
+        let values: Vec<i32> = vec![0, 3, -7, 1 << 20, -(1 << 30), 5, 5, 6, i32::MAX, i32::MIN];
+        for order in [1, 2] {
+            let body = Body {
+                basis: Basis::Samples,
+                step: half::f16::from_f32(0.5).to_bits(),
+                order,
+                values: values.iter().flat_map(|&v| [v, -v / 2, 1]).collect(),
+            };
+            let mut w = BitWriter::endian(Vec::new(), BigEndian);
+            write_body(&mut w, &body, 3);
+            w.byte_align().unwrap();
+            let bytes = w.into_writer();
+            let mut r = BitReader::endian(std::io::Cursor::new(&bytes[..]), BigEndian);
+            let back = read_body(&mut r, values.len(), 3).ok().unwrap();
+            assert_eq!(back, body);
+            // Every cut of the bits fails cleanly.
+            for cut in 0..bytes.len() {
+                let mut r = BitReader::endian(std::io::Cursor::new(&bytes[..cut]), BigEndian);
+                assert!(read_body(&mut r, values.len(), 3).is_err());
+            }
+        }
+    }
+
+    #[test]
+    fn the_counted_bits_are_the_written_bits() {
+        let values: Vec<i32> = (0..200).map(|i| (i * i) % 37 - 18).collect();
+        let residuals = residuals(&values, 1, 0, 2);
+        let body = Body {
+            basis: Basis::Samples,
+            step: half::f16::from_f32(0.1).to_bits(),
+            order: 2,
+            values,
+        };
+        let mut w = BitWriter::endian(Vec::new(), BigEndian);
+        write_body(&mut w, &body, 1);
+        w.byte_align().unwrap();
+        let written = w.into_writer().len() as u64 * 8;
+        let counted = 2 + 16 + 1 + channel_bits(&residuals);
+        assert!(
+            written >= counted && written < counted + 8,
+            "{written} {counted}"
+        );
+    }
+}

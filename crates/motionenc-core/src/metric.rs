@@ -1,0 +1,127 @@
+//! The shell error: how far a decoded clip is from its original, as ACL measures it.
+//!
+//! For every frame and joint, forward kinematics gives the joint's world transform (position
+//! channels replace the offset); two virtual vertices sit at the shell distance along the
+//! joint's local X and Y axes. The error is the largest distance between a vertex (or the
+//! joint itself) of the original and the same point of the decoded clip, over every frame
+//! and joint. It catches position errors and rotation errors about every axis, also at end
+//! joints, which a joint-position error misses.
+//!
+//! ```
+//! use motionenc_core::metric::ShellReference;
+//! use motionenc_core::{Channel, Clip, Joint, Skeleton, Timeline};
+//! use glam::{DQuat, DVec3};
+//!
+//! let joint = Joint { name: "Hips".into(), parent: None, offset: DVec3::ZERO,
+//!                     channels: vec![Channel::Zrotation], end_site: None };
+//! let skeleton = Skeleton::new(vec![joint]).unwrap();
+//! let clip = |angle: f64| Clip::new(skeleton.clone(), Timeline::uniform(0.0, 1.0, 1).unwrap(),
+//!                                   vec![DQuat::from_rotation_z(angle)], vec![DVec3::ZERO]).unwrap();
+//! let reference = ShellReference::new(&clip(0.0), 3.0);
+//! // A turn of 0.01 rad moves the vertex 3 units from the joint by about 0.03.
+//! let error = reference.measure(&clip(0.01));
+//! assert!((error.max_shell - 0.03).abs() < 1e-4);
+//! ```
+
+use glam::{DQuat, DVec3};
+
+use crate::clip::Clip;
+use crate::fk;
+
+/// The original clip's joints and shell vertices, computed once and compared with any number
+/// of decodings.
+#[derive(Clone, Debug)]
+pub struct ShellReference {
+    joints: usize,
+    shell: f64,
+    /// Per frame and joint: the joint, its X vertex, its Y vertex.
+    points: Vec<[DVec3; 3]>,
+}
+
+/// The errors of one decoding, in file units.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ShellErrors {
+    /// The largest shell-vertex (or joint) distance over frames and joints.
+    pub max_shell: f64,
+    /// The same per joint.
+    pub joint_max_shell: Vec<f64>,
+    /// Mean and largest joint-position distance.
+    pub mean_joint: f64,
+    pub max_joint: f64,
+}
+
+/// The joint and its two shell vertices of every joint of one pose.
+fn shell_points(
+    clip: &Clip,
+    frame: usize,
+    shell: f64,
+    orient: &mut [DQuat],
+    pos: &mut [DVec3],
+    out: &mut [[DVec3; 3]],
+) {
+    fk::world_transforms(
+        clip.skeleton(),
+        clip.rotations(frame),
+        clip.translations(frame),
+        orient,
+        pos,
+    );
+    for ((o, q), p) in out.iter_mut().zip(orient.iter()).zip(pos.iter()) {
+        *o = [
+            *p,
+            *p + *q * DVec3::new(shell, 0.0, 0.0),
+            *p + *q * DVec3::new(0.0, shell, 0.0),
+        ];
+    }
+}
+
+impl ShellReference {
+    /// The reference of `original` with vertices at `shell` file units from each joint.
+    #[must_use]
+    pub fn new(original: &Clip, shell: f64) -> ShellReference {
+        let joints = original.skeleton().len();
+        let mut orient = vec![DQuat::IDENTITY; joints];
+        let mut pos = vec![DVec3::ZERO; joints];
+        let mut points = vec![[DVec3::ZERO; 3]; joints * original.frames()];
+        for (f, out) in points.chunks_exact_mut(joints).enumerate() {
+            shell_points(original, f, shell, &mut orient, &mut pos, out);
+        }
+        ShellReference {
+            joints,
+            shell,
+            points,
+        }
+    }
+
+    /// The errors of `decoded`, which must have the original's joints and frames.
+    ///
+    /// # Panics
+    /// If `decoded` has another number of joints or frames.
+    #[must_use]
+    pub fn measure(&self, decoded: &Clip) -> ShellErrors {
+        let joints = self.joints;
+        assert_eq!(decoded.skeleton().len(), joints);
+        assert_eq!(decoded.frames() * joints, self.points.len());
+        let mut orient = vec![DQuat::IDENTITY; joints];
+        let mut pos = vec![DVec3::ZERO; joints];
+        let mut mine = vec![[DVec3::ZERO; 3]; joints];
+        let mut joint_max_shell = vec![0.0f64; joints];
+        let (mut sum, mut max_joint) = (0.0, 0.0f64);
+        for (f, original) in self.points.chunks_exact(joints).enumerate() {
+            shell_points(decoded, f, self.shell, &mut orient, &mut pos, &mut mine);
+            for (j, (a, b)) in original.iter().zip(&mine).enumerate() {
+                let d = a[0].distance(b[0]);
+                sum += d;
+                max_joint = max_joint.max(d);
+                let shell = d.max(a[1].distance(b[1])).max(a[2].distance(b[2]));
+                joint_max_shell[j] = joint_max_shell[j].max(shell);
+            }
+        }
+        ShellErrors {
+            max_shell: joint_max_shell.iter().copied().fold(0.0, f64::max),
+            joint_max_shell,
+            mean_joint: sum / self.points.len().max(1) as f64,
+            max_joint,
+        }
+    }
+}

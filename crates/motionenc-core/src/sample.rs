@@ -1,0 +1,333 @@
+//! Poses from an error-bounded track file at any time: what an engine calls every frame.
+//!
+//! [`Sampler::new`] expands the file's quantised integers once into f32 control points;
+//! [`Sampler::sample_into`] then writes every joint's local rotation and translation at a time
+//! into the caller's [`LocalPose`], without allocating. The encoder checks its bound through
+//! this same code, so what a reader samples is what was measured.
+//!
+//! ```no_run
+//! use motionenc_core::formats::mcurve::{self, Mcurve};
+//! use motionenc_core::sample::{LocalPose, Sampler};
+//! let Mcurve::Tracks(file) = mcurve::read("walk.mcurve".as_ref()).unwrap() else { panic!() };
+//! let sampler = Sampler::new(&file);
+//! let mut pose = LocalPose::new(sampler.skeleton().len());
+//! sampler.sample_into(0.5 * sampler.duration(), &mut pose);
+//! ```
+
+use glam::{DVec3, Quat, Vec3};
+
+use crate::clip::{Clip, ClipError};
+use crate::curve::bspline::{cubic_weights, Spline};
+use crate::formats::tracks::{Basis, Body, RotationTrack, TrackFile, TranslationTrack};
+use crate::skeleton::Skeleton;
+use crate::timeline::Timeline;
+
+/// Every joint's local rotation and translation, f32 for engines.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LocalPose {
+    pub rotations: Vec<Quat>,
+    pub translations: Vec<Vec3>,
+}
+
+impl LocalPose {
+    /// A pose of `joints` identity rotations and zero translations.
+    #[must_use]
+    pub fn new(joints: usize) -> LocalPose {
+        LocalPose {
+            rotations: vec![Quat::IDENTITY; joints],
+            translations: vec![Vec3::ZERO; joints],
+        }
+    }
+}
+
+/// Samples a [`TrackFile`] at any time.
+#[derive(Clone, Debug)]
+pub struct Sampler {
+    skeleton: Skeleton,
+    timeline: Timeline,
+    rotations: Vec<RotationCurve>,
+    translations: Vec<TranslationCurve>,
+}
+
+/// Where a time falls: the neighbouring frames and the clip's span.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct At {
+    frame: usize,
+    frac: f32,
+    /// Position in the span `[0, 1]`.
+    u: f64,
+}
+
+impl At {
+    /// Position in the clip's span, from 0 at the first frame to 1 at the last.
+    #[must_use]
+    #[inline]
+    pub(crate) fn u(&self) -> f64 {
+        self.u
+    }
+
+    /// Where file time `t` falls on `timeline` (clamped to its span).
+    #[must_use]
+    #[inline]
+    pub(crate) fn new(timeline: &Timeline, t: f64) -> At {
+        let (start, end) = timeline.span();
+        let (frame, frac) = timeline.locate(t);
+        let span = end - start;
+        let u = if span > 0.0 {
+            ((t - start) / span).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        At {
+            frame,
+            frac: frac as f32,
+            u,
+        }
+    }
+}
+
+/// The f32 control points of an animated track.
+#[derive(Clone, Debug)]
+pub(crate) struct Controls {
+    basis: Basis,
+    channels: usize,
+    values: Vec<f32>,
+}
+
+impl Controls {
+    pub(crate) fn new(body: &Body, channels: usize) -> Controls {
+        let step = body.step();
+        Controls {
+            basis: body.basis,
+            channels,
+            values: body.values.iter().map(|&n| n as f32 * step).collect(),
+        }
+    }
+
+    /// The curve's `channels` values at `at`, written into `out`.
+    #[inline]
+    pub(crate) fn eval(&self, at: &At, out: &mut [f32; 4]) {
+        let c = self.channels;
+        let v = &self.values;
+        match self.basis {
+            Basis::Samples => {
+                let i = at.frame * c;
+                if i + c >= v.len() {
+                    out[..c].copy_from_slice(&v[i..i + c]);
+                } else {
+                    let (a, b) = (1.0 - at.frac, at.frac);
+                    for k in 0..c {
+                        out[k] = a * v[i + k] + b * v[i + c + k];
+                    }
+                }
+            }
+            Basis::Spline(Spline { degree, segments }) => {
+                let x = at.u * f64::from(segments);
+                let span = x.floor().min(f64::from(segments - 1)).max(0.0);
+                let f = (x - span) as f32;
+                let i = span as usize * c;
+                if degree == 1 {
+                    let (a, b) = (1.0 - f, f);
+                    for k in 0..c {
+                        out[k] = a * v[i + k] + b * v[i + c + k];
+                    }
+                } else {
+                    let w = cubic_weights(f);
+                    for k in 0..c {
+                        out[k] = w[0] * v[i + k]
+                            + w[1] * v[i + c + k]
+                            + w[2] * v[i + 2 * c + k]
+                            + w[3] * v[i + 3 * c + k];
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// A joint's rotation, ready to sample.
+#[derive(Clone, Debug)]
+pub(crate) enum RotationCurve {
+    Fixed(Quat),
+    Relative {
+        reference: Quat,
+        full: bool,
+        controls: Controls,
+    },
+}
+
+/// A joint's translation, ready to sample.
+#[derive(Clone, Debug)]
+pub(crate) enum TranslationCurve {
+    Fixed(Vec3),
+    Curve(Controls),
+}
+
+/// The reference rotation stored as `x, y, z` times 32767 with `w >= 0`.
+#[must_use]
+pub(crate) fn reference_rotation(stored: [i16; 3]) -> Quat {
+    let v = Vec3::new(
+        f32::from(stored[0]),
+        f32::from(stored[1]),
+        f32::from(stored[2]),
+    ) / 32767.0;
+    let w = (1.0 - v.length_squared()).max(0.0).sqrt();
+    Quat::from_xyzw(v.x, v.y, v.z, w).normalize()
+}
+
+impl RotationCurve {
+    pub(crate) fn new(track: &RotationTrack) -> RotationCurve {
+        match track {
+            RotationTrack::Rest => RotationCurve::Fixed(Quat::IDENTITY),
+            RotationTrack::Constant(q) => RotationCurve::Fixed(Quat::from_array(*q).normalize()),
+            RotationTrack::Animated {
+                reference,
+                full,
+                body,
+            } => RotationCurve::Relative {
+                reference: reference_rotation(*reference),
+                full: *full,
+                controls: Controls::new(body, if *full { 4 } else { 3 }),
+            },
+        }
+    }
+
+    #[inline]
+    pub(crate) fn eval(&self, at: &At) -> Quat {
+        match self {
+            RotationCurve::Fixed(q) => *q,
+            RotationCurve::Relative {
+                reference,
+                full,
+                controls,
+            } => {
+                let mut out = [0.0; 4];
+                controls.eval(at, &mut out);
+                let relative = if *full {
+                    Quat::from_array(out).normalize()
+                } else {
+                    relative_from_vector(Vec3::new(out[0], out[1], out[2]))
+                };
+                *reference * relative
+            }
+        }
+    }
+}
+
+/// The unit quaternion `(v, sqrt(1 - |v|^2))`, or `v` normalised with `w = 0` when
+/// `|v| > 1`.
+#[must_use]
+#[inline]
+pub(crate) fn relative_from_vector(v: Vec3) -> Quat {
+    let n2 = v.length_squared();
+    if n2 > 1.0 {
+        let v = v / n2.sqrt();
+        Quat::from_xyzw(v.x, v.y, v.z, 0.0)
+    } else {
+        Quat::from_xyzw(v.x, v.y, v.z, (1.0 - n2).sqrt())
+    }
+}
+
+impl TranslationCurve {
+    pub(crate) fn new(track: &TranslationTrack, offset: DVec3) -> TranslationCurve {
+        match track {
+            TranslationTrack::Rest => TranslationCurve::Fixed(offset.as_vec3()),
+            TranslationTrack::Constant(t) => TranslationCurve::Fixed(Vec3::from_array(*t)),
+            TranslationTrack::Animated(body) => TranslationCurve::Curve(Controls::new(body, 3)),
+        }
+    }
+
+    #[inline]
+    pub(crate) fn eval(&self, at: &At) -> Vec3 {
+        match self {
+            TranslationCurve::Fixed(t) => *t,
+            TranslationCurve::Curve(controls) => {
+                let mut out = [0.0; 4];
+                controls.eval(at, &mut out);
+                Vec3::new(out[0], out[1], out[2])
+            }
+        }
+    }
+}
+
+impl Sampler {
+    /// Expands the file's tracks (once) for sampling.
+    #[must_use]
+    pub fn new(file: &TrackFile) -> Sampler {
+        let joints = file.skeleton.joints();
+        Sampler {
+            skeleton: file.skeleton.clone(),
+            timeline: file.timeline.clone(),
+            rotations: file
+                .joints
+                .iter()
+                .map(|j| RotationCurve::new(&j.rotation))
+                .collect(),
+            translations: file
+                .joints
+                .iter()
+                .zip(joints)
+                .map(|(j, joint)| TranslationCurve::new(&j.translation, joint.offset))
+                .collect(),
+        }
+    }
+
+    /// The joint hierarchy the poses are for.
+    #[must_use]
+    pub fn skeleton(&self) -> &Skeleton {
+        &self.skeleton
+    }
+
+    /// The timestamps of the clip that was encoded.
+    #[must_use]
+    pub fn timeline(&self) -> &Timeline {
+        &self.timeline
+    }
+
+    /// Seconds from the first frame to the last.
+    #[must_use]
+    pub fn duration(&self) -> f64 {
+        self.timeline.duration()
+    }
+
+    /// The pose at `t` seconds from the first frame (clamped to the clip), written into
+    /// `pose` (which must have one entry per joint).
+    ///
+    /// # Panics
+    /// If `pose` has fewer entries than the skeleton has joints.
+    #[inline]
+    pub fn sample_into(&self, t: f64, pose: &mut LocalPose) {
+        self.sample_at_file_time(self.timeline.time(0) + t, pose);
+    }
+
+    /// The pose at file time `t` (the timeline's own clock, which may not start at 0).
+    #[inline]
+    pub fn sample_at_file_time(&self, t: f64, pose: &mut LocalPose) {
+        let at = At::new(&self.timeline, t);
+        for (out, curve) in pose.rotations.iter_mut().zip(&self.rotations) {
+            *out = curve.eval(&at);
+        }
+        for (out, curve) in pose.translations.iter_mut().zip(&self.translations) {
+            *out = curve.eval(&at);
+        }
+    }
+
+    /// The clip sampled at the (file) times of `timeline`, in f64.
+    pub fn clip(&self, timeline: &Timeline) -> Result<Clip, ClipError> {
+        let joints = self.skeleton.len();
+        let mut pose = LocalPose::new(joints);
+        let mut rotations = Vec::with_capacity(timeline.len() * joints);
+        let mut translations = Vec::with_capacity(timeline.len() * joints);
+        for i in 0..timeline.len() {
+            self.sample_at_file_time(timeline.time(i), &mut pose);
+            rotations.extend(pose.rotations.iter().map(|q| q.as_dquat()));
+            translations.extend(pose.translations.iter().map(|t| t.as_dvec3()));
+        }
+        Clip::new(
+            self.skeleton.clone(),
+            timeline.clone(),
+            rotations,
+            translations,
+        )
+    }
+}
