@@ -151,6 +151,8 @@ pub struct Report {
 /// The encoder of one clip: what does not depend on the budgets, computed once.
 struct Encoder<'a> {
     clip: &'a Clip,
+    /// The skeleton as the file stores it.
+    skeleton: crate::skeleton::Skeleton,
     reference: ShellReference,
     budgets: Budgets,
     rotations: Vec<RotationSearch>,
@@ -232,6 +234,7 @@ impl<'a> Encoder<'a> {
             .collect();
         Encoder {
             clip,
+            skeleton: crate::formats::tracks::stored_skeleton(clip.skeleton()),
             reference: ShellReference::new(clip, shell),
             budgets: Budgets::new(clip, shell),
             rotations,
@@ -260,7 +263,7 @@ impl<'a> Encoder<'a> {
             })
             .collect();
         let file = TrackFile {
-            skeleton: self.clip.skeleton().clone(),
+            skeleton: self.skeleton.clone(),
             timeline: self.clip.timeline().clone(),
             joints,
         };

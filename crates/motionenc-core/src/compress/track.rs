@@ -21,7 +21,7 @@ use crate::formats::tracks::{
 use crate::sample::{reference_rotation, At, Controls, RotationCurve, TranslationCurve};
 
 /// Knot spacings tried, in frames.
-const SPACINGS: [usize; 14] = [2, 3, 4, 5, 6, 8, 10, 12, 16, 20, 24, 32, 48, 64];
+const SPACINGS: [usize; 10] = [2, 3, 4, 6, 8, 12, 16, 24, 32, 64];
 /// Quantised values are kept below this magnitude.
 const MAX_QUANTISED: f64 = (1u64 << 30) as f64;
 
@@ -65,6 +65,10 @@ struct Search {
     lossless_step: u16,
     /// Error and bits per (candidate, step exponent).
     tried: HashMap<(usize, i32), Option<(f64, u64, Body)>>,
+    /// The frames' times and values (`channels` per frame), for fitting the splines.
+    times: Vec<f64>,
+    values: Vec<f64>,
+    splines_fitted: bool,
 }
 
 /// The search for a joint's rotation track.
@@ -214,34 +218,11 @@ impl Search {
         values: Vec<f64>,
         magnitude: f64,
     ) -> Search {
-        let times = clip.timeline().times();
-        let (start, end) = clip.timeline().span();
-        let frames = times.len();
-        let mut candidates = vec![Candidate {
+        let candidates = vec![Candidate {
             basis: Basis::Samples,
             controls: values.clone(),
             fit_error: 0.0,
         }];
-        let mut seen = Vec::new();
-        for degree in [3, 1] {
-            for k in SPACINGS {
-                let segments = (frames.saturating_sub(1)).div_ceil(k) as u32;
-                let spline = Spline { degree, segments };
-                if segments == 0 || spline.controls() + 1 >= frames || seen.contains(&spline) {
-                    continue;
-                }
-                seen.push(spline);
-                let Ok(controls) = bspline::fit(spline, start, end, &times, &values, channels)
-                else {
-                    continue;
-                };
-                candidates.push(Candidate {
-                    basis: Basis::Spline(spline),
-                    controls,
-                    fit_error: f64::INFINITY,
-                });
-            }
-        }
         // Fine enough for the f32 values a reader computes: about 2^-22 of the magnitude.
         let lossless = (4.0 * (magnitude * 2f64.powi(-22)).log2()).floor() as i32;
         let mut search = Search {
@@ -253,13 +234,46 @@ impl Search {
             constant_error: 0.0,
             lossless_step: step_bits(lossless),
             tried: HashMap::new(),
+            times: clip.timeline().times(),
+            values,
+            splines_fitted: false,
         };
         search.rest_error = search.fixed_error(true);
         search.constant_error = search.fixed_error(false);
-        for i in 1..search.candidates.len() {
-            search.candidates[i].fit_error = search.fit_error(i);
-        }
         search
+    }
+
+    /// Fits the spline candidates (once, when the track first needs a curve).
+    fn fit_splines(&mut self) {
+        if self.splines_fitted {
+            return;
+        }
+        self.splines_fitted = true;
+        let frames = self.times.len();
+        let (start, end) = (self.times[0], self.times[frames - 1]);
+        let mut seen = Vec::new();
+        for degree in [3, 1] {
+            for k in SPACINGS {
+                let segments = (frames.saturating_sub(1)).div_ceil(k) as u32;
+                let spline = Spline { degree, segments };
+                if segments == 0 || spline.controls() + 1 >= frames || seen.contains(&spline) {
+                    continue;
+                }
+                seen.push(spline);
+                let Ok(controls) =
+                    bspline::fit(spline, start, end, &self.times, &self.values, self.channels)
+                else {
+                    continue;
+                };
+                self.candidates.push(Candidate {
+                    basis: Basis::Spline(spline),
+                    controls,
+                    fit_error: f64::INFINITY,
+                });
+                let i = self.candidates.len() - 1;
+                self.candidates[i].fit_error = self.fit_error(i);
+            }
+        }
     }
 
     /// The error of the rest value (`rest`) or the constant.
@@ -427,6 +441,7 @@ impl Search {
         if self.constant_error <= tolerance {
             return Choice::Constant;
         }
+        self.fit_splines();
         let mut best: Option<(u64, Body)> = None;
         let root3 = if self.channels == 4 { 2.0 } else { 3f64.sqrt() };
         for i in 0..self.candidates.len() {
@@ -448,6 +463,11 @@ impl Search {
                     }
                     _ => {}
                 }
+            }
+        }
+        if std::env::var_os("MOTIONENC_TRACE").is_some() {
+            if let Some((bits, body)) = &best {
+                eprintln!("chosen {:?} order {} bits {bits}", body.basis, body.order);
             }
         }
         match best {

@@ -628,8 +628,6 @@ pub fn from_bytes(bytes: &[u8]) -> Result<Mcurve, McurveError> {
             Ok(Mcurve::Windows(file))
         }
         PayloadIn::Tracks(wire) => {
-            Skeleton::new(wire.skeleton.joints().to_vec())
-                .map_err(|e| McurveError::Invalid(format!("skeleton: {e}")))?;
             validate_timeline(&wire.timeline)?;
             Ok(Mcurve::Tracks(TrackFile::from_wire(wire)?))
         }

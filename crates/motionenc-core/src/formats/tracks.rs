@@ -17,8 +17,9 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::curve::bspline::Spline;
-use crate::skeleton::Skeleton;
+use crate::skeleton::{Channel, Joint, Skeleton};
 use crate::timeline::Timeline;
+use glam::DVec3;
 
 /// The most spline segments a track may declare per frame of its clip (a bound that keeps a
 /// corrupt file from declaring a huge allocation; the encoder uses at most one per frame).
@@ -26,7 +27,8 @@ pub const MAX_SEGMENTS_PER_FRAME: usize = 4;
 /// Rice quotients from this value on are escaped and stored in binary.
 const RICE_ESCAPE: u32 = 24;
 
-/// A clip as error-bounded tracks.
+/// A clip as error-bounded tracks. The skeleton's offsets are stored as f32
+/// ([`stored_skeleton`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct TrackFile {
     pub skeleton: Skeleton,
@@ -126,14 +128,94 @@ pub enum TrackError {
     },
     #[error("{0} bytes after the last track")]
     Trailing(usize),
+    #[error("skeleton: {0}")]
+    Skeleton(String),
 }
 
-/// The wire form: the skeleton and timeline by postcard, the tracks as one bit string.
+/// The wire form: the skeleton (f32 offsets, deflated), the timeline, the tracks as one
+/// bit string.
 #[derive(Serialize, Deserialize)]
 pub(crate) struct TrackWire {
-    pub skeleton: Skeleton,
+    pub skeleton: Vec<u8>,
     pub timeline: Timeline,
     pub bits: Vec<u8>,
+}
+
+/// The skeleton as the track file stores it: offsets in f32 (what the samples are anyway).
+#[derive(Serialize, Deserialize)]
+struct WireJoint {
+    name: String,
+    parent: Option<u32>,
+    offset: [f32; 3],
+    channels: Vec<Channel>,
+    end_site: Option<[f32; 3]>,
+}
+
+/// The most bytes a deflated skeleton may inflate to.
+const MAX_SKELETON_BYTES: usize = 1 << 24;
+
+/// `skeleton` with its offsets rounded to f32, as a track file stores it.
+#[must_use]
+pub fn stored_skeleton(skeleton: &Skeleton) -> Skeleton {
+    let round = |v: DVec3| v.as_vec3().as_dvec3();
+    let joints = skeleton
+        .joints()
+        .iter()
+        .map(|j| Joint {
+            offset: round(j.offset),
+            end_site: j.end_site.map(round),
+            ..j.clone()
+        })
+        .collect();
+    Skeleton::new(joints).expect("rounding offsets keeps a valid skeleton")
+}
+
+fn skeleton_to_wire(skeleton: &Skeleton) -> Vec<u8> {
+    let joints: Vec<WireJoint> = skeleton
+        .joints()
+        .iter()
+        .map(|j| WireJoint {
+            name: j.name.clone(),
+            parent: j.parent.map(|p| p as u32),
+            offset: j.offset.as_vec3().to_array(),
+            channels: j.channels.clone(),
+            end_site: j.end_site.map(|e| e.as_vec3().to_array()),
+        })
+        .collect();
+    let plain = postcard::to_allocvec(&joints).expect("a skeleton serialises");
+    miniz_oxide::deflate::compress_to_vec(&plain, 10)
+}
+
+fn skeleton_from_wire(bytes: &[u8]) -> Result<Skeleton, TrackError> {
+    let bad = |what: String| TrackError::Skeleton(what);
+    let plain = miniz_oxide::inflate::decompress_to_vec_with_limit(bytes, MAX_SKELETON_BYTES)
+        .map_err(|e| bad(format!("cannot inflate: {:?}", e.status)))?;
+    let (joints, rest): (Vec<WireJoint>, &[u8]) =
+        postcard::take_from_bytes(&plain).map_err(|e| bad(e.to_string()))?;
+    if !rest.is_empty() {
+        return Err(bad(format!("{} bytes after the joints", rest.len())));
+    }
+    let joints = joints
+        .into_iter()
+        .map(|j| {
+            let finite = j
+                .offset
+                .iter()
+                .chain(j.end_site.iter().flatten())
+                .all(|v| v.is_finite());
+            if !finite {
+                return Err(bad(format!("joint `{}` has a non-finite offset", j.name)));
+            }
+            Ok(Joint {
+                name: j.name,
+                parent: j.parent.map(|p| p as usize),
+                offset: glam::Vec3::from_array(j.offset).as_dvec3(),
+                channels: j.channels,
+                end_site: j.end_site.map(|e| glam::Vec3::from_array(e).as_dvec3()),
+            })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    Skeleton::new(joints).map_err(|e| bad(e.to_string()))
 }
 
 impl TrackFile {
@@ -146,7 +228,7 @@ impl TrackFile {
         }
         w.byte_align().expect("writing to memory");
         TrackWire {
-            skeleton: self.skeleton.clone(),
+            skeleton: skeleton_to_wire(&self.skeleton),
             timeline: self.timeline.clone(),
             bits: w.into_writer(),
         }
@@ -155,10 +237,11 @@ impl TrackFile {
     /// The file a wire form holds, checked (the skeleton and timeline are checked by the
     /// caller).
     pub(crate) fn from_wire(wire: TrackWire) -> Result<TrackFile, TrackError> {
+        let skeleton = skeleton_from_wire(&wire.skeleton)?;
         let frames = wire.timeline.len();
         let mut r = BitReader::endian(std::io::Cursor::new(&wire.bits[..]), BigEndian);
-        let mut joints = Vec::with_capacity(wire.skeleton.len());
-        for (j, joint) in wire.skeleton.joints().iter().enumerate() {
+        let mut joints = Vec::with_capacity(skeleton.len());
+        for (j, joint) in skeleton.joints().iter().enumerate() {
             let invalid = |what: String| TrackError::Invalid {
                 joint: j,
                 name: joint.name.clone(),
@@ -180,7 +263,7 @@ impl TrackFile {
             return Err(TrackError::Trailing(wire.bits.len() - used));
         }
         Ok(TrackFile {
-            skeleton: wire.skeleton,
+            skeleton,
             timeline: wire.timeline,
             joints,
         })
@@ -469,9 +552,16 @@ pub(crate) fn rice_bits(u: u64, k: u32) -> u64 {
     }
 }
 
-/// The Rice parameter that codes `residuals` in the fewest bits.
+/// The Rice parameter that codes `residuals` in the fewest bits: the best of the three
+/// around `log2` of their mean (the optimum for geometric residuals), checked exactly.
 pub(crate) fn best_rice_parameter(residuals: &[u64]) -> u32 {
-    (0..31)
+    let mean = residuals.iter().map(|&u| u as f64).sum::<f64>() / residuals.len().max(1) as f64;
+    let guess = if mean < 1.0 {
+        0
+    } else {
+        mean.log2().floor() as u32
+    };
+    (guess.saturating_sub(1)..=(guess + 1).min(30))
         .min_by_key(|&k| residuals.iter().map(|&u| rice_bits(u, k)).sum::<u64>())
         .unwrap_or(0)
 }
