@@ -176,7 +176,8 @@ pub fn encode(clip: &Clip, bound: &Bound) -> Result<Encoded, CompressError> {
     // decoded file still meets the bound, doubling and then bisecting geometrically.
     let mut best: Option<(f64, TrackFile, Vec<u8>, ShellErrors)> = None;
     let mut failed: Option<f64> = None;
-    let mut scale = 1.0;
+    // Errors of independent tracks rarely align: the first guess is above 1.
+    let mut scale = 2.5;
     for _ in 0..16 {
         let (file, bytes, errors) = encoder.try_scale(scale * max_error)?;
         let ok = errors.max_shell <= max_error;
@@ -189,11 +190,11 @@ pub fn encode(clip: &Clip, bound: &Bound) -> Result<Encoded, CompressError> {
         }
         let good = best.as_ref().map(|b| b.0);
         scale = match (good, failed) {
-            (Some(g), None) if g < 64.0 => g * 2.0,
+            (Some(g), None) if g < 64.0 => g * 1.6,
             (Some(_), None) => break,
-            (None, Some(f)) if f > 1.0 / 256.0 => f / 4.0,
+            (None, Some(f)) if f > 1.0 / 256.0 => f / 2.0,
             (None, Some(_)) => break,
-            (Some(g), Some(f)) if f / g > 1.15 => (g * f).sqrt(),
+            (Some(g), Some(f)) if f / g > 1.12 => (g * f).sqrt(),
             _ => break,
         };
     }

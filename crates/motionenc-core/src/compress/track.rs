@@ -2,7 +2,7 @@
 //!
 //! A track is tried as its rest value, as a constant, and as quantised control points of
 //! each candidate curve: the frames themselves (linear in between), and uniform cubic and
-//! linear splines with knots every 2 to 64 frames, fitted by least squares at the frames' own
+//! linear splines with knots every 2 to 16 (cubic) or 64 (linear) frames, fitted by least squares at the frames' own
 //! times. For each curve the coarsest quantisation step on a grid of quarter powers of two
 //! that keeps every frame within the tolerance is found by decoding through the sampler's own
 //! code; the candidate with the fewest bits wins. Errors are remembered per curve and step,
@@ -15,13 +15,12 @@ use glam::{DQuat, DVec3, Quat};
 
 use crate::clip::Clip;
 use crate::curve::bspline::{self, Spline};
-use crate::formats::tracks::{
-    channel_bits, residuals, Basis, Body, RotationTrack, TranslationTrack,
-};
+use crate::formats::tracks::{coded_bits, Basis, Body, RotationTrack, TranslationTrack};
 use crate::sample::{reference_rotation, At, Controls, RotationCurve, TranslationCurve};
 
-/// Knot spacings tried, in frames.
-const SPACINGS: [usize; 10] = [2, 3, 4, 6, 8, 12, 16, 24, 32, 64];
+/// Knot spacings tried for cubic and for linear splines, in frames.
+const CUBIC_SPACINGS: [usize; 7] = [2, 3, 4, 6, 8, 12, 16];
+const LINEAR_SPACINGS: [usize; 6] = [2, 4, 8, 16, 32, 64];
 /// Quantised values are kept below this magnitude.
 const MAX_QUANTISED: f64 = (1u64 << 30) as f64;
 
@@ -31,6 +30,14 @@ struct Candidate {
     basis: Basis,
     controls: Vec<f64>,
     fit_error: f64,
+}
+
+/// A candidate quantised at one step: its bits, its body, its decoded error once measured.
+#[derive(Clone, Debug)]
+struct Quantised {
+    bits: u64,
+    error: Option<f64>,
+    body: Body,
 }
 
 /// What one track's values are and how its error is measured.
@@ -63,8 +70,8 @@ struct Search {
     constant_error: f64,
     /// Values `[channels]` per frame, for the lossless fallback.
     lossless_step: u16,
-    /// Error and bits per (candidate, step exponent).
-    tried: HashMap<(usize, i32), Option<(f64, u64, Body)>>,
+    /// Quantisations tried, per (candidate, step exponent).
+    tried: HashMap<(usize, i32), Option<Quantised>>,
     /// The frames' times and values (`channels` per frame), for fitting the splines.
     times: Vec<f64>,
     values: Vec<f64>,
@@ -252,8 +259,8 @@ impl Search {
         let frames = self.times.len();
         let (start, end) = (self.times[0], self.times[frames - 1]);
         let mut seen = Vec::new();
-        for degree in [3, 1] {
-            for k in SPACINGS {
+        for (degree, spacings) in [(3, &CUBIC_SPACINGS[..]), (1, &LINEAR_SPACINGS[..])] {
+            for &k in spacings {
                 let segments = (frames.saturating_sub(1)).div_ceil(k) as u32;
                 let spline = Spline { degree, segments };
                 if segments == 0 || spline.controls() + 1 >= frames || seen.contains(&spline) {
@@ -385,9 +392,9 @@ impl Search {
         }
     }
 
-    /// Candidate `i` quantised with step `2^(exponent/4)`: its decoded error, bits and body;
-    /// `None` if its values do not fit.
-    fn quantised(&mut self, i: usize, exponent: i32) -> Option<(f64, u64, Body)> {
+    /// Candidate `i` quantised with step `2^(exponent/4)`: its bits and body, `None` if its
+    /// values do not fit.
+    fn quantised(&mut self, i: usize, exponent: i32) -> Option<Quantised> {
         if let Some(known) = self.tried.get(&(i, exponent)) {
             return known.clone();
         }
@@ -396,7 +403,22 @@ impl Search {
         result
     }
 
-    fn quantise(&self, i: usize, step: u16) -> Option<(f64, u64, Body)> {
+    /// The decoded error of a quantised candidate (remembered).
+    fn error_of(&mut self, i: usize, exponent: i32) -> f64 {
+        let Some(Some(q)) = self.tried.get(&(i, exponent)) else {
+            return f64::INFINITY;
+        };
+        if let Some(e) = q.error {
+            return e;
+        }
+        let e = self.decoded_error(&q.body);
+        if let Some(Some(q)) = self.tried.get_mut(&(i, exponent)) {
+            q.error = Some(e);
+        }
+        e
+    }
+
+    fn quantise(&self, i: usize, step: u16) -> Option<Quantised> {
         let c = &self.candidates[i];
         let s = f64::from(half::f16::from_bits(step).to_f32());
         let mut values = Vec::with_capacity(c.controls.len());
@@ -408,31 +430,29 @@ impl Search {
             values.push(n as i32);
         }
         let ch = self.channels;
-        let bits_of = |order| -> u64 {
-            (0..ch)
-                .map(|k| channel_bits(&residuals(&values, ch, k, order)))
-                .sum()
-        };
+        let bits_of = |order| -> u64 { (0..ch).map(|k| coded_bits(&values, ch, k, order)).sum() };
         let (first, second) = (bits_of(1), bits_of(2));
         let order = if second < first { 2 } else { 1 };
         let header = match c.basis {
             Basis::Samples => 2 + 16 + 1,
             Basis::Spline(_) => 2 + 24 + 16 + 1,
         };
-        let body = Body {
-            basis: c.basis,
-            step,
-            order,
-            values,
-        };
-        let error = self.decoded_error(&body);
-        Some((error, header + first.min(second), body))
+        Some(Quantised {
+            bits: header + first.min(second),
+            error: None,
+            body: Body {
+                basis: c.basis,
+                step,
+                order,
+                values,
+            },
+        })
     }
 
     /// The cheapest choice within `tolerance` (0: the frames at the finest step).
     fn best(&mut self, tolerance: f64) -> Choice {
         if tolerance <= 0.0 {
-            let body = self.quantise(0, self.lossless_step).map(|q| q.2);
+            let body = self.quantise(0, self.lossless_step).map(|q| q.body);
             return Choice::Animated(body.expect("the finest step fits in range"));
         }
         if self.rest_error <= tolerance {
@@ -450,18 +470,21 @@ impl Search {
                 continue;
             }
             // Rounding moves a sample by at most sqrt(channels) / 2 steps; the measured error
-            // is usually well below that, so a few coarser steps are tried first.
+            // is usually well below that, so a few coarser steps are tried first. Finer steps
+            // only cost more bits: a step that already costs more than the best so far ends
+            // the candidate.
             let guess = 2.0 * (tolerance - fit) / root3;
             let start = (4.0 * guess.log2()).floor() as i32;
-            for exponent in (start - 4..=start + 6).rev() {
-                match self.quantised(i, exponent) {
-                    Some((error, bits, body)) if error <= tolerance => {
-                        if best.as_ref().is_none_or(|b| bits < b.0) {
-                            best = Some((bits, body));
-                        }
-                        break;
-                    }
-                    _ => {}
+            for exponent in (start - 4..=start + 4).rev() {
+                let Some(q) = self.quantised(i, exponent) else {
+                    continue;
+                };
+                if best.as_ref().is_some_and(|b| q.bits >= b.0) {
+                    break;
+                }
+                if self.error_of(i, exponent) <= tolerance {
+                    best = Some((q.bits, q.body));
+                    break;
                 }
             }
         }

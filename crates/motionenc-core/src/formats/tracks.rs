@@ -566,10 +566,38 @@ pub(crate) fn best_rice_parameter(residuals: &[u64]) -> u32 {
         .unwrap_or(0)
 }
 
-/// Bits of a whole channel: the parameter and the codes.
-pub(crate) fn channel_bits(residuals: &[u64]) -> u64 {
-    let k = best_rice_parameter(residuals);
-    5 + residuals.iter().map(|&u| rice_bits(u, k)).sum::<u64>()
+/// The bits [`write_body`] spends on channel `c` of control-major `values` with a predictor
+/// of `order` (the same parameter choice as [`best_rice_parameter`]), without allocating.
+pub(crate) fn coded_bits(values: &[i32], channels: usize, c: usize, order: u8) -> u64 {
+    let each = |f: &mut dyn FnMut(u64)| {
+        let (mut a, mut b) = (0i64, 0i64);
+        for (i, v) in values.iter().skip(c).step_by(channels).enumerate() {
+            let v = i64::from(*v);
+            let prediction = if order == 2 && i >= 2 { 2 * a - b } else { a };
+            f(zigzag(v - prediction));
+            b = a;
+            a = v;
+        }
+    };
+    let (mut sum, mut n) = (0.0f64, 0usize);
+    each(&mut |u| {
+        sum += u as f64;
+        n += 1;
+    });
+    let mean = sum / n.max(1) as f64;
+    let guess = if mean < 1.0 {
+        0
+    } else {
+        mean.log2().floor() as u32
+    };
+    let k0 = guess.saturating_sub(1);
+    let mut bits = [0u64; 3];
+    each(&mut |u| {
+        for (i, b) in bits.iter_mut().enumerate() {
+            *b += rice_bits(u, (k0 + i as u32).min(30));
+        }
+    });
+    5 + bits.into_iter().min().unwrap_or(0)
 }
 
 fn write_rice(w: &mut Writer, u: u64, k: u32) {
@@ -647,7 +675,8 @@ mod tests {
         write_body(&mut w, &body, 1);
         w.byte_align().unwrap();
         let written = w.into_writer().len() as u64 * 8;
-        let counted = 2 + 16 + 1 + channel_bits(&residuals);
+        let _ = residuals;
+        let counted = 2 + 16 + 1 + coded_bits(&body.values, 1, 0, 2);
         assert!(
             written >= counted && written < counted + 8,
             "{written} {counted}"
