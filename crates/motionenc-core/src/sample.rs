@@ -121,6 +121,29 @@ impl Controls {
                     }
                 }
             }
+            Basis::SmoothSamples => {
+                let n = v.len() / c;
+                let i = at.frame;
+                if i + 1 >= n {
+                    out[..c].copy_from_slice(&v[i * c..i * c + c]);
+                    return;
+                }
+                let f = at.frac;
+                let (f2, f3) = (f * f, f * f * f);
+                let w = [
+                    0.5 * (-f3 + 2.0 * f2 - f),
+                    0.5 * (3.0 * f3 - 5.0 * f2 + 2.0),
+                    0.5 * (-3.0 * f3 + 4.0 * f2 + f),
+                    0.5 * (f3 - f2),
+                ];
+                let rows = [i.saturating_sub(1), i, i + 1, (i + 2).min(n - 1)];
+                for k in 0..c {
+                    out[k] = w[0] * v[rows[0] * c + k]
+                        + w[1] * v[rows[1] * c + k]
+                        + w[2] * v[rows[2] * c + k]
+                        + w[3] * v[rows[3] * c + k];
+                }
+            }
             Basis::Spline(Spline { degree, segments }) => {
                 let x = at.u * f64::from(segments);
                 let span = x.floor().min(f64::from(segments - 1)).max(0.0);

@@ -1,12 +1,12 @@
 //! `motionenc resample IN.bvh -o OUT.bvh (--fps F | --times FILE) [--method curve|slerp]`: a
-//! clip at a new frame rate or at given timestamps, sampled from the continuous-time curves
-//! fitted to it (default), or by slerp of rotations and lerp of translations between the
+//! clip at a new frame rate or at given timestamps, sampled from error-bounded curves through
+//! its frames (default, within 0.01 cm of every frame), or by slerp of rotations and lerp of translations between the
 //! neighbouring frames. Several inputs (or directories) with `-o DIR` run as a batch.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
-use motionenc_core::codec::{self, EncodeOptions};
+use motionenc_core::compress;
 use motionenc_core::formats::bvh;
 use motionenc_core::Timeline;
 
@@ -16,7 +16,8 @@ use crate::output::{self, Job};
 /// How poses between the source frames are made.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
 pub enum Method {
-    /// Sample the curves fitted to the clip (Bezier-4, 30-frame windows, as `encode`).
+    /// Sample error-bounded curves through the clip's frames (within 0.01 cm of every frame,
+    /// shell metric).
     #[default]
     Curve,
     /// Slerp of rotations, lerp of translations between the two neighbouring frames.
@@ -86,7 +87,7 @@ fn resample_file(
         Target::Times(times) => Timeline::variable(times.clone())?,
     };
     let resampled = match method {
-        Method::Curve => codec::resample(&clip, &EncodeOptions::default(), &timeline)
+        Method::Curve => compress::resample(&clip, &timeline)
             .with_context(|| format!("{}: cannot fit curves", job.input.display()))?,
         Method::Slerp => clip.resample_slerp(timeline),
     };

@@ -161,6 +161,11 @@ struct Encoder<'a> {
 
 /// Encodes `clip` within `bound`; see the module docs.
 pub fn encode(clip: &Clip, bound: &Bound) -> Result<Encoded, CompressError> {
+    encode_with(clip, bound, false)
+}
+
+/// [`encode`], with only Catmull-Rom curves through the frames when `smooth`.
+fn encode_with(clip: &Clip, bound: &Bound, smooth: bool) -> Result<Encoded, CompressError> {
     bound.validate()?;
     let cm = bound
         .cm_per_unit
@@ -170,7 +175,7 @@ pub fn encode(clip: &Clip, bound: &Bound) -> Result<Encoded, CompressError> {
     }
     let max_error = bound.max_error_cm / cm;
     let shell = bound.shell_cm / cm;
-    let mut encoder = Encoder::new(clip, shell);
+    let mut encoder = Encoder::new(clip, shell, smooth);
 
     // The first-order budgets (scale 1) assume aligned errors: find the largest scale whose
     // decoded file still meets the bound, doubling and then bisecting geometrically.
@@ -219,8 +224,24 @@ pub fn encode(clip: &Clip, bound: &Bound) -> Result<Encoded, CompressError> {
     })
 }
 
+/// The bound [`resample`] keeps at the input frames: well below any visible difference, so
+/// that resampling through curves is as faithful as interpolating the frames themselves.
+pub const RESAMPLE_BOUND_CM: f64 = 0.01;
+
+/// `clip` at the times of `timeline`, sampled from tracks that pass within
+/// [`RESAMPLE_BOUND_CM`] of every input frame (shell metric), joined by Catmull-Rom cubics
+/// (continuous velocity).
+pub fn resample(clip: &Clip, timeline: &crate::timeline::Timeline) -> Result<Clip, CompressError> {
+    let bound = Bound {
+        max_error_cm: RESAMPLE_BOUND_CM,
+        ..Bound::default()
+    };
+    let encoded = encode_with(clip, &bound, true)?;
+    Ok(Sampler::new(&encoded.file).clip(timeline)?)
+}
+
 impl<'a> Encoder<'a> {
-    fn new(clip: &'a Clip, shell: f64) -> Encoder<'a> {
+    fn new(clip: &'a Clip, shell: f64, smooth: bool) -> Encoder<'a> {
         let timeline = clip.timeline();
         let at: Vec<At> = (0..clip.frames())
             .map(|i| At::new(timeline, timeline.time(i)))
@@ -228,10 +249,10 @@ impl<'a> Encoder<'a> {
         let at = std::sync::Arc::new(at);
         let joints = clip.skeleton().joints();
         let rotations = (0..joints.len())
-            .map(|j| RotationSearch::new(clip, j, at.clone()))
+            .map(|j| RotationSearch::new(clip, j, at.clone(), smooth))
             .collect();
         let translations = (0..joints.len())
-            .map(|j| TranslationSearch::new(clip, j, at.clone()))
+            .map(|j| TranslationSearch::new(clip, j, at.clone(), smooth))
             .collect();
         Encoder {
             clip,

@@ -89,7 +89,8 @@ pub struct TranslationSearch(Search);
 impl RotationSearch {
     /// The search for the rotation of joint `j` of `clip`; `at` locates each frame's time.
     #[must_use]
-    pub fn new(clip: &Clip, j: usize, at: Arc<Vec<At>>) -> RotationSearch {
+    /// With `smooth`, the only curve is the frames joined by Catmull-Rom cubics.
+    pub fn new(clip: &Clip, j: usize, at: Arc<Vec<At>>, smooth: bool) -> RotationSearch {
         let n = clip.skeleton().len();
         // Signs made continuous, so that the components are smooth.
         let mut original: Vec<DQuat> = Vec::with_capacity(clip.frames());
@@ -137,7 +138,7 @@ impl RotationSearch {
             full,
             constant,
         };
-        RotationSearch(Search::new(kind, clip, at, channels, values, 1.0))
+        RotationSearch(Search::new(kind, clip, at, channels, values, 1.0, smooth))
     }
 
     /// The cheapest track within `angle` radians at every frame (0: nearly lossless).
@@ -167,7 +168,7 @@ impl RotationSearch {
 impl TranslationSearch {
     /// The search for the translation of joint `j` of `clip`.
     #[must_use]
-    pub fn new(clip: &Clip, j: usize, at: Arc<Vec<At>>) -> TranslationSearch {
+    pub fn new(clip: &Clip, j: usize, at: Arc<Vec<At>>, smooth: bool) -> TranslationSearch {
         let n = clip.skeleton().len();
         let original: Vec<DVec3> = clip
             .all_translations()
@@ -187,7 +188,7 @@ impl TranslationSearch {
             offset: clip.skeleton().joints()[j].offset,
             constant: mean.as_vec3().to_array(),
         };
-        TranslationSearch(Search::new(kind, clip, at, 3, values, magnitude))
+        TranslationSearch(Search::new(kind, clip, at, 3, values, magnitude, smooth))
     }
 
     /// The cheapest track within `distance` file units at every frame (0: nearly lossless).
@@ -224,9 +225,14 @@ impl Search {
         channels: usize,
         values: Vec<f64>,
         magnitude: f64,
+        smooth: bool,
     ) -> Search {
         let candidates = vec![Candidate {
-            basis: Basis::Samples,
+            basis: if smooth {
+                Basis::SmoothSamples
+            } else {
+                Basis::Samples
+            },
             controls: values.clone(),
             fit_error: 0.0,
         }];
@@ -243,7 +249,7 @@ impl Search {
             tried: HashMap::new(),
             times: clip.timeline().times(),
             values,
-            splines_fitted: false,
+            splines_fitted: smooth,
         };
         search.rest_error = search.fixed_error(true);
         search.constant_error = search.fixed_error(false);
@@ -434,7 +440,7 @@ impl Search {
         let (first, second) = (bits_of(1), bits_of(2));
         let order = if second < first { 2 } else { 1 };
         let header = match c.basis {
-            Basis::Samples => 2 + 16 + 1,
+            Basis::Samples | Basis::SmoothSamples => 2 + 16 + 1,
             Basis::Spline(_) => 2 + 24 + 16 + 1,
         };
         Some(Quantised {

@@ -92,6 +92,9 @@ pub struct Body {
 pub enum Basis {
     /// One control point per frame of the timeline, linear in between.
     Samples,
+    /// One control point per frame, a Catmull-Rom cubic in between (through every frame,
+    /// with continuous velocity: what resampling uses).
+    SmoothSamples,
     /// A uniform spline over `[first frame, last frame]`.
     Spline(Spline),
 }
@@ -101,7 +104,7 @@ impl Basis {
     #[must_use]
     pub fn controls(self, frames: usize) -> usize {
         match self {
-            Basis::Samples => frames,
+            Basis::Samples | Basis::SmoothSamples => frames,
             Basis::Spline(s) => s.controls(),
         }
     }
@@ -405,6 +408,7 @@ fn write_translation(w: &mut Writer, track: &TranslationTrack) {
 fn write_body(w: &mut Writer, body: &Body, channels: usize) {
     match body.basis {
         Basis::Samples => bits(w, 2, 0),
+        Basis::SmoothSamples => bits(w, 2, 3),
         Basis::Spline(s) => {
             bits(w, 2, if s.degree == 1 { 1 } else { 2 });
             bits(w, 24, u64::from(s.segments));
@@ -483,7 +487,7 @@ fn read_body(r: &mut Reader, frames: usize, channels: usize) -> Result<Body, Rea
             }
             Basis::Spline(Spline { degree, segments })
         }
-        _ => return Err(ReadFail::Invalid("unknown curve basis 3".into())),
+        _ => Basis::SmoothSamples,
     };
     let step: u16 = r.read_var(16)?;
     let s = half::f16::from_bits(step);
