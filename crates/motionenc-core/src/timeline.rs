@@ -152,6 +152,45 @@ impl Timeline {
         }
     }
 
+    /// A uniform timeline over the same span, for formats that store one frame time: the
+    /// grid the times lie on when they are a subset of one (frames dropped from a uniform
+    /// clip; `true`), otherwise frames at about the median spacing, the first and last at the
+    /// span's ends (`false`).
+    #[must_use]
+    pub fn uniform_cover(&self) -> (Timeline, bool) {
+        let Timeline::Variable(times) = self else {
+            return (self.clone(), true);
+        };
+        let (start, end) = self.span();
+        if times.len() < 2 {
+            return (self.clone(), true);
+        }
+        let gap = times
+            .windows(2)
+            .map(|w| w[1] - w[0])
+            .fold(f64::INFINITY, f64::min);
+        let on_grid = times.iter().all(|t| {
+            let k = (t - start) / gap;
+            (k - k.round()).abs() < 1e-4
+        });
+        if on_grid {
+            let spans = ((end - start) / gap).round();
+            let step = (end - start) / spans;
+            let len = spans as usize + 1;
+            return (Timeline::Uniform { start, step, len }, true);
+        }
+        let spans = ((end - start) / self.nominal_step()).round().max(1.0);
+        let step = (end - start) / spans;
+        (
+            Timeline::Uniform {
+                start,
+                step,
+                len: spans as usize + 1,
+            },
+            false,
+        )
+    }
+
     /// The index `i` with `time(i) <= t < time(i+1)` (clamped to the ends) and the fraction
     /// of the way from frame `i` to `i+1`, for interpolating between neighbouring frames.
     #[must_use]
@@ -197,6 +236,19 @@ mod tests {
         assert!(Timeline::uniform(0.0, 0.0, 3).is_err());
         assert!(Timeline::uniform(0.0, -1.0, 3).is_err());
         assert!(Timeline::uniform(0.0, f64::NAN, 3).is_err());
+    }
+
+    #[test]
+    fn uniform_cover_finds_the_grid_of_dropped_frames() {
+        let kept = Timeline::variable(vec![0.5, 0.6, 0.9, 1.0, 1.3]).unwrap();
+        let (cover, on_grid) = kept.uniform_cover();
+        assert!(on_grid);
+        assert_eq!(cover.len(), 9);
+        assert!((cover.time(8) - 1.3).abs() < 1e-12);
+        let uneven = Timeline::variable(vec![0.0, 0.033, 0.07, 0.1]).unwrap();
+        let (cover, on_grid) = uneven.uniform_cover();
+        assert!(!on_grid);
+        assert_eq!(cover.span(), (0.0, 0.1));
     }
 
     #[test]

@@ -23,7 +23,9 @@ pub struct DecodeArgs {
     #[arg(short, long)]
     pub output: PathBuf,
     /// Frame rate of the output: floor(duration * F) + 1 frames from the first timestamp
-    /// [default: the original timestamps].
+    /// [default: the original frame rate; a variable-rate file (`encode --times` or
+    /// `--drop-frames`) decodes on the uniform grid its frames came from, or at their median
+    /// spacing, over the whole clip].
     #[arg(long)]
     pub fps: Option<f64>,
     /// A text file of timestamps in seconds, one per line, strictly increasing (times
@@ -51,7 +53,18 @@ pub fn run(args: DecodeArgs) -> anyhow::Result<()> {
         let timeline = match (&times, args.fps) {
             (Some(times), _) => Timeline::variable(times.clone())?,
             (None, Some(fps)) => at_rate(file.timeline(), file.skeleton().len(), fps)?,
-            (None, None) => file.timeline().clone(),
+            // BVH and npz store one frame time: irregular times are never written as uniform.
+            (None, None) => {
+                let (cover, on_grid) = file.timeline().uniform_cover();
+                if let (Timeline::Variable(_), false) = (file.timeline(), on_grid) {
+                    eprintln!(
+                        "note: {}: the encoded frames are unevenly spaced; written at {:.3} fps over the whole clip (their median spacing; --fps or --times choose others)",
+                        job.input.display(),
+                        1.0 / cover.nominal_step()
+                    );
+                }
+                cover
+            }
         };
         let model = model.as_ref().map(|(m, id)| (&**m, id.as_str()));
         let clip = codec::decode_file(&file, &timeline, model);
