@@ -494,11 +494,6 @@ impl Search {
                 }
             }
         }
-        if std::env::var_os("MOTIONENC_TRACE").is_some() {
-            if let Some((bits, body)) = &best {
-                eprintln!("chosen {:?} order {} bits {bits}", body.basis, body.order);
-            }
-        }
         match best {
             Some((_, body)) => Choice::Animated(body),
             None => self.best(0.0),
