@@ -22,11 +22,13 @@ use crate::formats::tracks::{Basis, Body, RotationTrack, TrackFile, TranslationT
 use crate::skeleton::Skeleton;
 use crate::timeline::Timeline;
 
-/// Every joint's local rotation and translation, f32 for engines.
+/// Every joint's local rotation and translation, f32 for engines (with the sampler's
+/// scratch space, so that sampling never allocates after the first call).
 #[derive(Clone, Debug, PartialEq)]
 pub struct LocalPose {
     pub rotations: Vec<Quat>,
     pub translations: Vec<Vec3>,
+    scratch: Vec<f32>,
 }
 
 impl LocalPose {
@@ -36,6 +38,7 @@ impl LocalPose {
         LocalPose {
             rotations: vec![Quat::IDENTITY; joints],
             translations: vec![Vec3::ZERO; joints],
+            scratch: Vec::new(),
         }
     }
 }
@@ -45,8 +48,11 @@ impl LocalPose {
 pub struct Sampler {
     skeleton: Skeleton,
     timeline: Timeline,
-    rotations: Vec<RotationCurve>,
-    translations: Vec<TranslationCurve>,
+    /// The pose of the tracks that do not move (the others are overwritten).
+    fixed: LocalPose,
+    groups: Vec<Group>,
+    /// The widest group's row.
+    width: usize,
 }
 
 /// Where a time falls: the neighbouring frames and the clip's span.
@@ -108,64 +114,103 @@ impl Controls {
     #[inline]
     pub(crate) fn eval(&self, at: &At, out: &mut [f32; 4]) {
         let c = self.channels;
-        let v = &self.values;
-        match self.basis {
-            Basis::Samples => {
-                let i = at.frame * c;
-                if i + c >= v.len() {
-                    out[..c].copy_from_slice(&v[i..i + c]);
-                } else {
-                    let (a, b) = (1.0 - at.frac, at.frac);
-                    for k in 0..c {
-                        out[k] = a * v[i + k] + b * v[i + c + k];
-                    }
-                }
+        let terms = Terms::new(self.basis, self.values.len() / c, at);
+        for (k, o) in out.iter_mut().enumerate().take(c) {
+            let mut sum = terms.w[0] * self.values[terms.rows[0] * c + k];
+            for r in 1..terms.count {
+                sum += terms.w[r] * self.values[terms.rows[r] * c + k];
             }
+            *o = sum;
+        }
+    }
+}
+
+/// The control points acting at a time and their weights: what every track of one basis
+/// shares, so the sampler computes it once per basis.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Terms {
+    rows: [usize; 4],
+    w: [f32; 4],
+    count: usize,
+}
+
+impl Terms {
+    /// The terms of `basis` with `controls` control points at `at`.
+    #[inline]
+    pub(crate) fn new(basis: Basis, controls: usize, at: &At) -> Terms {
+        match basis {
+            Basis::Samples | Basis::SmoothSamples if at.frame + 1 >= controls => Terms {
+                rows: [at.frame.min(controls - 1), 0, 0, 0],
+                w: [1.0, 0.0, 0.0, 0.0],
+                count: 1,
+            },
+            Basis::Samples => Terms {
+                rows: [at.frame, at.frame + 1, 0, 0],
+                w: [1.0 - at.frac, at.frac, 0.0, 0.0],
+                count: 2,
+            },
             Basis::SmoothSamples => {
-                let n = v.len() / c;
-                let i = at.frame;
-                if i + 1 >= n {
-                    out[..c].copy_from_slice(&v[i * c..i * c + c]);
-                    return;
-                }
-                let f = at.frac;
+                let (i, f) = (at.frame, at.frac);
                 let (f2, f3) = (f * f, f * f * f);
-                let w = [
-                    0.5 * (-f3 + 2.0 * f2 - f),
-                    0.5 * (3.0 * f3 - 5.0 * f2 + 2.0),
-                    0.5 * (-3.0 * f3 + 4.0 * f2 + f),
-                    0.5 * (f3 - f2),
-                ];
-                let rows = [i.saturating_sub(1), i, i + 1, (i + 2).min(n - 1)];
-                for k in 0..c {
-                    out[k] = w[0] * v[rows[0] * c + k]
-                        + w[1] * v[rows[1] * c + k]
-                        + w[2] * v[rows[2] * c + k]
-                        + w[3] * v[rows[3] * c + k];
+                Terms {
+                    rows: [i.saturating_sub(1), i, i + 1, (i + 2).min(controls - 1)],
+                    w: [
+                        0.5 * (-f3 + 2.0 * f2 - f),
+                        0.5 * (3.0 * f3 - 5.0 * f2 + 2.0),
+                        0.5 * (-3.0 * f3 + 4.0 * f2 + f),
+                        0.5 * (f3 - f2),
+                    ],
+                    count: 4,
                 }
             }
             Basis::Spline(Spline { degree, segments }) => {
                 let x = at.u * f64::from(segments);
                 let span = x.floor().min(f64::from(segments - 1)).max(0.0);
                 let f = (x - span) as f32;
-                let i = span as usize * c;
+                let i = span as usize;
                 if degree == 1 {
-                    let (a, b) = (1.0 - f, f);
-                    for k in 0..c {
-                        out[k] = a * v[i + k] + b * v[i + c + k];
+                    Terms {
+                        rows: [i, i + 1, 0, 0],
+                        w: [1.0 - f, f, 0.0, 0.0],
+                        count: 2,
                     }
                 } else {
-                    let w = cubic_weights(f);
-                    for k in 0..c {
-                        out[k] = w[0] * v[i + k]
-                            + w[1] * v[i + c + k]
-                            + w[2] * v[i + 2 * c + k]
-                            + w[3] * v[i + 3 * c + k];
+                    Terms {
+                        rows: [i, i + 1, i + 2, i + 3],
+                        w: cubic_weights(f),
+                        count: 4,
                     }
                 }
             }
         }
     }
+}
+
+/// The tracks of one basis, their control points interleaved row by row (one row per control
+/// point, every track's channels side by side), so one pose reads a few contiguous rows.
+#[derive(Clone, Debug)]
+struct Group {
+    basis: Basis,
+    controls: usize,
+    /// Channels per row.
+    width: usize,
+    values: Vec<f32>,
+    lanes: Vec<Lane>,
+}
+
+/// One track of a group: which joint it drives and how its channels become a pose value.
+#[derive(Clone, Copy, Debug)]
+struct Lane {
+    joint: usize,
+    /// Its first channel in a row.
+    offset: usize,
+    kind: LaneKind,
+}
+
+#[derive(Clone, Copy, Debug)]
+enum LaneKind {
+    Rotation { reference: Quat, full: bool },
+    Translation,
 }
 
 /// A joint's rotation, ready to sample.
@@ -278,20 +323,60 @@ impl Sampler {
     #[must_use]
     pub fn new(file: &TrackFile) -> Sampler {
         let joints = file.skeleton.joints();
+        let frames = file.timeline.len();
+        let mut fixed = LocalPose::new(joints.len());
+        let mut groups: Vec<Group> = Vec::new();
+        let mut add = |joint: usize, kind: LaneKind, controls: Controls| {
+            let at = match groups.iter().position(|g| g.basis == controls.basis) {
+                Some(at) => at,
+                None => {
+                    groups.push(Group {
+                        basis: controls.basis,
+                        controls: controls.basis.controls(frames),
+                        width: 0,
+                        values: Vec::new(),
+                        lanes: Vec::new(),
+                    });
+                    groups.len() - 1
+                }
+            };
+            let group = &mut groups[at];
+            group.lanes.push(Lane {
+                joint,
+                offset: group.width,
+                kind,
+            });
+            // Re-interleave: rows grow by this track's channels.
+            let (old, c) = (group.width, controls.channels);
+            let mut values = Vec::with_capacity(group.controls * (old + c));
+            for row in 0..group.controls {
+                values.extend_from_slice(&group.values[row * old..row * old + old]);
+                values.extend_from_slice(&controls.values[row * c..row * c + c]);
+            }
+            group.values = values;
+            group.width += c;
+        };
+        for (j, (tracks, joint)) in file.joints.iter().zip(joints).enumerate() {
+            match RotationCurve::new(&tracks.rotation) {
+                RotationCurve::Fixed(q) => fixed.rotations[j] = q,
+                RotationCurve::Relative {
+                    reference,
+                    full,
+                    controls,
+                } => add(j, LaneKind::Rotation { reference, full }, controls),
+            }
+            match TranslationCurve::new(&tracks.translation, joint.offset) {
+                TranslationCurve::Fixed(t) => fixed.translations[j] = t,
+                TranslationCurve::Curve(controls) => add(j, LaneKind::Translation, controls),
+            }
+        }
+        let width = groups.iter().map(|g| g.width).max().unwrap_or(0);
         Sampler {
             skeleton: file.skeleton.clone(),
             timeline: file.timeline.clone(),
-            rotations: file
-                .joints
-                .iter()
-                .map(|j| RotationCurve::new(&j.rotation))
-                .collect(),
-            translations: file
-                .joints
-                .iter()
-                .zip(joints)
-                .map(|(j, joint)| TranslationCurve::new(&j.translation, joint.offset))
-                .collect(),
+            fixed,
+            groups,
+            width,
         }
     }
 
@@ -324,14 +409,43 @@ impl Sampler {
     }
 
     /// The pose at file time `t` (the timeline's own clock, which may not start at 0).
-    #[inline]
     pub fn sample_at_file_time(&self, t: f64, pose: &mut LocalPose) {
         let at = At::new(&self.timeline, t);
-        for (out, curve) in pose.rotations.iter_mut().zip(&self.rotations) {
-            *out = curve.eval(&at);
+        pose.rotations.copy_from_slice(&self.fixed.rotations);
+        pose.translations.copy_from_slice(&self.fixed.translations);
+        if pose.scratch.len() < self.width {
+            pose.scratch.resize(self.width, 0.0);
         }
-        for (out, curve) in pose.translations.iter_mut().zip(&self.translations) {
-            *out = curve.eval(&at);
+        for group in &self.groups {
+            let terms = Terms::new(group.basis, group.controls, &at);
+            let w = group.width;
+            let sum = &mut pose.scratch[..w];
+            let row = |r: usize| &group.values[terms.rows[r] * w..terms.rows[r] * w + w];
+            for (s, v) in sum.iter_mut().zip(row(0)) {
+                *s = terms.w[0] * v;
+            }
+            for r in 1..terms.count {
+                let weight = terms.w[r];
+                for (s, v) in sum.iter_mut().zip(row(r)) {
+                    *s += weight * v;
+                }
+            }
+            for lane in &group.lanes {
+                let v = &sum[lane.offset..];
+                match lane.kind {
+                    LaneKind::Rotation { reference, full } => {
+                        let relative = if full {
+                            Quat::from_xyzw(v[0], v[1], v[2], v[3]).normalize()
+                        } else {
+                            relative_from_vector(Vec3::new(v[0], v[1], v[2]))
+                        };
+                        pose.rotations[lane.joint] = reference * relative;
+                    }
+                    LaneKind::Translation => {
+                        pose.translations[lane.joint] = Vec3::new(v[0], v[1], v[2]);
+                    }
+                }
+            }
         }
     }
 
