@@ -566,7 +566,10 @@ mod tests {
             assert_eq!(r.encoded_bytes, encoded.bytes.len());
 
             // What a reader of the bytes gets is what was measured.
-            let file = mcurve::from_bytes(&encoded.bytes).unwrap();
+            let file = mcurve::from_bytes(&encoded.bytes)
+                .unwrap()
+                .into_windows()
+                .unwrap();
             let back = decode(&file, &file.timeline).unwrap();
             assert_eq!(back.frames(), clip.frames());
             let (mean, max) = fk::position_error(
@@ -683,7 +686,10 @@ mod tests {
         };
         let exact = encode(&clip, &EncodeOptions::default()).unwrap().report;
         let encoded = encode(&clip, &lookup).unwrap();
-        let file = mcurve::from_bytes(&encoded.bytes).unwrap();
+        let file = mcurve::from_bytes(&encoded.bytes)
+            .unwrap()
+            .into_windows()
+            .unwrap();
         assert_eq!(file.fit.inversion, TimeInversion::Lookup { samples: 1000 });
         let r = encoded.report;
         assert!(

@@ -248,11 +248,16 @@ impl<'a> Encoder<'a> {
             .collect();
         let at = std::sync::Arc::new(at);
         let joints = clip.skeleton().joints();
+        let fitters = std::sync::Arc::new(if smooth {
+            Vec::new()
+        } else {
+            track::fitters(clip)
+        });
         let rotations = (0..joints.len())
-            .map(|j| RotationSearch::new(clip, j, at.clone(), smooth))
+            .map(|j| RotationSearch::new(clip, j, at.clone(), smooth, fitters.clone()))
             .collect();
         let translations = (0..joints.len())
-            .map(|j| TranslationSearch::new(clip, j, at.clone(), smooth))
+            .map(|j| TranslationSearch::new(clip, j, at.clone(), smooth, fitters.clone()))
             .collect();
         Encoder {
             clip,

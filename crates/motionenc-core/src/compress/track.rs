@@ -14,7 +14,7 @@ use std::sync::Arc;
 use glam::{DQuat, DVec3, Quat};
 
 use crate::clip::Clip;
-use crate::curve::bspline::{self, Spline};
+use crate::curve::bspline::{Fitter, Spline};
 use crate::formats::tracks::{coded_bits, Basis, Body, RotationTrack, TranslationTrack};
 use crate::sample::{reference_rotation, At, Controls, RotationCurve, TranslationCurve};
 
@@ -30,6 +30,32 @@ struct Candidate {
     basis: Basis,
     controls: Vec<f64>,
     fit_error: f64,
+}
+
+/// The spline fitters of every candidate shape for the frames of `clip` (shared by its
+/// tracks, which are all sampled at the same times).
+#[must_use]
+pub fn fitters(clip: &Clip) -> Vec<Fitter> {
+    let times = clip.timeline().times();
+    let frames = times.len();
+    let (start, end) = clip.timeline().span();
+    let mut out: Vec<Fitter> = Vec::new();
+    for (degree, spacings) in [(3, &CUBIC_SPACINGS[..]), (1, &LINEAR_SPACINGS[..])] {
+        for &k in spacings {
+            let segments = (frames.saturating_sub(1)).div_ceil(k) as u32;
+            let spline = Spline { degree, segments };
+            if segments == 0
+                || spline.controls() + 1 >= frames
+                || out.iter().any(|f| f.spline() == spline)
+            {
+                continue;
+            }
+            if let Ok(fitter) = Fitter::new(spline, start, end, &times) {
+                out.push(fitter);
+            }
+        }
+    }
+    out
 }
 
 /// A candidate quantised at one step: its bits, its body, its decoded error once measured.
@@ -72,9 +98,9 @@ struct Search {
     lossless_step: u16,
     /// Quantisations tried, per (candidate, step exponent).
     tried: HashMap<(usize, i32), Option<Quantised>>,
-    /// The frames' times and values (`channels` per frame), for fitting the splines.
-    times: Vec<f64>,
+    /// The frames' values (`channels` per frame) and the spline fitters at their times.
     values: Vec<f64>,
+    fitters: Arc<Vec<Fitter>>,
     splines_fitted: bool,
 }
 
@@ -90,7 +116,13 @@ impl RotationSearch {
     /// The search for the rotation of joint `j` of `clip`; `at` locates each frame's time.
     #[must_use]
     /// With `smooth`, the only curve is the frames joined by Catmull-Rom cubics.
-    pub fn new(clip: &Clip, j: usize, at: Arc<Vec<At>>, smooth: bool) -> RotationSearch {
+    pub fn new(
+        clip: &Clip,
+        j: usize,
+        at: Arc<Vec<At>>,
+        smooth: bool,
+        fitters: Arc<Vec<Fitter>>,
+    ) -> RotationSearch {
         let n = clip.skeleton().len();
         // Signs made continuous, so that the components are smooth.
         let mut original: Vec<DQuat> = Vec::with_capacity(clip.frames());
@@ -138,7 +170,9 @@ impl RotationSearch {
             full,
             constant,
         };
-        RotationSearch(Search::new(kind, clip, at, channels, values, 1.0, smooth))
+        RotationSearch(Search::new(
+            kind, at, channels, values, 1.0, smooth, fitters,
+        ))
     }
 
     /// The cheapest track within `angle` radians at every frame (0: nearly lossless).
@@ -168,7 +202,13 @@ impl RotationSearch {
 impl TranslationSearch {
     /// The search for the translation of joint `j` of `clip`.
     #[must_use]
-    pub fn new(clip: &Clip, j: usize, at: Arc<Vec<At>>, smooth: bool) -> TranslationSearch {
+    pub fn new(
+        clip: &Clip,
+        j: usize,
+        at: Arc<Vec<At>>,
+        smooth: bool,
+        fitters: Arc<Vec<Fitter>>,
+    ) -> TranslationSearch {
         let n = clip.skeleton().len();
         let original: Vec<DVec3> = clip
             .all_translations()
@@ -188,7 +228,7 @@ impl TranslationSearch {
             offset: clip.skeleton().joints()[j].offset,
             constant: mean.as_vec3().to_array(),
         };
-        TranslationSearch(Search::new(kind, clip, at, 3, values, magnitude, smooth))
+        TranslationSearch(Search::new(kind, at, 3, values, magnitude, smooth, fitters))
     }
 
     /// The cheapest track within `distance` file units at every frame (0: nearly lossless).
@@ -220,12 +260,12 @@ fn step_bits(exponent: i32) -> u16 {
 impl Search {
     fn new(
         kind: Kind,
-        clip: &Clip,
         at: Arc<Vec<At>>,
         channels: usize,
         values: Vec<f64>,
         magnitude: f64,
         smooth: bool,
+        fitters: Arc<Vec<Fitter>>,
     ) -> Search {
         let candidates = vec![Candidate {
             basis: if smooth {
@@ -247,8 +287,8 @@ impl Search {
             constant_error: 0.0,
             lossless_step: step_bits(lossless),
             tried: HashMap::new(),
-            times: clip.timeline().times(),
             values,
+            fitters,
             splines_fitted: smooth,
         };
         search.rest_error = search.fixed_error(true);
@@ -262,30 +302,18 @@ impl Search {
             return;
         }
         self.splines_fitted = true;
-        let frames = self.times.len();
-        let (start, end) = (self.times[0], self.times[frames - 1]);
-        let mut seen = Vec::new();
-        for (degree, spacings) in [(3, &CUBIC_SPACINGS[..]), (1, &LINEAR_SPACINGS[..])] {
-            for &k in spacings {
-                let segments = (frames.saturating_sub(1)).div_ceil(k) as u32;
-                let spline = Spline { degree, segments };
-                if segments == 0 || spline.controls() + 1 >= frames || seen.contains(&spline) {
-                    continue;
-                }
-                seen.push(spline);
-                let Ok(controls) =
-                    bspline::fit(spline, start, end, &self.times, &self.values, self.channels)
-                else {
-                    continue;
-                };
-                self.candidates.push(Candidate {
-                    basis: Basis::Spline(spline),
-                    controls,
-                    fit_error: f64::INFINITY,
-                });
-                let i = self.candidates.len() - 1;
-                self.candidates[i].fit_error = self.fit_error(i);
-            }
+        let fitters = self.fitters.clone();
+        for fitter in fitters.iter() {
+            let Ok(controls) = fitter.fit(&self.values, self.channels) else {
+                continue;
+            };
+            self.candidates.push(Candidate {
+                basis: Basis::Spline(fitter.spline()),
+                controls,
+                fit_error: f64::INFINITY,
+            });
+            let i = self.candidates.len() - 1;
+            self.candidates[i].fit_error = self.fit_error(i);
         }
     }
 
@@ -320,8 +348,9 @@ impl Search {
         }
     }
 
-    /// The error of candidate `i`'s unquantised curve (f64), where it does not depend on
-    /// rounding.
+    /// The error of candidate `i`'s unquantised curve in the space of its channels (the
+    /// largest distance of a fitted sample from the frame's values): a guide for which
+    /// candidates can meet a tolerance and at which step, not the measured error.
     fn fit_error(&self, i: usize) -> f64 {
         let c = &self.candidates[i];
         let Basis::Spline(spline) = c.basis else {
@@ -329,41 +358,18 @@ impl Search {
         };
         let ch = self.channels;
         let mut max: f64 = 0.0;
-        let mut value = [0.0f64; 4];
         for (f, at) in self.at.iter().enumerate() {
             let (first, w) = spline.weights(at.u() * f64::from(spline.segments));
-            for (k, v) in value.iter_mut().enumerate().take(ch) {
-                *v = (0..=spline.degree as usize)
+            let mut d2 = 0.0;
+            for k in 0..ch {
+                let v: f64 = (0..=spline.degree as usize)
                     .map(|m| w[m] * c.controls[(first + m) * ch + k])
                     .sum();
+                d2 += (v - self.values[f * ch + k]).powi(2);
             }
-            max = max.max(self.value_error(f, &value));
+            max = max.max(d2);
         }
-        max
-    }
-
-    /// The error at frame `f` of a relative value (rotation) or a translation, in f64.
-    fn value_error(&self, f: usize, value: &[f64; 4]) -> f64 {
-        match &self.kind {
-            Kind::Rotation {
-                original,
-                reference,
-                full,
-                ..
-            } => {
-                let relative = if *full {
-                    DQuat::from_array(*value).normalize()
-                } else {
-                    let v = DVec3::new(value[0], value[1], value[2]);
-                    let w = (1.0 - v.length_squared()).max(0.0).sqrt();
-                    DQuat::from_xyzw(v.x, v.y, v.z, w).normalize()
-                };
-                rotation_error(original[f], reference.as_dquat() * relative)
-            }
-            Kind::Translation { original, .. } => {
-                original[f].distance(DVec3::new(value[0], value[1], value[2]))
-            }
-        }
+        max.sqrt()
     }
 
     /// The largest error over the frames of `body` decoded as a reader decodes it.
@@ -436,8 +442,9 @@ impl Search {
             values.push(n as i32);
         }
         let ch = self.channels;
-        let bits_of = |order| -> u64 { (0..ch).map(|k| coded_bits(&values, ch, k, order)).sum() };
-        let (first, second) = (bits_of(1), bits_of(2));
+        let (first, second) = (0..ch)
+            .map(|k| coded_bits(&values, ch, k))
+            .fold((0, 0), |(a, b), (x, y)| (a + x, b + y));
         let order = if second < first { 2 } else { 1 };
         let header = match c.basis {
             Basis::Samples | Basis::SmoothSamples => 2 + 16 + 1,

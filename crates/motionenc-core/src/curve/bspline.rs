@@ -105,48 +105,101 @@ pub fn fit(
     values: &[f64],
     dims: usize,
 ) -> Result<Vec<f64>, SplineFitError> {
-    if spline.degree != 1 && spline.degree != 3 {
-        return Err(SplineFitError::Degree(spline.degree));
-    }
-    if values.len() != times.len() * dims || spline.segments == 0 {
-        return Err(SplineFitError::Shape {
-            values: values.len(),
-            times: times.len(),
-            dims,
-        });
-    }
-    let n = spline.controls();
-    let band = spline.degree.max(2) as usize; // the smoothing penalty reaches two neighbours
-    let mut normal = Banded::new(n, band);
-    let mut rhs = vec![0.0; n * dims];
-    let scale = f64::from(spline.segments) / (end - start).max(f64::MIN_POSITIVE);
-    let k = spline.degree as usize + 1;
-    for (i, &t) in times.iter().enumerate() {
-        let (first, w) = spline.weights((t - start) * scale);
-        for a in 0..k {
-            for b in 0..=a {
-                normal.add(first + a, first + b, w[a] * w[b]);
-            }
-            for d in 0..dims {
-                rhs[(first + a) * dims + d] += w[a] * values[i * dims + d];
+    Fitter::new(spline, start, end, times)?.fit(values, dims)
+}
+
+/// Least-squares fits of one spline shape at one set of times: the normal matrix is factored
+/// once and reused for every track sampled at those times.
+#[derive(Clone, Debug)]
+pub struct Fitter {
+    spline: Spline,
+    /// Per time: the first control point and the weights.
+    terms: Vec<(usize, [f64; 4])>,
+    normal: Banded,
+}
+
+impl Fitter {
+    /// The fitter of `spline` over `[start, end]` at `times`.
+    pub fn new(
+        spline: Spline,
+        start: f64,
+        end: f64,
+        times: &[f64],
+    ) -> Result<Fitter, SplineFitError> {
+        if spline.degree != 1 && spline.degree != 3 {
+            return Err(SplineFitError::Degree(spline.degree));
+        }
+        if spline.segments == 0 {
+            return Err(SplineFitError::Shape {
+                values: 0,
+                times: times.len(),
+                dims: 0,
+            });
+        }
+        let n = spline.controls();
+        let band = spline.degree.max(2) as usize; // the smoothing penalty reaches two neighbours
+        let mut normal = Banded::new(n, band);
+        let scale = f64::from(spline.segments) / (end - start).max(f64::MIN_POSITIVE);
+        let k = spline.degree as usize + 1;
+        let terms: Vec<(usize, [f64; 4])> = times
+            .iter()
+            .map(|&t| spline.weights((t - start) * scale))
+            .collect();
+        for (first, w) in &terms {
+            for a in 0..k {
+                for b in 0..=a {
+                    normal.add(first + a, first + b, w[a] * w[b]);
+                }
             }
         }
-    }
-    let penalty = 1e-9 * (times.len() as f64 / n as f64).max(1.0);
-    for c in 0..n.saturating_sub(2) {
-        let d = [1.0, -2.0, 1.0];
-        for a in 0..3 {
-            for b in 0..=a {
-                normal.add(c + a, c + b, penalty * d[a] * d[b]);
+        let penalty = 1e-9 * (times.len() as f64 / n as f64).max(1.0);
+        for c in 0..n.saturating_sub(2) {
+            let d = [1.0, -2.0, 1.0];
+            for a in 0..3 {
+                for b in 0..=a {
+                    normal.add(c + a, c + b, penalty * d[a] * d[b]);
+                }
             }
         }
+        normal.cholesky()?;
+        Ok(Fitter {
+            spline,
+            terms,
+            normal,
+        })
     }
-    normal.cholesky()?;
-    normal.solve(&mut rhs, dims);
-    Ok(rhs)
+
+    /// The spline this fitter fits.
+    #[must_use]
+    pub fn spline(&self) -> Spline {
+        self.spline
+    }
+
+    /// The control points closest to `values` (frame-major, `dims` per time).
+    pub fn fit(&self, values: &[f64], dims: usize) -> Result<Vec<f64>, SplineFitError> {
+        if values.len() != self.terms.len() * dims {
+            return Err(SplineFitError::Shape {
+                values: values.len(),
+                times: self.terms.len(),
+                dims,
+            });
+        }
+        let k = self.spline.degree as usize + 1;
+        let mut rhs = vec![0.0; self.spline.controls() * dims];
+        for (i, (first, w)) in self.terms.iter().enumerate() {
+            for a in 0..k {
+                for d in 0..dims {
+                    rhs[(first + a) * dims + d] += w[a] * values[i * dims + d];
+                }
+            }
+        }
+        self.normal.solve(&mut rhs, dims);
+        Ok(rhs)
+    }
 }
 
 /// A symmetric positive definite band matrix, its lower band stored row by row.
+#[derive(Clone, Debug)]
 struct Banded {
     n: usize,
     band: usize,

@@ -30,7 +30,7 @@
 //! };
 //! file.push_window(Interval { start: 0.0, end: 1.0 }, &[], Precision::F32).unwrap();
 //! let bytes = mcurve::to_bytes(&file).unwrap();
-//! assert_eq!(mcurve::from_bytes(&bytes).unwrap(), file);
+//! assert_eq!(mcurve::from_bytes(&bytes).unwrap().into_windows(), Some(file));
 //! assert!(mcurve::from_bytes(&bytes[..bytes.len() - 1]).is_err());
 //! ```
 
@@ -728,10 +728,16 @@ mod tests {
     /// `scale`), exact in both precisions.
     const LERP: [f64; 6] = [0.0, 0.875, 0.0, 0.25, 0.875, -0.5];
 
-    /// Header plus `payload`, with a correct length and checksum.
+    /// A version-1 file: header plus `payload` (a bare [`CurveFile`], as version 1 stores
+    /// it), with a correct length and checksum.
     fn framed(payload: &[u8]) -> Vec<u8> {
+        framed_as(1, payload)
+    }
+
+    /// Header of format `version` plus `payload`, with a correct length and checksum.
+    fn framed_as(version: u32, payload: &[u8]) -> Vec<u8> {
         let mut bytes = MAGIC.to_vec();
-        bytes.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+        bytes.extend_from_slice(&version.to_le_bytes());
         bytes.extend_from_slice(&(payload.len() as u32).to_le_bytes());
         bytes.extend_from_slice(&crc32fast::hash(payload).to_le_bytes());
         bytes.extend_from_slice(payload);
@@ -747,7 +753,7 @@ mod tests {
         for precision in [Precision::F32, Precision::F16] {
             let file = tiny(precision);
             let bytes = to_bytes(&file).unwrap();
-            let back = from_bytes(&bytes).unwrap();
+            let back = from_bytes(&bytes).unwrap().into_windows().unwrap();
             assert_eq!(back, file);
             assert_eq!(back.precision(), precision);
             assert_eq!(back.window_params(0), LERP);
@@ -757,9 +763,11 @@ mod tests {
         assert_eq!(f32_len - f16_len, 2 * LERP.len());
     }
 
-    /// The example file of `docs/mcurve.md`, annotated: hex bytes, `#` comments.
-    const TINY_F16_HEX: &str = "
-        894d43555256450a 01000000 b9000000 68c089c4  # magic, version 1, length 185, CRC-32
+    /// The payload of [`tiny`] in F16 (the record of a version-1 file, and of a version-2
+    /// file after its `00` Windows tag), annotated: hex bytes, `#` comments.
+    macro_rules! tiny_f16_record {
+        () => {
+            "
         00                                           # space: Joint
         01                                           # skeleton: 1 joint
         04 48697073 00                               #   name \"Hips\", parent None
@@ -777,19 +785,156 @@ mod tests {
         01                                           # 1 window
         0000000000000000 000000000000f03f            #   domain [0, 1]
         01 06 0000 003b 0000 0034 003b 00b8          #   F16, 6 params: 0 .875 0 .25 .875 -.5
-    ";
+            "
+        };
+    }
+
+    /// The example file of `docs/mcurve.md` as this crate writes it (version 2).
+    const TINY_F16_HEX: &str = concat!(
+        "894d43555256450a 02000000 ba000000 cf32fc21  # magic, version 2, length 186, CRC-32
+         00                                           # payload: Windows",
+        tiny_f16_record!()
+    );
+
+    /// The same file as version 1 wrote it (no payload tag): still read.
+    const TINY_F16_V1_HEX: &str = concat!(
+        "894d43555256450a 01000000 b9000000 68c089c4  # magic, version 1, length 185, CRC-32",
+        tiny_f16_record!()
+    );
+
+    /// The bytes of an annotated hex dump (`#` starts a comment).
+    fn unhex(annotated: &str) -> Vec<u8> {
+        let digits: String = annotated
+            .lines()
+            .flat_map(|line| line.split('#').next())
+            .flat_map(str::split_whitespace)
+            .collect();
+        (0..digits.len())
+            .step_by(2)
+            .map(|i| u8::from_str_radix(&digits[i..i + 2], 16).unwrap())
+            .collect()
+    }
 
     /// Pins the wire format: any change to the data model shows here and must bump
     /// `FORMAT_VERSION` (and update the hexdump in `docs/mcurve.md`).
     #[test]
     fn bytes_are_pinned() {
-        let expected: String = TINY_F16_HEX
-            .lines()
-            .flat_map(|line| line.split('#').next())
-            .flat_map(str::split_whitespace)
-            .collect();
         let bytes = to_bytes(&tiny(Precision::F16)).unwrap();
-        assert_eq!(hex(&bytes), expected);
+        assert_eq!(hex(&bytes), hex(&unhex(TINY_F16_HEX)));
+    }
+
+    /// A version-1 file (payload without the kind tag) reads as the same windows.
+    #[test]
+    fn version_1_files_still_read() {
+        let v1 = unhex(TINY_F16_V1_HEX);
+        assert_eq!(
+            hex(&v1),
+            hex(&framed(
+                &postcard::to_allocvec(&tiny(Precision::F16)).unwrap()
+            ))
+        );
+        let file = from_bytes(&v1).unwrap().into_windows().unwrap();
+        assert_eq!(file, tiny(Precision::F16));
+        assert_eq!(file.window_params(0), LERP);
+        // Writing it again gives the version-2 bytes.
+        assert_eq!(hex(&to_bytes(&file).unwrap()), hex(&unhex(TINY_F16_HEX)));
+        // A version-1 payload is a bare record: the version-2 tag in a version-1 file is not.
+        let v2 = unhex(TINY_F16_HEX);
+        assert!(from_bytes(&framed(&v2[HEADER_LEN..])).is_err());
+        // Nor is a bare record in a version-2 file.
+        assert!(from_bytes(&framed_as(2, &v1[HEADER_LEN..])).is_err());
+    }
+
+    /// A two-joint, three-frame track file with every kind of track: the hips' rotation
+    /// animated (vector part, samples), their translation a linear spline of one span, the
+    /// head's rotation constant, its translation at rest. Offsets are exact in f32, as the
+    /// file stores them.
+    fn tiny_tracks() -> TrackFile {
+        use crate::curve::bspline::Spline;
+        use crate::formats::tracks::{Basis, Body, JointTracks, RotationTrack, TranslationTrack};
+        use Channel::*;
+        let hips = Joint {
+            name: "Hips".into(),
+            parent: None,
+            offset: DVec3::new(0.0, 90.0, 0.0),
+            channels: vec![
+                Xposition, Yposition, Zposition, Zrotation, Xrotation, Yrotation,
+            ],
+            end_site: None,
+        };
+        let head = Joint {
+            name: "Head".into(),
+            parent: Some(0),
+            offset: DVec3::new(0.0, 10.0, 0.0),
+            channels: vec![Zrotation, Xrotation, Yrotation],
+            end_site: Some(DVec3::new(0.0, 5.0, 0.0)),
+        };
+        TrackFile {
+            skeleton: Skeleton::new(vec![hips, head]).unwrap(),
+            timeline: Timeline::uniform(0.0, 0.5, 3).unwrap(),
+            joints: vec![
+                JointTracks {
+                    rotation: RotationTrack::Animated {
+                        reference: [0, 0, 16384],
+                        full: false,
+                        body: Body {
+                            basis: Basis::Samples,
+                            step: half::f16::from_f32(1.0 / 1024.0).to_bits(),
+                            order: 1,
+                            values: vec![0, 0, 0, 1, 0, -1, 2, 0, -3],
+                        },
+                    },
+                    translation: TranslationTrack::Animated(Body {
+                        basis: Basis::Spline(Spline {
+                            degree: 1,
+                            segments: 1,
+                        }),
+                        step: half::f16::from_f32(0.5).to_bits(),
+                        order: 2,
+                        values: vec![0, 180, 0, 10, 180, -20],
+                    }),
+                },
+                JointTracks {
+                    rotation: RotationTrack::Constant([0.0, 0.6, 0.0, 0.8]),
+                    translation: TranslationTrack::Rest,
+                },
+            ],
+        }
+    }
+
+    /// The version-2 payload of a track file: its skeleton (deflated), timeline and bits.
+    fn track_wire(bytes: &[u8]) -> TrackWire {
+        match take_all::<PayloadIn>(&bytes[HEADER_LEN..]).unwrap() {
+            PayloadIn::Tracks(wire) => wire,
+            PayloadIn::Windows(_) => panic!("windows, not tracks"),
+        }
+    }
+
+    #[test]
+    fn track_files_round_trip() {
+        let file = tiny_tracks();
+        let bytes = to_bytes(&file).unwrap();
+        let back = from_bytes(&bytes).unwrap();
+        assert_eq!(back.skeleton(), &file.skeleton);
+        assert_eq!(back.timeline(), &file.timeline);
+        assert_eq!(back, Mcurve::Tracks(file.clone()));
+        assert_eq!(to_bytes(&back).unwrap(), bytes);
+        assert_eq!(back.into_windows(), None);
+        // A version-1 file cannot hold tracks: the same payload under version 1 is refused.
+        assert!(from_bytes(&framed(&bytes[HEADER_LEN..])).is_err());
+    }
+
+    #[test]
+    fn track_bytes_are_pinned() {
+        let bytes = to_bytes(&tiny_tracks()).unwrap();
+        eprintln!("FILE {}", hex(&bytes));
+        let wire = track_wire(&bytes);
+        eprintln!("SKEL {}", hex(&wire.skeleton));
+        let plain = miniz_oxide::inflate::decompress_to_vec(&wire.skeleton).unwrap();
+        eprintln!("PLAIN {}", hex(&plain));
+        let bits: String = wire.bits.iter().map(|b| format!("{b:08b}")).collect();
+        eprintln!("BITS {bits}");
+        panic!();
     }
 
     /// Lerp and Bezier windows after the first store no first sample: it is the previous
@@ -802,7 +947,10 @@ mod tests {
         file.push_window(Interval::new(1.0, 2.0), &second, Precision::F32)
             .unwrap();
         assert_eq!(file.windows[1].param_count(), 3);
-        let back = from_bytes(&to_bytes(&file).unwrap()).unwrap();
+        let back = from_bytes(&to_bytes(&file).unwrap())
+            .unwrap()
+            .into_windows()
+            .unwrap();
         assert_eq!(back.window_params(0), LERP);
         assert_eq!(back.window_params(1), second);
         assert_eq!(shared_start(&Encoding::DEFAULT_BEZIER, 3), Some(4..7));
@@ -889,10 +1037,18 @@ mod tests {
     #[test]
     fn rejects_other_versions() {
         let mut bytes = to_bytes(&tiny(Precision::F32)).unwrap();
-        bytes[8..12].copy_from_slice(&2u32.to_le_bytes());
-        let e = from_bytes(&bytes).unwrap_err();
-        assert!(matches!(e, McurveError::UnsupportedVersion { found: 2 }));
-        assert!(e.to_string().contains("version 2"), "{e}");
+        for version in [0, 3, u32::MAX] {
+            bytes[8..12].copy_from_slice(&version.to_le_bytes());
+            let e = from_bytes(&bytes).unwrap_err();
+            assert!(
+                matches!(e, McurveError::UnsupportedVersion { found } if found == version),
+                "{e}"
+            );
+            assert!(
+                e.to_string().contains(&format!("version {version} ")),
+                "{e}"
+            );
+        }
     }
 
     #[test]

@@ -570,38 +570,45 @@ pub(crate) fn best_rice_parameter(residuals: &[u64]) -> u32 {
         .unwrap_or(0)
 }
 
-/// The bits [`write_body`] spends on channel `c` of control-major `values` with a predictor
-/// of `order` (the same parameter choice as [`best_rice_parameter`]), without allocating.
-pub(crate) fn coded_bits(values: &[i32], channels: usize, c: usize, order: u8) -> u64 {
-    let each = |f: &mut dyn FnMut(u64)| {
+/// The bits [`write_body`] spends on channel `c` of control-major `values` with the first-
+/// and the second-order predictor (the same parameter choice as [`best_rice_parameter`]),
+/// without allocating.
+pub(crate) fn coded_bits(values: &[i32], channels: usize, c: usize) -> (u64, u64) {
+    let each = |f: &mut dyn FnMut(u64, u64)| {
         let (mut a, mut b) = (0i64, 0i64);
         for (i, v) in values.iter().skip(c).step_by(channels).enumerate() {
             let v = i64::from(*v);
-            let prediction = if order == 2 && i >= 2 { 2 * a - b } else { a };
-            f(zigzag(v - prediction));
+            let second = if i >= 2 { 2 * a - b } else { a };
+            f(zigzag(v - a), zigzag(v - second));
             b = a;
             a = v;
         }
     };
-    let (mut sum, mut n) = (0.0f64, 0usize);
-    each(&mut |u| {
-        sum += u as f64;
+    let (mut sums, mut n) = ([0.0f64; 2], 0usize);
+    each(&mut |u1, u2| {
+        sums[0] += u1 as f64;
+        sums[1] += u2 as f64;
         n += 1;
     });
-    let mean = sum / n.max(1) as f64;
-    let guess = if mean < 1.0 {
-        0
-    } else {
-        mean.log2().floor() as u32
-    };
-    let k0 = guess.saturating_sub(1);
-    let mut bits = [0u64; 3];
-    each(&mut |u| {
-        for (i, b) in bits.iter_mut().enumerate() {
-            *b += rice_bits(u, (k0 + i as u32).min(30));
+    let k0 = sums.map(|sum| {
+        let mean = sum / n.max(1) as f64;
+        let guess = if mean < 1.0 {
+            0
+        } else {
+            mean.log2().floor() as u32
+        };
+        guess.saturating_sub(1)
+    });
+    let mut bits = [[0u64; 3]; 2];
+    each(&mut |u1, u2| {
+        for (o, u) in [u1, u2].into_iter().enumerate() {
+            for (i, b) in bits[o].iter_mut().enumerate() {
+                *b += rice_bits(u, (k0[o] + i as u32).min(30));
+            }
         }
     });
-    5 + bits.into_iter().min().unwrap_or(0)
+    let best = |b: [u64; 3]| 5 + b.into_iter().min().unwrap_or(0);
+    (best(bits[0]), best(bits[1]))
 }
 
 fn write_rice(w: &mut Writer, u: u64, k: u32) {
@@ -680,7 +687,7 @@ mod tests {
         w.byte_align().unwrap();
         let written = w.into_writer().len() as u64 * 8;
         let _ = residuals;
-        let counted = 2 + 16 + 1 + coded_bits(&body.values, 1, 0, 2);
+        let counted = 2 + 16 + 1 + coded_bits(&body.values, 1, 0).1;
         assert!(
             written >= counted && written < counted + 8,
             "{written} {counted}"
