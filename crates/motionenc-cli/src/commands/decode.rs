@@ -5,9 +5,11 @@
 use std::path::PathBuf;
 
 use anyhow::Context;
+use glam::{DQuat, DVec3};
 use motionenc_core::codec;
 use motionenc_core::formats::npz::AmassMotion;
 use motionenc_core::formats::{bvh, mcurve};
+use motionenc_core::sample::{LocalPose, Sampler};
 use motionenc_core::Timeline;
 
 use crate::commands::resample::{at_rate, read_times, warn_if_uneven};
@@ -66,10 +68,28 @@ pub fn run(args: DecodeArgs) -> anyhow::Result<()> {
                 cover
             }
         };
+        let npz = crate::input::has_extension(&job.output, "npz");
+        if let (mcurve::Mcurve::Tracks(tracks), false) = (&file, npz) {
+            // Sampled frame by frame as it is written: memory follows the output.
+            let sampler = Sampler::new(tracks);
+            let mut pose = LocalPose::new(tracks.skeleton.len());
+            return output::write_file(&job.output, inputs, |w| {
+                let frame = |f: usize, r: &mut [DQuat], t: &mut [DVec3]| {
+                    sampler.sample_at_file_time(timeline.time(f), &mut pose);
+                    for (out, q) in r.iter_mut().zip(&pose.rotations) {
+                        *out = q.as_dquat();
+                    }
+                    for (out, v) in t.iter_mut().zip(&pose.translations) {
+                        *out = v.as_dvec3();
+                    }
+                };
+                Ok(bvh::write_frames_to(&tracks.skeleton, &timeline, frame, w)?)
+            });
+        }
         let model = model.as_ref().map(|(m, id)| (&**m, id.as_str()));
         let clip = codec::decode_file(&file, &timeline, model);
         let clip = clip.with_context(|| format!("{}: cannot decode", job.input.display()))?;
-        if crate::input::has_extension(&job.output, "npz") {
+        if npz {
             let npz = AmassMotion::from_clip(&clip)
                 .with_context(|| format!("cannot write {}", job.output.display()))?
                 .to_bytes()?;

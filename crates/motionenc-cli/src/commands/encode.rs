@@ -300,7 +300,17 @@ pub fn run(args: EncodeArgs) -> anyhow::Result<()> {
                         shell.max_shell * cm
                     ));
                 }
-                _ => {
+                max => {
+                    if max.is_none() && shell.max_shell * cm > bound.max_error_cm {
+                        eprintln!(
+                            "note: {}: {} is {:.3} cm from the input (shell error), beyond {} cm; --max-error {} would store error-bounded tracks instead",
+                            job.input.display(),
+                            encoded.report.encoding,
+                            shell.max_shell * cm,
+                            bound.max_error_cm,
+                            bound.max_error_cm
+                        );
+                    }
                     bytes = Some(encoded.bytes);
                     fixed_report = Some(encoded.report);
                 }

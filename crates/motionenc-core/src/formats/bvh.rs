@@ -705,7 +705,11 @@ const MAX_INDENT: usize = 32;
 pub fn write(clip: &Clip) -> String {
     let mut out = String::with_capacity(clip.frames() * clip.skeleton().channel_count() * 11);
     write_hierarchy(clip.skeleton(), &mut out);
-    let Ok(()) = write_motion(clip, |text| {
+    let source = |f: usize, r: &mut [DQuat], t: &mut [DVec3]| {
+        r.copy_from_slice(clip.rotations(f));
+        t.copy_from_slice(clip.translations(f));
+    };
+    let Ok(()) = write_motion(clip.skeleton(), clip.timeline(), source, |text| {
         out.push_str(text);
         Ok::<(), std::convert::Infallible>(())
     });
@@ -714,11 +718,33 @@ pub fn write(clip: &Clip) -> String {
 
 /// Writes [`write`]'s text to `w` as it is made, a few rows at a time, so writing a long clip
 /// needs no memory beyond the clip itself.
-pub fn write_to(clip: &Clip, mut w: impl std::io::Write) -> std::io::Result<()> {
+pub fn write_to(clip: &Clip, w: impl std::io::Write) -> std::io::Result<()> {
+    write_frames_to(
+        clip.skeleton(),
+        clip.timeline(),
+        |f, rotations, translations| {
+            rotations.copy_from_slice(clip.rotations(f));
+            translations.copy_from_slice(clip.translations(f));
+        },
+        w,
+    )
+}
+
+/// Writes a clip of `skeleton` at the times of `timeline` whose frames `frame(f, rotations,
+/// translations)` fills in one at a time, as they are written: memory follows the writer's
+/// buffer, not the clip's length.
+pub fn write_frames_to(
+    skeleton: &Skeleton,
+    timeline: &Timeline,
+    frame: impl FnMut(usize, &mut [DQuat], &mut [DVec3]),
+    mut w: impl std::io::Write,
+) -> std::io::Result<()> {
     let mut hierarchy = String::new();
-    write_hierarchy(clip.skeleton(), &mut hierarchy);
+    write_hierarchy(skeleton, &mut hierarchy);
     w.write_all(hierarchy.as_bytes())?;
-    write_motion(clip, |text| w.write_all(text.as_bytes()))
+    write_motion(skeleton, timeline, frame, |text| {
+        w.write_all(text.as_bytes())
+    })
 }
 
 fn indent(out: &mut String, depth: usize) {
@@ -843,21 +869,28 @@ impl AngleLayout {
 const MOTION_CHUNK: usize = 1 << 16;
 
 /// The `MOTION` section, handed to `emit` in pieces of about [`MOTION_CHUNK`] bytes.
-fn write_motion<E>(clip: &Clip, mut emit: impl FnMut(&str) -> Result<(), E>) -> Result<(), E> {
+fn write_motion<E>(
+    skeleton: &Skeleton,
+    timeline: &Timeline,
+    mut frame: impl FnMut(usize, &mut [DQuat], &mut [DVec3]),
+    mut emit: impl FnMut(&str) -> Result<(), E>,
+) -> Result<(), E> {
     use std::fmt::Write;
-    let joints = clip.skeleton().joints();
+    let joints = skeleton.joints();
+    let mut rotations = vec![DQuat::IDENTITY; joints.len()];
+    let mut translations = vec![DVec3::ZERO; joints.len()];
     let layouts: Vec<AngleLayout> = joints.iter().map(AngleLayout::of).collect();
     let mut previous = vec![[0.0; 3]; joints.len()];
     let mut out = String::with_capacity(2 * MOTION_CHUNK);
-    let _ = writeln!(out, "MOTION\nFrames: {}", clip.frames());
+    let _ = writeln!(out, "MOTION\nFrames: {}", timeline.len());
     // `{}` of an f64 is the shortest text that parses back to the same number.
-    let _ = writeln!(out, "Frame Time: {}", clip.timeline().nominal_step());
-    for f in 0..clip.frames() {
+    let _ = writeln!(out, "Frame Time: {}", timeline.nominal_step());
+    for f in 0..timeline.len() {
         if out.len() >= MOTION_CHUNK {
             emit(&out)?;
             out.clear();
         }
-        let (rotations, translations) = (clip.rotations(f), clip.translations(f));
+        frame(f, &mut rotations, &mut translations);
         let mut first = true;
         for (j, joint) in joints.iter().enumerate() {
             let angles = layouts[j].angles(rotations[j], previous[j]);
