@@ -177,30 +177,36 @@ fn encode_with(clip: &Clip, bound: &Bound, smooth: bool) -> Result<Encoded, Comp
     let shell = bound.shell_cm / cm;
     let mut encoder = Encoder::new(clip, shell, smooth);
 
-    // The first-order budgets (scale 1) assume aligned errors: find the largest scale whose
-    // decoded file still meets the bound, doubling and then bisecting geometrically.
+    // The first-order budgets (scale 1) assume aligned errors, which independent tracks
+    // rarely have: find the largest scale whose decoded file still meets the bound. The
+    // error grows about in proportion to the scale, so each next scale is the one predicted
+    // to land just below the bound, kept inside the bracket of scales already tried.
     let mut best: Option<(f64, TrackFile, Vec<u8>, ShellErrors)> = None;
-    let mut failed: Option<f64> = None;
-    // Errors of independent tracks rarely align: the first guess is above 1.
+    let (mut passed, mut failed): (Option<f64>, Option<f64>) = (None, None);
     let mut scale = 2.5;
-    for _ in 0..16 {
+    for _ in 0..10 {
         let (file, bytes, errors) = encoder.try_scale(scale * max_error)?;
-        let ok = errors.max_shell <= max_error;
-        if ok {
+        let error = errors.max_shell;
+        if error <= max_error {
+            passed = Some(passed.map_or(scale, |p: f64| p.max(scale)));
             if best.as_ref().is_none_or(|b| bytes.len() <= b.2.len()) {
                 best = Some((scale, file, bytes, errors));
+            }
+            if error >= 0.95 * max_error {
+                break;
             }
         } else {
             failed = Some(failed.map_or(scale, |f: f64| f.min(scale)));
         }
-        let good = best.as_ref().map(|b| b.0);
-        scale = match (good, failed) {
-            (Some(g), None) if g < 64.0 => g * 1.6,
-            (Some(_), None) => break,
-            (None, Some(f)) if f > 1.0 / 256.0 => f / 2.0,
-            (None, Some(_)) => break,
-            (Some(g), Some(f)) if f / g > 1.12 => (g * f).sqrt(),
-            _ => break,
+        let predicted = scale * 0.97 * max_error / error.max(1e-12 * max_error);
+        scale = match (passed, failed) {
+            (Some(p), Some(f)) if f / p <= 1.08 => break,
+            (Some(p), Some(f)) => predicted.clamp(p * 1.02, f / 1.02),
+            (Some(p), None) if p >= 64.0 => break,
+            (Some(p), None) => predicted.clamp(p * 1.1, p * 4.0),
+            (None, Some(f)) if f <= 1.0 / 256.0 => break,
+            (None, Some(f)) => predicted.clamp(f / 8.0, f / 1.1),
+            (None, None) => unreachable!("a scale was tried"),
         };
     }
     let (scale, file, bytes, errors) = match best {
