@@ -12,6 +12,26 @@
 //!
 //! This crate has no deep-learning dependency: engines embed it to read curve files and
 //! sample poses at any time.
+//!
+//! Start here: compress a clip within 1 cm ([`compress`]), read the file back and sample a
+//! pose at any time ([`sample::Sampler`]):
+//!
+//! ```
+//! use motionenc_core::compress::{self, Bound};
+//! use motionenc_core::formats::{bvh, mcurve::{self, Mcurve}};
+//! use motionenc_core::sample::{LocalPose, Sampler};
+//!
+//! let clip = bvh::read("../../examples/data/bandai-raise-up-both-hands_active_033.bvh")?;
+//! let encoded = compress::encode(&clip, &Bound::default())?;
+//! assert!(encoded.report.max_shell_error_cm <= 1.0);
+//!
+//! let Mcurve::Tracks(file) = mcurve::from_bytes(&encoded.bytes)? else { unreachable!() };
+//! let sampler = Sampler::new(&file);
+//! let mut pose = LocalPose::new(sampler.skeleton().len());
+//! sampler.sample_into(0.5 * sampler.duration(), &mut pose); // seconds from the first frame
+//! println!("hips at {}", pose.translations[1]);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 pub mod clip;
 pub mod codec;

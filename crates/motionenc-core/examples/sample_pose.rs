@@ -1,0 +1,32 @@
+//! Samples a `.mcurve` file made by `motionenc encode` at a few times and prints each joint's
+//! local rotation and translation: what an engine does every frame.
+//!
+//! `cargo run -p motionenc-core --example sample_pose -- clip.mcurve`
+
+use motionenc_core::formats::mcurve::{self, Mcurve};
+use motionenc_core::sample::{LocalPose, Sampler};
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let path = std::env::args()
+        .nth(1)
+        .ok_or("usage: sample_pose FILE.mcurve")?;
+    let Mcurve::Tracks(file) = mcurve::read(path.as_ref())? else {
+        return Err("this file holds fixed-shape windows; encode it with --max-error".into());
+    };
+    let sampler = Sampler::new(&file);
+    let mut pose = LocalPose::new(sampler.skeleton().len());
+    for step in 0..=4 {
+        let t = sampler.duration() * f64::from(step) / 4.0;
+        sampler.sample_into(t, &mut pose);
+        println!("t = {t:.3} s");
+        for (joint, (q, p)) in sampler
+            .skeleton()
+            .joints()
+            .iter()
+            .zip(pose.rotations.iter().zip(&pose.translations))
+        {
+            println!("  {:<16} rotation {q:?} translation {p:?}", joint.name);
+        }
+    }
+    Ok(())
+}
