@@ -343,8 +343,8 @@ pub fn encode_latent(
     if !(2..=mcurve::MAX_WINDOW_FRAMES).contains(&options.window_frames) {
         return Err(EncodeError::BadWindow(options.window_frames));
     }
-    let layout = FeatureLayout::for_clip(clip);
-    let (z, dims) = latent_trajectory(clip, model, layout.scale)?;
+    let layout = above_root(FeatureLayout::for_clip(clip), model.layout.root);
+    let (z, dims) = latent_trajectory(clip, model, &layout)?;
     let curves = fit_piecewise(
         options.encoding,
         &clip.timeline().times(),
@@ -366,16 +366,35 @@ pub fn encode_latent(
     })
 }
 
+/// `layout` restricted to the joints above the model's `root` (a `Root` node that carries the
+/// travel in some files): the model rebuilds the root and below, these joints ride along in
+/// joint space so that latent files carry every channel the clip moves.
+fn above_root(mut layout: FeatureLayout, root: usize) -> FeatureLayout {
+    let joints = layout.skeleton.joints();
+    let mut ancestors = Vec::new();
+    let mut parent = joints.get(root).and_then(|j| j.parent);
+    while let Some(p) = parent {
+        ancestors.push(p);
+        parent = joints[p].parent;
+    }
+    layout.rotation_joints.retain(|j| ancestors.contains(j));
+    layout.translation_joints.retain(|j| ancestors.contains(j));
+    layout
+}
+
 /// The per-frame vectors latent curves run through, frame-major, and their width:
-/// `[tx, ty, tz] / scale`, the heading in radians, then the latent code.
+/// `[tx, ty, tz] / scale`, the heading in radians, the latent code, then the joint-space
+/// features of `layout` (the joints above the model's root that move).
 pub fn latent_trajectory(
     clip: &Clip,
     model: &PoseModel,
-    scale: f64,
+    layout: &FeatureLayout,
 ) -> Result<(Vec<f64>, usize), SkeletonMismatch> {
+    let scale = layout.scale;
     let (global, latent) = model.encode_clip(clip)?;
     let l = latent.len() / clip.frames().max(1);
-    let dims = GLOBAL_DIMS + l;
+    let extra = layout.dims();
+    let dims = GLOBAL_DIMS + l + extra;
     let mut z = vec![0.0; clip.frames() * dims];
     for (f, row) in z.chunks_exact_mut(dims).enumerate() {
         let g = &global[f * GLOBAL_DIMS..(f + 1) * GLOBAL_DIMS];
@@ -383,11 +402,18 @@ pub fn latent_trajectory(
             row[k] = g[k] / scale;
         }
         row[3] = g[3];
-        for (out, &v) in row[GLOBAL_DIMS..]
+        for (out, &v) in row[GLOBAL_DIMS..GLOBAL_DIMS + l]
             .iter_mut()
             .zip(&latent[f * l..(f + 1) * l])
         {
             *out = f64::from(v);
+        }
+        if extra > 0 {
+            layout.encode_pose(
+                clip.rotations(f),
+                clip.translations(f),
+                &mut row[GLOBAL_DIMS + l..],
+            );
         }
     }
     Ok((z, dims))
@@ -401,17 +427,24 @@ fn sample_latent(
     timeline: &Timeline,
 ) -> Result<Clip, DecodeError> {
     let dims = file.dims();
-    let l = dims.saturating_sub(GLOBAL_DIMS);
-    if l != model.info.latent {
-        return Err(DecodeError::LatentDims {
-            file: dims,
-            model: GLOBAL_DIMS + model.info.latent,
-        });
-    }
+    let l = model.info.latent;
+    // Files may carry the moving joints above the model's root after the latent code.
+    let extra = dims.checked_sub(GLOBAL_DIMS + l);
+    let extra = match extra {
+        Some(0) => 0,
+        Some(e) if e == file.layout.dims() => e,
+        _ => {
+            return Err(DecodeError::LatentDims {
+                file: dims,
+                model: GLOBAL_DIMS + l,
+            })
+        }
+    };
     let frames = timeline.len();
     let mut row = vec![0.0; dims];
     let mut global = vec![0.0; frames * GLOBAL_DIMS];
     let mut latent = vec![0.0f32; frames * l];
+    let mut above = vec![0.0; frames * extra];
     for f in 0..frames {
         curves.sample_clamped(timeline.time(f), &mut row);
         let g = &mut global[f * GLOBAL_DIMS..(f + 1) * GLOBAL_DIMS];
@@ -421,12 +454,34 @@ fn sample_latent(
         g[3] = row[3];
         for (out, &v) in latent[f * l..(f + 1) * l]
             .iter_mut()
-            .zip(&row[GLOBAL_DIMS..])
+            .zip(&row[GLOBAL_DIMS..GLOBAL_DIMS + l])
         {
             *out = v as f32;
         }
+        above[f * extra..(f + 1) * extra].copy_from_slice(&row[GLOBAL_DIMS + l..]);
     }
-    Ok(model.decode_clip(&global, &latent, &file.layout.skeleton, timeline.clone())?)
+    let clip = model.decode_clip(&global, &latent, &file.layout.skeleton, timeline.clone())?;
+    if extra == 0 {
+        return Ok(clip);
+    }
+    let n = clip.skeleton().len();
+    let mut rotations = clip.all_rotations().to_vec();
+    let mut translations = clip.all_translations().to_vec();
+    for f in 0..frames {
+        let pose = file.layout.decode_pose(&above[f * extra..(f + 1) * extra]);
+        for &j in &file.layout.rotation_joints {
+            rotations[f * n + j] = pose.rotations[j];
+        }
+        for &j in &file.layout.translation_joints {
+            translations[f * n + j] = pose.translations[j];
+        }
+    }
+    Ok(Clip::new(
+        clip.skeleton().clone(),
+        timeline.clone(),
+        rotations,
+        translations,
+    )?)
 }
 
 /// Poses from `curves` at the times of `timeline`.

@@ -147,7 +147,7 @@ pub fn run(args: PlotArgs) -> anyhow::Result<()> {
             // The latent codes of the source, through the embedded model (the one `encode`
             // uses by default).
             let model = super::model::load(None)?;
-            codec::latent_trajectory(clip, &model, file.layout.scale)?.0
+            codec::latent_trajectory(clip, &model, &file.layout)?.0
         } else {
             file.layout.encode_clip(clip)
         };
