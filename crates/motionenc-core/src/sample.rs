@@ -14,7 +14,7 @@
 //! sampler.sample_into(0.5 * sampler.duration(), &mut pose);
 //! ```
 
-use glam::{DVec3, Quat, Vec3};
+use glam::{DVec3, Quat, Vec3, Vec4};
 
 use crate::clip::{Clip, ClipError};
 use crate::curve::bspline::{cubic_weights, Spline};
@@ -164,10 +164,10 @@ impl Terms {
                 }
             }
             Basis::Spline(Spline { degree, segments }) => {
+                // `u` is in [0, 1]: truncation is the floor.
                 let x = at.u * f64::from(segments);
-                let span = x.floor().min(f64::from(segments - 1)).max(0.0);
-                let f = (x - span) as f32;
-                let i = span as usize;
+                let i = (x as usize).min(segments as usize - 1);
+                let f = (x - i as f64) as f32;
                 if degree == 1 {
                     Terms {
                         rows: [i, i + 1, 0, 0],
@@ -195,16 +195,19 @@ struct Group {
     /// Channels per row.
     width: usize,
     values: Vec<f32>,
-    lanes: Vec<Lane>,
+    /// The tracks by kind, so that each kind is one loop without branches.
+    vectors: Vec<Lane>,
+    quaternions: Vec<Lane>,
+    translations: Vec<Lane>,
 }
 
-/// One track of a group: which joint it drives and how its channels become a pose value.
+/// One track of a group: which joint it drives, where its channels start in a row, and its
+/// reference rotation (identity for translations).
 #[derive(Clone, Copy, Debug)]
 struct Lane {
+    reference: Quat,
     joint: usize,
-    /// Its first channel in a row.
     offset: usize,
-    kind: LaneKind,
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -335,16 +338,29 @@ impl Sampler {
                         controls: controls.basis.controls(frames),
                         width: 0,
                         values: Vec::new(),
-                        lanes: Vec::new(),
+                        vectors: Vec::new(),
+                        quaternions: Vec::new(),
+                        translations: Vec::new(),
                     });
                     groups.len() - 1
                 }
             };
             let group = &mut groups[at];
-            group.lanes.push(Lane {
+            let (lanes, reference) = match kind {
+                LaneKind::Rotation {
+                    reference,
+                    full: false,
+                } => (&mut group.vectors, reference),
+                LaneKind::Rotation {
+                    reference,
+                    full: true,
+                } => (&mut group.quaternions, reference),
+                LaneKind::Translation => (&mut group.translations, Quat::IDENTITY),
+            };
+            lanes.push(Lane {
+                reference,
                 joint,
                 offset: group.width,
-                kind,
             });
             // Re-interleave: rows grow by this track's channels.
             let (old, c) = (group.width, controls.channels);
@@ -369,6 +385,17 @@ impl Sampler {
                 TranslationCurve::Fixed(t) => fixed.translations[j] = t,
                 TranslationCurve::Curve(controls) => add(j, LaneKind::Translation, controls),
             }
+        }
+        // Rows padded to a multiple of four channels, for sampling four at a time.
+        for group in &mut groups {
+            let (old, padded) = (group.width, group.width.div_ceil(4) * 4);
+            let mut values = Vec::with_capacity(group.controls * padded);
+            for row in group.values.chunks_exact(old.max(1)).take(group.controls) {
+                values.extend_from_slice(row);
+                values.extend(std::iter::repeat_n(0.0, padded - old));
+            }
+            group.values = values;
+            group.width = padded;
         }
         let width = groups.iter().map(|g| g.width).max().unwrap_or(0);
         Sampler {
@@ -421,30 +448,37 @@ impl Sampler {
             let w = group.width;
             let sum = &mut pose.scratch[..w];
             let row = |r: usize| &group.values[terms.rows[r] * w..terms.rows[r] * w + w];
-            for (s, v) in sum.iter_mut().zip(row(0)) {
-                *s = terms.w[0] * v;
-            }
-            for r in 1..terms.count {
-                let weight = terms.w[r];
-                for (s, v) in sum.iter_mut().zip(row(r)) {
-                    *s += weight * v;
-                }
-            }
-            for lane in &group.lanes {
-                let v = &sum[lane.offset..];
-                match lane.kind {
-                    LaneKind::Rotation { reference, full } => {
-                        let relative = if full {
-                            Quat::from_xyzw(v[0], v[1], v[2], v[3]).normalize()
-                        } else {
-                            relative_from_vector(Vec3::new(v[0], v[1], v[2]))
-                        };
-                        pose.rotations[lane.joint] = reference * relative;
+            // Four channels at a time (rows are padded to a multiple of four).
+            let rows: [&[f32]; 4] = std::array::from_fn(|r| row(r.min(terms.count - 1)));
+            let tw = terms.w;
+            let at4 = |r: usize, i: usize| Vec4::from_slice(&rows[r][i..i + 4]);
+            for (k, out) in sum.chunks_exact_mut(4).enumerate() {
+                let i = 4 * k;
+                let acc = match terms.count {
+                    1 => at4(0, i) * tw[0],
+                    2 => at4(0, i) * tw[0] + at4(1, i) * tw[1],
+                    _ => {
+                        at4(0, i) * tw[0]
+                            + at4(1, i) * tw[1]
+                            + at4(2, i) * tw[2]
+                            + at4(3, i) * tw[3]
                     }
-                    LaneKind::Translation => {
-                        pose.translations[lane.joint] = Vec3::new(v[0], v[1], v[2]);
-                    }
-                }
+                };
+                acc.write_to_slice(out);
+            }
+            for lane in &group.vectors {
+                let v = &sum[lane.offset..lane.offset + 3];
+                pose.rotations[lane.joint] =
+                    lane.reference * relative_from_vector(Vec3::new(v[0], v[1], v[2]));
+            }
+            for lane in &group.quaternions {
+                let v = &sum[lane.offset..lane.offset + 4];
+                pose.rotations[lane.joint] =
+                    lane.reference * Quat::from_xyzw(v[0], v[1], v[2], v[3]).normalize();
+            }
+            for lane in &group.translations {
+                let v = &sum[lane.offset..lane.offset + 3];
+                pose.translations[lane.joint] = Vec3::new(v[0], v[1], v[2]);
             }
         }
     }
