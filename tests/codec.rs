@@ -61,7 +61,14 @@ fn encode_and_decode_every_fixture() {
     let clips = report["clips"].as_array().unwrap();
     assert_eq!(clips.len(), inputs.len());
     for clip in clips {
-        assert_eq!(clip["encoding"], "bezier-4");
+        // By default: error-bounded tracks within 1 cm, measured on all frames.
+        assert_eq!(clip["bounded"]["encoding"], "bounded", "{clip}");
+        assert!(clip.get("fixed").is_none(), "{clip}");
+        assert_eq!(clip["max_error_bound_cm"], 1.0, "{clip}");
+        assert!(
+            clip["max_shell_error_cm"].as_f64().unwrap() <= 1.0,
+            "{clip}"
+        );
         assert!(clip["ratio"].as_f64().unwrap() > 1.0, "{clip}");
         assert!(
             clip["mean_joint_error_cm"].as_f64().unwrap() < 1.0,
@@ -113,13 +120,21 @@ fn one_file_reports_one_json_object_and_decodes_at_any_rate() {
     for key in [
         "ratio",
         "encoded_bytes",
+        "max_shell_error_cm",
         "mean_joint_error_cm",
         "max_joint_error_cm",
-        "mean_rotation_error_deg",
     ] {
         assert!(report[key].as_f64().is_some(), "{key} in {report}");
     }
-    assert_eq!(report["encoding"], "sine-6");
+    // A fixed-shape encoding: its own report, no bound unless one is asked for.
+    let fixed = &report["fixed"];
+    assert!(
+        fixed["mean_rotation_error_deg"].as_f64().is_some(),
+        "{report}"
+    );
+    assert_eq!(fixed["encoding"], "sine-6");
+    assert!(report.get("bounded").is_none(), "{report}");
+    assert!(report.get("max_error_bound_cm").is_none(), "{report}");
 
     let at_120 = tmp.path().join("walk-120.bvh");
     let out = motionenc(&[&"decode", &curves, &"-o", &at_120, &"--fps", &"120"]);
@@ -200,12 +215,12 @@ fn bad_curve_files_fail_cleanly() {
     let middle = flipped.len() / 2;
     flipped[middle] ^= 0x01;
     let mut newer = bytes.clone();
-    newer[8] = 2;
+    newer[8] = 3;
     let png = b"\x89PNG\r\n\x1a\n\0\0\0\rIHDR\0\0\0\x01\0\0\0\x01\x08\x02\0\0\0".to_vec();
     let cases: [(&str, Vec<u8>, &str); 6] = [
         ("truncated", bytes[..bytes.len() / 3].to_vec(), "truncated"),
         ("flipped", flipped, "checksum"),
-        ("newer", newer, "version 2"),
+        ("newer", newer, "version 3"),
         ("bvh", std::fs::read(&files[0]).unwrap(), "BVH"),
         ("png", png, "PNG"),
         ("empty", Vec::new(), "empty"),

@@ -293,15 +293,15 @@ fn a_curve_file_exports_its_decoded_motion() {
         assert_eq!(report["errors"], 0, "{}", report["messages"]);
         // The keys are the curves sampled at the original times (or at 24 fps).
         let timeline = match fps {
-            None => file.timeline.clone(),
+            None => file.timeline().clone(),
             Some(_) => motionenc_core::Timeline::at_rate(
-                file.timeline.time(0),
-                file.timeline.duration(),
+                file.timeline().time(0),
+                file.timeline().duration(),
                 24.0,
             )
             .unwrap(),
         };
-        let decoded = motionenc_core::codec::decode(&file, &timeline).unwrap();
+        let decoded = motionenc_core::codec::decode_file(&file, &timeline, None).unwrap();
         let times: Vec<f64> = [0, 5, timeline.len() / 2, timeline.len() - 1]
             .iter()
             .map(|&k| timeline.time(k) - timeline.time(0))

@@ -201,10 +201,10 @@ fn a_bandai_clip_encodes_in_latent_space_with_the_embedded_model_and_decodes_at_
         .arg(&clip)
         .arg("-o")
         .arg(&curves)
-        .arg("--json"));
+        .args(["--space", "latent", "--json"]));
     let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    // Latent by default: 32 latent dims plus 4 global channels per frame.
-    assert_eq!(report["dims"], 36);
+    // 32 latent dims plus 4 global channels per frame.
+    assert_eq!(report["fixed"]["dims"], 36, "{report}");
     let mean = report["mean_joint_error_cm"].as_f64().unwrap();
     assert!(mean > 0.0 && mean < 2.0, "mean joint error {mean} cm");
     assert!(report["ratio"].as_f64().unwrap() > 5.0);

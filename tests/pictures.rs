@@ -162,7 +162,8 @@ fn render_refuses_bad_sizes_and_formats_with_one_error_line() {
     }
 }
 
-/// A curve file of the bundled walk, encoded by the CLI, in `dir`.
+/// A curve file of the bundled walk in the paper's fixed-shape windows (what `plot` draws),
+/// encoded by the CLI, in `dir`.
 fn encoded_walk(dir: &Path) -> (PathBuf, PathBuf) {
     let input = bundled("m21-walk.bvh");
     let curves = dir.join("walk.mcurve");
@@ -171,6 +172,8 @@ fn encoded_walk(dir: &Path) -> (PathBuf, PathBuf) {
         input.as_os_str(),
         "-o".as_ref(),
         curves.as_os_str(),
+        "--encoding".as_ref(),
+        "bezier".as_ref(),
     ]);
     (input, curves)
 }
@@ -255,4 +258,28 @@ fn plot_refuses_missing_dims_and_foreign_clips() {
             "{stderr}"
         );
     }
+    // Error-bounded tracks (the default encoding) have no windows to draw.
+    let tracks = tmp.path().join("tracks.mcurve");
+    run(&[
+        "encode".as_ref(),
+        bundled("m21-walk.bvh").as_os_str(),
+        "-o".as_ref(),
+        tracks.as_os_str(),
+    ]);
+    let svg = tmp.path().join("tracks.svg");
+    let out = motionenc()
+        .arg("plot")
+        .arg(&tracks)
+        .arg("-o")
+        .arg(&svg)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    assert!(
+        stderr.starts_with("error: ") && stderr.contains("plot draws fixed-shape windows"),
+        "{stderr}"
+    );
+    assert!(!svg.exists());
 }

@@ -731,8 +731,9 @@ fn one_hour_of_bandai_motion() {
     );
 }
 
-/// `.mcurve` bytes of `file` without the checks of `mcurve::to_bytes` (which refuses what
-/// these tests need to write): header with a correct length and checksum, then `payload`.
+/// `.mcurve` bytes without the checks of `mcurve::to_bytes` (which refuses what these tests
+/// need to write): header with a correct length and checksum, then `payload` (a version-2
+/// payload: the kind tag, then the record).
 fn mcurve_bytes(payload: &[u8]) -> Vec<u8> {
     use motionenc_core::formats::mcurve::{FORMAT_VERSION, MAGIC};
     let mut bytes = MAGIC.to_vec();
@@ -756,10 +757,18 @@ fn mcurve_claims_cost_no_memory() {
         clip.as_os_str(),
         OsStr::new("-o"),
         real.as_os_str(),
+        OsStr::new("--encoding"),
+        OsStr::new("bezier"),
     ]);
     assert!(outcome.ok(), "{outcome:?}");
     let bytes = std::fs::read(&real).unwrap();
-    let file = mcurve::from_bytes(&bytes).unwrap();
+    let file = mcurve::from_bytes(&bytes).unwrap().into_windows().unwrap();
+    // The version-2 payload of a windows file: tag 0 (Windows), then the record.
+    let windows_payload = |file: &mcurve::CurveFile| {
+        let mut payload = vec![0];
+        payload.extend(postcard::to_allocvec(file).unwrap());
+        payload
+    };
 
     // The header claims a 4 GiB payload.
     let mut huge_length = bytes.clone();
@@ -768,7 +777,7 @@ fn mcurve_claims_cost_no_memory() {
     // one is the single byte 0, replaced here by the varint of 2^62).
     let mut no_windows = file.clone();
     no_windows.windows.clear();
-    let mut payload = postcard::to_allocvec(&no_windows).unwrap();
+    let mut payload = windows_payload(&no_windows);
     assert_eq!(payload.pop(), Some(0));
     let mut n = 1u64 << 62;
     while n >= 0x80 {
@@ -784,10 +793,10 @@ fn mcurve_claims_cost_no_memory() {
         step: 1.0 / 30.0,
         len: 1_000_000_000_000_000,
     };
-    let long_timeline = mcurve_bytes(&postcard::to_allocvec(&long_timeline).unwrap());
+    let long_timeline = mcurve_bytes(&windows_payload(&long_timeline));
     let mut long_windows = file.clone();
     long_windows.fit.window_frames = u32::MAX;
-    let long_windows = mcurve_bytes(&postcard::to_allocvec(&long_windows).unwrap());
+    let long_windows = mcurve_bytes(&windows_payload(&long_windows));
 
     let cases = [
         ("huge-length", huge_length, "truncated .mcurve file"),

@@ -29,8 +29,8 @@ fuzz_target!(|data: &[u8]| {
         let again = mcurve::from_bytes(&bytes).expect("written file reads back");
         assert_eq!(mcurve::to_bytes(&again).ok(), Some(bytes));
     }
-    let (start, end) = file.timeline.span();
+    let (start, end) = file.timeline().span();
     if let Ok(times) = Timeline::at_rate(start, (end - start).min(2.0), 16.0) {
-        let _ = codec::decode(&file, &times);
+        let _ = codec::decode_file(&file, &times, None);
     }
 });

@@ -79,9 +79,9 @@ fn mcurve_corpus_never_panics() {
                 let again = mcurve::from_bytes(&bytes).expect("a written file reads back");
                 assert_eq!(mcurve::to_bytes(&again).ok(), Some(bytes));
             }
-            let (start, end) = file.timeline.span();
+            let (start, end) = file.timeline().span();
             if let Ok(times) = Timeline::at_rate(start, (end - start).min(2.0), 16.0) {
-                let _ = motionenc_core::codec::decode(&file, &times);
+                let _ = motionenc_core::codec::decode_file(&file, &times, None);
             }
         }
     });
