@@ -21,10 +21,10 @@ pub struct CompareArgs {
     /// times).
     pub decoded: PathBuf,
     /// Distance of the shell metric's virtual vertices from each joint, in centimetres.
-    #[arg(long, value_name = "CM", default_value_t = Bound::DEFAULT_SHELL_CM)]
+    #[arg(long, value_name = "CM", default_value_t = Bound::DEFAULT_SHELL_CM, allow_negative_numbers = true)]
     pub shell: f64,
     /// Centimetres per unit of the files [default: guessed from the skeleton's size].
-    #[arg(long, value_name = "CM")]
+    #[arg(long, value_name = "CM", allow_negative_numbers = true)]
     pub unit_cm: Option<f64>,
     /// Print one JSON object instead of text.
     #[arg(long)]

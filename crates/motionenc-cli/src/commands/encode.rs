@@ -129,14 +129,14 @@ pub struct EncodeArgs {
     /// local X and Y axes, as ACL measures it). The encoder checks its own output and never
     /// writes a file that breaks it. With fixed-shape flags it is checked only when given, and
     /// a fixed-shape file that breaks it is replaced by error-bounded tracks [default: 1].
-    #[arg(long, value_name = "CM")]
+    #[arg(long, value_name = "CM", allow_negative_numbers = true)]
     pub max_error: Option<f64>,
     /// Distance of the shell metric's virtual vertices from each joint, in centimetres.
-    #[arg(long, value_name = "CM", default_value_t = Bound::DEFAULT_SHELL_CM)]
+    #[arg(long, value_name = "CM", default_value_t = Bound::DEFAULT_SHELL_CM, allow_negative_numbers = true)]
     pub shell: f64,
     /// Centimetres per unit of the input files [default: guessed from the skeleton's size:
     /// centimetres, metres, or a body of 220 cm from hand to foot].
-    #[arg(long, value_name = "CM")]
+    #[arg(long, value_name = "CM", allow_negative_numbers = true)]
     pub unit_cm: Option<f64>,
     #[command(flatten)]
     pub curves: CurveArgs,
