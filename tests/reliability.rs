@@ -877,3 +877,256 @@ fn encoded_and_decoded_files_are_byte_identical_across_runs_and_thread_counts() 
     });
     assert_eq!(exported.len(), 1);
 }
+
+// ---------------------------------------------------------------------------------------
+// Error-bounded track files (the default encoding, .mcurve version 2)
+// ---------------------------------------------------------------------------------------
+
+/// A small real track file: the bundled Bandai clip cut to 8 frames, encoded by the binary
+/// with the default encoder. Returns its path and bytes.
+fn small_track_file(dir: &Path) -> (PathBuf, Vec<u8>) {
+    let clip = dir.join("short.bvh");
+    long_bandai_clip(&clip, 8);
+    let curves = dir.join("short.mcurve");
+    let outcome = run([
+        OsStr::new("encode"),
+        clip.as_os_str(),
+        OsStr::new("-o"),
+        curves.as_os_str(),
+    ]);
+    assert!(outcome.ok(), "{outcome:?}");
+    let bytes = std::fs::read(&curves).unwrap();
+    (curves, bytes)
+}
+
+/// What reading `bytes` gives, a panic turned into `Err` with its message; an accepted file
+/// must also write back to bytes that read the same, and decode without panicking (at its own
+/// frames, or 2 s of them at 16 fps for a long one).
+fn read_without_panic(
+    bytes: &[u8],
+) -> Result<Result<(), motionenc_core::formats::mcurve::McurveError>, String> {
+    use motionenc_core::formats::mcurve;
+    use motionenc_core::Timeline;
+    std::panic::catch_unwind(|| {
+        let file = mcurve::from_bytes(bytes)?;
+        if let Ok(written) = mcurve::to_bytes(&file) {
+            let again = mcurve::from_bytes(&written).expect("a written file reads back");
+            assert_eq!(mcurve::to_bytes(&again).ok(), Some(written));
+        }
+        let timeline = if file.timeline().len() <= 64 {
+            file.timeline().clone()
+        } else {
+            let (start, end) = file.timeline().span();
+            Timeline::at_rate(start, (end - start).min(2.0), 16.0).unwrap()
+        };
+        let _ = motionenc_core::codec::decode_file(&file, &timeline, None);
+        Ok(())
+    })
+    .map_err(|panic| {
+        panic
+            .downcast_ref::<String>()
+            .cloned()
+            .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
+            .unwrap_or_default()
+    })
+}
+
+#[test]
+fn every_cut_and_every_flipped_byte_of_a_real_track_file_is_an_error() {
+    use motionenc_core::formats::mcurve::{self, Mcurve, McurveError, FORMAT_VERSION, HEADER_LEN};
+    let dir = tempfile::tempdir().unwrap();
+    let (curves, bytes) = small_track_file(dir.path());
+    assert!(
+        matches!(mcurve::from_bytes(&bytes), Ok(Mcurve::Tracks(_))),
+        "the default encoding writes tracks"
+    );
+    assert_eq!(bytes[8..12], FORMAT_VERSION.to_le_bytes());
+    eprintln!("{}: {} bytes", curves.display(), bytes.len());
+
+    // As stored: the header and the checksum catch every cut and every flipped byte.
+    for len in 0..bytes.len() {
+        match mcurve::from_bytes(&bytes[..len]) {
+            Err(McurveError::Empty) => assert_eq!(len, 0),
+            Err(McurveError::Truncated { got, .. }) => assert_eq!(got, len as u64),
+            other => panic!("{len} bytes: {other:?}"),
+        }
+    }
+    for i in 0..bytes.len() {
+        for mask in [0x01, 0x10, 0xff] {
+            let mut bad = bytes.clone();
+            bad[i] ^= mask;
+            let e = mcurve::from_bytes(&bad).unwrap_err();
+            let fitting = match i {
+                0..8 => matches!(e, McurveError::NotMcurve { .. }),
+                8..12 => matches!(e, McurveError::UnsupportedVersion { .. }),
+                12..16 => matches!(
+                    e,
+                    McurveError::Truncated { .. } | McurveError::TrailingBytes { .. }
+                ),
+                _ => matches!(e, McurveError::Checksum { .. }),
+            };
+            assert!(fitting, "byte {i} ^ {mask:#04x}: {e}");
+        }
+    }
+
+    // Past the checksum (length and CRC-32 recomputed, as the fuzz target does): every cut of
+    // the payload is an error, and every flipped bit an error or a file that reads, writes
+    // and decodes, never a panic.
+    let payload = &bytes[HEADER_LEN..];
+    for len in 0..payload.len() {
+        let outcome = read_without_panic(&mcurve_bytes(&payload[..len]));
+        assert!(
+            matches!(outcome, Ok(Err(_))),
+            "payload cut to {len} bytes: {outcome:?}"
+        );
+    }
+    let mut rejected = 0;
+    for i in 0..payload.len() {
+        for bit in 0..8 {
+            let mut bad = payload.to_vec();
+            bad[i] ^= 1 << bit;
+            match read_without_panic(&mcurve_bytes(&bad)) {
+                Ok(Err(_)) => rejected += 1,
+                Ok(Ok(())) => {}
+                Err(panic) => panic!("payload byte {i} bit {bit}: panicked: {panic}"),
+            }
+        }
+    }
+    eprintln!(
+        "{rejected} of {} flipped payload bits rejected",
+        8 * payload.len()
+    );
+
+    // The binary: one error line, no output.
+    let cases = [
+        (
+            "cut",
+            bytes[..bytes.len() - 1].to_vec(),
+            "truncated .mcurve file",
+        ),
+        (
+            "flipped",
+            {
+                let mut bad = bytes.clone();
+                bad[bytes.len() / 2] ^= 0x10;
+                bad
+            },
+            "checksum",
+        ),
+    ];
+    for (name, bad, needle) in cases {
+        let path = dir.path().join(format!("{name}.mcurve"));
+        std::fs::write(&path, bad).unwrap();
+        let out = dir.path().join(format!("{name}.bvh"));
+        for args in [
+            vec![OsStr::new("info"), path.as_os_str()],
+            vec![
+                OsStr::new("decode"),
+                path.as_os_str(),
+                OsStr::new("-o"),
+                out.as_os_str(),
+            ],
+        ] {
+            assert_one_error(&run(&args), needle);
+        }
+        assert!(!out.exists(), "{name}: output left behind");
+    }
+}
+
+/// A track file whose timeline claims `frames` frames: the payload of `bytes` (a real track
+/// file) with its timeline replaced.
+fn track_file_claiming(bytes: &[u8], frames: usize) -> Vec<u8> {
+    use motionenc_core::formats::mcurve::HEADER_LEN;
+    use motionenc_core::Timeline;
+    // Payload: tag 1 (Tracks), the deflated skeleton (bytes), the timeline, the bits.
+    let payload = &bytes[HEADER_LEN..];
+    assert_eq!(payload[0], 1, "a track file");
+    let (skeleton, rest): (Vec<u8>, &[u8]) = postcard::take_from_bytes(&payload[1..]).unwrap();
+    let (timeline, bits): (Timeline, &[u8]) = postcard::take_from_bytes(rest).unwrap();
+    let long = Timeline::Uniform {
+        start: timeline.time(0),
+        step: timeline.nominal_step(),
+        len: frames,
+    };
+    let mut claimed = vec![1];
+    claimed.extend(postcard::to_allocvec(&skeleton).unwrap());
+    claimed.extend(postcard::to_allocvec(&long).unwrap());
+    claimed.extend_from_slice(bits);
+    mcurve_bytes(&claimed)
+}
+
+/// A one-joint track file whose rotation is stored as one sample per frame: the shape whose
+/// size follows the timeline.
+fn per_frame_track_file() -> Vec<u8> {
+    use motionenc_core::formats::mcurve;
+    use motionenc_core::formats::tracks::{
+        Basis, Body, JointTracks, RotationTrack, TrackFile, TranslationTrack,
+    };
+    use motionenc_core::{Channel, Joint, Skeleton, Timeline};
+    let hips = Joint {
+        name: "Hips".into(),
+        parent: None,
+        offset: glam::DVec3::ZERO,
+        channels: vec![Channel::Zrotation],
+        end_site: Some(glam::DVec3::Y),
+    };
+    let file = TrackFile {
+        skeleton: Skeleton::new(vec![hips]).unwrap(),
+        timeline: Timeline::uniform(0.0, 1.0 / 30.0, 4).unwrap(),
+        joints: vec![JointTracks {
+            rotation: RotationTrack::Animated {
+                reference: [0, 0, 0],
+                full: false,
+                body: Body {
+                    basis: Basis::Samples,
+                    step: 0x1400, // 2^-10 in binary16
+                    order: 1,
+                    values: vec![0, 0, 0, 0, 0, 10, 0, 0, 20, 0, 0, 30],
+                },
+            },
+            translation: TranslationTrack::Rest,
+        }],
+    };
+    mcurve::to_bytes(&file).unwrap()
+}
+
+#[test]
+fn track_file_claims_cost_no_memory() {
+    let dir = tempfile::tempdir().unwrap();
+    let (_, real) = small_track_file(dir.path());
+    let per_frame = per_frame_track_file();
+    let cases = [
+        (
+            "real-long",
+            track_file_claiming(&real, 1_000_000_000_000_000),
+        ),
+        (
+            "per-frame-long",
+            track_file_claiming(&per_frame, 1_000_000_000_000_000),
+        ),
+        ("per-frame-2^40", track_file_claiming(&per_frame, 1 << 40)),
+    ];
+    for (name, bytes) in cases {
+        let path = dir.path().join(format!("{name}.mcurve"));
+        std::fs::write(&path, bytes).unwrap();
+        let out = dir.path().join(format!("{name}.bvh"));
+        for args in [
+            vec![OsStr::new("info"), path.as_os_str()],
+            vec![
+                OsStr::new("decode"),
+                path.as_os_str(),
+                OsStr::new("-o"),
+                out.as_os_str(),
+            ],
+        ] {
+            let outcome = run(&args);
+            assert_one_error(&outcome, &format!("{name}.mcurve"));
+            assert!(
+                outcome.max_rss_kib < SMALL_INPUT_LIMIT_KIB,
+                "{args:?}: {} KiB",
+                outcome.max_rss_kib
+            );
+        }
+        assert!(!out.exists());
+    }
+}
