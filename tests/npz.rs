@@ -147,6 +147,12 @@ fn smplh_npz_round_trips_through_encode_and_decode() {
     let json = run_ok(&[&"encode", &npz, &"-o", &curves, &"--json"]);
     let report: serde_json::Value = serde_json::from_str(&json).unwrap();
     assert_eq!(report["frames"], 61);
+    // The default bound, 1 cm of shell error (metres are recognised).
+    assert_eq!(report["bounded"]["cm_per_unit"], 100.0, "{json}");
+    assert!(
+        report["max_shell_error_cm"].as_f64().unwrap() <= 1.0,
+        "{json}"
+    );
     let mean_cm = report["mean_joint_error_cm"].as_f64().unwrap();
     assert!(mean_cm < 0.5, "{json}");
 
@@ -156,18 +162,28 @@ fn smplh_npz_round_trips_through_encode_and_decode() {
     let decoded = AmassMotion::read(&back).unwrap();
     assert_eq!(decoded.layout, SmplLayout::SmplH);
     assert_eq!(decoded.timeline, original.timeline);
-    // The knee and the waving arm come back within a degree; the root walks the same path.
-    let mut worst: f64 = 0.0;
-    for (a, b) in decoded.poses.iter().zip(&original.poses) {
-        let (qa, qb) = (
-            glam::DQuat::from_scaled_axis(*a),
-            glam::DQuat::from_scaled_axis(*b),
-        );
-        worst = worst.max(qa.angle_between(qb).to_degrees());
+    // Measured on the .npz written: every joint within the bound.
+    let compared: serde_json::Value =
+        serde_json::from_str(&run_ok(&[&"compare", &npz, &back, &"--json"])).unwrap();
+    assert!(
+        compared["max_shell_error_cm"].as_f64().unwrap() <= 1.0,
+        "{compared}"
+    );
+    // The knee and the waving arm (long levers: the bound holds their angles tight) come
+    // back within a degree; a hand joint may turn more, its shell vertices staying within
+    // the bound. The root walks the same path.
+    let angle = |f: usize, j: usize| {
+        let (a, b) = (decoded.poses[f * 52 + j], original.poses[f * 52 + j]);
+        glam::DQuat::from_scaled_axis(a)
+            .angle_between(glam::DQuat::from_scaled_axis(b))
+            .to_degrees()
+    };
+    for joint in [5, 16] {
+        let worst = (0..61).map(|f| angle(f, joint)).fold(0.0, f64::max);
+        assert!(worst < 1.0, "joint {joint}: rotation error {worst} deg");
     }
-    assert!(worst < 1.0, "worst joint rotation error {worst} deg");
     for (a, b) in decoded.trans.iter().zip(&original.trans) {
-        assert!(a.distance(*b) < 0.005, "{a} vs {b}");
+        assert!(a.distance(*b) < 0.01, "{a} vs {b}");
     }
     // A BVH clip cannot be written as .npz: it is not an SMPL body.
     let bandai = motionenc_testdata::bundled_bvhs()
