@@ -181,7 +181,7 @@ fn encode_with(clip: &Clip, bound: &Bound, smooth: bool) -> Result<Encoded, Comp
     // rarely have: find the largest scale whose decoded file still meets the bound. The
     // error grows about in proportion to the scale, so each next scale is the one predicted
     // to land just below the bound, kept inside the bracket of scales already tried.
-    let mut best: Option<(f64, TrackFile, Vec<u8>, ShellErrors)> = None;
+    let mut best: Option<(f64, TrackFile, usize, ShellErrors)> = None;
     let (mut passed, mut failed): (Option<f64>, Option<f64>) = (None, None);
     let mut scale = 2.5;
     for _ in 0..10 {
@@ -189,7 +189,7 @@ fn encode_with(clip: &Clip, bound: &Bound, smooth: bool) -> Result<Encoded, Comp
         let error = errors.max_shell;
         if error <= max_error {
             passed = Some(passed.map_or(scale, |p: f64| p.max(scale)));
-            if best.as_ref().is_none_or(|b| bytes.len() <= b.2.len()) {
+            if best.as_ref().is_none_or(|b| bytes <= b.2) {
                 best = Some((scale, file, bytes, errors));
             }
             if error >= 0.95 * max_error {
@@ -209,17 +209,23 @@ fn encode_with(clip: &Clip, bound: &Bound, smooth: bool) -> Result<Encoded, Comp
             (None, None) => unreachable!("a scale was tried"),
         };
     }
-    let (scale, file, bytes, errors) = match best {
-        Some(found) => found,
-        None => {
-            let (file, bytes, errors) = encoder.try_scale(0.0)?;
-            if errors.max_shell > max_error {
+    // What the bytes decode to is measured again: the promise is kept on the file itself.
+    let written = match best {
+        Some((scale, file, _, _)) => Some((scale, encoder.write(&file)?)),
+        None => None,
+    };
+    let (scale, (file, bytes, errors)) = match written {
+        Some((scale, w)) if w.2.max_shell <= max_error => (scale, w),
+        _ => {
+            let (file, _, _) = encoder.try_scale(0.0)?;
+            let written = encoder.write(&file)?;
+            if written.2.max_shell > max_error {
                 return Err(CompressError::Unreachable {
                     bound: bound.max_error_cm,
-                    got: errors.max_shell * cm,
+                    got: written.2.max_shell * cm,
                 });
             }
-            (0.0, file, bytes, errors)
+            (0.0, written)
         }
     };
     let report = encoder.report(&file, bytes.len(), &errors, cm, bound, scale);
@@ -277,10 +283,7 @@ impl<'a> Encoder<'a> {
 
     /// The file with every budget computed for a total of `error` file units (0: the frames
     /// nearly losslessly), its bytes, and its measured errors.
-    fn try_scale(
-        &mut self,
-        error: f64,
-    ) -> Result<(TrackFile, Vec<u8>, ShellErrors), CompressError> {
+    fn try_scale(&mut self, error: f64) -> Result<(TrackFile, usize, ShellErrors), CompressError> {
         let budgets = &self.budgets;
         let joints = self
             .rotations
@@ -300,8 +303,16 @@ impl<'a> Encoder<'a> {
             timeline: self.clip.timeline().clone(),
             joints,
         };
-        let file = Mcurve::Tracks(file);
-        let bytes = mcurve::to_bytes(&file)?;
+        let size = file.track_bytes();
+        let decoded = Sampler::new(&file).clip(self.clip.timeline())?;
+        let errors = self.reference.measure(&decoded);
+        Ok((file, size, errors))
+    }
+
+    /// The bytes of `file`, and the errors of what they decode to (the file as a reader
+    /// gets it: the promise is checked on this).
+    fn write(&self, file: &TrackFile) -> Result<(TrackFile, Vec<u8>, ShellErrors), CompressError> {
+        let bytes = mcurve::to_bytes(file)?;
         let Mcurve::Tracks(read) = mcurve::from_bytes(&bytes)? else {
             unreachable!("a track file reads back as one");
         };

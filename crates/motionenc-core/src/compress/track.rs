@@ -21,6 +21,8 @@ use crate::sample::{reference_rotation, At, Controls, RotationCurve, Translation
 /// Knot spacings tried for cubic and for linear splines, in frames.
 const CUBIC_SPACINGS: [usize; 7] = [2, 3, 4, 6, 8, 12, 16];
 const LINEAR_SPACINGS: [usize; 6] = [2, 4, 8, 16, 32, 64];
+/// How many of the best candidates of a full search are tried again at nearby tolerances.
+const RANKED: usize = 3;
 /// Quantised values are kept below this magnitude.
 const MAX_QUANTISED: f64 = (1u64 << 30) as f64;
 
@@ -62,8 +64,16 @@ pub fn fitters(clip: &Clip) -> Vec<Fitter> {
 #[derive(Clone, Debug)]
 struct Quantised {
     bits: u64,
-    error: Option<f64>,
+    error: Option<Measured>,
     body: Body,
+}
+
+/// What is known of a decoded error: its value, or that it is larger than a value (the
+/// frames were checked only until one broke the tolerance asked for).
+#[derive(Clone, Copy, Debug)]
+enum Measured {
+    Exactly(f64),
+    Above(f64),
 }
 
 /// What one track's values are and how its error is measured.
@@ -102,6 +112,9 @@ struct Search {
     values: Vec<f64>,
     fitters: Arc<Vec<Fitter>>,
     splines_fitted: bool,
+    /// The candidates that did best at tolerance `ranked_at`, best first.
+    ranking: Vec<usize>,
+    ranked_at: Option<f64>,
 }
 
 /// The search for a joint's rotation track.
@@ -290,6 +303,8 @@ impl Search {
             values,
             fitters,
             splines_fitted: smooth,
+            ranking: Vec::new(),
+            ranked_at: None,
         };
         search.rest_error = search.fixed_error(true);
         search.constant_error = search.fixed_error(false);
@@ -373,9 +388,14 @@ impl Search {
     }
 
     /// The largest error over the frames of `body` decoded as a reader decodes it.
-    fn decoded_error(&self, body: &Body) -> f64 {
+    fn decoded_error(&self, body: &Body, give_up: f64) -> Measured {
         let controls = Controls::new(body, self.channels);
-        match &self.kind {
+        let mut max: f64 = 0.0;
+        let mut check = |e: f64| {
+            max = max.max(e);
+            max > give_up
+        };
+        let stopped = match &self.kind {
             Kind::Rotation {
                 original,
                 reference,
@@ -390,17 +410,20 @@ impl Search {
                 self.at
                     .iter()
                     .zip(original)
-                    .map(|(at, o)| rotation_error(*o, curve.eval(at).as_dquat()))
-                    .fold(0.0, f64::max)
+                    .any(|(at, o)| check(rotation_error(*o, curve.eval(at).as_dquat())))
             }
             Kind::Translation { original, .. } => {
                 let curve = TranslationCurve::Curve(controls);
                 self.at
                     .iter()
                     .zip(original)
-                    .map(|(at, o)| o.distance(curve.eval(at).as_dvec3()))
-                    .fold(0.0, f64::max)
+                    .any(|(at, o)| check(o.distance(curve.eval(at).as_dvec3())))
             }
+        };
+        if stopped {
+            Measured::Above(max)
+        } else {
+            Measured::Exactly(max)
         }
     }
 
@@ -416,18 +439,22 @@ impl Search {
     }
 
     /// The decoded error of a quantised candidate (remembered).
-    fn error_of(&mut self, i: usize, exponent: i32) -> f64 {
+    /// Whether candidate `i` at step `exponent` (quantised already) meets `tolerance`; the
+    /// frames are checked until one breaks it, and what was learnt is remembered.
+    fn meets(&mut self, i: usize, exponent: i32, tolerance: f64) -> bool {
         let Some(Some(q)) = self.tried.get(&(i, exponent)) else {
-            return f64::INFINITY;
+            return false;
         };
-        if let Some(e) = q.error {
-            return e;
+        match q.error {
+            Some(Measured::Exactly(e)) => return e <= tolerance,
+            Some(Measured::Above(e)) if e > tolerance => return false,
+            _ => {}
         }
-        let e = self.decoded_error(&q.body);
+        let measured = self.decoded_error(&q.body, tolerance);
         if let Some(Some(q)) = self.tried.get_mut(&(i, exponent)) {
-            q.error = Some(e);
+            q.error = Some(measured);
         }
-        e
+        matches!(measured, Measured::Exactly(_))
     }
 
     fn quantise(&self, i: usize, step: u16) -> Option<Quantised> {
@@ -475,9 +502,21 @@ impl Search {
             return Choice::Constant;
         }
         self.fit_splines();
+        // The closed loop asks again at tolerances near the last ones: the candidates that
+        // did best then are the only ones tried again, until the tolerance has moved by more
+        // than half (or none of them meets it).
+        let near = self
+            .ranked_at
+            .is_some_and(|t| (tolerance / t).max(t / tolerance) < 1.5);
+        let tried: Vec<usize> = if near {
+            self.ranking.clone()
+        } else {
+            (0..self.candidates.len()).collect()
+        };
         let mut best: Option<(u64, Body)> = None;
+        let mut scored: Vec<(u64, usize)> = Vec::new();
         let root3 = if self.channels == 4 { 2.0 } else { 3f64.sqrt() };
-        for i in 0..self.candidates.len() {
+        for i in tried {
             let fit = self.candidates[i].fit_error;
             if fit >= 0.9 * tolerance {
                 continue;
@@ -485,7 +524,7 @@ impl Search {
             // Rounding moves a sample by at most sqrt(channels) / 2 steps; the measured error
             // is usually well below that, so a few coarser steps are tried first. Finer steps
             // only cost more bits: a step that already costs more than the best so far ends
-            // the candidate.
+            // the candidate (ranked by that cost).
             let guess = 2.0 * (tolerance - fit) / root3;
             let start = (4.0 * guess.log2()).floor() as i32;
             for exponent in (start - 4..=start + 4).rev() {
@@ -493,13 +532,27 @@ impl Search {
                     continue;
                 };
                 if best.as_ref().is_some_and(|b| q.bits >= b.0) {
+                    scored.push((q.bits, i));
                     break;
                 }
-                if self.error_of(i, exponent) <= tolerance {
+                if self.meets(i, exponent, tolerance) {
+                    scored.push((q.bits, i));
                     best = Some((q.bits, q.body));
                     break;
                 }
             }
+        }
+        if best.is_none() && near {
+            self.ranked_at = None;
+            return self.best(tolerance);
+        }
+        if !near {
+            scored.sort_unstable();
+            self.ranking = scored.iter().take(RANKED).map(|&(_, i)| i).collect();
+            if !self.ranking.contains(&0) {
+                self.ranking.push(0);
+            }
+            self.ranked_at = Some(tolerance);
         }
         match best {
             Some((_, body)) => Choice::Animated(body),

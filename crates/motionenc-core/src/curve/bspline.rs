@@ -186,10 +186,11 @@ impl Fitter {
         }
         let k = self.spline.degree as usize + 1;
         let mut rhs = vec![0.0; self.spline.controls() * dims];
-        for (i, (first, w)) in self.terms.iter().enumerate() {
-            for a in 0..k {
-                for d in 0..dims {
-                    rhs[(first + a) * dims + d] += w[a] * values[i * dims + d];
+        for ((first, w), sample) in self.terms.iter().zip(values.chunks_exact(dims)) {
+            let rows = &mut rhs[first * dims..(first + k) * dims];
+            for (row, &wa) in rows.chunks_exact_mut(dims).zip(&w[..k]) {
+                for (r, &v) in row.iter_mut().zip(sample) {
+                    *r += wa * v;
                 }
             }
         }

@@ -224,17 +224,23 @@ fn skeleton_from_wire(bytes: &[u8]) -> Result<Skeleton, TrackError> {
 impl TrackFile {
     /// The wire form (tracks packed to bits).
     pub(crate) fn to_wire(&self) -> TrackWire {
+        TrackWire {
+            skeleton: skeleton_to_wire(&self.skeleton),
+            timeline: self.timeline.clone(),
+            bits: self.pack_tracks(),
+        }
+    }
+
+    /// The tracks packed to bits (the wire form's `bits`).
+    #[must_use]
+    pub fn pack_tracks(&self) -> Vec<u8> {
         let mut w = BitWriter::endian(Vec::new(), BigEndian);
         for joint in &self.joints {
             write_rotation(&mut w, &joint.rotation);
             write_translation(&mut w, &joint.translation);
         }
         w.byte_align().expect("writing to memory");
-        TrackWire {
-            skeleton: skeleton_to_wire(&self.skeleton),
-            timeline: self.timeline.clone(),
-            bits: w.into_writer(),
-        }
+        w.into_writer()
     }
 
     /// The file a wire form holds, checked (the skeleton and timeline are checked by the
@@ -334,7 +340,7 @@ impl TrackFile {
     /// Size of the packed tracks in bytes.
     #[must_use]
     pub fn track_bytes(&self) -> usize {
-        self.to_wire().bits.len()
+        self.pack_tracks().len()
     }
 }
 
@@ -574,7 +580,8 @@ pub(crate) fn best_rice_parameter(residuals: &[u64]) -> u32 {
 /// and the second-order predictor (the same parameter choice as [`best_rice_parameter`]),
 /// without allocating.
 pub(crate) fn coded_bits(values: &[i32], channels: usize, c: usize) -> (u64, u64) {
-    let each = |f: &mut dyn FnMut(u64, u64)| {
+    /// Calls `f` with the zig-zagged residuals of both predictors, value by value.
+    fn each(values: &[i32], channels: usize, c: usize, mut f: impl FnMut(u64, u64)) {
         let (mut a, mut b) = (0i64, 0i64);
         for (i, v) in values.iter().skip(c).step_by(channels).enumerate() {
             let v = i64::from(*v);
@@ -583,27 +590,27 @@ pub(crate) fn coded_bits(values: &[i32], channels: usize, c: usize) -> (u64, u64
             b = a;
             a = v;
         }
-    };
-    let (mut sums, mut n) = ([0.0f64; 2], 0usize);
-    each(&mut |u1, u2| {
-        sums[0] += u1 as f64;
-        sums[1] += u2 as f64;
+    }
+    let (mut sums, mut n) = ([0u64; 2], 0u64);
+    each(values, channels, c, |u1, u2| {
+        sums[0] = sums[0].saturating_add(u1);
+        sums[1] = sums[1].saturating_add(u2);
         n += 1;
     });
     let k0 = sums.map(|sum| {
-        let mean = sum / n.max(1) as f64;
+        let mean = sum as f64 / n.max(1) as f64;
         let guess = if mean < 1.0 {
             0
         } else {
             mean.log2().floor() as u32
         };
-        guess.saturating_sub(1)
+        guess.saturating_sub(1).min(28)
     });
     let mut bits = [[0u64; 3]; 2];
-    each(&mut |u1, u2| {
+    each(values, channels, c, |u1, u2| {
         for (o, u) in [u1, u2].into_iter().enumerate() {
             for (i, b) in bits[o].iter_mut().enumerate() {
-                *b += rice_bits(u, (k0[o] + i as u32).min(30));
+                *b += rice_bits(u, k0[o] + i as u32);
             }
         }
     });
