@@ -24,6 +24,8 @@ use glam::DVec3;
 /// The most spline segments a track may declare per frame of its clip (a bound that keeps a
 /// corrupt file from declaring a huge allocation; the encoder uses at most one per frame).
 pub const MAX_SEGMENTS_PER_FRAME: usize = 4;
+/// The most frames a track file may claim (a clip of 2^32 frames is over a year at 120 fps).
+pub const MAX_FRAMES: usize = 1 << 32;
 /// Rice quotients from this value on are escaped and stored in binary.
 const RICE_ESCAPE: u32 = 24;
 
@@ -133,6 +135,8 @@ pub enum TrackError {
     Trailing(usize),
     #[error("skeleton: {0}")]
     Skeleton(String),
+    #[error("the timeline claims {0} frames (at most {MAX_FRAMES})")]
+    TooManyFrames(usize),
 }
 
 /// The wire form: the skeleton (f32 offsets, deflated), the timeline, the tracks as one
@@ -248,6 +252,9 @@ impl TrackFile {
     pub(crate) fn from_wire(wire: TrackWire) -> Result<TrackFile, TrackError> {
         let skeleton = skeleton_from_wire(&wire.skeleton)?;
         let frames = wire.timeline.len();
+        if frames > MAX_FRAMES {
+            return Err(TrackError::TooManyFrames(frames));
+        }
         let mut r = BitReader::endian(std::io::Cursor::new(&wire.bits[..]), BigEndian);
         let mut joints = Vec::with_capacity(skeleton.len());
         for (j, joint) in skeleton.joints().iter().enumerate() {
@@ -502,6 +509,19 @@ fn read_body(r: &mut Reader, frames: usize, channels: usize) -> Result<Body, Rea
     }
     let order = if r.read_bit()? { 2 } else { 1 };
     let controls = basis.controls(frames);
+    // Every value takes at least one bit: a claim beyond the bits left is refused before
+    // anything is allocated for it.
+    let needed = controls
+        .saturating_mul(channels)
+        .saturating_add(5 * channels) as u64;
+    let position = r.position_in_bits().map_err(|_| ReadFail::Truncated)?;
+    let total = r.reader().map_or(0, |c| c.get_ref().len() as u64 * 8);
+    if needed > total.saturating_sub(position) {
+        return Err(ReadFail::Invalid(format!(
+            "{controls} control points of {channels} channels claimed, more than the {} bits left hold",
+            total.saturating_sub(position)
+        )));
+    }
     let mut values = vec![0i32; controls * channels];
     for c in 0..channels {
         let k: u32 = r.read_var(5)?;
