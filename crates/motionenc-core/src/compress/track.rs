@@ -264,9 +264,15 @@ enum Choice {
     Animated(Body),
 }
 
-/// The f16 bit pattern of the step `2^(exponent / 4)` (saturating at f16's range).
+/// Steps per doubling of the quantisation step on its grid.
+const STEPS_PER_OCTAVE: i32 = 4;
+
+/// The f16 bit pattern of the step `2^(exponent / STEPS_PER_OCTAVE)` (saturating at f16's
+/// range).
 fn step_bits(exponent: i32) -> u16 {
-    let step = 2f64.powf(f64::from(exponent) / 4.0).clamp(6e-8, 60000.0);
+    let step = 2f64
+        .powf(f64::from(exponent) / f64::from(STEPS_PER_OCTAVE))
+        .clamp(6e-8, 60000.0);
     half::f16::from_f64(step).to_bits()
 }
 
@@ -290,7 +296,8 @@ impl Search {
             fit_error: 0.0,
         }];
         // Fine enough for the f32 values a reader computes: about 2^-22 of the magnitude.
-        let lossless = (4.0 * (magnitude * 2f64.powi(-22)).log2()).floor() as i32;
+        let lossless =
+            (f64::from(STEPS_PER_OCTAVE) * (magnitude * 2f64.powi(-22)).log2()).floor() as i32;
         let mut search = Search {
             kind,
             at,
@@ -526,8 +533,9 @@ impl Search {
             // only cost more bits: a step that already costs more than the best so far ends
             // the candidate (ranked by that cost).
             let guess = 2.0 * (tolerance - fit) / root3;
-            let start = (4.0 * guess.log2()).floor() as i32;
-            for exponent in (start - 4..=start + 4).rev() {
+            let start = (f64::from(STEPS_PER_OCTAVE) * guess.log2()).floor() as i32;
+            let octave = STEPS_PER_OCTAVE;
+            for exponent in (start - octave..=start + octave).rev() {
                 let Some(q) = self.quantised(i, exponent) else {
                     continue;
                 };

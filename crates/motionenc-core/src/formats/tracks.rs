@@ -255,6 +255,7 @@ impl TrackFile {
         if frames > MAX_FRAMES {
             return Err(TrackError::TooManyFrames(frames));
         }
+        let total = wire.bits.len() as u64 * 8;
         let mut r = BitReader::endian(std::io::Cursor::new(&wire.bits[..]), BigEndian);
         let mut joints = Vec::with_capacity(skeleton.len());
         for (j, joint) in skeleton.joints().iter().enumerate() {
@@ -263,9 +264,10 @@ impl TrackFile {
                 name: joint.name.clone(),
                 what,
             };
-            let rotation = read_rotation(&mut r, frames).map_err(|e| e.into_error(&invalid))?;
+            let rotation =
+                read_rotation(&mut r, total, frames).map_err(|e| e.into_error(&invalid))?;
             let translation =
-                read_translation(&mut r, frames).map_err(|e| e.into_error(&invalid))?;
+                read_translation(&mut r, total, frames).map_err(|e| e.into_error(&invalid))?;
             joints.push(JointTracks {
                 rotation,
                 translation,
@@ -439,7 +441,7 @@ fn write_body(w: &mut Writer, body: &Body, channels: usize) {
     }
 }
 
-fn read_rotation(r: &mut Reader, frames: usize) -> Result<RotationTrack, ReadFail> {
+fn read_rotation(r: &mut Reader, total: u64, frames: usize) -> Result<RotationTrack, ReadFail> {
     Ok(match r.read_var::<u8>(2)? {
         0 => RotationTrack::Rest,
         1 => {
@@ -459,7 +461,7 @@ fn read_rotation(r: &mut Reader, frames: usize) -> Result<RotationTrack, ReadFai
             for c in &mut reference {
                 *c = r.read_var::<u16>(16)? as i16;
             }
-            let body = read_body(r, frames, if full { 4 } else { 3 })?;
+            let body = read_body(r, total, frames, if full { 4 } else { 3 })?;
             RotationTrack::Animated {
                 reference,
                 full,
@@ -469,7 +471,11 @@ fn read_rotation(r: &mut Reader, frames: usize) -> Result<RotationTrack, ReadFai
     })
 }
 
-fn read_translation(r: &mut Reader, frames: usize) -> Result<TranslationTrack, ReadFail> {
+fn read_translation(
+    r: &mut Reader,
+    total: u64,
+    frames: usize,
+) -> Result<TranslationTrack, ReadFail> {
     Ok(match r.read_var::<u8>(2)? {
         0 => TranslationTrack::Rest,
         1 => {
@@ -482,12 +488,12 @@ fn read_translation(r: &mut Reader, frames: usize) -> Result<TranslationTrack, R
             }
             TranslationTrack::Constant(t)
         }
-        2 => TranslationTrack::Animated(read_body(r, frames, 3)?),
+        2 => TranslationTrack::Animated(read_body(r, total, frames, 3)?),
         _ => return Err(ReadFail::Invalid("unknown translation track kind 3".into())),
     })
 }
 
-fn read_body(r: &mut Reader, frames: usize, channels: usize) -> Result<Body, ReadFail> {
+fn read_body(r: &mut Reader, total: u64, frames: usize, channels: usize) -> Result<Body, ReadFail> {
     let basis = match r.read_var::<u8>(2)? {
         0 => Basis::Samples,
         kind @ (1 | 2) => {
@@ -515,7 +521,6 @@ fn read_body(r: &mut Reader, frames: usize, channels: usize) -> Result<Body, Rea
         .saturating_mul(channels)
         .saturating_add(5 * channels) as u64;
     let position = r.position_in_bits().map_err(|_| ReadFail::Truncated)?;
-    let total = r.reader().map_or(0, |c| c.get_ref().len() as u64 * 8);
     if needed > total.saturating_sub(position) {
         return Err(ReadFail::Invalid(format!(
             "{controls} control points of {channels} channels claimed, more than the {} bits left hold",
@@ -689,12 +694,14 @@ mod tests {
             w.byte_align().unwrap();
             let bytes = w.into_writer();
             let mut r = BitReader::endian(std::io::Cursor::new(&bytes[..]), BigEndian);
-            let back = read_body(&mut r, values.len(), 3).ok().unwrap();
+            let back = read_body(&mut r, bytes.len() as u64 * 8, values.len(), 3)
+                .ok()
+                .unwrap();
             assert_eq!(back, body);
             // Every cut of the bits fails cleanly.
             for cut in 0..bytes.len() {
                 let mut r = BitReader::endian(std::io::Cursor::new(&bytes[..cut]), BigEndian);
-                assert!(read_body(&mut r, values.len(), 3).is_err());
+                assert!(read_body(&mut r, cut as u64 * 8, values.len(), 3).is_err());
             }
         }
     }
