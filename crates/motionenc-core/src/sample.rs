@@ -429,7 +429,7 @@ impl Sampler {
     /// `pose` (which must have one entry per joint).
     ///
     /// # Panics
-    /// If `pose` has fewer entries than the skeleton has joints.
+    /// If `pose` was not made for this skeleton (`LocalPose::new(sampler.skeleton().len())`).
     #[inline]
     pub fn sample_into(&self, t: f64, pose: &mut LocalPose) {
         self.sample_at_file_time(self.timeline.time(0) + t, pose);

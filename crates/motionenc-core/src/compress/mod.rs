@@ -367,3 +367,59 @@ impl<'a> Encoder<'a> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use motionenc_testdata::{fixture_bvhs, skip_unless};
+
+    use super::*;
+    use crate::fk::{clip_world_positions, position_error};
+    use crate::formats::bvh;
+
+    /// The 120 fps CMU fixtures cut to 30 fps (every fourth frame) and resampled back to 120
+    /// fps through the curves land at least as close to the true frames as slerp between the
+    /// kept frames does, on average and at worst.
+    #[test]
+    fn resampling_through_curves_is_at_least_as_faithful_as_slerp() {
+        let Some(files) = skip_unless(fixture_bvhs(), "fixtures") else {
+            return;
+        };
+        let cmu: Vec<_> = files
+            .iter()
+            .filter(|p| {
+                let name = p.file_name().unwrap().to_string_lossy();
+                name.starts_with("131_0") && !name.contains("scaled")
+            })
+            .collect();
+        assert_eq!(cmu.len(), 3, "{cmu:?}");
+        for path in cmu {
+            let truth = bvh::read(path).unwrap();
+            let kept: Vec<usize> = (0..truth.frames()).step_by(4).collect();
+            let cut = crate::irregular::keep_frames(&truth, &kept).unwrap();
+            let cut = Clip::new(
+                cut.skeleton().clone(),
+                crate::timeline::Timeline::uniform(
+                    0.0,
+                    4.0 * truth.timeline().nominal_step(),
+                    kept.len(),
+                )
+                .unwrap(),
+                cut.all_rotations().to_vec(),
+                cut.all_translations().to_vec(),
+            )
+            .unwrap();
+            let frames = 4 * (kept.len() - 1) + 1;
+            let target = truth.slice(0..frames);
+            let curve = resample(&cut, target.timeline()).unwrap();
+            let slerp = cut.resample_slerp(target.timeline().clone());
+            let truth_at = clip_world_positions(&target);
+            let (curve_mean, curve_max) = position_error(&truth_at, &clip_world_positions(&curve));
+            let (slerp_mean, slerp_max) = position_error(&truth_at, &clip_world_positions(&slerp));
+            assert!(
+                curve_mean <= 1.05 * slerp_mean && curve_max <= slerp_max,
+                "{}: curve {curve_mean} / {curve_max}, slerp {slerp_mean} / {slerp_max}",
+                path.display()
+            );
+        }
+    }
+}

@@ -61,20 +61,22 @@ pub fn cubic_weights<T>(f: T) -> [T; 4]
 where
     T: Copy
         + std::ops::Mul<Output = T>
+        + std::ops::Div<Output = T>
         + std::ops::Sub<Output = T>
         + std::ops::Add<Output = T>
         + From<f32>,
 {
+    // Small integers only: exact in any float type.
     let one = T::from(1.0);
-    let sixth = T::from(1.0 / 6.0);
+    let six = T::from(6.0);
     let g = one - f;
     let f2 = f * f;
     let f3 = f2 * f;
     [
-        g * g * g * sixth,
-        (T::from(3.0) * f3 - T::from(6.0) * f2 + T::from(4.0)) * sixth,
-        (T::from(-3.0) * f3 + T::from(3.0) * f2 + T::from(3.0) * f + one) * sixth,
-        f3 * sixth,
+        g * g * g / six,
+        (T::from(3.0) * f3 - T::from(6.0) * f2 + T::from(4.0)) / six,
+        (T::from(-3.0) * f3 + T::from(3.0) * f2 + T::from(3.0) * f + one) / six,
+        f3 / six,
     ]
 }
 
@@ -290,7 +292,7 @@ mod tests {
             };
             for i in 0..=100 {
                 let (first, w) = s.weights(f64::from(i) * 0.05);
-                assert!(first + degree as usize < s.controls());
+                assert!(first + (degree as usize) < s.controls());
                 assert!((w.iter().sum::<f64>() - 1.0).abs() < 1e-12);
                 assert!(w.iter().all(|&x| x >= 0.0));
             }
