@@ -190,6 +190,52 @@ impl Clip {
         }
     }
 
+    /// This clip at the times of `timeline` through Catmull-Rom cubics between neighbouring
+    /// frames: through every frame exactly, with continuous velocity. Rotations are
+    /// interpolated component-wise after aligning the four frames' signs, then normalised.
+    #[must_use]
+    pub fn resample_smooth(&self, timeline: Timeline) -> Clip {
+        let n = self.skeleton.len();
+        let last = self.frames() - 1;
+        let mut rotations = Vec::with_capacity(timeline.len() * n);
+        let mut translations = Vec::with_capacity(rotations.capacity());
+        for k in 0..timeline.len() {
+            let (i, f) = self.timeline.locate(timeline.time(k));
+            let frames = [i.saturating_sub(1), i, (i + 1).min(last), (i + 2).min(last)];
+            let (f2, f3) = (f * f, f * f * f);
+            let w = [
+                0.5 * (-f3 + 2.0 * f2 - f),
+                0.5 * (3.0 * f3 - 5.0 * f2 + 2.0),
+                0.5 * (-3.0 * f3 + 4.0 * f2 + f),
+                0.5 * (f3 - f2),
+            ];
+            for j in 0..n {
+                let at = |m: usize| frames[m] * n + j;
+                let pivot = self.rotations[at(1)];
+                let mut q = DQuat::from_xyzw(0.0, 0.0, 0.0, 0.0);
+                let mut t = DVec3::ZERO;
+                for m in 0..4 {
+                    let r = self.rotations[at(m)];
+                    let r = if r.dot(pivot) < 0.0 { -r } else { r };
+                    q = q + r * w[m];
+                    t += self.translations[at(m)] * w[m];
+                }
+                rotations.push(if q.length_squared() > 0.0 {
+                    q.normalize()
+                } else {
+                    pivot
+                });
+                translations.push(t);
+            }
+        }
+        Clip {
+            skeleton: self.skeleton.clone(),
+            timeline,
+            rotations,
+            translations,
+        }
+    }
+
     /// A clip of the frames `range` of this one, keeping their timestamps.
     #[must_use]
     pub fn slice(&self, range: std::ops::Range<usize>) -> Clip {

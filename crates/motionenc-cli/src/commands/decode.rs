@@ -55,7 +55,11 @@ pub fn run(args: DecodeArgs) -> anyhow::Result<()> {
         let timeline = match (&times, args.fps) {
             (Some(times), _) => Timeline::variable(times.clone())?,
             (None, Some(fps)) => at_rate(file.timeline(), file.skeleton().len(), fps)?,
-            // BVH and npz store one frame time: irregular times are never written as uniform.
+            // npz keeps every frame's time.
+            (None, None) if crate::input::has_extension(&job.output, "npz") => {
+                file.timeline().clone()
+            }
+            // BVH stores one frame time: irregular times are never written as uniform.
             (None, None) => {
                 let (cover, on_grid) = file.timeline().uniform_cover();
                 if let (Timeline::Variable(_), false) = (file.timeline(), on_grid) {

@@ -1,6 +1,6 @@
 //! `motionenc resample IN.bvh -o OUT.bvh (--fps F | --times FILE) [--method curve|slerp]`: a
-//! clip at a new frame rate or at given timestamps, sampled from error-bounded curves through
-//! its frames (default, within 0.01 cm of every frame), or by slerp of rotations and lerp of translations between the
+//! clip at a new frame rate or at given timestamps, sampled from Catmull-Rom cubics through
+//! its frames (default), or by slerp of rotations and lerp of translations between the
 //! neighbouring frames. Several inputs (or directories) with `-o DIR` run as a batch.
 
 use std::path::{Path, PathBuf};
@@ -16,8 +16,7 @@ use crate::output::{self, Job};
 /// How poses between the source frames are made.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
 pub enum Method {
-    /// Sample error-bounded curves through the clip's frames (within 0.01 cm of every frame,
-    /// shell metric).
+    /// Catmull-Rom cubics through every frame (continuous velocity).
     #[default]
     Curve,
     /// Slerp of rotations, lerp of translations between the two neighbouring frames.

@@ -236,20 +236,11 @@ fn encode_with(clip: &Clip, bound: &Bound, smooth: bool) -> Result<Encoded, Comp
     })
 }
 
-/// The bound [`resample`] keeps at the input frames: well below any visible difference, so
-/// that resampling through curves is as faithful as interpolating the frames themselves.
-pub const RESAMPLE_BOUND_CM: f64 = 0.01;
-
-/// `clip` at the times of `timeline`, sampled from tracks that pass within
-/// [`RESAMPLE_BOUND_CM`] of every input frame (shell metric), joined by Catmull-Rom cubics
-/// (continuous velocity).
+/// `clip` at the times of `timeline` through Catmull-Rom cubics between its frames
+/// ([`Clip::resample_smooth`]): through every frame exactly, with continuous velocity, in
+/// time and memory that follow the output.
 pub fn resample(clip: &Clip, timeline: &crate::timeline::Timeline) -> Result<Clip, CompressError> {
-    let bound = Bound {
-        max_error_cm: RESAMPLE_BOUND_CM,
-        ..Bound::default()
-    };
-    let encoded = encode_with(clip, &bound, true)?;
-    Ok(Sampler::new(&encoded.file).clip(timeline)?)
+    Ok(clip.resample_smooth(timeline.clone()))
 }
 
 impl<'a> Encoder<'a> {

@@ -16,7 +16,7 @@
 //! let values: Vec<f64> = times.iter().map(|t| 2.0 * t + 1.0).collect();
 //! let spline = Spline { degree: 3, segments: 4 };
 //! let controls = fit(spline, 0.0, 1.0, &times, &values, 1).unwrap();
-//! let (first, weights) = spline.weights(0.5);
+//! let (first, weights) = spline.weights(0.5 * 4.0); // t = 0.5 is 2 of the 4 spans
 //! let y: f64 = (0..4).map(|k| weights[k] * controls[first + k]).sum();
 //! assert!((y - 2.0).abs() < 1e-9);
 //! ```
