@@ -47,10 +47,14 @@ struct CurveInfo {
 pub fn run(path: &Path, json: bool) -> anyhow::Result<()> {
     let file = mcurve::read(path)?;
     let file_size = std::fs::metadata(path)?.len();
-    let info = match &file {
+    let mut info = match &file {
         mcurve::Mcurve::Windows(windows) => describe(windows, path, file_size),
         mcurve::Mcurve::Tracks(tracks) => describe_tracks(tracks, path, file_size),
     };
+    // The version the file was written in (it read, so its header is whole).
+    let mut header = [0u8; 12];
+    std::io::Read::read_exact(&mut std::fs::File::open(path)?, &mut header)?;
+    info.format_version = u32::from_le_bytes([header[8], header[9], header[10], header[11]]);
     let text = if json {
         serde_json::to_string(&info)? + "\n"
     } else {

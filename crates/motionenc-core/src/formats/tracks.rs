@@ -338,7 +338,9 @@ impl TrackFile {
                     )));
                 }
                 let step = half::f16::from_bits(body.step);
-                if !(step.is_finite() && step.to_f32() > 0.0) || !(1..=2).contains(&body.order) {
+                let valid =
+                    step.is_finite() && step.to_f32() > 0.0 && (1..=2).contains(&body.order);
+                if !valid {
                     return Err(invalid(format!("step {step}, order {}", body.order)));
                 }
             }
