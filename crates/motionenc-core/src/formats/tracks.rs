@@ -689,7 +689,7 @@ mod tests {
                 basis: Basis::Samples,
                 step: half::f16::from_f32(0.5).to_bits(),
                 order,
-                values: values.iter().flat_map(|&v| [v, -v / 2, 1]).collect(),
+                values: values.iter().flat_map(|&v| [v, v / -2, 1]).collect(),
             };
             let mut w = BitWriter::endian(Vec::new(), BigEndian);
             write_body(&mut w, &body, 3);
