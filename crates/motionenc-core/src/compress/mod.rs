@@ -161,11 +161,6 @@ struct Encoder<'a> {
 
 /// Encodes `clip` within `bound`; see the module docs.
 pub fn encode(clip: &Clip, bound: &Bound) -> Result<Encoded, CompressError> {
-    encode_with(clip, bound, false)
-}
-
-/// [`encode`], with only Catmull-Rom curves through the frames when `smooth`.
-fn encode_with(clip: &Clip, bound: &Bound, smooth: bool) -> Result<Encoded, CompressError> {
     bound.validate()?;
     let cm = bound
         .cm_per_unit
@@ -175,7 +170,7 @@ fn encode_with(clip: &Clip, bound: &Bound, smooth: bool) -> Result<Encoded, Comp
     }
     let max_error = bound.max_error_cm / cm;
     let shell = bound.shell_cm / cm;
-    let mut encoder = Encoder::new(clip, shell, smooth);
+    let mut encoder = Encoder::new(clip, shell);
 
     // The first-order budgets (scale 1) assume aligned errors, which independent tracks
     // rarely have: find the largest scale whose decoded file still meets the bound. The
@@ -244,23 +239,19 @@ pub fn resample(clip: &Clip, timeline: &crate::timeline::Timeline) -> Result<Cli
 }
 
 impl<'a> Encoder<'a> {
-    fn new(clip: &'a Clip, shell: f64, smooth: bool) -> Encoder<'a> {
+    fn new(clip: &'a Clip, shell: f64) -> Encoder<'a> {
         let timeline = clip.timeline();
         let at: Vec<At> = (0..clip.frames())
             .map(|i| At::new(timeline, timeline.time(i)))
             .collect();
         let at = std::sync::Arc::new(at);
         let joints = clip.skeleton().joints();
-        let fitters = std::sync::Arc::new(if smooth {
-            Vec::new()
-        } else {
-            track::fitters(clip)
-        });
+        let fitters = std::sync::Arc::new(track::fitters(clip));
         let rotations = (0..joints.len())
-            .map(|j| RotationSearch::new(clip, j, at.clone(), smooth, fitters.clone()))
+            .map(|j| RotationSearch::new(clip, j, at.clone(), fitters.clone()))
             .collect();
         let translations = (0..joints.len())
-            .map(|j| TranslationSearch::new(clip, j, at.clone(), smooth, fitters.clone()))
+            .map(|j| TranslationSearch::new(clip, j, at.clone(), fitters.clone()))
             .collect();
         Encoder {
             clip,

@@ -126,14 +126,13 @@ pub struct RotationSearch(Search);
 pub struct TranslationSearch(Search);
 
 impl RotationSearch {
-    /// The search for the rotation of joint `j` of `clip`; `at` locates each frame's time.
+    /// The search for the rotation of joint `j` of `clip`; `at` locates each frame's time,
+    /// `fitters` fit the spline candidates at the frames' times.
     #[must_use]
-    /// With `smooth`, the only curve is the frames joined by Catmull-Rom cubics.
     pub fn new(
         clip: &Clip,
         j: usize,
         at: Arc<Vec<At>>,
-        smooth: bool,
         fitters: Arc<Vec<Fitter>>,
     ) -> RotationSearch {
         let n = clip.skeleton().len();
@@ -183,9 +182,7 @@ impl RotationSearch {
             full,
             constant,
         };
-        RotationSearch(Search::new(
-            kind, at, channels, values, 1.0, smooth, fitters,
-        ))
+        RotationSearch(Search::new(kind, at, channels, values, 1.0, fitters))
     }
 
     /// The cheapest track within `angle` radians at every frame (0: nearly lossless).
@@ -219,7 +216,6 @@ impl TranslationSearch {
         clip: &Clip,
         j: usize,
         at: Arc<Vec<At>>,
-        smooth: bool,
         fitters: Arc<Vec<Fitter>>,
     ) -> TranslationSearch {
         let n = clip.skeleton().len();
@@ -241,7 +237,7 @@ impl TranslationSearch {
             offset: clip.skeleton().joints()[j].offset,
             constant: mean.as_vec3().to_array(),
         };
-        TranslationSearch(Search::new(kind, at, 3, values, magnitude, smooth, fitters))
+        TranslationSearch(Search::new(kind, at, 3, values, magnitude, fitters))
     }
 
     /// The cheapest track within `distance` file units at every frame (0: nearly lossless).
@@ -283,15 +279,10 @@ impl Search {
         channels: usize,
         values: Vec<f64>,
         magnitude: f64,
-        smooth: bool,
         fitters: Arc<Vec<Fitter>>,
     ) -> Search {
         let candidates = vec![Candidate {
-            basis: if smooth {
-                Basis::SmoothSamples
-            } else {
-                Basis::Samples
-            },
+            basis: Basis::Samples,
             controls: values.clone(),
             fit_error: 0.0,
         }];
@@ -309,7 +300,7 @@ impl Search {
             tried: HashMap::new(),
             values,
             fitters,
-            splines_fitted: smooth,
+            splines_fitted: false,
             ranking: Vec::new(),
             ranked_at: None,
         };
