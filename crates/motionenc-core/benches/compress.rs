@@ -1,8 +1,9 @@
 //! Speed of the error-bounded encoder and of sampling its files, beside the fixed-shape
-//! codec, on the bundled clips (Bandai-Namco, 22 joints, 30 fps; CMU 131_01, 31 joints, 120
-//! fps): encoding at 1 cm in frames per second, and one pose at a uniformly random time
+//! codec: encoding at 1 cm in frames per second, and one pose at a uniformly random time
 //! (`Sampler::sample_into`, warm cache), to compare with ACL 2.1's figures in
-//! `../shared/anchors/README.md`.
+//! `../shared/anchors/README.md`. The clips: a 285-frame Bandai walk like ACL's (22 joints,
+//! 30 fps; from `../shared`, the bundled Bandai clip without it) and the bundled CMU 131_01
+//! (31 joints, 120 fps).
 //!
 //! `cargo bench -p motionenc-core --bench compress`
 
@@ -13,10 +14,15 @@ use motionenc_core::formats::bvh;
 use motionenc_core::sample::{LocalPose, Sampler};
 
 fn bundled(name: &str) -> motionenc_core::Clip {
-    let path = motionenc_testdata::bundled_bvhs()
-        .into_iter()
-        .find(|p| p.to_string_lossy().contains(name))
-        .expect("a bundled clip");
+    let walk = motionenc_testdata::bandai_dir()
+        .map(|dir| dir.join("dataset-2_walk_normal_004.bvh"))
+        .filter(|path| name == "bandai" && path.is_file());
+    let path = walk.unwrap_or_else(|| {
+        motionenc_testdata::bundled_bvhs()
+            .into_iter()
+            .find(|p| p.to_string_lossy().contains(name))
+            .expect("a bundled clip")
+    });
     bvh::read(&path).expect("a readable clip")
 }
 

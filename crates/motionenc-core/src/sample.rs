@@ -14,7 +14,7 @@
 //! sampler.sample_into(0.5 * sampler.duration(), &mut pose);
 //! ```
 
-use glam::{DVec3, Quat, Vec3, Vec4};
+use glam::{DVec3, Mat4, Quat, Vec3, Vec4};
 
 use crate::clip::{Clip, ClipError};
 use crate::curve::bspline::{cubic_weights, Spline};
@@ -51,7 +51,12 @@ pub struct Sampler {
     /// The pose of the tracks that do not move (the others are overwritten).
     fixed: LocalPose,
     groups: Vec<Group>,
-    /// The widest group's row.
+    /// The animated tracks by kind, so that each kind is one loop without branches; their
+    /// offsets are into the row of every group's sums side by side.
+    vectors: Vec<VectorBlock>,
+    quaternions: Vec<Lane>,
+    translations: Vec<Lane>,
+    /// The length of that row.
     width: usize,
 }
 
@@ -76,18 +81,33 @@ impl At {
     #[must_use]
     #[inline]
     pub(crate) fn new(timeline: &Timeline, t: f64) -> At {
-        let (start, end) = timeline.span();
-        let (frame, frac) = timeline.locate(t);
-        let span = end - start;
-        let u = if span > 0.0 {
-            ((t - start) / span).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
-        At {
-            frame,
-            frac: frac as f32,
-            u,
+        match *timeline {
+            // One division instead of a search: what an engine calls every frame.
+            Timeline::Uniform { start, step, len } if len > 1 => {
+                let last = (len - 1) as f64;
+                let x = ((t - start) / step).clamp(0.0, last);
+                let frame = (x as usize).min(len - 2);
+                At {
+                    frame,
+                    frac: (x - frame as f64) as f32,
+                    u: x / last,
+                }
+            }
+            _ => {
+                let (start, end) = timeline.span();
+                let (frame, frac) = timeline.locate(t);
+                let span = end - start;
+                let u = if span > 0.0 {
+                    ((t - start) / span).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                At {
+                    frame,
+                    frac: frac as f32,
+                    u,
+                }
+            }
         }
     }
 }
@@ -97,16 +117,39 @@ impl At {
 pub(crate) struct Controls {
     basis: Basis,
     channels: usize,
+    /// Rows of `channels` values, padded by [`padded_rows`].
     values: Vec<f32>,
+}
+
+/// Rows `rows` padded so that every time reads whole rows `first..first + count` of
+/// [`Terms`] without a branch: the first row repeated before Catmull-Rom samples (whose
+/// first span reads one row before it), the last row after them (two for Catmull-Rom), which
+/// is what clamping the row index would read.
+fn padded_rows(basis: Basis, rows: &[f32], width: usize) -> Vec<f32> {
+    let (lead, trail) = match basis {
+        Basis::SmoothSamples => (1, 2),
+        Basis::Samples | Basis::Spline(_) => (0, 1),
+    };
+    let (first, last) = (&rows[..width], &rows[rows.len() - width..]);
+    let mut out = Vec::with_capacity(rows.len() + (lead + trail) * width);
+    for _ in 0..lead {
+        out.extend_from_slice(first);
+    }
+    out.extend_from_slice(rows);
+    for _ in 0..trail {
+        out.extend_from_slice(last);
+    }
+    out
 }
 
 impl Controls {
     pub(crate) fn new(body: &Body, channels: usize) -> Controls {
         let step = body.step();
+        let rows: Vec<f32> = body.values.iter().map(|&n| n as f32 * step).collect();
         Controls {
             basis: body.basis,
             channels,
-            values: body.values.iter().map(|&n| n as f32 * step).collect(),
+            values: padded_rows(body.basis, &rows, channels),
         }
     }
 
@@ -114,53 +157,50 @@ impl Controls {
     #[inline]
     pub(crate) fn eval(&self, at: &At, out: &mut [f32; 4]) {
         let c = self.channels;
-        let terms = Terms::new(self.basis, self.values.len() / c, at);
+        let terms = Terms::new(self.basis, at);
+        let rows = &self.values[terms.first * c..(terms.first + terms.count) * c];
         for (k, o) in out.iter_mut().enumerate().take(c) {
-            let mut sum = terms.w[0] * self.values[terms.rows[0] * c + k];
+            let mut sum = terms.w[0] * rows[k];
             for r in 1..terms.count {
-                sum += terms.w[r] * self.values[terms.rows[r] * c + k];
+                sum += terms.w[r] * rows[r * c + k];
             }
             *o = sum;
         }
     }
 }
 
-/// The control points acting at a time and their weights: what every track of one basis
-/// shares, so the sampler computes it once per basis.
+/// The rows acting at a time (`first..first + count` of the padded rows) and their weights:
+/// what every track of one basis shares, so the sampler computes it once per basis.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Terms {
-    rows: [usize; 4],
-    w: [f32; 4],
+    first: usize,
     count: usize,
+    w: [f32; 4],
 }
 
 impl Terms {
-    /// The terms of `basis` with `controls` control points at `at`.
+    /// The terms of `basis` at `at`.
     #[inline]
-    pub(crate) fn new(basis: Basis, controls: usize, at: &At) -> Terms {
+    pub(crate) fn new(basis: Basis, at: &At) -> Terms {
+        let (i, f) = (at.frame, at.frac);
         match basis {
-            Basis::Samples | Basis::SmoothSamples if at.frame + 1 >= controls => Terms {
-                rows: [at.frame.min(controls - 1), 0, 0, 0],
-                w: [1.0, 0.0, 0.0, 0.0],
-                count: 1,
-            },
             Basis::Samples => Terms {
-                rows: [at.frame, at.frame + 1, 0, 0],
-                w: [1.0 - at.frac, at.frac, 0.0, 0.0],
+                first: i,
                 count: 2,
+                w: [1.0 - f, f, 0.0, 0.0],
             },
             Basis::SmoothSamples => {
-                let (i, f) = (at.frame, at.frac);
                 let (f2, f3) = (f * f, f * f * f);
                 Terms {
-                    rows: [i.saturating_sub(1), i, i + 1, (i + 2).min(controls - 1)],
+                    // Padded: row `i` is frame `i - 1`.
+                    first: i,
+                    count: 4,
                     w: [
                         0.5 * (-f3 + 2.0 * f2 - f),
                         0.5 * (3.0 * f3 - 5.0 * f2 + 2.0),
                         0.5 * (-3.0 * f3 + 4.0 * f2 + f),
                         0.5 * (f3 - f2),
                     ],
-                    count: 4,
                 }
             }
             Basis::Spline(Spline { degree, segments }) => {
@@ -170,15 +210,15 @@ impl Terms {
                 let f = (x - i as f64) as f32;
                 if degree == 1 {
                     Terms {
-                        rows: [i, i + 1, 0, 0],
-                        w: [1.0 - f, f, 0.0, 0.0],
+                        first: i,
                         count: 2,
+                        w: [1.0 - f, f, 0.0, 0.0],
                     }
                 } else {
                     Terms {
-                        rows: [i, i + 1, i + 2, i + 3],
-                        w: cubic_weights(f),
+                        first: i,
                         count: 4,
+                        w: cubic_weights(f),
                     }
                 }
             }
@@ -187,18 +227,18 @@ impl Terms {
 }
 
 /// The tracks of one basis, their control points interleaved row by row (one row per control
-/// point, every track's channels side by side), so one pose reads a few contiguous rows.
+/// point, every track's channels side by side, each track in four channels), so one pose
+/// reads a few contiguous rows four channels at a time, and every track is read back from
+/// the one aligned store that summed it.
 #[derive(Clone, Debug)]
 struct Group {
     basis: Basis,
-    controls: usize,
     /// Channels per row.
     width: usize,
+    /// Rows padded by [`padded_rows`].
     values: Vec<f32>,
-    /// The tracks by kind, so that each kind is one loop without branches.
-    vectors: Vec<Lane>,
-    quaternions: Vec<Lane>,
-    translations: Vec<Lane>,
+    /// Where the group's row of sums starts in the pose's scratch row.
+    start: usize,
 }
 
 /// One track of a group: which joint it drives, where its channels start in a row, and its
@@ -279,7 +319,7 @@ impl RotationCurve {
                 } else {
                     relative_from_vector(Vec3::new(out[0], out[1], out[2]))
                 };
-                *reference * relative
+                product(*reference, relative)
             }
         }
     }
@@ -296,6 +336,91 @@ pub(crate) fn relative_from_vector(v: Vec3) -> Quat {
         Quat::from_xyzw(v.x, v.y, v.z, 0.0)
     } else {
         Quat::from_xyzw(v.x, v.y, v.z, (1.0 - n2).sqrt())
+    }
+}
+
+/// `r * q`, with the operations in the order [`VectorBlock`] does them four at a time, so
+/// that the encoder's check of one track and the sampler agree to the bit.
+#[must_use]
+#[inline]
+pub(crate) fn product(r: Quat, q: Quat) -> Quat {
+    let (r, q) = (r.to_array(), q.to_array());
+    let [rx, ry, rz, rw] = r;
+    let [qx, qy, qz, qw] = q;
+    Quat::from_xyzw(
+        rw * qx + rx * qw + ry * qz - rz * qy,
+        rw * qy - rx * qz + ry * qw + rz * qx,
+        rw * qz + rx * qy - ry * qx + rz * qw,
+        rw * qw - rx * qx - ry * qy - rz * qz,
+    )
+}
+
+/// Four rotation tracks stored as vector parts, sampled together: the vectors transposed
+/// into one register per component, so that completing and rotating them costs a quarter of
+/// doing it track by track.
+#[derive(Clone, Copy, Debug)]
+struct VectorBlock {
+    joints: [usize; 4],
+    /// Where each track's `x, y, z` are in the row of sums.
+    offsets: [usize; 4],
+    /// The reference rotations, one component per register: `x, y, z, w`.
+    reference: [Vec4; 4],
+}
+
+impl VectorBlock {
+    /// Blocks of `lanes`, the last one filled up by repeating its last lane (which writes the
+    /// same rotation twice).
+    fn blocks(lanes: &[Lane]) -> Vec<VectorBlock> {
+        lanes
+            .chunks(4)
+            .map(|chunk| {
+                let lane = |k: usize| chunk[k.min(chunk.len() - 1)];
+                let component = |c: usize| {
+                    Vec4::from_array(std::array::from_fn(|k| lane(k).reference.to_array()[c]))
+                };
+                VectorBlock {
+                    joints: std::array::from_fn(|k| lane(k).joint),
+                    offsets: std::array::from_fn(|k| lane(k).offset),
+                    reference: std::array::from_fn(component),
+                }
+            })
+            .collect()
+    }
+
+    /// The four rotations from `sums`, written into `rotations`.
+    #[inline]
+    fn sample(&self, sums: &[f32], rotations: &mut [Quat]) {
+        let load = |k: usize| Vec4::from_slice(&sums[self.offsets[k]..self.offsets[k] + 4]);
+        let v = Mat4::from_cols(load(0), load(1), load(2), load(3)).transpose();
+        let (x, y, z) = (v.x_axis, v.y_axis, v.z_axis);
+        let n2 = x * x + y * y + z * z;
+        if n2.cmpgt(Vec4::ONE).any() {
+            // Quantisation pushed a vector past the unit ball: rare, one track at a time.
+            for k in 0..4 {
+                let relative = relative_from_vector(Vec3::new(x[k], y[k], z[k]));
+                let r = Quat::from_vec4(Vec4::new(
+                    self.reference[0][k],
+                    self.reference[1][k],
+                    self.reference[2][k],
+                    self.reference[3][k],
+                ));
+                rotations[self.joints[k]] = product(r, relative);
+            }
+            return;
+        }
+        let c = Vec4::ONE - n2;
+        let w = Vec4::new(c.x.sqrt(), c.y.sqrt(), c.z.sqrt(), c.w.sqrt());
+        let [rx, ry, rz, rw] = self.reference;
+        let q = Mat4::from_cols(
+            rw * x + rx * w + ry * z - rz * y,
+            rw * y - rx * z + ry * w + rz * x,
+            rw * z + rx * y - ry * x + rz * w,
+            rw * w - rx * x - ry * y - rz * z,
+        )
+        .transpose();
+        for k in 0..4 {
+            rotations[self.joints[k]] = Quat::from_vec4(q.col(k));
+        }
     }
 }
 
@@ -326,52 +451,8 @@ impl Sampler {
     #[must_use]
     pub fn new(file: &TrackFile) -> Sampler {
         let joints = file.skeleton.joints();
-        let frames = file.timeline.len();
         let mut fixed = LocalPose::new(joints.len());
-        let mut groups: Vec<Group> = Vec::new();
-        let mut add = |joint: usize, kind: LaneKind, controls: Controls| {
-            let at = match groups.iter().position(|g| g.basis == controls.basis) {
-                Some(at) => at,
-                None => {
-                    groups.push(Group {
-                        basis: controls.basis,
-                        controls: controls.basis.controls(frames),
-                        width: 0,
-                        values: Vec::new(),
-                        vectors: Vec::new(),
-                        quaternions: Vec::new(),
-                        translations: Vec::new(),
-                    });
-                    groups.len() - 1
-                }
-            };
-            let group = &mut groups[at];
-            let (lanes, reference) = match kind {
-                LaneKind::Rotation {
-                    reference,
-                    full: false,
-                } => (&mut group.vectors, reference),
-                LaneKind::Rotation {
-                    reference,
-                    full: true,
-                } => (&mut group.quaternions, reference),
-                LaneKind::Translation => (&mut group.translations, Quat::IDENTITY),
-            };
-            lanes.push(Lane {
-                reference,
-                joint,
-                offset: group.width,
-            });
-            // Re-interleave: rows grow by this track's channels.
-            let (old, c) = (group.width, controls.channels);
-            let mut values = Vec::with_capacity(group.controls * (old + c));
-            for row in 0..group.controls {
-                values.extend_from_slice(&group.values[row * old..row * old + old]);
-                values.extend_from_slice(&controls.values[row * c..row * c + c]);
-            }
-            group.values = values;
-            group.width += c;
-        };
+        let mut animated: Vec<(usize, LaneKind, Controls)> = Vec::new();
         for (j, (tracks, joint)) in file.joints.iter().zip(joints).enumerate() {
             match RotationCurve::new(&tracks.rotation) {
                 RotationCurve::Fixed(q) => fixed.rotations[j] = q,
@@ -379,32 +460,74 @@ impl Sampler {
                     reference,
                     full,
                     controls,
-                } => add(j, LaneKind::Rotation { reference, full }, controls),
+                } => animated.push((j, LaneKind::Rotation { reference, full }, controls)),
             }
             match TranslationCurve::new(&tracks.translation, joint.offset) {
                 TranslationCurve::Fixed(t) => fixed.translations[j] = t,
-                TranslationCurve::Curve(controls) => add(j, LaneKind::Translation, controls),
+                TranslationCurve::Curve(controls) => {
+                    animated.push((j, LaneKind::Translation, controls));
+                }
             }
         }
-        // Rows padded to a multiple of four channels, for sampling four at a time.
-        for group in &mut groups {
-            let (old, padded) = (group.width, group.width.div_ceil(4) * 4);
-            let mut values = Vec::with_capacity(group.controls * padded);
-            for row in group.values.chunks_exact(old.max(1)).take(group.controls) {
-                values.extend_from_slice(row);
-                values.extend(std::iter::repeat_n(0.0, padded - old));
-            }
-            group.values = values;
-            group.width = padded;
-        }
-        let width = groups.iter().map(|g| g.width).max().unwrap_or(0);
-        Sampler {
+        let mut vectors = Vec::new();
+        let mut sampler = Sampler {
             skeleton: file.skeleton.clone(),
             timeline: file.timeline.clone(),
             fixed,
-            groups,
-            width,
+            groups: Vec::new(),
+            vectors: Vec::new(),
+            quaternions: Vec::new(),
+            translations: Vec::new(),
+            width: 0,
+        };
+        let mut bases: Vec<Basis> = Vec::new();
+        for (_, _, c) in &animated {
+            if !bases.contains(&c.basis) {
+                bases.push(c.basis);
+            }
         }
+        for basis in bases {
+            let members: Vec<&(usize, LaneKind, Controls)> = animated
+                .iter()
+                .filter(|(_, _, c)| c.basis == basis)
+                .collect();
+            let start = sampler.width;
+            let mut offset = start;
+            for (joint, kind, _) in &members {
+                let (lanes, reference) = match *kind {
+                    LaneKind::Rotation { reference, full } if full => {
+                        (&mut sampler.quaternions, reference)
+                    }
+                    LaneKind::Rotation { reference, .. } => (&mut vectors, reference),
+                    LaneKind::Translation => (&mut sampler.translations, Quat::IDENTITY),
+                };
+                lanes.push(Lane {
+                    reference,
+                    joint: *joint,
+                    offset,
+                });
+                offset += 4;
+            }
+            let width = offset - start;
+            let rows = members[0].2.values.len() / members[0].2.channels;
+            let mut values = Vec::with_capacity(rows * width);
+            for row in 0..rows {
+                for (_, _, c) in &members {
+                    let ch = c.channels;
+                    values.extend_from_slice(&c.values[row * ch..row * ch + ch]);
+                    values.resize(values.len() + 4 - ch, 0.0);
+                }
+            }
+            sampler.groups.push(Group {
+                basis,
+                width,
+                values,
+                start,
+            });
+            sampler.width = start + width;
+        }
+        sampler.vectors = VectorBlock::blocks(&vectors);
+        sampler
     }
 
     /// The joint hierarchy the poses are for.
@@ -444,42 +567,37 @@ impl Sampler {
             pose.scratch.resize(self.width, 0.0);
         }
         for group in &self.groups {
-            let terms = Terms::new(group.basis, group.controls, &at);
+            let terms = Terms::new(group.basis, &at);
             let w = group.width;
-            let sum = &mut pose.scratch[..w];
-            let row = |r: usize| &group.values[terms.rows[r] * w..terms.rows[r] * w + w];
-            // Four channels at a time (rows are padded to a multiple of four).
-            let rows: [&[f32]; 4] = std::array::from_fn(|r| row(r.min(terms.count - 1)));
+            let rows = &group.values[terms.first * w..(terms.first + terms.count) * w];
+            let sums = pose.scratch[group.start..group.start + w].chunks_exact_mut(4);
+            let row = |r: usize| rows[r * w..r * w + w].chunks_exact(4).map(Vec4::from_slice);
             let tw = terms.w;
-            let at4 = |r: usize, i: usize| Vec4::from_slice(&rows[r][i..i + 4]);
-            for (k, out) in sum.chunks_exact_mut(4).enumerate() {
-                let i = 4 * k;
-                let acc = match terms.count {
-                    1 => at4(0, i) * tw[0],
-                    2 => at4(0, i) * tw[0] + at4(1, i) * tw[1],
-                    _ => {
-                        at4(0, i) * tw[0]
-                            + at4(1, i) * tw[1]
-                            + at4(2, i) * tw[2]
-                            + at4(3, i) * tw[3]
-                    }
-                };
-                acc.write_to_slice(out);
+            if terms.count == 2 {
+                for (out, (a, b)) in sums.zip(row(0).zip(row(1))) {
+                    (a * tw[0] + b * tw[1]).write_to_slice(out);
+                }
+            } else {
+                let (ab, cd) = (row(0).zip(row(1)), row(2).zip(row(3)));
+                for (out, ((a, b), (c, d))) in sums.zip(ab.zip(cd)) {
+                    (a * tw[0] + b * tw[1] + c * tw[2] + d * tw[3]).write_to_slice(out);
+                }
             }
-            for lane in &group.vectors {
-                let v = &sum[lane.offset..lane.offset + 3];
-                pose.rotations[lane.joint] =
-                    lane.reference * relative_from_vector(Vec3::new(v[0], v[1], v[2]));
-            }
-            for lane in &group.quaternions {
-                let v = &sum[lane.offset..lane.offset + 4];
-                pose.rotations[lane.joint] =
-                    lane.reference * Quat::from_xyzw(v[0], v[1], v[2], v[3]).normalize();
-            }
-            for lane in &group.translations {
-                let v = &sum[lane.offset..lane.offset + 3];
-                pose.translations[lane.joint] = Vec3::new(v[0], v[1], v[2]);
-            }
+        }
+        let sums = &pose.scratch;
+        for block in &self.vectors {
+            block.sample(sums, &mut pose.rotations);
+        }
+        for lane in &self.quaternions {
+            let v = &sums[lane.offset..lane.offset + 4];
+            pose.rotations[lane.joint] = product(
+                lane.reference,
+                Quat::from_xyzw(v[0], v[1], v[2], v[3]).normalize(),
+            );
+        }
+        for lane in &self.translations {
+            let v = &sums[lane.offset..lane.offset + 3];
+            pose.translations[lane.joint] = Vec3::new(v[0], v[1], v[2]);
         }
     }
 
@@ -500,5 +618,147 @@ impl Sampler {
             rotations,
             translations,
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use glam::DVec3;
+
+    use super::*;
+    use crate::formats::tracks::JointTracks;
+    use crate::skeleton::{Channel, Joint};
+
+    fn body(rng: &mut fastrand::Rng, basis: Basis, frames: usize, channels: usize) -> Body {
+        let values = (0..basis.controls(frames) * channels)
+            .map(|_| rng.i32(-900..=900))
+            .collect();
+        Body {
+            basis,
+            step: half::f16::from_f32(1.0 / 1024.0).to_bits(),
+            order: 1,
+            values,
+        }
+    }
+
+    /// A chain of joints with every kind of track on every basis: vector parts (some beyond
+    /// the unit ball), whole quaternions, translations, rest values and constants.
+    fn every_track(timeline: Timeline) -> TrackFile {
+        let frames = timeline.len();
+        let mut rng = fastrand::Rng::with_seed(11);
+        let cubic = Spline {
+            degree: 3,
+            segments: 3,
+        };
+        let linear = Spline {
+            degree: 1,
+            segments: 2,
+        };
+        let bases = [
+            Basis::Samples,
+            Basis::SmoothSamples,
+            Basis::Spline(cubic),
+            Basis::Spline(linear),
+        ];
+        let mut joints = Vec::new();
+        let mut tracks = Vec::new();
+        for j in 0..13 {
+            let basis = bases[j % bases.len()];
+            let rotation = match j % 5 {
+                0 => RotationTrack::Rest,
+                1 => RotationTrack::Constant([0.0, 0.6, 0.0, 0.8]),
+                2 => RotationTrack::Animated {
+                    reference: [1200, -300, 16000],
+                    full: true,
+                    body: body(&mut rng, basis, frames, 4),
+                },
+                _ => {
+                    let mut body = body(&mut rng, basis, frames, 3);
+                    if j == 4 {
+                        // A control point at 1.5: the vector leaves the unit ball.
+                        body.values[0] = 1536;
+                    }
+                    RotationTrack::Animated {
+                        reference: [-2000, 500, 300],
+                        full: false,
+                        body,
+                    }
+                }
+            };
+            let translation = match j % 3 {
+                0 => TranslationTrack::Animated(body(&mut rng, basis, frames, 3)),
+                1 => TranslationTrack::Constant([1.0, 2.0, 3.0]),
+                _ => TranslationTrack::Rest,
+            };
+            tracks.push(JointTracks {
+                rotation,
+                translation,
+            });
+            joints.push(Joint {
+                name: format!("j{j}"),
+                parent: j.checked_sub(1),
+                offset: DVec3::new(0.0, 10.0, 0.0),
+                channels: vec![Channel::Zrotation, Channel::Xrotation, Channel::Yrotation],
+                end_site: None,
+            });
+        }
+        TrackFile {
+            skeleton: Skeleton::new(joints).unwrap(),
+            timeline,
+            joints: tracks,
+        }
+    }
+
+    /// The sampler's grouped, four-at-a-time path gives, to the bit, what the tracks give
+    /// one by one (the path the encoder checks its budgets with), at random times, before
+    /// and after the clip, and at the frames, on uniform, variable and one-frame timelines.
+    #[test]
+    fn grouped_sampling_equals_track_by_track() {
+        let timelines = [
+            Timeline::uniform(0.25, 0.1, 9).unwrap(),
+            Timeline::variable(vec![0.0, 0.05, 0.3, 0.31, 0.7, 1.0]).unwrap(),
+            Timeline::uniform(0.0, 0.1, 1).unwrap(),
+        ];
+        for timeline in timelines {
+            let file = every_track(timeline.clone());
+            let sampler = Sampler::new(&file);
+            let mut pose = LocalPose::new(file.skeleton.len());
+            let (start, end) = timeline.span();
+            let mut rng = fastrand::Rng::with_seed(5);
+            let mut times: Vec<f64> = (0..200)
+                .map(|_| start - 0.1 + rng.f64() * (end - start + 0.2))
+                .collect();
+            times.extend(timeline.times());
+            for t in times {
+                sampler.sample_at_file_time(t, &mut pose);
+                let at = At::new(&timeline, t);
+                for (j, (tracks, joint)) in
+                    file.joints.iter().zip(file.skeleton.joints()).enumerate()
+                {
+                    let rotation = RotationCurve::new(&tracks.rotation).eval(&at);
+                    let translation =
+                        TranslationCurve::new(&tracks.translation, joint.offset).eval(&at);
+                    assert_eq!(
+                        pose.rotations[j].to_array(),
+                        rotation.to_array(),
+                        "joint {j} at {t}"
+                    );
+                    assert_eq!(pose.translations[j], translation, "joint {j} at {t}");
+                    assert!(pose.rotations[j].is_normalized(), "joint {j} at {t}");
+                }
+            }
+        }
+    }
+
+    /// Sampling starts from 0 at the first frame, whatever the file's clock.
+    #[test]
+    fn sample_into_counts_from_the_first_frame() {
+        let file = every_track(Timeline::uniform(2.0, 0.1, 9).unwrap());
+        let sampler = Sampler::new(&file);
+        assert!((sampler.duration() - 0.8).abs() < 1e-12);
+        let (mut a, mut b) = (LocalPose::new(13), LocalPose::new(13));
+        sampler.sample_into(0.35, &mut a);
+        sampler.sample_at_file_time(2.35, &mut b);
+        assert_eq!(a, b);
     }
 }
