@@ -458,13 +458,16 @@ impl Search {
     fn quantise(&self, i: usize, step: u16) -> Option<Quantised> {
         let c = &self.candidates[i];
         let s = f64::from(half::f16::from_bits(step).to_f32());
+        let inverse = 1.0 / s;
         let mut values = Vec::with_capacity(c.controls.len());
         for &x in &c.controls {
-            let n = (x / s).round();
-            if n.abs() >= MAX_QUANTISED {
+            // Rounded half away from zero without a call to `round` (not inlined on
+            // baseline x86-64); either neighbour of a tie is a valid quantisation.
+            let r = x * inverse;
+            if r.abs() >= MAX_QUANTISED - 0.5 {
                 return None;
             }
-            values.push(n as i32);
+            values.push((r + 0.5f64.copysign(r)) as i32);
         }
         let ch = self.channels;
         let (first, second) = (0..ch)

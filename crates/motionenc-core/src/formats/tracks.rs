@@ -580,6 +580,7 @@ fn unzigzag(u: u64) -> i64 {
 
 /// Bits of `u` as a Rice code with parameter `k` (escape included).
 #[inline]
+#[inline]
 pub(crate) fn rice_bits(u: u64, k: u32) -> u64 {
     let q = u >> k;
     if q < u64::from(RICE_ESCAPE) {
@@ -607,23 +608,22 @@ pub(crate) fn best_rice_parameter(residuals: &[u64]) -> u32 {
 /// and the second-order predictor (the same parameter choice as [`best_rice_parameter`]),
 /// without allocating.
 pub(crate) fn coded_bits(values: &[i32], channels: usize, c: usize) -> (u64, u64) {
-    /// Calls `f` with the zig-zagged residuals of both predictors, value by value.
-    fn each(values: &[i32], channels: usize, c: usize, mut f: impl FnMut(u64, u64)) {
-        let (mut a, mut b) = (0i64, 0i64);
-        for (i, v) in values.iter().skip(c).step_by(channels).enumerate() {
-            let v = i64::from(*v);
-            let second = if i >= 2 { 2 * a - b } else { a };
-            f(zigzag(v - a), zigzag(v - second));
-            b = a;
-            a = v;
-        }
+    // The zig-zagged residuals of both predictors, side by side: one pass to find them and
+    // their sums, then branch-free passes over a contiguous array for the three parameters.
+    let mut residuals: Vec<[u64; 2]> = Vec::with_capacity(values.len() / channels.max(1) + 1);
+    let (mut a, mut b) = (0i64, 0i64);
+    let mut sums = [0u64; 2];
+    for (i, v) in values.iter().skip(c).step_by(channels).enumerate() {
+        let v = i64::from(*v);
+        let second = if i >= 2 { 2 * a - b } else { a };
+        let u = [zigzag(v - a), zigzag(v - second)];
+        sums[0] = sums[0].saturating_add(u[0]);
+        sums[1] = sums[1].saturating_add(u[1]);
+        residuals.push(u);
+        b = a;
+        a = v;
     }
-    let (mut sums, mut n) = ([0u64; 2], 0u64);
-    each(values, channels, c, |u1, u2| {
-        sums[0] = sums[0].saturating_add(u1);
-        sums[1] = sums[1].saturating_add(u2);
-        n += 1;
-    });
+    let n = residuals.len();
     let k0 = sums.map(|sum| {
         let mean = sum as f64 / n.max(1) as f64;
         let guess = if mean < 1.0 {
@@ -633,16 +633,9 @@ pub(crate) fn coded_bits(values: &[i32], channels: usize, c: usize) -> (u64, u64
         };
         guess.saturating_sub(1).min(28)
     });
-    let mut bits = [[0u64; 3]; 2];
-    each(values, channels, c, |u1, u2| {
-        for (o, u) in [u1, u2].into_iter().enumerate() {
-            for (i, b) in bits[o].iter_mut().enumerate() {
-                *b += rice_bits(u, k0[o] + i as u32);
-            }
-        }
-    });
-    let best = |b: [u64; 3]| 5 + b.into_iter().min().unwrap_or(0);
-    (best(bits[0]), best(bits[1]))
+    let cost = |o: usize, k: u32| -> u64 { residuals.iter().map(|u| rice_bits(u[o], k)).sum() };
+    let best = |o: usize| 5 + (0..3).map(|i| cost(o, k0[o] + i)).min().unwrap_or(0);
+    (best(0), best(1))
 }
 
 fn write_rice(w: &mut Writer, u: u64, k: u32) {
