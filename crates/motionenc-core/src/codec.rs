@@ -31,12 +31,11 @@ use crate::curve::{
 };
 use crate::features::FeatureLayout;
 use crate::fit::{fit_piecewise, FitError};
-use crate::fk;
 use crate::formats::mcurve::{
     self, CurveFile, FitSettings, McurveError, Precision, Space, TimeInversion,
 };
+use crate::metric;
 use crate::model::{PoseModel, SkeletonMismatch, GLOBAL_DIMS};
-use crate::rotation::rotation_angle_deg;
 use crate::timeline::Timeline;
 use crate::units::cm_per_unit;
 
@@ -56,8 +55,8 @@ pub struct EncodeOptions {
 impl EncodeOptions {
     /// The default encoding (see `Default`).
     pub const DEFAULT_ENCODING: Encoding = Encoding::DEFAULT_BEZIER;
-    /// The paper's window of 30 frames.
-    pub const DEFAULT_WINDOW_FRAMES: u32 = 30;
+    /// The paper's window, as the fitter has it ([`crate::fit::DEFAULT_WINDOW`]).
+    pub const DEFAULT_WINDOW_FRAMES: u32 = crate::fit::DEFAULT_WINDOW as u32;
 }
 
 impl Default for EncodeOptions {
@@ -511,7 +510,8 @@ fn with_inversion(window: WindowCurve, inversion: TimeInversion) -> WindowCurve 
 }
 
 /// Size and error of `decoded` against `original` (public so that a clip encoded from part of
-/// its frames can be measured against all of them).
+/// its frames can be measured against all of them); the errors are
+/// [`metric::joint_errors`], in centimetres by [`cm_per_unit`].
 #[must_use]
 pub fn measure(
     original: &Clip,
@@ -521,16 +521,7 @@ pub fn measure(
 ) -> EncodeReport {
     let skeleton = original.skeleton();
     let cm = cm_per_unit(skeleton);
-    let (mean_pos, max_pos) = fk::position_error(
-        &fk::clip_world_positions(original),
-        &fk::clip_world_positions(decoded),
-    );
-    let (mut sum_rot, mut max_rot) = (0.0, 0.0_f64);
-    for (a, b) in original.all_rotations().iter().zip(decoded.all_rotations()) {
-        let angle = rotation_angle_deg(*a, *b);
-        sum_rot += angle;
-        max_rot = max_rot.max(angle);
-    }
+    let errors = metric::joint_errors(original, decoded);
     let raw_bytes = 4 * skeleton.channel_count() * original.frames();
     EncodeReport {
         encoding: encoding_label(&file.encoding),
@@ -545,10 +536,10 @@ pub fn measure(
         raw_bytes,
         ratio: raw_bytes as f64 / encoded_bytes as f64,
         cm_per_unit: cm,
-        mean_joint_error_cm: mean_pos * cm,
-        max_joint_error_cm: max_pos * cm,
-        mean_rotation_error_deg: sum_rot / original.all_rotations().len() as f64,
-        max_rotation_error_deg: max_rot,
+        mean_joint_error_cm: errors.mean_position * cm,
+        max_joint_error_cm: errors.max_position * cm,
+        mean_rotation_error_deg: errors.mean_rotation_deg,
+        max_rotation_error_deg: errors.max_rotation_deg,
     }
 }
 
@@ -574,7 +565,9 @@ mod tests {
     use motionenc_testdata::{bandai_sample, fixture_bvhs, skip_unless};
 
     use super::*;
+    use crate::fk;
     use crate::formats::bvh;
+    use crate::rotation::rotation_angle_deg;
 
     fn fixtures() -> Option<Vec<(String, Clip)>> {
         let files = skip_unless(fixture_bvhs(), "fixtures")?;
@@ -589,11 +582,11 @@ mod tests {
         )
     }
 
+    /// The fixture `name`, or `None` (said on stderr) without `../shared`; one missing from
+    /// a `../shared` that is there fails the test.
     fn fixture(name: &str) -> Option<Clip> {
-        fixtures()?
-            .into_iter()
-            .find(|(n, _)| n == name)
-            .map(|(_, c)| c)
+        let found = fixtures()?.into_iter().find(|(n, _)| n == name);
+        Some(found.unwrap_or_else(|| panic!("no fixture {name}")).1)
     }
 
     fn at_rate(clip: &Clip, fps: f64) -> Timeline {
@@ -752,26 +745,6 @@ mod tests {
             "{r:?}"
         );
         assert!(r.mean_joint_error_cm != exact.mean_joint_error_cm);
-    }
-
-    #[test]
-    fn units_follow_the_skeleton_size() {
-        let (Some(cmu), Some(metres), Some(cm)) = (
-            fixture("131_01.bvh"),
-            fixture("scaled_131_01.bvh"),
-            fixture("walk.bvh"),
-        ) else {
-            return;
-        };
-        assert_eq!(cm_per_unit(metres.skeleton()), 100.0);
-        assert_eq!(cm_per_unit(cm.skeleton()), 1.0);
-        // CMU's own unit is 0.056444 m (mocap.cs.cmu.edu FAQ).
-        let cmu_unit = cm_per_unit(cmu.skeleton());
-        assert!((cmu_unit - 5.6444).abs() < 0.1, "{cmu_unit}");
-        let Some(bandai) = bandai_sample(1) else {
-            return;
-        };
-        assert_eq!(cm_per_unit(bvh::read(&bandai[0]).unwrap().skeleton()), 1.0);
     }
 
     #[test]

@@ -48,6 +48,7 @@ pub mod rotation;
 pub mod sample;
 pub mod skeleton;
 pub mod smpl;
+pub mod takes;
 pub mod timeline;
 pub mod units;
 

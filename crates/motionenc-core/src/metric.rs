@@ -27,6 +27,40 @@ use glam::{DQuat, DVec3};
 
 use crate::clip::Clip;
 use crate::fk;
+use crate::rotation::rotation_angle_deg;
+
+/// Joint-position and local-rotation errors of a decoding, over every joint (root included)
+/// and frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct JointErrors {
+    /// Mean and largest world-position distance, in file units.
+    pub mean_position: f64,
+    pub max_position: f64,
+    /// Mean and largest angle between the original and decoded local rotations, in degrees.
+    pub mean_rotation_deg: f64,
+    pub max_rotation_deg: f64,
+}
+
+/// The [`JointErrors`] of `decoded` against `original` (the same skeleton and frames).
+#[must_use]
+pub fn joint_errors(original: &Clip, decoded: &Clip) -> JointErrors {
+    let (mean_position, max_position) = fk::position_error(
+        &fk::clip_world_positions(original),
+        &fk::clip_world_positions(decoded),
+    );
+    let (mut sum, mut max_rotation_deg) = (0.0, 0.0_f64);
+    for (a, b) in original.all_rotations().iter().zip(decoded.all_rotations()) {
+        let angle = rotation_angle_deg(*a, *b);
+        sum += angle;
+        max_rotation_deg = max_rotation_deg.max(angle);
+    }
+    JointErrors {
+        mean_position,
+        max_position,
+        mean_rotation_deg: sum / original.all_rotations().len().max(1) as f64,
+        max_rotation_deg,
+    }
+}
 
 /// The original clip's joints and shell vertices, computed once and compared with any number
 /// of decodings.

@@ -70,3 +70,41 @@ impl Branches {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use motionenc_testdata::{bandai_sample, fixture_bvhs, skip_unless};
+
+    use super::*;
+    use crate::formats::bvh;
+
+    /// The skeleton of the fixture `name`, or `None` (said on stderr) without `../shared`.
+    fn fixture(name: &str) -> Option<Skeleton> {
+        let files = skip_unless(fixture_bvhs(), "fixtures")?;
+        let path = files
+            .iter()
+            .find(|p| p.file_name().is_some_and(|n| n == name))
+            .unwrap_or_else(|| panic!("no fixture {name}"));
+        Some(bvh::read(path).unwrap().skeleton().clone())
+    }
+
+    #[test]
+    fn units_follow_the_skeleton_size() {
+        let (Some(cmu), Some(metres), Some(cm)) = (
+            fixture("131_01.bvh"),
+            fixture("scaled_131_01.bvh"),
+            fixture("walk.bvh"),
+        ) else {
+            return;
+        };
+        assert_eq!(cm_per_unit(&metres), 100.0);
+        assert_eq!(cm_per_unit(&cm), 1.0);
+        // CMU's own unit is 0.056444 m (mocap.cs.cmu.edu FAQ).
+        let cmu_unit = cm_per_unit(&cmu);
+        assert!((cmu_unit - 5.6444).abs() < 0.1, "{cmu_unit}");
+        let Some(bandai) = skip_unless(bandai_sample(1), "Bandai set") else {
+            return;
+        };
+        assert_eq!(cm_per_unit(bvh::read(&bandai[0]).unwrap().skeleton()), 1.0);
+    }
+}

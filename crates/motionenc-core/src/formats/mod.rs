@@ -7,3 +7,21 @@ pub mod npy;
 pub mod npz;
 pub mod sniff;
 pub mod tracks;
+
+use std::path::Path;
+
+/// The lower-case extension of `path` ("" when it has none), which says what format a file
+/// is.
+#[must_use]
+pub fn extension(path: &Path) -> String {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase()
+}
+
+/// Whether `path` ends in `.{ext}` (`ext` in lower case; the file's in any case).
+#[must_use]
+pub fn has_extension(path: &Path, ext: &str) -> bool {
+    extension(path) == ext
+}

@@ -4,8 +4,10 @@ use glam::DVec3;
 use motionenc_testdata::{bandai_sample, fixture_bvhs, skip_unless};
 
 use super::*;
+use crate::clip::Clip;
 use crate::fk;
-use crate::rotation::rotation_angle_deg;
+use crate::rotation::{rotation_angle_deg, Axis, EulerOrder};
+use crate::timeline::Timeline;
 
 /// Two joints, 9 channels, an End Site; line numbers in the comments of the error tests
 /// refer to this text.

@@ -1,0 +1,104 @@
+//! A clip library split into training and validation clips by take, the one split that
+//! training and evaluation share: a clip whose file name ends in a take number divisible by
+//! 10 (`..._010.bvh`, `..._020.bvh`) is a validation clip, so no frame of a validation take is
+//! ever seen in training. Every motion and style of the Bandai-Namco set has takes numbered
+//! from 1, so each keeps about a tenth of its takes out.
+//!
+//! ```
+//! use std::path::Path;
+//! use motionenc_core::takes::{is_validation, take_number};
+//!
+//! let clip = Path::new("data/dataset-2_walk_normal_010.bvh");
+//! assert_eq!(take_number(clip), Some(10));
+//! assert!(is_validation(clip));
+//! assert!(!is_validation(Path::new("dataset-2_walk_normal_011.bvh")));
+//! ```
+
+use std::path::{Path, PathBuf};
+
+use thiserror::Error;
+
+use crate::formats::has_extension;
+
+/// Why the clips of a folder could not be listed.
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum TakesError {
+    #[error("{path}: {source}")]
+    ReadDir {
+        path: String,
+        source: std::io::Error,
+    },
+    #[error("no .bvh files in {0}")]
+    NoClips(String),
+}
+
+/// The take number at the end of a file stem (`dataset-2_walk_normal_010` -> 10).
+#[must_use]
+pub fn take_number(path: &Path) -> Option<u32> {
+    let stem = path.file_stem()?.to_str()?;
+    let digits = stem.len() - stem.trim_end_matches(|c: char| c.is_ascii_digit()).len();
+    stem[stem.len() - digits..].parse().ok()
+}
+
+/// Whether a clip belongs to the validation part.
+#[must_use]
+pub fn is_validation(path: &Path) -> bool {
+    take_number(path).is_some_and(|n| n % 10 == 0)
+}
+
+/// Every `.bvh` file directly in the folders, sorted (the order fixes a training run); a
+/// folder without one is an error.
+pub fn bvh_files(dirs: &[PathBuf]) -> Result<Vec<PathBuf>, TakesError> {
+    let mut files = Vec::new();
+    for dir in dirs {
+        let entries = std::fs::read_dir(dir).map_err(|source| TakesError::ReadDir {
+            path: dir.display().to_string(),
+            source,
+        })?;
+        let before = files.len();
+        for entry in entries.flatten() {
+            let path = entry.path();
+            if has_extension(&path, "bvh") {
+                files.push(path);
+            }
+        }
+        if files.len() == before {
+            return Err(TakesError::NoClips(dir.display().to_string()));
+        }
+    }
+    files.sort();
+    Ok(files)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn take_numbers_split_every_tenth_take() {
+        let p = Path::new("x/dataset-2_walk_normal_010.bvh");
+        assert_eq!(take_number(p), Some(10));
+        assert!(is_validation(p));
+        assert!(!is_validation(Path::new("dataset-2_walk_normal_011.bvh")));
+        assert!(!is_validation(Path::new("clip.bvh")));
+        assert_eq!(take_number(Path::new("take7.bvh")), Some(7));
+    }
+
+    #[test]
+    fn folders_list_their_bvh_files_sorted_and_an_empty_one_is_an_error() {
+        let dir = tempfile::tempdir().unwrap();
+        for name in ["b_002.BVH", "a_010.bvh", "notes.txt"] {
+            std::fs::write(dir.path().join(name), "").unwrap();
+        }
+        let files = bvh_files(&[dir.path().to_path_buf()]).unwrap();
+        let names: Vec<_> = files.iter().map(|p| p.file_name().unwrap()).collect();
+        assert_eq!(names, ["a_010.bvh", "b_002.BVH"]);
+        let empty = tempfile::tempdir().unwrap();
+        let err = bvh_files(&[empty.path().to_path_buf()]).unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            format!("no .bvh files in {}", empty.path().display())
+        );
+    }
+}
