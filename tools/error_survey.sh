@@ -110,6 +110,7 @@ cases=(
   "motionenc fit traj.npy --times flat.npy"
   "motionenc fit traj.npy --window 1"
   "motionenc fit traj.npy --encoding sine --curves 100000"
+  "motionenc fit traj.npy --encoding bezier --curves 5"
 )
 
 echo "| Command | stderr | exit |"

@@ -3,8 +3,12 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
-use motionenc_core::formats::{bvh, npz};
+use motionenc_core::codec;
+use motionenc_core::formats::{bvh, mcurve, npz};
 use motionenc_core::Clip;
+
+use crate::files::{check_file, extension, has_extension};
+use crate::times::at_rate;
 
 /// The formats commands read clips from, as file extensions.
 pub const CLIP_EXTENSIONS: &[&str] = &["bvh", "npz"];
@@ -18,16 +22,25 @@ pub struct InputArgs {
     pub skeleton: Option<PathBuf>,
 }
 
-/// Checks that `path` names a file that can be opened, with the plain words a user expects
-/// (`no such file`, `is a directory`) rather than an operating system error code.
-pub fn check_file(path: &Path) -> anyhow::Result<()> {
-    match std::fs::metadata(path) {
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-            bail!("{}: no such file", path.display())
+/// The clip at `path`: a `.mcurve` sampled at `fps` (default: the encoded clip's own
+/// times), or any other clip file resampled at `fps` by slerp when given.
+pub fn load_clip(path: &Path, fps: Option<f64>) -> anyhow::Result<Clip> {
+    if has_extension(path, "mcurve") {
+        let file = mcurve::read(path)?;
+        let timeline = match fps {
+            Some(fps) => at_rate(file.timeline(), file.skeleton().len(), fps)?,
+            None => file.timeline().clone(),
+        };
+        return codec::decode_file(&file, &timeline, None)
+            .with_context(|| format!("{}: cannot decode", path.display()));
+    }
+    let clip = read_clip(path)?;
+    match fps {
+        None => Ok(clip),
+        Some(fps) => {
+            let timeline = at_rate(clip.timeline(), clip.skeleton().len(), fps)?;
+            Ok(clip.resample_slerp(timeline))
         }
-        Err(e) => bail!("{}: cannot read: {e}", path.display()),
-        Ok(m) if m.is_dir() => bail!("{}: is a directory, not a file", path.display()),
-        Ok(_) => Ok(()),
     }
 }
 
@@ -85,18 +98,4 @@ fn read_npz(path: &Path, skeleton: Option<&Path>) -> anyhow::Result<Clip> {
     motion
         .to_clip(rest.as_ref())
         .with_context(|| format!("{}: cannot make a clip", path.display()))
-}
-
-/// The lower-case extension of `path` ("" when it has none).
-fn extension(path: &Path) -> String {
-    path.extension()
-        .and_then(|e| e.to_str())
-        .unwrap_or("")
-        .to_ascii_lowercase()
-}
-
-/// Whether `path` ends in `.{ext}` (any case).
-#[must_use]
-pub fn has_extension(path: &Path, ext: &str) -> bool {
-    extension(path) == ext
 }

@@ -6,10 +6,17 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod commands;
+mod encoding;
 mod figure;
+mod files;
+mod fit_latent;
 mod input;
+mod model;
 mod output;
+mod print;
+mod report;
 mod text;
+mod times;
 
 /// Human motion as continuous-time curves: compress, resample, in-between and export
 /// motion-capture clips.
@@ -105,7 +112,7 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            commands::report(&e);
+            report::report(&e);
             ExitCode::FAILURE
         }
     }

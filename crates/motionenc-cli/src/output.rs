@@ -8,7 +8,6 @@
 //!   still finish; a summary line counts both, and the exit code says whether any failed.
 
 use std::collections::HashSet;
-use std::fmt;
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -17,7 +16,8 @@ use anyhow::{bail, Context};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 
-use crate::commands::error_line;
+use crate::files::has_extension;
+use crate::report::{error_line, AlreadyReported};
 
 /// Writes a file at `path` through `write`, atomically: the bytes go to a temporary file in
 /// the same directory, which is renamed over `path` only once complete. Refuses to write to
@@ -220,11 +220,7 @@ pub fn plan(
             output.display()
         );
     }
-    if !output.exists()
-        && output
-            .extension()
-            .is_some_and(|e| e.eq_ignore_ascii_case(output_ext))
-    {
+    if !output.exists() && has_extension(output, output_ext) {
         bail!(
             "{}: with several inputs or a directory, -o must be a directory, not a .{output_ext} file name",
             output.display()
@@ -266,10 +262,7 @@ fn files_with_extension(dir: &Path, ext: &str) -> anyhow::Result<Vec<PathBuf>> {
                 .path();
             if path.is_dir() {
                 stack.push(path);
-            } else if path
-                .extension()
-                .is_some_and(|e| e.eq_ignore_ascii_case(ext))
-            {
+            } else if has_extension(&path, ext) {
                 out.push(path);
             }
         }
@@ -277,19 +270,6 @@ fn files_with_extension(dir: &Path, ext: &str) -> anyhow::Result<Vec<PathBuf>> {
     out.sort();
     Ok(out)
 }
-
-/// The error of a batch in which some files failed; they were already reported one by one,
-/// so the binary prints nothing more for it and only exits non-zero.
-#[derive(Debug)]
-pub struct AlreadyReported;
-
-impl fmt::Display for AlreadyReported {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str("some files failed")
-    }
-}
-
-impl std::error::Error for AlreadyReported {}
 
 /// Runs `work` on every job of `plan`. A single job's error is returned as it is; in a batch
 /// the jobs run in parallel behind a progress bar (hidden when stderr is not a terminal),

@@ -1,10 +1,8 @@
 //! Training data: folders of BVH clips turned into body features, split into a training and a
 //! validation part, and cut into the windows the generators learn from.
 //!
-//! The split is by take, so no frame of a validation take is ever seen in training: a clip
-//! whose file name ends in a take number divisible by 10 (`..._010.bvh`, `..._020.bvh`) is a
-//! validation clip. Every motion and style of the Bandai-Namco set has takes numbered from 1,
-//! so each keeps about a tenth of its takes out.
+//! The split is by take, the one `motionenc eval` scores on too
+//! ([`motionenc_core::takes`]): no frame of a validation take is ever seen in training.
 //!
 //! Windows are `window` frames long and start every `stride` frames (30 and 10, as in the
 //! paper), after an optional subsampling that keeps every `subsample`-th frame (the paper
@@ -15,6 +13,8 @@ use std::path::{Path, PathBuf};
 use motionenc_core::formats::bvh;
 use motionenc_core::model::{BodyLayout, LayoutError};
 use motionenc_core::rotation::Axis;
+use motionenc_core::takes::TakesError;
+pub use motionenc_core::takes::{bvh_files, is_validation, take_number};
 use motionenc_core::{Clip, Timeline};
 use rayon::prelude::*;
 use thiserror::Error;
@@ -22,13 +22,8 @@ use thiserror::Error;
 /// Why the training data could not be loaded.
 #[derive(Debug, Error)]
 pub enum DataError {
-    #[error("{path}: {source}")]
-    ReadDir {
-        path: String,
-        source: std::io::Error,
-    },
-    #[error("no .bvh files in {0}")]
-    NoClips(String),
+    #[error(transparent)]
+    Takes(#[from] TakesError),
     #[error(transparent)]
     Bvh(#[from] bvh::BvhError),
     #[error(transparent)]
@@ -84,53 +79,6 @@ pub struct Dataset {
     pub windowing: Windowing,
     pub train: Vec<ClipFeatures>,
     pub valid: Vec<ClipFeatures>,
-}
-
-/// The take number at the end of a file stem (`dataset-2_walk_normal_010` -> 10).
-#[must_use]
-pub fn take_number(path: &Path) -> Option<u32> {
-    let stem = path.file_stem()?.to_str()?;
-    let digits: String = stem
-        .chars()
-        .rev()
-        .take_while(char::is_ascii_digit)
-        .collect::<Vec<_>>()
-        .into_iter()
-        .rev()
-        .collect();
-    digits.parse().ok()
-}
-
-/// Whether a clip belongs to the validation part.
-#[must_use]
-pub fn is_validation(path: &Path) -> bool {
-    take_number(path).is_some_and(|n| n % 10 == 0)
-}
-
-/// Every `.bvh` file directly in the folders, sorted (the order fixes the training run).
-pub fn bvh_files(dirs: &[PathBuf]) -> Result<Vec<PathBuf>, DataError> {
-    let mut files = Vec::new();
-    for dir in dirs {
-        let entries = std::fs::read_dir(dir).map_err(|source| DataError::ReadDir {
-            path: dir.display().to_string(),
-            source,
-        })?;
-        let before = files.len();
-        for entry in entries.flatten() {
-            let path = entry.path();
-            if path
-                .extension()
-                .is_some_and(|e| e.eq_ignore_ascii_case("bvh"))
-            {
-                files.push(path);
-            }
-        }
-        if files.len() == before {
-            return Err(DataError::NoClips(dir.display().to_string()));
-        }
-    }
-    files.sort();
-    Ok(files)
 }
 
 /// Keeps every `k`-th frame of a clip (the timeline keeps the kept frames' own times).
@@ -305,18 +253,4 @@ pub fn windows(clips: &[ClipFeatures], windowing: Windowing) -> Vec<(usize, usiz
         }
     }
     out
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn take_numbers_split_every_tenth_take() {
-        let p = Path::new("x/dataset-2_walk_normal_010.bvh");
-        assert_eq!(take_number(p), Some(10));
-        assert!(is_validation(p));
-        assert!(!is_validation(Path::new("dataset-2_walk_normal_011.bvh")));
-        assert!(!is_validation(Path::new("clip.bvh")));
-    }
 }

@@ -10,8 +10,8 @@ use motionenc_core::compress::Bound;
 use motionenc_core::metric::ShellReference;
 use serde::Serialize;
 
-use crate::commands::info::print_stdout;
 use crate::input::read_clip;
+use crate::print::print_stdout;
 
 #[derive(clap::Args)]
 pub struct CompareArgs {
@@ -51,7 +51,7 @@ pub fn run(args: CompareArgs) -> anyhow::Result<()> {
         );
     }
     let original = read_clip(&args.original)?;
-    let decoded = if crate::input::has_extension(&args.decoded, "mcurve") {
+    let decoded = if crate::files::has_extension(&args.decoded, "mcurve") {
         let file = motionenc_core::formats::mcurve::read(&args.decoded)?;
         motionenc_core::codec::decode_file(&file, original.timeline(), None)?
     } else {

@@ -12,8 +12,9 @@ use motionenc_core::formats::{bvh, mcurve};
 use motionenc_core::sample::{LocalPose, Sampler};
 use motionenc_core::Timeline;
 
-use crate::commands::resample::{at_rate, read_times, warn_if_uneven};
+use crate::files::has_extension;
 use crate::output;
+use crate::times::{at_rate, read_times, warn_if_uneven};
 
 #[derive(clap::Args)]
 #[command(group(clap::ArgGroup::new("rate").args(["fps", "times"])))]
@@ -30,8 +31,8 @@ pub struct DecodeArgs {
     /// spacing, over the whole clip].
     #[arg(long)]
     pub fps: Option<f64>,
-    /// A text file of timestamps in seconds, one per line, strictly increasing (times
-    /// outside the encoded span hold the first or last pose).
+    /// A text file of timestamps in seconds, one per line, strictly increasing (`#` starts a
+    /// comment; times outside the encoded span hold the first or last pose).
     #[arg(long)]
     pub times: Option<PathBuf>,
     /// The model a latent-space file was made with, when it is not the embedded one.
@@ -47,7 +48,7 @@ pub fn run(args: DecodeArgs) -> anyhow::Result<()> {
     let model = args
         .model
         .as_deref()
-        .map(|p| crate::commands::model::load_with_id(Some(p)))
+        .map(|p| crate::model::load_with_id(Some(p)))
         .transpose()?;
     let plan = output::plan(&args.inputs, &args.output, "mcurve", "bvh")?;
     output::run(&plan, "decoded", |job, inputs| {
@@ -56,9 +57,7 @@ pub fn run(args: DecodeArgs) -> anyhow::Result<()> {
             (Some(times), _) => Timeline::variable(times.clone())?,
             (None, Some(fps)) => at_rate(file.timeline(), file.skeleton().len(), fps)?,
             // npz keeps every frame's time.
-            (None, None) if crate::input::has_extension(&job.output, "npz") => {
-                file.timeline().clone()
-            }
+            (None, None) if has_extension(&job.output, "npz") => file.timeline().clone(),
             // BVH stores one frame time: irregular times are never written as uniform.
             (None, None) => {
                 let (cover, on_grid) = file.timeline().uniform_cover();
@@ -72,7 +71,7 @@ pub fn run(args: DecodeArgs) -> anyhow::Result<()> {
                 cover
             }
         };
-        let npz = crate::input::has_extension(&job.output, "npz");
+        let npz = has_extension(&job.output, "npz");
         if let (mcurve::Mcurve::Tracks(tracks), false) = (&file, npz) {
             // Sampled frame by frame as it is written: memory follows the output.
             let sampler = Sampler::new(tracks);

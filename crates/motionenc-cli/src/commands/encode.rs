@@ -9,31 +9,21 @@
 use std::path::PathBuf;
 use std::sync::Mutex;
 
-use anyhow::{bail, Context};
+use anyhow::Context;
 use motionenc_core::codec::{self, EncodeOptions, EncodeReport};
 use motionenc_core::compress::{self, Bound};
-use motionenc_core::curve::Encoding;
 use motionenc_core::formats::mcurve::Precision;
 use motionenc_core::metric::ShellReference;
 use serde::Serialize;
 
-use crate::commands::info::print_stdout;
-use crate::input::{read_clip_with, InputArgs};
-use crate::output::{self, Job};
 use motionenc_core::formats::mcurve;
 use motionenc_core::irregular;
 use motionenc_core::Clip;
 
-/// The curve family, as named on the command line.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum Family {
-    /// Time-channel Bezier curves (default: 4 free control points).
-    Bezier,
-    /// Sums of sines with shared frequencies (default: 3 global curves, no local ones).
-    Sine,
-    /// Straight lines between the window's ends (the baseline).
-    Lerp,
-}
+use crate::encoding::{Family, ShapeArgs};
+use crate::input::{read_clip_with, InputArgs};
+use crate::output::{self, Job};
+use crate::print::print_stdout;
 
 /// The paper's fixed-shape encodings: every window of the same curve family and size.
 /// Giving any of these flags encodes with fixed shapes instead of the error-bounded tracks.
@@ -42,74 +32,23 @@ pub struct CurveArgs {
     /// Fixed shapes: the curve family of every window [default: bezier].
     #[arg(long, value_enum)]
     pub encoding: Option<Family>,
-    /// Sine: number of global sines [default: 3].
-    #[arg(long)]
-    pub curves: Option<usize>,
-    /// Sine: number of local sines, each acting on part of the window [default: 0].
-    #[arg(long)]
-    pub local_curves: Option<usize>,
-    /// Bezier: number of free control points between the window's ends [default: 4].
-    #[arg(long)]
-    pub control_points: Option<usize>,
-    /// Fixed shapes: frames per window, the boundary frame shared with the next window
-    /// included [default: 30].
-    #[arg(long)]
-    pub window: Option<u32>,
+    #[command(flatten)]
+    pub shape: ShapeArgs,
 }
 
 impl CurveArgs {
     /// Whether any fixed-shape flag was given.
     pub fn given(&self) -> bool {
-        self.encoding.is_some()
-            || self.curves.is_some()
-            || self.local_curves.is_some()
-            || self.control_points.is_some()
-            || self.window.is_some()
+        self.encoding.is_some() || self.shape.given()
     }
 
     /// The options these arguments ask for, refusing settings of another family.
     pub fn options(&self, precision: Precision) -> anyhow::Result<EncodeOptions> {
-        let misplaced = |flag: &str, family: &str| {
-            anyhow::anyhow!("{flag} applies to --encoding {family} only")
-        };
-        let encoding = match self.encoding.unwrap_or(Family::Bezier) {
-            Family::Bezier => {
-                if self.curves.is_some() || self.local_curves.is_some() {
-                    return Err(misplaced("--curves and --local-curves", "sine"));
-                }
-                Encoding::Bezier {
-                    control_points: self.control_points.unwrap_or(4),
-                }
-            }
-            Family::Sine => {
-                if self.control_points.is_some() {
-                    return Err(misplaced("--control-points", "bezier"));
-                }
-                Encoding::Sine {
-                    curves: self.curves.unwrap_or(3),
-                    local_curves: self.local_curves.unwrap_or(0),
-                }
-            }
-            Family::Lerp => {
-                if self.control_points.is_some() {
-                    return Err(misplaced("--control-points", "bezier"));
-                }
-                if self.curves.is_some() || self.local_curves.is_some() {
-                    return Err(misplaced("--curves and --local-curves", "sine"));
-                }
-                Encoding::Lerp
-            }
-        };
-        if let Encoding::Sine {
-            curves: 0,
-            local_curves: 0,
-        } = encoding
-        {
-            bail!("a sine encoding needs at least one curve");
-        }
         Ok(EncodeOptions {
-            encoding,
-            window_frames: self.window.unwrap_or(EncodeOptions::DEFAULT_WINDOW_FRAMES),
+            encoding: self
+                .shape
+                .encoding(self.encoding.unwrap_or(Family::Bezier))?,
+            window_frames: self.shape.window(),
             precision,
             ..EncodeOptions::default()
         })
@@ -249,7 +188,7 @@ pub fn run(args: EncodeArgs) -> anyhow::Result<()> {
         anyhow::bail!("--model is for --space latent; the other encodings do not use it");
     }
     let model = if latent {
-        Some(crate::commands::model::load_with_id(args.model.as_deref())?)
+        Some(crate::model::load_with_id(args.model.as_deref())?)
     } else {
         None
     };
@@ -259,7 +198,7 @@ pub fn run(args: EncodeArgs) -> anyhow::Result<()> {
     let times = args
         .times
         .as_deref()
-        .map(irregular::read_times)
+        .map(crate::times::read_times)
         .transpose()?;
     let plan = output::plan(&args.inputs, &args.output, "bvh", "mcurve")?;
     let done = Mutex::new(Vec::new());

@@ -12,13 +12,14 @@
 //! Scores are those of `motionenc_core::model::Scores` (joint-angle MSE summed per sequence,
 //! mean joint position error, mean rotation error), with the true global part everywhere.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::Context;
 use motionenc_core::curve::Encoding;
 use motionenc_core::formats::bvh;
 use motionenc_core::model::{latent_path, Method, PoseModel, Scores};
 use motionenc_core::rotation::{quat_from_6d, quat_to_6d};
+use motionenc_core::takes::{bvh_files, is_validation};
 use motionenc_core::Clip;
 use rayon::prelude::*;
 use serde_json::json;
@@ -63,34 +64,6 @@ const RECONSTRUCTION: [(&str, Option<Encoding>); 4] = [
     ),
 ];
 
-fn is_validation(path: &Path) -> bool {
-    let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("");
-    let digits: String = stem
-        .chars()
-        .rev()
-        .take_while(char::is_ascii_digit)
-        .collect();
-    let digits: String = digits.chars().rev().collect();
-    digits.parse::<u32>().is_ok_and(|n| n % 10 == 0)
-}
-
-fn bvh_files(dirs: &[PathBuf]) -> anyhow::Result<Vec<PathBuf>> {
-    let mut files = Vec::new();
-    for dir in dirs {
-        for entry in std::fs::read_dir(dir).with_context(|| format!("{}", dir.display()))? {
-            let path = entry?.path();
-            if path
-                .extension()
-                .is_some_and(|e| e.eq_ignore_ascii_case("bvh"))
-            {
-                files.push(path);
-            }
-        }
-    }
-    files.sort();
-    Ok(files)
-}
-
 /// Scores of one window for every row: reconstruction rows then generation rows.
 fn score_window(model: &PoseModel, window: &Clip) -> anyhow::Result<(Vec<Scores>, Vec<Scores>)> {
     let layout = &model.layout;
@@ -105,7 +78,7 @@ fn score_window(model: &PoseModel, window: &Clip) -> anyhow::Result<(Vec<Scores>
     for (_, encoding) in RECONSTRUCTION {
         let path = match encoding {
             None => z.clone(),
-            Some(e) => super::fit_latent::fit_and_sample(e, &times, &z, l)?,
+            Some(e) => crate::fit_latent::fit_and_sample(e, &times, &z, l)?,
         };
         let mut s = Scores::default();
         s.add_window(layout, window, &decode(&path));
@@ -160,7 +133,7 @@ fn slerp_body(a: &[f64], b: &[f64], s: &[f32], joints: usize) -> Vec<f64> {
 
 /// Runs `motionenc eval`.
 pub fn run(args: EvalArgs) -> anyhow::Result<()> {
-    let model = super::model::load(args.model.as_deref())?;
+    let model = crate::model::load(args.model.as_deref())?;
     let mut files: Vec<PathBuf> = bvh_files(&args.data)?
         .into_iter()
         .filter(|p| args.all || is_validation(p))

@@ -1,16 +1,12 @@
 //! `motionenc export`: a clip (or curve file) as glTF 2.0, for engines and viewers.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::{bail, Context};
-use motionenc_core::codec;
 use motionenc_core::formats::gltf::{Export, ExportOptions, MeshKind};
-use motionenc_core::formats::mcurve;
-use motionenc_core::Clip;
 
-use crate::commands::resample::at_rate;
-
-use crate::input::read_clip;
+use crate::files::extension;
+use crate::input::load_clip;
 use crate::output::write_file;
 
 /// Export a clip as glTF 2.0 (`.glb`, or `.gltf` with its buffer in a `.bin` beside it).
@@ -61,9 +57,9 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
     let bytes = |bytes: Vec<u8>| {
         move |w: &mut dyn std::io::Write| -> anyhow::Result<()> { Ok(w.write_all(&bytes)?) }
     };
-    match extension(&args.output).as_deref() {
-        Some("glb") => write_file(&args.output, &inputs, bytes(export.to_glb()?))?,
-        Some("gltf") => {
+    match extension(&args.output).as_str() {
+        "glb" => write_file(&args.output, &inputs, bytes(export.to_glb()?))?,
+        "gltf" => {
             let bin = args.output.with_extension("bin");
             let bin_name = bin
                 .file_name()
@@ -78,36 +74,4 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
         ),
     }
     Ok(())
-}
-
-/// The lower-case extension of `path`, which says what format to write.
-pub(crate) fn extension(path: &Path) -> Option<String> {
-    path.extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase)
-}
-
-/// The clip at `path`: a `.mcurve` sampled at `fps` (default: the encoded clip's own
-/// times), or any other clip file resampled at `fps` by slerp when given.
-pub(crate) fn load_clip(path: &Path, fps: Option<f64>) -> anyhow::Result<Clip> {
-    let is_curve = path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("mcurve"));
-    if is_curve {
-        let file = mcurve::read(path)?;
-        let timeline = match fps {
-            Some(fps) => at_rate(file.timeline(), file.skeleton().len(), fps)?,
-            None => file.timeline().clone(),
-        };
-        return codec::decode_file(&file, &timeline, None)
-            .with_context(|| format!("{}: cannot decode", path.display()));
-    }
-    let clip = read_clip(path)?;
-    match fps {
-        None => Ok(clip),
-        Some(fps) => {
-            let timeline = at_rate(clip.timeline(), clip.skeleton().len(), fps)?;
-            Ok(clip.resample_slerp(timeline))
-        }
-    }
 }

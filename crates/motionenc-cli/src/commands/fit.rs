@@ -7,63 +7,23 @@ use std::time::Instant;
 
 use anyhow::{bail, Context};
 use motionenc_core::curve::{Curve, Encoding, Piecewise};
-use motionenc_core::fit::{self, Ends, DEFAULT_WINDOW};
+use motionenc_core::fit::{self, Ends};
 use motionenc_core::formats::{npy, sniff};
 
-/// The curve family and its settings, as flags (shared by the commands that fit curves).
-#[derive(clap::Args, Debug, Clone)]
-pub struct EncodingArgs {
-    /// Curve family of each window.
-    #[arg(long, value_enum, default_value_t = Family::Sine)]
-    pub encoding: Family,
-    /// Global sines per window (sine).
-    #[arg(long, default_value_t = 3)]
-    pub curves: usize,
-    /// Local sines per window, each on part of the window (sine).
-    #[arg(long, default_value_t = 0)]
-    pub local_curves: usize,
-    /// Free control points between the two endpoints (bezier).
-    #[arg(long, default_value_t = 4)]
-    pub control_points: usize,
-}
+use crate::encoding::{Family, ShapeArgs};
 
-/// Curve families.
-#[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Family {
-    Bezier,
-    Sine,
-    Lerp,
-}
-
-impl EncodingArgs {
-    /// The encoding the flags describe.
-    #[must_use]
-    pub fn encoding(&self) -> Encoding {
-        match self.encoding {
-            Family::Bezier => Encoding::Bezier {
-                control_points: self.control_points,
-            },
-            Family::Sine => Encoding::Sine {
-                curves: self.curves,
-                local_curves: self.local_curves,
-            },
-            Family::Lerp => Encoding::Lerp,
-        }
-    }
-}
-
-#[derive(clap::Args, Debug)]
+#[derive(clap::Args)]
 pub struct FitArgs {
     /// Trajectory: a `[frames, dims]` array of floats or integers (.npy).
     pub traj: PathBuf,
     /// Timestamps in seconds: a `[frames]` strictly increasing array (.npy); default 30 fps.
     #[arg(long)]
     pub times: Option<PathBuf>,
+    /// Curve family of each window.
+    #[arg(long, value_enum, default_value_t = Family::Sine)]
+    pub encoding: Family,
     #[command(flatten)]
-    pub encoding: EncodingArgs,
-    /// Frames per window (neighbouring windows share their boundary frame).
-    #[arg(long, default_value_t = DEFAULT_WINDOW)]
-    pub window: usize,
+    pub shape: ShapeArgs,
     /// Worker threads (default: all cores, or RAYON_NUM_THREADS).
     #[arg(long)]
     pub threads: Option<usize>,
@@ -82,7 +42,8 @@ pub fn run(args: FitArgs) -> anyhow::Result<()> {
         Some(path) => read_times(path, frames)?,
         None => (0..frames).map(|i| i as f64 / 30.0).collect(),
     };
-    let encoding = args.encoding.encoding();
+    let encoding = args.shape.encoding(args.encoding)?;
+    let window = args.shape.window() as usize;
     let pool = match args.threads {
         Some(0) => bail!("--threads must be at least 1"),
         Some(n) => rayon::ThreadPoolBuilder::new().num_threads(n).build()?,
@@ -101,7 +62,7 @@ pub fn run(args: FitArgs) -> anyhow::Result<()> {
             let mut seconds = Vec::with_capacity(args.repeat);
             for _ in 0..args.repeat {
                 let start = Instant::now();
-                let curve = fit::fit_piecewise_with(encoding, &times, &z, dims, args.window, ends)?;
+                let curve = fit::fit_piecewise_with(encoding, &times, &z, dims, window, ends)?;
                 seconds.push(start.elapsed().as_secs_f64());
                 first.get_or_insert(curve);
             }
@@ -113,13 +74,13 @@ pub fn run(args: FitArgs) -> anyhow::Result<()> {
         timed(Ends::Pinned).with_context(|| format!("cannot fit {}", args.traj.display()))?;
     let seconds = timing.fastest();
     let windows = curve.windows().len();
-    let mse = fit::mean_window_mse(&curve, &times, &z, dims, args.window);
+    let mse = fit::mean_window_mse(&curve, &times, &z, dims, window);
     let mse_all = fit::mse(&curve, &times, &z, dims);
     // Sines are pinned to their boundary samples for continuity; report what that costs.
     let free = if matches!(encoding, Encoding::Sine { .. }) {
         let (free, free_timing) = timed(Ends::Free)?;
         Some((
-            fit::mean_window_mse(&free, &times, &z, dims, args.window),
+            fit::mean_window_mse(&free, &times, &z, dims, window),
             windows as f64 / free_timing.fastest(),
             windows as f64 / free_timing.median(),
         ))
@@ -132,7 +93,7 @@ pub fn run(args: FitArgs) -> anyhow::Result<()> {
         "dims": dims,
         "encoding": encoding.name(),
         "settings": encoding,
-        "window": args.window,
+        "window": window,
         "windows": windows,
         "threads": threads,
         "repeat": args.repeat,
@@ -153,7 +114,7 @@ pub fn run(args: FitArgs) -> anyhow::Result<()> {
             "{}: {frames} frames x {dims} dims, {} windows of {} frames",
             args.traj.display(),
             windows,
-            args.window
+            window
         );
         println!(
             "{encoding:?}: {:.1} windows/s (median {:.1}) on {threads} thread(s), mse {mse:.6} (all frames {mse_all:.6})",
@@ -172,7 +133,7 @@ pub fn run(args: FitArgs) -> anyhow::Result<()> {
 /// Reads a `.npy` array through core's bounded reader, which checks the header's shape
 /// against the bytes present before allocating anything.
 fn read_array(path: &Path) -> anyhow::Result<npy::FloatArray> {
-    crate::input::check_file(path)?;
+    crate::files::check_file(path)?;
     let bytes = std::fs::read(path).with_context(|| format!("{}: cannot read", path.display()))?;
     if !bytes.starts_with(b"\x93NUMPY") {
         if let Some(kind) = sniff::kind(&bytes) {

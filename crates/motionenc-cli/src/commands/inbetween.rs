@@ -72,7 +72,7 @@ pub fn run(args: InbetweenArgs) -> anyhow::Result<()> {
             Timeline::uniform(t0, (t1 - t0) / (n - 1) as f64, n)?
         }
     };
-    let model = super::model::load(args.model.as_deref())?;
+    let model = crate::model::load(args.model.as_deref())?;
     let out = inbetween(
         &model,
         &clip,
@@ -83,7 +83,7 @@ pub fn run(args: InbetweenArgs) -> anyhow::Result<()> {
         args.seed,
     )
     .with_context(|| format!("{}", args.input.display()))?;
-    std::fs::write(&args.output, bvh::write(&out))
-        .with_context(|| format!("cannot write {}", args.output.display()))?;
-    Ok(())
+    crate::output::write_file(&args.output, std::slice::from_ref(&args.input), |w| {
+        Ok(bvh::write_to(&out, w)?)
+    })
 }

@@ -7,7 +7,11 @@ use anyhow::Context;
 use motionenc_core::{Clip, Timeline};
 use serde::Serialize;
 
+use crate::files::has_extension;
 use crate::input::{read_clip_with, InputArgs};
+use crate::print::print_stdout;
+
+mod curves;
 
 #[derive(clap::Args)]
 pub struct InfoArgs {
@@ -49,8 +53,8 @@ struct JointInfo<'a> {
 const MAX_INDENT: usize = 32;
 
 pub fn run(args: InfoArgs) -> anyhow::Result<()> {
-    if crate::commands::curve_info::is_curve_file(&args.file) {
-        return crate::commands::curve_info::run(&args.file, args.json);
+    if has_extension(&args.file, "mcurve") {
+        return curves::run(&args.file, args.json);
     }
     let clip = read_clip_with(&args.file, &args.input)?;
     let file_size = std::fs::metadata(&args.file)
@@ -63,15 +67,6 @@ pub fn run(args: InfoArgs) -> anyhow::Result<()> {
         text(&clip, &info)
     };
     print_stdout(&text)
-}
-
-/// Prints to stdout; a closed pipe (`motionenc info x.bvh | head`) is not an error.
-pub(crate) fn print_stdout(text: &str) -> anyhow::Result<()> {
-    use std::io::Write;
-    match std::io::stdout().lock().write_all(text.as_bytes()) {
-        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e.into()),
-        _ => Ok(()),
-    }
 }
 
 fn describe(clip: &Clip, file: String, file_size: u64) -> Info<'_> {

@@ -3,7 +3,9 @@
 use std::path::PathBuf;
 
 use anyhow::Context;
-use motionenc_core::formats::bvh;
+use motionenc_core::formats::{bvh, npy};
+
+use crate::output::write_file;
 
 /// Arguments of `motionenc latents`.
 #[derive(clap::Args)]
@@ -20,29 +22,14 @@ pub struct LatentsArgs {
 
 /// Runs `motionenc latents`.
 pub fn run(args: LatentsArgs) -> anyhow::Result<()> {
-    let model = super::model::load(args.model.as_deref())?;
+    let model = crate::model::load(args.model.as_deref())?;
     let clip = bvh::read(&args.input)?;
     let (_, z) = model
         .encode_clip(&clip)
         .with_context(|| format!("{}", args.input.display()))?;
     let values: Vec<f64> = z.into_iter().map(f64::from).collect();
-    let bytes = npy_f64(clip.frames(), model.info.latent, &values);
-    std::fs::write(&args.output, bytes)
-        .with_context(|| format!("cannot write {}", args.output.display()))?;
-    Ok(())
-}
-
-/// A 2-D little-endian float64 `.npy` (format 1.0: magic, header padded to 64 bytes, data).
-// TODO(lead): use `formats::npy::float_bytes` once the npz branch lands.
-fn npy_f64(rows: usize, cols: usize, values: &[f64]) -> Vec<u8> {
-    let mut header =
-        format!("{{'descr': '<f8', 'fortran_order': False, 'shape': ({rows}, {cols}), }}");
-    let unpadded = 10 + header.len() + 1;
-    header.push_str(&" ".repeat(unpadded.next_multiple_of(64) - unpadded));
-    header.push('\n');
-    let mut out = b"\x93NUMPY\x01\x00".to_vec();
-    out.extend_from_slice(&(header.len() as u16).to_le_bytes());
-    out.extend_from_slice(header.as_bytes());
-    out.extend(values.iter().flat_map(|v| v.to_le_bytes()));
-    out
+    let bytes = npy::float_bytes(&[clip.frames(), model.info.latent], &values)?;
+    write_file(&args.output, std::slice::from_ref(&args.input), |w| {
+        Ok(w.write_all(&bytes)?)
+    })
 }

@@ -12,6 +12,7 @@ use motionenc_core::formats::mcurve;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
+use crate::files::extension;
 use crate::input::read_clip;
 use crate::output::write_file;
 use crate::text::FONT_BYTES;
@@ -74,9 +75,9 @@ struct Series {
 }
 
 pub fn run(args: PlotArgs) -> anyhow::Result<()> {
-    let svg = match super::export::extension(&args.output).as_deref() {
-        Some("svg") => true,
-        Some("png") => false,
+    let svg = match extension(&args.output).as_str() {
+        "svg" => true,
+        "png" => false,
         _ => bail!(
             "{}: unsupported plot format (expected a file ending in .svg or .png)",
             args.output.display()
@@ -146,7 +147,7 @@ pub fn run(args: PlotArgs) -> anyhow::Result<()> {
         let values = if latent {
             // The latent codes of the source, through the embedded model (the one `encode`
             // uses by default).
-            let model = super::model::load(None)?;
+            let model = crate::model::load(None)?;
             codec::latent_trajectory(clip, &model, &file.layout)?.0
         } else {
             file.layout.encode_clip(clip)

@@ -6,8 +6,9 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context};
 use tiny_skia::{Color, Pixmap};
 
-use crate::commands::export::{extension, load_clip};
 use crate::figure::{draw_panel, Camera, Figure, Labels};
+use crate::files::extension;
+use crate::input::load_clip;
 use crate::output::write_file;
 use crate::text::{self, Align};
 
@@ -60,9 +61,9 @@ const SHEET_SINGLE: (u32, u32) = (4, 3);
 const SHEET_COMPARE: (u32, u32) = (3, 4);
 
 pub fn run(args: RenderArgs) -> anyhow::Result<()> {
-    let sheet = match extension(&args.output).as_deref() {
-        Some("gif") => false,
-        Some("png") => true,
+    let sheet = match extension(&args.output).as_str() {
+        "gif" => false,
+        "png" => true,
         _ => bail!(
             "{}: unsupported picture format (expected a file ending in .gif or .png)",
             args.output.display()

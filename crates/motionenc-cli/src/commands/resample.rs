@@ -3,7 +3,7 @@
 //! its frames (default), or by slerp of rotations and lerp of translations between the
 //! neighbouring frames. Several inputs (or directories) with `-o DIR` run as a batch.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::{bail, Context};
 use motionenc_core::compress;
@@ -12,6 +12,7 @@ use motionenc_core::Timeline;
 
 use crate::input::{read_clip_with, InputArgs};
 use crate::output::{self, Job};
+use crate::times::{at_rate, read_times, warn_if_uneven};
 
 /// How poses between the source frames are made.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
@@ -35,7 +36,8 @@ pub struct ResampleArgs {
     /// New frame rate: floor(duration * F) + 1 frames from the clip's first timestamp.
     #[arg(long)]
     pub fps: Option<f64>,
-    /// A text file of timestamps in seconds, one per line, strictly increasing.
+    /// A text file of timestamps in seconds, one per line, strictly increasing (`#` starts a
+    /// comment).
     #[arg(long)]
     pub times: Option<PathBuf>,
     /// Interpolation between the source frames.
@@ -44,9 +46,6 @@ pub struct ResampleArgs {
     #[command(flatten)]
     pub input: InputArgs,
 }
-
-/// Output clips larger than this many joint-frames are refused rather than allocated.
-const MAX_JOINT_FRAMES: f64 = (1u64 << 28) as f64;
 
 /// The new timestamps: at a rate (per clip, from its span) or given once for all clips.
 enum Target {
@@ -91,74 +90,4 @@ fn resample_file(
         Method::Slerp => clip.resample_slerp(timeline),
     };
     output::write_file(&job.output, inputs, |w| Ok(bvh::write_to(&resampled, w)?))
-}
-
-/// Warns that BVH cannot keep uneven timestamps.
-pub(crate) fn warn_if_uneven(times: &[f64]) {
-    if !evenly_spaced(times) {
-        eprintln!(
-            "warning: BVH stores one frame time; the {} uneven timestamps are written at their median spacing",
-            times.len()
-        );
-    }
-}
-
-/// `floor(duration * fps) + 1` frames at `fps` from the first timestamp of `timeline`, for a
-/// skeleton of `joints` joints.
-pub(crate) fn at_rate(timeline: &Timeline, joints: usize, fps: f64) -> anyhow::Result<Timeline> {
-    if !(fps.is_finite() && fps > 0.0) {
-        bail!("--fps must be a positive number of frames per second, got {fps}");
-    }
-    let (start, _) = timeline.span();
-    let duration = timeline.duration();
-    let frames = (duration * fps).floor() + 1.0;
-    if frames * joints as f64 > MAX_JOINT_FRAMES {
-        bail!("{fps} fps over {duration} s would make {frames} frames, too many");
-    }
-    Ok(Timeline::at_rate(start, duration, fps)?)
-}
-
-/// Reads one timestamp (seconds) per line; blank lines are skipped.
-pub(crate) fn read_times(path: &Path) -> anyhow::Result<Vec<f64>> {
-    crate::input::check_file(path)?;
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("{}: cannot read the timestamps", path.display()))?;
-    let mut times: Vec<f64> = Vec::new();
-    for (i, line) in text.lines().enumerate() {
-        let line_no = i + 1;
-        let word = line.trim();
-        if word.is_empty() {
-            continue;
-        }
-        let t: f64 = match word.parse() {
-            Ok(t) if f64::is_finite(t) => t,
-            _ => bail!(
-                "{}:{line_no}: `{word}` is not a finite number of seconds",
-                path.display()
-            ),
-        };
-        if let Some(&previous) = times.last() {
-            if t <= previous {
-                bail!(
-                    "{}:{line_no}: timestamps must increase strictly, but {t} follows {previous}",
-                    path.display()
-                );
-            }
-        }
-        times.push(t);
-    }
-    if times.is_empty() {
-        bail!("{}: no timestamps in the file", path.display());
-    }
-    Ok(times)
-}
-
-/// Whether consecutive timestamps are equally spaced (to a part in a million).
-fn evenly_spaced(times: &[f64]) -> bool {
-    let Some(first_gap) = times.windows(2).next().map(|w| w[1] - w[0]) else {
-        return true;
-    };
-    times
-        .windows(2)
-        .all(|w| ((w[1] - w[0]) - first_gap).abs() <= 1e-6 * first_gap)
 }

@@ -163,7 +163,7 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
 
 fn write(model: &PoseModel, path: &std::path::Path) -> anyhow::Result<()> {
     let bytes = model.to_bytes()?;
-    std::fs::write(path, &bytes).with_context(|| format!("cannot write {}", path.display()))?;
+    crate::output::write_file(path, &[], |w| Ok(w.write_all(&bytes)?))?;
     eprintln!("wrote {} ({} bytes)", path.display(), bytes.len());
     Ok(())
 }

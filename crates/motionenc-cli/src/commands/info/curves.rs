@@ -8,14 +8,7 @@ use motionenc_core::formats::mcurve::{self, CurveFile, Space, TimeInversion};
 use motionenc_core::formats::tracks::TrackFile;
 use serde::Serialize;
 
-use crate::commands::info::print_stdout;
-
-/// Whether `path` names a curve file (by extension, as clips are recognised).
-#[must_use]
-pub fn is_curve_file(path: &Path) -> bool {
-    path.extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("mcurve"))
-}
+use crate::print::print_stdout;
 
 /// The JSON description of a curve file.
 #[derive(Serialize)]

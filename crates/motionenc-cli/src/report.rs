@@ -1,0 +1,42 @@
+//! How the binary reports a failure: one `error:` line.
+
+use std::fmt;
+
+/// Prints an error as one `error:` line (the causes joined with `: `), unless it only says
+/// that a batch's failures were already reported one by one.
+pub fn report(e: &anyhow::Error) {
+    if e.is::<AlreadyReported>() {
+        return;
+    }
+    eprintln!("error: {}", error_line(e));
+}
+
+/// An error and its causes on one line, joined with `: `, skipping causes already spelled out
+/// by their context.
+pub fn error_line(e: &anyhow::Error) -> String {
+    let mut line = String::new();
+    for (i, cause) in e.chain().enumerate() {
+        let text = cause.to_string();
+        if i > 0 {
+            if line.contains(&text) {
+                continue;
+            }
+            line.push_str(": ");
+        }
+        line.push_str(&text);
+    }
+    line
+}
+
+/// The error of a batch in which some files failed; they were already reported one by one,
+/// so the binary prints nothing more for it and only exits non-zero.
+#[derive(Debug)]
+pub struct AlreadyReported;
+
+impl fmt::Display for AlreadyReported {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str("some files failed")
+    }
+}
+
+impl std::error::Error for AlreadyReported {}
