@@ -7,32 +7,15 @@
 
 use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
 use motionenc_testdata::{bundled_bvhs, fixture_bvhs, skip_unless};
 use serde_json::Value;
 
-fn motionenc<S: AsRef<OsStr>>(args: impl IntoIterator<Item = S>) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_motionenc"))
-        .args(args)
-        .output()
-        .expect("runs the binary")
-}
-
-fn stderr(out: &Output) -> String {
-    String::from_utf8_lossy(&out.stderr).into_owned()
-}
-
-/// Runs the binary, asserting success, and parses its stdout as one JSON object.
-fn json<S: AsRef<OsStr>>(args: impl IntoIterator<Item = S>) -> Value {
-    let out = motionenc(args);
-    assert!(out.status.success(), "{}", stderr(&out));
-    serde_json::from_slice(&out.stdout)
-        .unwrap_or_else(|e| panic!("{e}: {}", String::from_utf8_lossy(&out.stdout)))
-}
+mod common;
+use common::{assert_one_error, json, output, stderr};
 
 fn ok<S: AsRef<OsStr>>(args: impl IntoIterator<Item = S>) {
-    let out = motionenc(args);
+    let out = output(args);
     assert!(out.status.success(), "{}", stderr(&out));
 }
 
@@ -186,17 +169,6 @@ fn every_bound_holds_on_real_clips_as_compare_measures_it() {
     }
 }
 
-/// Asserts a failed run: non-zero exit, one `error:` line naming `needle`, no panic.
-fn assert_one_error(out: &Output, needle: &str) {
-    let err = stderr(out);
-    assert!(!out.status.success(), "should fail: {err}");
-    let lines: Vec<&str> = err.lines().collect();
-    assert_eq!(lines.len(), 1, "one line expected: {err}");
-    assert!(lines[0].starts_with("error: "), "{err}");
-    assert!(lines[0].contains(needle), "`{needle}` not in: {err}");
-    assert!(!err.contains("panicked"), "{err}");
-}
-
 #[test]
 fn bad_bounds_are_one_error_line_and_no_output() {
     let tmp = tempfile::tempdir().unwrap();
@@ -213,7 +185,7 @@ fn bad_bounds_are_one_error_line_and_no_output() {
         ("--unit-cm", "0"),
         ("--unit-cm", "nan"),
     ] {
-        let result = motionenc([
+        let result = output([
             OsStr::new("encode"),
             clip.as_os_str(),
             OsStr::new("-o"),

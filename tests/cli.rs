@@ -3,13 +3,12 @@
 
 use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 use motionenc_testdata::{bandai_sample, bundled_bvhs, fixture_bvhs, skip_unless};
 
-fn motionenc() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_motionenc"))
-}
+mod common;
+use common::{assert_one_error, motionenc, names_in};
 
 /// Runs the binary; returns its exit status, stdout and stderr.
 fn run<I, S>(args: I) -> (bool, String, String)
@@ -61,28 +60,6 @@ fn declared(path: &Path) -> (usize, usize, f64) {
         after("Frames:").parse().unwrap(),
         after("Frame Time:").parse().unwrap(),
     )
-}
-
-/// Asserts a failed run: non-zero exit, exactly one line on stderr starting with `error:`
-/// and containing `needle`, and no panic text.
-fn assert_one_error(result: &(bool, String, String), needle: &str) {
-    let (ok, _, err) = result;
-    assert!(!ok, "should fail: {err}");
-    let lines: Vec<&str> = err.lines().collect();
-    assert_eq!(lines.len(), 1, "one line expected: {err}");
-    assert!(lines[0].starts_with("error: "), "{err}");
-    assert!(lines[0].contains(needle), "`{needle}` not in: {err}");
-    assert!(!err.contains("panicked"), "{err}");
-}
-
-/// Every file left in `dir` (temporary files included).
-fn files_in(dir: &Path) -> Vec<PathBuf> {
-    let mut out: Vec<PathBuf> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .collect();
-    out.sort();
-    out
 }
 
 /// The real clips the tests run on: bundled ones, every fixture, a few Bandai clips.
@@ -156,9 +133,7 @@ fn resample_every_real_clip() {
         }
     }
     // Nothing but the outputs: no temporary files left behind.
-    assert!(files_in(dir.path())
-        .iter()
-        .all(|p| p.extension().is_some_and(|e| e == "bvh")));
+    assert!(names_in(dir.path()).iter().all(|n| n.ends_with(".bvh")));
 }
 
 #[test]
@@ -194,13 +169,14 @@ fn resample_to_given_times() {
     for (text, needle) in [
         (
             "0\n0.1\nsoon\n",
-            "times.txt:3: `soon` is not a finite number",
+            "times.txt:3: `soon` is not a timestamp in seconds",
         ),
         (
             "0\n0.2\n0.1\n",
-            "times.txt:3: timestamps must increase strictly",
+            "times.txt:3: timestamp 0.1 is not after the previous one (0.2); times must increase strictly",
         ),
-        ("0\n0\n", "times.txt:2: timestamps must increase strictly"),
+        ("0\n0\n", "times.txt:2: timestamp 0 is not after the previous one (0)"),
+        ("0\ninf\n", "times.txt:2: timestamp inf is not finite"),
         ("0\nnan\n", "times.txt:2:"),
         ("\n\n", "no timestamps"),
     ] {
@@ -209,6 +185,61 @@ fn resample_to_given_times() {
         let result = resample(&[source], &bad_out, &["--times", times.to_str().unwrap()]);
         assert_one_error(&result, needle);
         assert!(!bad_out.exists());
+    }
+}
+
+/// One parser reads every times file: what `encode --times` takes (comments, blank lines),
+/// `decode --times` and `resample --times` take too, and they sample at exactly those times.
+#[test]
+fn every_command_reads_the_same_times_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let source = &bundled_bvhs()[0];
+    let (_, frames, step) = declared(source);
+    let mut text = String::from("# capture times of a phone, one per frame\n");
+    let times: Vec<f64> = (0..frames)
+        .map(|i| i as f64 * step + if i % 3 == 1 { 0.3 * step } else { 0.0 })
+        .collect();
+    for (i, t) in times.iter().enumerate() {
+        text.push_str(&format!("{t}"));
+        text.push_str(if i == 1 { "  # late\n\n" } else { "\n" });
+    }
+    let file = dir.path().join("times.txt");
+    std::fs::write(&file, text).unwrap();
+    let curves = dir.path().join("clip.mcurve");
+    let decoded = dir.path().join("decoded.bvh");
+    let resampled = dir.path().join("resampled.bvh");
+    for args in [
+        vec![
+            OsStr::new("encode"),
+            source.as_os_str(),
+            OsStr::new("-o"),
+            curves.as_os_str(),
+        ],
+        vec![
+            OsStr::new("decode"),
+            curves.as_os_str(),
+            OsStr::new("-o"),
+            decoded.as_os_str(),
+        ],
+        vec![
+            OsStr::new("resample"),
+            source.as_os_str(),
+            OsStr::new("-o"),
+            resampled.as_os_str(),
+        ],
+    ] {
+        let result = run(args
+            .iter()
+            .chain([&OsStr::new("--times"), &file.as_os_str()]));
+        assert!(result.0, "{args:?}: {}", result.2);
+    }
+    assert_eq!(info_json(&curves)["frames"].as_u64(), Some(frames as u64));
+    let encoded_times = motionenc_core::formats::mcurve::read(&curves).unwrap();
+    for (got, want) in encoded_times.timeline().times().iter().zip(&times) {
+        assert!((got - want).abs() < 1e-9, "{got} vs {want}");
+    }
+    for out in [&decoded, &resampled] {
+        assert_eq!(declared(out).1, frames, "{}", out.display());
     }
 }
 
@@ -279,7 +310,7 @@ fn missing_or_read_only_output_directory() {
     }
     let result = resample(&[source], &locked.join("out.bvh"), &["--fps", "10"]);
     assert_one_error(&result, "cannot write");
-    assert!(files_in(&locked).is_empty());
+    assert!(names_in(&locked).is_empty());
 }
 
 /// One bad BVH file per kind of problem, with the line the error must name.
@@ -400,7 +431,7 @@ fn every_bad_input_is_one_error_line_and_no_output() {
         let out = out_dir.join(format!("{name}.bvh"));
         let result = resample(&[&path], &out, &["--fps", "60"]);
         assert_one_error(&result, &shown);
-        assert!(files_in(&out_dir).is_empty(), "{name}: output left behind");
+        assert!(names_in(&out_dir).is_empty(), "{name}: output left behind");
     }
     assert_one_error(&run(["info", "/no/such/file.bvh"]), "/no/such/file.bvh");
     let text = dir.path().join("clip.txt");
@@ -463,7 +494,7 @@ fn batch_with_a_bad_file_finishes_the_others() {
         assert_eq!(info["fps"].as_f64(), Some(25.0), "{made}");
     }
     assert!(!out.join("bad.bvh").exists());
-    assert_eq!(files_in(&out).len(), 3, "{:?}", files_in(&out));
+    assert_eq!(names_in(&out).len(), 3, "{:?}", names_in(&out));
 
     // All good: exit 0 and the summary.
     std::fs::remove_file(inputs.join("bad.bvh")).unwrap();

@@ -2,23 +2,14 @@
 //! `.mcurve` files, on the real fixtures.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 use motionenc_core::formats::bvh;
 use motionenc_testdata::{fixture_bvhs, skip_unless};
 use serde_json::Value;
 
-fn motionenc(args: &[&dyn AsRef<std::ffi::OsStr>]) -> Output {
-    let mut cmd = Command::new(env!("CARGO_BIN_EXE_motionenc"));
-    for a in args {
-        cmd.arg(a);
-    }
-    cmd.output().expect("run motionenc")
-}
-
-fn stderr(out: &Output) -> String {
-    String::from_utf8_lossy(&out.stderr).into_owned()
-}
+mod common;
+use common::{output_mixed, stderr};
 
 fn json(out: &Output) -> Value {
     assert!(out.status.success(), "{}", stderr(out));
@@ -50,7 +41,7 @@ fn encode_and_decode_every_fixture() {
         return;
     };
     let encoded = tmp.path().join("encoded");
-    let report = json(&motionenc(&[
+    let report = json(&output_mixed(&[
         &"encode",
         &tmp.path().join("fixtures"),
         &"-o",
@@ -85,7 +76,7 @@ fn encode_and_decode_every_fixture() {
         );
     }
     let decoded = tmp.path().join("decoded");
-    let out = motionenc(&[&"decode", &encoded, &"-o", &decoded]);
+    let out = output_mixed(&[&"decode", &encoded, &"-o", &decoded]);
     assert!(out.status.success(), "{}", stderr(&out));
     for input in &inputs {
         let original = bvh::read(input).unwrap();
@@ -106,7 +97,7 @@ fn one_file_reports_one_json_object_and_decodes_at_any_rate() {
     let walk = files.iter().find(|f| f.ends_with("walk.bvh")).unwrap();
     let tmp = tempfile::tempdir().unwrap();
     let curves = tmp.path().join("walk.mcurve");
-    let report = json(&motionenc(&[
+    let report = json(&output_mixed(&[
         &"encode",
         walk,
         &"-o",
@@ -137,7 +128,7 @@ fn one_file_reports_one_json_object_and_decodes_at_any_rate() {
     assert!(report.get("max_error_bound_cm").is_none(), "{report}");
 
     let at_120 = tmp.path().join("walk-120.bvh");
-    let out = motionenc(&[&"decode", &curves, &"-o", &at_120, &"--fps", &"120"]);
+    let out = output_mixed(&[&"decode", &curves, &"-o", &at_120, &"--fps", &"120"]);
     assert!(out.status.success(), "{}", stderr(&out));
     let original = bvh::read(walk).unwrap();
     let back = bvh::read(&at_120).unwrap();
@@ -148,11 +139,11 @@ fn one_file_reports_one_json_object_and_decodes_at_any_rate() {
     let times = tmp.path().join("times.txt");
     std::fs::write(&times, "0\n0.25\n0.5\n1.0\n").unwrap();
     let some = tmp.path().join("walk-some.bvh");
-    let out = motionenc(&[&"decode", &curves, &"-o", &some, &"--times", &times]);
+    let out = output_mixed(&[&"decode", &curves, &"-o", &some, &"--times", &times]);
     assert!(out.status.success(), "{}", stderr(&out));
     assert_eq!(bvh::read(&some).unwrap().frames(), 4);
 
-    let info = json(&motionenc(&[&"info", &curves, &"--json"]));
+    let info = json(&output_mixed(&[&"info", &curves, &"--json"]));
     assert_eq!(info["encoding"], "sine-6");
     assert_eq!(info["frames"], original.frames());
     assert_eq!(info["file_size"], report["encoded_bytes"]);
@@ -168,7 +159,7 @@ fn identical_runs_write_identical_bytes() {
     let outputs: Vec<Vec<u8>> = (0..2)
         .map(|i| {
             let path = tmp.path().join(format!("{i}.mcurve"));
-            let out = motionenc(&[&"encode", &files[0], &"-o", &path, &"--f16"]);
+            let out = output_mixed(&[&"encode", &files[0], &"-o", &path, &"--f16"]);
             assert!(out.status.success(), "{}", stderr(&out));
             std::fs::read(path).unwrap()
         })
@@ -183,7 +174,7 @@ fn resample_through_curves_on_every_fixture() {
         return;
     };
     let out_dir = tmp.path().join("at60");
-    let out = motionenc(&[
+    let out = output_mixed(&[
         &"resample",
         &tmp.path().join("fixtures"),
         &"-o",
@@ -208,7 +199,7 @@ fn bad_curve_files_fail_cleanly() {
     };
     let tmp = tempfile::tempdir().unwrap();
     let good = tmp.path().join("good.mcurve");
-    let out = motionenc(&[&"encode", &files[0], &"-o", &good]);
+    let out = output_mixed(&[&"encode", &files[0], &"-o", &good]);
     assert!(out.status.success(), "{}", stderr(&out));
     let bytes = std::fs::read(&good).unwrap();
     let mut flipped = bytes.clone();
@@ -238,7 +229,7 @@ fn bad_curve_files_fail_cleanly() {
             ],
             vec![&"info", &bad],
         ] {
-            let out = motionenc(&args);
+            let out = output_mixed(&args);
             let err = stderr(&out);
             assert!(!out.status.success(), "{name}");
             assert_eq!(err.lines().count(), 1, "{name}: {err}");
@@ -263,7 +254,7 @@ fn settings_of_another_family_are_refused() {
     };
     let tmp = tempfile::tempdir().unwrap();
     let path = tmp.path().join("x.mcurve");
-    let out = motionenc(&[&"encode", &files[0], &"-o", &path, &"--curves", &"3"]);
+    let out = output_mixed(&[&"encode", &files[0], &"-o", &path, &"--curves", &"3"]);
     assert!(!out.status.success());
     assert!(
         stderr(&out).starts_with("error: --curves"),

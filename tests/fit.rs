@@ -1,14 +1,12 @@
 //! End-to-end tests of `motionenc fit`.
 
 use std::path::Path;
-use std::process::Command;
 
 use ndarray::{Array1, Array2};
 use ndarray_npy::write_npy;
 
-fn motionenc() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_motionenc"))
-}
+mod common;
+use common::motionenc;
 
 /// The real trajectory bundled for the benchmarks (PCA-32 of Bandai clips), if present.
 fn bundled() -> &'static Path {
@@ -151,6 +149,17 @@ fn rejects_bad_input_with_one_error_line() {
         (
             vec![p(&good), "--window".into(), "1".into()],
             "at least 2 frames",
+        ),
+        // The flags are checked as `encode` checks them.
+        (
+            vec![
+                p(&good),
+                "--encoding".into(),
+                "bezier".into(),
+                "--curves".into(),
+                "5".into(),
+            ],
+            "--curves and --local-curves applies to --encoding sine only",
         ),
     ] {
         let out = motionenc().arg("fit").args(&args).output().unwrap();

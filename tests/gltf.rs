@@ -14,9 +14,8 @@ use motionenc_core::{fk, Clip};
 use motionenc_testdata as testdata;
 use serde_json::Value;
 
-fn motionenc() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_motionenc"))
-}
+mod common;
+use common::motionenc;
 
 /// The folder of the Node scripts, checked to be ready to run.
 fn js_dir() -> PathBuf {

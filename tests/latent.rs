@@ -1,32 +1,12 @@
 //! End-to-end tests of the latent commands with the embedded model: `latents`, `inbetween`,
 //! `eval`, the skeleton check, and (with the `train` feature) a tiny `train` run.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
 use motionenc_core::formats::bvh;
 
-fn motionenc() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_motionenc"))
-}
-
-fn example(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../examples/data")
-        .join(name)
-}
+mod common;
+use common::{example, motionenc, succeed};
 
 const BANDAI: &str = "bandai-raise-up-both-hands_active_033.bvh";
-
-fn run(cmd: &mut Command) -> Output {
-    let out = cmd.output().unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
-}
 
 /// A folder holding the Bandai clip twice: as a training take and a validation take.
 fn bandai_folder() -> tempfile::TempDir {
@@ -45,11 +25,13 @@ fn bandai_folder() -> tempfile::TempDir {
 fn latents_of_a_bandai_clip_are_one_row_per_frame() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("z.npy");
-    run(motionenc()
-        .arg("latents")
-        .arg(example(BANDAI))
-        .arg("-o")
-        .arg(&out));
+    succeed(
+        motionenc()
+            .arg("latents")
+            .arg(example(BANDAI))
+            .arg("-o")
+            .arg(&out),
+    );
     let bytes = std::fs::read(&out).unwrap();
     let header = String::from_utf8_lossy(&bytes[..128]);
     assert!(header.contains("'shape': (54, 32)"), "{header}");
@@ -94,14 +76,16 @@ fn inbetween_fills_the_span_at_any_rate_and_meets_both_poses() {
     let clip = bvh::read(example(BANDAI)).unwrap();
     for method in ["bezier", "sine", "sine6", "lerp", "slerp"] {
         let out = dir.path().join(format!("{method}.bvh"));
-        run(motionenc()
-            .arg("inbetween")
-            .arg(example(BANDAI))
-            .args([
-                "--from", "10", "--to", "40", "--fps", "60", "--method", method,
-            ])
-            .arg("-o")
-            .arg(&out));
+        succeed(
+            motionenc()
+                .arg("inbetween")
+                .arg(example(BANDAI))
+                .args([
+                    "--from", "10", "--to", "40", "--fps", "60", "--method", method,
+                ])
+                .arg("-o")
+                .arg(&out),
+        );
         let made = bvh::read(&out).unwrap();
         // One second at 60 fps: 61 frames, first and last at the two poses' times.
         assert_eq!(made.frames(), 61, "{method}");
@@ -124,11 +108,13 @@ fn inbetween_fills_the_span_at_any_rate_and_meets_both_poses() {
 #[test]
 fn eval_prints_every_row_as_json() {
     let data = bandai_folder();
-    let out = run(motionenc()
-        .arg("eval")
-        .arg("--data")
-        .arg(data.path())
-        .arg("--json"));
+    let out = succeed(
+        motionenc()
+            .arg("eval")
+            .arg("--data")
+            .arg(data.path())
+            .arg("--json"),
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["clips"], 1);
     assert_eq!(v["sequences"], 1);
@@ -156,36 +142,42 @@ fn a_tiny_training_run_gives_a_model_the_commands_use() {
         ("vae", vec![]),
         ("generator", vec!["--generators", "bezier4"]),
     ] {
-        run(motionenc()
-            .args(["train", stage, "--data"])
-            .arg(data.path())
-            .arg("-o")
-            .arg(&model)
-            .args([
-                "--epochs", "2", "--hidden", "16", "--latent", "4", "--seed", "3",
-            ])
-            .args(extra));
+        succeed(
+            motionenc()
+                .args(["train", stage, "--data"])
+                .arg(data.path())
+                .arg("-o")
+                .arg(&model)
+                .args([
+                    "--epochs", "2", "--hidden", "16", "--latent", "4", "--seed", "3",
+                ])
+                .args(extra),
+        );
     }
     let out = dir.path().join("z.npy");
-    run(motionenc()
-        .arg("latents")
-        .arg(example(BANDAI))
-        .arg("-o")
-        .arg(&out)
-        .arg("--model")
-        .arg(&model));
+    succeed(
+        motionenc()
+            .arg("latents")
+            .arg(example(BANDAI))
+            .arg("-o")
+            .arg(&out)
+            .arg("--model")
+            .arg(&model),
+    );
     let header = String::from_utf8_lossy(&std::fs::read(&out).unwrap()[..128]).to_string();
     assert!(header.contains("'shape': (54, 4)"), "{header}");
     // Same seed, same weights.
     let again = dir.path().join("again.safetensors");
-    run(motionenc()
-        .args(["train", "vae", "--data"])
-        .arg(data.path())
-        .arg("-o")
-        .arg(&again)
-        .args([
-            "--epochs", "2", "--hidden", "16", "--latent", "4", "--seed", "3",
-        ]));
+    succeed(
+        motionenc()
+            .args(["train", "vae", "--data"])
+            .arg(data.path())
+            .arg("-o")
+            .arg(&again)
+            .args([
+                "--epochs", "2", "--hidden", "16", "--latent", "4", "--seed", "3",
+            ]),
+    );
     let first = motionenc_core::model::PoseModel::load(&model).unwrap();
     let second = motionenc_core::model::PoseModel::load(&again).unwrap();
     assert_eq!(first.vae, second.vae);
@@ -196,40 +188,46 @@ fn a_bandai_clip_encodes_in_latent_space_with_the_embedded_model_and_decodes_at_
     let dir = tempfile::tempdir().unwrap();
     let clip = example("bandai-raise-up-both-hands_active_033.bvh");
     let curves = dir.path().join("clip.mcurve");
-    let out = run(motionenc()
-        .arg("encode")
-        .arg(&clip)
-        .arg("-o")
-        .arg(&curves)
-        .args(["--space", "latent", "--json"]));
+    let out = succeed(
+        motionenc()
+            .arg("encode")
+            .arg(&clip)
+            .arg("-o")
+            .arg(&curves)
+            .args(["--space", "latent", "--json"]),
+    );
     let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     // 32 latent dims plus 4 global channels per frame.
     assert_eq!(report["fixed"]["dims"], 36, "{report}");
     let mean = report["mean_joint_error_cm"].as_f64().unwrap();
     assert!(mean > 0.0 && mean < 2.0, "mean joint error {mean} cm");
     assert!(report["ratio"].as_f64().unwrap() > 5.0);
-    let info = run(motionenc().arg("info").arg(&curves).arg("--json"));
+    let info = succeed(motionenc().arg("info").arg(&curves).arg("--json"));
     let info: serde_json::Value = serde_json::from_slice(&info.stdout).unwrap();
     assert!(info["space"].as_str().unwrap().starts_with("latent:"));
 
     // Joint space stays available, and is more accurate at a lower ratio.
     let joint = dir.path().join("joint.mcurve");
-    let out = run(motionenc()
-        .arg("encode")
-        .arg(&clip)
-        .arg("-o")
-        .arg(&joint)
-        .args(["--space", "joint", "--json"]));
+    let out = succeed(
+        motionenc()
+            .arg("encode")
+            .arg(&clip)
+            .arg("-o")
+            .arg(&joint)
+            .args(["--space", "joint", "--json"]),
+    );
     let joint_report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!(joint_report["mean_joint_error_cm"].as_f64().unwrap() < mean);
 
     let decoded = dir.path().join("clip60.bvh");
-    run(motionenc()
-        .arg("decode")
-        .arg(&curves)
-        .arg("-o")
-        .arg(&decoded)
-        .args(["--fps", "60"]));
+    succeed(
+        motionenc()
+            .arg("decode")
+            .arg(&curves)
+            .arg("-o")
+            .arg(&decoded)
+            .args(["--fps", "60"]),
+    );
     let back = bvh::read(&decoded).unwrap();
     let original = bvh::read(&clip).unwrap();
     let expected = (original.timeline().duration() * 60.0 + 1e-9).floor() as usize + 1;

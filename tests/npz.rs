@@ -3,7 +3,7 @@
 
 use std::f64::consts::FRAC_PI_2;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Command;
 
 use motionenc_core::formats::bvh;
 use motionenc_core::formats::npz::AmassMotion;
@@ -12,16 +12,8 @@ use motionenc_core::Timeline;
 
 use glam::DVec3;
 
-fn motionenc(args: &[&dyn AsRef<std::ffi::OsStr>]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_motionenc"))
-        .args(args.iter().map(|a| a.as_ref()))
-        .output()
-        .unwrap()
-}
-
-fn stderr(out: &Output) -> String {
-    String::from_utf8_lossy(&out.stderr).into_owned()
-}
+mod common;
+use common::{output_mixed, stderr};
 
 /// 61 frames (2 s at 30 fps) of SMPL-H: the right knee bends and straightens, the left arm
 /// waves about its own axis, the root walks forward.
@@ -53,7 +45,7 @@ fn synthetic(dir: &Path) -> PathBuf {
 fn info_reads_npz_like_bvh() {
     let dir = tempfile::tempdir().unwrap();
     let npz = synthetic(dir.path());
-    let out = motionenc(&[&"info", &npz, &"--json"]);
+    let out = output_mixed(&[&"info", &npz, &"--json"]);
     assert!(out.status.success(), "{}", stderr(&out));
     let info: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(info["frames"], 61);
@@ -66,7 +58,7 @@ fn resample_writes_the_smpl_body_as_bvh_and_takes_it_back_as_rest_skeleton() {
     let dir = tempfile::tempdir().unwrap();
     let npz = synthetic(dir.path());
     let bvh_out = dir.path().join("wave60.bvh");
-    let out = motionenc(&[&"resample", &npz, &"-o", &bvh_out, &"--fps", &"60"]);
+    let out = output_mixed(&[&"resample", &npz, &"-o", &bvh_out, &"--fps", &"60"]);
     assert!(out.status.success(), "{}", stderr(&out));
     let clip = bvh::read(&bvh_out).unwrap();
     assert_eq!((clip.frames(), clip.skeleton().len()), (121, 52));
@@ -74,7 +66,7 @@ fn resample_writes_the_smpl_body_as_bvh_and_takes_it_back_as_rest_skeleton() {
 
     // The BVH's rest pose, given back as --skeleton, is the same body: same result.
     let again = dir.path().join("again.bvh");
-    let out = motionenc(&[
+    let out = output_mixed(&[
         &"resample",
         &npz,
         &"-o",
@@ -95,7 +87,7 @@ fn resample_writes_the_smpl_body_as_bvh_and_takes_it_back_as_rest_skeleton() {
         .into_iter()
         .find(|p| p.to_string_lossy().contains("bandai"))
         .unwrap();
-    let out = motionenc(&[&"info", &npz, &"--skeleton", &bandai]);
+    let out = output_mixed(&[&"info", &npz, &"--skeleton", &bandai]);
     assert_eq!(out.status.code(), Some(1));
     let err = stderr(&out);
     assert!(err.starts_with("error: "), "{err}");
@@ -105,7 +97,7 @@ fn resample_writes_the_smpl_body_as_bvh_and_takes_it_back_as_rest_skeleton() {
     );
     assert_eq!(err.lines().count(), 1, "{err}");
     // --skeleton is for .npz only.
-    let out = motionenc(&[&"info", &bandai, &"--skeleton", &bvh_out]);
+    let out = output_mixed(&[&"info", &bandai, &"--skeleton", &bvh_out]);
     assert!(
         stderr(&out).contains("--skeleton applies to .npz"),
         "{}",
@@ -121,7 +113,7 @@ fn broken_npz_files_give_one_error_line() {
     let empty = dir.path().join("empty.npz");
     std::fs::write(&empty, b"").unwrap();
     for (file, expected) in [(&png, "not a .npz (zip) archive"), (&empty, "not a .npz")] {
-        let out = motionenc(&[&"info", file]);
+        let out = output_mixed(&[&"info", file]);
         let err = stderr(&out);
         assert_eq!(out.status.code(), Some(1), "{err}");
         assert!(
@@ -134,7 +126,7 @@ fn broken_npz_files_give_one_error_line() {
 }
 
 fn run_ok(args: &[&dyn AsRef<std::ffi::OsStr>]) -> String {
-    let out = motionenc(args);
+    let out = output_mixed(args);
     assert!(out.status.success(), "{}", stderr(&out));
     String::from_utf8(out.stdout).unwrap()
 }
@@ -192,7 +184,7 @@ fn smplh_npz_round_trips_through_encode_and_decode() {
         .unwrap();
     let bandai_curves = dir.path().join("bandai.mcurve");
     run_ok(&[&"encode", &bandai, &"-o", &bandai_curves]);
-    let out = motionenc(&[
+    let out = output_mixed(&[
         &"decode",
         &bandai_curves,
         &"-o",
@@ -227,14 +219,14 @@ fn uneven_times_are_encoded_and_decoded_at_their_true_times() {
     }
     // Wrong count and non-increasing times are refused with the file (and line).
     std::fs::write(&times_file, "0\n0.1\n0.2\n").unwrap();
-    let out = motionenc(&[&"encode", &npz, &"-o", &curves, &"--times", &times_file]);
+    let out = output_mixed(&[&"encode", &npz, &"-o", &curves, &"--times", &times_file]);
     assert!(
         stderr(&out).contains("3 timestamps for a clip of 61 frames"),
         "{}",
         stderr(&out)
     );
     std::fs::write(&times_file, "0\n0.1\n0.1\n").unwrap();
-    let out = motionenc(&[&"encode", &npz, &"-o", &curves, &"--times", &times_file]);
+    let out = output_mixed(&[&"encode", &npz, &"-o", &curves, &"--times", &times_file]);
     let err = stderr(&out);
     assert!(
         err.contains("wave.times:3: timestamp 0.1 is not after"),
@@ -271,7 +263,7 @@ fn dropped_frames_are_reported_against_all_original_frames() {
         "{report}"
     );
     assert_eq!(encode("7"), report, "the same seed drops the same frames");
-    let out = motionenc(&[&"encode", &npz, &"-o", &curves, &"--drop-frames", &"1.5"]);
+    let out = output_mixed(&[&"encode", &npz, &"-o", &curves, &"--drop-frames", &"1.5"]);
     assert!(
         stderr(&out).contains("--drop-frames must be a fraction"),
         "{}",

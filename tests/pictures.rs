@@ -2,17 +2,9 @@
 //! size and timing, and show a figure that moves.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
-use motionenc_testdata as testdata;
-
-fn motionenc() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_motionenc"))
-}
-
-fn bundled(name: &str) -> PathBuf {
-    testdata::workspace_root().join("examples/data").join(name)
-}
+mod common;
+use common::{example, motionenc};
 
 fn run(args: &[&std::ffi::OsStr]) {
     let out = motionenc().args(args).output().expect("run motionenc");
@@ -53,7 +45,7 @@ fn figure_pixels(rgba: &[u8]) -> usize {
 fn gif_of_a_walk_has_the_rate_size_and_a_moving_figure() {
     let tmp = tempfile::tempdir().unwrap();
     let gif = tmp.path().join("walk.gif");
-    let input = bundled("m21-walk.bvh");
+    let input = example("m21-walk.bvh");
     run(&[
         "render".as_ref(),
         input.as_os_str(),
@@ -90,8 +82,8 @@ fn gif_of_a_walk_has_the_rate_size_and_a_moving_figure() {
 fn compare_gif_shows_two_figures_side_by_side() {
     let tmp = tempfile::tempdir().unwrap();
     let gif = tmp.path().join("cmp.gif");
-    let a = bundled("bandai-raise-up-both-hands_active_033.bvh");
-    let b = bundled("m21-walk.bvh");
+    let a = example("bandai-raise-up-both-hands_active_033.bvh");
+    let b = example("m21-walk.bvh");
     run(&[
         "render".as_ref(),
         a.as_os_str(),
@@ -122,7 +114,7 @@ fn compare_gif_shows_two_figures_side_by_side() {
 fn png_contact_sheet_decodes_at_the_asked_size() {
     let tmp = tempfile::tempdir().unwrap();
     let png = tmp.path().join("sheet.png");
-    let input = bundled("cmu-131_01.bvh");
+    let input = example("cmu-131_01.bvh");
     run(&[
         "render".as_ref(),
         input.as_os_str(),
@@ -139,7 +131,7 @@ fn png_contact_sheet_decodes_at_the_asked_size() {
 #[test]
 fn render_refuses_bad_sizes_and_formats_with_one_error_line() {
     let tmp = tempfile::tempdir().unwrap();
-    let input = bundled("m21-walk.bvh");
+    let input = example("m21-walk.bvh");
     for (extra, message) in [
         (vec!["-o", "x.jpg"], "unsupported picture format"),
         (vec!["-o", "x.gif", "--size", "12x9000"], "out of range"),
@@ -165,7 +157,7 @@ fn render_refuses_bad_sizes_and_formats_with_one_error_line() {
 /// A curve file of the bundled walk in the paper's fixed-shape windows (what `plot` draws),
 /// encoded by the CLI, in `dir`.
 fn encoded_walk(dir: &Path) -> (PathBuf, PathBuf) {
-    let input = bundled("m21-walk.bvh");
+    let input = example("m21-walk.bvh");
     let curves = dir.join("walk.mcurve");
     run(&[
         "encode".as_ref(),
@@ -235,7 +227,7 @@ fn plot_draws_every_frame_as_a_dot_and_the_curves_in_svg_and_png() {
 fn plot_refuses_missing_dims_and_foreign_clips() {
     let tmp = tempfile::tempdir().unwrap();
     let (_, curves) = encoded_walk(tmp.path());
-    let other = bundled("cmu-131_01.bvh");
+    let other = example("cmu-131_01.bvh");
     for (extra, message) in [
         (vec!["--dims", "500"], "does not exist"),
         (
@@ -262,7 +254,7 @@ fn plot_refuses_missing_dims_and_foreign_clips() {
     let tracks = tmp.path().join("tracks.mcurve");
     run(&[
         "encode".as_ref(),
-        bundled("m21-walk.bvh").as_os_str(),
+        example("m21-walk.bvh").as_os_str(),
         "-o".as_ref(),
         tracks.as_os_str(),
     ]);

@@ -17,9 +17,8 @@ use std::time::{Duration, Instant};
 
 use motionenc_testdata::{bandai_dir, bundled_bvhs, skip_unless};
 
-fn motionenc() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_motionenc"))
-}
+mod common;
+use common::{assert_one_error, is_temp_name, motionenc, names_in, Finished};
 
 /// How a run of the binary ended.
 #[derive(Debug)]
@@ -34,6 +33,16 @@ struct Outcome {
 impl Outcome {
     fn ok(&self) -> bool {
         self.code == 0
+    }
+}
+
+impl Finished for Outcome {
+    fn code(&self) -> Option<i32> {
+        (self.code >= 0).then_some(self.code)
+    }
+
+    fn stderr_text(&self) -> String {
+        self.stderr.clone()
     }
 }
 
@@ -94,32 +103,6 @@ fn measured(cmd: &mut Command) -> Outcome {
 
 fn run<S: AsRef<OsStr>>(args: impl IntoIterator<Item = S>) -> Outcome {
     measured(motionenc().args(args))
-}
-
-/// Asserts a failed run: non-zero exit, one `error:` line containing `needle`, no panic.
-fn assert_one_error(outcome: &Outcome, needle: &str) {
-    let err = &outcome.stderr;
-    assert!(!outcome.ok(), "should fail: {outcome:?}");
-    assert!(outcome.code > 0, "killed by a signal: {outcome:?}");
-    let lines: Vec<&str> = err.lines().collect();
-    assert_eq!(lines.len(), 1, "one line expected: {err}");
-    assert!(lines[0].starts_with("error: "), "{err}");
-    assert!(lines[0].contains(needle), "`{needle}` not in: {err}");
-    assert!(!err.contains("panicked"), "{err}");
-}
-
-/// Every name in `dir`, sorted.
-fn names_in(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
-}
-
-fn is_temp_name(name: &str) -> bool {
-    name.starts_with(".motionenc-") && name.ends_with(".tmp")
 }
 
 /// One BVH clip made of the motion rows of `clips` (all of the first clip's skeleton; the
@@ -304,6 +287,91 @@ fn a_write_killed_midway_leaves_the_old_file_and_the_next_run_succeeds() {
     ]);
     assert!(batch.ok(), "{batch:?}");
     assert!(batch.stderr.contains("resampled 1 of 1 files"), "{batch:?}");
+}
+
+/// Every command that writes a file writes it through the one atomic writer: when the disk
+/// refuses the bytes (here a file-size limit of 512 bytes, so writing fails with EFBIG), the
+/// run is one error, no output file appears, a file already there keeps its bytes, and no
+/// temporary file is left behind.
+#[test]
+#[cfg(target_os = "linux")]
+fn a_failed_write_leaves_no_partial_output() {
+    use std::os::unix::process::CommandExt;
+
+    let dir = tempfile::tempdir().unwrap();
+    let clip = common::example("bandai-raise-up-both-hands_active_033.bvh");
+    let curves = dir.path().join("clip.mcurve");
+    let made = run([
+        OsStr::new("encode"),
+        clip.as_os_str(),
+        OsStr::new("-o"),
+        curves.as_os_str(),
+        OsStr::new("--encoding"),
+        OsStr::new("bezier"),
+    ]);
+    assert!(made.ok(), "{made:?}");
+    let out_dir = dir.path().join("out");
+    std::fs::create_dir(&out_dir).unwrap();
+    let writes: [(&str, &str, Vec<&OsStr>); 8] = [
+        ("encode", "x.mcurve", vec![clip.as_os_str()]),
+        ("decode", "x.bvh", vec![curves.as_os_str()]),
+        (
+            "resample",
+            "x.bvh",
+            vec![clip.as_os_str(), OsStr::new("--fps"), OsStr::new("10")],
+        ),
+        ("latents", "x.npy", vec![clip.as_os_str()]),
+        (
+            "inbetween",
+            "x.bvh",
+            vec![
+                clip.as_os_str(),
+                OsStr::new("--from"),
+                OsStr::new("10"),
+                OsStr::new("--to"),
+                OsStr::new("40"),
+            ],
+        ),
+        ("export", "x.glb", vec![clip.as_os_str()]),
+        ("render", "x.png", vec![clip.as_os_str()]),
+        ("plot", "x.svg", vec![curves.as_os_str()]),
+    ];
+    for (command, name, args) in writes {
+        for existing in [None, Some(b"old bytes".as_slice())] {
+            let target = out_dir.join(name);
+            let _ = std::fs::remove_file(&target);
+            if let Some(old) = existing {
+                std::fs::write(&target, old).unwrap();
+            }
+            let mut cmd = motionenc();
+            cmd.arg(command).args(&args).arg("-o").arg(&target);
+            // SAFETY: setrlimit and signal are async-signal-safe; the child only calls them
+            // between fork and exec.
+            unsafe {
+                cmd.pre_exec(|| {
+                    let limit = libc::rlimit {
+                        rlim_cur: 512,
+                        rlim_max: 512,
+                    };
+                    // Past the limit a write fails (EFBIG) instead of killing the process.
+                    libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
+                    if libc::setrlimit(libc::RLIMIT_FSIZE, &limit) != 0 {
+                        return Err(std::io::Error::last_os_error());
+                    }
+                    Ok(())
+                });
+            }
+            let outcome = cmd.output().expect("runs the binary");
+            let what = format!("{command} -o {name}, existing {}", existing.is_some());
+            assert_one_error(&outcome, "cannot write");
+            match existing {
+                None => assert!(!target.exists(), "{what}: partial output"),
+                Some(old) => assert_eq!(std::fs::read(&target).unwrap(), old, "{what}"),
+            }
+            let left = names_in(&out_dir);
+            assert!(left.iter().all(|n| !is_temp_name(n)), "{what}: {left:?}");
+        }
+    }
 }
 
 #[test]
