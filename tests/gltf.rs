@@ -190,8 +190,8 @@ fn three_positions(glb: &Path, times: &[f64], clip: &Clip) -> Vec<Vec<DVec3>> {
 /// Checks that three.js's world positions of `glb` at `times` are `clip`'s FK at the same
 /// times (times `scale`), within 1e-3 of the figure's size; returns the largest error (m).
 fn check_three(glb: &Path, clip: &Clip, times: &[f64]) -> f64 {
-    let scale = gltf::default_scale(clip.skeleton());
-    let tolerance = 1e-3 * gltf::figure_size(clip.skeleton()) * scale;
+    let scale = motionenc_core::units::metres_per_unit(clip.skeleton());
+    let tolerance = 1e-3 * motionenc_core::units::figure_size(clip.skeleton()) * scale;
     let start = clip.timeline().time(0);
     let got = three_positions(glb, times, clip);
     let mut worst: f64 = 0.0;

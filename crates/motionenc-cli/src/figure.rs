@@ -8,7 +8,7 @@
 
 use ab_glyph::FontRef;
 use glam::{DQuat, DVec2, DVec3};
-use motionenc_core::formats::gltf::default_scale;
+use motionenc_core::units::metres_per_unit;
 use motionenc_core::{fk, Clip};
 use tiny_skia::{Color, LineCap, Paint, PathBuilder, Pixmap, Stroke, Transform};
 
@@ -62,7 +62,7 @@ impl Figure {
     /// metres by `scale` (metres per file unit) or the unit guessed from its skeleton.
     pub fn new(title: String, clip: &Clip, times: &[f64], scale: Option<f64>) -> Figure {
         let skeleton = clip.skeleton();
-        let scale = scale.unwrap_or_else(|| default_scale(skeleton));
+        let scale = scale.unwrap_or_else(|| metres_per_unit(skeleton));
         let joints = skeleton.joints();
         let mut bones = Vec::new();
         let mut ends = Vec::new();

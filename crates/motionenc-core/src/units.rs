@@ -1,74 +1,81 @@
 //! File units: BVH files do not say whether they are in centimetres, metres or inches, so
-//! errors in centimetres need a guess from the skeleton's size.
+//! errors in centimetres and glTF's metres need a guess from the skeleton's size, one guess
+//! for every part of the library.
+
+use glam::DVec3;
 
 use crate::skeleton::Skeleton;
 
-/// Centimetres per file unit, judged from the size of the rest skeleton, since BVH files do
-/// not state their unit. The size `D` is the skeleton's span: the longest path along the
-/// bones between two of its ends (for a person, hand to foot, about 220 cm for an adult:
-/// 197 to 258 on the cm fixtures and Bandai, 2.2 on CMU's metre files). `1 <= D < 4` is
-/// metres (100 cm per unit), `150 <= D < 400` centimetres (1 cm per unit); any other unit
-/// (CMU's own, about 5.6 cm, or inches) is scaled so that the span is 220 cm.
+/// Centimetres per file unit: [`metres_per_unit`] in centimetres.
 #[must_use]
 pub fn cm_per_unit(skeleton: &Skeleton) -> f64 {
-    /// The span of an adult, hand to foot along the bones.
-    const ADULT_SPAN_CM: f64 = 220.0;
-    let span = skeleton_span(skeleton);
-    if (1.0..4.0).contains(&span) {
-        100.0
-    } else if (150.0..400.0).contains(&span) || span <= 0.0 {
-        1.0
-    } else {
-        ADULT_SPAN_CM / span
-    }
+    100.0 * metres_per_unit(skeleton)
 }
 
-/// The longest path along the rest bones (joint and end-site offsets) between two ends of
-/// the skeleton (the tree's diameter), in file units. Ends are end sites and joints without
-/// children; a root with one child is not an end, so the offset of hips placed far from a
-/// `Root` node does not count.
-fn skeleton_span(skeleton: &Skeleton) -> f64 {
+/// A person is about this tall, in metres: the unit guess aims for it.
+const PERSON_HEIGHT_M: f64 = 1.7;
+
+/// The units motion-capture files come in, in metres: metres, centimetres, millimetres, inches
+/// and the CMU database's (1/0.45 inch, from its ASF skeletons' `length 0.45`).
+const FILE_UNITS_M: [f64; 5] = [1.0, 0.01, 0.001, 0.0254, 0.0254 / 0.45];
+
+/// Metres per file unit, guessed from the size of the rest figure: the unit of
+/// [`FILE_UNITS_M`] that makes it closest to a person's 1.7 m on a log scale. A figure of under
+/// 7.2 units is taken as metres, 7.2 to 45 as CMU units, 45 to 107 as inches, 107 to 537 as
+/// centimetres and more as millimetres (so a figure in centimetres shorter than 107 cm, a
+/// child, needs `scale`). The size is the largest side of the bounding box of the rest pose
+/// from the first branching joint (the hips) down, end sites included: exporters often put the
+/// hips far from a static root, which says nothing about the unit. It replaced a guess from
+/// the bones' span that agreed with it on every centimetre and metre clip bundled, among the
+/// fixtures and in the Bandai set, but only came near CMU's unit and read pymo's walk in no
+/// standard unit, where this one names CMU's exactly and reads the walk as inches.
+#[must_use]
+pub fn metres_per_unit(skeleton: &Skeleton) -> f64 {
+    let size = figure_size(skeleton);
+    if size <= 0.0 || !size.is_finite() {
+        return 1.0;
+    }
+    let distance = |unit: f64| (size * unit / PERSON_HEIGHT_M).ln().abs();
+    FILE_UNITS_M
+        .into_iter()
+        .min_by(|a, b| distance(*a).total_cmp(&distance(*b)))
+        .unwrap_or(1.0)
+}
+
+/// World positions of the joints in the rest pose (offsets only, no rotation).
+pub(crate) fn rest_positions(skeleton: &Skeleton) -> Vec<DVec3> {
+    let mut world: Vec<DVec3> = Vec::with_capacity(skeleton.len());
+    for joint in skeleton.joints() {
+        let base = joint.parent.map_or(DVec3::ZERO, |p| world[p]);
+        world.push(base + joint.offset);
+    }
+    world
+}
+
+/// The size of the figure in file units: the largest side of the bounding box of the rest
+/// pose of the first joint with two or more children (the hips) and everything below it (the
+/// whole skeleton if it never branches), end sites included. About the height of a person.
+#[must_use]
+pub fn figure_size(skeleton: &Skeleton) -> f64 {
     let joints = skeleton.joints();
-    // The two longest branches down from each joint to an end, children first (they come
-    // after their parents).
-    let mut branches = vec![Branches::default(); joints.len()];
-    let mut span: Option<f64> = None;
-    for (j, joint) in joints.iter().enumerate().rev() {
-        if let Some(end) = joint.end_site {
-            branches[j].push(end.length());
-        }
-        if branches[j].count == 0 {
-            branches[j].push(0.0); // a leaf joint is an end itself
-        }
-        let b = branches[j];
-        if b.count >= 2 {
-            span = Some(span.map_or(b.first + b.second, |s| s.max(b.first + b.second)));
-        }
-        if let Some(p) = joint.parent {
-            branches[p].push(b.first + joint.offset.length());
+    let children = |j: usize| joints.iter().filter(|c| c.parent == Some(j)).count();
+    let top = (0..joints.len()).find(|&j| children(j) >= 2).unwrap_or(0);
+    // Parents come first, so one pass marks the subtree.
+    let mut inside = vec![false; joints.len()];
+    inside[top] = true;
+    for (j, joint) in joints.iter().enumerate().skip(top + 1) {
+        inside[j] = joint.parent.is_some_and(|p| inside[p]);
+    }
+    let world = rest_positions(skeleton);
+    let mut lo = DVec3::INFINITY;
+    let mut hi = DVec3::NEG_INFINITY;
+    for ((joint, w), _) in joints.iter().zip(&world).zip(&inside).filter(|(_, i)| **i) {
+        for p in std::iter::once(*w).chain(joint.end_site.map(|e| *w + e)) {
+            lo = lo.min(p);
+            hi = hi.max(p);
         }
     }
-    span.unwrap_or(branches[0].first)
-}
-
-/// The two longest branches below a joint.
-#[derive(Clone, Copy, Default)]
-struct Branches {
-    first: f64,
-    second: f64,
-    count: usize,
-}
-
-impl Branches {
-    fn push(&mut self, length: f64) {
-        self.count += 1;
-        if length > self.first {
-            self.second = self.first;
-            self.first = length;
-        } else if length > self.second {
-            self.second = length;
-        }
-    }
+    (hi - lo).max_element().max(0.0)
 }
 
 #[cfg(test)]
@@ -101,7 +108,10 @@ mod tests {
         assert_eq!(cm_per_unit(&cm), 1.0);
         // CMU's own unit is 0.056444 m (mocap.cs.cmu.edu FAQ).
         let cmu_unit = cm_per_unit(&cmu);
-        assert!((cmu_unit - 5.6444).abs() < 0.1, "{cmu_unit}");
+        assert!((cmu_unit - 254.0 / 45.0).abs() < 1e-9, "{cmu_unit}");
+        if let Some(inches) = fixture("AV_8Walk_Meredith_HVHA_Rep1.bvh") {
+            assert!((cm_per_unit(&inches) - 2.54).abs() < 1e-12);
+        }
         let Some(bandai) = skip_unless(bandai_sample(1), "Bandai set") else {
             return;
         };

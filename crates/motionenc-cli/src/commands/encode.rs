@@ -74,7 +74,7 @@ pub struct EncodeArgs {
     #[arg(long, value_name = "CM", default_value_t = Bound::DEFAULT_SHELL_CM, allow_negative_numbers = true)]
     pub shell: f64,
     /// Centimetres per unit of the input files [default: guessed from the skeleton's size:
-    /// centimetres, metres, or a body of 220 cm from hand to foot].
+    /// metres, centimetres, millimetres, inches or CMU units].
     #[arg(long, value_name = "CM", allow_negative_numbers = true)]
     pub unit_cm: Option<f64>,
     #[command(flatten)]

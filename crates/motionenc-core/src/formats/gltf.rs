@@ -8,9 +8,9 @@
 //! 0 is the clip's first frame. The document is built with `gltf-json`'s types and written as
 //! `.glb` ([`Export::to_glb`]) or `.gltf` + external `.bin` ([`Export::to_gltf`]).
 //!
-//! Units: glTF is in metres. [`default_scale`] guesses the file's unit from the height of the
-//! rest skeleton (metres, centimetres or millimetres, whichever gives a figure closest to a
-//! person's 1.7 m); pass [`ExportOptions::scale`] to override it.
+//! Units: glTF is in metres. [`metres_per_unit`] guesses the file's unit from the height of
+//! the rest skeleton, as every other part of the library does; pass [`ExportOptions::scale`]
+//! to override it.
 //!
 //! With [`MeshKind::Sticks`] the file also gets a skinned mesh, a thin box along every bone
 //! bound rigidly to the bone's parent joint, so viewers show a moving figure instead of empty
@@ -57,6 +57,7 @@ use thiserror::Error;
 use crate::clip::Clip;
 use crate::rotation::make_sign_consistent;
 use crate::skeleton::Skeleton;
+use crate::units::{figure_size, metres_per_unit, rest_positions};
 
 /// Why a clip could not be exported.
 #[derive(Debug, Error)]
@@ -92,7 +93,7 @@ pub enum MeshKind {
 /// How to export a clip.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ExportOptions {
-    /// Metres per file unit; `None` guesses it with [`default_scale`].
+    /// Metres per file unit; `None` guesses it with [`metres_per_unit`].
     pub scale: Option<f64>,
     /// Geometry to add.
     pub mesh: MeshKind,
@@ -110,69 +111,6 @@ impl Default for ExportOptions {
     }
 }
 
-/// A person is about this tall, in metres: the unit guess aims for it.
-const PERSON_HEIGHT_M: f64 = 1.7;
-
-/// The units motion-capture files come in, in metres: metres, centimetres, millimetres, inches
-/// and the CMU database's (1/0.45 inch, from its ASF skeletons' `length 0.45`).
-const FILE_UNITS_M: [f64; 5] = [1.0, 0.01, 0.001, 0.0254, 0.0254 / 0.45];
-
-/// Metres per file unit, guessed from the size of the rest figure: the unit of
-/// [`FILE_UNITS_M`] that makes it closest to a person's 1.7 m on a log scale. A figure of under
-/// 7.2 units is taken as metres, 7.2 to 45 as CMU units, 45 to 107 as inches, 107 to 537 as
-/// centimetres and more as millimetres (so a figure in centimetres shorter than 107 cm, a
-/// child, needs `scale`). The size is the largest side of the bounding box of the rest pose
-/// from the first branching joint (the hips) down, end sites included: exporters often put the
-/// hips far from a static root, which says nothing about the unit.
-#[must_use]
-pub fn default_scale(skeleton: &Skeleton) -> f64 {
-    let size = figure_size(skeleton);
-    if size <= 0.0 || !size.is_finite() {
-        return 1.0;
-    }
-    let distance = |unit: f64| (size * unit / PERSON_HEIGHT_M).ln().abs();
-    FILE_UNITS_M
-        .into_iter()
-        .min_by(|a, b| distance(*a).total_cmp(&distance(*b)))
-        .unwrap_or(1.0)
-}
-
-/// World positions of the joints in the rest pose (offsets only, no rotation).
-fn rest_positions(skeleton: &Skeleton) -> Vec<DVec3> {
-    let mut world: Vec<DVec3> = Vec::with_capacity(skeleton.len());
-    for joint in skeleton.joints() {
-        let base = joint.parent.map_or(DVec3::ZERO, |p| world[p]);
-        world.push(base + joint.offset);
-    }
-    world
-}
-
-/// The size of the figure in file units: the largest side of the bounding box of the rest
-/// pose of the first joint with two or more children (the hips) and everything below it (the
-/// whole skeleton if it never branches), end sites included. About the height of a person.
-#[must_use]
-pub fn figure_size(skeleton: &Skeleton) -> f64 {
-    let joints = skeleton.joints();
-    let children = |j: usize| joints.iter().filter(|c| c.parent == Some(j)).count();
-    let top = (0..joints.len()).find(|&j| children(j) >= 2).unwrap_or(0);
-    // Parents come first, so one pass marks the subtree.
-    let mut inside = vec![false; joints.len()];
-    inside[top] = true;
-    for (j, joint) in joints.iter().enumerate().skip(top + 1) {
-        inside[j] = joint.parent.is_some_and(|p| inside[p]);
-    }
-    let world = rest_positions(skeleton);
-    let mut lo = DVec3::INFINITY;
-    let mut hi = DVec3::NEG_INFINITY;
-    for ((joint, w), _) in joints.iter().zip(&world).zip(&inside).filter(|(_, i)| **i) {
-        for p in std::iter::once(*w).chain(joint.end_site.map(|e| *w + e)) {
-            lo = lo.min(p);
-            hi = hi.max(p);
-        }
-    }
-    (hi - lo).max_element().max(0.0)
-}
-
 /// A glTF document built from a clip and its binary buffer, ready to be written either way.
 #[derive(Clone, Debug)]
 pub struct Export {
@@ -185,7 +123,7 @@ impl Export {
     pub fn new(clip: &Clip, options: &ExportOptions) -> Result<Export, GltfError> {
         let scale = options
             .scale
-            .unwrap_or_else(|| default_scale(clip.skeleton()));
+            .unwrap_or_else(|| metres_per_unit(clip.skeleton()));
         if !(scale.is_finite() && scale > 0.0) {
             return Err(GltfError::BadScale(scale));
         }
@@ -906,7 +844,7 @@ mod tests {
         assert!(files.len() >= 3);
         for path in &files {
             let clip = crate::formats::bvh::read(path).unwrap();
-            let scale = default_scale(clip.skeleton());
+            let scale = metres_per_unit(clip.skeleton());
             let (doc, blob) = export_glb(&clip, &ExportOptions::default());
             let n = clip.skeleton().len();
             let names: Vec<_> = doc
@@ -1024,7 +962,7 @@ mod tests {
     #[test]
     fn unit_guess_follows_the_skeleton_height() {
         let clip = figure(2);
-        assert_eq!(default_scale(clip.skeleton()), 0.01);
+        assert_eq!(metres_per_unit(clip.skeleton()), 0.01);
         let metres: Vec<Joint> = clip
             .skeleton()
             .joints()
@@ -1035,12 +973,12 @@ mod tests {
                 ..j.clone()
             })
             .collect();
-        assert_eq!(default_scale(&Skeleton::new(metres).unwrap()), 1.0);
+        assert_eq!(metres_per_unit(&Skeleton::new(metres).unwrap()), 1.0);
         let cmu = crate::formats::bvh::read(
             motionenc_testdata::workspace_root().join("examples/data/cmu-131_01.bvh"),
         )
         .unwrap();
-        assert!((default_scale(cmu.skeleton()) - 0.056_444).abs() < 1e-6);
+        assert!((metres_per_unit(cmu.skeleton()) - 0.056_444).abs() < 1e-6);
         let bad = Export::new(
             &clip,
             &ExportOptions {
