@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use glam::DVec3;
-use motionenc_core::formats::{bvh, gltf};
+use motionenc_core::formats::bvh;
 use motionenc_core::{fk, Clip};
 use motionenc_testdata as testdata;
 use serde_json::Value;

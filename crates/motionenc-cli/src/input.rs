@@ -1,4 +1,5 @@
-//! Reading the clip a command was given, whatever its format (by extension).
+//! Reading the clip a command was given, whatever its format (by extension), and at a frame
+//! rate when asked.
 
 use std::path::{Path, PathBuf};
 

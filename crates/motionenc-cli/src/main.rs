@@ -13,6 +13,7 @@ mod fit_latent;
 mod input;
 mod model;
 mod output;
+mod picture;
 mod print;
 mod report;
 mod text;

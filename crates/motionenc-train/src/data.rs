@@ -8,7 +8,7 @@
 //! paper), after an optional subsampling that keeps every `subsample`-th frame (the paper
 //! subsampled 5x for long-term motion).
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use motionenc_core::formats::bvh;
 use motionenc_core::model::{BodyLayout, LayoutError};

@@ -33,7 +33,7 @@ pub struct PlotArgs {
     #[arg(long)]
     pub against: Option<PathBuf>,
     /// Size of the picture, e.g. `1000x700` (default: 1000 wide, 240 per dimension).
-    #[arg(long, value_parser = super::render::parse_size)]
+    #[arg(long, value_parser = crate::picture::parse_size)]
     pub size: Option<(u32, u32)>,
 }
 

@@ -29,29 +29,11 @@ pub struct RenderArgs {
     pub fps: Option<f64>,
     /// Size of the whole picture, e.g. `640x480` (default: 480x480 per figure for a GIF,
     /// 1200x900 for a contact sheet).
-    #[arg(long, value_parser = parse_size)]
+    #[arg(long, value_parser = crate::picture::parse_size)]
     pub size: Option<(u32, u32)>,
     /// Write every joint's name beside it.
     #[arg(long)]
     pub labels: bool,
-}
-
-pub(crate) fn parse_size(s: &str) -> Result<(u32, u32), String> {
-    let (w, h) = s
-        .split_once(['x', 'X'])
-        .ok_or_else(|| format!("expected WIDTHxHEIGHT, e.g. 640x480, got `{s}`"))?;
-    let parse = |v: &str| {
-        v.trim()
-            .parse::<u32>()
-            .map_err(|_| format!("`{v}` is not a whole number of pixels"))
-    };
-    let (w, h) = (parse(w)?, parse(h)?);
-    if !(16..=8192).contains(&w) || !(16..=8192).contains(&h) {
-        return Err(format!(
-            "size {w}x{h} is out of range (16 to 8192 pixels a side)"
-        ));
-    }
-    Ok((w, h))
 }
 
 /// Default GIF rate: 4/100 s per frame, which every GIF player honours exactly.

@@ -45,7 +45,7 @@
 use std::borrow::Cow;
 use std::collections::BTreeMap;
 
-use glam::{DVec3, Mat4, Vec3};
+use glam::{Mat4, Vec3};
 use gltf_json as json;
 use json::accessor::{ComponentType, GenericComponentType, Type};
 use json::animation::{Interpolation, Property};
@@ -606,7 +606,7 @@ mod tests {
     use crate::fk;
     use crate::skeleton::{Channel, Joint};
     use crate::timeline::Timeline;
-    use glam::DQuat;
+    use glam::{DQuat, DVec3};
 
     const SIX: [Channel; 6] = [
         Channel::Xposition,
