@@ -214,11 +214,11 @@ impl Clip {
                 let pivot = self.rotations[at(1)];
                 let mut q = DQuat::from_xyzw(0.0, 0.0, 0.0, 0.0);
                 let mut t = DVec3::ZERO;
-                for m in 0..4 {
+                for (m, &w) in w.iter().enumerate() {
                     let r = self.rotations[at(m)];
                     let r = if r.dot(pivot) < 0.0 { -r } else { r };
-                    q = q + r * w[m];
-                    t += self.translations[at(m)] * w[m];
+                    q += r * w;
+                    t += self.translations[at(m)] * w;
                 }
                 rotations.push(if q.length_squared() > 0.0 {
                     q.normalize()

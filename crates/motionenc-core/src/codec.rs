@@ -560,7 +560,8 @@ pub fn encoding_label(encoding: &Encoding) -> String {
     }
 }
 
-#[cfg(test)]
+// The tests run on real clips, read from BVH.
+#[cfg(all(test, feature = "bvh"))]
 mod tests {
     use motionenc_testdata::{bandai_sample, fixture_bvhs, skip_unless};
 

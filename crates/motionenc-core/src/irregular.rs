@@ -206,8 +206,6 @@ pub fn error_at_original_frames(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::smpl::SmplLayout;
-    use glam::{DQuat, DVec3};
 
     #[test]
     fn times_files_name_the_bad_line() {
@@ -248,8 +246,12 @@ mod tests {
         assert!(drop_frames(10, f64::NAN, 5).is_err());
     }
 
+    #[cfg(feature = "npz")] // on the SMPL skeleton
     #[test]
     fn kept_frames_stay_at_their_times() {
+        use crate::smpl::SmplLayout;
+        use glam::{DQuat, DVec3};
+
         let skeleton = SmplLayout::Body.rest_skeleton();
         let frames = 30;
         let offsets: Vec<DVec3> = skeleton.joints().iter().map(|j| j.offset).collect();

@@ -34,22 +34,30 @@
 //! ```
 
 pub mod clip;
+#[cfg(feature = "encode")]
 pub mod codec;
+#[cfg(feature = "encode")]
 pub mod compress;
 pub mod curve;
 pub mod features;
+#[cfg(feature = "encode")]
 pub mod fit;
 pub mod fk;
 pub mod formats;
+#[cfg(feature = "encode")]
 pub mod irregular;
+#[cfg(feature = "encode")]
 pub mod metric;
+#[cfg(feature = "model")]
 pub mod model;
 pub mod rotation;
 pub mod sample;
 pub mod skeleton;
+#[cfg(feature = "npz")]
 pub mod smpl;
 pub mod takes;
 pub mod timeline;
+#[cfg(feature = "encode")]
 pub mod units;
 
 pub use clip::{Clip, Pose};

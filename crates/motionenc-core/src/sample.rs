@@ -71,6 +71,7 @@ pub(crate) struct At {
 
 impl At {
     /// Position in the clip's span, from 0 at the first frame to 1 at the last.
+    #[cfg(feature = "encode")]
     #[must_use]
     #[inline]
     pub(crate) fn u(&self) -> f64 {
@@ -154,6 +155,7 @@ impl Controls {
     }
 
     /// The curve's `channels` values at `at`, written into `out`.
+    #[cfg(feature = "encode")]
     #[inline]
     pub(crate) fn eval(&self, at: &At, out: &mut [f32; 4]) {
         let c = self.channels;
@@ -303,6 +305,7 @@ impl RotationCurve {
         }
     }
 
+    #[cfg(feature = "encode")]
     #[inline]
     pub(crate) fn eval(&self, at: &At) -> Quat {
         match self {
@@ -433,6 +436,7 @@ impl TranslationCurve {
         }
     }
 
+    #[cfg(feature = "encode")]
     #[inline]
     pub(crate) fn eval(&self, at: &At) -> Vec3 {
         match self {

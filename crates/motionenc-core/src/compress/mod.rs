@@ -350,7 +350,8 @@ impl<'a> Encoder<'a> {
     }
 }
 
-#[cfg(test)]
+// The tests run on real clips, read from BVH.
+#[cfg(all(test, feature = "bvh"))]
 mod tests {
     use motionenc_testdata::{fixture_bvhs, skip_unless};
 

@@ -265,6 +265,7 @@ pub(crate) fn is_monotone(times: &[f64]) -> bool {
 /// Whether `T(s) = sum_i times_i B_i(s)` rises at least at `slope` everywhere on `[0, 1]`
 /// (`T'(s) >= slope`): as [`is_monotone`], on the coefficients `n (times_{i+1} - times_i) -
 /// slope` (the Bernstein basis sums to one).
+#[cfg(feature = "encode")]
 #[must_use]
 pub(crate) fn rises_at_least(times: &[f64], slope: f64) -> bool {
     let n = times.len() - 1;

@@ -828,6 +828,7 @@ mod tests {
 
     /// Every fixture, bundled clip and a few Bandai clips: the keys read back with `gltf`
     /// give the clip's own FK (in metres) at the first, middle and last frame.
+    #[cfg(feature = "bvh")] // reads real clips
     #[test]
     fn real_clips_read_back_to_their_forward_kinematics() {
         let mut files = motionenc_testdata::bundled_bvhs();
@@ -959,6 +960,7 @@ mod tests {
         assert_eq!(file.nodes().count(), 6);
     }
 
+    #[cfg(feature = "bvh")] // reads real clips
     #[test]
     fn unit_guess_follows_the_skeleton_height() {
         let clip = figure(2);

@@ -1,9 +1,13 @@
 //! File formats, one module each, reading and writing side by side.
 
+#[cfg(feature = "bvh")]
 pub mod bvh;
+#[cfg(feature = "gltf")]
 pub mod gltf;
 pub mod mcurve;
+#[cfg(feature = "npz")]
 pub mod npy;
+#[cfg(feature = "npz")]
 pub mod npz;
 pub mod sniff;
 pub mod tracks;

@@ -237,7 +237,7 @@ impl TrackFile {
 
     /// The tracks packed to bits (the wire form's `bits`).
     #[must_use]
-    pub fn pack_tracks(&self) -> Vec<u8> {
+    fn pack_tracks(&self) -> Vec<u8> {
         let mut w = BitWriter::endian(Vec::new(), BigEndian);
         for joint in &self.joints {
             write_rotation(&mut w, &joint.rotation);
@@ -607,6 +607,7 @@ pub(crate) fn best_rice_parameter(residuals: &[u64]) -> u32 {
 /// The bits [`write_body`] spends on channel `c` of control-major `values` with the first-
 /// and the second-order predictor (the same parameter choice as [`best_rice_parameter`]),
 /// without allocating.
+#[cfg(feature = "encode")]
 pub(crate) fn coded_bits(values: &[i32], channels: usize, c: usize) -> (u64, u64) {
     // The zig-zagged residuals of both predictors, side by side: one pass to find them and
     // their sums, then branch-free passes over a contiguous array for the three parameters.
@@ -701,6 +702,7 @@ mod tests {
         }
     }
 
+    #[cfg(feature = "encode")]
     #[test]
     fn the_counted_bits_are_the_written_bits() {
         let values: Vec<i32> = (0..200).map(|i| (i * i) % 37 - 18).collect();
