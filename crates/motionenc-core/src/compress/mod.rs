@@ -3,10 +3,10 @@
 //! ([`crate::metric`]).
 //!
 //! The bound is split into per-track budgets by where each joint sits in the hierarchy
-//! ([`budget`]): a joint's rotation error moves its whole subtree by the error times the
+//! (`budget.rs`): a joint's rotation error moves its whole subtree by the error times the
 //! subtree's reach (its lever arm), and the errors of the tracks along a chain from the root
 //! to a leaf add up. Each track then takes the cheapest representation that keeps within its
-//! budget ([`track`]): its rest value, a constant, or quantised control points of a uniform
+//! budget (`track.rs`): its rest value, a constant, or quantised control points of a uniform
 //! cubic or linear spline or of the frames themselves, Rice-coded. Because the per-track
 //! budgets assume that the errors of a chain align, which they rarely do, the encoder then
 //! scales all budgets by one factor, as far as the shell error of the file really decoded

@@ -9,7 +9,7 @@
 //! [`Piecewise`] joins windows that share their boundary samples into one curve over a whole
 //! clip. Every window curve is stored as its [`Encoding`], its dims, its domain and a flat
 //! parameter slice ([`WindowCurve::params`], [`WindowCurve::from_params`]); the fitters that
-//! make them are in [`crate::fit`].
+//! make them are in `fit` (feature `encode`).
 //!
 //! ```
 //! use motionenc_core::curve::{Curve, Encoding, Interval, WindowCurve};

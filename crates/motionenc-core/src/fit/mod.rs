@@ -4,8 +4,8 @@
 //! Every family is fitted by variable projection: its parameters split into a few nonlinear
 //! ones (sine frequencies, Bezier time control points) and many linear ones (amplitudes,
 //! phases and constants, or data control points). For fixed nonlinear parameters the linear
-//! ones are solved exactly by least squares inside the objective ([`lsq`]); the nonlinear
-//! ones are refined by Levenberg-Marquardt run by argmin ([`lm`]) with analytic gradients
+//! ones are solved exactly by least squares inside the objective (`lsq.rs`); the nonlinear
+//! ones are refined by Levenberg-Marquardt run by argmin (`lm.rs`) with analytic gradients
 //! and Gauss-Newton matrices of the projected objective. Starts: the spectrum's largest peaks
 //! for sines, uniformly spaced time control points for Bezier. Sine frequencies are kept
 //! between an eighth of a cycle over the window and the Nyquist frequency of its mean sample

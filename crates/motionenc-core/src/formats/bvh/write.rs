@@ -30,7 +30,7 @@ pub fn write(clip: &Clip) -> String {
     out
 }
 
-/// Writes [`write`]'s text to `w` as it is made, a few rows at a time, so writing a long clip
+/// Writes [`write()`]'s text to `w` as it is made, a few rows at a time, so writing a long clip
 /// needs no memory beyond the clip itself.
 pub fn write_to(clip: &Clip, w: impl std::io::Write) -> std::io::Result<()> {
     write_frames_to(
