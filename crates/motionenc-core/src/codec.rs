@@ -61,9 +61,8 @@ impl EncodeOptions {
 
 impl Default for EncodeOptions {
     /// Bezier with 4 free control points, 30-frame windows, f32 parameters, exact inversion.
-    /// Bezier-4 rather than sine-3: on 51 Bandai clips (`tests/float16.rs`) it has half the
-    /// mean joint error per clip (0.48 vs 0.94 cm) at a higher ratio, and loses almost nothing
-    /// in f16 (sine-3 loses 40%).
+    /// Bezier-4 rather than sine-3: on the Bandai clips of `tests/float16.rs` it has the lower
+    /// mean joint error at a higher ratio, and keeps its accuracy in f16 where sines lose some.
     fn default() -> Self {
         EncodeOptions {
             encoding: Self::DEFAULT_ENCODING,
@@ -595,8 +594,8 @@ mod tests {
         Timeline::at_rate(start, clip.timeline().duration(), fps).unwrap()
     }
 
-    /// Measured with the defaults (Bezier-4, 30 frames, f32): the worst fixture has a mean
-    /// joint error of 0.74 cm (HAPPY.bvh) and a maximum of 9.3 cm (jump-across.bvh).
+    /// With the defaults (Bezier-4, 30 frames, f32) every fixture keeps its mean joint error
+    /// under 1 cm and its largest under 12 cm (the worst fixtures come close to both).
     #[test]
     fn round_trip_and_resample_on_every_fixture() {
         let Some(clips) = fixtures() else { return };
