@@ -1,10 +1,10 @@
 //! Samples a `.mcurve` file made by `motionenc encode` at a few times and prints each joint's
 //! local rotation and translation: what an engine does every frame.
 //!
-//! `cargo run -p motionenc-core --example sample_pose -- clip.mcurve`
+//! `cargo run -p motionenc-core --no-default-features --example sample_pose -- clip.mcurve`
+//! (it needs only the reading and sampling path, as an engine does).
 
-use motionenc_core::formats::mcurve::{self, Mcurve};
-use motionenc_core::sample::{LocalPose, Sampler};
+use motionenc_core::{mcurve, LocalPose, Mcurve, Sampler};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let path = std::env::args()

@@ -8,6 +8,7 @@
 //! are kept once, in a static [`Pose`]. Decoding renormalises each 6D rotation (Gram-Schmidt).
 //!
 //! ```
+//! # #[cfg(feature = "bvh")] { // the example reads its clip from BVH text
 //! # use motionenc_core::{features::FeatureLayout, formats::bvh, fk};
 //! let text = "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n \
 //!     JOINT Knee\n {\n  OFFSET 0 -40 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n  End Site\n  {\n   OFFSET 0 -40 0\n  }\n }\n}\n\
@@ -18,6 +19,7 @@
 //! let back = layout.decode_clip(&z, clip.timeline().clone()).unwrap();
 //! let (mean, _max) = fk::position_error(&fk::clip_world_positions(&clip), &fk::clip_world_positions(&back));
 //! assert!(mean < 1e-9);
+//! # }
 //! ```
 
 use glam::{DQuat, DVec3};

@@ -1,37 +1,55 @@
 //! # motionenc-core
 //!
 //! Human motion as continuous-time curves (after Du, Rybkin, Zhang and Shi, "Toward
-//! Continuous-Time Representations of Human Motion"). A clip is read from a file into a
-//! [`Clip`], turned into per-frame feature vectors ([`features`]), fitted window by window
-//! with curves ([`fit`], [`curve`]), stored compactly ([`formats::mcurve`]) and sampled back at
-//! any time into poses.
+//! Continuous-Time Representations of Human Motion"). A motion-capture [`Clip`] is stored as
+//! curves in a compact `.mcurve` file, and the curves are sampled back into poses at any time:
+//! at any frame rate, or at the frame times of a game loop.
 //!
-//! ```text
-//! file -> Clip -> features -> (latent) -> curves -> .mcurve -> samples -> Clip -> file
-//! ```
+//! ## Start here: sample a pose from a file
 //!
-//! This crate has no deep-learning dependency: engines embed it to read curve files and
-//! sample poses at any time.
-//!
-//! Start here: compress a clip within 1 cm ([`compress`]), read the file back and sample a
-//! pose at any time ([`sample::Sampler`]):
+//! An engine opens a file once and samples a pose each frame, at seconds from the clip's
+//! start, into a [`LocalPose`] it reuses (no allocation per sample):
 //!
 //! ```
-//! use motionenc_core::compress::{self, Bound};
-//! use motionenc_core::formats::{bvh, mcurve::{self, Mcurve}};
-//! use motionenc_core::sample::{LocalPose, Sampler};
+//! use motionenc_core::{mcurve, LocalPose, Mcurve, Sampler};
 //!
-//! let clip = bvh::read("../../examples/data/bandai-raise-up-both-hands_active_033.bvh")?;
-//! let encoded = compress::encode(&clip, &Bound::default())?;
-//! assert!(encoded.report.max_shell_error_cm <= 1.0);
-//!
-//! let Mcurve::Tracks(file) = mcurve::from_bytes(&encoded.bytes)? else { unreachable!() };
+//! let path = "../../examples/data/m21-walk.mcurve"; // made by `motionenc encode m21-walk.bvh`
+//! let Mcurve::Tracks(file) = mcurve::read(path.as_ref())? else {
+//!     return Err("fixed-shape windows: encode with --max-error".into());
+//! };
 //! let sampler = Sampler::new(&file);
 //! let mut pose = LocalPose::new(sampler.skeleton().len());
-//! sampler.sample_into(0.5 * sampler.duration(), &mut pose); // seconds from the first frame
-//! println!("hips at {}", pose.translations[1]);
+//! sampler.sample_into(0.5 * sampler.duration(), &mut pose);
+//! let hips = sampler.skeleton().find("Hips").ok_or("no hips")?;
+//! println!("hips at {} turned {}", pose.translations[hips], pose.rotations[hips]);
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
+//!
+//! The same as a program: `cargo run -p motionenc-core --no-default-features --example
+//! sample_pose -- FILE.mcurve` (`examples/sample_pose.rs`).
+//!
+//! ## Where each task lives
+//!
+//! | task | where | feature |
+//! |---|---|---|
+//! | read a `.mcurve` file, from a path or bytes | [`mcurve::read`], [`mcurve::from_bytes`] | always |
+//! | sample poses from its tracks at any time | [`Sampler`] ([`sample`]) | always |
+//! | the motion model: joints, timestamps, poses | [`Skeleton`], [`Timeline`], [`Clip`], [`rotation`], [`fk`] | always |
+//! | curves and their evaluation | [`curve`] | always |
+//! | compress a clip within an error bound | `compress` | `encode` |
+//! | the paper's fixed-shape windows, fitting | `codec`, `fit` | `encode` |
+//! | BVH files | `formats::bvh` | `bvh` |
+//! | AMASS/SMPL `.npz` and `.npy` | `formats::npz`, `formats::npy`, `smpl` | `npz` |
+//! | glTF 2.0 export | `formats::gltf` | `gltf` |
+//! | pose VAE, curve generators, in-betweening | `model` | `model` |
+//!
+//! ## Features
+//!
+//! The default turns every feature on. An engine that only reads and samples files depends on
+//! `motionenc-core = { version = "0.1", default-features = false }`: glam, serde with postcard,
+//! and a few small crates, without the fitter, the model or the other formats. A clip flows
+//! `file -> Clip -> curves -> .mcurve -> samples -> Clip -> file`; the repository's README
+//! follows it through the modules.
 
 pub mod clip;
 #[cfg(feature = "encode")]
@@ -61,5 +79,8 @@ pub mod timeline;
 pub mod units;
 
 pub use clip::{Clip, Pose};
+pub use formats::mcurve::{self, CurveFile, Mcurve, McurveError, McurveFileError};
+pub use formats::tracks::TrackFile;
+pub use sample::{LocalPose, Sampler};
 pub use skeleton::{Channel, Joint, Skeleton};
 pub use timeline::Timeline;
