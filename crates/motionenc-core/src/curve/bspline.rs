@@ -57,7 +57,7 @@ impl Spline {
 /// The four uniform cubic B-spline weights at fraction `f` of a span.
 #[must_use]
 #[inline]
-pub fn cubic_weights<T>(f: T) -> [T; 4]
+pub(crate) fn cubic_weights<T>(f: T) -> [T; 4]
 where
     T: Copy
         + std::ops::Mul<Output = T>

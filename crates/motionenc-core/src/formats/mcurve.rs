@@ -305,7 +305,7 @@ impl Window {
     /// The stored parameters widened to `f64` (exactly: both storage precisions are subsets
     /// of it); see [`CurveFile::window_params`] for the curve's parameters.
     #[must_use]
-    pub fn stored_params(&self) -> Vec<f64> {
+    pub(crate) fn stored_params(&self) -> Vec<f64> {
         match &self.params {
             Params::F32(p) => p.iter().map(|&x| f64::from(x)).collect(),
             Params::F16(p) => p
