@@ -155,7 +155,7 @@ impl Controls {
     }
 
     /// The curve's `channels` values at `at`, written into `out`.
-    #[cfg(feature = "encode")]
+    #[cfg(any(test, feature = "encode"))]
     #[inline]
     pub(crate) fn eval(&self, at: &At, out: &mut [f32; 4]) {
         let c = self.channels;
@@ -305,7 +305,7 @@ impl RotationCurve {
         }
     }
 
-    #[cfg(feature = "encode")]
+    #[cfg(any(test, feature = "encode"))]
     #[inline]
     pub(crate) fn eval(&self, at: &At) -> Quat {
         match self {
@@ -436,7 +436,7 @@ impl TranslationCurve {
         }
     }
 
-    #[cfg(feature = "encode")]
+    #[cfg(any(test, feature = "encode"))]
     #[inline]
     pub(crate) fn eval(&self, at: &At) -> Vec3 {
         match self {

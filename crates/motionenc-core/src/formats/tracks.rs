@@ -580,7 +580,6 @@ fn unzigzag(u: u64) -> i64 {
 
 /// Bits of `u` as a Rice code with parameter `k` (escape included).
 #[inline]
-#[inline]
 pub(crate) fn rice_bits(u: u64, k: u32) -> u64 {
     let q = u >> k;
     if q < u64::from(RICE_ESCAPE) {
