@@ -75,7 +75,7 @@ pub mod skeleton;
 pub mod smpl;
 pub mod takes;
 pub mod timeline;
-#[cfg(feature = "encode")]
+#[cfg(any(feature = "encode", feature = "gltf"))]
 pub mod units;
 
 pub use clip::{Clip, Pose};

@@ -20,7 +20,7 @@ const PERSON_HEIGHT_M: f64 = 1.7;
 const FILE_UNITS_M: [f64; 5] = [1.0, 0.01, 0.001, 0.0254, 0.0254 / 0.45];
 
 /// Metres per file unit, guessed from the size of the rest figure: the unit of
-/// [`FILE_UNITS_M`] that makes it closest to a person's 1.7 m on a log scale. A figure of under
+/// `FILE_UNITS_M` that makes it closest to a person's 1.7 m on a log scale. A figure of under
 /// 7.2 units is taken as metres, 7.2 to 45 as CMU units, 45 to 107 as inches, 107 to 537 as
 /// centimetres and more as millimetres (so a figure in centimetres shorter than 107 cm, a
 /// child, needs `scale`). The size is the largest side of the bounding box of the rest pose
@@ -78,7 +78,8 @@ pub fn figure_size(skeleton: &Skeleton) -> f64 {
     (hi - lo).max_element().max(0.0)
 }
 
-#[cfg(test)]
+// The tests run on real clips, read from BVH.
+#[cfg(all(test, feature = "bvh"))]
 mod tests {
     use motionenc_testdata::{bandai_sample, fixture_bvhs, skip_unless};
 

@@ -1,4 +1,4 @@
-//! BVH (Biovision Hierarchy) motion capture files: reading into a [`Clip`] and writing back.
+//! BVH (Biovision Hierarchy) motion capture files: reading into a [`Clip`](crate::Clip) and writing back.
 //!
 //! The reader takes what real exporters write: any Euler order per joint, position channels
 //! on any joint (they REPLACE the joint's `OFFSET` as its local translation, which is what
