@@ -89,20 +89,24 @@ fn inbetween_fills_the_span_at_any_rate_and_meets_both_poses() {
         let made = bvh::read(&out).unwrap();
         // One second at 60 fps: 61 frames, first and last at the two poses' times.
         assert_eq!(made.frames(), 61, "{method}");
-        let first = motionenc_core::fk::world_positions(
-            made.skeleton(),
-            made.rotations(0),
-            made.translations(0),
-        );
-        let truth = motionenc_core::fk::world_positions(
-            clip.skeleton(),
-            clip.rotations(10),
-            clip.translations(10),
-        );
-        let (mean, _) = motionenc_core::fk::position_error(&first, &truth);
-        // The latent methods start at the decoded first pose (the VAE's error), SLERP exactly.
-        assert!(mean < 3.0, "{method}: first pose off by {mean} cm");
+        // Every method passes through both keys, at every joint.
+        for (f, key) in [(0, 10), (60, 40)] {
+            let at = |c: &motionenc_core::Clip, f: usize| {
+                motionenc_core::fk::world_positions(c.skeleton(), c.rotations(f), c.translations(f))
+            };
+            let (_, worst) = motionenc_core::fk::position_error(&at(&made, f), &at(&clip, key));
+            assert!(worst < 0.01, "{method}: frame {f} is {worst} cm off its key");
+        }
     }
+    // At the clip's own rate the Frame Time is the clip's.
+    let out = dir.path().join("own-rate.bvh");
+    run(motionenc()
+        .arg("inbetween")
+        .arg(example(BANDAI))
+        .args(["--from", "10", "--to", "40", "-o"])
+        .arg(&out));
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert!(text.contains("Frame Time: 0.0333333\n"), "{}", &text[text.find("MOTION").unwrap()..][..60]);
 }
 
 #[test]

@@ -3,9 +3,9 @@
 //! - `examples/data/`: the few clips bundled with the project (always present).
 //! - `../shared/data/fixtures/`: BVH files of several exporters (present beside a checkout on
 //!   the team's machines and in CI).
-//! - the Bandai-Namco dataset 2: unpacked from `../shared/data/*.tar.xz` into the ignored
-//!   `data/` folder of the workspace on first use, so `cargo test` on a fresh clone needs no
-//!   setup step.
+//! - the Bandai-Namco dataset 2 and the 110-clip subset of dataset 1: unpacked from
+//!   `../shared/data/*.tar.xz` into the ignored `data/` folder of the workspace on first use,
+//!   so `cargo test` on a fresh clone needs no setup step.
 //!
 //! Tests call these and skip (with a message) only when `../shared` itself is absent.
 
@@ -14,6 +14,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 const BANDAI: &str = "Bandai-Namco-Research-Motiondataset-2";
+const BANDAI1: &str = "Bandai-Namco-Research-Motiondataset-1-train";
 
 /// The workspace root (the folder holding the top-level `Cargo.toml`).
 #[must_use]
@@ -46,19 +47,34 @@ pub fn fixture_bvhs() -> Option<Vec<PathBuf>> {
     Some(bvh_files(&dir))
 }
 
-/// The folder of Bandai-Namco BVH clips, unpacking the archive first if needed;
+/// The folder of Bandai-Namco dataset-2 BVH clips, unpacking the archive first if needed;
 /// `None` without `shared/`.
 ///
 /// # Panics
 /// If the archive exists but cannot be unpacked (a broken machine, not a skipped test).
 #[must_use]
 pub fn bandai_dir() -> Option<PathBuf> {
+    unpacked(BANDAI)
+}
+
+/// The folder of the Bandai-Namco dataset-1 subset's BVH clips (its `SUBSET.md` says which),
+/// unpacking the archive first if needed; `None` without `shared/`.
+///
+/// # Panics
+/// If the archive exists but cannot be unpacked.
+#[must_use]
+pub fn bandai1_dir() -> Option<PathBuf> {
+    unpacked(BANDAI1)
+}
+
+/// The `data/` folder of the set `name`, unpacked from `shared/data/<name>.tar.xz` once.
+fn unpacked(name: &str) -> Option<PathBuf> {
     let root = workspace_root().join("data");
-    let clips = root.join(BANDAI).join("data");
+    let clips = root.join(name).join("data");
     if clips.is_dir() {
         return Some(clips);
     }
-    let archive = shared_dir()?.join(format!("data/{BANDAI}.tar.xz"));
+    let archive = shared_dir()?.join(format!("data/{name}.tar.xz"));
     if !archive.is_file() {
         return None;
     }
@@ -67,7 +83,7 @@ pub fn bandai_dir() -> Option<PathBuf> {
     let lock = fs::File::create(root.join(".unpack.lock")).expect("create lock file");
     lock.lock().expect("lock data/");
     if !clips.is_dir() {
-        let staging = root.join(format!(".{BANDAI}.partial"));
+        let staging = root.join(format!(".{name}.partial"));
         let _ = fs::remove_dir_all(&staging);
         fs::create_dir_all(&staging).expect("create staging folder");
         let status = Command::new("sh")
@@ -79,7 +95,7 @@ pub fn bandai_dir() -> Option<PathBuf> {
             .status()
             .expect("run xz and tar");
         assert!(status.success(), "unpacking {} failed", archive.display());
-        fs::rename(staging.join(BANDAI), root.join(BANDAI)).expect("move unpacked set");
+        fs::rename(staging.join(name), root.join(name)).expect("move unpacked set");
         let _ = fs::remove_dir_all(&staging);
     }
     Some(clips)

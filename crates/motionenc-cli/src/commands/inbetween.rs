@@ -41,6 +41,14 @@ pub struct InbetweenArgs {
     pub model: Option<PathBuf>,
 }
 
+/// The step of `n` frames over `span` seconds, to 9 significant digits: a span of 30 frames
+/// of 0.0333333 s divides back into 0.0333333, not 0.033333299999999996 (what the BVH's
+/// Frame Time would print).
+fn frame_step(span: f64, n: usize) -> f64 {
+    let step = span / (n - 1) as f64;
+    format!("{step:.8e}").parse().unwrap_or(step)
+}
+
 /// Runs `motionenc inbetween`.
 pub fn run(args: InbetweenArgs) -> anyhow::Result<()> {
     let clip = bvh::read(&args.input)?;
@@ -58,7 +66,7 @@ pub fn run(args: InbetweenArgs) -> anyhow::Result<()> {
     let times = match (args.frames, args.fps) {
         (Some(n), _) => {
             anyhow::ensure!(n >= 2, "--frames {n}: need at least 2");
-            Timeline::uniform(t0, (t1 - t0) / (n - 1) as f64, n)?
+            Timeline::uniform(t0, frame_step(t1 - t0, n), n)?
         }
         (None, fps) => {
             let fps = fps.or(clip.timeline().fps()).unwrap_or(30.0);
@@ -69,7 +77,7 @@ pub fn run(args: InbetweenArgs) -> anyhow::Result<()> {
             // Both poses included: the nearest whole number of steps at this rate (a BVH
             // frame time like 0.0333333 makes 30 frames last 0.99999 s).
             let n = ((t1 - t0) * fps).round().max(1.0) as usize + 1;
-            Timeline::uniform(t0, (t1 - t0) / (n - 1) as f64, n)?
+            Timeline::uniform(t0, frame_step(t1 - t0, n), n)?
         }
     };
     let model = crate::model::load(args.model.as_deref())?;
@@ -86,4 +94,17 @@ pub fn run(args: InbetweenArgs) -> anyhow::Result<()> {
     crate::output::write_file(&args.output, std::slice::from_ref(&args.input), |w| {
         Ok(bvh::write_to(&out, w)?)
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn frame_steps_print_as_the_source_wrote_them() {
+        // 30 frames of a Bandai clip's 0.0333333 s.
+        let span = 30.0 * 0.0333333;
+        assert_eq!(frame_step(span, 31).to_string(), "0.0333333");
+        assert_eq!(frame_step(1.0, 61).to_string(), "0.0166666667");
+    }
 }

@@ -23,12 +23,12 @@
 use std::fmt;
 use std::str::FromStr;
 
-use glam::DVec3;
+use glam::{DQuat, DVec3};
 use rand::{RngExt, SeedableRng};
 use thiserror::Error;
 
 use super::{GeneratorKind, PoseModel, SkeletonMismatch, GLOBAL_DIMS};
-use crate::clip::{Clip, ClipError};
+use crate::clip::{Clip, ClipError, Pose};
 use crate::timeline::Timeline;
 
 /// How the in-between motion is made.
@@ -185,6 +185,10 @@ pub fn latent_path(
 
 /// The motion between frames `from` and `to` of `clip`, sampled at the times of `times`
 /// (seconds, usually within the two frames' times; times outside are clamped).
+///
+/// The motion passes through both key poses exactly, whatever the method: what the model
+/// makes of each key (the VAE's error, and every joint it leaves out) is measured in joint
+/// space and carried across the span (see [`meet_keys`]).
 pub fn inbetween(
     model: &PoseModel,
     clip: &Clip,
@@ -208,16 +212,13 @@ pub fn inbetween(
         .map(|&t| ((t - t0) / (t1 - t0)).clamp(0.0, 1.0))
         .collect();
     let skeleton = clip.skeleton();
+    let (a, b) = (clip.pose(from), clip.pose(to));
     if method == Method::Slerp {
-        let (a, b) = (clip.pose(from), clip.pose(to));
         let n = skeleton.len();
         let mut rotations = Vec::with_capacity(s.len() * n);
         let mut translations = Vec::with_capacity(s.len() * n);
         for &u in &s {
-            rotations.extend(a.rotations.iter().zip(&b.rotations).map(|(p, q)| {
-                let q = if p.dot(*q) < 0.0 { -*q } else { *q };
-                p.slerp(q, u)
-            }));
+            rotations.extend(a.rotations.iter().zip(&b.rotations).map(|(p, q)| slerp(*p, *q, u)));
             translations.extend(
                 a.translations
                     .iter()
@@ -233,12 +234,114 @@ pub fn inbetween(
     let l = model.info.latent;
     let last = ends.frames() - 1;
     let (z0, z1) = (&z[..l], &z[last * l..(last + 1) * l]);
-    let s32: Vec<f32> = s.iter().map(|&u| u as f32).collect();
-    let path = latent_path(model, method, z0, z1, &s32, seed)?;
     let (g0, g1) = (&global[..GLOBAL_DIMS], &global[last * GLOBAL_DIMS..]);
-    let global: Vec<f64> = s
+    // The made motion at the keys' own times first, then at the requested times.
+    let mut s_all = vec![0.0, 1.0];
+    s_all.extend_from_slice(&s);
+    let s32: Vec<f32> = s_all.iter().map(|&u| u as f32).collect();
+    let path = latent_path(model, method, z0, z1, &s32, seed)?;
+    let global: Vec<f64> = s_all
         .iter()
         .flat_map(|&u| (0..GLOBAL_DIMS).map(move |k| g0[k] + (g1[k] - g0[k]) * u))
         .collect();
-    Ok(model.decode_clip(&global, &path, skeleton, times)?)
+    let unit = Timeline::uniform(0.0, 1.0, s_all.len()).expect("a positive step");
+    let made = model.decode_clip(&global, &path, skeleton, unit)?;
+    Ok(meet_keys(&made, [&a, &b], &s, times)?)
+}
+
+/// `p` to `q` along the shorter arc.
+fn slerp(p: DQuat, q: DQuat, u: f64) -> DQuat {
+    let q = if p.dot(q) < 0.0 { -q } else { q };
+    p.slerp(q, u)
+}
+
+/// The frames of `made` after its first two (which are its versions of the two keys, at
+/// `s = 0` and `s = 1`), each corrected by the keys' residuals blended at its `s`: for every
+/// joint, the rotation `truth * made^-1` of each key slerped, and the translation
+/// `truth - made` lerped. At `s = 0` and `s = 1` the result is the key itself.
+fn meet_keys(
+    made: &Clip,
+    keys: [&Pose; 2],
+    s: &[f64],
+    times: Timeline,
+) -> Result<Clip, ClipError> {
+    let n = made.skeleton().len();
+    let residual = |k: usize| -> (Vec<DQuat>, Vec<DVec3>) {
+        let rotations = keys[k]
+            .rotations
+            .iter()
+            .zip(made.rotations(k))
+            .map(|(t, m)| (*t * m.inverse()).normalize())
+            .collect();
+        let translations = keys[k]
+            .translations
+            .iter()
+            .zip(made.translations(k))
+            .map(|(t, m)| *t - *m)
+            .collect();
+        (rotations, translations)
+    };
+    let (r0, d0) = residual(0);
+    let (r1, d1) = residual(1);
+    let mut rotations = Vec::with_capacity(s.len() * n);
+    let mut translations = Vec::with_capacity(s.len() * n);
+    for (f, &u) in s.iter().enumerate() {
+        let frame = f + 2;
+        for j in 0..n {
+            let fix = slerp(r0[j], r1[j], u);
+            rotations.push((fix * made.rotations(frame)[j]).normalize());
+            translations.push(made.translations(frame)[j] + d0[j].lerp(d1[j], u));
+        }
+    }
+    Clip::new(made.skeleton().clone(), times, rotations, translations)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fk::world_positions;
+    use crate::formats::bvh;
+
+    /// The largest distance (file units, cm here) of any joint between two poses.
+    fn worst(clip: &Clip, f: usize, truth: &Clip, g: usize) -> f64 {
+        let a = world_positions(clip.skeleton(), clip.rotations(f), clip.translations(f));
+        let b = world_positions(truth.skeleton(), truth.rotations(g), truth.translations(g));
+        a.iter().zip(&b).map(|(p, q)| p.distance(*q)).fold(0.0, f64::max)
+    }
+
+    #[test]
+    fn every_method_meets_both_keys_on_real_clips() {
+        let model = PoseModel::embedded().unwrap();
+        let mut clips = vec![motionenc_testdata::workspace_root()
+            .join("examples/data/bandai-raise-up-both-hands_active_033.bvh")];
+        // Dataset 1: joint_Root travels there, and the VAE is far from its gestures.
+        if let Some(dir) = motionenc_testdata::bandai1_dir() {
+            clips.push(dir.join("dataset-1_bow_normal_001.bvh"));
+            clips.push(dir.join("dataset-1_dash_proud_001.bvh"));
+        }
+        for path in clips {
+            let clip = bvh::read(&path).unwrap();
+            for gap in [10, 30, 60] {
+                let (from, to) = (5, 5 + gap);
+                let (t0, t1) = (clip.timeline().time(from), clip.timeline().time(to));
+                // 24 fps over the span, and a frame at each key.
+                let times = Timeline::at_rate(t0, t1 - t0, 24.0).unwrap();
+                let mut with_end = times.times();
+                with_end.retain(|&t| t < t1 - 1e-6);
+                with_end.push(t1);
+                let times = Timeline::variable(with_end).unwrap();
+                for method in Method::ALL {
+                    let out = inbetween(model, &clip, from, to, method, times.clone(), Some(3))
+                        .unwrap();
+                    let first = worst(&out, 0, &clip, from);
+                    let last = worst(&out, out.frames() - 1, &clip, to);
+                    assert!(
+                        first < 1e-4 && last < 1e-4,
+                        "{}, gap {gap}, {method}: keys off by {first} and {last} cm",
+                        path.display()
+                    );
+                }
+            }
+        }
+    }
 }
