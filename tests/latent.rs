@@ -237,3 +237,89 @@ fn a_bandai_clip_encodes_in_latent_space_with_the_embedded_model_and_decodes_at_
     let expected = (original.timeline().duration() * 60.0 + 1e-9).floor() as usize + 1;
     assert_eq!(back.frames(), expected);
 }
+
+/// The bundled Bandai clip with every joint below the hips turned 100 degrees: poses no
+/// person makes, far from anything the model learnt.
+fn contorted(dir: &Path) -> PathBuf {
+    let clip = bvh::read(example(BANDAI)).unwrap();
+    let n = clip.skeleton().len();
+    let turn = glam::DQuat::from_rotation_x(100f64.to_radians());
+    let rotations: Vec<glam::DQuat> = clip
+        .all_rotations()
+        .iter()
+        .enumerate()
+        .map(|(i, q)| if i % n > 2 { *q * turn } else { *q })
+        .collect();
+    let bent = motionenc_core::Clip::new(
+        clip.skeleton().clone(),
+        clip.timeline().clone(),
+        rotations,
+        clip.all_translations().to_vec(),
+    )
+    .unwrap();
+    let path = dir.join("contorted.bvh");
+    std::fs::write(&path, bvh::write(&bent)).unwrap();
+    path
+}
+
+#[test]
+fn inbetween_says_which_method_it_used_and_why() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out.bvh");
+    let inbetween = |clip: &Path, args: &[&str]| {
+        let o = run(motionenc()
+            .arg("inbetween")
+            .arg(clip)
+            .args(args)
+            .arg("-o")
+            .arg(&out));
+        String::from_utf8_lossy(&o.stderr).into_owned()
+    };
+    // Keys within the model's depth, a gap of a window: the generator, nothing to say.
+    assert_eq!(inbetween(&example(BANDAI), &["--from", "10", "--to", "40"]), "");
+    // A short gap: SLERP, in one line that says why.
+    let note = inbetween(&example(BANDAI), &["--from", "10", "--to", "20"]);
+    assert_eq!(note.lines().count(), 1, "{note}");
+    assert!(note.contains("joint SLERP") && note.contains("gap of 10 frames"), "{note}");
+    let made = bvh::read(&out).unwrap();
+    inbetween(&example(BANDAI), &["--from", "10", "--to", "20", "--method", "slerp"]);
+    let slerp = bvh::read(&out).unwrap();
+    assert_eq!(made.all_rotations(), slerp.all_rotations());
+    // Keys out of the model's depth: SLERP by default, a warning for an explicit generator.
+    let bent = contorted(dir.path());
+    let note = inbetween(&bent, &["--from", "5", "--to", "45"]);
+    assert_eq!(note.lines().count(), 1, "{note}");
+    assert!(note.contains("joint SLERP") && note.contains("cm from what the model reproduces"), "{note}");
+    let note = inbetween(&bent, &["--from", "5", "--to", "45", "--method", "sine6"]);
+    assert!(note.contains("sine6, as asked"), "{note}");
+}
+
+#[test]
+fn latent_encode_keeps_poses_out_of_the_models_depth_in_joint_space() {
+    let dir = tempfile::tempdir().unwrap();
+    let bent = contorted(dir.path());
+    let curves = dir.path().join("bent.mcurve");
+    let out = run(motionenc()
+        .arg("encode")
+        .arg(&bent)
+        .arg("-o")
+        .arg(&curves)
+        .args(["--space", "latent", "--json"]));
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let error = report["model_error_cm"].as_f64().unwrap();
+    assert!(error > motionenc_core::model::OUT_OF_DEPTH_CM, "{report}");
+    assert!(report["fallback"].as_str().unwrap().contains("error-bounded tracks"), "{report}");
+    assert!(report["max_shell_error_cm"].as_f64().unwrap() <= 1.0, "{report}");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    // The bundled clip itself is within the model's depth and stays latent.
+    let out = run(motionenc()
+        .arg("encode")
+        .arg(example(BANDAI))
+        .arg("-o")
+        .arg(&curves)
+        .args(["--space", "latent", "--json"]));
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(report["fallback"].is_null(), "{report}");
+    assert!(report["model_error_cm"].as_f64().unwrap() < 1.5, "{report}");
+}

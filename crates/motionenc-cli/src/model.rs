@@ -4,7 +4,8 @@ use std::borrow::Cow;
 use std::path::Path;
 
 use anyhow::Context;
-use motionenc_core::model::{self, PoseModel};
+use motionenc_core::model::{self, PoseModel, OUT_OF_DEPTH_CM};
+use motionenc_core::Clip;
 
 /// The model at `path`, or the embedded default model.
 pub fn load(path: Option<&Path>) -> anyhow::Result<Cow<'static, PoseModel>> {
@@ -32,4 +33,12 @@ pub fn load_with_id(path: Option<&Path>) -> anyhow::Result<(Cow<'static, PoseMod
         }
         None => Ok((load(None)?, model::embedded_id())),
     }
+}
+
+/// The mean over the poses of `clip` of how far each is from what the model's VAE reproduces
+/// of it (cm), and whether that is beyond [`OUT_OF_DEPTH_CM`].
+pub fn depth(model: &PoseModel, clip: &Clip) -> anyhow::Result<(f64, bool)> {
+    let errors = model.reconstruction_error(clip)?;
+    let mean = errors.iter().sum::<f64>() / errors.len().max(1) as f64;
+    Ok((mean, mean > OUT_OF_DEPTH_CM))
 }

@@ -128,6 +128,9 @@ struct FileReport {
     /// Why a fixed-shape encoding was replaced by error-bounded tracks.
     #[serde(skip_serializing_if = "Option::is_none")]
     fallback: Option<String>,
+    /// `--space latent`: the mean distance of the poses from what the model's VAE reproduces.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    model_error_cm: Option<f64>,
     frames: usize,
     joints: usize,
     encoded_bytes: usize,
@@ -216,10 +219,26 @@ pub fn run(args: EncodeArgs) -> anyhow::Result<()> {
             .cm_per_unit
             .unwrap_or_else(|| motionenc_core::units::cm_per_unit(clip.skeleton()));
         let cannot = || format!("{}: cannot encode", job.input.display());
-        let mut fallback = None;
         let mut fixed_report = None;
         let mut bytes = None;
-        if let Some(options) = &options {
+        // A clip the model cannot reproduce is kept in joint space, under the error bound.
+        let mut model_error_cm = None;
+        let mut fallback = match &model {
+            Some((model, _)) => {
+                let (mean, out) =
+                    crate::commands::model::depth(model, &clip).with_context(cannot)?;
+                model_error_cm = Some(mean);
+                out.then(|| {
+                    format!(
+                        "its poses are {mean:.2} cm on average from what the model reproduces (beyond {} cm, docs/model.md); stored as error-bounded tracks within {} cm",
+                        motionenc_core::model::OUT_OF_DEPTH_CM,
+                        bound.max_error_cm
+                    )
+                })
+            }
+            None => None,
+        };
+        if let (Some(options), None) = (&options, &fallback) {
             let encoded = match &model {
                 Some((model, id)) => codec::encode_latent(&clip, options, model, id),
                 None => codec::encode(&clip, options),
@@ -278,6 +297,7 @@ pub fn run(args: EncodeArgs) -> anyhow::Result<()> {
             output: job.output.display().to_string(),
             dropped_frames,
             fallback,
+            model_error_cm,
             frames: original.frames(),
             joints: original.skeleton().len(),
             encoded_bytes: bytes.len(),
@@ -286,7 +306,8 @@ pub fn run(args: EncodeArgs) -> anyhow::Result<()> {
             max_shell_error_cm: errors.max_shell * cm,
             mean_joint_error_cm: errors.mean_joint * cm,
             max_joint_error_cm: errors.max_joint * cm,
-            max_error_bound_cm: (args.max_error.is_some() || !fixed).then_some(bound.max_error_cm),
+            max_error_bound_cm: (args.max_error.is_some() || !fixed || bounded.is_some())
+                .then_some(bound.max_error_cm),
             bounded,
             fixed: fixed_report,
         };

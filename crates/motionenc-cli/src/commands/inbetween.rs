@@ -5,7 +5,8 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use motionenc_core::formats::bvh;
-use motionenc_core::model::{inbetween, Method};
+use motionenc_core::model::{inbetween, Method, PoseModel, OUT_OF_DEPTH_CM};
+use motionenc_core::Clip;
 use motionenc_core::Timeline;
 
 /// Arguments of `motionenc inbetween`.
@@ -23,9 +24,10 @@ pub struct InbetweenArgs {
     #[arg(short = 'o', long)]
     pub output: PathBuf,
     /// bezier, sine, sine6 (the generators), lerp (straight line in latent space) or slerp
-    /// (joint-space interpolation, no model).
-    #[arg(long, default_value = "bezier")]
-    pub method: Method,
+    /// (joint-space interpolation, no model); by default the one that measured best on
+    /// held-out clips, or SLERP when the keys are out of the model's depth (said in one line).
+    #[arg(long)]
+    pub method: Option<Method>,
     /// Output frame rate (default: the clip's); the span is divided into the nearest whole
     /// number of frames at this rate, both poses included.
     #[arg(long, conflicts_with = "frames")]
@@ -47,6 +49,58 @@ pub struct InbetweenArgs {
 fn frame_step(span: f64, n: usize) -> f64 {
     let step = span / (n - 1) as f64;
     format!("{step:.8e}").parse().unwrap_or(step)
+}
+
+/// The generator the default picks for keys within the model's depth and gaps of a window or
+/// more: the best of the three there on held-out clips (`motionenc eval`, MODEL.md).
+const GENERATOR: Method = Method::Bezier;
+
+/// The method to use and, when it is not a generator's curve as asked, why, in one line.
+///
+/// By default: [`GENERATOR`] when both keys are within the model's depth and the gap is at
+/// least the model's window, joint SLERP otherwise (on held-out clips SLERP beat every
+/// generator at gaps shorter than the window, and everywhere on poses out of depth). An
+/// explicit method is kept, with that warning when the measurements say it loses.
+fn choose(
+    model: &PoseModel,
+    clip: &Clip,
+    from: usize,
+    to: usize,
+    requested: Option<Method>,
+) -> anyhow::Result<(Method, Option<String>)> {
+    if requested == Some(Method::Slerp) {
+        return Ok((Method::Slerp, None));
+    }
+    if requested.is_none() && model.check_skeleton(clip.skeleton()).is_err() {
+        return Ok((
+            Method::Slerp,
+            Some("joint SLERP: the clip's skeleton is not the model's".into()),
+        ));
+    }
+    let mut worst: f64 = 0.0;
+    for f in [from, to] {
+        let (error, _) = super::model::depth(model, &clip.slice(f..f + 1))?;
+        worst = worst.max(error);
+    }
+    let (gap, window) = (to - from, model.info.window);
+    let why = if worst > OUT_OF_DEPTH_CM {
+        format!(
+            "the key poses are up to {worst:.2} cm from what the model reproduces (beyond {OUT_OF_DEPTH_CM} cm, docs/model.md)"
+        )
+    } else if gap < window {
+        format!(
+            "a gap of {gap} frames is shorter than the model's {window}-frame window, where SLERP measured closer to the truth (MODEL.md)"
+        )
+    } else {
+        return Ok((requested.unwrap_or(GENERATOR), None));
+    };
+    Ok(match requested {
+        None => (Method::Slerp, Some(format!("joint SLERP, not {GENERATOR}: {why}"))),
+        Some(m) => (
+            m,
+            Some(format!("{m}, as asked, though {why}; --method slerp needs no model")),
+        ),
+    })
 }
 
 /// Runs `motionenc inbetween`.
@@ -81,16 +135,13 @@ pub fn run(args: InbetweenArgs) -> anyhow::Result<()> {
         }
     };
     let model = crate::model::load(args.model.as_deref())?;
-    let out = inbetween(
-        &model,
-        &clip,
-        args.from,
-        args.to,
-        args.method,
-        times,
-        args.seed,
-    )
-    .with_context(|| format!("{}", args.input.display()))?;
+    let name = args.input.display().to_string();
+    let (method, note) = choose(&model, &clip, args.from, args.to, args.method)?;
+    if let Some(note) = note {
+        eprintln!("note: {name}: {note}");
+    }
+    let out = inbetween(&model, &clip, args.from, args.to, method, times, args.seed)
+        .with_context(|| name.clone())?;
     crate::output::write_file(&args.output, std::slice::from_ref(&args.input), |w| {
         Ok(bvh::write_to(&out, w)?)
     })

@@ -48,6 +48,12 @@ pub const VERSION: &str = "1";
 /// The default model (trained on the Bandai-Namco motion dataset 2; see `models/MODEL.md`).
 static EMBEDDED: &[u8] = include_bytes!("../../models/default.safetensors");
 
+/// A pose whose VAE reconstruction error (see [`PoseModel::reconstruction_error`]) is beyond
+/// this many cm is out of the model's depth: `inbetween` and latent `encode` say so, and
+/// `encode` keeps such a clip in joint space. Poses of the training data's validation takes
+/// stay well below it.
+pub const OUT_OF_DEPTH_CM: f64 = 2.0;
+
 /// The identifier a `.mcurve` file stores for the model its latent curves belong to: the
 /// CRC-32 of the model file, so a file is only ever decoded with the very model that made it.
 #[must_use]
@@ -244,6 +250,34 @@ impl PoseModel {
             .map(f64::from)
             .collect();
         self.layout.compose_clip(global, &body, skeleton, timeline)
+    }
+
+    /// How far each pose of a clip is from what the VAE reproduces of it: the mean distance
+    /// in cm of its joints from those of the pose decoded from its own code. Both poses are
+    /// built from the clip's global part and the joints the model leaves out at rest, so
+    /// only what the VAE gets wrong counts.
+    pub fn reconstruction_error(&self, clip: &Clip) -> Result<Vec<f64>, SkeletonMismatch> {
+        let (global, z) = self.encode_clip(clip)?;
+        let (_, truth) = self.layout.split_clip(clip);
+        let decoded = self.decode(&z, clip.frames());
+        let skeleton = clip.skeleton();
+        let cm = crate::units::cm_per_unit(skeleton);
+        let (d, n) = (self.layout.body_dims(), skeleton.len());
+        let (mut r, mut t) = (vec![glam::DQuat::IDENTITY; n], vec![glam::DVec3::ZERO; n]);
+        let (mut tr, mut tt) = (r.clone(), t.clone());
+        let errors = (0..clip.frames())
+            .map(|f| {
+                let g = &global[f * GLOBAL_DIMS..(f + 1) * GLOBAL_DIMS];
+                let made: Vec<f64> = decoded[f * d..(f + 1) * d].iter().map(|&v| f64::from(v)).collect();
+                self.layout.compose_pose(g, &made, skeleton, &mut r, &mut t);
+                self.layout.compose_pose(g, &truth[f * d..(f + 1) * d], skeleton, &mut tr, &mut tt);
+                let a = crate::fk::world_positions(skeleton, &r, &t);
+                let b = crate::fk::world_positions(skeleton, &tr, &tt);
+                let (mean, _) = crate::fk::position_error(&a, &b);
+                mean * cm
+            })
+            .collect();
+        Ok(errors)
     }
 
     /// Feature means (body features are normalised as `(x - mean) / std`).
