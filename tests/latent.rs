@@ -95,7 +95,10 @@ fn inbetween_fills_the_span_at_any_rate_and_meets_both_poses() {
                 motionenc_core::fk::world_positions(c.skeleton(), c.rotations(f), c.translations(f))
             };
             let (_, worst) = motionenc_core::fk::position_error(&at(&made, f), &at(&clip, key));
-            assert!(worst < 0.01, "{method}: frame {f} is {worst} cm off its key");
+            assert!(
+                worst < 0.01,
+                "{method}: frame {f} is {worst} cm off its key"
+            );
         }
     }
     // At the clip's own rate the Frame Time is the clip's.
@@ -106,7 +109,11 @@ fn inbetween_fills_the_span_at_any_rate_and_meets_both_poses() {
         .args(["--from", "10", "--to", "40", "-o"])
         .arg(&out));
     let text = std::fs::read_to_string(&out).unwrap();
-    assert!(text.contains("Frame Time: 0.0333333\n"), "{}", &text[text.find("MOTION").unwrap()..][..60]);
+    assert!(
+        text.contains("Frame Time: 0.0333333\n"),
+        "{}",
+        &text[text.find("MOTION").unwrap()..][..60]
+    );
 }
 
 #[test]
@@ -121,19 +128,80 @@ fn eval_prints_every_row_as_json() {
     );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["clips"], 1);
-    assert_eq!(v["sequences"], 1);
-    let recon = v["reconstruction"].as_array().unwrap();
-    let generation = v["generation"].as_array().unwrap();
-    assert_eq!(recon.len(), 4);
-    assert_eq!(generation.len(), 5);
-    let vae = recon[0]["mean_joint_position_error"].as_f64().unwrap();
+    assert!(v["units"]["mpjpe_cm"].as_str().unwrap().starts_with("cm"));
+    assert!(v["units"]["joint_angle_mse_per_sequence"]
+        .as_str()
+        .unwrap()
+        .starts_with("rad^2"));
+    // 54 frames: one reconstruction window of 30.
+    let recon = &v["reconstruction"];
+    assert_eq!(recon["sequences"], 1);
+    let rows = recon["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 4);
+    let vae = rows[0]["mpjpe_cm"].as_f64().unwrap();
     assert!(vae > 0.0 && vae < 3.0, "VAE error {vae} cm");
-    for row in recon.iter().chain(generation) {
-        assert!(
-            row["joint_angle_mse_per_sequence"].as_f64().unwrap() >= 0.0,
-            "{row}"
-        );
+    // Generation at gaps 10, 30 and 60: 5 and 1 windows, and the clip too short for 60.
+    let generation = v["generation"].as_array().unwrap();
+    let gaps: Vec<_> = generation
+        .iter()
+        .map(|g| g["gap"].as_u64().unwrap())
+        .collect();
+    assert_eq!(gaps, [10, 30, 60]);
+    assert_eq!(generation[0]["sequences"], 5);
+    assert_eq!(generation[1]["sequences"], 1);
+    assert_eq!(generation[2]["sequences"], 0);
+    assert_eq!(generation[2]["skipped_clips"].as_array().unwrap().len(), 1);
+    for g in &generation[..2] {
+        let rows = g["rows"].as_array().unwrap();
+        let names: Vec<_> = rows.iter().map(|r| r["method"].as_str().unwrap()).collect();
+        assert_eq!(names, ["lerp", "bezier4", "sine3", "sine6", "slerp"]);
+        for row in rows.iter().chain(recon["rows"].as_array().unwrap()) {
+            assert!(
+                row["joint_angle_mse_per_sequence"].as_f64().unwrap() > 0.0,
+                "{row}"
+            );
+            assert!(row["mpjpe_cm"].as_f64().unwrap() > 0.0, "{row}");
+        }
     }
+    assert!(generation[2]["rows"][0]["mpjpe_cm"].is_null());
+}
+
+#[test]
+fn eval_says_what_it_cannot_score() {
+    // No validation take: the error names --all.
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::copy(example(BANDAI), dir.path().join("dataset-2_raise_001.bvh")).unwrap();
+    let out = motionenc()
+        .arg("eval")
+        .arg("--data")
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("--all"), "{err}");
+    // Every clip shorter than every window: an error, not an empty table.
+    let out = motionenc()
+        .arg("eval")
+        .arg("--data")
+        .arg(example(BANDAI))
+        .args(["--window", "60", "--gap", "60,90"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("shorter"), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+    // A file given by name is scored; Markdown has a row per method.
+    let out = run(motionenc()
+        .arg("eval")
+        .arg("--data")
+        .arg(example(BANDAI))
+        .args(["--window", "20", "--gap", "20", "--markdown"]));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("| sine6 |") && text.contains("| slerp |"),
+        "{text}"
+    );
+    assert!(text.contains("gap 20 (2 seq.)"), "{text}");
 }
 
 #[cfg(feature = "train")]
@@ -276,20 +344,32 @@ fn inbetween_says_which_method_it_used_and_why() {
         String::from_utf8_lossy(&o.stderr).into_owned()
     };
     // Keys within the model's depth, a gap of a window: the generator, nothing to say.
-    assert_eq!(inbetween(&example(BANDAI), &["--from", "10", "--to", "40"]), "");
+    assert_eq!(
+        inbetween(&example(BANDAI), &["--from", "10", "--to", "40"]),
+        ""
+    );
     // A short gap: SLERP, in one line that says why.
     let note = inbetween(&example(BANDAI), &["--from", "10", "--to", "20"]);
     assert_eq!(note.lines().count(), 1, "{note}");
-    assert!(note.contains("joint SLERP") && note.contains("gap of 10 frames"), "{note}");
+    assert!(
+        note.contains("joint SLERP") && note.contains("gap of 10 frames"),
+        "{note}"
+    );
     let made = bvh::read(&out).unwrap();
-    inbetween(&example(BANDAI), &["--from", "10", "--to", "20", "--method", "slerp"]);
+    inbetween(
+        &example(BANDAI),
+        &["--from", "10", "--to", "20", "--method", "slerp"],
+    );
     let slerp = bvh::read(&out).unwrap();
     assert_eq!(made.all_rotations(), slerp.all_rotations());
     // Keys out of the model's depth: SLERP by default, a warning for an explicit generator.
     let bent = contorted(dir.path());
     let note = inbetween(&bent, &["--from", "5", "--to", "45"]);
     assert_eq!(note.lines().count(), 1, "{note}");
-    assert!(note.contains("joint SLERP") && note.contains("cm from what the model reproduces"), "{note}");
+    assert!(
+        note.contains("joint SLERP") && note.contains("cm from what the model reproduces"),
+        "{note}"
+    );
     let note = inbetween(&bent, &["--from", "5", "--to", "45", "--method", "sine6"]);
     assert!(note.contains("sine6, as asked"), "{note}");
 }
@@ -308,8 +388,17 @@ fn latent_encode_keeps_poses_out_of_the_models_depth_in_joint_space() {
     let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let error = report["model_error_cm"].as_f64().unwrap();
     assert!(error > motionenc_core::model::OUT_OF_DEPTH_CM, "{report}");
-    assert!(report["fallback"].as_str().unwrap().contains("error-bounded tracks"), "{report}");
-    assert!(report["max_shell_error_cm"].as_f64().unwrap() <= 1.0, "{report}");
+    assert!(
+        report["fallback"]
+            .as_str()
+            .unwrap()
+            .contains("error-bounded tracks"),
+        "{report}"
+    );
+    assert!(
+        report["max_shell_error_cm"].as_f64().unwrap() <= 1.0,
+        "{report}"
+    );
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(err.lines().count(), 1, "{err}");
     // The bundled clip itself is within the model's depth and stays latent.

@@ -66,8 +66,24 @@ impl Figure {
         let joints = skeleton.joints();
         let mut bones = Vec::new();
         let mut ends = Vec::new();
+        // A root with one child and no end site only places the body (Bandai's `joint_Root`
+        // above `Hips`, at the origin or travelling): its link is no bone, and it is drawn
+        // (and framed by the camera) where its child is.
+        let placed: Vec<(usize, usize)> = joints
+            .iter()
+            .enumerate()
+            .filter_map(|(j, joint)| {
+                let p = joint.parent?;
+                let only_child = joints.iter().filter(|c| c.parent == Some(p)).count() == 1;
+                (joints[p].parent.is_none() && joints[p].end_site.is_none() && only_child)
+                    .then_some((p, j))
+            })
+            .collect();
         for (j, joint) in joints.iter().enumerate() {
-            if let Some(p) = joint.parent {
+            if let Some(p) = joint
+                .parent
+                .filter(|&p| !placed.iter().any(|&(r, _)| r == p))
+            {
                 bones.push((p, j, side_of(&joint.name)));
             }
             if let Some(end) = joint.end_site {
@@ -89,6 +105,9 @@ impl Figure {
                 &mut orient,
                 &mut pos,
             );
+            for &(root, child) in &placed {
+                pos[root] = pos[child];
+            }
             points.extend(pos.iter().map(|p| *p * scale));
             points.extend(
                 ends.iter()
@@ -548,6 +567,39 @@ mod tests {
                 assert!(hips(figure.frames() - 1) > hips(0) + 50.0, "walks right");
             }
         }
+    }
+
+    /// Bandai's static `joint_Root` at the origin, 4 m from the body, is no bone and sits on
+    /// the hips; every other joint keeps its bone to its parent.
+    #[test]
+    fn a_placement_root_is_no_bone() {
+        let clip = bundled("bandai-raise-up-both-hands_active_033.bvh");
+        let figure = Figure::new("bandai".into(), &clip, &[0.0], None);
+        let joints = clip.skeleton().len();
+        assert_eq!(figure.names[0], "joint_Root");
+        assert!(figure.bones.iter().all(|&(a, _, _)| a != 0));
+        assert_eq!(
+            figure.bones.len(),
+            joints - 2 + 5,
+            "20 links and 5 end sites"
+        );
+        assert_eq!(figure.frame(0)[0], figure.frame(0)[1]);
+        let cmu = bundled("cmu-131_01.bvh");
+        let figure = Figure::new("cmu".into(), &cmu, &[0.0], None);
+        let links = cmu
+            .skeleton()
+            .joints()
+            .iter()
+            .filter(|j| j.parent.is_some())
+            .count();
+        assert_eq!(
+            figure
+                .bones
+                .iter()
+                .filter(|&&(_, b, _)| b < cmu.skeleton().len())
+                .count(),
+            links
+        );
     }
 
     #[test]

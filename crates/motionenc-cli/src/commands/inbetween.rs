@@ -95,10 +95,15 @@ fn choose(
         return Ok((requested.unwrap_or(GENERATOR), None));
     };
     Ok(match requested {
-        None => (Method::Slerp, Some(format!("joint SLERP, not {GENERATOR}: {why}"))),
+        None => (
+            Method::Slerp,
+            Some(format!("joint SLERP, not {GENERATOR}: {why}")),
+        ),
         Some(m) => (
             m,
-            Some(format!("{m}, as asked, though {why}; --method slerp needs no model")),
+            Some(format!(
+                "{m}, as asked, though {why}; --method slerp needs no model"
+            )),
         ),
     })
 }

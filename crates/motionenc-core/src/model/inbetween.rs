@@ -218,7 +218,12 @@ pub fn inbetween(
         let mut rotations = Vec::with_capacity(s.len() * n);
         let mut translations = Vec::with_capacity(s.len() * n);
         for &u in &s {
-            rotations.extend(a.rotations.iter().zip(&b.rotations).map(|(p, q)| slerp(*p, *q, u)));
+            rotations.extend(
+                a.rotations
+                    .iter()
+                    .zip(&b.rotations)
+                    .map(|(p, q)| slerp(*p, *q, u)),
+            );
             translations.extend(
                 a.translations
                     .iter()
@@ -259,12 +264,7 @@ fn slerp(p: DQuat, q: DQuat, u: f64) -> DQuat {
 /// `s = 0` and `s = 1`), each corrected by the keys' residuals blended at its `s`: for every
 /// joint, the rotation `truth * made^-1` of each key slerped, and the translation
 /// `truth - made` lerped. At `s = 0` and `s = 1` the result is the key itself.
-fn meet_keys(
-    made: &Clip,
-    keys: [&Pose; 2],
-    s: &[f64],
-    times: Timeline,
-) -> Result<Clip, ClipError> {
+fn meet_keys(made: &Clip, keys: [&Pose; 2], s: &[f64], times: Timeline) -> Result<Clip, ClipError> {
     let n = made.skeleton().len();
     let residual = |k: usize| -> (Vec<DQuat>, Vec<DVec3>) {
         let rotations = keys[k]
@@ -306,7 +306,10 @@ mod tests {
     fn worst(clip: &Clip, f: usize, truth: &Clip, g: usize) -> f64 {
         let a = world_positions(clip.skeleton(), clip.rotations(f), clip.translations(f));
         let b = world_positions(truth.skeleton(), truth.rotations(g), truth.translations(g));
-        a.iter().zip(&b).map(|(p, q)| p.distance(*q)).fold(0.0, f64::max)
+        a.iter()
+            .zip(&b)
+            .map(|(p, q)| p.distance(*q))
+            .fold(0.0, f64::max)
     }
 
     #[test]
@@ -331,8 +334,8 @@ mod tests {
                 with_end.push(t1);
                 let times = Timeline::variable(with_end).unwrap();
                 for method in Method::ALL {
-                    let out = inbetween(model, &clip, from, to, method, times.clone(), Some(3))
-                        .unwrap();
+                    let out =
+                        inbetween(model, &clip, from, to, method, times.clone(), Some(3)).unwrap();
                     let first = worst(&out, 0, &clip, from);
                     let last = worst(&out, out.frames() - 1, &clip, to);
                     assert!(

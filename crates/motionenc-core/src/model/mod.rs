@@ -268,9 +268,13 @@ impl PoseModel {
         let errors = (0..clip.frames())
             .map(|f| {
                 let g = &global[f * GLOBAL_DIMS..(f + 1) * GLOBAL_DIMS];
-                let made: Vec<f64> = decoded[f * d..(f + 1) * d].iter().map(|&v| f64::from(v)).collect();
+                let made: Vec<f64> = decoded[f * d..(f + 1) * d]
+                    .iter()
+                    .map(|&v| f64::from(v))
+                    .collect();
                 self.layout.compose_pose(g, &made, skeleton, &mut r, &mut t);
-                self.layout.compose_pose(g, &truth[f * d..(f + 1) * d], skeleton, &mut tr, &mut tt);
+                self.layout
+                    .compose_pose(g, &truth[f * d..(f + 1) * d], skeleton, &mut tr, &mut tt);
                 let a = crate::fk::world_positions(skeleton, &r, &t);
                 let b = crate::fk::world_positions(skeleton, &tr, &tt);
                 let (mean, _) = crate::fk::position_error(&a, &b);
