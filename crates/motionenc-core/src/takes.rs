@@ -47,6 +47,19 @@ pub fn is_validation(path: &Path) -> bool {
     take_number(path).is_some_and(|n| n % 10 == 0)
 }
 
+/// The style field of a Bandai-style file stem (`dataset-1_bow_sad_001` -> `sad`).
+#[must_use]
+pub fn style(path: &Path) -> Option<&str> {
+    let fields: Vec<&str> = path.file_stem()?.to_str()?.split('_').collect();
+    (fields.len() >= 3).then(|| fields[fields.len() - 2])
+}
+
+/// Whether a clip is held out of training: a validation take, or one of `styles`.
+#[must_use]
+pub fn is_held_out(path: &Path, styles: &[String]) -> bool {
+    is_validation(path) || style(path).is_some_and(|s| styles.iter().any(|v| v == s))
+}
+
 /// Every `.bvh` file directly in the folders, sorted (the order fixes a training run); a
 /// folder without one is an error.
 pub fn bvh_files(dirs: &[PathBuf]) -> Result<Vec<PathBuf>, TakesError> {
@@ -74,6 +87,18 @@ pub fn bvh_files(dirs: &[PathBuf]) -> Result<Vec<PathBuf>, TakesError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn whole_styles_can_be_held_out() {
+        let sad = ["sad".to_string()];
+        assert!(is_held_out(Path::new("dataset-1_bow_sad_001.bvh"), &sad));
+        assert!(!is_held_out(Path::new("dataset-1_bow_proud_001.bvh"), &sad));
+        assert!(is_held_out(Path::new("dataset-1_bow_proud_010.bvh"), &sad));
+        assert_eq!(
+            style(Path::new("d/dataset-1_walk-back_not-confident_001.bvh")),
+            Some("not-confident")
+        );
+    }
 
     #[test]
     fn take_numbers_split_every_tenth_take() {

@@ -3,6 +3,11 @@
 //!
 //! The split is by take, the one `motionenc eval` scores on too
 //! ([`motionenc_core::takes`]): no frame of a validation take is ever seen in training.
+//! Whole styles can be held out besides ([`Selection::valid_styles`]): the dataset-1 subset
+//! has one or two takes per motion and style, so it is split by style, and its held-out
+//! clips are motion styles never seen.
+//!
+//! Training clips can be doubled by their left/right mirror images ([`crate::augment`]).
 //!
 //! Windows are `window` frames long and start every `stride` frames (30 and 10, as in the
 //! paper), after an optional subsampling that keeps every `subsample`-th frame (the paper
@@ -14,7 +19,7 @@ use motionenc_core::formats::bvh;
 use motionenc_core::model::{BodyLayout, LayoutError};
 use motionenc_core::rotation::Axis;
 use motionenc_core::takes::TakesError;
-pub use motionenc_core::takes::{bvh_files, is_validation, take_number};
+pub use motionenc_core::takes::{bvh_files, is_held_out, is_validation, take_number};
 use motionenc_core::{Clip, Timeline};
 use rayon::prelude::*;
 use thiserror::Error;
@@ -28,8 +33,24 @@ pub enum DataError {
     Bvh(#[from] bvh::BvhError),
     #[error(transparent)]
     Layout(#[from] LayoutError),
-    #[error("no validation clips (no take number divisible by 10) among {0} clips")]
+    #[error(
+        "no validation clips (no take number divisible by 10, no held-out style) among {0} clips"
+    )]
     NoValidation(usize),
+    #[error("cannot mirror the clips: {0}")]
+    Mirror(#[from] crate::augment::MirrorError),
+}
+
+/// Which clips are read, which are held out, and how the training part is augmented.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Selection {
+    /// Use only the first N clips of the sorted list (tests and quick runs).
+    pub limit: Option<usize>,
+    /// Styles held out for validation besides every tenth take: a clip whose name's
+    /// second-to-last field is one of them (`dataset-1_bow_sad_001` has style `sad`).
+    pub valid_styles: Vec<String>,
+    /// Add every training clip's left/right mirror image.
+    pub mirror: bool,
 }
 
 /// How clips become training samples.
@@ -114,36 +135,59 @@ pub type NamedClip = (PathBuf, Clip);
 pub fn read_split(
     dirs: &[PathBuf],
     windowing: Windowing,
-    limit: Option<usize>,
+    selection: &Selection,
 ) -> Result<(Vec<NamedClip>, Vec<NamedClip>), DataError> {
     let mut files = bvh_files(dirs)?;
-    if let Some(n) = limit {
+    if let Some(n) = selection.limit {
         files.truncate(n);
     }
     let clips = files
         .par_iter()
         .map(|p| bvh::read(p).map(|c| (p.clone(), subsample(&c, windowing.subsample))))
         .collect::<Result<Vec<_>, _>>()?;
-    let (valid, train): (Vec<_>, Vec<_>) = clips.into_iter().partition(|(p, _)| is_validation(p));
+    let (valid, train): (Vec<_>, Vec<_>) = clips
+        .into_iter()
+        .partition(|(p, _)| is_held_out(p, &selection.valid_styles));
     if valid.is_empty() {
         return Err(DataError::NoValidation(train.len()));
     }
     Ok((train, valid))
 }
 
+/// The training clips, followed by their mirror images if the selection asks for them (named
+/// `<stem>-mirrored.bvh`).
+fn mirrored(mut train: Vec<NamedClip>, selection: &Selection) -> Result<Vec<NamedClip>, DataError> {
+    if !selection.mirror || train.is_empty() {
+        return Ok(train);
+    }
+    let refs: Vec<&Clip> = train.iter().map(|(_, c)| c).collect();
+    let mirror = crate::augment::Mirror::new(&refs, Axis::Y)?;
+    let images: Vec<NamedClip> = train
+        .par_iter()
+        .map(|(path, clip)| {
+            let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("clip");
+            (
+                path.with_file_name(format!("{stem}-mirrored.bvh")),
+                mirror.apply(clip),
+            )
+        })
+        .collect();
+    train.extend(images);
+    Ok(train)
+}
+
 impl Dataset {
     /// Reads every BVH file of the folders (in parallel), builds the body layout from the
-    /// training clips, and extracts the features. `limit` keeps only the first clips of the
-    /// sorted list (tests and quick runs).
+    /// training clips, and extracts the features.
     pub fn load(
         dirs: &[PathBuf],
         windowing: Windowing,
-        limit: Option<usize>,
+        selection: &Selection,
     ) -> Result<Dataset, DataError> {
-        let (train, valid) = read_split(dirs, windowing, limit)?;
+        let (train, valid) = read_split(dirs, windowing, selection)?;
         let refs: Vec<&Clip> = train.iter().map(|(_, c)| c).collect();
         let layout = BodyLayout::for_clips(&refs, Axis::Y)?;
-        Dataset::with_layout(layout, windowing, train, valid)
+        Dataset::with_layout(layout, windowing, mirrored(train, selection)?, valid)
     }
 
     /// Like [`load`](Self::load), with the body layout of an existing model.
@@ -151,10 +195,10 @@ impl Dataset {
         dirs: &[PathBuf],
         layout: BodyLayout,
         windowing: Windowing,
-        limit: Option<usize>,
+        selection: &Selection,
     ) -> Result<Dataset, DataError> {
-        let (train, valid) = read_split(dirs, windowing, limit)?;
-        Dataset::with_layout(layout, windowing, train, valid)
+        let (train, valid) = read_split(dirs, windowing, selection)?;
+        Dataset::with_layout(layout, windowing, mirrored(train, selection)?, valid)
     }
 
     /// Features of clips under a given layout (every clip must have its skeleton).

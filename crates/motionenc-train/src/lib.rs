@@ -5,18 +5,19 @@
 //! safetensors model file that `motionenc_core::model` reads and runs without burn.
 //!
 //! ```text
-//! BVH folders -> Dataset (body features, train/valid split, windows)
+//! BVH folders -> Dataset (body features, train/valid split, mirror images, windows)
 //!             -> train_vae -> train_generator (bezier4, sine3, sine6) -> PoseModel file
 //! ```
 //!
 //! ```no_run
-//! use motionenc_train::{data::{Dataset, Windowing}, train::TrainConfig, train_model};
+//! use motionenc_train::{data::{Dataset, Selection, Windowing}, train::TrainConfig, train_model};
 //! let data = Dataset::load(&["data/Bandai-Namco-Research-Motiondataset-2/data".into()],
-//!                          Windowing::default(), None).unwrap();
+//!                          Windowing::default(), &Selection::default()).unwrap();
 //! let (model, report) = train_model(&data, &TrainConfig::default(), None, true).unwrap();
 //! std::fs::write("model.safetensors", model.to_bytes().unwrap()).unwrap();
 //! ```
 
+pub mod augment;
 pub mod data;
 pub mod nets;
 pub mod train;

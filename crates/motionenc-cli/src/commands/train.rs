@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use motionenc_core::model::{GeneratorKind, PoseModel};
-use motionenc_train::data::{Dataset, Windowing};
+use motionenc_train::data::{Dataset, Selection, Windowing};
 use motionenc_train::nets::{GeneratorNet, VaeNet};
 use motionenc_train::train::{train_generator, train_vae, TrainConfig};
 use motionenc_train::{assemble, training_record, TrainReport};
@@ -58,6 +58,14 @@ pub struct TrainArgs {
     /// Use only the first N clips (sorted by path).
     #[arg(long)]
     pub limit: Option<usize>,
+    /// Styles held out for validation besides every tenth take (comma-separated; the style
+    /// is the second-to-last field of a name like `dataset-1_bow_sad_001.bvh`).
+    #[arg(long, value_delimiter = ',')]
+    pub valid_styles: Vec<String>,
+    /// Add every training clip's left/right mirror image (joint pairs by name: `_L`/`_R`,
+    /// `Left`/`Right`).
+    #[arg(long)]
+    pub mirror: bool,
     /// Checkpoint folder, resumed when it exists (default: `<output>.ckpt`).
     #[arg(long)]
     pub checkpoint: Option<PathBuf>,
@@ -83,10 +91,20 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
         learning_rate: args.lr,
         seed: args.seed,
     };
+    let selection = Selection {
+        limit: args.limit,
+        valid_styles: args.valid_styles.clone(),
+        mirror: args.mirror,
+    };
+    let data_record = serde_json::json!({
+        "folders": args.data.iter().map(|d| d.display().to_string()).collect::<Vec<_>>(),
+        "valid_styles": &args.valid_styles,
+        "mirror": args.mirror,
+    });
     let progress = std::io::IsTerminal::is_terminal(&std::io::stderr());
     match args.stage {
         Stage::Vae => {
-            let data = Dataset::load(&args.data, windowing, args.limit)?;
+            let data = Dataset::load(&args.data, windowing, &selection)?;
             eprintln!(
                 "{} training clips, {} validation clips, {} features per frame",
                 data.train.len(),
@@ -106,7 +124,8 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
                 vae: stats,
                 generators: Vec::new(),
             };
-            let record = training_record(&data, &config, &report);
+            let mut record = training_record(&data, &config, &report);
+            record.insert("data".into(), data_record);
             let model = assemble(&data, mean, std, &config, &vae, &[], record);
             write(&model, &args.output)
         }
@@ -117,7 +136,7 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
             config.latent = base.info.latent;
             config.kl_weight = base.info.kl_weight;
             let data =
-                Dataset::load_with_layout(&args.data, base.layout.clone(), windowing, args.limit)?;
+                Dataset::load_with_layout(&args.data, base.layout.clone(), windowing, &selection)?;
             let device = burn::tensor::Device::flex();
             let vae = VaeNet::from_core(&base.vae, &device);
             let kinds = args
@@ -145,7 +164,7 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
                 training.insert(
                     format!("generator_{kind}"),
                     serde_json::json!({
-                        "config": &config, "stats": stats,
+                        "config": &config, "stats": stats, "data": &data_record,
                     }),
                 );
                 generators.push((kind, g));

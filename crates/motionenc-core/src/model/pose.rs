@@ -66,7 +66,7 @@ pub struct BodyLayout {
     /// The skeleton the model was trained on (names and parents are what must match).
     pub skeleton: Skeleton,
     /// The joint whose translation and heading are the global part: the first joint whose
-    /// translation moves (a static `Root` node above the hips is skipped).
+    /// translation moves in the most clips (a `Root` node above the hips is skipped).
     pub root: usize,
     /// The world up axis about which the heading turns.
     pub up: Axis,
@@ -91,8 +91,9 @@ pub fn describe_skeleton(skeleton: &Skeleton) -> String {
 }
 
 impl BodyLayout {
-    /// The layout of clips that share one skeleton: the root is the first joint whose
-    /// translation moves in any clip, the body joints every later joint whose rotation moves.
+    /// The layout of clips that share one skeleton: the root is the first of the joints whose
+    /// translation moves in the most clips, the body joints every later joint whose rotation
+    /// moves.
     pub fn for_clips(clips: &[&Clip], up: Axis) -> Result<BodyLayout, LayoutError> {
         let first = clips.first().ok_or(LayoutError::NoClips)?;
         let skeleton = first.skeleton().clone();
@@ -107,22 +108,31 @@ impl BodyLayout {
         }
         let n = skeleton.len();
         let rest = first.pose(0);
-        let moves = |j: usize, rotation: bool| {
+        let turns = |j: usize| {
             clips.iter().any(|c| {
                 (0..c.frames()).any(|f| {
-                    if rotation {
-                        rotation_angle_deg(c.rotations(f)[j], rest.rotations[j])
-                            > STATIC_ROTATION_DEG
-                    } else {
-                        c.translations(f)[j].distance(rest.translations[j])
-                            > 1e-3 * skeleton.rest_extent().max(1e-9)
-                    }
+                    rotation_angle_deg(c.rotations(f)[j], rest.rotations[j]) > STATIC_ROTATION_DEG
                 })
             })
         };
-        let root = (0..n).find(|&j| moves(j, false)).unwrap_or(0);
+        // The root moves in the most clips: a node above the hips that carries the body in a
+        // few clips only (Bandai dataset-1's `joint_Root`) is not it.
+        let travels = |j: usize| {
+            clips
+                .iter()
+                .filter(|c| {
+                    (0..c.frames()).any(|f| {
+                        c.translations(f)[j].distance(rest.translations[j])
+                            > 1e-3 * skeleton.rest_extent().max(1e-9)
+                    })
+                })
+                .count()
+        };
+        let counts: Vec<usize> = (0..n).map(travels).collect();
+        let most = counts.iter().copied().max().unwrap_or(0);
+        let root = (0..n).find(|&j| most > 0 && counts[j] == most).unwrap_or(0);
         let body_joints = std::iter::once(root)
-            .chain((root + 1..n).filter(|&j| moves(j, true)))
+            .chain((root + 1..n).filter(|&j| turns(j)))
             .collect();
         Ok(BodyLayout {
             skeleton,
