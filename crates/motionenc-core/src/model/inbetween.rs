@@ -326,6 +326,9 @@ mod tests {
             let clip = bvh::read(&path).unwrap();
             for gap in [10, 30, 60] {
                 let (from, to) = (5, 5 + gap);
+                if to >= clip.frames() {
+                    continue;
+                }
                 let (t0, t1) = (clip.timeline().time(from), clip.timeline().time(to));
                 // 24 fps over the span, and a frame at each key.
                 let times = Timeline::at_rate(t0, t1 - t0, 24.0).unwrap();
