@@ -122,10 +122,10 @@ impl Mirror {
                 continue;
             };
             let m = reflection(lateral);
-            for j in 0..n {
+            for (j, sum) in sums.iter_mut().enumerate() {
                 let w = DMat3::from_quat(orient[j]);
                 let wp = DMat3::from_quat(orient[partner[j]]);
-                sums[j] += w.transpose() * m * wp;
+                *sum += w.transpose() * m * wp;
             }
         }
         let local: Vec<DMat3> = sums.into_iter().map(snap).collect();
@@ -160,11 +160,10 @@ impl Mirror {
                 &mut orient,
                 &mut pos,
             );
-            for j in 0..n {
-                let other = self.partner[j];
+            for ((wj, pj), &other) in w.iter_mut().zip(p.iter_mut()).zip(&self.partner) {
                 let m = self.reflect * DMat3::from_quat(orient[other]) * self.local[other];
-                w[j] = DQuat::from_mat3(&m).normalize();
-                p[j] = self.reflect * pos[other];
+                *wj = DQuat::from_mat3(&m).normalize();
+                *pj = self.reflect * pos[other];
             }
             for (j, joint) in skeleton.joints().iter().enumerate() {
                 match joint.parent {

@@ -287,11 +287,18 @@ fn meet_keys(made: &Clip, keys: [&Pose; 2], s: &[f64], times: Timeline) -> Resul
     let mut translations = Vec::with_capacity(s.len() * n);
     for (f, &u) in s.iter().enumerate() {
         let frame = f + 2;
-        for j in 0..n {
-            let fix = slerp(r0[j], r1[j], u);
-            rotations.push((fix * made.rotations(frame)[j]).normalize());
-            translations.push(made.translations(frame)[j] + d0[j].lerp(d1[j], u));
-        }
+        rotations.extend(
+            r0.iter()
+                .zip(&r1)
+                .zip(made.rotations(frame))
+                .map(|((a, b), m)| (slerp(*a, *b, u) * *m).normalize()),
+        );
+        translations.extend(
+            d0.iter()
+                .zip(&d1)
+                .zip(made.translations(frame))
+                .map(|((a, b), m)| *m + a.lerp(*b, u)),
+        );
     }
     Clip::new(made.skeleton().clone(), times, rotations, translations)
 }
