@@ -1,6 +1,8 @@
 //! End-to-end tests of the latent commands with the embedded model: `latents`, `inbetween`,
 //! `eval`, the skeleton check, and (with the `train` feature) a tiny `train` run.
 
+use std::path::{Path, PathBuf};
+
 use motionenc_core::formats::bvh;
 
 mod common;
@@ -103,11 +105,13 @@ fn inbetween_fills_the_span_at_any_rate_and_meets_both_poses() {
     }
     // At the clip's own rate the Frame Time is the clip's.
     let out = dir.path().join("own-rate.bvh");
-    run(motionenc()
-        .arg("inbetween")
-        .arg(example(BANDAI))
-        .args(["--from", "10", "--to", "40", "-o"])
-        .arg(&out));
+    succeed(
+        motionenc()
+            .arg("inbetween")
+            .arg(example(BANDAI))
+            .args(["--from", "10", "--to", "40", "-o"])
+            .arg(&out),
+    );
     let text = std::fs::read_to_string(&out).unwrap();
     assert!(
         text.contains("Frame Time: 0.0333333\n"),
@@ -191,11 +195,13 @@ fn eval_says_what_it_cannot_score() {
     assert!(!out.status.success() && err.contains("shorter"), "{err}");
     assert_eq!(err.lines().count(), 1, "{err}");
     // A file given by name is scored; Markdown has a row per method.
-    let out = run(motionenc()
-        .arg("eval")
-        .arg("--data")
-        .arg(example(BANDAI))
-        .args(["--window", "20", "--gap", "20", "--markdown"]));
+    let out = succeed(
+        motionenc()
+            .arg("eval")
+            .arg("--data")
+            .arg(example(BANDAI))
+            .args(["--window", "20", "--gap", "20", "--markdown"]),
+    );
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(
         text.contains("| sine6 |") && text.contains("| slerp |"),
@@ -335,12 +341,14 @@ fn inbetween_says_which_method_it_used_and_why() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out.bvh");
     let inbetween = |clip: &Path, args: &[&str]| {
-        let o = run(motionenc()
-            .arg("inbetween")
-            .arg(clip)
-            .args(args)
-            .arg("-o")
-            .arg(&out));
+        let o = succeed(
+            motionenc()
+                .arg("inbetween")
+                .arg(clip)
+                .args(args)
+                .arg("-o")
+                .arg(&out),
+        );
         String::from_utf8_lossy(&o.stderr).into_owned()
     };
     // Keys within the model's depth, a gap of a window: the generator, nothing to say.
@@ -379,12 +387,14 @@ fn latent_encode_keeps_poses_out_of_the_models_depth_in_joint_space() {
     let dir = tempfile::tempdir().unwrap();
     let bent = contorted(dir.path());
     let curves = dir.path().join("bent.mcurve");
-    let out = run(motionenc()
-        .arg("encode")
-        .arg(&bent)
-        .arg("-o")
-        .arg(&curves)
-        .args(["--space", "latent", "--json"]));
+    let out = succeed(
+        motionenc()
+            .arg("encode")
+            .arg(&bent)
+            .arg("-o")
+            .arg(&curves)
+            .args(["--space", "latent", "--json"]),
+    );
     let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let error = report["model_error_cm"].as_f64().unwrap();
     assert!(error > motionenc_core::model::OUT_OF_DEPTH_CM, "{report}");
@@ -402,12 +412,14 @@ fn latent_encode_keeps_poses_out_of_the_models_depth_in_joint_space() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(err.lines().count(), 1, "{err}");
     // The bundled clip itself is within the model's depth and stays latent.
-    let out = run(motionenc()
-        .arg("encode")
-        .arg(example(BANDAI))
-        .arg("-o")
-        .arg(&curves)
-        .args(["--space", "latent", "--json"]));
+    let out = succeed(
+        motionenc()
+            .arg("encode")
+            .arg(example(BANDAI))
+            .arg("-o")
+            .arg(&curves)
+            .args(["--space", "latent", "--json"]),
+    );
     let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!(report["fallback"].is_null(), "{report}");
     assert!(report["model_error_cm"].as_f64().unwrap() < 1.5, "{report}");

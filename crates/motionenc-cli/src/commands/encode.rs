@@ -225,8 +225,7 @@ pub fn run(args: EncodeArgs) -> anyhow::Result<()> {
         let mut model_error_cm = None;
         let mut fallback = match &model {
             Some((model, _)) => {
-                let (mean, out) =
-                    crate::commands::model::depth(model, &clip).with_context(cannot)?;
+                let (mean, out) = crate::model::depth(model, &clip).with_context(cannot)?;
                 model_error_cm = Some(mean);
                 out.then(|| {
                     format!(

@@ -15,7 +15,7 @@
 //! windows, so it grows with the window), MPJPE (cm) and the mean rotation error (degrees).
 //! A clip shorter than a table's windows is reported as skipped for that table.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use motionenc_core::curve::Encoding;

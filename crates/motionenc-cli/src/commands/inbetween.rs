@@ -79,7 +79,7 @@ fn choose(
     }
     let mut worst: f64 = 0.0;
     for f in [from, to] {
-        let (error, _) = super::model::depth(model, &clip.slice(f..f + 1))?;
+        let (error, _) = crate::model::depth(model, &clip.slice(f..f + 1))?;
         worst = worst.max(error);
     }
     let (gap, window) = (to - from, model.info.window);

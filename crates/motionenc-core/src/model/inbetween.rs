@@ -188,7 +188,7 @@ pub fn latent_path(
 ///
 /// The motion passes through both key poses exactly, whatever the method: what the model
 /// makes of each key (the VAE's error, and every joint it leaves out) is measured in joint
-/// space and carried across the span (see [`meet_keys`]).
+/// space and carried across the span (see `meet_keys`).
 pub fn inbetween(
     model: &PoseModel,
     clip: &Clip,
