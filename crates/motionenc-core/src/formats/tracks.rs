@@ -604,8 +604,7 @@ pub(crate) fn best_rice_parameter(residuals: &[u64]) -> u32 {
 }
 
 /// The bits [`write_body`] spends on channel `c` of control-major `values` with the first-
-/// and the second-order predictor (the same parameter choice as [`best_rice_parameter`]),
-/// without allocating.
+/// and the second-order predictor (the same parameter choice as [`best_rice_parameter`]).
 #[cfg(feature = "encode")]
 pub(crate) fn coded_bits(values: &[i32], channels: usize, c: usize) -> (u64, u64) {
     // The zig-zagged residuals of both predictors, side by side: one pass to find them and
