@@ -4,16 +4,13 @@
 //! `cargo run -p motionenc-core --no-default-features --example sample_pose -- clip.mcurve`
 //! (it needs only the reading and sampling path, as an engine does).
 
-use motionenc_core::{mcurve, LocalPose, Mcurve, Sampler};
+use motionenc_core::{LocalPose, Sampler};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let path = std::env::args()
         .nth(1)
         .ok_or("usage: sample_pose FILE.mcurve")?;
-    let Mcurve::Tracks(file) = mcurve::read(path.as_ref())? else {
-        return Err("this file holds fixed-shape windows; encode it with --max-error".into());
-    };
-    let sampler = Sampler::new(&file);
+    let sampler = Sampler::open(&path)?;
     let mut pose = LocalPose::new(sampler.skeleton().len());
     for step in 0..=4 {
         let t = sampler.duration() * f64::from(step) / 4.0;

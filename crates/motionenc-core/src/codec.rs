@@ -26,9 +26,7 @@ use serde::Serialize;
 use thiserror::Error;
 
 use crate::clip::{Clip, ClipError};
-use crate::curve::{
-    Curve, Encoding, Inversion, ParamsError, Piecewise, PiecewiseError, WindowCurve,
-};
+use crate::curve::{Curve, Encoding, Piecewise};
 use crate::features::FeatureLayout;
 use crate::fit::{fit_piecewise, FitError};
 use crate::formats::mcurve::{
@@ -36,6 +34,7 @@ use crate::formats::mcurve::{
 };
 use crate::metric;
 use crate::model::{PoseModel, SkeletonMismatch, GLOBAL_DIMS};
+use crate::sample::{with_inversion, Sampler, SamplerError};
 use crate::timeline::Timeline;
 use crate::units::cm_per_unit;
 
@@ -135,21 +134,8 @@ pub enum EncodeError {
 /// Why a curve file cannot be decoded into a clip.
 #[derive(Debug, Error)]
 pub enum DecodeError {
-    #[error(
-        "the curves are latent codes of model `{model}`, not the embedded one: \
-         pass that model (--model PATH)"
-    )]
-    Latent { model: String },
-    #[error("the curves are latent codes of model `{file}`, but the model given is `{given}`")]
-    WrongModel { file: String, given: String },
-    #[error("the embedded model cannot be read: {0}")]
-    Model(String),
-    #[error("the file holds {file} values per frame, the model needs {model}")]
-    LatentDims { file: usize, model: usize },
-    #[error("window {window}: {source}")]
-    Window { window: usize, source: ParamsError },
     #[error(transparent)]
-    Piecewise(#[from] PiecewiseError),
+    Sample(#[from] SamplerError),
     #[error("decoded poses: {0}")]
     Clip(#[from] ClipError),
 }
@@ -249,23 +235,10 @@ pub fn resample(
                 .map(|w| with_inversion(w, inversion))
                 .collect(),
         )
-        .map_err(DecodeError::from)?,
+        .map_err(|e| DecodeError::Sample(e.into()))?,
     };
-    Ok(sample(&layout, &curves, timeline)?)
-}
-
-/// The file's curves, rebuilt window by window.
-pub fn curves(file: &CurveFile) -> Result<Piecewise, DecodeError> {
-    let windows = (0..file.windows.len())
-        .map(|window| {
-            let domain = file.windows[window].domain;
-            let params = file.window_params(window);
-            WindowCurve::from_params(file.encoding, file.dims(), domain, &params)
-                .map(|curve| with_inversion(curve, file.fit.inversion))
-                .map_err(|source| DecodeError::Window { window, source })
-        })
-        .collect::<Result<Vec<_>, _>>()?;
-    Ok(Piecewise::new(windows)?)
+    let sampler = Sampler::of_curves(layout, curves, clip.timeline().clone());
+    Ok(sampler.clip(timeline).map_err(DecodeError::from)?)
 }
 
 /// The clip the file holds, sampled at the times of `timeline` (for example
@@ -275,18 +248,7 @@ pub fn curves(file: &CurveFile) -> Result<Piecewise, DecodeError> {
 /// Latent files are decoded with the embedded model when they were made with it; files of
 /// another model need [`decode_with_model`].
 pub fn decode(file: &CurveFile, timeline: &Timeline) -> Result<Clip, DecodeError> {
-    match &file.space {
-        Space::Joint => sample(&file.layout, &curves(file)?, timeline),
-        Space::Latent { model, .. } => {
-            if *model != crate::model::embedded_id() {
-                return Err(DecodeError::Latent {
-                    model: model.clone(),
-                });
-            }
-            let embedded = PoseModel::embedded().map_err(|e| DecodeError::Model(e.to_string()))?;
-            sample_latent(file, embedded, &curves(file)?, timeline)
-        }
-    }
+    Ok(Sampler::from_windows(file)?.clip(timeline)?)
 }
 
 /// The clip any `.mcurve` file holds at the times of `timeline`: error-bounded tracks, or
@@ -297,15 +259,11 @@ pub fn decode_file(
     timeline: &Timeline,
     model: Option<(&PoseModel, &str)>,
 ) -> Result<Clip, DecodeError> {
-    match (file, model) {
-        (mcurve::Mcurve::Tracks(tracks), _) => {
-            Ok(crate::sample::Sampler::new(tracks).clip(timeline)?)
-        }
-        (mcurve::Mcurve::Windows(w), Some((model, id))) => {
-            decode_with_model(w, timeline, model, id)
-        }
-        (mcurve::Mcurve::Windows(w), None) => decode(w, timeline),
-    }
+    let sampler = match (file, model) {
+        (mcurve::Mcurve::Windows(w), Some((model, id))) => Sampler::with_model(w, model, id)?,
+        (file, _) => Sampler::from_mcurve(file)?,
+    };
+    Ok(sampler.clip(timeline)?)
 }
 
 /// Like [`decode`], with `model` (whose identifier is `model_id`) for latent files.
@@ -315,14 +273,7 @@ pub fn decode_with_model(
     model: &PoseModel,
     model_id: &str,
 ) -> Result<Clip, DecodeError> {
-    match &file.space {
-        Space::Joint => decode(file, timeline),
-        Space::Latent { model: id, .. } if id != model_id => Err(DecodeError::WrongModel {
-            file: id.clone(),
-            given: model_id.to_string(),
-        }),
-        Space::Latent { .. } => sample_latent(file, model, &curves(file)?, timeline),
-    }
+    Ok(Sampler::with_model(file, model, model_id)?.clip(timeline)?)
 }
 
 /// Encodes a clip in the latent space of `model` (identified in the file by `model_id`, see
@@ -415,97 +366,6 @@ pub fn latent_trajectory(
         }
     }
     Ok((z, dims))
-}
-
-/// Poses of a latent file from its `curves` at the times of `timeline`, through `model`.
-fn sample_latent(
-    file: &CurveFile,
-    model: &PoseModel,
-    curves: &Piecewise,
-    timeline: &Timeline,
-) -> Result<Clip, DecodeError> {
-    let dims = file.dims();
-    let l = model.info.latent;
-    // Files may carry the moving joints above the model's root after the latent code.
-    let extra = dims.checked_sub(GLOBAL_DIMS + l);
-    let extra = match extra {
-        Some(0) => 0,
-        Some(e) if e == file.layout.dims() => e,
-        _ => {
-            return Err(DecodeError::LatentDims {
-                file: dims,
-                model: GLOBAL_DIMS + l,
-            })
-        }
-    };
-    let frames = timeline.len();
-    let mut row = vec![0.0; dims];
-    let mut global = vec![0.0; frames * GLOBAL_DIMS];
-    let mut latent = vec![0.0f32; frames * l];
-    let mut above = vec![0.0; frames * extra];
-    for f in 0..frames {
-        curves.sample_clamped(timeline.time(f), &mut row);
-        let g = &mut global[f * GLOBAL_DIMS..(f + 1) * GLOBAL_DIMS];
-        for k in 0..3 {
-            g[k] = row[k] * file.layout.scale;
-        }
-        g[3] = row[3];
-        for (out, &v) in latent[f * l..(f + 1) * l]
-            .iter_mut()
-            .zip(&row[GLOBAL_DIMS..GLOBAL_DIMS + l])
-        {
-            *out = v as f32;
-        }
-        above[f * extra..(f + 1) * extra].copy_from_slice(&row[GLOBAL_DIMS + l..]);
-    }
-    let clip = model.decode_clip(&global, &latent, &file.layout.skeleton, timeline.clone())?;
-    if extra == 0 {
-        return Ok(clip);
-    }
-    let n = clip.skeleton().len();
-    let mut rotations = clip.all_rotations().to_vec();
-    let mut translations = clip.all_translations().to_vec();
-    for f in 0..frames {
-        let pose = file.layout.decode_pose(&above[f * extra..(f + 1) * extra]);
-        for &j in &file.layout.rotation_joints {
-            rotations[f * n + j] = pose.rotations[j];
-        }
-        for &j in &file.layout.translation_joints {
-            translations[f * n + j] = pose.translations[j];
-        }
-    }
-    Ok(Clip::new(
-        clip.skeleton().clone(),
-        timeline.clone(),
-        rotations,
-        translations,
-    )?)
-}
-
-/// Poses from `curves` at the times of `timeline`.
-fn sample(
-    layout: &FeatureLayout,
-    curves: &Piecewise,
-    timeline: &Timeline,
-) -> Result<Clip, DecodeError> {
-    let dims = layout.dims();
-    let mut z = vec![0.0; timeline.len() * dims];
-    if dims > 0 {
-        for (i, out) in z.chunks_exact_mut(dims).enumerate() {
-            curves.sample_clamped(timeline.time(i), out);
-        }
-    }
-    Ok(layout.decode_clip(&z, timeline.clone())?)
-}
-
-/// `window` set to sample by `inversion` when it is a Bezier curve.
-fn with_inversion(window: WindowCurve, inversion: TimeInversion) -> WindowCurve {
-    match (window, inversion) {
-        (WindowCurve::Bezier(b), TimeInversion::Lookup { samples }) => {
-            WindowCurve::Bezier(b.with_inversion(Inversion::Lookup(samples as usize)))
-        }
-        (window, _) => window,
-    }
 }
 
 /// Size and error of `decoded` against `original` (public so that a clip encoded from part of

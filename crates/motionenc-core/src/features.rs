@@ -121,18 +121,41 @@ impl FeatureLayout {
             rotations: self.static_pose.rotations.clone(),
             translations: self.static_pose.translations.clone(),
         };
+        self.decode_features_into(features, &mut pose.rotations, &mut pose.translations);
+        pose
+    }
+
+    /// Writes the pose of `features` into `rotations` and `translations` (one per joint of
+    /// the skeleton), without allocating.
+    pub fn decode_pose_into(
+        &self,
+        features: &[f64],
+        rotations: &mut [DQuat],
+        translations: &mut [DVec3],
+    ) {
+        rotations.copy_from_slice(&self.static_pose.rotations);
+        translations.copy_from_slice(&self.static_pose.translations);
+        self.decode_features_into(features, rotations, translations);
+    }
+
+    /// Writes the joints that are features (only those) from `features`.
+    pub fn decode_features_into(
+        &self,
+        features: &[f64],
+        rotations: &mut [DQuat],
+        translations: &mut [DVec3],
+    ) {
         let mut k = 0;
         for &j in &self.rotation_joints {
-            let v: [f64; 6] = features[k..k + 6].try_into().expect("6 values");
-            pose.rotations[j] = quat_from_6d(v);
+            let v: [f64; 6] = std::array::from_fn(|i| features[k + i]);
+            rotations[j] = quat_from_6d(v);
             k += 6;
         }
         for &j in &self.translation_joints {
-            pose.translations[j] =
+            translations[j] =
                 DVec3::new(features[k], features[k + 1], features[k + 2]) * self.scale;
             k += 3;
         }
-        pose
     }
 
     /// The features of every frame, frame-major (`frames * dims` values).

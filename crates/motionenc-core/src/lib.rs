@@ -8,16 +8,15 @@
 //! ## Start here: sample a pose from a file
 //!
 //! An engine opens a file once and samples a pose each frame, at seconds from the clip's
-//! start, into a [`LocalPose`] it reuses (no allocation per sample):
+//! start, into a [`LocalPose`] it reuses (no allocation per sample). Any `.mcurve` file:
+//! error-bounded tracks, the paper's windows, or latent windows (through the pose VAE's
+//! decoder, feature `model`).
 //!
 //! ```
-//! use motionenc_core::{mcurve, LocalPose, Mcurve, Sampler};
+//! use motionenc_core::{LocalPose, Sampler};
 //!
 //! let path = "../../examples/data/m21-walk.mcurve"; // made by `motionenc encode m21-walk.bvh`
-//! let Mcurve::Tracks(file) = mcurve::read(path.as_ref())? else {
-//!     return Err("fixed-shape windows: encode with --max-error".into());
-//! };
-//! let sampler = Sampler::new(&file);
+//! let sampler = Sampler::open(path)?;
 //! let mut pose = LocalPose::new(sampler.skeleton().len());
 //! sampler.sample_into(0.5 * sampler.duration(), &mut pose);
 //! let hips = sampler.skeleton().find("Hips").ok_or("no hips")?;
@@ -32,8 +31,8 @@
 //!
 //! | task | where | feature |
 //! |---|---|---|
+//! | sample any `.mcurve` file at any time | [`Sampler`] ([`sample`]) | always (latent files: `model`) |
 //! | read a `.mcurve` file, from a path or bytes | [`mcurve::read`], [`mcurve::from_bytes`] | always |
-//! | sample poses from its tracks at any time | [`Sampler`] ([`sample`]) | always |
 //! | the motion model: joints, timestamps, poses | [`Skeleton`], [`Timeline`], [`Clip`], [`rotation`], [`fk`] | always |
 //! | curves and their evaluation | [`curve`] | always |
 //! | compress a clip within an error bound | `compress` | `encode` |
@@ -75,12 +74,12 @@ pub mod skeleton;
 pub mod smpl;
 pub mod takes;
 pub mod timeline;
-#[cfg(any(feature = "encode", feature = "gltf"))]
+#[cfg(any(feature = "encode", feature = "gltf", feature = "model"))]
 pub mod units;
 
 pub use clip::{Clip, Pose};
 pub use formats::mcurve::{self, CurveFile, Mcurve, McurveError, McurveFileError};
 pub use formats::tracks::TrackFile;
-pub use sample::{LocalPose, Sampler};
+pub use sample::{LocalPose, Sampler, SamplerError};
 pub use skeleton::{Channel, Joint, Skeleton};
 pub use timeline::Timeline;

@@ -1,6 +1,7 @@
 //! An engine samples a pose every frame: after the first call, [`Sampler::sample_into`] must
-//! not allocate. A counting global allocator checks it on the bundled file (lean build: this
-//! test needs no feature).
+//! not allocate. A counting global allocator checks it on the bundled track file (lean build:
+//! that test needs no feature) and, with the encoder, on window files in joint and latent
+//! space made from the bundled Bandai clip.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
@@ -42,15 +43,12 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-#[test]
-fn sampling_allocates_nothing_after_the_first_pose() {
-    let path = motionenc_testdata::workspace_root().join("examples/data/m21-walk.mcurve");
-    let Mcurve::Tracks(file) = mcurve::read(&path).unwrap() else {
-        panic!("m21-walk.mcurve holds windows, not tracks");
-    };
-    let sampler = Sampler::new(&file);
+/// Allocations while `sampler` samples 1000 poses after a first one, and how far the poses
+/// turned from the first (to show that they were really sampled).
+fn allocations_of_sampling(sampler: &Sampler) -> (usize, f32) {
     let mut pose = LocalPose::new(sampler.skeleton().len());
     sampler.sample_into(0.0, &mut pose);
+    let first = pose.rotations.clone();
     let times: Vec<f64> = (0..1000)
         .map(|i| sampler.duration() * f64::from(i) / 999.0)
         .collect();
@@ -58,10 +56,45 @@ fn sampling_allocates_nothing_after_the_first_pose() {
     let mut moved = 0.0f32;
     for &t in &times {
         sampler.sample_into(t, &mut pose);
-        moved += pose.translations[0].length();
+        for (q, q0) in pose.rotations.iter().zip(&first) {
+            moved += q.angle_between(*q0);
+        }
     }
-    let allocated = ALLOCATIONS.with(Cell::get) - before;
+    (ALLOCATIONS.with(Cell::get) - before, moved)
+}
+
+#[test]
+fn sampling_allocates_nothing_after_the_first_pose() {
+    let path = motionenc_testdata::workspace_root().join("examples/data/m21-walk.mcurve");
+    let Mcurve::Tracks(file) = mcurve::read(&path).unwrap() else {
+        panic!("m21-walk.mcurve holds windows, not tracks");
+    };
+    let (allocated, moved) = allocations_of_sampling(&Sampler::new(&file));
     assert_eq!(allocated, 0, "{allocated} allocations in 1000 samples");
-    // The poses were really sampled (the walk's hips are away from the origin).
     assert!(moved > 0.0);
+}
+
+#[cfg(all(feature = "encode", feature = "bvh"))]
+#[test]
+fn window_files_sample_without_allocating_in_joint_and_latent_space() {
+    use motionenc_core::codec::{self, EncodeOptions};
+    use motionenc_core::formats::bvh;
+    use motionenc_core::model::{self, PoseModel};
+
+    let path = motionenc_testdata::workspace_root()
+        .join("examples/data/bandai-raise-up-both-hands_active_033.bvh");
+    let clip = bvh::read(&path).unwrap();
+    let options = EncodeOptions::default();
+    let joint = codec::encode(&clip, &options).unwrap();
+    let model = PoseModel::embedded().unwrap();
+    let latent = codec::encode_latent(&clip, &options, model, &model::embedded_id()).unwrap();
+    for (space, encoded) in [("joint", joint), ("latent", latent)] {
+        let sampler = Sampler::from_bytes(&encoded.bytes).unwrap();
+        let (allocated, moved) = allocations_of_sampling(&sampler);
+        assert_eq!(
+            allocated, 0,
+            "{space}: {allocated} allocations in 1000 samples"
+        );
+        assert!(moved > 0.0, "{space}");
+    }
 }

@@ -6,10 +6,10 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use glam::{DQuat, DVec3};
-use motionenc_core::codec;
+use motionenc_core::codec::{self, DecodeError};
 use motionenc_core::formats::npz::AmassMotion;
 use motionenc_core::formats::{bvh, mcurve};
-use motionenc_core::sample::{LocalPose, Sampler};
+use motionenc_core::sample::{LocalPose, Sampler, SamplerError};
 use motionenc_core::Timeline;
 
 use crate::files::has_extension;
@@ -90,8 +90,15 @@ pub fn run(args: DecodeArgs) -> anyhow::Result<()> {
             });
         }
         let model = model.as_ref().map(|(m, id)| (&**m, id.as_str()));
-        let clip = codec::decode_file(&file, &timeline, model);
-        let clip = clip.with_context(|| format!("{}: cannot decode", job.input.display()))?;
+        let clip = codec::decode_file(&file, &timeline, model).map_err(|e| {
+            let foreign = matches!(e, DecodeError::Sample(SamplerError::Latent { .. }));
+            let hint = if foreign {
+                " (pass its model: --model PATH)"
+            } else {
+                ""
+            };
+            anyhow::Error::from(e).context(format!("{}: cannot decode{hint}", job.input.display()))
+        })?;
         if npz {
             let npz = AmassMotion::from_clip(&clip)
                 .with_context(|| format!("cannot write {}", job.output.display()))?

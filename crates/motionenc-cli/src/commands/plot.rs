@@ -90,7 +90,7 @@ pub fn run(args: PlotArgs) -> anyhow::Result<()> {
             args.input.display()
         );
     };
-    let curves = codec::curves(&file)
+    let curves = motionenc_core::sample::curves(&file)
         .with_context(|| format!("{}: cannot rebuild the curves", args.input.display()))?;
     let dims = file.dims();
     let latent = matches!(file.space, mcurve::Space::Latent { .. });

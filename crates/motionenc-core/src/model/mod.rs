@@ -142,6 +142,13 @@ pub struct Generator {
     pub logvar: Dense,
 }
 
+/// The hidden activations of [`PoseModel::decode_into`], kept between calls.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct DecodeScratch {
+    h1: Vec<f32>,
+    h2: Vec<f32>,
+}
+
 /// The whole model: body layout, feature normalisation, VAE and generators.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PoseModel {
@@ -331,14 +338,32 @@ impl PoseModel {
     /// Body features of `rows` latent codes.
     #[must_use]
     pub fn decode(&self, z: &[f32], rows: usize) -> Vec<f32> {
-        let mut x = self.decode_normalised(z, rows);
+        let mut x = Vec::new();
+        self.decode_into(z, rows, &mut DecodeScratch::default(), &mut x);
+        x
+    }
+
+    /// Body features of `rows` latent codes written into `out`, with the hidden layers in
+    /// `scratch`: no allocation once both have grown to size (what a sampler calls per pose).
+    pub fn decode_into(
+        &self,
+        z: &[f32],
+        rows: usize,
+        scratch: &mut DecodeScratch,
+        out: &mut Vec<f32>,
+    ) {
+        let vae = &self.vae;
+        vae.dec1.forward(z, rows, &mut scratch.h1);
+        elu_in_place(&mut scratch.h1);
+        vae.dec2.forward(&scratch.h1, rows, &mut scratch.h2);
+        elu_in_place(&mut scratch.h2);
+        vae.out.forward(&scratch.h2, rows, out);
         let d = self.layout.body_dims();
-        for row in x.chunks_exact_mut(d) {
+        for row in out.chunks_exact_mut(d) {
             for ((v, m), s) in row.iter_mut().zip(&self.mean).zip(&self.std) {
                 *v = *v * s + m;
             }
         }
-        x
     }
 
     /// The decoder's raw (normalised) output for `rows` latent codes.

@@ -1,53 +1,17 @@
-//! Poses from an error-bounded track file at any time: what an engine calls every frame.
-//!
-//! [`Sampler::new`] expands the file's quantised integers once into f32 control points;
-//! [`Sampler::sample_into`] then writes every joint's local rotation and translation at a time
-//! into the caller's [`LocalPose`], without allocating. The encoder checks its bound through
-//! this same code, so what a reader samples is what was measured.
-//!
-//! ```no_run
-//! use motionenc_core::formats::mcurve::{self, Mcurve};
-//! use motionenc_core::sample::{LocalPose, Sampler};
-//! let Mcurve::Tracks(file) = mcurve::read("walk.mcurve".as_ref()).unwrap() else { panic!() };
-//! let sampler = Sampler::new(&file);
-//! let mut pose = LocalPose::new(sampler.skeleton().len());
-//! sampler.sample_into(0.5 * sampler.duration(), &mut pose);
-//! ```
+//! Error-bounded track files, sampled: every animated track's control points expanded once
+//! into f32 rows, then summed four channels at a time for each pose. The encoder checks its
+//! bound through this same code, so what a reader samples is what was measured.
 
 use glam::{DVec3, Mat4, Quat, Vec3, Vec4};
 
-use crate::clip::{Clip, ClipError};
+use super::LocalPose;
 use crate::curve::bspline::{cubic_weights, Spline};
 use crate::formats::tracks::{Basis, Body, RotationTrack, TrackFile, TranslationTrack};
-use crate::skeleton::Skeleton;
 use crate::timeline::Timeline;
 
-/// Every joint's local rotation and translation, f32 for engines (with the sampler's
-/// scratch space, so that sampling never allocates after the first call).
-#[derive(Clone, Debug, PartialEq)]
-pub struct LocalPose {
-    pub rotations: Vec<Quat>,
-    pub translations: Vec<Vec3>,
-    scratch: Vec<f32>,
-}
-
-impl LocalPose {
-    /// A pose of `joints` identity rotations and zero translations.
-    #[must_use]
-    pub fn new(joints: usize) -> LocalPose {
-        LocalPose {
-            rotations: vec![Quat::IDENTITY; joints],
-            translations: vec![Vec3::ZERO; joints],
-            scratch: Vec::new(),
-        }
-    }
-}
-
-/// Samples a [`TrackFile`] at any time.
+/// A [`TrackFile`] ready to sample.
 #[derive(Clone, Debug)]
-pub struct Sampler {
-    skeleton: Skeleton,
-    timeline: Timeline,
+pub(crate) struct Tracks {
     /// The pose of the tracks that do not move (the others are overwritten).
     fixed: LocalPose,
     groups: Vec<Group>,
@@ -450,10 +414,9 @@ impl TranslationCurve {
     }
 }
 
-impl Sampler {
+impl Tracks {
     /// Expands the file's tracks (once) for sampling.
-    #[must_use]
-    pub fn new(file: &TrackFile) -> Sampler {
+    pub(crate) fn new(file: &TrackFile) -> Tracks {
         let joints = file.skeleton.joints();
         let mut fixed = LocalPose::new(joints.len());
         let mut animated: Vec<(usize, LaneKind, Controls)> = Vec::new();
@@ -474,9 +437,7 @@ impl Sampler {
             }
         }
         let mut vectors = Vec::new();
-        let mut sampler = Sampler {
-            skeleton: file.skeleton.clone(),
-            timeline: file.timeline.clone(),
+        let mut sampler = Tracks {
             fixed,
             groups: Vec::new(),
             vectors: Vec::new(),
@@ -534,47 +495,19 @@ impl Sampler {
         sampler
     }
 
-    /// The joint hierarchy the poses are for.
-    #[must_use]
-    pub fn skeleton(&self) -> &Skeleton {
-        &self.skeleton
-    }
-
-    /// The timestamps of the clip that was encoded.
-    #[must_use]
-    pub fn timeline(&self) -> &Timeline {
-        &self.timeline
-    }
-
-    /// Seconds from the first frame to the last.
-    #[must_use]
-    pub fn duration(&self) -> f64 {
-        self.timeline.duration()
-    }
-
-    /// The pose at `t` seconds from the first frame (clamped to the clip), written into
-    /// `pose` (which must have one entry per joint).
-    ///
-    /// # Panics
-    /// If `pose` was not made for this skeleton (`LocalPose::new(sampler.skeleton().len())`).
-    #[inline]
-    pub fn sample_into(&self, t: f64, pose: &mut LocalPose) {
-        self.sample_at_file_time(self.timeline.time(0) + t, pose);
-    }
-
-    /// The pose at file time `t` (the timeline's own clock, which may not start at 0).
-    pub fn sample_at_file_time(&self, t: f64, pose: &mut LocalPose) {
-        let at = At::new(&self.timeline, t);
+    /// Writes the pose at file time `t` (clamped to `timeline`, the file's) into `pose`.
+    pub(crate) fn sample(&self, timeline: &Timeline, t: f64, pose: &mut LocalPose) {
+        let at = At::new(timeline, t);
         pose.rotations.copy_from_slice(&self.fixed.rotations);
         pose.translations.copy_from_slice(&self.fixed.translations);
-        if pose.scratch.len() < self.width {
-            pose.scratch.resize(self.width, 0.0);
+        if pose.scratch.sums.len() < self.width {
+            pose.scratch.sums.resize(self.width, 0.0);
         }
         for group in &self.groups {
             let terms = Terms::new(group.basis, &at);
             let w = group.width;
             let rows = &group.values[terms.first * w..(terms.first + terms.count) * w];
-            let sums = pose.scratch[group.start..group.start + w].chunks_exact_mut(4);
+            let sums = pose.scratch.sums[group.start..group.start + w].chunks_exact_mut(4);
             let row = |r: usize| rows[r * w..r * w + w].chunks_exact(4).map(Vec4::from_slice);
             let tw = terms.w;
             if terms.count == 2 {
@@ -588,7 +521,7 @@ impl Sampler {
                 }
             }
         }
-        let sums = &pose.scratch;
+        let sums = &pose.scratch.sums;
         for block in &self.vectors {
             block.sample(sums, &mut pose.rotations);
         }
@@ -604,25 +537,6 @@ impl Sampler {
             pose.translations[lane.joint] = Vec3::new(v[0], v[1], v[2]);
         }
     }
-
-    /// The clip sampled at the (file) times of `timeline`, in f64.
-    pub fn clip(&self, timeline: &Timeline) -> Result<Clip, ClipError> {
-        let joints = self.skeleton.len();
-        let mut pose = LocalPose::new(joints);
-        let mut rotations = Vec::with_capacity(timeline.len() * joints);
-        let mut translations = Vec::with_capacity(timeline.len() * joints);
-        for i in 0..timeline.len() {
-            self.sample_at_file_time(timeline.time(i), &mut pose);
-            rotations.extend(pose.rotations.iter().map(|q| q.as_dquat()));
-            translations.extend(pose.translations.iter().map(|t| t.as_dvec3()));
-        }
-        Clip::new(
-            self.skeleton.clone(),
-            timeline.clone(),
-            rotations,
-            translations,
-        )
-    }
 }
 
 #[cfg(test)]
@@ -631,7 +545,8 @@ mod tests {
 
     use super::*;
     use crate::formats::tracks::JointTracks;
-    use crate::skeleton::{Channel, Joint};
+    use crate::sample::Sampler;
+    use crate::skeleton::{Channel, Joint, Skeleton};
 
     fn body(rng: &mut fastrand::Rng, basis: Basis, frames: usize, channels: usize) -> Body {
         let values = (0..basis.controls(frames) * channels)

@@ -1,0 +1,350 @@
+//! The paper's fixed-shape window files, sampled: the window curve's value at a time is a
+//! feature vector, turned into a pose directly (joint space) or through the pose VAE's
+//! decoder (latent space: the global part, the latent code, then the joints above the
+//! model's root in joint space).
+
+#[cfg(feature = "model")]
+use std::borrow::Cow;
+
+use glam::{DQuat, DVec3};
+
+use super::{Poses, SamplerError};
+use crate::curve::{Curve, Inversion, Piecewise, WindowCurve};
+use crate::features::FeatureLayout;
+use crate::formats::mcurve::{CurveFile, Space, TimeInversion};
+#[cfg(feature = "model")]
+use crate::model::{DecodeScratch, PoseModel, GLOBAL_DIMS};
+use crate::timeline::Timeline;
+
+/// The file's curves, rebuilt window by window and set to sample as the file says.
+pub fn curves(file: &CurveFile) -> Result<Piecewise, SamplerError> {
+    let windows = (0..file.windows.len())
+        .map(|window| {
+            let domain = file.windows[window].domain;
+            let params = file.window_params(window);
+            WindowCurve::from_params(file.encoding, file.dims(), domain, &params)
+                .map(|curve| with_inversion(curve, file.fit.inversion))
+                .map_err(|source| SamplerError::Window { window, source })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(Piecewise::new(windows)?)
+}
+
+/// `window` set to sample by `inversion` when it is a Bezier curve.
+pub(crate) fn with_inversion(window: WindowCurve, inversion: TimeInversion) -> WindowCurve {
+    match (window, inversion) {
+        (WindowCurve::Bezier(b), TimeInversion::Lookup { samples }) => {
+            WindowCurve::Bezier(b.with_inversion(Inversion::Lookup(samples as usize)))
+        }
+        (window, _) => window,
+    }
+}
+
+/// A window file ready to sample.
+#[derive(Clone, Debug)]
+pub(crate) struct Windows {
+    curves: Piecewise,
+    layout: FeatureLayout,
+    #[cfg(feature = "model")]
+    latent: Option<Latent>,
+}
+
+/// What latent windows need besides their curves.
+#[cfg(feature = "model")]
+#[derive(Clone, Debug)]
+struct Latent {
+    model: Cow<'static, PoseModel>,
+    /// Values of the latent code in each curve value (after the global ones).
+    dims: usize,
+}
+
+/// Working space of [`Windows::sample`].
+#[derive(Clone, Debug, Default, PartialEq)]
+pub(crate) struct Scratch {
+    features: Vec<f64>,
+    rotations: Vec<DQuat>,
+    translations: Vec<DVec3>,
+    #[cfg(feature = "model")]
+    code: Vec<f32>,
+    #[cfg(feature = "model")]
+    body: Vec<f32>,
+    #[cfg(feature = "model")]
+    body64: Vec<f64>,
+    #[cfg(feature = "model")]
+    decode: DecodeScratch,
+}
+
+impl Scratch {
+    /// The pose the last [`Windows::sample`] wrote.
+    pub(crate) fn pose(&self) -> (&[DQuat], &[DVec3]) {
+        (&self.rotations, &self.translations)
+    }
+}
+
+impl Windows {
+    /// Joint-space curves of `layout`.
+    pub(crate) fn joint(curves: Piecewise, layout: FeatureLayout) -> Windows {
+        Windows {
+            curves,
+            layout,
+            #[cfg(feature = "model")]
+            latent: None,
+        }
+    }
+
+    /// A joint-space file, or a latent one of the embedded model.
+    pub(crate) fn new(file: &CurveFile) -> Result<Windows, SamplerError> {
+        match &file.space {
+            Space::Joint => Ok(Windows::joint(curves(file)?, file.layout.clone())),
+            #[cfg(feature = "model")]
+            Space::Latent { model, .. } => {
+                if *model != crate::model::embedded_id() {
+                    return Err(SamplerError::Latent {
+                        model: model.clone(),
+                    });
+                }
+                let embedded = PoseModel::embedded().map_err(SamplerError::Model)?;
+                Windows::latent(file, Cow::Borrowed(embedded))
+            }
+            #[cfg(not(feature = "model"))]
+            Space::Latent { .. } => Err(SamplerError::NeedsModel),
+        }
+    }
+
+    /// Like [`new`](Windows::new), latent codes decoded by `model` (identified by `model_id`).
+    #[cfg(feature = "model")]
+    pub(crate) fn with_model(
+        file: &CurveFile,
+        model: &PoseModel,
+        model_id: &str,
+    ) -> Result<Windows, SamplerError> {
+        match &file.space {
+            Space::Joint => Windows::new(file),
+            Space::Latent { model: id, .. } if id != model_id => Err(SamplerError::WrongModel {
+                file: id.clone(),
+                given: model_id.to_string(),
+            }),
+            Space::Latent { .. } => Windows::latent(file, Cow::Owned(model.clone())),
+        }
+    }
+
+    #[cfg(feature = "model")]
+    fn latent(file: &CurveFile, model: Cow<'static, PoseModel>) -> Result<Windows, SamplerError> {
+        let (values, dims) = (file.dims(), model.info.latent);
+        // Files may carry the moving joints above the model's root after the latent code.
+        match values.checked_sub(GLOBAL_DIMS + dims) {
+            Some(extra) if extra == 0 || extra == file.layout.dims() => Ok(Windows {
+                curves: curves(file)?,
+                layout: file.layout.clone(),
+                latent: Some(Latent { model, dims }),
+            }),
+            _ => Err(SamplerError::LatentDims {
+                file: values,
+                model: GLOBAL_DIMS + dims,
+            }),
+        }
+    }
+
+    /// Writes the pose at file time `t` (clamped to the curves) into `scratch`.
+    pub(crate) fn sample(&self, t: f64, scratch: &mut Scratch) {
+        let joints = self.layout.skeleton.len();
+        scratch.rotations.resize(joints, DQuat::IDENTITY);
+        scratch.translations.resize(joints, DVec3::ZERO);
+        scratch.features.resize(self.curves.dims(), 0.0);
+        self.curves.sample_clamped(t, &mut scratch.features);
+        #[cfg(feature = "model")]
+        if let Some(latent) = &self.latent {
+            let row = &scratch.features;
+            let code = &row[GLOBAL_DIMS..GLOBAL_DIMS + latent.dims];
+            scratch.code.clear();
+            scratch.code.extend(code.iter().map(|&v| v as f32));
+            latent
+                .model
+                .decode_into(&scratch.code, 1, &mut scratch.decode, &mut scratch.body);
+            scratch.body64.clear();
+            scratch
+                .body64
+                .extend(scratch.body.iter().map(|&v| f64::from(v)));
+            self.compose(
+                latent,
+                row,
+                &scratch.body64,
+                &mut scratch.rotations,
+                &mut scratch.translations,
+            );
+            return;
+        }
+        self.layout.decode_pose_into(
+            &scratch.features,
+            &mut scratch.rotations,
+            &mut scratch.translations,
+        );
+    }
+
+    /// The poses at the times of `timeline`, frame-major (latent codes decoded as one batch).
+    pub(crate) fn poses(&self, timeline: &Timeline) -> Poses {
+        let (frames, joints, dims) = (
+            timeline.len(),
+            self.layout.skeleton.len(),
+            self.curves.dims(),
+        );
+        let mut rotations = vec![DQuat::IDENTITY; frames * joints];
+        let mut translations = vec![DVec3::ZERO; frames * joints];
+        let mut features = vec![0.0; frames * dims];
+        for f in 0..frames {
+            self.curves
+                .sample_clamped(timeline.time(f), &mut features[f * dims..(f + 1) * dims]);
+        }
+        let row = |f: usize| &features[f * dims..(f + 1) * dims];
+        let pose = |f: usize| f * joints..(f + 1) * joints;
+        #[cfg(feature = "model")]
+        if let Some(latent) = &self.latent {
+            let codes: Vec<f32> = (0..frames)
+                .flat_map(|f| &row(f)[GLOBAL_DIMS..GLOBAL_DIMS + latent.dims])
+                .map(|&v| v as f32)
+                .collect();
+            let body: Vec<f64> = latent
+                .model
+                .decode(&codes, frames)
+                .into_iter()
+                .map(f64::from)
+                .collect();
+            let d = latent.model.layout.body_dims();
+            for f in 0..frames {
+                self.compose(
+                    latent,
+                    row(f),
+                    &body[f * d..(f + 1) * d],
+                    &mut rotations[pose(f)],
+                    &mut translations[pose(f)],
+                );
+            }
+            return (rotations, translations);
+        }
+        for f in 0..frames {
+            self.layout.decode_pose_into(
+                row(f),
+                &mut rotations[pose(f)],
+                &mut translations[pose(f)],
+            );
+        }
+        (rotations, translations)
+    }
+
+    /// The pose of one curve value `row` of a latent file whose code the decoder made into
+    /// `body`: the model's body under the global part, then the joints above its root.
+    #[cfg(feature = "model")]
+    fn compose(
+        &self,
+        latent: &Latent,
+        row: &[f64],
+        body: &[f64],
+        rotations: &mut [DQuat],
+        translations: &mut [DVec3],
+    ) {
+        let scale = self.layout.scale;
+        let global = [row[0] * scale, row[1] * scale, row[2] * scale, row[3]];
+        latent.model.layout.compose_pose(
+            &global,
+            body,
+            &self.layout.skeleton,
+            rotations,
+            translations,
+        );
+        let above = &row[GLOBAL_DIMS + latent.dims..];
+        if !above.is_empty() {
+            self.layout
+                .decode_features_into(above, rotations, translations);
+        }
+    }
+}
+
+#[cfg(all(test, feature = "encode", feature = "bvh"))]
+mod tests {
+    use crate::clip::Clip;
+    use crate::codec::{self, EncodeOptions, Encoded};
+    use crate::formats::bvh;
+    use crate::formats::mcurve::Space;
+    use crate::model::{self, PoseModel};
+    use crate::rotation::rotation_angle_deg;
+    use crate::sample::{LocalPose, Sampler, SamplerError};
+    use crate::{fk, units};
+
+    /// The bundled Bandai clip: the skeleton the embedded model was trained on.
+    fn bandai() -> Clip {
+        let path = motionenc_testdata::workspace_root()
+            .join("examples/data/bandai-raise-up-both-hands_active_033.bvh");
+        bvh::read(&path).unwrap()
+    }
+
+    /// Sampling one pose at a time (f32 out, the decoder one row at a time) gives the poses of
+    /// the whole-clip decode (f64, one batch) that the encoder measured: the same maximum
+    /// joint error as its report, and every joint within `degrees` and `cm` of that decode.
+    fn assert_samples_match_the_report(encoded: &Encoded, clip: &Clip, degrees: f64, cm: f64) {
+        let sampler = Sampler::from_bytes(&encoded.bytes).unwrap();
+        let timeline = clip.timeline();
+        let decoded = sampler.clip(timeline).unwrap();
+        let cm_per_unit = units::cm_per_unit(clip.skeleton());
+        let world = |c: &Clip| fk::clip_world_positions(c);
+        let (_, max) = fk::position_error(&world(clip), &world(&decoded));
+        let reported = encoded.report.max_joint_error_cm;
+        assert!((max * cm_per_unit - reported).abs() < 1e-9 * reported.max(1.0));
+        let mut pose = LocalPose::new(clip.skeleton().len());
+        let (mut worst_deg, mut worst_cm) = (0.0f64, 0.0f64);
+        for f in 0..clip.frames() {
+            sampler.sample_into(timeline.time(f) - timeline.time(0), &mut pose);
+            for j in 0..clip.skeleton().len() {
+                let q = pose.rotations[j].as_dquat();
+                worst_deg = worst_deg.max(rotation_angle_deg(q, decoded.rotations(f)[j]));
+                let p = pose.translations[j].as_dvec3();
+                worst_cm = worst_cm.max(p.distance(decoded.translations(f)[j]) * cm_per_unit);
+            }
+        }
+        assert!(worst_deg < degrees, "{worst_deg} degrees");
+        assert!(worst_cm < cm, "{worst_cm} cm");
+    }
+
+    #[test]
+    fn joint_windows_sample_as_the_encoder_measured() {
+        let clip = bandai();
+        let encoded = codec::encode(&clip, &EncodeOptions::default()).unwrap();
+        assert!(encoded.report.max_joint_error_cm > 0.01);
+        // f32 rounding only.
+        assert_samples_match_the_report(&encoded, &clip, 1e-3, 1e-4);
+    }
+
+    #[test]
+    fn latent_windows_sample_through_the_decoder_one_pose_at_a_time() {
+        let clip = bandai();
+        let embedded = PoseModel::embedded().unwrap();
+        let id = model::embedded_id();
+        let encoded =
+            codec::encode_latent(&clip, &EncodeOptions::default(), embedded, &id).unwrap();
+        assert!(matches!(encoded.file.space, Space::Latent { .. }));
+        // One row against a batch: the products sum in another order.
+        assert_samples_match_the_report(&encoded, &clip, 0.05, 0.01);
+
+        let given = Sampler::with_model(&encoded.file, embedded, &id).unwrap();
+        let mut a = LocalPose::new(clip.skeleton().len());
+        let mut b = a.clone();
+        given.sample_into(0.4, &mut a);
+        Sampler::from_windows(&encoded.file)
+            .unwrap()
+            .sample_into(0.4, &mut b);
+        assert_eq!(a.rotations, b.rotations);
+
+        assert!(matches!(
+            Sampler::with_model(&encoded.file, embedded, "another model"),
+            Err(SamplerError::WrongModel { .. })
+        ));
+        let mut foreign = encoded.file.clone();
+        foreign.space = Space::Latent {
+            model: "another model".into(),
+            dims: 0,
+        };
+        assert!(matches!(
+            Sampler::from_windows(&foreign),
+            Err(SamplerError::Latent { model }) if model == "another model"
+        ));
+    }
+}
