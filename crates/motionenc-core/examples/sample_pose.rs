@@ -4,13 +4,29 @@
 //! `cargo run -p motionenc-core --no-default-features --example sample_pose -- clip.mcurve`
 //! (it needs only the reading and sampling path, as an engine does).
 
+use std::process::ExitCode;
+
 use motionenc_core::{LocalPose, Sampler};
 
-fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let path = std::env::args()
-        .nth(1)
-        .ok_or("usage: sample_pose FILE.mcurve")?;
-    let sampler = Sampler::open(&path)?;
+fn main() -> ExitCode {
+    let Some(path) = std::env::args().nth(1) else {
+        eprintln!("usage: sample_pose FILE.mcurve");
+        return ExitCode::FAILURE;
+    };
+    match Sampler::open(&path) {
+        Ok(sampler) => {
+            print_poses(&sampler);
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// Five poses from the first frame to the last, every joint's.
+fn print_poses(sampler: &Sampler) {
     let mut pose = LocalPose::new(sampler.skeleton().len());
     for step in 0..=4 {
         let t = sampler.duration() * f64::from(step) / 4.0;
@@ -25,5 +41,4 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             println!("  {:<16} rotation {q:?} translation {p:?}", joint.name);
         }
     }
-    Ok(())
 }

@@ -151,7 +151,7 @@ impl Sampler {
     }
 
     /// A sampler of fixed-shape windows; latent ones must have been made with the embedded
-    /// model (else [`with_model`](Sampler::with_model)).
+    /// model (else `with_model`, feature `model`).
     pub fn from_windows(file: &CurveFile) -> Result<Sampler, SamplerError> {
         Ok(Sampler::of_windows(file, Windows::new(file)?))
     }
