@@ -4,7 +4,7 @@
 //! every joint's local rotation and translation at a time into the caller's [`LocalPose`],
 //! without allocating. It samples the three kinds of file alike:
 //! - error-bounded tracks (`motionenc encode`): control points expanded once into f32 rows
-//!   ([`tracks`](self) internals); the encoder checks its bound through this same code;
+//!   and summed four channels at a time; the encoder checks its bound through this same code;
 //! - the paper's fixed-shape windows in joint space: each window's curve, then 6D rotations;
 //! - latent windows (feature `model`): the curve gives a latent code, which the pose VAE's
 //!   decoder turns into a body pose, with scratch space kept in the [`LocalPose`].
