@@ -143,7 +143,7 @@ pub struct Generator {
 }
 
 /// The hidden activations of [`PoseModel::decode_into`], kept between calls.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default)]
 pub struct DecodeScratch {
     h1: Vec<f32>,
     h2: Vec<f32>,

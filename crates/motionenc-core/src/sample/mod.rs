@@ -42,8 +42,9 @@ use tracks::Tracks;
 use windows::Windows;
 
 /// Every joint's local rotation and translation, f32 for engines (with the sampler's
-/// scratch space, so that sampling never allocates after the first call).
-#[derive(Clone, Debug, PartialEq)]
+/// scratch space, so that sampling never allocates after the first call; poses compare by
+/// their rotations and translations only).
+#[derive(Clone, Debug)]
 pub struct LocalPose {
     pub rotations: Vec<Quat>,
     pub translations: Vec<Vec3>,
@@ -62,8 +63,14 @@ impl LocalPose {
     }
 }
 
+impl PartialEq for LocalPose {
+    fn eq(&self, other: &LocalPose) -> bool {
+        self.rotations == other.rotations && self.translations == other.translations
+    }
+}
+
 /// Working space of one pose, grown on the first call and reused after.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default)]
 struct Scratch {
     /// Track files: the sums of every group's rows.
     sums: Vec<f32>,

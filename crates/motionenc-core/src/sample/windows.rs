@@ -59,7 +59,7 @@ struct Latent {
 }
 
 /// Working space of [`Windows::sample`].
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default)]
 pub(crate) struct Scratch {
     features: Vec<f64>,
     rotations: Vec<DQuat>,
