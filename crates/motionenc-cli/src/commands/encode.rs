@@ -10,7 +10,8 @@ use std::path::PathBuf;
 use std::sync::Mutex;
 
 use anyhow::Context;
-use motionenc_core::codec::{self, EncodeOptions, EncodeReport};
+use motionenc_core::codec::report::EncodeReport;
+use motionenc_core::codec::{self, EncodeOptions};
 use motionenc_core::compress::{self, Bound};
 use motionenc_core::formats::mcurve::Precision;
 use motionenc_core::metric::ShellReference;

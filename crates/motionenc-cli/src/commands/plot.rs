@@ -170,7 +170,7 @@ pub fn run(args: PlotArgs) -> anyhow::Result<()> {
         args.input
             .file_name()
             .map_or_else(String::new, |n| n.to_string_lossy().into_owned()),
-        codec::encoding_label(&file.encoding),
+        file.encoding.label(),
         file.windows.len(),
         if source.is_some() {
             ""

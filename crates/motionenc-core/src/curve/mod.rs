@@ -145,6 +145,23 @@ impl Encoding {
             Encoding::Lerp => "lerp",
         }
     }
+
+    /// A short label with the settings: `bezier-4`, `sine-3`, `sine-3+3`, `lerp`.
+    #[must_use]
+    pub fn label(&self) -> String {
+        match *self {
+            Encoding::Bezier { control_points } => format!("bezier-{control_points}"),
+            Encoding::Sine {
+                curves,
+                local_curves: 0,
+            } => format!("sine-{curves}"),
+            Encoding::Sine {
+                curves,
+                local_curves,
+            } => format!("sine-{curves}+{local_curves}"),
+            Encoding::Lerp => "lerp".into(),
+        }
+    }
 }
 
 /// Why a window curve cannot be built from the given values.

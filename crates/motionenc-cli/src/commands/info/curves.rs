@@ -3,7 +3,6 @@
 
 use std::path::Path;
 
-use motionenc_core::codec::encoding_label;
 use motionenc_core::formats::mcurve::{self, CurveFile, Space, TimeInversion};
 use motionenc_core::formats::tracks::TrackFile;
 use serde::Serialize;
@@ -67,7 +66,7 @@ fn describe(file: &CurveFile, path: &Path, file_size: u64) -> CurveInfo {
             Space::Joint => "joint".into(),
             Space::Latent { model, .. } => format!("latent:{model}"),
         },
-        encoding: encoding_label(&file.encoding),
+        encoding: file.encoding.label(),
         precision: file.precision().name(),
         window_frames: file.fit.window_frames,
         windows: file.windows.len(),

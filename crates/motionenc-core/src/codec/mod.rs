@@ -7,8 +7,8 @@
 //!
 //! Encoding turns the clip into per-frame features ([`FeatureLayout`]), fits them window by
 //! window ([`fit_piecewise`]), rounds the parameters to the file's precision and then measures
-//! the clip decoded from the file's own bytes against the original, so the reported error is
-//! exactly what a reader of the file gets. Decoding samples the curves at any timeline and
+//! the clip decoded from the file's own bytes against the original ([`report`]), so the
+//! reported error is exactly what a reader of the file gets. Decoding samples the curves at any timeline and
 //! rebuilds poses (6D rotations renormalised).
 //!
 //! ```no_run
@@ -22,7 +22,6 @@
 //! let back = codec::decode(&encoded.file, &at_60).unwrap();
 //! ```
 
-use serde::Serialize;
 use thiserror::Error;
 
 use crate::clip::{Clip, ClipError};
@@ -32,11 +31,13 @@ use crate::fit::{fit_piecewise, FitError};
 use crate::formats::mcurve::{
     self, CurveFile, FitSettings, McurveError, Precision, Space, TimeInversion,
 };
-use crate::metric;
 use crate::model::{PoseModel, SkeletonMismatch, GLOBAL_DIMS};
 use crate::sample::{with_inversion, Sampler, SamplerError};
 use crate::timeline::Timeline;
-use crate::units::cm_per_unit;
+
+pub mod report;
+
+use report::{measure, EncodeReport};
 
 /// How to encode a clip.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -78,38 +79,6 @@ pub struct Encoded {
     pub file: CurveFile,
     pub bytes: Vec<u8>,
     pub report: EncodeReport,
-}
-
-/// Size and accuracy of an encoding, measured on the clip decoded from the file's bytes.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct EncodeReport {
-    /// Encoding label, e.g. `bezier-4`, `sine-3+3`, `lerp`.
-    pub encoding: String,
-    /// `f32` or `f16`.
-    pub precision: &'static str,
-    pub window_frames: u32,
-    pub frames: usize,
-    pub joints: usize,
-    pub windows: usize,
-    /// Values per feature vector.
-    pub dims: usize,
-    /// Animated channels of the skeleton.
-    pub channels: usize,
-    /// Size of the `.mcurve` file.
-    pub encoded_bytes: usize,
-    /// Size of the motion as float32 channels: `4 * channels * frames`.
-    pub raw_bytes: usize,
-    /// `raw_bytes / encoded_bytes`.
-    pub ratio: f64,
-    /// Centimetres per file unit used for the errors (see [`cm_per_unit`]).
-    pub cm_per_unit: f64,
-    /// Mean and maximum world-position error over all joints (root included) and frames.
-    pub mean_joint_error_cm: f64,
-    pub max_joint_error_cm: f64,
-    /// Mean and maximum angle between original and decoded local joint rotations over all
-    /// joints and frames.
-    pub mean_rotation_error_deg: f64,
-    pub max_rotation_error_deg: f64,
 }
 
 /// Why a clip cannot be encoded.
@@ -368,57 +337,6 @@ pub fn latent_trajectory(
     Ok((z, dims))
 }
 
-/// Size and error of `decoded` against `original` (public so that a clip encoded from part of
-/// its frames can be measured against all of them); the errors are
-/// [`metric::joint_errors`], in centimetres by [`cm_per_unit`].
-#[must_use]
-pub fn measure(
-    original: &Clip,
-    decoded: &Clip,
-    file: &CurveFile,
-    encoded_bytes: usize,
-) -> EncodeReport {
-    let skeleton = original.skeleton();
-    let cm = cm_per_unit(skeleton);
-    let errors = metric::joint_errors(original, decoded);
-    let raw_bytes = 4 * skeleton.channel_count() * original.frames();
-    EncodeReport {
-        encoding: encoding_label(&file.encoding),
-        precision: file.precision().name(),
-        window_frames: file.fit.window_frames,
-        frames: original.frames(),
-        joints: skeleton.len(),
-        windows: file.windows.len(),
-        dims: file.dims(),
-        channels: skeleton.channel_count(),
-        encoded_bytes,
-        raw_bytes,
-        ratio: raw_bytes as f64 / encoded_bytes as f64,
-        cm_per_unit: cm,
-        mean_joint_error_cm: errors.mean_position * cm,
-        max_joint_error_cm: errors.max_position * cm,
-        mean_rotation_error_deg: errors.mean_rotation_deg,
-        max_rotation_error_deg: errors.max_rotation_deg,
-    }
-}
-
-/// A short label of an encoding: `bezier-4`, `sine-3`, `sine-3+3`, `lerp`.
-#[must_use]
-pub fn encoding_label(encoding: &Encoding) -> String {
-    match *encoding {
-        Encoding::Bezier { control_points } => format!("bezier-{control_points}"),
-        Encoding::Sine {
-            curves,
-            local_curves: 0,
-        } => format!("sine-{curves}"),
-        Encoding::Sine {
-            curves,
-            local_curves,
-        } => format!("sine-{curves}+{local_curves}"),
-        Encoding::Lerp => "lerp".into(),
-    }
-}
-
 // The tests run on real clips, read from BVH.
 #[cfg(all(test, feature = "bvh"))]
 mod tests {
@@ -428,6 +346,7 @@ mod tests {
     use crate::fk;
     use crate::formats::bvh;
     use crate::rotation::rotation_angle_deg;
+    use crate::units::cm_per_unit;
 
     fn fixtures() -> Option<Vec<(String, Clip)>> {
         let files = skip_unless(fixture_bvhs(), "fixtures")?;

@@ -1,0 +1,122 @@
+//! What an encoding cost: the size of the file and the error of the clip it decodes to,
+//! against the original ([`measure`] into an [`EncodeReport`]).
+
+use serde::Serialize;
+
+use crate::clip::Clip;
+use crate::formats::mcurve::CurveFile;
+use crate::metric;
+use crate::units::cm_per_unit;
+
+/// Size and accuracy of an encoding, measured on the clip decoded from the file's bytes.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct EncodeReport {
+    /// Encoding label, e.g. `bezier-4`, `sine-3+3`, `lerp`.
+    pub encoding: String,
+    /// `f32` or `f16`.
+    pub precision: &'static str,
+    pub window_frames: u32,
+    pub frames: usize,
+    pub joints: usize,
+    pub windows: usize,
+    /// Values per feature vector.
+    pub dims: usize,
+    /// Animated channels of the skeleton.
+    pub channels: usize,
+    /// Size of the `.mcurve` file.
+    pub encoded_bytes: usize,
+    /// Size of the motion as float32 channels: `4 * channels * frames`.
+    pub raw_bytes: usize,
+    /// `raw_bytes / encoded_bytes`.
+    pub ratio: f64,
+    /// Centimetres per file unit used for the errors (see [`cm_per_unit`]).
+    pub cm_per_unit: f64,
+    /// Mean and maximum world-position error over all joints (root included) and frames.
+    pub mean_joint_error_cm: f64,
+    pub max_joint_error_cm: f64,
+    /// Mean and maximum angle between original and decoded local joint rotations over all
+    /// joints and frames.
+    pub mean_rotation_error_deg: f64,
+    pub max_rotation_error_deg: f64,
+}
+
+/// Size and error of `decoded` against `original` (public so that a clip encoded from part of
+/// its frames can be measured against all of them); the errors are
+/// [`metric::joint_errors`], in centimetres by [`cm_per_unit`].
+#[must_use]
+pub fn measure(
+    original: &Clip,
+    decoded: &Clip,
+    file: &CurveFile,
+    encoded_bytes: usize,
+) -> EncodeReport {
+    let skeleton = original.skeleton();
+    let cm = cm_per_unit(skeleton);
+    let errors = metric::joint_errors(original, decoded);
+    let raw_bytes = 4 * skeleton.channel_count() * original.frames();
+    EncodeReport {
+        encoding: file.encoding.label(),
+        precision: file.precision().name(),
+        window_frames: file.fit.window_frames,
+        frames: original.frames(),
+        joints: skeleton.len(),
+        windows: file.windows.len(),
+        dims: file.dims(),
+        channels: skeleton.channel_count(),
+        encoded_bytes,
+        raw_bytes,
+        ratio: raw_bytes as f64 / encoded_bytes as f64,
+        cm_per_unit: cm,
+        mean_joint_error_cm: errors.mean_position * cm,
+        max_joint_error_cm: errors.max_position * cm,
+        mean_rotation_error_deg: errors.mean_rotation_deg,
+        max_rotation_error_deg: errors.max_rotation_deg,
+    }
+}
+
+#[cfg(all(test, feature = "bvh"))]
+mod tests {
+    use glam::DVec3;
+    use motionenc_testdata::workspace_root;
+
+    use super::*;
+    use crate::codec::{encode, EncodeOptions};
+    use crate::formats::bvh;
+
+    /// A clip whose root is moved one file unit along x in every frame is off by exactly one
+    /// unit at every joint, with no rotation error; sizes come from the arguments.
+    #[test]
+    fn measures_a_known_offset_in_centimetres() {
+        let path = workspace_root().join("examples/data/m21-walk.bvh");
+        let clip = bvh::read(&path).unwrap();
+        let file = encode(&clip, &EncodeOptions::default()).unwrap().file;
+        let mut translations = clip.all_translations().to_vec();
+        // Joint 0 is the root (parents come first); each frame starts with it.
+        for pose in translations.chunks_exact_mut(clip.skeleton().len()) {
+            pose[0] += DVec3::X;
+        }
+        let moved = Clip::new(
+            clip.skeleton().clone(),
+            clip.timeline().clone(),
+            clip.all_rotations().to_vec(),
+            translations,
+        )
+        .unwrap();
+
+        let report = measure(&clip, &moved, &file, 1000);
+        let cm = cm_per_unit(clip.skeleton());
+        assert_eq!(report.cm_per_unit, cm);
+        assert!((report.mean_joint_error_cm - cm).abs() < 1e-9, "{report:?}");
+        assert!((report.max_joint_error_cm - cm).abs() < 1e-9, "{report:?}");
+        assert!(report.max_rotation_error_deg < 1e-9, "{report:?}");
+        assert_eq!(report.encoding, "bezier-4");
+        assert_eq!(report.frames, clip.frames());
+        assert_eq!(report.encoded_bytes, 1000);
+        assert_eq!(
+            report.raw_bytes,
+            4 * clip.skeleton().channel_count() * clip.frames()
+        );
+        assert_eq!(report.ratio, report.raw_bytes as f64 / 1000.0);
+        assert_eq!(report.windows, file.windows.len());
+    }
+}
