@@ -83,9 +83,9 @@ fn clip_report<'a>(batch: &'a Value, path: &Path) -> &'a Value {
         .unwrap_or_else(|| panic!("{input} not in {batch}"))
 }
 
-/// Measured on the bundled clips and fixtures (test profile): every clip decodes within the
-/// bound, at 0.1 cm to 0.084-0.099 cm, at 1 cm to 0.79-0.99 cm, at 5 cm to 4.0-4.9 cm; ratios
-/// 5.5-17 at 0.1 cm, 8.5-41 at 1 cm, 11-103 at 5 cm.
+/// On the bundled clips and fixtures every clip decodes within each bound as `compare`
+/// measures it, and a looser bound gives a smaller file (the errors and ratios reached are in
+/// `docs/results.md`).
 #[test]
 fn every_bound_holds_on_real_clips_as_compare_measures_it() {
     let tmp = tempfile::tempdir().unwrap();

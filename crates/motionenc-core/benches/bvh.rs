@@ -1,4 +1,4 @@
-//! BVH parsing speed in bytes of text per second (target: >= 100 MB/s on one core), on a
+//! BVH parsing speed in bytes of text per second (the target is in `docs/results.md`), on a
 //! real Bandai-Namco clip (6 channels on every joint) and a fixture (CMU 131, 120 fps).
 //!
 //! `cargo bench -p motionenc-core --bench bvh`

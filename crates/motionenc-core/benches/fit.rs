@@ -6,8 +6,8 @@
 //!
 //! The timed loop runs inside the one-thread pool, as a long encode keeps its worker busy.
 //! Entering the pool once per iteration lets the worker fall asleep between iterations, and on
-//! the shared VMs here every fit then ran 15 to 35% slower, timed inside the pool (so not the
-//! hand-over itself, which took 0.2 ms: the core came back cold).
+//! the shared VMs here every fit then ran slower, timed inside the pool (so not the hand-over
+//! itself: the core came back cold). The figures are in `docs/results.md`.
 
 use std::hint::black_box;
 use std::time::Instant;

@@ -10,8 +10,7 @@ use motionenc_testdata::{bandai_dir, skip_unless};
 /// How much larger the mean joint error may get when 30% of the frames are missing, with the
 /// default options (30 frames per window, so each window of the thinned clip spans ~43
 /// original frames). The curves are fitted at the remaining frames' own times; what is lost
-/// is the detail between them. Measured: bezier-4 3.06, sine-3 1.25, sine-6 2.27
-/// (docs/variable-rate.md).
+/// is the detail between them (the factors measured are in docs/variable-rate.md).
 const ALLOWED_FACTOR: f64 = 3.5;
 /// Below this mean error (cm) a change is noise from parameter rounding, not a loss.
 const FLOOR_CM: f64 = 0.05;

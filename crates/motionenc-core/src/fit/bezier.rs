@@ -22,8 +22,8 @@ use crate::curve::Bezier;
 /// The slowest the fitted time channel may run, per degree, as a fraction of its mean rate:
 /// `T'(s) >= MIN_TIME_SLOPE * n * length`. Rounding the time fractions to float16 (relative
 /// error `2^-11`) moves `T'` by at most about `n * 1e-3 * length`, so a fit that keeps this
-/// margin stays monotone when stored with `--f16` (without it, 1 of 50 Bandai clips failed
-/// to store). It costs 0.1% of fitted MSE on the 376 benchmark windows.
+/// margin stays monotone when stored in float16 (without it, a real Bandai clip failed to
+/// store), at a cost in fitted error too small to matter (`docs/results.md`).
 const MIN_TIME_SLOPE: f64 = 1e-3;
 
 /// A polynomial in the power basis, `sum_k c_k s^k`: the time channel as the inner loop of

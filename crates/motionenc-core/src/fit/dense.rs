@@ -65,7 +65,7 @@ pub(crate) fn matmul(m: usize, k: usize, n: usize, a: &[f64], b: &[f64], out: &m
 /// By the `nano-gemm` crate: SIMD kernels chosen at run time that work on the operands in
 /// place. The fitters' products are a few thousand multiply-adds (`7 x 30` by `30 x 30`),
 /// where the `gemm` crate spent more time allocating and packing its buffers than
-/// multiplying: measured on the bundled trajectory, this made the sine fit 14% faster.
+/// multiplying (the sine fit's gain is in `docs/results.md`).
 fn product(
     m: usize,
     n: usize,

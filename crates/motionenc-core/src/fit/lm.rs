@@ -6,9 +6,8 @@
 //! cheap Gauss-Newton matrix (Kaufman's approximation `J^T J` of the projected Jacobian,
 //! built from a handful of length-30 vectors), which argmin's `GaussNewton` cannot use without
 //! forming the full `(frames * dims) x p` Jacobian, and argmin's `TrustRegion` stops only on an
-//! iteration limit. Measured on 376 real 30-frame, 32-dim windows, LM with this matrix needs
-//! on average 9.1 cost and 7.1 derivative evaluations per window for free-ended sines, 11.0
-//! and 10.1 for sines with pinned ends and 13.7 and 9.7 for Bezier curves.
+//! iteration limit. With this matrix LM converges in a few evaluations per window on real
+//! windows (the counts are in `docs/results.md`).
 
 use argmin::core::{
     Error, Executor, IterState, Problem, Solver, State, TerminationReason, TerminationStatus, KV,
@@ -68,7 +67,7 @@ pub(crate) struct LevenbergMarquardt {
     /// The damping's scale `D`: the largest diagonal of the Gauss-Newton matrix seen so far
     /// (MINPACK's rule). Scaling by the current diagonal instead lets a parameter whose
     /// curvature fades take ever longer steps: on real windows the solver then zig-zagged in
-    /// narrow valleys and 2% of the fits ran to the iteration limit.
+    /// narrow valleys and some fits ran to the iteration limit (`docs/results.md`).
     scale: [f64; MAX_NONLINEAR],
     gauss_newton: Vec<f64>,
     system: Vec<f64>,
@@ -87,8 +86,8 @@ pub(crate) struct LevenbergMarquardt {
 impl Default for LevenbergMarquardt {
     fn default() -> Self {
         Self {
-            // Measured on real windows: tighter tolerances change the fitted MSE in the fifth
-            // digit only, at twice the evaluations.
+            // On real windows tighter tolerances barely change the fitted MSE, at many more
+            // evaluations (`docs/results.md`).
             ftol: 1e-5,
             xtol: 1e-6,
             damping: 0.0,
@@ -184,9 +183,9 @@ impl<P: Separable> Solver<P, LmState> for LevenbergMarquardt {
         let largest = (0..p)
             .map(|i| self.gauss_newton[i * p + i])
             .fold(0.0, f64::max);
-        // With the monotone scale, the textbook start of 1e-3 damps too long: measured on
-        // three real trajectories of 64 to 376 windows, 1e-5 needs a quarter fewer
-        // evaluations for pinned sines, at the same fitted error.
+        // With the monotone scale, the textbook start of 1e-3 damps too long: on real
+        // trajectories 1e-5 needs fewer evaluations for pinned sines, at the same fitted
+        // error (`docs/results.md`).
         self.damping = 1e-5 * largest.max(f64::MIN_POSITIVE);
         self.scale = [0.0; MAX_NONLINEAR];
         self.converged = p == 0 || self.cost == 0.0;
