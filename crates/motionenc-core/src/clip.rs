@@ -14,6 +14,7 @@ use crate::timeline::Timeline;
 
 /// What is wrong with the parts of a clip.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum ClipError {
     #[error("expected {expected} {what} ({frames} frames x {joints} joints), got {got}")]
     WrongLength {
@@ -255,14 +256,5 @@ impl Clip {
             rotations: self.rotations[range.start * j..range.end * j].to_vec(),
             translations: self.translations[range.start * j..range.end * j].to_vec(),
         }
-    }
-
-    /// The same motion with a different skeleton of the same topology (names, parents),
-    /// e.g. to write it with another channel layout.
-    #[must_use]
-    pub fn with_skeleton(mut self, skeleton: Skeleton) -> Clip {
-        assert!(self.skeleton.same_topology(&skeleton));
-        self.skeleton = skeleton;
-        self
     }
 }
