@@ -355,188 +355,172 @@ pub fn draw_panel(
     labels: &Labels<'_>,
     font: &FontRef<'_>,
 ) {
-    let to_pixmap = Transform::from_translate(origin.0, origin.1);
-    let points = figure.frame(frame.min(figure.frames().saturating_sub(1)));
-    let bone_width = (camera.zoom * 0.035).clamp(1.5, 9.0) as f32;
-    fill_background(pixmap, origin, camera);
-    draw_grid(pixmap, to_pixmap, camera);
-    draw_shadows(pixmap, to_pixmap, camera, figure, points, bone_width);
-    draw_bones(pixmap, to_pixmap, camera, figure, points, bone_width);
-    draw_joints(pixmap, to_pixmap, camera, figure, points, bone_width);
-    draw_labels(pixmap, origin, camera, figure, points, labels, font);
-}
-
-/// The stroke of bones and their shadows: round ends, so that bones meet without gaps.
-fn bone_stroke(width: f32) -> Stroke {
-    Stroke {
-        width,
-        line_cap: LineCap::Round,
-        ..Stroke::default()
-    }
-}
-
-/// Strokes the segments `lines` (in panel pixels) as one path in `color`.
-fn stroke_lines(
-    pixmap: &mut Pixmap,
-    to_pixmap: Transform,
-    lines: impl IntoIterator<Item = ((f32, f32), (f32, f32))>,
-    color: Color,
-    stroke: &Stroke,
-) {
-    let mut path = PathBuilder::new();
-    for ((ax, ay), (bx, by)) in lines {
-        path.move_to(ax, ay);
-        path.line_to(bx, by);
-    }
-    let mut paint = Paint::default();
-    paint.set_color(color);
-    if let Some(path) = path.finish() {
-        pixmap.stroke_path(&path, &paint, stroke, to_pixmap, None);
-    }
-}
-
-/// Fills the panel with the background colour.
-fn fill_background(pixmap: &mut Pixmap, origin: (f32, f32), camera: &Camera) {
-    let panel = tiny_skia::Rect::from_xywh(
-        origin.0,
-        origin.1,
-        camera.width as f32,
-        camera.height as f32,
-    );
-    if let Some(rect) = panel {
-        let mut paint = Paint::default();
-        paint.set_color(background());
-        pixmap.fill_rect(rect, &paint, Transform::identity(), None);
-    }
-}
-
-/// The floor grid, in thin light lines.
-fn draw_grid(pixmap: &mut Pixmap, to_pixmap: Transform, camera: &Camera) {
-    let lines = camera
-        .grid
-        .iter()
-        .map(|(a, b)| (camera.project(*a), camera.project(*b)));
-    let thin = Stroke {
-        width: 1.0,
-        ..Stroke::default()
+    let panel = Panel {
+        origin,
+        camera,
+        figure,
+        points: figure.frame(frame.min(figure.frames().saturating_sub(1))),
+        bone_width: (camera.zoom * 0.035).clamp(1.5, 9.0) as f32,
     };
-    stroke_lines(
-        pixmap,
-        to_pixmap,
-        lines,
-        Color::from_rgba8(205, 205, 200, 255),
-        &thin,
-    );
+    panel.fill_background(pixmap);
+    panel.draw_grid(pixmap);
+    panel.draw_shadows(pixmap);
+    panel.draw_bones(pixmap);
+    panel.draw_joints(pixmap);
+    panel.draw_labels(pixmap, labels, font);
 }
 
-/// Shadows of the bones on the floor (straight down): they give depth and contact.
-fn draw_shadows(
-    pixmap: &mut Pixmap,
-    to_pixmap: Transform,
-    camera: &Camera,
-    figure: &Figure,
-    points: &[DVec3],
-    bone_width: f32,
-) {
-    let floor = camera.grid.first().map_or(0.0, |(a, _)| a.y);
-    let on_floor = |p: DVec3| camera.project(DVec3::new(p.x, floor, p.z));
-    let lines = figure
-        .bones
-        .iter()
-        .map(|&(a, b, _)| (on_floor(points[a]), on_floor(points[b])));
-    stroke_lines(
-        pixmap,
-        to_pixmap,
-        lines,
-        Color::from_rgba8(0, 0, 0, 40),
-        &bone_stroke(bone_width),
-    );
-}
-
-/// The bones far to near (so that near ones cover far ones), each in its side's colour.
-fn draw_bones(
-    pixmap: &mut Pixmap,
-    to_pixmap: Transform,
-    camera: &Camera,
-    figure: &Figure,
-    points: &[DVec3],
-    bone_width: f32,
-) {
-    let mut order: Vec<usize> = (0..figure.bones.len()).collect();
-    let depth = |i: usize| {
-        let (a, b, _) = figure.bones[i];
-        (points[a] + points[b]).dot(camera.back)
-    };
-    order.sort_by(|&i, &j| depth(i).total_cmp(&depth(j)));
-    let stroke = bone_stroke(bone_width);
-    for i in order {
-        let (a, b, side) = figure.bones[i];
-        let line = (camera.project(points[a]), camera.project(points[b]));
-        stroke_lines(pixmap, to_pixmap, [line], side_color(side), &stroke);
-    }
-}
-
-/// Every joint as a small dot.
-fn draw_joints(
-    pixmap: &mut Pixmap,
-    to_pixmap: Transform,
-    camera: &Camera,
-    figure: &Figure,
-    points: &[DVec3],
-    bone_width: f32,
-) {
-    let mut paint = Paint::default();
-    paint.set_color(Color::from_rgba8(30, 30, 30, 255));
-    for p in &points[..figure.names.len()] {
-        let (x, y) = camera.project(*p);
-        if let Some(dot) = PathBuilder::from_circle(x, y, 0.45 * bone_width) {
-            pixmap.fill_path(&dot, &paint, tiny_skia::FillRule::Winding, to_pixmap, None);
-        }
-    }
-}
-
-/// The joint names (when asked for), the title, the time and the grid's step, each on a halo
-/// of the background so that lines behind do not cut through the letters.
-fn draw_labels(
-    pixmap: &mut Pixmap,
+/// One pose of a figure as a panel draws it: where the panel sits, its camera, the joints'
+/// positions and the width of the bones.
+struct Panel<'a> {
     origin: (f32, f32),
-    camera: &Camera,
-    figure: &Figure,
-    points: &[DVec3],
-    labels: &Labels<'_>,
-    font: &FontRef<'_>,
-) {
-    let ink = Color::from_rgba8(30, 30, 30, 255);
-    let (ox, oy) = origin;
-    let (w, h) = (camera.width as f32, camera.height as f32);
-    let big = (h / 22.0).clamp(11.0, 22.0);
-    let small = (big * 0.72).max(9.0);
-    let style = |size: f32, align: Align, color: Color| text::Style {
-        size,
-        align,
-        color,
-        halo: Some(background()),
-    };
-    if labels.joint_names {
-        let names = style(small, Align::Left, Color::from_rgba8(70, 70, 70, 255));
-        for (p, name) in points.iter().zip(&figure.names) {
-            let (x, y) = camera.project(*p);
-            text::draw(pixmap, font, &names, (ox + x + 4.0, oy + y - 3.0), name);
+    camera: &'a Camera,
+    figure: &'a Figure,
+    points: &'a [DVec3],
+    bone_width: f32,
+}
+
+impl Panel<'_> {
+    /// From the panel's pixels to the pixmap's.
+    fn to_pixmap(&self) -> Transform {
+        Transform::from_translate(self.origin.0, self.origin.1)
+    }
+
+    /// The stroke of bones and their shadows: round ends, so that bones meet without gaps.
+    fn bone_stroke(&self) -> Stroke {
+        Stroke {
+            width: self.bone_width,
+            line_cap: LineCap::Round,
+            ..Stroke::default()
         }
     }
-    if let Some(title) = labels.title {
-        let title = text::elide(font, big, w - 8.0, title);
-        let style = style(big, Align::Centre, ink);
-        text::draw(pixmap, font, &style, (ox + 0.5 * w, oy + big * 1.3), &title);
+
+    /// Strokes the segments `lines` (in panel pixels) as one path in `color`.
+    fn stroke_lines(
+        &self,
+        pixmap: &mut Pixmap,
+        lines: impl IntoIterator<Item = ((f32, f32), (f32, f32))>,
+        color: Color,
+        stroke: &Stroke,
+    ) {
+        let mut path = PathBuilder::new();
+        for ((ax, ay), (bx, by)) in lines {
+            path.move_to(ax, ay);
+            path.line_to(bx, by);
+        }
+        let mut paint = Paint::default();
+        paint.set_color(color);
+        if let Some(path) = path.finish() {
+            pixmap.stroke_path(&path, &paint, stroke, self.to_pixmap(), None);
+        }
     }
-    if let Some(t) = labels.time {
-        let style = style(small, Align::Left, ink);
-        let time = format!("t = {t:.2} s");
-        text::draw(pixmap, font, &style, (ox + 6.0, oy + h - 6.0), &time);
+
+    /// Fills the panel with the background colour.
+    fn fill_background(&self, pixmap: &mut Pixmap) {
+        let (x, y) = self.origin;
+        let (w, h) = (self.camera.width as f32, self.camera.height as f32);
+        if let Some(rect) = tiny_skia::Rect::from_xywh(x, y, w, h) {
+            let mut paint = Paint::default();
+            paint.set_color(background());
+            pixmap.fill_rect(rect, &paint, Transform::identity(), None);
+        }
     }
-    let step = format!("grid {} m", camera.grid_step);
-    let style = style(small, Align::Right, Color::from_rgba8(120, 120, 120, 255));
-    text::draw(pixmap, font, &style, (ox + w - 6.0, oy + h - 6.0), &step);
+
+    /// The floor grid, in thin light lines.
+    fn draw_grid(&self, pixmap: &mut Pixmap) {
+        let camera = self.camera;
+        let lines = camera
+            .grid
+            .iter()
+            .map(|(a, b)| (camera.project(*a), camera.project(*b)));
+        let thin = Stroke {
+            width: 1.0,
+            ..Stroke::default()
+        };
+        self.stroke_lines(pixmap, lines, Color::from_rgba8(205, 205, 200, 255), &thin);
+    }
+
+    /// Shadows of the bones on the floor (straight down): they give depth and contact.
+    fn draw_shadows(&self, pixmap: &mut Pixmap) {
+        let floor = self.camera.grid.first().map_or(0.0, |(a, _)| a.y);
+        let on_floor = |p: DVec3| self.camera.project(DVec3::new(p.x, floor, p.z));
+        let lines = self
+            .figure
+            .bones
+            .iter()
+            .map(|&(a, b, _)| (on_floor(self.points[a]), on_floor(self.points[b])));
+        let shadow = Color::from_rgba8(0, 0, 0, 40);
+        self.stroke_lines(pixmap, lines, shadow, &self.bone_stroke());
+    }
+
+    /// The bones far to near (so that near ones cover far ones), each in its side's colour.
+    fn draw_bones(&self, pixmap: &mut Pixmap) {
+        let (bones, points) = (&self.figure.bones, self.points);
+        let mut order: Vec<usize> = (0..bones.len()).collect();
+        let depth = |i: usize| {
+            let (a, b, _) = bones[i];
+            (points[a] + points[b]).dot(self.camera.back)
+        };
+        order.sort_by(|&i, &j| depth(i).total_cmp(&depth(j)));
+        let stroke = self.bone_stroke();
+        for i in order {
+            let (a, b, side) = bones[i];
+            let line = (
+                self.camera.project(points[a]),
+                self.camera.project(points[b]),
+            );
+            self.stroke_lines(pixmap, [line], side_color(side), &stroke);
+        }
+    }
+
+    /// Every joint as a small dot.
+    fn draw_joints(&self, pixmap: &mut Pixmap) {
+        let mut paint = Paint::default();
+        paint.set_color(Color::from_rgba8(30, 30, 30, 255));
+        for p in &self.points[..self.figure.names.len()] {
+            let (x, y) = self.camera.project(*p);
+            if let Some(dot) = PathBuilder::from_circle(x, y, 0.45 * self.bone_width) {
+                let fill = tiny_skia::FillRule::Winding;
+                pixmap.fill_path(&dot, &paint, fill, self.to_pixmap(), None);
+            }
+        }
+    }
+
+    /// The joint names (when asked for), the title, the time and the grid's step, each on a
+    /// halo of the background so that lines behind do not cut through the letters.
+    fn draw_labels(&self, pixmap: &mut Pixmap, labels: &Labels<'_>, font: &FontRef<'_>) {
+        let ink = Color::from_rgba8(30, 30, 30, 255);
+        let (ox, oy) = self.origin;
+        let (w, h) = (self.camera.width as f32, self.camera.height as f32);
+        let big = (h / 22.0).clamp(11.0, 22.0);
+        let small = (big * 0.72).max(9.0);
+        let style = |size: f32, align: Align, color: Color| text::Style {
+            size,
+            align,
+            color,
+            halo: Some(background()),
+        };
+        if labels.joint_names {
+            let names = style(small, Align::Left, Color::from_rgba8(70, 70, 70, 255));
+            for (p, name) in self.points.iter().zip(&self.figure.names) {
+                let (x, y) = self.camera.project(*p);
+                text::draw(pixmap, font, &names, (ox + x + 4.0, oy + y - 3.0), name);
+            }
+        }
+        if let Some(title) = labels.title {
+            let title = text::elide(font, big, w - 8.0, title);
+            let style = style(big, Align::Centre, ink);
+            text::draw(pixmap, font, &style, (ox + 0.5 * w, oy + big * 1.3), &title);
+        }
+        if let Some(t) = labels.time {
+            let style = style(small, Align::Left, ink);
+            let time = format!("t = {t:.2} s");
+            text::draw(pixmap, font, &style, (ox + 6.0, oy + h - 6.0), &time);
+        }
+        let step = format!("grid {} m", self.camera.grid_step);
+        let style = style(small, Align::Right, Color::from_rgba8(120, 120, 120, 255));
+        text::draw(pixmap, font, &style, (ox + w - 6.0, oy + h - 6.0), &step);
+    }
 }
 
 #[cfg(test)]
