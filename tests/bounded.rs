@@ -193,9 +193,27 @@ fn bad_bounds_are_one_error_line_and_no_output() {
             OsStr::new(flag),
             OsStr::new(value),
         ]);
-        assert_one_error(&result, flag);
+        // The library's reason, after the flag it came from.
+        assert_one_error(&result, &format!("{flag}: the "));
+        let said = stderr(&result).to_lowercase();
+        assert!(
+            said.contains(&format!("got {value}")),
+            "{flag} {value}: {said}"
+        );
         assert_eq!(result.status.code(), Some(1), "{flag} {value}");
         assert!(!out.exists(), "{flag} {value}: output written");
+    }
+    // `compare` checks its shell and unit as `encode` does, in the same words.
+    for (flag, value) in [("--shell", "0"), ("--unit-cm", "-1")] {
+        let result = output([
+            OsStr::new("compare"),
+            clip.as_os_str(),
+            clip.as_os_str(),
+            OsStr::new(flag),
+            OsStr::new(value),
+        ]);
+        assert_one_error(&result, &format!("{flag}: the "));
+        assert_eq!(result.status.code(), Some(1), "compare {flag} {value}");
     }
 }
 

@@ -265,7 +265,7 @@ fn dropped_frames_are_reported_against_all_original_frames() {
     assert_eq!(encode("7"), report, "the same seed drops the same frames");
     let out = output_mixed(&[&"encode", &npz, &"-o", &curves, &"--drop-frames", &"1.5"]);
     assert!(
-        stderr(&out).contains("--drop-frames must be a fraction"),
+        stderr(&out).contains("--drop-frames: the fraction of frames to drop must be in [0, 1)"),
         "{}",
         stderr(&out)
     );

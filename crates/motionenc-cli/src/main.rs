@@ -5,6 +5,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod bound;
 mod commands;
 mod encoding;
 mod figure;

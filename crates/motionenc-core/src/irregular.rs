@@ -31,10 +31,14 @@ use crate::formats::mcurve::CurveFile;
 use crate::timeline::{Timeline, TimelineError};
 
 /// What is wrong with a times file.
-#[derive(Debug, Clone, PartialEq, Error)]
+#[derive(Debug, Error)]
+#[non_exhaustive]
 pub enum TimesError {
-    #[error("{file}: {reason}")]
-    Unreadable { file: String, reason: String },
+    #[error("{file}: {source}")]
+    Unreadable {
+        file: String,
+        source: std::io::Error,
+    },
     #[error("{file}:{line}: `{text}` is not a timestamp in seconds")]
     NotANumber {
         file: String,
@@ -110,9 +114,9 @@ pub fn parse_times(text: &str, file: &str) -> Result<Vec<f64>, TimesError> {
 /// Reads a times file (see [`parse_times`]).
 pub fn read_times(path: &Path) -> Result<Vec<f64>, TimesError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| TimesError::Unreadable {
+    let text = std::fs::read_to_string(path).map_err(|source| TimesError::Unreadable {
         file: file.clone(),
-        reason: e.to_string(),
+        source,
     })?;
     parse_times(&text, &file)
 }
@@ -141,8 +145,9 @@ pub fn with_times(clip: &Clip, times: Vec<f64>, file: &str) -> Result<Clip, Time
 
 /// What stops frames from being dropped.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum DropFramesError {
-    #[error("--drop-frames must be a fraction in [0, 1), got {0}")]
+    #[error("the fraction of frames to drop must be in [0, 1), got {0}")]
     BadFraction(f64),
     #[error(transparent)]
     Timeline(#[from] TimelineError),
@@ -221,10 +226,14 @@ mod tests {
         assert_eq!(err("0\n1\n0.5\n"), "t.txt:3: timestamp 0.5 is not after the previous one (1); times must increase strictly");
         assert_eq!(err("0\ninf\n"), "t.txt:2: timestamp inf is not finite");
         assert_eq!(err("\n# nothing\n"), "t.txt: no timestamps");
-        let missing = read_times(Path::new("/nonexistent/t.txt"))
-            .unwrap_err()
-            .to_string();
-        assert!(missing.starts_with("/nonexistent/t.txt: "), "{missing}");
+        let missing = read_times(Path::new("/nonexistent/t.txt")).unwrap_err();
+        let text = missing.to_string();
+        assert!(text.starts_with("/nonexistent/t.txt: "), "{text}");
+        // The cause is the reader's own error, for a caller that asks what went wrong.
+        let io = std::error::Error::source(&missing)
+            .and_then(|e| e.downcast_ref::<std::io::Error>())
+            .expect("an io::Error source");
+        assert_eq!(io.kind(), std::io::ErrorKind::NotFound);
     }
 
     #[test]

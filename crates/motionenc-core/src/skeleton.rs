@@ -113,6 +113,7 @@ impl Joint {
 
 /// What is wrong with a set of joints.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum SkeletonError {
     #[error("skeleton has no joints")]
     Empty,

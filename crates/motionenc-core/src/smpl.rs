@@ -130,6 +130,7 @@ const LEFT_FINGERS: [(&str, [[f64; 3]; 3]); 5] = [
 
 /// What is wrong with a user-supplied rest skeleton.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum SmplSkeletonError {
     #[error("the rest skeleton has no joint `{0}` (an SMPL skeleton names its joints pelvis, left_hip, ..., as the SMPL model does)")]
     MissingJoint(String),

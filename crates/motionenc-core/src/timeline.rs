@@ -6,6 +6,7 @@ use thiserror::Error;
 
 /// What is wrong with a list of timestamps.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum TimelineError {
     #[error("no frames")]
     Empty,

@@ -44,12 +44,11 @@ struct Comparison {
 }
 
 pub fn run(args: CompareArgs) -> anyhow::Result<()> {
-    if !(args.shell.is_finite() && args.shell > 0.0) {
-        bail!(
-            "--shell {}: must be a positive number of centimetres",
-            args.shell
-        );
-    }
+    crate::bound::check(&Bound {
+        shell_cm: args.shell,
+        cm_per_unit: args.unit_cm,
+        ..Bound::default()
+    })?;
     let original = read_clip(&args.original)?;
     let decoded = if crate::files::has_extension(&args.decoded, "mcurve") {
         let file = motionenc_core::formats::mcurve::read(&args.decoded)?;
@@ -73,13 +72,9 @@ pub fn run(args: CompareArgs) -> anyhow::Result<()> {
             decoded.frames()
         );
     }
-    let cm = match args.unit_cm {
-        Some(cm) if !(cm.is_finite() && cm > 0.0) => {
-            bail!("--unit-cm {cm}: must be a positive number of centimetres per file unit")
-        }
-        Some(cm) => cm,
-        None => motionenc_core::units::cm_per_unit(original.skeleton()),
-    };
+    let cm = args
+        .unit_cm
+        .unwrap_or_else(|| motionenc_core::units::cm_per_unit(original.skeleton()));
     let errors = ShellReference::new(&original, args.shell / cm).measure(&decoded);
     let c = Comparison {
         frames: original.frames(),

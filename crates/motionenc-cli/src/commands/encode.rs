@@ -186,7 +186,7 @@ pub fn run(args: EncodeArgs) -> anyhow::Result<()> {
         shell_cm: args.shell,
         cm_per_unit: args.unit_cm,
     };
-    bound.validate()?;
+    crate::bound::check(&bound)?;
     let latent = args.space == Some(SpaceArg::Latent);
     if args.model.is_some() && !latent {
         anyhow::bail!("--model is for --space latent; the other encodings do not use it");
@@ -197,7 +197,7 @@ pub fn run(args: EncodeArgs) -> anyhow::Result<()> {
         None
     };
     if let Some(p) = args.drop_frames {
-        irregular::drop_frames(3, p, args.seed)?;
+        irregular::drop_frames(3, p, args.seed).context("--drop-frames")?;
     }
     let times = args
         .times

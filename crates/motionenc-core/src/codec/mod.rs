@@ -83,6 +83,7 @@ pub struct Encoded {
 
 /// Why a clip cannot be encoded.
 #[derive(Debug, Error)]
+#[non_exhaustive]
 pub enum EncodeError {
     #[error("a clip of {0} frame cannot be fitted with curves: at least 2 frames needed")]
     TooFewFrames(usize),
@@ -102,6 +103,7 @@ pub enum EncodeError {
 
 /// Why a curve file cannot be decoded into a clip.
 #[derive(Debug, Error)]
+#[non_exhaustive]
 pub enum DecodeError {
     #[error(transparent)]
     Sample(#[from] SamplerError),

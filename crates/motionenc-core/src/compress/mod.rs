@@ -88,15 +88,16 @@ impl Default for Bound {
 
 /// Why a clip cannot be encoded within its bound.
 #[derive(Debug, Error)]
+#[non_exhaustive]
 pub enum CompressError {
     #[error(
-        "--max-error {0} cm: must be a number of centimetres from {min}",
+        "the error bound must be a number of centimetres from {min}, got {0}",
         min = Bound::MIN_MAX_ERROR_CM
     )]
     BadBound(f64),
-    #[error("--shell {0} cm: must be a positive number of centimetres")]
+    #[error("the shell distance must be a positive number of centimetres, got {0}")]
     BadShell(f64),
-    #[error("--unit-cm {0}: must be a positive number of centimetres per file unit")]
+    #[error("the centimetres per file unit must be a positive number, got {0}")]
     BadUnit(f64),
     #[error(
         "cannot meet {bound} cm: even the frames stored losslessly decode {got:.6} cm away \

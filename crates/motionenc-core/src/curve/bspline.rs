@@ -82,6 +82,7 @@ where
 
 /// Why a spline cannot be fitted.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum SplineFitError {
     #[error("a spline of degree {0} is not supported (1 or 3)")]
     Degree(u32),

@@ -166,6 +166,7 @@ impl Encoding {
 
 /// Why a window curve cannot be built from the given values.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum ParamsError {
     /// The parameter slice does not have the length the encoding needs.
     #[error("a {encoding} window of {dims} dims needs {expected} parameters, got {got}")]

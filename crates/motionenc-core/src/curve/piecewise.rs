@@ -129,6 +129,7 @@ impl From<Lerp> for WindowCurve {
 
 /// Why windows cannot be joined into a [`Piecewise`] curve.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum PiecewiseError {
     #[error("a piecewise curve needs at least one window")]
     Empty,

@@ -47,7 +47,9 @@ use std::ops::Range;
 
 use rayon::prelude::*;
 
-use crate::curve::{Curve, Encoding, Interval, Lerp, ParamsError, Piecewise, WindowCurve};
+use crate::curve::{
+    Curve, Encoding, Interval, Lerp, ParamsError, Piecewise, PiecewiseError, WindowCurve,
+};
 
 /// Frames per window unless told otherwise (the paper's setting).
 pub const DEFAULT_WINDOW: usize = 30;
@@ -64,7 +66,8 @@ pub enum Ends {
 }
 
 /// Why a trajectory cannot be fitted.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum FitError {
     #[error("a trajectory needs at least one dimension")]
     NoDims,
@@ -92,14 +95,11 @@ pub enum FitError {
     WindowTooShort { window: usize },
     #[error(transparent)]
     Params(#[from] ParamsError),
+    #[error("the fitted windows do not join: {0}")]
+    Windows(#[from] PiecewiseError),
+    /// The optimiser broke one of its own invariants (never expected).
     #[error("optimiser failed: {0}")]
-    Solver(String),
-}
-
-impl From<argmin::core::Error> for FitError {
-    fn from(e: argmin::core::Error) -> Self {
-        FitError::Solver(e.to_string())
-    }
+    Solver(#[from] argmin::core::Error),
 }
 
 /// One window's data as the fitters see it: window-local times `tau` (from 0), values.
@@ -186,7 +186,7 @@ pub fn fit_piecewise_with(
     } else {
         ranges.iter().map(fit_one).collect::<Result<_, _>>()?
     };
-    Piecewise::new(windows).map_err(|e| FitError::Solver(e.to_string()))
+    Ok(Piecewise::new(windows)?)
 }
 
 /// The frame ranges of the windows of a clip of `frames` frames: `window` frames each,

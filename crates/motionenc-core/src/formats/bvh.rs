@@ -39,6 +39,7 @@ pub use write::{write, write_frames_to, write_to};
 
 /// What is wrong with a BVH file.
 #[derive(Debug, Error)]
+#[non_exhaustive]
 pub enum BvhErrorKind {
     #[error("cannot read the file: {0}")]
     Io(#[from] std::io::Error),

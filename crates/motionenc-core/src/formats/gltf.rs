@@ -61,6 +61,7 @@ use crate::units::{figure_size, metres_per_unit, rest_positions};
 
 /// Why a clip could not be exported.
 #[derive(Debug, Error)]
+#[non_exhaustive]
 pub enum GltfError {
     #[error("scale must be a positive finite number, got {0}")]
     BadScale(f64),
@@ -77,7 +78,7 @@ pub enum GltfError {
     #[error("writing the glTF JSON: {0}")]
     Json(#[from] json::Error),
     #[error("writing the .glb: {0}")]
-    Glb(String),
+    Glb(#[source] gltf::Error),
 }
 
 /// What geometry, besides the animated joint nodes, the file gets.
@@ -180,7 +181,7 @@ impl Export {
             json: Cow::Owned(json),
             bin: Some(Cow::Borrowed(&self.bin)),
         };
-        glb.to_vec().map_err(|e| GltfError::Glb(e.to_string()))
+        glb.to_vec().map_err(GltfError::Glb)
     }
 
     /// The JSON of a `.gltf` whose buffer is the external file at `bin_uri` (a relative URI,

@@ -44,8 +44,8 @@ use crate::curve::{Encoding, Interval};
 use crate::features::FeatureLayout;
 use crate::formats::sniff;
 use crate::formats::tracks::{TrackError, TrackFile, TrackWire};
-use crate::skeleton::Skeleton;
-use crate::timeline::Timeline;
+use crate::skeleton::{Skeleton, SkeletonError};
+use crate::timeline::{Timeline, TimelineError};
 
 /// The first 8 bytes of every `.mcurve` file. The high first byte and the line feed catch
 /// files mangled by text-mode transfers (as PNG's signature does).
@@ -387,8 +387,7 @@ impl CurveFile {
     /// parameters. Both writing and reading run it.
     pub fn validate(&self) -> Result<(), McurveError> {
         let invalid = |what: String| Err(McurveError::Invalid(what));
-        Skeleton::new(self.skeleton().joints().to_vec())
-            .map_err(|e| McurveError::Invalid(format!("skeleton: {e}")))?;
+        Skeleton::new(self.skeleton().joints().to_vec())?;
         validate_layout(&self.layout)?;
         let timeline = validate_timeline(&self.timeline)?;
         match self.encoding {
@@ -492,6 +491,7 @@ fn validate_layout(layout: &FeatureLayout) -> Result<(), McurveError> {
 
 /// What is wrong with `.mcurve` bytes (or with a curve file to be written).
 #[derive(Debug, Error)]
+#[non_exhaustive]
 pub enum McurveError {
     #[error("empty file, not a .mcurve file")]
     Empty,
@@ -511,6 +511,10 @@ pub enum McurveError {
     Malformed(postcard::Error),
     #[error("invalid .mcurve contents: {0}")]
     Invalid(String),
+    #[error("invalid .mcurve contents: skeleton: {0}")]
+    Skeleton(#[from] SkeletonError),
+    #[error("invalid .mcurve contents: timeline: {0}")]
+    Timeline(#[from] TimelineError),
     #[error("window {window}: parameter {index} is not finite")]
     NonFiniteParameter { window: usize, index: usize },
     #[error("window {window}: parameter {index} = {value} does not fit in {precision}")]
@@ -528,6 +532,7 @@ pub enum McurveError {
 
 /// A read or write error with the file it concerns.
 #[derive(Debug, Error)]
+#[non_exhaustive]
 pub enum McurveFileError {
     #[error("{}: {source}", path.display())]
     Io {
@@ -652,7 +657,7 @@ pub(crate) fn validate_timeline(timeline: &Timeline) -> Result<Timeline, McurveE
         Timeline::Uniform { start, step, len } => Timeline::uniform(*start, *step, *len),
         Timeline::Variable(times) => Timeline::variable(times.clone()),
     }
-    .map_err(|e| McurveError::Invalid(format!("timeline: {e}")))
+    .map_err(McurveError::from)
 }
 
 /// Reads and validates a `.mcurve` file.
@@ -1231,7 +1236,8 @@ mod tests {
             spoil(&mut file);
             let e = from_bytes(&framed(&postcard::to_allocvec(&file).unwrap())).unwrap_err();
             assert!(
-                matches!(e, McurveError::Invalid(_)) && e.to_string().contains(what),
+                matches!(e, McurveError::Invalid(_) | McurveError::Timeline(_))
+                    && e.to_string().contains(what),
                 "{e}"
             );
         }

@@ -30,6 +30,7 @@ use thiserror::Error;
 
 /// What is wrong with an `.npy` array.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum NpyError {
     #[error("not a NumPy array: {0}")]
     Malformed(String),

@@ -60,14 +60,21 @@ pub const MAX_ARRAY_BYTES: u64 = 1 << 30;
 
 /// What is wrong with an `.npz` file being read.
 #[derive(Debug, Error)]
+#[non_exhaustive]
 pub enum ReadNpzError {
     #[error("{file}: {source}")]
     Io {
         file: String,
         source: std::io::Error,
     },
-    #[error("{file}: not a .npz (zip) archive: {reason}")]
-    NotZip { file: String, reason: String },
+    #[error("{file}: not a .npz (zip) archive: {source}")]
+    NotZip { file: String, source: ZipError },
+    #[error("{file}: not a .npz (zip) archive: array `{array}`: {source}")]
+    ArrayUnreadable {
+        file: String,
+        array: &'static str,
+        source: std::io::Error,
+    },
     #[error(
         "{file}: no array `{array}` (an AMASS file has `poses`, `trans` and `mocap_framerate`)"
     )]
@@ -103,6 +110,7 @@ pub enum ReadNpzError {
 
 /// What stops SMPL motion from becoming a clip.
 #[derive(Debug, Error)]
+#[non_exhaustive]
 pub enum SmplClipError {
     #[error("the rest skeleton ({got} joints) does not have the tree of the {expected} SMPL joints of `poses`")]
     WrongSkeleton { expected: usize, got: usize },
@@ -112,6 +120,7 @@ pub enum SmplClipError {
 
 /// What stops a clip from being written as an `.npz`.
 #[derive(Debug, Error)]
+#[non_exhaustive]
 pub enum WriteNpzError {
     #[error("only SMPL skeletons (22, 24 or 52 joints named pelvis, left_hip, ...) can be written as .npz; this one has {joints} joints starting with `{first}`")]
     NotSmpl { joints: usize, first: String },
@@ -149,9 +158,9 @@ impl Archive<'_> {
     /// the data really present (never preallocated from a size the archive claims).
     fn member(&mut self, array: &'static str) -> Result<Option<Vec<u8>>, ReadNpzError> {
         let file = self.file;
-        let not_zip = |e: ZipError| ReadNpzError::NotZip {
+        let not_zip = |source: ZipError| ReadNpzError::NotZip {
             file: file.to_string(),
-            reason: e.to_string(),
+            source,
         };
         let mut entry = match self.zip.by_name(&format!("{array}.npy")) {
             Ok(entry) => entry,
@@ -162,9 +171,10 @@ impl Archive<'_> {
         (&mut entry)
             .take(MAX_ARRAY_BYTES + 1)
             .read_to_end(&mut bytes)
-            .map_err(|e| ReadNpzError::NotZip {
+            .map_err(|source| ReadNpzError::ArrayUnreadable {
                 file: file.to_string(),
-                reason: format!("array `{array}`: {e}"),
+                array,
+                source,
             })?;
         if bytes.len() as u64 > MAX_ARRAY_BYTES {
             return Err(ReadNpzError::TooLarge {
@@ -248,10 +258,11 @@ impl AmassMotion {
 
     /// Decodes the bytes of an `.npz` file; `file` names it in errors.
     pub fn parse(bytes: &[u8], file: &str) -> Result<AmassMotion, ReadNpzError> {
-        let zip = zip::ZipArchive::new(Cursor::new(bytes)).map_err(|e| ReadNpzError::NotZip {
-            file: file.to_string(),
-            reason: e.to_string(),
-        })?;
+        let zip =
+            zip::ZipArchive::new(Cursor::new(bytes)).map_err(|source| ReadNpzError::NotZip {
+                file: file.to_string(),
+                source,
+            })?;
         let mut archive = Archive { zip, file };
 
         let poses = archive.required("poses")?;

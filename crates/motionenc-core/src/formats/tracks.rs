@@ -17,7 +17,7 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::curve::bspline::Spline;
-use crate::skeleton::{Channel, Joint, Skeleton};
+use crate::skeleton::{Channel, Joint, Skeleton, SkeletonError};
 use crate::timeline::Timeline;
 use glam::DVec3;
 
@@ -122,6 +122,7 @@ impl Body {
 
 /// What is wrong with a track file's bits.
 #[derive(Debug, Error)]
+#[non_exhaustive]
 pub enum TrackError {
     #[error("the track bits end early")]
     Truncated,
@@ -135,6 +136,10 @@ pub enum TrackError {
     Trailing(usize),
     #[error("skeleton: {0}")]
     Skeleton(String),
+    #[error("skeleton: {0}")]
+    SkeletonPayload(#[source] postcard::Error),
+    #[error("skeleton: {0}")]
+    SkeletonInvalid(#[from] SkeletonError),
     #[error("the timeline claims {0} frames (at most {MAX_FRAMES})")]
     TooManyFrames(usize),
 }
@@ -198,7 +203,7 @@ fn skeleton_from_wire(bytes: &[u8]) -> Result<Skeleton, TrackError> {
     let plain = miniz_oxide::inflate::decompress_to_vec_with_limit(bytes, MAX_SKELETON_BYTES)
         .map_err(|e| bad(format!("cannot inflate: {:?}", e.status)))?;
     let (joints, rest): (Vec<WireJoint>, &[u8]) =
-        postcard::take_from_bytes(&plain).map_err(|e| bad(e.to_string()))?;
+        postcard::take_from_bytes(&plain).map_err(TrackError::SkeletonPayload)?;
     if !rest.is_empty() {
         return Err(bad(format!("{} bytes after the joints", rest.len())));
     }
@@ -222,7 +227,7 @@ fn skeleton_from_wire(bytes: &[u8]) -> Result<Skeleton, TrackError> {
             })
         })
         .collect::<Result<Vec<_>, _>>()?;
-    Skeleton::new(joints).map_err(|e| bad(e.to_string()))
+    Ok(Skeleton::new(joints)?)
 }
 
 impl TrackFile {
