@@ -8,7 +8,7 @@ use std::process::Output;
 use motionenc_testdata::{bandai_sample, bundled_bvhs, fixture_bvhs, skip_unless};
 
 mod common;
-use common::{assert_one_error, motionenc, names_in};
+use common::{assert_one_error, motionenc, names_in, nested_bvh};
 
 /// Runs the binary; returns its exit status, stdout and stderr.
 fn run<I, S>(args: I) -> (bool, String, String)
@@ -443,19 +443,12 @@ fn every_bad_input_is_one_error_line_and_no_output() {
 fn nesting_thousands_deep_is_no_stack_overflow() {
     let dir = tempfile::tempdir().unwrap();
     let depth = 20_000;
-    let mut text = String::from("HIERARCHY\n");
-    for i in 0..depth {
-        let kw = if i == 0 { "ROOT" } else { "JOINT" };
-        text += &format!("{kw} j{i}\n{{\nOFFSET 0 1 0\nCHANNELS 1 Zrotation\n");
-    }
+    let (open, whole) = nested_bvh(depth);
     let unclosed = dir.path().join("unclosed.bvh");
-    std::fs::write(&unclosed, &text).unwrap();
+    std::fs::write(&unclosed, &open).unwrap();
     assert_one_error(&run([Path::new("info"), &unclosed]), "missing `}`");
-    text += &"}\n".repeat(depth);
-    text += "MOTION\nFrames: 2\nFrame Time: 0.5\n";
-    text += &format!("{}\n{}\n", "1 ".repeat(depth), "2 ".repeat(depth));
     let deep = dir.path().join("deep.bvh");
-    std::fs::write(&deep, &text).unwrap();
+    std::fs::write(&deep, &whole).unwrap();
     let info = info_json(&deep);
     assert_eq!(info["joints"].as_array().unwrap().len(), depth);
     let out = dir.path().join("deep-out.bvh");

@@ -18,7 +18,7 @@ use std::time::{Duration, Instant};
 use motionenc_testdata::{bandai_dir, bundled_bvhs, skip_unless};
 
 mod common;
-use common::{assert_one_error, is_temp_name, motionenc, names_in, Finished};
+use common::{assert_one_error, is_temp_name, motionenc, names_in, nested_bvh, Finished};
 
 /// How a run of the binary ended.
 #[derive(Debug)]
@@ -723,23 +723,16 @@ fn bvh_claims_cost_no_memory() {
 fn deep_nesting_costs_memory_in_proportion_to_the_file() {
     let dir = tempfile::tempdir().unwrap();
     let depth = 100_000;
-    let mut text = String::from("HIERARCHY\n");
-    for i in 0..depth {
-        let kw = if i == 0 { "ROOT" } else { "JOINT" };
-        text += &format!("{kw} j{i}\n{{\nOFFSET 0 1 0\nCHANNELS 1 Zrotation\n");
-    }
+    let (open, whole) = nested_bvh(depth);
     // Unclosed: the reader must say so without recursing 100 000 deep.
     let unclosed = dir.path().join("unclosed.bvh");
-    std::fs::write(&unclosed, &text).unwrap();
-    let size_kib = text.len() as u64 / 1024;
+    std::fs::write(&unclosed, &open).unwrap();
+    let size_kib = open.len() as u64 / 1024;
     let limit = SMALL_INPUT_LIMIT_KIB + 32 * size_kib;
     assert_refused_within(&unclosed, "missing `}`: joint `j99999`", limit);
     // Closed, with motion: read and resampled within the same bound.
-    text += &"}\n".repeat(depth);
-    text += "MOTION\nFrames: 2\nFrame Time: 0.5\n";
-    text += &format!("{}\n{}\n", "1 ".repeat(depth), "2 ".repeat(depth));
     let deep = dir.path().join("deep.bvh");
-    std::fs::write(&deep, &text).unwrap();
+    std::fs::write(&deep, &whole).unwrap();
     let out = dir.path().join("deep-out.bvh");
     let outcome = run([
         OsStr::new("resample"),

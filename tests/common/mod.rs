@@ -107,3 +107,18 @@ pub fn names_in(dir: &Path) -> Vec<String> {
 pub fn is_temp_name(name: &str) -> bool {
     name.starts_with(".motionenc-") && name.ends_with(".tmp")
 }
+
+/// A chain of `depth` joints of one rotation channel each, as BVH text: without its closing
+/// braces (a reader must say so), and whole, with two frames of motion.
+pub fn nested_bvh(depth: usize) -> (String, String) {
+    let mut open = String::from("HIERARCHY\n");
+    for i in 0..depth {
+        let kw = if i == 0 { "ROOT" } else { "JOINT" };
+        open += &format!("{kw} j{i}\n{{\nOFFSET 0 1 0\nCHANNELS 1 Zrotation\n");
+    }
+    let mut whole = open.clone();
+    whole += &"}\n".repeat(depth);
+    whole += "MOTION\nFrames: 2\nFrame Time: 0.5\n";
+    whole += &format!("{}\n{}\n", "1 ".repeat(depth), "2 ".repeat(depth));
+    (open, whole)
+}
