@@ -379,8 +379,16 @@ mod tests {
     /// under 1 cm and its largest under 12 cm (the worst fixtures come close to both).
     #[test]
     fn round_trip_and_resample_on_every_fixture() {
-        let Some(clips) = fixtures() else { return };
-        assert!(clips.len() >= 20);
+        // The bundled clips always, the fixtures of `../shared` when it is there.
+        let mut clips: Vec<(String, Clip)> = motionenc_testdata::bundled_bvhs()
+            .iter()
+            .map(|p| (p.display().to_string(), bvh::read(p).unwrap()))
+            .collect();
+        assert_eq!(clips.len(), 3);
+        if let Some(fixtures) = fixtures() {
+            assert!(fixtures.len() >= 20);
+            clips.extend(fixtures);
+        }
         for (name, clip) in &clips {
             let encoded = encode(clip, &EncodeOptions::default()).unwrap();
             let r = &encoded.report;

@@ -323,8 +323,8 @@ pub(crate) fn product(r: Quat, q: Quat) -> Quat {
 }
 
 /// Four rotation tracks stored as vector parts, sampled together: the vectors transposed
-/// into one register per component, so that completing and rotating them costs a quarter of
-/// doing it track by track.
+/// into one register per component, so that each step of completing and rotating them acts
+/// on four tracks at once.
 #[derive(Clone, Copy, Debug)]
 struct VectorBlock {
     joints: [usize; 4],
