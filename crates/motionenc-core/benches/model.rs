@@ -1,14 +1,15 @@
 //! Inference speed of the pose model without a framework: encode and decode 4096 frames.
 //!
 //! Two shapes: the shape of `../shared/tools/torch_vae.py 72 256 32` (random weights), to
-//! compare frames/s with PyTorch, and the embedded default model.
+//! compare frames/s with PyTorch, and the embedded default model. Each decodes 4096 frames at
+//! once and one frame at a time (what a sampler does per pose, through reused buffers).
 //!
 //! `cargo bench -p motionenc-core --bench model`
 
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use motionenc_core::model::{Dense, PoseModel};
+use motionenc_core::model::{DecodeScratch, Dense, PoseModel};
 
 const FRAMES: usize = 4096;
 
@@ -36,11 +37,18 @@ fn torch_shape_decode(c: &mut Criterion) {
     let (mut h1, mut h2, mut x) = (Vec::new(), Vec::new(), Vec::new());
     group.bench_function("4096_frames", |b| {
         b.iter(|| {
-            l1.forward(black_box(&z), FRAMES, &mut h1);
-            motionenc_core::model::elu_in_place(&mut h1);
-            l2.forward(&h1, FRAMES, &mut h2);
-            motionenc_core::model::elu_in_place(&mut h2);
+            l1.forward_elu(black_box(&z), FRAMES, &mut h1);
+            l2.forward_elu(&h1, FRAMES, &mut h2);
             out.forward(&h2, FRAMES, &mut x);
+            black_box(&x);
+        });
+    });
+    group.throughput(Throughput::Elements(1));
+    group.bench_function("1_frame", |b| {
+        b.iter(|| {
+            l1.forward_elu(black_box(&z[..latent]), 1, &mut h1);
+            l2.forward_elu(&h1, 1, &mut h2);
+            out.forward(&h2, 1, &mut x);
             black_box(&x);
         });
     });
@@ -70,6 +78,19 @@ fn default_model(c: &mut Criterion) {
     });
     group.bench_function("decode_4096_frames", |b| {
         b.iter(|| black_box(model.decode(black_box(&z), FRAMES)));
+    });
+    let (mut scratch, mut one) = (DecodeScratch::default(), Vec::new());
+    group.throughput(Throughput::Elements(1));
+    group.bench_function("decode_1_frame", |b| {
+        b.iter(|| {
+            model.decode_into(
+                black_box(&z[..model.info.latent]),
+                1,
+                &mut scratch,
+                &mut one,
+            );
+            black_box(&one);
+        });
     });
     group.finish();
 }

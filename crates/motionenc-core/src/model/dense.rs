@@ -18,6 +18,10 @@ use gemm::Parallelism;
 /// Rows below which one thread does the product (threads cost more than they save).
 const PARALLEL_ROWS: usize = 256;
 
+/// Rows below which each row is its own vector-matrix product: gemm's packing and dispatch
+/// cost more than they save on a few rows.
+const GEMM_ROWS: usize = 4;
+
 /// A fully connected layer.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Dense {
@@ -68,7 +72,8 @@ impl Dense {
     }
 
     /// `out = x W + b` for `rows` rows of `x` (row-major); `out` is resized to
-    /// `rows * outputs`.
+    /// `rows * outputs`. A caller that keeps `out` between calls allocates nothing once it
+    /// is large enough (one row at a time, as a sampler decodes, included).
     ///
     /// # Panics
     /// If `x` does not hold `rows * inputs` values.
@@ -79,7 +84,13 @@ impl Dense {
         for _ in 0..rows {
             out.extend_from_slice(&self.bias);
         }
-        if rows == 0 {
+        if rows < GEMM_ROWS {
+            for (x, y) in x
+                .chunks_exact(self.inputs)
+                .zip(out.chunks_exact_mut(self.outputs))
+            {
+                simd::accumulate_row(x, &self.weight, y);
+            }
             return;
         }
         let parallelism = if rows >= PARALLEL_ROWS {
@@ -114,15 +125,121 @@ impl Dense {
             );
         }
     }
+
+    /// [`Dense::forward`] followed by [`elu_in_place`]: a hidden layer.
+    pub fn forward_elu(&self, x: &[f32], rows: usize, out: &mut Vec<f32>) {
+        self.forward(x, rows, out);
+        elu_in_place(out);
+    }
 }
 
 /// ELU (alpha 1) in place: `x` for positive `x`, `exp(x) - 1` otherwise.
+///
+/// Vectorised (a polynomial `exp` rather than the C library's `expm1f`, which takes one value
+/// at a time and was called for every negative value of a hidden layer).
 #[inline]
 pub fn elu_in_place(values: &mut [f32]) {
-    for v in values {
-        if *v < 0.0 {
-            *v = v.exp_m1();
+    simd::elu(values);
+}
+
+/// The element-wise kernels, compiled twice: for the baseline x86-64 (SSE2, 4 lanes) and for
+/// AVX2 with FMA (8 lanes), the latter chosen at run time when the CPU has it.
+mod simd {
+    /// `y += x W` for one row `x` (`W` is `[x.len(), y.len()]` row-major).
+    pub fn accumulate_row(x: &[f32], weight: &[f32], y: &mut [f32]) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            // SAFETY: the CPU has AVX2 and FMA (checked just above).
+            return unsafe { accumulate_row_avx2(x, weight, y) };
         }
+        accumulate_row_kernel(x, weight, y, |a, b, c| a * b + c);
+    }
+
+    /// ELU (alpha 1) in place.
+    pub fn elu(values: &mut [f32]) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            // SAFETY: the CPU has AVX2 and FMA (checked just above).
+            return unsafe { elu_avx2(values) };
+        }
+        elu_kernel(values);
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn accumulate_row_avx2(x: &[f32], weight: &[f32], y: &mut [f32]) {
+        accumulate_row_kernel(x, weight, y, f32::mul_add);
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn elu_avx2(values: &mut [f32]) {
+        elu_kernel(values);
+    }
+
+    /// Four input rows at a time, so each output is loaded and stored once per four
+    /// multiply-adds; the loop over outputs vectorises. `madd(a, b, c)` is `a * b + c`: fused
+    /// where the CPU has FMA (without it `f32::mul_add` is a slow library call).
+    #[inline(always)]
+    fn accumulate_row_kernel(
+        x: &[f32],
+        weight: &[f32],
+        y: &mut [f32],
+        madd: impl Fn(f32, f32, f32) -> f32,
+    ) {
+        let n = y.len();
+        let mut rows = weight.chunks_exact(4 * n);
+        let mut inputs = x.chunks_exact(4);
+        for (w, x) in (&mut rows).zip(&mut inputs) {
+            let (w0, rest) = w.split_at(n);
+            let (w1, rest) = rest.split_at(n);
+            let (w2, w3) = rest.split_at(n);
+            for ((((y, a), b), c), d) in y.iter_mut().zip(w0).zip(w1).zip(w2).zip(w3) {
+                *y = madd(x[3], *d, madd(x[2], *c, madd(x[1], *b, madd(x[0], *a, *y))));
+            }
+        }
+        for (w, &x) in rows.remainder().chunks_exact(n).zip(inputs.remainder()) {
+            for (y, a) in y.iter_mut().zip(w) {
+                *y = madd(x, *a, *y);
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn elu_kernel(values: &mut [f32]) {
+        for v in values {
+            let e = expm1_negative(v.min(0.0));
+            // NaN stays NaN (it fails the comparison).
+            *v = if *v < 0.0 { e } else { *v };
+        }
+    }
+
+    /// `exp(x) - 1` for `x <= 0`, without branches (so it vectorises), to about 1e-7
+    /// absolute: `x = n ln 2 + r` with `|r| <= ln 2 / 2`, `exp(r) - 1 = r + r^2 p(r)` (the
+    /// Cephes `expf` polynomial), then `exp(x) - 1 = (2^n - 1) + 2^n (exp(r) - 1)`, which
+    /// keeps full precision near zero where `exp(x) - 1` would cancel.
+    #[inline(always)]
+    pub(super) fn expm1_negative(x: f32) -> f32 {
+        // Below this `exp(x)` is under f32's smallest normal and `exp(x) - 1` rounds to -1.
+        let x = x.max(-87.0);
+        // Round to nearest by the 1.5 * 2^23 trick: the integer lands in the low mantissa
+        // bits, read back without a float-to-int conversion.
+        const SHIFT: f32 = 12_582_912.0;
+        let t = x * std::f32::consts::LOG2_E + SHIFT;
+        let n = t - SHIFT;
+        let n_bits = t.to_bits().wrapping_sub(SHIFT.to_bits()) as i32;
+        let r = x - n * 0.693_359_4 - n * -2.121_944_4e-4;
+        let p = 1.987_569_1e-4_f32;
+        let p = p * r + 1.398_2e-3;
+        let p = p * r + 8.333_452e-3;
+        let p = p * r + 4.166_579_6e-2;
+        let p = p * r + 1.666_666_5e-1;
+        let p = p * r + 0.5;
+        let q = r + r * r * p;
+        let scale = f32::from_bits(((n_bits + 127) << 23) as u32);
+        (scale - 1.0) + scale * q
     }
 }
 
@@ -130,28 +247,76 @@ pub fn elu_in_place(values: &mut [f32]) {
 mod tests {
     use super::*;
 
+    /// One row, a few rows (each its own vector-matrix product) and many rows (gemm, on
+    /// threads) give the naive sums; 7 inputs leave a remainder after the groups of four.
     #[test]
-    fn forward_matches_a_naive_product_on_many_rows() {
-        let (rows, inputs, outputs) = (300, 7, 5);
+    fn forward_matches_a_naive_product_at_every_row_count() {
+        let (inputs, outputs) = (7, 5);
         let weight: Vec<f32> = (0..inputs * outputs)
             .map(|i| (i as f32 * 0.37).sin())
             .collect();
         let bias: Vec<f32> = (0..outputs).map(|i| i as f32 * 0.1).collect();
-        let x: Vec<f32> = (0..rows * inputs)
-            .map(|i| (i as f32 * 0.11).cos())
-            .collect();
         let layer = Dense::new(inputs, outputs, weight.clone(), bias.clone()).unwrap();
         let mut y = Vec::new();
-        layer.forward(&x, rows, &mut y);
-        for r in 0..rows {
-            for o in 0..outputs {
-                let naive: f32 = bias[o]
-                    + (0..inputs)
-                        .map(|i| x[r * inputs + i] * weight[i * outputs + o])
-                        .sum::<f32>();
-                assert!((y[r * outputs + o] - naive).abs() < 1e-5);
+        for rows in [1, 2, GEMM_ROWS, PARALLEL_ROWS + 44] {
+            let x: Vec<f32> = (0..rows * inputs)
+                .map(|i| (i as f32 * 0.11).cos())
+                .collect();
+            layer.forward(&x, rows, &mut y);
+            assert_eq!(y.len(), rows * outputs);
+            for r in 0..rows {
+                for o in 0..outputs {
+                    let naive: f32 = bias[o]
+                        + (0..inputs)
+                            .map(|i| x[r * inputs + i] * weight[i * outputs + o])
+                            .sum::<f32>();
+                    assert!((y[r * outputs + o] - naive).abs() < 1e-5, "{rows} rows");
+                }
             }
         }
+    }
+
+    #[test]
+    fn forward_elu_is_forward_then_elu() {
+        let layer = Dense::new(2, 3, vec![1.0, -1.0, 0.5, 2.0, -3.0, 0.0], vec![0.0; 3]).unwrap();
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        layer.forward_elu(&[0.5, 0.25], 1, &mut a);
+        layer.forward(&[0.5, 0.25], 1, &mut b);
+        elu_in_place(&mut b);
+        assert_eq!(a, b);
+        assert_eq!(a[0], 1.0);
+        assert!((a[1] - (-1.25f32).exp_m1()).abs() < 1e-7);
+    }
+
+    /// The polynomial against f64's `exp_m1` from -100 to 0, through the ranges of every
+    /// power of two and the small values where `exp(x) - 1` would cancel.
+    #[test]
+    fn expm1_negative_is_within_a_few_ulp_of_f64() {
+        let mut worst: f64 = 0.0;
+        for i in 0..=200_000 {
+            let x = -100.0 * (i as f64 / 200_000.0).powi(3);
+            let got = f64::from(simd::expm1_negative(x as f32));
+            let want = (x as f32 as f64).exp_m1();
+            worst = worst.max((got - want).abs() / want.abs().max(1e-30));
+        }
+        assert!(worst < 5e-7, "worst relative error {worst}");
+    }
+
+    /// The vectorised ELU agrees with the scalar definition on a slice long enough for the
+    /// SIMD path and its remainder, NaN included.
+    #[test]
+    fn elu_matches_exp_m1_element_by_element() {
+        let mut v: Vec<f32> = (0..1003).map(|i| (i as f32 - 700.0) * 0.013).collect();
+        v.push(f32::NAN);
+        let want: Vec<f32> = v
+            .iter()
+            .map(|&x| if x < 0.0 { x.exp_m1() } else { x })
+            .collect();
+        elu_in_place(&mut v);
+        for (got, want) in v.iter().zip(&want).take(1003) {
+            assert!((got - want).abs() <= 1e-7, "{got} {want}");
+        }
+        assert!(v[1003].is_nan());
     }
 
     #[test]

@@ -162,12 +162,9 @@ pub struct PoseModel {
 
 /// Runs `x -> elu(l1) -> elu(l2)` for `rows` rows, returning the hidden activations.
 fn hidden_pass(l1: &Dense, l2: &Dense, x: &[f32], rows: usize) -> Vec<f32> {
-    let mut h1 = Vec::new();
-    l1.forward(x, rows, &mut h1);
-    elu_in_place(&mut h1);
-    let mut h2 = Vec::new();
-    l2.forward(&h1, rows, &mut h2);
-    elu_in_place(&mut h2);
+    let (mut h1, mut h2) = (Vec::new(), Vec::new());
+    l1.forward_elu(x, rows, &mut h1);
+    l2.forward_elu(&h1, rows, &mut h2);
     h2
 }
 
@@ -343,8 +340,12 @@ impl PoseModel {
         x
     }
 
-    /// Body features of `rows` latent codes written into `out`, with the hidden layers in
-    /// `scratch`: no allocation once both have grown to size (what a sampler calls per pose).
+    /// Body features of `rows` latent codes into `out` (resized to `rows * body_dims`),
+    /// through the caller's buffers: with the same `scratch` and `out` from call to call
+    /// nothing is allocated once they are large enough.
+    ///
+    /// # Panics
+    /// If `z` does not hold `rows * latent` values.
     pub fn decode_into(
         &self,
         z: &[f32],
@@ -352,12 +353,7 @@ impl PoseModel {
         scratch: &mut DecodeScratch,
         out: &mut Vec<f32>,
     ) {
-        let vae = &self.vae;
-        vae.dec1.forward(z, rows, &mut scratch.h1);
-        elu_in_place(&mut scratch.h1);
-        vae.dec2.forward(&scratch.h1, rows, &mut scratch.h2);
-        elu_in_place(&mut scratch.h2);
-        vae.out.forward(&scratch.h2, rows, out);
+        self.decode_normalised_into(z, rows, scratch, out);
         let d = self.layout.body_dims();
         for row in out.chunks_exact_mut(d) {
             for ((v, m), s) in row.iter_mut().zip(&self.mean).zip(&self.std) {
@@ -369,10 +365,25 @@ impl PoseModel {
     /// The decoder's raw (normalised) output for `rows` latent codes.
     #[must_use]
     pub fn decode_normalised(&self, z: &[f32], rows: usize) -> Vec<f32> {
-        let h = hidden_pass(&self.vae.dec1, &self.vae.dec2, z, rows);
         let mut x = Vec::new();
-        self.vae.out.forward(&h, rows, &mut x);
+        self.decode_normalised_into(z, rows, &mut DecodeScratch::default(), &mut x);
         x
+    }
+
+    /// [`PoseModel::decode_normalised`] into the caller's buffers (see
+    /// [`PoseModel::decode_into`]).
+    pub fn decode_normalised_into(
+        &self,
+        z: &[f32],
+        rows: usize,
+        scratch: &mut DecodeScratch,
+        out: &mut Vec<f32>,
+    ) {
+        self.vae.dec1.forward_elu(z, rows, &mut scratch.h1);
+        self.vae
+            .dec2
+            .forward_elu(&scratch.h1, rows, &mut scratch.h2);
+        self.vae.out.forward(&scratch.h2, rows, out);
     }
 
     /// Mean and log-variance of the curve parameters for `rows` endpoint pairs
