@@ -8,7 +8,7 @@
 use burn::module::Param;
 use burn::nn::{Linear, LinearConfig};
 use burn::prelude::*;
-use burn::tensor::activation::elu;
+use burn::tensor::activation::relu;
 use burn::tensor::Distribution;
 use motionenc_core::model::{base_frequency, bernstein5, Dense, Generator, GeneratorKind, Vae};
 
@@ -59,8 +59,13 @@ pub fn linear(dense: &Dense, device: &Device) -> Linear {
     l
 }
 
+/// ELU (alpha 1) as `relu(x) + exp(-relu(-x)) - 1`: the same values as burn's `elu`, from
+/// single-pass operations whose gradients are single passes too (burn's `elu` builds on
+/// `mask_where`, which, with its input kept for the backward pass, takes a slow general path
+/// forward and backward).
 fn elu1<const D: usize>(t: Tensor<D>) -> Tensor<D> {
-    elu(t, 1.0)
+    let negative = relu(t.clone().neg()).neg().exp().sub_scalar(1.0);
+    relu(t) + negative
 }
 
 /// The pose VAE: `x -> 2 x (Linear, ELU) -> (mu, logvar)`, `z -> 2 x (Linear, ELU) -> x`.
