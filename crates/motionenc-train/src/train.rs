@@ -5,7 +5,8 @@
 //! so a resumed run draws the same noise as an uninterrupted one) and batches are shuffled by
 //! a generator seeded the same way. After every epoch the model and optimiser state are
 //! written to a checkpoint folder; a run started again with the same checkpoint folder
-//! continues after the last finished epoch.
+//! continues after the last finished epoch, and ends with the weights an uninterrupted run
+//! would have.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -90,7 +91,21 @@ fn checkpoint_error(path: &Path, message: impl ToString) -> TrainError {
     }
 }
 
-/// A checkpoint folder: `<name>.model.bpk`, `<name>.optim.bpk`, `<name>.json`.
+/// Writes `bytes` to a temporary file beside `path` and renames it over `path`, so a run
+/// killed while writing leaves the earlier file whole (as the CLI writes its outputs).
+fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), TrainError> {
+    let mut temp = path.as_os_str().to_owned();
+    temp.push(".tmp");
+    let temp = PathBuf::from(temp);
+    std::fs::write(&temp, bytes)
+        .and_then(|()| std::fs::rename(&temp, path))
+        .map_err(|e| checkpoint_error(path, e))
+}
+
+/// A checkpoint folder: `<name>.json` says how many epochs are done (`n`); the weights and
+/// the optimiser state after them are `<name>.<n>.model.bpk` and `<name>.<n>.optim.bpk`.
+/// The JSON is written last and each epoch's files under new names, so whenever a run
+/// stops, the JSON names files that exist and belong together.
 struct Checkpoint {
     dir: PathBuf,
     name: String,
@@ -99,6 +114,14 @@ struct Checkpoint {
 impl Checkpoint {
     fn path(&self, suffix: &str) -> PathBuf {
         self.dir.join(format!("{}{suffix}", self.name))
+    }
+
+    fn model_path(&self, epochs_done: usize) -> PathBuf {
+        self.path(&format!(".{epochs_done}.model.bpk"))
+    }
+
+    fn optim_path(&self, epochs_done: usize) -> PathBuf {
+        self.path(&format!(".{epochs_done}.optim.bpk"))
     }
 
     fn load<M: Module>(
@@ -124,11 +147,15 @@ impl Checkpoint {
                 "was written with other settings; remove it or use the same settings",
             ));
         }
+        let (model_path, optim_path) = (
+            self.model_path(state.epochs_done),
+            self.optim_path(state.epochs_done),
+        );
         let model = model
-            .try_load_file(self.path(".model.bpk"))
-            .map_err(|e| checkpoint_error(&self.path(".model.bpk"), format!("{e:?}")))?;
-        let record = OptimizerRecord::load(self.path(".optim.bpk"))
-            .map_err(|e| checkpoint_error(&self.path(".optim.bpk"), format!("{e:?}")))?;
+            .try_load_file(&model_path)
+            .map_err(|e| checkpoint_error(&model_path, format!("{e:?}")))?;
+        let record = OptimizerRecord::load(&optim_path)
+            .map_err(|e| checkpoint_error(&optim_path, format!("{e:?}")))?;
         Ok((
             model,
             optim.load_record(record),
@@ -146,14 +173,18 @@ impl Checkpoint {
         stats: &TrainStats,
     ) -> Result<(), TrainError> {
         std::fs::create_dir_all(&self.dir).map_err(|e| checkpoint_error(&self.dir, e))?;
-        model
+        let (model_path, optim_path) = (self.model_path(epochs_done), self.optim_path(epochs_done));
+        let bytes = model
             .clone()
-            .save_file(self.path(".model.bpk"))
-            .map_err(|e| checkpoint_error(&self.path(".model.bpk"), format!("{e:?}")))?;
-        optim
+            .into_record()
+            .into_bytes()
+            .map_err(|e| checkpoint_error(&model_path, format!("{e:?}")))?;
+        write_atomically(&model_path, &bytes)?;
+        let bytes = optim
             .to_record()
-            .save(self.path(".optim.bpk"))
-            .map_err(|e| checkpoint_error(&self.path(".optim.bpk"), format!("{e:?}")))?;
+            .into_bytes()
+            .map_err(|e| checkpoint_error(&optim_path, format!("{e:?}")))?;
+        write_atomically(&optim_path, &bytes)?;
         let state = CheckpointState {
             config: config.clone(),
             epochs_done,
@@ -161,7 +192,26 @@ impl Checkpoint {
         };
         let text =
             serde_json::to_string_pretty(&state).map_err(|e| checkpoint_error(&self.dir, e))?;
-        std::fs::write(self.path(".json"), text).map_err(|e| checkpoint_error(&self.dir, e))
+        write_atomically(&self.path(".json"), text.as_bytes())?;
+        // The previous epoch's files are no longer named by the JSON; one left behind by a
+        // failed removal is only disk space.
+        if let Some(previous) = epochs_done.checked_sub(1) {
+            let _ = std::fs::remove_file(self.model_path(previous));
+            let _ = std::fs::remove_file(self.optim_path(previous));
+        }
+        Ok(())
+    }
+}
+
+/// The time a run still needs after `done` of `total` epochs, at the pace of this session's
+/// `done - start` epochs, as `1h02m` or `3m05s`.
+fn eta(seconds: f64, start: usize, done: usize, total: usize) -> String {
+    let left = (seconds / (done - start).max(1) as f64 * (total - done) as f64).round() as u64;
+    let (h, m, s) = (left / 3600, left / 60 % 60, left % 60);
+    if h > 0 {
+        format!("{h}h{m:02}m")
+    } else {
+        format!("{m}m{s:02}s")
     }
 }
 
@@ -284,16 +334,23 @@ pub fn train_vae(
         }
         stats.train_loss = epoch_loss / steps_per_epoch as f64;
         stats.valid_loss = vae_reconstruction_mse(&model.valid(), &valid, dims, &plain);
+        stats.seconds = earlier + clock.elapsed().as_secs_f64();
         log(
             &bar,
             format!(
-                "vae epoch {}: train recon {:.5}, valid recon {:.5}",
+                "vae epoch {}/{}: train recon {:.5}, valid recon {:.5} ({} left)",
                 epoch + 1,
+                config.epochs,
                 stats.train_loss,
-                stats.valid_loss
+                stats.valid_loss,
+                eta(
+                    clock.elapsed().as_secs_f64(),
+                    start,
+                    epoch + 1,
+                    config.epochs
+                ),
             ),
         );
-        stats.seconds = earlier + clock.elapsed().as_secs_f64();
         if let Some(c) = &ckpt {
             c.save(config, &model, &optim, epoch + 1, &stats)?;
         }
@@ -499,16 +556,23 @@ pub fn train_generator(
             n += idx.len();
         }
         stats.valid_loss = sum / n.max(1) as f64;
+        stats.seconds = earlier + clock.elapsed().as_secs_f64();
         log(
             &bar,
             format!(
-                "{kind} epoch {}: train loss {:.5}, valid loss {:.5}",
+                "{kind} epoch {}/{}: train loss {:.5}, valid loss {:.5} ({} left)",
                 epoch + 1,
+                config.epochs,
                 stats.train_loss,
-                stats.valid_loss
+                stats.valid_loss,
+                eta(
+                    clock.elapsed().as_secs_f64(),
+                    start,
+                    epoch + 1,
+                    config.epochs
+                ),
             ),
         );
-        stats.seconds = earlier + clock.elapsed().as_secs_f64();
         if let Some(c) = &ckpt {
             c.save(config, &net, &optim, epoch + 1, &stats)?;
         }
@@ -516,4 +580,87 @@ pub fn train_generator(
     bar.finish_and_clear();
     stats.seconds = earlier + clock.elapsed().as_secs_f64();
     Ok((net.valid(), stats))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::data::Windowing;
+    use motionenc_core::formats::bvh;
+    use motionenc_core::model::BodyLayout;
+    use motionenc_core::rotation::Axis;
+
+    fn tiny_dataset() -> Dataset {
+        let path = motionenc_testdata::workspace_root()
+            .join("examples/data/bandai-raise-up-both-hands_active_033.bvh");
+        let clip = bvh::read(&path).unwrap();
+        let layout = BodyLayout::for_clips(&[&clip], Axis::Y).unwrap();
+        let named = vec![(path, clip)];
+        Dataset::with_layout(layout, Windowing::default(), named.clone(), named).unwrap()
+    }
+
+    /// Two epochs in one run, and one epoch, stopped, then resumed to two, give the same
+    /// weights; the checkpoint then holds only the last epoch's files.
+    #[test]
+    fn a_resumed_run_ends_with_the_weights_of_an_uninterrupted_one() {
+        let data = tiny_dataset();
+        let (mean, std) = data.normalisation();
+        let config = TrainConfig {
+            latent: 4,
+            hidden: 16,
+            epochs: 2,
+            batch: 16,
+            seed: 5,
+            ..TrainConfig::default()
+        };
+        let whole = tempfile::tempdir().unwrap();
+        let (straight, _) =
+            train_vae(&data, &mean, &std, &config, Some(whole.path()), false).unwrap();
+        let parts = tempfile::tempdir().unwrap();
+        let first = TrainConfig {
+            epochs: 1,
+            ..config.clone()
+        };
+        train_vae(&data, &mean, &std, &first, Some(parts.path()), false).unwrap();
+        assert!(parts.path().join("vae.1.model.bpk").exists());
+        let (resumed, stats) =
+            train_vae(&data, &mean, &std, &config, Some(parts.path()), false).unwrap();
+        assert_eq!(straight.to_core(), resumed.to_core());
+        assert_eq!(stats.steps, 2 * data.train[0].clip.frames().div_ceil(16));
+        let mut names: Vec<String> = std::fs::read_dir(parts.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        names.sort();
+        assert_eq!(names, ["vae.2.model.bpk", "vae.2.optim.bpk", "vae.json"]);
+    }
+
+    /// A checkpoint of other settings is refused, not silently mixed in.
+    #[test]
+    fn a_checkpoint_of_other_settings_is_an_error() {
+        let data = tiny_dataset();
+        let (mean, std) = data.normalisation();
+        let config = TrainConfig {
+            latent: 4,
+            hidden: 16,
+            epochs: 1,
+            batch: 16,
+            ..TrainConfig::default()
+        };
+        let dir = tempfile::tempdir().unwrap();
+        train_vae(&data, &mean, &std, &config, Some(dir.path()), false).unwrap();
+        let other = TrainConfig {
+            hidden: 32,
+            ..config
+        };
+        let err = train_vae(&data, &mean, &std, &other, Some(dir.path()), false).unwrap_err();
+        assert!(err.to_string().contains("other settings"), "{err}");
+    }
+
+    #[test]
+    fn eta_is_the_pace_so_far_times_the_epochs_left() {
+        assert_eq!(eta(120.0, 0, 2, 5), "3m00s");
+        // A resumed run paces itself on its own epochs only.
+        assert_eq!(eta(60.0, 3, 4, 70), "1h06m");
+    }
 }
