@@ -9,6 +9,8 @@ mod common;
 use common::{example, motionenc, succeed};
 
 const BANDAI: &str = "bandai-raise-up-both-hands_active_033.bvh";
+/// The latent size of the embedded model (`crates/motionenc-core/models/MODEL.md`).
+const LATENT: usize = 64;
 
 /// A folder holding the Bandai clip twice: as a training take and a validation take.
 fn bandai_folder() -> tempfile::TempDir {
@@ -36,9 +38,9 @@ fn latents_of_a_bandai_clip_are_one_row_per_frame() {
     );
     let bytes = std::fs::read(&out).unwrap();
     let header = String::from_utf8_lossy(&bytes[..128]);
-    assert!(header.contains("'shape': (54, 32)"), "{header}");
-    assert_eq!(bytes.len() % 64, (54 * 32 * 8) % 64);
-    let values: Vec<f64> = bytes[bytes.len() - 54 * 32 * 8..]
+    assert!(header.contains(&format!("'shape': (54, {LATENT})")), "{header}");
+    assert_eq!(bytes.len() % 64, (54 * LATENT * 8) % 64);
+    let values: Vec<f64> = bytes[bytes.len() - 54 * LATENT * 8..]
         .chunks_exact(8)
         .map(|b| f64::from_le_bytes(b.try_into().unwrap()))
         .collect();
@@ -275,8 +277,8 @@ fn a_bandai_clip_encodes_in_latent_space_with_the_embedded_model_and_decodes_at_
             .args(["--space", "latent", "--json"]),
     );
     let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    // 32 latent dims plus 4 global channels per frame.
-    assert_eq!(report["fixed"]["dims"], 36, "{report}");
+    // The latent dims plus 4 global channels per frame.
+    assert_eq!(report["fixed"]["dims"], LATENT + 4, "{report}");
     let mean = report["mean_joint_error_cm"].as_f64().unwrap();
     assert!(mean > 0.0 && mean < 2.0, "mean joint error {mean} cm");
     assert!(report["ratio"].as_f64().unwrap() > 5.0);
