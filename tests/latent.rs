@@ -38,7 +38,10 @@ fn latents_of_a_bandai_clip_are_one_row_per_frame() {
     );
     let bytes = std::fs::read(&out).unwrap();
     let header = String::from_utf8_lossy(&bytes[..128]);
-    assert!(header.contains(&format!("'shape': (54, {LATENT})")), "{header}");
+    assert!(
+        header.contains(&format!("'shape': (54, {LATENT})")),
+        "{header}"
+    );
     assert_eq!(bytes.len() % 64, (54 * LATENT * 8) % 64);
     let values: Vec<f64> = bytes[bytes.len() - 54 * LATENT * 8..]
         .chunks_exact(8)

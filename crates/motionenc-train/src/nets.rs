@@ -111,7 +111,7 @@ impl VaeNet {
 
     /// The VAE loss of a batch: mean squared reconstruction error plus `kl_weight` times the
     /// KL divergence to N(0, I) (summed over latent dimensions, averaged over the batch),
-    /// the loss of `tools/torch_vae.py`. Returns (loss, reconstruction).
+    /// the loss of `../shared/tools/torch_vae.py`. Returns (loss, reconstruction).
     pub fn loss(&self, x: Tensor<2>, kl_weight: f64) -> (Tensor<1>, Tensor<1>) {
         let (mu, logvar) = self.encode(x.clone());
         let std = logvar.clone().mul_scalar(0.5).exp();

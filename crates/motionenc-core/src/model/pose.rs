@@ -4,8 +4,8 @@
 //! The global part of a pose is where the body is and which way it faces: the motion root's
 //! translation and its heading (the twist of its rotation about the up axis). Those are not
 //! what a pose prior should learn (a walk is the same walk facing north or east), and a
-//! linear latent of every joint's rotation measured 5.6 cm mean error against 4.8 cm with the
-//! root out. So the VAE sees the 6D rotation of every animated joint, the root's with its
+//! linear latent of every joint's rotation reconstructs worse with the root's heading in than
+//! out (`docs/results.md`). So the VAE sees the 6D rotation of every animated joint, the root's with its
 //! heading removed; the global part becomes four joint-space channels per frame
 //! `[tx, ty, tz, heading_radians]` (heading unwrapped over time so curves through it are
 //! smooth).
