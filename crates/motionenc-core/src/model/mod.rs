@@ -45,7 +45,7 @@ pub const FORMAT: &str = "motionenc-model";
 /// The version of the file layout this crate reads and writes.
 pub const VERSION: &str = "1";
 
-/// The default model (trained on Bandai-Namco's motion datasets 2 and the dataset-1 subset; see
+/// The default model (trained on Bandai-Namco's dataset-2 and its dataset-1 subset; see
 /// `models/MODEL.md`).
 static EMBEDDED: &[u8] = include_bytes!("../../models/default.safetensors");
 
