@@ -62,10 +62,12 @@ pub fn model_id(model_file: &[u8]) -> String {
     format!("crc32:{:08x}", crc32fast::hash(model_file))
 }
 
-/// The identifier of the embedded default model (see [`model_id`]).
+/// The identifier of the embedded default model (see [`model_id`]), hashed once: every
+/// latent file opened checks it.
 #[must_use]
 pub fn embedded_id() -> String {
-    model_id(EMBEDDED)
+    static ID: OnceLock<String> = OnceLock::new();
+    ID.get_or_init(|| model_id(EMBEDDED)).clone()
 }
 
 /// What is wrong with a model file.
@@ -331,6 +333,20 @@ impl PoseModel {
         self.vae.mu.forward(&h, rows, &mut mu);
         self.vae.logvar.forward(&h, rows, &mut logvar);
         (mu, logvar)
+    }
+
+    /// The same model without its generators: what decoding latent codes needs (a sampler
+    /// keeps this copy, not the generators' weights).
+    #[must_use]
+    pub fn vae_only(&self) -> PoseModel {
+        PoseModel {
+            layout: self.layout.clone(),
+            info: self.info.clone(),
+            mean: self.mean.clone(),
+            std: self.std.clone(),
+            vae: self.vae.clone(),
+            generators: Vec::new(),
+        }
     }
 
     /// Body features of `rows` latent codes.

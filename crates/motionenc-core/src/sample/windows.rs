@@ -124,7 +124,7 @@ impl Windows {
                 file: id.clone(),
                 given: model_id.to_string(),
             }),
-            Space::Latent { .. } => Windows::latent(file, Cow::Owned(model.clone())),
+            Space::Latent { .. } => Windows::latent(file, Cow::Owned(model.vae_only())),
         }
     }
 
