@@ -149,6 +149,12 @@ fn eval_prints_every_row_as_json() {
     assert_eq!(rows.len(), 4);
     let vae = rows[0]["mpjpe_cm"].as_f64().unwrap();
     assert!(vae > 0.0 && vae < 3.0, "VAE error {vae} cm");
+    let worst = rows[0]["max_joint_error_cm"].as_f64().unwrap();
+    assert!(worst > vae && worst < 30.0, "VAE max error {worst} cm");
+    assert!(v["units"]["max_joint_error_cm"]
+        .as_str()
+        .unwrap()
+        .starts_with("cm"));
     // Generation at gaps 10, 30 and 60: 5 and 1 windows, and the clip too short for 60.
     let generation = v["generation"].as_array().unwrap();
     let gaps: Vec<_> = generation

@@ -76,7 +76,7 @@ const RECONSTRUCTION: [(&str, Option<Encoding>); 4] = [
 ];
 
 /// What the JSON's numbers are measured in.
-const UNITS: [(&str, &str); 3] = [
+const UNITS: [(&str, &str); 4] = [
     (
         "joint_angle_mse_per_sequence",
         "rad^2: squared geodesic angle of every body joint's local rotation, summed over a window's frames and joints, mean over windows",
@@ -84,6 +84,10 @@ const UNITS: [(&str, &str); 3] = [
     (
         "mpjpe_cm",
         "cm: mean over frames and joints of the world-position distance",
+    ),
+    (
+        "max_joint_error_cm",
+        "cm: largest world-position distance of any joint in any frame",
     ),
     ("rotation_error_deg", "degrees: mean geodesic angle over frames and body joints"),
 ];
@@ -250,6 +254,7 @@ fn row(name: &str, s: &Scores, cm_per_unit: f64) -> Value {
         "method": name,
         "joint_angle_mse_per_sequence": some.then(|| s.angle_mse_per_sequence()),
         "mpjpe_cm": some.then(|| s.mean_position_error() * cm_per_unit),
+        "max_joint_error_cm": some.then(|| s.max_position_error() * cm_per_unit),
         "rotation_error_deg": some.then(|| s.mean_rotation_error_deg()),
     })
 }
@@ -352,16 +357,23 @@ fn text(out: &Value) -> String {
             String::new()
         };
         s += &format!(
-            "\n{title}: {} sequences of {} frames{note}\n  {:<14} {:>14} {:>10} {:>10}\n",
-            t["sequences"], t["frames_per_sequence"], "", "angle MSE/seq", "MPJPE cm", "rot deg"
+            "\n{title}: {} sequences of {} frames{note}\n  {:<14} {:>14} {:>10} {:>10} {:>10}\n",
+            t["sequences"],
+            t["frames_per_sequence"],
+            "",
+            "angle MSE/seq",
+            "MPJPE cm",
+            "max cm",
+            "rot deg"
         );
         for r in t["rows"].as_array().into_iter().flatten() {
             let f = |k: &str| r[k].as_f64().unwrap_or(f64::NAN);
             s += &format!(
-                "  {:<14} {:>14.3} {:>10.3} {:>10.3}\n",
+                "  {:<14} {:>14.3} {:>10.3} {:>10.3} {:>10.3}\n",
                 r["method"].as_str().unwrap_or(""),
                 f("joint_angle_mse_per_sequence"),
                 f("mpjpe_cm"),
+                f("max_joint_error_cm"),
                 f("rotation_error_deg")
             );
         }
@@ -378,15 +390,16 @@ fn markdown(out: &Value) -> String {
     let num = |v: &Value| v.as_f64().map_or("-".to_string(), |x| format!("{x:.3}"));
     let r = &out["reconstruction"];
     let mut s = format!(
-        "Reconstruction: {} windows of {} frames from {} clips.\n\n| | angle MSE / seq (rad²) | MPJPE (cm) | rot. (deg) |\n|---|---|---|---|\n",
+        "Reconstruction: {} windows of {} frames from {} clips.\n\n| | angle MSE / seq (rad²) | MPJPE (cm) | max joint error (cm) | rot. (deg) |\n|---|---|---|---|---|\n",
         r["sequences"], r["frames_per_sequence"], out["clips"]
     );
     for row in r["rows"].as_array().into_iter().flatten() {
         s += &format!(
-            "| {} | {} | {} | {} |\n",
+            "| {} | {} | {} | {} | {} |\n",
             row["method"].as_str().unwrap_or(""),
             num(&row["joint_angle_mse_per_sequence"]),
             num(&row["mpjpe_cm"]),
+            num(&row["max_joint_error_cm"]),
             num(&row["rotation_error_deg"])
         );
     }

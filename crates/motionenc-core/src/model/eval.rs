@@ -10,7 +10,8 @@
 //!   This is the sum-over-sequence squared error the paper's figures read as (a window of 30
 //!   frames and 21 joints with a 3 degree error everywhere scores 30 * 21 * 0.052^2 = 1.7).
 //! - **Mean joint position error**: the mean over frames and joints of the distance between
-//!   predicted and true world positions (forward kinematics), in file units (cm for Bandai).
+//!   predicted and true world positions (forward kinematics), in file units (cm for Bandai);
+//!   also its maximum, the worst joint of the worst frame.
 //! - **Mean rotation error**: the mean geodesic angle in degrees over frames and body joints.
 //!
 //! ```
@@ -43,6 +44,7 @@ pub struct Scores {
     frames: usize,
     angle_sq_sum: f64,
     position_sum: f64,
+    position_max: f64,
     positions: usize,
     rotation_sum: f64,
     rotations: usize,
@@ -79,7 +81,9 @@ impl Scores {
             let a = world_positions(skeleton, &rotations, &translations);
             let b = world_positions(skeleton, &true_rotations, &true_translations);
             for (p, q) in a.iter().zip(&b) {
-                self.position_sum += p.distance(*q);
+                let distance = p.distance(*q);
+                self.position_sum += distance;
+                self.position_max = self.position_max.max(distance);
             }
             self.positions += n;
             self.frames += 1;
@@ -111,6 +115,12 @@ impl Scores {
         self.position_sum / self.positions.max(1) as f64
     }
 
+    /// Largest joint position error of any frame (file units).
+    #[must_use]
+    pub fn max_position_error(&self) -> f64 {
+        self.position_max
+    }
+
     /// Mean joint rotation error (degrees).
     #[must_use]
     pub fn mean_rotation_error_deg(&self) -> f64 {
@@ -123,6 +133,7 @@ impl Scores {
         self.frames += other.frames;
         self.angle_sq_sum += other.angle_sq_sum;
         self.position_sum += other.position_sum;
+        self.position_max = self.position_max.max(other.position_max);
         self.positions += other.positions;
         self.rotation_sum += other.rotation_sum;
         self.rotations += other.rotations;
