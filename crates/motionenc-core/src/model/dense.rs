@@ -5,6 +5,11 @@
 //! large matrix products rather than many small ones. Weights are stored as burn stores them,
 //! `[inputs, outputs]` row-major.
 //!
+//! Weights are half-precision (f16) values, what a model file stores: a layer keeps them as
+//! f32 for `gemm` and as f16 for products of a few rows, which then read half the bytes. A
+//! sampler decodes one pose at a time, and the f16 copy of a decoder fits in a core's L2 cache
+//! where the f32 one does not. Both copies hold the same values, so one row and a batch agree.
+//!
 //! ```
 //! use motionenc_core::model::Dense;
 //! let layer = Dense::new(2, 3, vec![1.0, 0.0, 2.0, 0.0, 1.0, -1.0], vec![0.5, 0.5, 0.5]).unwrap();
@@ -14,6 +19,7 @@
 //! ```
 
 use gemm::Parallelism;
+use half::f16;
 
 /// Rows below which one thread does the product (threads cost more than they save).
 const PARALLEL_ROWS: usize = 256;
@@ -22,25 +28,60 @@ const PARALLEL_ROWS: usize = 256;
 /// cost more than they save on a few rows.
 const GEMM_ROWS: usize = 4;
 
+/// Outputs per vector of the f16 kernel.
+const LANES: usize = 8;
+
 /// A fully connected layer.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Dense {
     inputs: usize,
     outputs: usize,
-    /// `[inputs, outputs]`, row-major.
+    /// `[inputs, outputs]`, row-major, each value an f16 one.
     weight: Vec<f32>,
+    /// The same values as f16 for products of a few rows, each row padded with zeros to
+    /// whole vectors ([`padded`] values).
+    half: Vec<f16>,
     bias: Vec<f32>,
+}
+
+/// Values per row of a layer's f16 copy: its outputs rounded up to whole vectors.
+fn padded(outputs: usize) -> usize {
+    outputs.next_multiple_of(LANES)
 }
 
 impl Dense {
     /// A layer from its weight (`inputs * outputs`, row-major `[inputs, outputs]`) and bias;
-    /// `None` when the lengths disagree.
+    /// `None` when the lengths disagree. Each weight is rounded to the nearest f16 value (one
+    /// beyond f16's range, ±65504, becomes infinite); the bias is kept as given.
     #[must_use]
     pub fn new(inputs: usize, outputs: usize, weight: Vec<f32>, bias: Vec<f32>) -> Option<Dense> {
-        (weight.len() == inputs * outputs && bias.len() == outputs).then_some(Dense {
+        if weight.len() != inputs * outputs || bias.len() != outputs {
+            return None;
+        }
+        let stride = padded(outputs);
+        let mut half = vec![f16::ZERO; inputs * stride];
+        if outputs > 0 {
+            for (to, from) in half
+                .chunks_exact_mut(stride)
+                .zip(weight.chunks_exact(outputs))
+            {
+                half::slice::HalfFloatSliceExt::convert_from_f32_slice(&mut to[..outputs], from);
+            }
+        }
+        let mut rounded = vec![0.0; inputs * outputs];
+        if outputs > 0 {
+            for (to, from) in rounded
+                .chunks_exact_mut(outputs)
+                .zip(half.chunks_exact(stride))
+            {
+                half::slice::HalfFloatSliceExt::convert_to_f32_slice(&from[..outputs], to);
+            }
+        }
+        Some(Dense {
             inputs,
             outputs,
-            weight,
+            weight: rounded,
+            half,
             bias,
         })
     }
@@ -89,7 +130,7 @@ impl Dense {
                 .chunks_exact(self.inputs)
                 .zip(out.chunks_exact_mut(self.outputs))
             {
-                simd::accumulate_row(x, &self.weight, y);
+                simd::accumulate_row(x, &self.weight, &self.half, y);
             }
             return;
         }
@@ -145,15 +186,87 @@ pub fn elu_in_place(values: &mut [f32]) {
 /// The element-wise kernels, compiled twice: for the baseline x86-64 (SSE2, 4 lanes) and for
 /// AVX2 with FMA (8 lanes), the latter chosen at run time when the CPU has it.
 mod simd {
-    /// `y += x W` for one row `x` (`W` is `[x.len(), y.len()]` row-major).
-    pub fn accumulate_row(x: &[f32], weight: &[f32], y: &mut [f32]) {
+    use half::f16;
+
+    use super::{padded, LANES};
+
+    /// `y += x W` for one row `x` (`W` is `[x.len(), y.len()]` row-major, given as f32 and as
+    /// padded f16 with the same values): from the f16 copy where the CPU converts f16 itself.
+    pub fn accumulate_row(x: &[f32], weight: &[f32], half: &[f16], y: &mut [f32]) {
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        if std::arch::is_x86_feature_detected!("avx2")
+            && std::arch::is_x86_feature_detected!("fma")
+            && std::arch::is_x86_feature_detected!("f16c")
         {
-            // SAFETY: the CPU has AVX2 and FMA (checked just above).
-            return unsafe { accumulate_row_avx2(x, weight, y) };
+            // SAFETY: the CPU has AVX2, FMA and F16C (checked just above).
+            return unsafe { accumulate_row_f16c(x, half, y) };
         }
-        accumulate_row_kernel(x, weight, y, |a, b, c| a * b + c);
+        let _ = half;
+        accumulate_row_kernel(x, weight, y);
+    }
+
+    /// [`accumulate_row`] from the f16 copy: eight outputs (one vector) at a time, four input
+    /// rows per pass (as [`accumulate_row_kernel`], in the same order of operations), each
+    /// weight converted to f32 by `vcvtph2ps`. The last, partial vector goes through a copy.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma,f16c")]
+    unsafe fn accumulate_row_f16c(x: &[f32], half: &[f16], y: &mut [f32]) {
+        use std::arch::x86_64::{
+            __m128i, _mm256_cvtph_ps, _mm256_fmadd_ps, _mm256_loadu_ps, _mm256_set1_ps,
+            _mm256_storeu_ps, _mm_loadu_si128,
+        };
+        let n = y.len();
+        let stride = padded(n);
+        assert_eq!(half.len(), x.len() * stride, "f16 weight length");
+        let vectors = n / LANES;
+        let mut tail = [0.0f32; LANES];
+        tail[..n - vectors * LANES].copy_from_slice(&y[vectors * LANES..]);
+        // Vector `v` of the outputs, read from and written to the eight values at `out`, plus
+        // `x[row] W[row, v]` for each pair `(x[row] broadcast, row)`. (Macros, not closures:
+        // the intrinsics must be compiled with this function's target features.)
+        macro_rules! vector {
+            ($out:expr, $v:expr, $(($x:expr, $row:expr)),+) => {{
+                let (out, v): (*mut f32, usize) = ($out, $v);
+                // SAFETY: `out` points at eight values (of `y` or of `tail`).
+                let mut acc = unsafe { _mm256_loadu_ps(out) };
+                $(
+                    let at: usize = $row * stride + v * LANES;
+                    debug_assert!(at + LANES <= half.len());
+                    // SAFETY: `row < x.len()` and `v < stride / LANES`, so the eight values
+                    // are in `half`; unaligned loads are allowed.
+                    let w = unsafe { _mm_loadu_si128(half.as_ptr().add(at).cast::<__m128i>()) };
+                    acc = _mm256_fmadd_ps($x, _mm256_cvtph_ps(w), acc);
+                )+
+                // SAFETY: as the load above.
+                unsafe { _mm256_storeu_ps(out, acc) };
+            }};
+        }
+        let out = |v: usize, y: &mut [f32], tail: &mut [f32; LANES]| -> *mut f32 {
+            if v < vectors {
+                y[v * LANES..(v + 1) * LANES].as_mut_ptr()
+            } else {
+                tail.as_mut_ptr()
+            }
+        };
+        // Four rows per pass: each output is loaded and stored once per four multiply-adds,
+        // and the vectors are independent chains.
+        let fours = x.len() / 4 * 4;
+        for i in (0..fours).step_by(4) {
+            let b = |k: usize| _mm256_set1_ps(x[i + k]);
+            let (x0, x1, x2, x3) = (b(0), b(1), b(2), b(3));
+            for v in 0..stride / LANES {
+                let out = out(v, y, &mut tail);
+                vector!(out, v, (x0, i), (x1, i + 1), (x2, i + 2), (x3, i + 3));
+            }
+        }
+        for (i, &x0) in x.iter().enumerate().skip(fours) {
+            let x0 = _mm256_set1_ps(x0);
+            for v in 0..stride / LANES {
+                let out = out(v, y, &mut tail);
+                vector!(out, v, (x0, i));
+            }
+        }
+        y[vectors * LANES..].copy_from_slice(&tail[..n - vectors * LANES]);
     }
 
     /// ELU (alpha 1) in place.
@@ -169,26 +282,16 @@ mod simd {
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
-    unsafe fn accumulate_row_avx2(x: &[f32], weight: &[f32], y: &mut [f32]) {
-        accumulate_row_kernel(x, weight, y, f32::mul_add);
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2,fma")]
     unsafe fn elu_avx2(values: &mut [f32]) {
         elu_kernel(values);
     }
 
     /// Four input rows at a time, so each output is loaded and stored once per four
-    /// multiply-adds; the loop over outputs vectorises. `madd(a, b, c)` is `a * b + c`: fused
-    /// where the CPU has FMA (without it `f32::mul_add` is a slow library call).
+    /// multiply-adds; the loop over outputs vectorises. Not fused: without FMA in the CPU,
+    /// `f32::mul_add` is a slow library call.
     #[inline(always)]
-    fn accumulate_row_kernel(
-        x: &[f32],
-        weight: &[f32],
-        y: &mut [f32],
-        madd: impl Fn(f32, f32, f32) -> f32,
-    ) {
+    fn accumulate_row_kernel(x: &[f32], weight: &[f32], y: &mut [f32]) {
+        let madd = |a: f32, b: f32, c: f32| a * b + c;
         let n = y.len();
         let mut rows = weight.chunks_exact(4 * n);
         let mut inputs = x.chunks_exact(4);
@@ -248,31 +351,57 @@ mod tests {
     use super::*;
 
     /// One row, a few rows (each its own vector-matrix product) and many rows (gemm, on
-    /// threads) give the naive sums; 7 inputs leave a remainder after the groups of four.
+    /// threads) give the naive sums of the layer's (f16-rounded) weights; 7 inputs leave a
+    /// remainder after the groups of four, and 5 and 21 outputs a partial vector.
     #[test]
     fn forward_matches_a_naive_product_at_every_row_count() {
-        let (inputs, outputs) = (7, 5);
-        let weight: Vec<f32> = (0..inputs * outputs)
-            .map(|i| (i as f32 * 0.37).sin())
-            .collect();
-        let bias: Vec<f32> = (0..outputs).map(|i| i as f32 * 0.1).collect();
-        let layer = Dense::new(inputs, outputs, weight.clone(), bias.clone()).unwrap();
-        let mut y = Vec::new();
-        for rows in [1, 2, GEMM_ROWS, PARALLEL_ROWS + 44] {
-            let x: Vec<f32> = (0..rows * inputs)
-                .map(|i| (i as f32 * 0.11).cos())
+        for (inputs, outputs) in [(7, 5), (9, 21), (16, 32)] {
+            let weight: Vec<f32> = (0..inputs * outputs)
+                .map(|i| (i as f32 * 0.37).sin())
                 .collect();
-            layer.forward(&x, rows, &mut y);
-            assert_eq!(y.len(), rows * outputs);
-            for r in 0..rows {
-                for o in 0..outputs {
-                    let naive: f32 = bias[o]
-                        + (0..inputs)
-                            .map(|i| x[r * inputs + i] * weight[i * outputs + o])
-                            .sum::<f32>();
-                    assert!((y[r * outputs + o] - naive).abs() < 1e-5, "{rows} rows");
+            let bias: Vec<f32> = (0..outputs).map(|i| i as f32 * 0.1).collect();
+            let layer = Dense::new(inputs, outputs, weight.clone(), bias.clone()).unwrap();
+            for (w, r) in weight.iter().zip(layer.weight()) {
+                assert_eq!(*r, f16::from_f32(*w).to_f32());
+            }
+            let weight = layer.weight();
+            let mut y = Vec::new();
+            for rows in [1, 2, GEMM_ROWS, PARALLEL_ROWS + 44] {
+                let x: Vec<f32> = (0..rows * inputs)
+                    .map(|i| (i as f32 * 0.11).cos())
+                    .collect();
+                layer.forward(&x, rows, &mut y);
+                assert_eq!(y.len(), rows * outputs);
+                for r in 0..rows {
+                    for o in 0..outputs {
+                        let naive: f32 = bias[o]
+                            + (0..inputs)
+                                .map(|i| x[r * inputs + i] * weight[i * outputs + o])
+                                .sum::<f32>();
+                        assert!((y[r * outputs + o] - naive).abs() < 1e-5, "{rows} rows");
+                    }
                 }
             }
+        }
+    }
+
+    /// One row through the f16 copy and the same row in a batch through gemm's f32 copy
+    /// agree: both hold the same values.
+    #[test]
+    fn one_row_and_a_batch_agree() {
+        let (inputs, outputs) = (64, 126);
+        let weight: Vec<f32> = (0..inputs * outputs)
+            .map(|i| 0.1 * (i as f32 * 0.618).sin())
+            .collect();
+        let layer = Dense::new(inputs, outputs, weight, vec![0.5; outputs]).unwrap();
+        let x: Vec<f32> = (0..GEMM_ROWS * inputs)
+            .map(|i| (i as f32 * 0.3).cos())
+            .collect();
+        let (mut batch, mut one) = (Vec::new(), Vec::new());
+        layer.forward(&x, GEMM_ROWS, &mut batch);
+        layer.forward(&x[..inputs], 1, &mut one);
+        for (a, b) in one.iter().zip(&batch[..outputs]) {
+            assert!((a - b).abs() < 1e-5, "{a} {b}");
         }
     }
 

@@ -88,7 +88,9 @@ pub enum ModelError {
     Metadata { key: &'static str, message: String },
     #[error("tensor `{name}` is missing")]
     MissingTensor { name: String },
-    #[error("tensor `{name}` has dtype {dtype:?} and shape {shape:?}, expected F32 {expected:?}")]
+    #[error(
+        "tensor `{name}` has dtype {dtype:?} and shape {shape:?}, expected F16 or F32 {expected:?}"
+    )]
     BadTensor {
         name: String,
         dtype: Dtype,
@@ -448,33 +450,47 @@ impl PoseModel {
         out
     }
 
-    /// The model as a safetensors file (F32 tensors; layout in `docs/model.md`).
+    /// The model as a safetensors file (layout in `docs/model.md`): weights as F16 (the values
+    /// a [`Dense`] layer holds), biases and the normalisation as F32.
     pub fn to_bytes(&self) -> Result<Vec<u8>, ModelError> {
-        let to_bytes = |v: &[f32]| -> Vec<u8> { v.iter().flat_map(|x| x.to_le_bytes()).collect() };
-        let mut owned: Vec<(String, Vec<usize>, Vec<u8>)> = vec![
+        let f32_bytes = |v: &[f32]| -> Vec<u8> { v.iter().flat_map(|x| x.to_le_bytes()).collect() };
+        let f16_bytes = |v: &[f32]| -> Vec<u8> {
+            v.iter()
+                .flat_map(|&x| half::f16::from_f32(x).to_le_bytes())
+                .collect()
+        };
+        let mut owned: Vec<(String, Dtype, Vec<usize>, Vec<u8>)> = vec![
             (
                 "norm.mean".into(),
+                Dtype::F32,
                 vec![self.mean.len()],
-                to_bytes(&self.mean),
+                f32_bytes(&self.mean),
             ),
-            ("norm.std".into(), vec![self.std.len()], to_bytes(&self.std)),
+            (
+                "norm.std".into(),
+                Dtype::F32,
+                vec![self.std.len()],
+                f32_bytes(&self.std),
+            ),
         ];
         for (name, layer) in self.layers() {
             owned.push((
                 format!("{name}.weight"),
+                Dtype::F16,
                 vec![layer.inputs(), layer.outputs()],
-                to_bytes(layer.weight()),
+                f16_bytes(layer.weight()),
             ));
             owned.push((
                 format!("{name}.bias"),
+                Dtype::F32,
                 vec![layer.outputs()],
-                to_bytes(layer.bias()),
+                f32_bytes(layer.bias()),
             ));
         }
         let views = owned
             .iter()
-            .map(|(n, shape, data)| {
-                safetensors::tensor::TensorView::new(Dtype::F32, shape.clone(), data)
+            .map(|(n, dtype, shape, data)| {
+                safetensors::tensor::TensorView::new(*dtype, shape.clone(), data)
                     .map(|v| (n.clone(), v))
             })
             .collect::<Result<Vec<_>, _>>()?;
@@ -545,18 +561,24 @@ impl PoseModel {
             let t = tensors
                 .tensor(name)
                 .map_err(|_| ModelError::MissingTensor { name: name.into() })?;
-            if t.dtype() != Dtype::F32 || t.shape() != expected {
-                return Err(ModelError::BadTensor {
+            match (t.dtype(), t.shape() == expected) {
+                (Dtype::F32, true) => Ok(t
+                    .data()
+                    .chunks_exact(4)
+                    .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+                    .collect()),
+                (Dtype::F16, true) => Ok(t
+                    .data()
+                    .chunks_exact(2)
+                    .map(|b| half::f16::from_le_bytes([b[0], b[1]]).to_f32())
+                    .collect()),
+                _ => Err(ModelError::BadTensor {
                     name: name.into(),
                     dtype: t.dtype(),
                     shape: t.shape().to_vec(),
                     expected: expected.to_vec(),
-                });
+                }),
             }
-            Ok(t.data()
-                .chunks_exact(4)
-                .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-                .collect())
         };
         let dense = |name: &str, inputs: usize, outputs: usize| -> Result<Dense, ModelError> {
             let weight = read(&format!("{name}.weight"), &[inputs, outputs])?;
