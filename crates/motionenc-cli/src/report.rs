@@ -2,6 +2,9 @@
 
 use std::fmt;
 
+use motionenc_core::codec::EncodeError;
+use motionenc_core::model::{InbetweenError, SkeletonMismatch};
+
 /// Prints an error as one `error:` line (the causes joined with `: `), unless it only says
 /// that a batch's failures were already reported one by one.
 pub fn report(e: &anyhow::Error) {
@@ -25,7 +28,21 @@ pub fn error_line(e: &anyhow::Error) -> String {
         }
         line.push_str(&text);
     }
+    if e.chain().any(is_skeleton_mismatch) {
+        line.push_str(
+            "; use `--space joint`, or train a model on this skeleton with \
+             `motionenc train vae --data DIR -o MODEL` and pass `--model MODEL`",
+        );
+    }
     line
+}
+
+/// Whether an error is the model's refusal of a clip's skeleton, which the CLI answers with
+/// the flags that get past it (the library's error names no flag).
+fn is_skeleton_mismatch(e: &(dyn std::error::Error + 'static)) -> bool {
+    e.is::<SkeletonMismatch>()
+        || matches!(e.downcast_ref(), Some(EncodeError::Skeleton(_)))
+        || matches!(e.downcast_ref(), Some(InbetweenError::Skeleton(_)))
 }
 
 /// The error of a batch in which some files failed; they were already reported one by one,

@@ -101,10 +101,7 @@ pub enum ModelError {
 
 /// A clip whose skeleton is not the one a model was trained on.
 #[derive(Debug, Clone, PartialEq, Eq, Error)]
-#[error(
-    "the clip's skeleton ({clip}) is not the model's ({model}); use `--space joint`, or train a \
-     model on this skeleton with `motionenc train vae --data DIR -o MODEL` and pass `--model MODEL`"
-)]
+#[error("the clip's skeleton ({clip}) is not the model's ({model})")]
 pub struct SkeletonMismatch {
     pub clip: String,
     pub model: String,
