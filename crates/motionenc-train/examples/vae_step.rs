@@ -25,7 +25,7 @@ fn main() {
     let batch = 256;
     let device = Device::flex().autodiff();
     device.seed(42);
-    let mut model = VaeNet::new(inputs, hidden, latent, &device);
+    let mut model = VaeNet::new(inputs, hidden, latent, None, &device);
     let mut optim = AdamConfig::new().with_epsilon(1e-5).init();
     let batches: Vec<Tensor<2>> = (0..16)
         .map(|_| Tensor::random([batch, inputs], Distribution::Uniform(-1.0, 1.0), &device))

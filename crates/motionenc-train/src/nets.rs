@@ -68,7 +68,8 @@ fn elu1<const D: usize>(t: Tensor<D>) -> Tensor<D> {
     relu(t) + negative
 }
 
-/// The pose VAE: `x -> 2 x (Linear, ELU) -> (mu, logvar)`, `z -> 2 x (Linear, ELU) -> x`.
+/// The pose VAE: `x -> 2 x (Linear, ELU) -> (mu, logvar)`, `z -> 2 x (Linear, ELU) -> x`,
+/// with linear paths beside both networks when built from principal axes (see core's `Vae`).
 #[derive(Module, Debug)]
 pub struct VaeNet {
     pub enc1: Linear,
@@ -78,35 +79,136 @@ pub struct VaeNet {
     pub dec1: Linear,
     pub dec2: Linear,
     pub out: Linear,
+    pub enc_linear: Option<Linear>,
+    pub dec_linear: Option<Linear>,
+}
+
+/// The linear maps of a VAE that starts as principal component analysis: features ->
+/// whitened coordinates on the leading principal axes, and back.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PrincipalAxes {
+    /// `[dims, latent]`: column `k` is axis `k` over the square root of its variance.
+    pub encode: Vec<f32>,
+    /// `[latent, dims]`: row `k` is axis `k` times the square root of its variance.
+    pub decode: Vec<f32>,
+}
+
+impl PrincipalAxes {
+    /// The leading `latent` principal axes of `rows` rows of `x` (`dims` values each, already
+    /// centred: normalised features have mean zero). Axes beyond `dims`, or of no variance,
+    /// are zero.
+    #[must_use]
+    pub fn of(x: &[f32], dims: usize, latent: usize) -> PrincipalAxes {
+        let rows = x.len() / dims.max(1);
+        let mut covariance = nalgebra::DMatrix::<f64>::zeros(dims, dims);
+        // X^T X a block of rows at a time (a matrix product each, not one update per row).
+        for block in x.chunks(4096 * dims.max(1)) {
+            let b = nalgebra::DMatrix::from_row_iterator(
+                block.len() / dims,
+                dims,
+                block.iter().map(|&v| f64::from(v)),
+            );
+            covariance += b.transpose() * &b;
+        }
+        covariance /= rows.max(1) as f64;
+        let eigen = nalgebra::SymmetricEigen::new(covariance);
+        let mut order: Vec<usize> = (0..dims).collect();
+        order.sort_by(|&a, &b| eigen.eigenvalues[b].total_cmp(&eigen.eigenvalues[a]));
+        let (mut encode, mut decode) = (vec![0.0; dims * latent], vec![0.0; latent * dims]);
+        for (k, &axis) in order.iter().take(latent).enumerate() {
+            let variance = eigen.eigenvalues[axis];
+            if variance <= 1e-12 {
+                continue;
+            }
+            let sd = variance.sqrt();
+            for d in 0..dims {
+                let v = eigen.eigenvectors[(d, axis)];
+                encode[d * latent + k] = (v / sd) as f32;
+                decode[k * dims + d] = (v * sd) as f32;
+            }
+        }
+        PrincipalAxes { encode, decode }
+    }
 }
 
 impl VaeNet {
     /// A VAE for `dims` features, `hidden` units and `latent` codes, initialised from the
-    /// device's seed.
+    /// device's seed. With `axes`, it has linear paths that start as those axes, and the
+    /// networks' output layers start near zero, so training starts from the principal
+    /// component reconstruction and learns what it leaves over.
     #[must_use]
-    pub fn new(dims: usize, hidden: usize, latent: usize, device: &Device) -> VaeNet {
+    pub fn new(
+        dims: usize,
+        hidden: usize,
+        latent: usize,
+        axes: Option<&PrincipalAxes>,
+        device: &Device,
+    ) -> VaeNet {
         let lin = |i, o| LinearConfig::new(i, o).init(device);
+        // Scaled initial values are detached into fresh leaves: a parameter that is itself a
+        // computation would have its graph consumed by the first backward pass.
+        let small = |mut l: Linear| {
+            l.weight = l.weight.map(|w| w.mul_scalar(0.01).detach().require_grad());
+            l
+        };
+        let fixed = |weight: &[f32], inputs: usize, outputs: usize| {
+            let mut l = lin(inputs, outputs);
+            l.weight = Param::from_tensor(matrix(weight.to_vec(), inputs, outputs, device));
+            l.bias = Some(Param::from_tensor(vector(vec![0.0; outputs], device)));
+            l
+        };
+        let (mu, logvar, out) = (lin(hidden, latent), lin(hidden, latent), lin(hidden, dims));
+        let (mu, logvar, out, enc_linear, dec_linear) = match axes {
+            Some(a) => {
+                // Codes start as whitened principal coordinates (unit variance), so the
+                // posterior starts narrow: a standard deviation of 0.05, not about 1.
+                let mut logvar = small(logvar);
+                logvar.bias = logvar
+                    .bias
+                    .map(|b| b.map(|b| b.zeros_like().add_scalar(-6.0).detach().require_grad()));
+                (
+                    small(mu),
+                    logvar,
+                    small(out),
+                    Some(fixed(&a.encode, dims, latent)),
+                    Some(fixed(&a.decode, latent, dims)),
+                )
+            }
+            None => (mu, logvar, out, None, None),
+        };
         VaeNet {
             enc1: lin(dims, hidden),
             enc2: lin(hidden, hidden),
-            mu: lin(hidden, latent),
-            logvar: lin(hidden, latent),
+            mu,
+            logvar,
             dec1: lin(latent, hidden),
             dec2: lin(hidden, hidden),
-            out: lin(hidden, dims),
+            out,
+            enc_linear,
+            dec_linear,
         }
     }
 
     /// Posterior mean and log-variance of normalised features `[batch, dims]`.
     pub fn encode(&self, x: Tensor<2>) -> (Tensor<2>, Tensor<2>) {
-        let h = elu1(self.enc2.forward(elu1(self.enc1.forward(x))));
-        (self.mu.forward(h.clone()), self.logvar.forward(h))
+        let h = elu1(self.enc2.forward(elu1(self.enc1.forward(x.clone()))));
+        let mu = self.mu.forward(h.clone());
+        let mu = match &self.enc_linear {
+            Some(l) => mu + l.forward(x),
+            None => mu,
+        };
+        (mu, self.logvar.forward(h))
     }
 
     /// Normalised features of codes `[batch, latent]`.
     pub fn decode(&self, z: Tensor<2>) -> Tensor<2> {
-        self.out
-            .forward(elu1(self.dec2.forward(elu1(self.dec1.forward(z)))))
+        let x = self
+            .out
+            .forward(elu1(self.dec2.forward(elu1(self.dec1.forward(z.clone())))));
+        match &self.dec_linear {
+            Some(l) => x + l.forward(z),
+            None => x,
+        }
     }
 
     /// The VAE loss of a batch: mean squared reconstruction error plus `kl_weight` times the
@@ -133,6 +235,8 @@ impl VaeNet {
             dec1: linear(&vae.dec1, device),
             dec2: linear(&vae.dec2, device),
             out: linear(&vae.out, device),
+            enc_linear: vae.enc_linear.as_ref().map(|l| linear(l, device)),
+            dec_linear: vae.dec_linear.as_ref().map(|l| linear(l, device)),
         }
     }
 
@@ -147,6 +251,8 @@ impl VaeNet {
             dec1: dense(&self.dec1),
             dec2: dense(&self.dec2),
             out: dense(&self.out),
+            enc_linear: self.enc_linear.as_ref().map(dense),
+            dec_linear: self.dec_linear.as_ref().map(dense),
         }
     }
 }
@@ -309,10 +415,24 @@ mod tests {
         device.seed(7);
         let (joints, hidden, latent, rows) = (5, 64, 8, 300);
         let dims = 6 * joints;
-        let vae = VaeNet::new(dims, hidden, latent, &device);
+        let x: Vec<f32> = (0..rows * dims).map(|i| (i as f32 * 0.013).sin()).collect();
+        let axes = PrincipalAxes::of(&x, dims, latent);
+        // Weights as core holds them (f16 values), so both sides compute with the same ones.
+        let round = |l: &Linear| linear(&dense(l), &device);
+        let vae = VaeNet::new(dims, hidden, latent, Some(&axes), &device);
+        let vae = VaeNet::from_core(&vae.to_core(), &device);
         let generators: Vec<(GeneratorKind, GeneratorNet)> = GeneratorKind::ALL
             .into_iter()
-            .map(|k| (k, GeneratorNet::new(k, latent, hidden, &device)))
+            .map(|k| {
+                let g = GeneratorNet::new(k, latent, hidden, &device);
+                let g = GeneratorNet {
+                    l1: round(&g.l1),
+                    l2: round(&g.l2),
+                    mean: round(&g.mean),
+                    logvar: round(&g.logvar),
+                };
+                (k, g)
+            })
             .collect();
         let mean: Vec<f32> = (0..dims).map(|i| 0.1 * (i as f32).sin()).collect();
         let std: Vec<f32> = (0..dims).map(|i| 0.5 + 0.01 * i as f32).collect();
@@ -335,7 +455,6 @@ mod tests {
         // The file round trip is exact.
         let core = PoseModel::from_bytes(&core.to_bytes().unwrap()).unwrap();
 
-        let x: Vec<f32> = (0..rows * dims).map(|i| (i as f32 * 0.013).sin()).collect();
         let normalised: Vec<f32> = x
             .chunks(dims)
             .flat_map(|r| r.iter().zip(&mean).zip(&std).map(|((v, m), s)| (v - m) / s))

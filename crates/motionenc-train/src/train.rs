@@ -11,6 +11,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use burn::grad_clipping::GradientClippingConfig;
 use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer, OptimizerRecord};
 use burn::prelude::*;
@@ -23,7 +24,9 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::data::{windows, Dataset};
-use crate::nets::{eval_curves, kl_to_standard_normal, matrix, to_vec, GeneratorNet, VaeNet};
+use crate::nets::{
+    eval_curves, kl_to_standard_normal, matrix, to_vec, GeneratorNet, PrincipalAxes, VaeNet,
+};
 
 /// Why a training run stopped.
 #[derive(Debug, Error)]
@@ -32,6 +35,13 @@ pub enum TrainError {
     Checkpoint { path: String, message: String },
     #[error("no training windows of {window} frames (clips too short?)")]
     NoWindows { window: usize },
+    #[error("{stage} training diverged at epoch {epoch}, step {step} (loss {loss}); try a lower learning rate")]
+    Diverged {
+        stage: String,
+        epoch: usize,
+        step: usize,
+        loss: f64,
+    },
 }
 
 /// Settings of a training run.
@@ -47,6 +57,10 @@ pub struct TrainConfig {
     pub batch: usize,
     pub learning_rate: f64,
     pub seed: u64,
+    /// Whether the VAE has linear paths beside its networks, starting from the training
+    /// features' principal axes (see `nets::VaeNet::new`).
+    #[serde(default)]
+    pub linear_path: bool,
 }
 
 impl Default for TrainConfig {
@@ -60,6 +74,7 @@ impl Default for TrainConfig {
             batch: 256,
             learning_rate: 1e-3,
             seed: 0,
+            linear_path: true,
         }
     }
 }
@@ -293,7 +308,10 @@ pub fn train_vae(
     let x = normalised_frames(&data.train_frames(), mean, std);
     let valid = normalised_frames(&data.valid_frames(), mean, std);
     let rows = x.len() / dims;
-    let mut model = VaeNet::new(dims, config.hidden, config.latent, &device);
+    let axes = config
+        .linear_path
+        .then(|| PrincipalAxes::of(&x, dims, config.latent));
+    let mut model = VaeNet::new(dims, config.hidden, config.latent, axes.as_ref(), &device);
     let mut optim = AdamConfig::new().with_epsilon(1e-5).init();
     let ckpt = checkpoint.map(|dir| Checkpoint {
         dir: dir.to_path_buf(),
@@ -323,6 +341,14 @@ pub fn train_vae(
             let xb = matrix(batch.clone(), idx.len(), dims, &device);
             let (loss, recon) = model.loss(xb, config.kl_weight);
             let recon = f64::from(recon.clone().into_scalar::<f32>());
+            if !recon.is_finite() {
+                return Err(TrainError::Diverged {
+                    stage: "vae".into(),
+                    epoch: epoch + 1,
+                    step,
+                    loss: recon,
+                });
+            }
             let grads = GradientsParams::from_grads(loss.backward(), &model);
             model = optim.step(config.learning_rate, model, grads);
             epoch_loss += recon;
@@ -496,7 +522,12 @@ pub fn train_generator(
     let decoder = VaeNet::from_core(&frozen, &device).no_grad();
     let s = window_times(window);
     let mut net = GeneratorNet::new(kind, latent, config.hidden, &device);
-    let mut optim = AdamConfig::new().with_epsilon(1e-5).init();
+    // Gradients clipped by norm: a sine's frequency and phase can send one step far enough to
+    // make the loss explode.
+    let mut optim = AdamConfig::new()
+        .with_epsilon(1e-5)
+        .with_grad_clipping(Some(GradientClippingConfig::Norm(1.0)))
+        .init();
     let ckpt = checkpoint.map(|dir| Checkpoint {
         dir: dir.to_path_buf(),
         name: format!("generator-{kind}"),
@@ -529,6 +560,14 @@ pub fn train_generator(
                 true,
             );
             let value = f64::from(loss.clone().into_scalar::<f32>());
+            if !value.is_finite() {
+                return Err(TrainError::Diverged {
+                    stage: kind.name().into(),
+                    epoch: epoch + 1,
+                    step,
+                    loss: value,
+                });
+            }
             let grads = GradientsParams::from_grads(loss.backward(), &net);
             net = optim.step(config.learning_rate, net, grads);
             epoch_loss += value;

@@ -66,6 +66,11 @@ pub struct TrainArgs {
     /// `Left`/`Right`).
     #[arg(long)]
     pub mirror: bool,
+    /// Train the VAE without the linear paths beside its networks (the paper's VAE). With
+    /// them (the default) training starts from the principal axes of the training poses,
+    /// which reconstruct motion unlike the training data far better.
+    #[arg(long)]
+    pub no_linear_path: bool,
     /// Checkpoint folder, resumed when it exists (default: `<output>.ckpt`).
     #[arg(long)]
     pub checkpoint: Option<PathBuf>,
@@ -90,6 +95,7 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
         batch: args.batch,
         learning_rate: args.lr,
         seed: args.seed,
+        linear_path: !args.no_linear_path,
     };
     let selection = Selection {
         limit: args.limit,

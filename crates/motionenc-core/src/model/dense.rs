@@ -125,6 +125,27 @@ impl Dense {
         for _ in 0..rows {
             out.extend_from_slice(&self.bias);
         }
+        self.accumulate(x, rows, out);
+    }
+
+    /// `out += x W + b` for `rows` rows of `x`: a layer whose output is added to another's
+    /// (a linear path beside a network).
+    ///
+    /// # Panics
+    /// If `x` does not hold `rows * inputs` values or `out` not `rows * outputs`.
+    pub fn forward_add(&self, x: &[f32], rows: usize, out: &mut [f32]) {
+        assert_eq!(x.len(), rows * self.inputs, "input length");
+        assert_eq!(out.len(), rows * self.outputs, "output length");
+        for row in out.chunks_exact_mut(self.outputs.max(1)) {
+            for (o, b) in row.iter_mut().zip(&self.bias) {
+                *o += b;
+            }
+        }
+        self.accumulate(x, rows, out);
+    }
+
+    /// `out += x W` (lengths checked by the callers).
+    fn accumulate(&self, x: &[f32], rows: usize, out: &mut [f32]) {
         if rows < GEMM_ROWS {
             for (x, y) in x
                 .chunks_exact(self.inputs)
@@ -140,7 +161,7 @@ impl Dense {
             Parallelism::None
         };
         // SAFETY: the three buffers hold rows*outputs, rows*inputs and inputs*outputs values
-        // (checked above and in `new`), all row-major with the strides given; `out` does not
+        // (checked by the callers and in `new`), all row-major with the strides given; `out` does not
         // alias `x` or the weight.
         unsafe {
             gemm::gemm(

@@ -123,7 +123,12 @@ pub struct ModelInfo {
     pub training: serde_json::Map<String, serde_json::Value>,
 }
 
-/// Encoder, decoder and the heads of one VAE.
+/// Encoder, decoder and the heads of one VAE, and its linear paths when it has them.
+///
+/// With linear paths the posterior mean is `mu(h) + enc_linear(x)` and the decoded features
+/// `out(h) + dec_linear(z)`: the networks learn what the linear maps (principal axes when
+/// training starts) leave over. A linear map extrapolates to poses unlike the training ones
+/// where the networks alone saturate.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Vae {
     pub enc1: Dense,
@@ -133,6 +138,10 @@ pub struct Vae {
     pub dec1: Dense,
     pub dec2: Dense,
     pub out: Dense,
+    /// Features -> latent, added to the posterior mean.
+    pub enc_linear: Option<Dense>,
+    /// Latent -> features, added to the decoded features.
+    pub dec_linear: Option<Dense>,
 }
 
 /// A generator: `(z_0, z_M)` -> mean and log-variance of the curve parameters.
@@ -188,6 +197,14 @@ impl PoseModel {
             && vae.out.outputs() == d
             && vae.mu.outputs() == info.latent
             && vae.dec1.inputs() == info.latent
+            && vae
+                .enc_linear
+                .as_ref()
+                .is_none_or(|l| l.inputs() == d && l.outputs() == info.latent)
+            && vae
+                .dec_linear
+                .as_ref()
+                .is_none_or(|l| l.inputs() == info.latent && l.outputs() == d)
             && generators.iter().all(|(k, g)| {
                 g.l1.inputs() == 2 * info.latent && g.mean.outputs() == k.param_count(info.latent)
             });
@@ -330,6 +347,9 @@ impl PoseModel {
         let h = hidden_pass(&self.vae.enc1, &self.vae.enc2, &x, rows);
         let (mut mu, mut logvar) = (Vec::new(), Vec::new());
         self.vae.mu.forward(&h, rows, &mut mu);
+        if let Some(linear) = &self.vae.enc_linear {
+            linear.forward_add(&x, rows, &mut mu);
+        }
         self.vae.logvar.forward(&h, rows, &mut logvar);
         (mu, logvar)
     }
@@ -400,6 +420,9 @@ impl PoseModel {
             .dec2
             .forward_elu(&scratch.h1, rows, &mut scratch.h2);
         self.vae.out.forward(&scratch.h2, rows, out);
+        if let Some(linear) = &self.vae.dec_linear {
+            linear.forward_add(z, rows, out);
+        }
     }
 
     /// Mean and log-variance of the curve parameters for `rows` endpoint pairs
@@ -432,6 +455,11 @@ impl PoseModel {
             ("out", &v.out),
         ]
         .into_iter()
+        .chain(
+            [("enc_linear", &v.enc_linear), ("dec_linear", &v.dec_linear)]
+                .into_iter()
+                .filter_map(|(n, l)| l.as_ref().map(|l| (n, l))),
+        )
         .map(|(n, l)| (format!("vae.{n}"), l))
         .collect();
         for (kind, g) in &self.generators {
@@ -583,6 +611,11 @@ impl PoseModel {
             Ok(Dense::new(inputs, outputs, weight, bias).expect("lengths checked by `read`"))
         };
         let (d, h, l) = (layout.body_dims(), info.hidden, info.latent);
+        // A linear path is there when its weight is (models before them have none).
+        let optional = |name: &str, inputs: usize, outputs: usize| {
+            let present = tensors.tensor(&format!("{name}.weight")).is_ok();
+            present.then(|| dense(name, inputs, outputs)).transpose()
+        };
         let vae = Vae {
             enc1: dense("vae.enc1", d, h)?,
             enc2: dense("vae.enc2", h, h)?,
@@ -591,6 +624,8 @@ impl PoseModel {
             dec1: dense("vae.dec1", l, h)?,
             dec2: dense("vae.dec2", h, h)?,
             out: dense("vae.out", h, d)?,
+            enc_linear: optional("vae.enc_linear", d, l)?,
+            dec_linear: optional("vae.dec_linear", l, d)?,
         };
         let generators = generators
             .into_iter()
