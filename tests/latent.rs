@@ -10,7 +10,7 @@ use common::{example, motionenc, succeed};
 
 const BANDAI: &str = "bandai-raise-up-both-hands_active_033.bvh";
 /// The latent size of the embedded model (`crates/motionenc-core/models/MODEL.md`).
-const LATENT: usize = 64;
+const LATENT: usize = 104;
 
 /// A folder holding the Bandai clip twice: as a training take and a validation take.
 fn bandai_folder() -> tempfile::TempDir {
@@ -290,7 +290,8 @@ fn a_bandai_clip_encodes_in_latent_space_with_the_embedded_model_and_decodes_at_
     assert_eq!(report["fixed"]["dims"], LATENT + 4, "{report}");
     let mean = report["mean_joint_error_cm"].as_f64().unwrap();
     assert!(mean > 0.0 && mean < 2.0, "mean joint error {mean} cm");
-    assert!(report["ratio"].as_f64().unwrap() > 5.0);
+    // 108 channels a frame against the joint windows' 130: smaller, not by much.
+    assert!(report["ratio"].as_f64().unwrap() > 3.5, "{report}");
     let info = succeed(motionenc().arg("info").arg(&curves).arg("--json"));
     let info: serde_json::Value = serde_json::from_slice(&info.stdout).unwrap();
     assert!(info["space"].as_str().unwrap().starts_with("latent:"));
