@@ -6,6 +6,8 @@
 //! cargo run --release -p motionenc-train --example vae_step -- 72 256 32 300
 //! python3 ../shared/tools/torch_vae.py 72 256 32 300
 //! ```
+//!
+//! With `--features gpu` it runs on the GPU that training would use.
 
 use std::time::Instant;
 
@@ -23,7 +25,13 @@ fn main() {
     };
     let (inputs, hidden, latent, steps) = (arg(1, 72), arg(2, 256), arg(3, 32), arg(4, 300));
     let batch = 256;
-    let device = Device::flex().autodiff();
+    let device = match motionenc_train::backend::device() {
+        Ok(device) => device.autodiff(),
+        Err(e) => {
+            eprintln!("error: {e}");
+            std::process::exit(1);
+        }
+    };
     device.seed(42);
     let mut model = VaeNet::new(inputs, hidden, latent, None, &device);
     let mut optim = AdamConfig::new().with_epsilon(1e-5).init();

@@ -1,8 +1,9 @@
 //! # motionenc-train
 //!
 //! Trains the pose VAE and the curve generators of motionenc with burn on the CPU (the flex
-//! backend, autodiff, Adam; a hand-written loop, no `train` feature) and exports them as the
-//! safetensors model file that `motionenc_core::model` reads and runs without burn.
+//! backend, autodiff, Adam; a hand-written loop, no `train` feature), or on a GPU with the
+//! `gpu` feature (see [`backend`]), and exports them as the safetensors model file that
+//! `motionenc_core::model` reads and runs without burn.
 //!
 //! ```text
 //! BVH folders -> Dataset (body features, train/valid split, mirror images, windows)
@@ -18,6 +19,7 @@
 //! ```
 
 pub mod augment;
+pub mod backend;
 pub mod data;
 pub mod nets;
 pub mod train;

@@ -23,6 +23,7 @@ use rand::SeedableRng;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+use crate::backend;
 use crate::data::{windows, Dataset};
 use crate::nets::{
     eval_curves, kl_to_standard_normal, matrix, to_vec, GeneratorNet, PrincipalAxes, VaeNet,
@@ -42,6 +43,9 @@ pub enum TrainError {
         step: usize,
         loss: f64,
     },
+    /// Only in builds with the `gpu` feature: no GPU adapter could be opened.
+    #[error("cannot train on the GPU (this build has the `gpu` feature): {0}")]
+    Gpu(String),
 }
 
 /// Settings of a training run.
@@ -301,8 +305,8 @@ pub fn train_vae(
     checkpoint: Option<&Path>,
     progress: bool,
 ) -> Result<(VaeNet, TrainStats), TrainError> {
-    let device = Device::flex().autodiff();
-    let plain = Device::flex();
+    let plain = backend::device()?;
+    let device = plain.clone().autodiff();
     device.seed(config.seed);
     let dims = data.dims();
     let x = normalised_frames(&data.train_frames(), mean, std);
@@ -497,8 +501,8 @@ pub fn train_generator(
     checkpoint: Option<&Path>,
     progress: bool,
 ) -> Result<(GeneratorNet, TrainStats), TrainError> {
-    let plain = Device::flex();
-    let device = Device::flex().autodiff();
+    let plain = backend::device()?;
+    let device = plain.clone().autodiff();
     device.seed(config.seed);
     let dims = data.dims();
     let (window, latent) = (data.windowing.window, config.latent);

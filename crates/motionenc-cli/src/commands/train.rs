@@ -1,5 +1,6 @@
 //! `motionenc train vae|generator`: trains the pose VAE, then the curve generators on top of
-//! it, with burn on the CPU (only in builds with the `train` feature).
+//! it, with burn on the CPU, or a GPU with the `gpu` feature (only in builds with the `train`
+//! feature).
 
 use std::path::PathBuf;
 
@@ -21,6 +22,7 @@ pub enum Stage {
 
 /// Arguments of `motionenc train`.
 #[derive(clap::Args)]
+#[command(after_help = motionenc_train::backend::BACKEND)]
 pub struct TrainArgs {
     /// vae or generator.
     pub stage: Stage,
@@ -143,8 +145,7 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
             config.kl_weight = base.info.kl_weight;
             let data =
                 Dataset::load_with_layout(&args.data, base.layout.clone(), windowing, &selection)?;
-            let device = burn::tensor::Device::flex();
-            let vae = VaeNet::from_core(&base.vae, &device);
+            let vae = VaeNet::from_core(&base.vae, &motionenc_train::backend::device()?);
             let kinds = args
                 .generators
                 .iter()
