@@ -161,8 +161,8 @@ impl Dense {
             Parallelism::None
         };
         // SAFETY: the three buffers hold rows*outputs, rows*inputs and inputs*outputs values
-        // (checked by the callers and in `new`), all row-major with the strides given; `out` does not
-        // alias `x` or the weight.
+        // (checked by the callers and in `new`), all row-major with the strides given; `out`
+        // does not alias `x` or the weight.
         unsafe {
             gemm::gemm(
                 rows,
@@ -204,8 +204,9 @@ pub fn elu_in_place(values: &mut [f32]) {
     simd::elu(values);
 }
 
-/// The element-wise kernels, compiled twice: for the baseline x86-64 (SSE2, 4 lanes) and for
-/// AVX2 with FMA (8 lanes), the latter chosen at run time when the CPU has it.
+/// The kernels: portable ones (for the baseline x86-64 they vectorise to SSE2, 4 lanes), and
+/// for CPUs that have them, chosen at run time, ELU with AVX2 and FMA and the one-row product
+/// with AVX2, FMA and F16C (8 lanes).
 mod simd {
     use half::f16;
 
