@@ -655,3 +655,27 @@ impl PoseModel {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The embedded model has linear paths and they change its codes; a model without them
+    /// (the layout of files written before them) round-trips through its file without them.
+    #[test]
+    fn linear_paths_are_optional_in_the_file() {
+        let model = PoseModel::embedded().unwrap();
+        assert!(model.vae.enc_linear.is_some() && model.vae.dec_linear.is_some());
+        let mut plain = model.vae_only();
+        plain.vae.enc_linear = None;
+        plain.vae.dec_linear = None;
+        let back = PoseModel::from_bytes(&plain.to_bytes().unwrap()).unwrap();
+        assert!(back.vae.enc_linear.is_none() && back.vae.dec_linear.is_none());
+        assert_eq!(back, plain);
+        let pose = model.mean().to_vec();
+        assert_ne!(back.encode(&pose, 1), model.encode(&pose, 1));
+        // Reading F16 weights gives the values the layers hold.
+        let again = PoseModel::from_bytes(&model.to_bytes().unwrap()).unwrap();
+        assert_eq!(&again, model);
+    }
+}
