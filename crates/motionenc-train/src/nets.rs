@@ -68,6 +68,23 @@ fn elu1<const D: usize>(t: Tensor<D>) -> Tensor<D> {
     relu(t) + negative
 }
 
+/// A layer whose initial weights are scaled to a hundredth: a head that starts near zero.
+///
+/// Scaled initial values are detached into fresh leaves: a parameter that is itself a
+/// computation would have its graph consumed by the first backward pass.
+fn near_zero(mut l: Linear) -> Linear {
+    l.weight = l.weight.map(|w| w.mul_scalar(0.01).detach().require_grad());
+    l
+}
+
+/// A layer whose bias starts at `value` everywhere (a fresh leaf, as in [`near_zero`]).
+fn with_bias(mut l: Linear, value: f64) -> Linear {
+    l.bias = l
+        .bias
+        .map(|b| b.map(|b| b.zeros_like().add_scalar(value).detach().require_grad()));
+    l
+}
+
 /// The pose VAE: `x -> 2 x (Linear, ELU) -> (mu, logvar)`, `z -> 2 x (Linear, ELU) -> x`,
 /// with linear paths beside both networks when built from principal axes (see core's `Vae`).
 #[derive(Module, Debug)]
@@ -145,12 +162,6 @@ impl VaeNet {
         device: &Device,
     ) -> VaeNet {
         let lin = |i, o| LinearConfig::new(i, o).init(device);
-        // Scaled initial values are detached into fresh leaves: a parameter that is itself a
-        // computation would have its graph consumed by the first backward pass.
-        let small = |mut l: Linear| {
-            l.weight = l.weight.map(|w| w.mul_scalar(0.01).detach().require_grad());
-            l
-        };
         let fixed = |weight: &[f32], inputs: usize, outputs: usize| {
             let mut l = lin(inputs, outputs);
             l.weight = Param::from_tensor(matrix(weight.to_vec(), inputs, outputs, device));
@@ -162,14 +173,10 @@ impl VaeNet {
             Some(a) => {
                 // Codes start as whitened principal coordinates (unit variance), so the
                 // posterior starts narrow: a standard deviation of 0.05, not about 1.
-                let mut logvar = small(logvar);
-                logvar.bias = logvar
-                    .bias
-                    .map(|b| b.map(|b| b.zeros_like().add_scalar(-6.0).detach().require_grad()));
                 (
-                    small(mu),
-                    logvar,
-                    small(out),
+                    near_zero(mu),
+                    with_bias(near_zero(logvar), -6.0),
+                    near_zero(out),
                     Some(fixed(&a.encode, dims, latent)),
                     Some(fixed(&a.decode, latent, dims)),
                 )
@@ -280,16 +287,8 @@ impl GeneratorNet {
     pub fn new(kind: GeneratorKind, latent: usize, hidden: usize, device: &Device) -> Self {
         let lin = |i, o| LinearConfig::new(i, o).init(device);
         let p = kind.param_count(latent);
-        // Scaled initial values are detached into fresh leaves: a parameter that is itself a
-        // computation would have its graph consumed by the first backward pass.
-        let fresh2 = |w: Tensor<2>, k: f64| w.mul_scalar(k).detach().require_grad();
-        let mut mean = lin(hidden, p);
-        mean.weight = mean.weight.map(|w| fresh2(w, 0.01));
-        let mut logvar = lin(hidden, p);
-        logvar.weight = logvar.weight.map(|w| fresh2(w, 0.01));
-        logvar.bias = logvar
-            .bias
-            .map(|b| b.map(|b| b.zeros_like().add_scalar(-4.0).detach().require_grad()));
+        let mean = near_zero(lin(hidden, p));
+        let logvar = with_bias(near_zero(lin(hidden, p)), -4.0);
         GeneratorNet {
             l1: lin(2 * latent, hidden),
             l2: lin(hidden, hidden),

@@ -295,6 +295,19 @@ pub fn vae_reconstruction_mse(vae: &VaeNet, x: &[f32], dims: usize, device: &Dev
     sum / (rows.max(1) * dims) as f64
 }
 
+/// Nothing for a finite loss; otherwise why training stops (`epoch` counted from 0).
+fn finite(loss: f64, stage: &str, epoch: usize, step: usize) -> Result<(), TrainError> {
+    if loss.is_finite() {
+        return Ok(());
+    }
+    Err(TrainError::Diverged {
+        stage: stage.into(),
+        epoch: epoch + 1,
+        step,
+        loss,
+    })
+}
+
 /// Trains the pose VAE on every training frame. `checkpoint` is a folder for resumable
 /// checkpoints. Returns the model (without autodiff) and its statistics.
 pub fn train_vae(
@@ -345,14 +358,7 @@ pub fn train_vae(
             let xb = matrix(batch.clone(), idx.len(), dims, &device);
             let (loss, recon) = model.loss(xb, config.kl_weight);
             let recon = f64::from(recon.clone().into_scalar::<f32>());
-            if !recon.is_finite() {
-                return Err(TrainError::Diverged {
-                    stage: "vae".into(),
-                    epoch: epoch + 1,
-                    step,
-                    loss: recon,
-                });
-            }
+            finite(recon, "vae", epoch, step)?;
             let grads = GradientsParams::from_grads(loss.backward(), &model);
             model = optim.step(config.learning_rate, model, grads);
             epoch_loss += recon;
@@ -564,14 +570,7 @@ pub fn train_generator(
                 true,
             );
             let value = f64::from(loss.clone().into_scalar::<f32>());
-            if !value.is_finite() {
-                return Err(TrainError::Diverged {
-                    stage: kind.name().into(),
-                    epoch: epoch + 1,
-                    step,
-                    loss: value,
-                });
-            }
+            finite(value, kind.name(), epoch, step)?;
             let grads = GradientsParams::from_grads(loss.backward(), &net);
             net = optim.step(config.learning_rate, net, grads);
             epoch_loss += value;
@@ -642,6 +641,17 @@ mod tests {
         Dataset::with_layout(layout, Windowing::default(), named.clone(), named).unwrap()
     }
 
+    /// A small VAE's settings for the tiny dataset.
+    fn tiny_config(epochs: usize) -> TrainConfig {
+        TrainConfig {
+            latent: 4,
+            hidden: 16,
+            epochs,
+            batch: 16,
+            ..TrainConfig::default()
+        }
+    }
+
     /// Two epochs in one run, and one epoch, stopped, then resumed to two, give the same
     /// weights; the checkpoint then holds only the last epoch's files.
     #[test]
@@ -649,12 +659,8 @@ mod tests {
         let data = tiny_dataset();
         let (mean, std) = data.normalisation();
         let config = TrainConfig {
-            latent: 4,
-            hidden: 16,
-            epochs: 2,
-            batch: 16,
             seed: 5,
-            ..TrainConfig::default()
+            ..tiny_config(2)
         };
         let whole = tempfile::tempdir().unwrap();
         let (straight, _) =
@@ -683,13 +689,7 @@ mod tests {
     fn a_checkpoint_of_other_settings_is_an_error() {
         let data = tiny_dataset();
         let (mean, std) = data.normalisation();
-        let config = TrainConfig {
-            latent: 4,
-            hidden: 16,
-            epochs: 1,
-            batch: 16,
-            ..TrainConfig::default()
-        };
+        let config = tiny_config(1);
         let dir = tempfile::tempdir().unwrap();
         train_vae(&data, &mean, &std, &config, Some(dir.path()), false).unwrap();
         let other = TrainConfig {
