@@ -295,6 +295,26 @@ pub fn vae_reconstruction_mse(vae: &VaeNet, x: &[f32], dims: usize, device: &Dev
     sum / (rows.max(1) * dims) as f64
 }
 
+/// The line an epoch (counted from 0) ends with: its training and validation `measure` and
+/// the time left, estimated from the epochs run since `start`.
+fn epoch_line(
+    stage: &str,
+    measure: &str,
+    epoch: usize,
+    epochs: usize,
+    stats: &TrainStats,
+    clock: &Instant,
+    start: usize,
+) -> String {
+    format!(
+        "{stage} epoch {}/{epochs}: train {measure} {:.5}, valid {measure} {:.5} ({} left)",
+        epoch + 1,
+        stats.train_loss,
+        stats.valid_loss,
+        eta(clock.elapsed().as_secs_f64(), start, epoch + 1, epochs),
+    )
+}
+
 /// Nothing for a finite loss; otherwise why training stops (`epoch` counted from 0).
 fn finite(loss: f64, stage: &str, epoch: usize, step: usize) -> Result<(), TrainError> {
     if loss.is_finite() {
@@ -373,19 +393,7 @@ pub fn train_vae(
         stats.seconds = earlier + clock.elapsed().as_secs_f64();
         log(
             &bar,
-            format!(
-                "vae epoch {}/{}: train recon {:.5}, valid recon {:.5} ({} left)",
-                epoch + 1,
-                config.epochs,
-                stats.train_loss,
-                stats.valid_loss,
-                eta(
-                    clock.elapsed().as_secs_f64(),
-                    start,
-                    epoch + 1,
-                    config.epochs
-                ),
-            ),
+            epoch_line("vae", "recon", epoch, config.epochs, &stats, &clock, start),
         );
         if let Some(c) = &ckpt {
             c.save(config, &model, &optim, epoch + 1, &stats)?;
@@ -601,18 +609,14 @@ pub fn train_generator(
         stats.seconds = earlier + clock.elapsed().as_secs_f64();
         log(
             &bar,
-            format!(
-                "{kind} epoch {}/{}: train loss {:.5}, valid loss {:.5} ({} left)",
-                epoch + 1,
+            epoch_line(
+                kind.name(),
+                "loss",
+                epoch,
                 config.epochs,
-                stats.train_loss,
-                stats.valid_loss,
-                eta(
-                    clock.elapsed().as_secs_f64(),
-                    start,
-                    epoch + 1,
-                    config.epochs
-                ),
+                &stats,
+                &clock,
+                start,
             ),
         );
         if let Some(c) = &ckpt {
