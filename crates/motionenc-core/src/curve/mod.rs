@@ -33,7 +33,7 @@ pub mod sine;
 
 pub use bezier::{Bezier, Inversion, TimeInverse};
 pub use lerp::Lerp;
-pub use piecewise::{Piecewise, PiecewiseError, WindowCurve};
+pub use piecewise::{Piecewise, PiecewiseError, WindowCurve, MAX_ROWS};
 pub use sine::Sine;
 
 /// A closed time interval `[start, end]` in seconds.

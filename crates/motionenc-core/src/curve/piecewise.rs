@@ -18,7 +18,17 @@
 //! assert_eq!(clip.domain(), Interval::new(0.0, 3.0));
 //! ```
 
+use super::bezier::{bernstein, TimeInverse, MAX_DEGREE};
+use super::sine::{local_weight, MAX_CURVES};
 use super::{Bezier, Curve, Encoding, Interval, Lerp, ParamsError, Sine};
+
+/// The most rows a window curve has ([`WindowCurve::rows`]): a constant and a sine and cosine
+/// row per sine.
+pub const MAX_ROWS: usize = if 1 + 2 * MAX_CURVES > MAX_DEGREE + 1 {
+    1 + 2 * MAX_CURVES
+} else {
+    MAX_DEGREE + 1
+};
 
 /// One window's curve: one of the families of [`Encoding`].
 #[derive(Clone, Debug, PartialEq)]
@@ -53,6 +63,71 @@ impl WindowCurve {
             WindowCurve::Bezier(b) => b.params(),
             WindowCurve::Sine(s) => s.params(),
             WindowCurve::Lerp(l) => l.params(),
+        }
+    }
+
+    /// The curve as weighted rows: `F(t) = sum_j w_j(t) row_j`, with `row_j` of
+    /// [`dims`](Curve::dims) values (row-major here) and the weights from
+    /// [`weights_at`](WindowCurve::weights_at). Every family is linear in its per-value
+    /// coefficients: the Bezier's rows are its control points, the sine's its constant and
+    /// each sine's sine and cosine coefficients, the line's its two ends. A linear map applied
+    /// to the rows once (a decoder's first layer) is then applied to the curve at any time
+    /// for the cost of the weights.
+    #[must_use]
+    pub fn rows(&self) -> Vec<f64> {
+        match self {
+            WindowCurve::Bezier(b) => b.points().to_vec(),
+            WindowCurve::Sine(s) => {
+                let (dims, curves) = (s.dims(), s.frequencies().len());
+                let (alpha, beta) = s.coefficients();
+                let mut rows = s.constant().to_vec();
+                for k in 0..curves {
+                    rows.extend_from_slice(&alpha[k * dims..(k + 1) * dims]);
+                    rows.extend_from_slice(&beta[k * dims..(k + 1) * dims]);
+                }
+                rows
+            }
+            WindowCurve::Lerp(l) => l.params(),
+        }
+    }
+
+    /// Number of [`rows`](WindowCurve::rows), at most [`MAX_ROWS`].
+    #[must_use]
+    pub fn row_count(&self) -> usize {
+        match self {
+            WindowCurve::Bezier(b) => b.degree() + 1,
+            WindowCurve::Sine(s) => 1 + 2 * s.frequencies().len(),
+            WindowCurve::Lerp(_) => 2,
+        }
+    }
+
+    /// Writes the weights of the [`rows`](WindowCurve::rows) at `t` (in the domain) into
+    /// `out` (of [`row_count`](WindowCurve::row_count) values).
+    #[inline]
+    pub fn weights_at(&self, t: f64, out: &mut [f64]) {
+        match self {
+            WindowCurve::Bezier(b) => bernstein(b.degree(), b.parameter_at(t), out),
+            WindowCurve::Sine(s) => {
+                let tau = t - s.domain().start;
+                let x = tau / s.domain().length();
+                let (global, local) = (s.global_curves(), s.local_curves());
+                out[0] = 1.0;
+                for (k, &w) in s.frequencies().iter().enumerate() {
+                    let weight = if k < global {
+                        1.0
+                    } else {
+                        local_weight(k - global, local, x)
+                    };
+                    let (sin, cos) = (w * tau).sin_cos();
+                    out[1 + 2 * k] = weight * sin;
+                    out[2 + 2 * k] = weight * cos;
+                }
+            }
+            WindowCurve::Lerp(l) => {
+                let u = (t - l.domain().start) / l.domain().length();
+                out[0] = 1.0 - u;
+                out[1] = u;
+            }
         }
     }
 
@@ -228,6 +303,47 @@ mod tests {
 
     fn lerp(start: f64, end: f64, a: f64, b: f64) -> WindowCurve {
         WindowCurve::from_params(Encoding::Lerp, 1, Interval::new(start, end), &[a, b]).unwrap()
+    }
+
+    /// The weighted rows are the curve, for every family.
+    #[test]
+    fn weighted_rows_sample_as_the_curve() {
+        let domain = Interval::new(0.5, 1.5);
+        let dims = 3;
+        let params = |n: usize| -> Vec<f64> { (0..n).map(|i| (i as f64 * 0.37).sin()).collect() };
+        let bezier = Encoding::Bezier { control_points: 2 };
+        let mut bezier_params = params(bezier.param_count(dims));
+        // Increasing time controls for the inner points.
+        bezier_params[0] = 0.3;
+        bezier_params[1] = 0.7;
+        let sine = Encoding::Sine {
+            curves: 2,
+            local_curves: 3,
+        };
+        let mut sine_params = params(sine.param_count(dims));
+        for (k, w) in sine_params[..5].iter_mut().enumerate() {
+            *w = 2.0 + k as f64;
+        }
+        for (encoding, p) in [
+            (bezier, bezier_params),
+            (sine, sine_params),
+            (Encoding::Lerp, params(Encoding::Lerp.param_count(dims))),
+        ] {
+            let curve = WindowCurve::from_params(encoding, dims, domain, &p).unwrap();
+            let rows = curve.rows();
+            let n = curve.row_count();
+            assert!(n <= MAX_ROWS);
+            assert_eq!(rows.len(), n * dims, "{encoding:?}");
+            let (mut direct, mut weights) = ([0.0; 3], [0.0; MAX_ROWS]);
+            for t in [0.5, 0.61, 0.9, 1.33, 1.5] {
+                curve.sample_unchecked(t, &mut direct);
+                curve.weights_at(t, &mut weights[..n]);
+                for d in 0..dims {
+                    let weighted: f64 = (0..n).map(|j| weights[j] * rows[j * dims + d]).sum();
+                    assert!((weighted - direct[d]).abs() < 1e-12, "{encoding:?} t {t}");
+                }
+            }
+        }
     }
 
     #[test]

@@ -187,6 +187,13 @@ impl Sine {
     pub fn constant(&self) -> &[f64] {
         &self.constant
     }
+
+    /// The coefficients of `sin(w_k tau)` and of `cos(w_k tau)`, each curve-major
+    /// (`[k * dims + i]`), as [`from_coefficients`](Sine::from_coefficients) takes them.
+    #[must_use]
+    pub fn coefficients(&self) -> (&[f64], &[f64]) {
+        (&self.alpha, &self.beta)
+    }
 }
 
 impl Curve for Sine {

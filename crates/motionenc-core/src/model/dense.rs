@@ -144,6 +144,18 @@ impl Dense {
         self.accumulate(x, rows, out);
     }
 
+    /// `out = x W`, without the bias: the layer's linear part, for rows whose weighted sum is
+    /// taken later (see [`DecoderRows`](super::DecoderRows)).
+    ///
+    /// # Panics
+    /// If `x` does not hold `rows * inputs` values.
+    pub fn multiply(&self, x: &[f32], rows: usize, out: &mut Vec<f32>) {
+        assert_eq!(x.len(), rows * self.inputs, "input length");
+        out.clear();
+        out.resize(rows * self.outputs, 0.0);
+        self.accumulate(x, rows, out);
+    }
+
     /// `out += x W` (lengths checked by the callers).
     fn accumulate(&self, x: &[f32], rows: usize, out: &mut [f32]) {
         if rows < GEMM_ROWS {
@@ -230,6 +242,8 @@ mod simd {
     /// [`accumulate_row`] from the f16 copy: eight outputs (one vector) at a time, four input
     /// rows per pass (as [`accumulate_row_kernel`], in the same order of operations), each
     /// weight converted to f32 by `vcvtph2ps`. The last, partial vector goes through a copy.
+    /// Addresses are offsets from each pass's row pointers, so the inner loop is the loads,
+    /// conversions and multiply-adds and little else.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma,f16c")]
     unsafe fn accumulate_row_f16c(x: &[f32], half: &[f16], y: &mut [f32]) {
@@ -240,55 +254,77 @@ mod simd {
         let n = y.len();
         let stride = padded(n);
         assert_eq!(half.len(), x.len() * stride, "f16 weight length");
-        let vectors = n / LANES;
+        let full = n / LANES * LANES;
         let mut tail = [0.0f32; LANES];
-        tail[..n - vectors * LANES].copy_from_slice(&y[vectors * LANES..]);
-        // Vector `v` of the outputs, read from and written to the eight values at `out`, plus
-        // `x[row] W[row, v]` for each pair `(x[row] broadcast, row)`. (Macros, not closures:
-        // the intrinsics must be compiled with this function's target features.)
+        tail[..n - full].copy_from_slice(&y[full..]);
+        let (y_ptr, tail_ptr, rows) = (y.as_mut_ptr(), tail.as_mut_ptr(), half.as_ptr());
+        // The eight outputs at `out` plus `x[row] W[row, at..at + 8]` for each pair
+        // `(x[row] broadcast, pointer to W[row, at])`, used in `unsafe` blocks whose callers
+        // vouch that `out` points at eight values of `y` or `tail` and each weight pointer at
+        // eight values of its row of `half` (rows are padded to whole vectors; unaligned
+        // loads are allowed). (A macro, not a closure: the intrinsics must be compiled with
+        // this function's target features.)
         macro_rules! vector {
-            ($out:expr, $v:expr, $(($x:expr, $row:expr)),+) => {{
-                let (out, v): (*mut f32, usize) = ($out, $v);
-                // SAFETY: `out` points at eight values (of `y` or of `tail`).
-                let mut acc = unsafe { _mm256_loadu_ps(out) };
+            ($out:expr, $(($x:expr, $w:expr)),+) => {{
+                let out: *mut f32 = $out;
+                let mut acc = _mm256_loadu_ps(out);
                 $(
-                    let at: usize = $row * stride + v * LANES;
-                    debug_assert!(at + LANES <= half.len());
-                    // SAFETY: `row < x.len()` and `v < stride / LANES`, so the eight values
-                    // are in `half`; unaligned loads are allowed.
-                    let w = unsafe { _mm_loadu_si128(half.as_ptr().add(at).cast::<__m128i>()) };
+                    let w = _mm_loadu_si128($w.cast::<__m128i>());
                     acc = _mm256_fmadd_ps($x, _mm256_cvtph_ps(w), acc);
                 )+
-                // SAFETY: as the load above.
-                unsafe { _mm256_storeu_ps(out, acc) };
+                _mm256_storeu_ps(out, acc);
             }};
         }
-        let out = |v: usize, y: &mut [f32], tail: &mut [f32; LANES]| -> *mut f32 {
-            if v < vectors {
-                y[v * LANES..(v + 1) * LANES].as_mut_ptr()
-            } else {
-                tail.as_mut_ptr()
-            }
-        };
         // Four rows per pass: each output is loaded and stored once per four multiply-adds,
         // and the vectors are independent chains.
         let fours = x.len() / 4 * 4;
         for i in (0..fours).step_by(4) {
             let b = |k: usize| _mm256_set1_ps(x[i + k]);
             let (x0, x1, x2, x3) = (b(0), b(1), b(2), b(3));
-            for v in 0..stride / LANES {
-                let out = out(v, y, &mut tail);
-                vector!(out, v, (x0, i), (x1, i + 1), (x2, i + 2), (x3, i + 3));
+            // SAFETY: rows `i..i + 4` are rows of `half` (`i + 3 < x.len()`).
+            let row = |k: usize| unsafe { rows.add((i + k) * stride) };
+            let (r0, r1, r2, r3) = (row(0), row(1), row(2), row(3));
+            for v in 0..full / LANES {
+                let at = v * LANES;
+                // SAFETY: `at + 8 <= full <= n`, within `y` and within each row.
+                unsafe {
+                    vector!(
+                        y_ptr.add(at),
+                        (x0, r0.add(at)),
+                        (x1, r1.add(at)),
+                        (x2, r2.add(at)),
+                        (x3, r3.add(at))
+                    );
+                }
+            }
+            if full < n {
+                // SAFETY: the partial vector's row values lie in the padding.
+                unsafe {
+                    vector!(
+                        tail_ptr,
+                        (x0, r0.add(full)),
+                        (x1, r1.add(full)),
+                        (x2, r2.add(full)),
+                        (x3, r3.add(full))
+                    );
+                }
             }
         }
         for (i, &x0) in x.iter().enumerate().skip(fours) {
             let x0 = _mm256_set1_ps(x0);
-            for v in 0..stride / LANES {
-                let out = out(v, y, &mut tail);
-                vector!(out, v, (x0, i));
+            // SAFETY: row `i` is a row of `half`.
+            let r0 = unsafe { rows.add(i * stride) };
+            for v in 0..full / LANES {
+                let at = v * LANES;
+                // SAFETY: as in the passes above.
+                unsafe { vector!(y_ptr.add(at), (x0, r0.add(at))) };
+            }
+            if full < n {
+                // SAFETY: as in the passes above.
+                unsafe { vector!(tail_ptr, (x0, r0.add(full))) };
             }
         }
-        y[vectors * LANES..].copy_from_slice(&tail[..n - vectors * LANES]);
+        y[full..].copy_from_slice(&tail[..n - full]);
     }
 
     /// ELU (alpha 1) in place.

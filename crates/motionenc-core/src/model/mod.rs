@@ -160,6 +160,30 @@ pub struct DecodeScratch {
     h2: Vec<f32>,
 }
 
+/// The rows of a latent curve `z(t) = sum_j w_j(t) c_j` (see
+/// [`WindowCurve::rows`](crate::curve::WindowCurve::rows)) through the decoder's parts that
+/// are linear in the code, computed once per curve: the first layer's product `c_j W_dec1`
+/// and the linear path's `c_j B`. A pose on the curve then costs the weighted sums of these
+/// rows and the decoder's later layers ([`PoseModel::decode_rows_into`]), not the first
+/// layer and the linear path again.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DecoderRows {
+    rows: usize,
+    /// `rows * hidden`.
+    first: Vec<f32>,
+    /// `rows * features`, empty without a linear path.
+    linear: Vec<f32>,
+}
+
+/// `out += w * row` for each weight and row.
+fn add_weighted(out: &mut [f32], weights: &[f32], rows: &[f32]) {
+    for (&w, row) in weights.iter().zip(rows.chunks_exact(out.len().max(1))) {
+        for (o, r) in out.iter_mut().zip(row) {
+            *o += w * r;
+        }
+    }
+}
+
 /// The whole model: body layout, feature normalisation, VAE and generators.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PoseModel {
@@ -395,6 +419,54 @@ impl PoseModel {
             for ((v, m), s) in row.iter_mut().zip(&self.mean).zip(&self.std) {
                 *v = *v * s + m;
             }
+        }
+    }
+
+    /// The [`DecoderRows`] of a latent curve's coefficient rows `codes` (`rows * latent`).
+    #[must_use]
+    pub fn decoder_rows(&self, codes: &[f32], rows: usize) -> DecoderRows {
+        let (mut first, mut linear) = (Vec::new(), Vec::new());
+        self.vae.dec1.multiply(codes, rows, &mut first);
+        if let Some(path) = &self.vae.dec_linear {
+            path.multiply(codes, rows, &mut linear);
+        }
+        DecoderRows {
+            rows,
+            first,
+            linear,
+        }
+    }
+
+    /// Decodes the code `sum_j weights[j] c_j` of a curve's `rows` into `out` (features, as
+    /// [`PoseModel::decode_into`] gives them): the same pose as decoding that code, up to
+    /// float rounding, without its first layer's product. Allocates nothing once `scratch`
+    /// and `out` have been used.
+    ///
+    /// # Panics
+    /// If `weights` does not hold one value per row.
+    pub fn decode_rows_into(
+        &self,
+        rows: &DecoderRows,
+        weights: &[f32],
+        scratch: &mut DecodeScratch,
+        out: &mut Vec<f32>,
+    ) {
+        assert_eq!(weights.len(), rows.rows, "one weight per row");
+        let vae = &self.vae;
+        scratch.h1.clear();
+        scratch.h1.extend_from_slice(vae.dec1.bias());
+        add_weighted(&mut scratch.h1, weights, &rows.first);
+        elu_in_place(&mut scratch.h1);
+        vae.dec2.forward_elu(&scratch.h1, 1, &mut scratch.h2);
+        vae.out.forward(&scratch.h2, 1, out);
+        if let Some(path) = &vae.dec_linear {
+            for (o, b) in out.iter_mut().zip(path.bias()) {
+                *o += b;
+            }
+            add_weighted(out, weights, &rows.linear);
+        }
+        for ((v, m), s) in out.iter_mut().zip(&self.mean).zip(&self.std) {
+            *v = *v * s + m;
         }
     }
 

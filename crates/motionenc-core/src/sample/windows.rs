@@ -9,11 +9,13 @@ use std::borrow::Cow;
 use glam::{DQuat, DVec3};
 
 use super::{Poses, SamplerError};
+#[cfg(feature = "model")]
+use crate::curve::MAX_ROWS;
 use crate::curve::{Curve, Inversion, Piecewise, WindowCurve};
 use crate::features::FeatureLayout;
 use crate::formats::mcurve::{CurveFile, Space, TimeInversion};
 #[cfg(feature = "model")]
-use crate::model::{DecodeScratch, PoseModel, GLOBAL_DIMS};
+use crate::model::{DecodeScratch, DecoderRows, PoseModel, GLOBAL_DIMS};
 use crate::timeline::Timeline;
 
 /// The file's curves, rebuilt window by window and set to sample as the file says.
@@ -56,6 +58,39 @@ struct Latent {
     model: Cow<'static, PoseModel>,
     /// Values of the latent code in each curve value (after the global ones).
     dims: usize,
+    /// Each window's rows, split: the latent code's through the decoder, the others as they
+    /// are.
+    windows: Vec<LatentRows>,
+}
+
+/// One latent window's curve as weighted rows (see [`WindowCurve::rows`]).
+#[cfg(feature = "model")]
+#[derive(Clone, Debug)]
+struct LatentRows {
+    /// The latent code's rows through the decoder's linear parts.
+    decoder: DecoderRows,
+    /// The other values' rows: the global part, then the joints above the model's root.
+    rest: Vec<f64>,
+}
+
+#[cfg(feature = "model")]
+impl LatentRows {
+    fn new(window: &WindowCurve, model: &PoseModel, latent: usize) -> LatentRows {
+        let (rows, values) = (window.row_count(), window.dims());
+        let all = window.rows();
+        let code = GLOBAL_DIMS..GLOBAL_DIMS + latent;
+        let mut codes = Vec::with_capacity(rows * latent);
+        let mut rest = Vec::with_capacity(rows * (values - latent));
+        for row in all.chunks_exact(values) {
+            codes.extend(row[code.clone()].iter().map(|&v| v as f32));
+            rest.extend_from_slice(&row[..GLOBAL_DIMS]);
+            rest.extend_from_slice(&row[code.end..]);
+        }
+        LatentRows {
+            decoder: model.decoder_rows(&codes, rows),
+            rest,
+        }
+    }
 }
 
 /// Working space of [`Windows::sample`].
@@ -65,7 +100,7 @@ pub(crate) struct Scratch {
     rotations: Vec<DQuat>,
     translations: Vec<DVec3>,
     #[cfg(feature = "model")]
-    code: Vec<f32>,
+    weights: Vec<f32>,
     #[cfg(feature = "model")]
     body: Vec<f32>,
     #[cfg(feature = "model")]
@@ -133,11 +168,23 @@ impl Windows {
         let (values, dims) = (file.dims(), model.info.latent);
         // Files may carry the moving joints above the model's root after the latent code.
         match values.checked_sub(GLOBAL_DIMS + dims) {
-            Some(extra) if extra == 0 || extra == file.layout.dims() => Ok(Windows {
-                curves: curves(file)?,
-                layout: file.layout.clone(),
-                latent: Some(Latent { model, dims }),
-            }),
+            Some(extra) if extra == 0 || extra == file.layout.dims() => {
+                let curves = curves(file)?;
+                let windows = curves
+                    .windows()
+                    .iter()
+                    .map(|w| LatentRows::new(w, &model, dims))
+                    .collect();
+                Ok(Windows {
+                    curves,
+                    layout: file.layout.clone(),
+                    latent: Some(Latent {
+                        model,
+                        dims,
+                        windows,
+                    }),
+                })
+            }
             _ => Err(SamplerError::LatentDims {
                 file: values,
                 model: GLOBAL_DIMS + dims,
@@ -150,30 +197,50 @@ impl Windows {
         let joints = self.layout.skeleton.len();
         scratch.rotations.resize(joints, DQuat::IDENTITY);
         scratch.translations.resize(joints, DVec3::ZERO);
-        scratch.features.resize(self.curves.dims(), 0.0);
-        self.curves.sample_clamped(t, &mut scratch.features);
         #[cfg(feature = "model")]
         if let Some(latent) = &self.latent {
-            let row = &scratch.features;
-            let code = &row[GLOBAL_DIMS..GLOBAL_DIMS + latent.dims];
-            scratch.code.clear();
-            scratch.code.extend(code.iter().map(|&v| v as f32));
-            latent
-                .model
-                .decode_into(&scratch.code, 1, &mut scratch.decode, &mut scratch.body);
+            // The window's row weights at `t` give both the decoder's input and the values
+            // outside the code.
+            let t = self.curves.domain().clamp(t);
+            let index = self.curves.window_index(t);
+            let (window, rows) = (&self.curves.windows()[index], &latent.windows[index]);
+            let n = window.row_count();
+            let mut weights = [0.0; MAX_ROWS];
+            window.weights_at(t, &mut weights[..n]);
+            let rest = rows.rest.len() / n;
+            scratch.features.clear();
+            scratch.features.resize(rest, 0.0);
+            for (w, row) in weights[..n].iter().zip(rows.rest.chunks_exact(rest)) {
+                for (f, r) in scratch.features.iter_mut().zip(row) {
+                    *f += w * r;
+                }
+            }
+            scratch.weights.clear();
+            scratch
+                .weights
+                .extend(weights[..n].iter().map(|&w| w as f32));
+            latent.model.decode_rows_into(
+                &rows.decoder,
+                &scratch.weights,
+                &mut scratch.decode,
+                &mut scratch.body,
+            );
             scratch.body64.clear();
             scratch
                 .body64
                 .extend(scratch.body.iter().map(|&v| f64::from(v)));
+            let (global, above) = scratch.features.split_at(GLOBAL_DIMS);
             self.compose(
-                latent,
-                row,
+                global,
+                above,
                 &scratch.body64,
                 &mut scratch.rotations,
                 &mut scratch.translations,
             );
             return;
         }
+        scratch.features.resize(self.curves.dims(), 0.0);
+        self.curves.sample_clamped(t, &mut scratch.features);
         self.layout.decode_pose_into(
             &scratch.features,
             &mut scratch.rotations,
@@ -211,9 +278,10 @@ impl Windows {
                 .collect();
             let d = latent.model.layout.body_dims();
             for f in 0..frames {
+                let (global, rest) = row(f).split_at(GLOBAL_DIMS);
                 self.compose(
-                    latent,
-                    row(f),
+                    global,
+                    &rest[latent.dims..],
                     &body[f * d..(f + 1) * d],
                     &mut rotations[pose(f)],
                     &mut translations[pose(f)],
@@ -231,19 +299,28 @@ impl Windows {
         (rotations, translations)
     }
 
-    /// The pose of one curve value `row` of a latent file whose code the decoder made into
-    /// `body`: the model's body under the global part, then the joints above its root.
+    /// The pose of a latent file's values at one time: its `global` part, the `body` the
+    /// decoder made of its code, and the joints `above` the model's root (empty if the file
+    /// has none).
     #[cfg(feature = "model")]
     fn compose(
         &self,
-        latent: &Latent,
-        row: &[f64],
+        global: &[f64],
+        above: &[f64],
         body: &[f64],
         rotations: &mut [DQuat],
         translations: &mut [DVec3],
     ) {
+        let Some(latent) = &self.latent else {
+            return;
+        };
         let scale = self.layout.scale;
-        let global = [row[0] * scale, row[1] * scale, row[2] * scale, row[3]];
+        let global = [
+            global[0] * scale,
+            global[1] * scale,
+            global[2] * scale,
+            global[3],
+        ];
         latent.model.layout.compose_pose(
             &global,
             body,
@@ -251,7 +328,6 @@ impl Windows {
             rotations,
             translations,
         );
-        let above = &row[GLOBAL_DIMS + latent.dims..];
         if !above.is_empty() {
             self.layout
                 .decode_features_into(above, rotations, translations);
