@@ -9,9 +9,10 @@
 //!
 //! Training clips can be doubled by their left/right mirror images ([`crate::augment`]).
 //!
-//! Windows are `window` frames long and start every `stride` frames (30 and 10, as in the
-//! paper), after an optional subsampling that keeps every `subsample`-th frame (the paper
-//! subsampled 5x for long-term motion).
+//! The generators learn from windows of several lengths, one per gap between their keys
+//! (10 to 60 frames), each starting every `stride` frames (10, as in the paper, whose windows
+//! were all 30 frames), after an optional subsampling that keeps every `subsample`-th frame
+//! (the paper subsampled 5x for long-term motion).
 
 use std::path::PathBuf;
 
@@ -54,10 +55,12 @@ pub struct Selection {
 }
 
 /// How clips become training samples.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Windowing {
-    /// Frames per window.
+    /// Frames per window of the paper's reconstruction (what `eval` scores by default).
     pub window: usize,
+    /// Frames between the two keys of the generators' windows (windows of gap + 1 frames).
+    pub gaps: Vec<usize>,
     /// Frames between window starts.
     pub stride: usize,
     /// Keep every `subsample`-th frame (1 keeps all).
@@ -68,6 +71,7 @@ impl Default for Windowing {
     fn default() -> Self {
         Windowing {
             window: 30,
+            gaps: vec![10, 20, 30, 45, 60],
             stride: 10,
             subsample: 1,
         }
@@ -134,7 +138,7 @@ pub type NamedClip = (PathBuf, Clip);
 /// validation clips.
 pub fn read_split(
     dirs: &[PathBuf],
-    windowing: Windowing,
+    windowing: &Windowing,
     selection: &Selection,
 ) -> Result<(Vec<NamedClip>, Vec<NamedClip>), DataError> {
     let mut files = bvh_files(dirs)?;
@@ -184,7 +188,7 @@ impl Dataset {
         windowing: Windowing,
         selection: &Selection,
     ) -> Result<Dataset, DataError> {
-        let (train, valid) = read_split(dirs, windowing, selection)?;
+        let (train, valid) = read_split(dirs, &windowing, selection)?;
         let refs: Vec<&Clip> = train.iter().map(|(_, c)| c).collect();
         let layout = BodyLayout::for_clips(&refs, Axis::Y)?;
         Dataset::with_layout(layout, windowing, mirrored(train, selection)?, valid)
@@ -197,7 +201,7 @@ impl Dataset {
         windowing: Windowing,
         selection: &Selection,
     ) -> Result<Dataset, DataError> {
-        let (train, valid) = read_split(dirs, windowing, selection)?;
+        let (train, valid) = read_split(dirs, &windowing, selection)?;
         Dataset::with_layout(layout, windowing, mirrored(train, selection)?, valid)
     }
 
@@ -285,15 +289,16 @@ impl Dataset {
     }
 }
 
-/// Start frames `(clip index, first frame)` of every full window of the clips.
+/// Start frames `(clip index, first frame)` of every full window of `frames` frames of the
+/// clips, one every `stride` frames.
 #[must_use]
-pub fn windows(clips: &[ClipFeatures], windowing: Windowing) -> Vec<(usize, usize)> {
+pub fn windows(clips: &[ClipFeatures], frames: usize, stride: usize) -> Vec<(usize, usize)> {
     let mut out = Vec::new();
     for (i, c) in clips.iter().enumerate() {
         let mut start = 0;
-        while start + windowing.window <= c.frames() {
+        while start + frames <= c.frames() {
             out.push((i, start));
-            start += windowing.stride.max(1);
+            start += stride.max(1);
         }
     }
     out

@@ -40,6 +40,11 @@ pub struct TrainReport {
     pub generators: Vec<(GeneratorKind, TrainStats)>,
 }
 
+/// Held by every test that seeds burn's random numbers: the seed is global, and tests run in
+/// parallel threads.
+#[cfg(test)]
+pub(crate) static SEEDED: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 /// Assembles the core model from trained networks.
 #[must_use]
 pub fn assemble(
@@ -79,8 +84,8 @@ pub fn training_record(
 ) -> serde_json::Map<String, serde_json::Value> {
     let value = json!({
         "config": config,
-        "windowing": {"window": data.windowing.window, "stride": data.windowing.stride,
-                       "subsample": data.windowing.subsample},
+        "windowing": {"window": data.windowing.window, "gaps": data.windowing.gaps,
+                       "stride": data.windowing.stride, "subsample": data.windowing.subsample},
         "train_clips": data.train.len(),
         "valid_clips": data.valid.len(),
         "vae": report.vae,

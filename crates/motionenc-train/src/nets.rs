@@ -10,7 +10,9 @@ use burn::nn::{Linear, LinearConfig};
 use burn::prelude::*;
 use burn::tensor::activation::relu;
 use burn::tensor::Distribution;
-use motionenc_core::model::{base_frequency, bernstein5, Dense, Generator, GeneratorKind, Vae};
+use motionenc_core::model::{
+    base_frequency, bernstein5, Dense, Generator, GeneratorForm, GeneratorKind, Vae,
+};
 
 /// Reads a tensor's values (f32) back to the host.
 pub fn to_vec<const D: usize>(t: Tensor<D>) -> Vec<f32> {
@@ -270,7 +272,9 @@ pub fn kl_to_standard_normal(mu: Tensor<2>, logvar: Tensor<2>) -> Tensor<1> {
     terms.sum_dim(1).mean().mul_scalar(-0.5)
 }
 
-/// A generator: `[z_0, z_M] -> 2 x (Linear, ELU) -> (mean, logvar)` of curve parameters.
+/// A generator: `[z_0, z_M, gap seconds] -> 2 x (Linear, ELU) -> (mean, logvar)` of curve
+/// parameters, its curves drawn about the line between the keys (core's
+/// `GeneratorForm::KeysAndGap`).
 #[derive(Module, Debug)]
 pub struct GeneratorNet {
     pub l1: Linear,
@@ -281,8 +285,7 @@ pub struct GeneratorNet {
 
 impl GeneratorNet {
     /// A generator of `kind` curves in a latent of `latent` dimensions. The mean head starts
-    /// at zero weights, so an untrained generator gives the base curve (the straight line for
-    /// the Bezier, the midpoint for the sines).
+    /// near zero, so an untrained generator gives the straight line between the keys.
     #[must_use]
     pub fn new(kind: GeneratorKind, latent: usize, hidden: usize, device: &Device) -> Self {
         let lin = |i, o| LinearConfig::new(i, o).init(device);
@@ -290,16 +293,17 @@ impl GeneratorNet {
         let mean = near_zero(lin(hidden, p));
         let logvar = with_bias(near_zero(lin(hidden, p)), -4.0);
         GeneratorNet {
-            l1: lin(2 * latent, hidden),
+            l1: lin(GeneratorForm::KeysAndGap.inputs(latent), hidden),
             l2: lin(hidden, hidden),
             mean,
             logvar,
         }
     }
 
-    /// Mean and log-variance of the curve parameters for endpoints `[batch, 2 latent]`.
-    pub fn forward(&self, endpoints: Tensor<2>) -> (Tensor<2>, Tensor<2>) {
-        let h = elu1(self.l2.forward(elu1(self.l1.forward(endpoints))));
+    /// Mean and log-variance of the curve parameters for inputs `[batch, 2 latent + 1]` (the
+    /// key codes, then the gap in seconds).
+    pub fn forward(&self, inputs: Tensor<2>) -> (Tensor<2>, Tensor<2>) {
+        let h = elu1(self.l2.forward(elu1(self.l1.forward(inputs))));
         (self.mean.forward(h.clone()), self.logvar.forward(h))
     }
 
@@ -317,7 +321,8 @@ impl GeneratorNet {
 
 /// Evaluates curves of `kind` (parameters `[batch, P]`) between `z0`, `z1` (`[batch, L]`) at
 /// the normalised times `s`: `[batch, frames, L]`. The same formulas as
-/// `GeneratorKind::sample` in core, written with tensors so gradients flow to the parameters.
+/// `GeneratorKind::sample` of `GeneratorForm::KeysAndGap` in core, written with tensors so
+/// gradients flow to the parameters.
 pub fn eval_curves(
     kind: GeneratorKind,
     params: Tensor<2>,
@@ -360,9 +365,10 @@ pub fn eval_curves(
             let base = vector(base, &device).reshape([1, n * latent]);
             let freq = (w + base).reshape([batch, 1, n, latent]);
             let s = vector(s.to_vec(), &device).reshape([1, frames, 1, 1]);
-            let waves = (freq * s + phi).sin() * a; // [batch, frames, n, L]
-            let mid = (z0 + z1).mul_scalar(0.5) + c;
-            waves.sum_dim(2).reshape([batch, frames, latent]) + mid.unsqueeze_dim(1)
+            let waves = (freq * s.clone() + phi).sin() * a; // [batch, frames, n, L]
+            let line = z0.clone().unsqueeze_dim::<3>(1)
+                + (z1 - z0).unsqueeze_dim::<3>(1) * s.reshape([1, frames, 1]);
+            waves.sum_dim(2).reshape([batch, frames, latent]) + line + c.unsqueeze_dim(1)
         }
     }
 }
@@ -410,6 +416,9 @@ mod tests {
     /// outputs (and the same curves) on the same weights, to 1e-5.
     #[test]
     fn burn_and_core_agree_on_vae_and_generators() {
+        let _seeded = crate::SEEDED
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
         let device = Device::flex().autodiff();
         device.seed(7);
         let (joints, hidden, latent, rows) = (5, 64, 8, 300);
@@ -468,10 +477,17 @@ mod tests {
 
         let endpoints: Vec<f32> = core_mu[..rows / 2 * 2 * latent].to_vec();
         let pairs = rows / 2;
+        let gaps: Vec<f32> = (0..pairs).map(|i| 0.3 + 0.01 * i as f32).collect();
+        let inputs: Vec<f32> = endpoints
+            .chunks(2 * latent)
+            .zip(&gaps)
+            .flat_map(|(e, &g)| e.iter().copied().chain([g]))
+            .collect();
         let s: Vec<f32> = (0..30).map(|i| i as f32 / 29.0).collect();
         for (kind, g) in &generators {
-            let (m, lv) = g.forward(matrix(endpoints.clone(), pairs, 2 * latent, &device));
-            let (core_m, core_lv) = core.generate(*kind, &endpoints, pairs).unwrap();
+            let (m, lv) = g.forward(matrix(inputs.clone(), pairs, 2 * latent + 1, &device));
+            let (core_m, core_lv, form) = core.generate(*kind, &endpoints, &gaps, pairs).unwrap();
+            assert_eq!(form, GeneratorForm::KeysAndGap);
             assert!(max_abs_diff(&to_vec(m.clone()), &core_m) <= 1e-5, "{kind}");
             assert!(max_abs_diff(&to_vec(lv), &core_lv) <= 1e-5, "{kind}");
             // Curves evaluated in burn and in core at the same times.
@@ -496,6 +512,7 @@ mod tests {
             for b in 0..pairs {
                 for &t in &s {
                     kind.sample(
+                        form,
                         &core_m[b * p..(b + 1) * p],
                         &z0[b * latent..(b + 1) * latent],
                         &z1[b * latent..(b + 1) * latent],

@@ -24,7 +24,7 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::backend;
-use crate::data::{windows, Dataset};
+use crate::data::{windows, ClipFeatures, Dataset};
 use crate::nets::{
     eval_curves, kl_to_standard_normal, matrix, to_vec, GeneratorNet, PrincipalAxes, VaeNet,
 };
@@ -416,49 +416,81 @@ fn clip_latents(vae: &VaeNet, clips: &[Vec<f32>], dims: usize, device: &Device) 
         .collect()
 }
 
-/// Windows as batches of tensors: endpoints `[B, 2L]`, latent targets `[B, W, L]`, feature
-/// targets `[B * W, D]`.
+/// Clips with their normalised features and latent codes: what generator windows are cut
+/// from.
+struct WindowSource<'a> {
+    clips: &'a [ClipFeatures],
+    features: Vec<Vec<f32>>,
+    latents: Vec<Vec<f32>>,
+    dims: usize,
+    latent: usize,
+}
+
+/// Windows as batches of tensors: generator inputs `[B, 2L + 1]` (the key codes and the gap
+/// in seconds), key codes `[B, L]`, latent targets `[B, W, L]`, feature targets `[B * W, D]`.
 struct WindowBatch {
-    endpoints: Tensor<2>,
+    inputs: Tensor<2>,
     z0: Tensor<2>,
     z1: Tensor<2>,
     latents: Tensor<3>,
     features: Tensor<2>,
 }
 
-#[allow(clippy::too_many_arguments)]
-fn window_batch(
-    idx: &[(usize, usize)],
-    latents: &[Vec<f32>],
-    features: &[Vec<f32>],
-    window: usize,
-    latent: usize,
-    dims: usize,
-    device: &Device,
-) -> WindowBatch {
-    let b = idx.len();
-    let (mut z0, mut z1, mut zs, mut xs) = (
-        Vec::with_capacity(b * latent),
-        Vec::with_capacity(b * latent),
-        Vec::with_capacity(b * window * latent),
-        Vec::with_capacity(b * window * dims),
-    );
-    for &(c, start) in idx {
-        let z = &latents[c];
-        z0.extend_from_slice(&z[start * latent..(start + 1) * latent]);
-        let last = start + window - 1;
-        z1.extend_from_slice(&z[last * latent..(last + 1) * latent]);
-        zs.extend_from_slice(&z[start * latent..(start + window) * latent]);
-        xs.extend_from_slice(&features[c][start * dims..(start + window) * dims]);
+impl WindowSource<'_> {
+    /// The clips' codes and normalised features (by `mean`, `std`) through `vae`.
+    fn new<'a>(
+        clips: &'a [ClipFeatures],
+        vae: &VaeNet,
+        mean: &[f32],
+        std: &[f32],
+        device: &Device,
+    ) -> WindowSource<'a> {
+        let dims = mean.len();
+        let features: Vec<Vec<f32>> = clips
+            .iter()
+            .map(|c| normalised_frames(&c.body, mean, std))
+            .collect();
+        let latents = clip_latents(vae, &features, dims, device);
+        let latent = vae.mu.weight.val().dims()[1];
+        WindowSource {
+            clips,
+            features,
+            latents,
+            dims,
+            latent,
+        }
     }
-    let z0 = matrix(z0, b, latent, device);
-    let z1 = matrix(z1, b, latent, device);
-    WindowBatch {
-        endpoints: Tensor::cat(vec![z0.clone(), z1.clone()], 1),
-        z0,
-        z1,
-        latents: Tensor::from_data(TensorData::new(zs, [b, window, latent]), device),
-        features: matrix(xs, b * window, dims, device),
+
+    /// The windows of `window` frames starting at `idx` (`(clip, first frame)`).
+    fn batch(&self, idx: &[(usize, usize)], window: usize, device: &Device) -> WindowBatch {
+        let (b, latent, dims) = (idx.len(), self.latent, self.dims);
+        let (mut z0, mut z1, mut gaps, mut zs, mut xs) = (
+            Vec::with_capacity(b * latent),
+            Vec::with_capacity(b * latent),
+            Vec::with_capacity(b),
+            Vec::with_capacity(b * window * latent),
+            Vec::with_capacity(b * window * dims),
+        );
+        for &(c, start) in idx {
+            let z = &self.latents[c];
+            let last = start + window - 1;
+            z0.extend_from_slice(&z[start * latent..(start + 1) * latent]);
+            z1.extend_from_slice(&z[last * latent..(last + 1) * latent]);
+            let timeline = self.clips[c].clip.timeline();
+            gaps.push((timeline.time(last) - timeline.time(start)) as f32);
+            zs.extend_from_slice(&z[start * latent..(start + window) * latent]);
+            xs.extend_from_slice(&self.features[c][start * dims..(start + window) * dims]);
+        }
+        let z0 = matrix(z0, b, latent, device);
+        let z1 = matrix(z1, b, latent, device);
+        let gaps = matrix(gaps, b, 1, device);
+        WindowBatch {
+            inputs: Tensor::cat(vec![z0.clone(), z1.clone(), gaps], 1),
+            z0,
+            z1,
+            latents: Tensor::from_data(TensorData::new(zs, [b, window, latent]), device),
+            features: matrix(xs, b * window, dims, device),
+        }
     }
 }
 
@@ -483,7 +515,7 @@ fn generator_loss(
     kl_weight: f64,
     sample: bool,
 ) -> (Tensor<1>, Tensor<1>, Tensor<1>) {
-    let (mean, logvar) = net.forward(batch.endpoints);
+    let (mean, logvar) = net.forward(batch.inputs);
     let params = if sample {
         let eps = Tensor::random(mean.dims(), Distribution::Normal(0.0, 1.0), &mean.device());
         mean.clone() + eps * logvar.clone().mul_scalar(0.5).exp()
@@ -518,28 +550,28 @@ pub fn train_generator(
     let plain = backend::device()?;
     let device = plain.clone().autodiff();
     device.seed(config.seed);
-    let dims = data.dims();
-    let (window, latent) = (data.windowing.window, config.latent);
-    let norm = |clips: &[crate::data::ClipFeatures]| -> Vec<Vec<f32>> {
-        clips
+    let train = WindowSource::new(&data.train, vae, mean, std, &plain);
+    let valid = WindowSource::new(&data.valid, vae, mean, std, &plain);
+    // One list of windows per gap; a batch holds windows of one length.
+    let lengths: Vec<usize> = data.windowing.gaps.iter().map(|g| g + 1).collect();
+    let cut = |clips: &[ClipFeatures]| -> Vec<Vec<(usize, usize)>> {
+        lengths
             .iter()
-            .map(|c| normalised_frames(&c.body, mean, std))
+            .map(|&n| windows(clips, n, data.windowing.stride))
             .collect()
     };
-    let (train_x, valid_x) = (norm(&data.train), norm(&data.valid));
-    let train_z = clip_latents(vae, &train_x, dims, &plain);
-    let valid_z = clip_latents(vae, &valid_x, dims, &plain);
-    let train_w = windows(&data.train, data.windowing);
-    let valid_w = windows(&data.valid, data.windowing);
-    if train_w.is_empty() {
-        return Err(TrainError::NoWindows { window });
+    let (train_w, valid_w) = (cut(&data.train), cut(&data.valid));
+    if train_w.iter().all(Vec::is_empty) {
+        return Err(TrainError::NoWindows {
+            window: lengths.iter().copied().min().unwrap_or(0),
+        });
     }
+    let times: Vec<Vec<f32>> = lengths.iter().map(|&n| window_times(n)).collect();
     // The decoder takes part in the graph (gradients flow through it to the curve) but its
     // weights are not trained: only the generator's gradients are handed to the optimiser.
     let frozen = vae.to_core();
     let decoder = VaeNet::from_core(&frozen, &device).no_grad();
-    let s = window_times(window);
-    let mut net = GeneratorNet::new(kind, latent, config.hidden, &device);
+    let mut net = GeneratorNet::new(kind, config.latent, config.hidden, &device);
     // Gradients clipped by norm: a sine's frequency and phase can send one step far enough to
     // make the loss explode.
     let mut optim = AdamConfig::new()
@@ -555,25 +587,33 @@ pub fn train_generator(
         (net, optim, start, stats) = c.load(config, net, optim)?;
     }
     let batch_windows = (config.batch / 4).max(1);
-    let steps_per_epoch = train_w.len().div_ceil(batch_windows);
+    let steps_per_epoch: usize = train_w
+        .iter()
+        .map(|w| w.len().div_ceil(batch_windows))
+        .sum();
     let bar = progress_bar(steps_per_epoch * config.epochs, kind.name(), progress);
     bar.set_position((steps_per_epoch * start) as u64);
     let (clock, earlier) = (Instant::now(), stats.seconds);
-    let mut order = train_w.clone();
     for epoch in start..config.epochs {
         device.seed(epoch_seed(config.seed, epoch));
         let mut rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(epoch_seed(config.seed, epoch));
-        order.clone_from(&train_w);
-        order.shuffle(&mut rng);
+        // Each gap's windows shuffled and batched, then the batches of every gap shuffled.
+        let mut batches: Vec<(usize, Vec<(usize, usize)>)> = Vec::with_capacity(steps_per_epoch);
+        for (g, w) in train_w.iter().enumerate() {
+            let mut order = w.clone();
+            order.shuffle(&mut rng);
+            batches.extend(order.chunks(batch_windows).map(|c| (g, c.to_vec())));
+        }
+        batches.shuffle(&mut rng);
         let mut epoch_loss = 0.0;
-        for (step, idx) in order.chunks(batch_windows).enumerate() {
-            let batch = window_batch(idx, &train_z, &train_x, window, latent, dims, &device);
+        for (step, (g, idx)) in batches.iter().enumerate() {
+            let batch = train.batch(idx, lengths[*g], &device);
             let (loss, lat, pose) = generator_loss(
                 &net,
                 &decoder,
                 kind,
                 batch,
-                &s,
+                &times[*g],
                 config.generator_kl_weight,
                 true,
             );
@@ -598,12 +638,21 @@ pub fn train_generator(
         let valid_decoder = VaeNet::from_core(&frozen, &plain);
         let mut sum = 0.0;
         let mut n = 0;
-        for idx in valid_w.chunks(256) {
-            let batch = window_batch(idx, &valid_z, &valid_x, window, latent, dims, &plain);
-            let (loss, _, _) =
-                generator_loss(&valid_net, &valid_decoder, kind, batch, &s, 0.0, false);
-            sum += f64::from(loss.into_scalar::<f32>()) * idx.len() as f64;
-            n += idx.len();
+        for (g, w) in valid_w.iter().enumerate() {
+            for idx in w.chunks(256) {
+                let batch = valid.batch(idx, lengths[g], &plain);
+                let (loss, _, _) = generator_loss(
+                    &valid_net,
+                    &valid_decoder,
+                    kind,
+                    batch,
+                    &times[g],
+                    0.0,
+                    false,
+                );
+                sum += f64::from(loss.into_scalar::<f32>()) * idx.len() as f64;
+                n += idx.len();
+            }
         }
         stats.valid_loss = sum / n.max(1) as f64;
         stats.seconds = earlier + clock.elapsed().as_secs_f64();
@@ -660,6 +709,9 @@ mod tests {
     /// weights; the checkpoint then holds only the last epoch's files.
     #[test]
     fn a_resumed_run_ends_with_the_weights_of_an_uninterrupted_one() {
+        let _seeded = crate::SEEDED
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
         let data = tiny_dataset();
         let (mean, std) = data.normalisation();
         let config = TrainConfig {
@@ -691,6 +743,9 @@ mod tests {
     /// A checkpoint of other settings is refused, not silently mixed in.
     #[test]
     fn a_checkpoint_of_other_settings_is_an_error() {
+        let _seeded = crate::SEEDED
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
         let data = tiny_dataset();
         let (mean, std) = data.normalisation();
         let config = tiny_config(1);

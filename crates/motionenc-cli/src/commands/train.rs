@@ -57,6 +57,10 @@ pub struct TrainArgs {
     /// Keep every K-th frame of the clips.
     #[arg(long, default_value_t = 1)]
     pub subsample: usize,
+    /// Gaps (frames between the keys, after `--subsample`) the generators learn from
+    /// (comma-separated); generators are told the gap, so they serve the whole range.
+    #[arg(long, value_delimiter = ',', default_value = "10,20,30,45,60")]
+    pub gaps: Vec<usize>,
     /// Use only the first N clips (sorted by path).
     #[arg(long)]
     pub limit: Option<usize>,
@@ -80,8 +84,12 @@ pub struct TrainArgs {
 
 /// Runs `motionenc train`.
 pub fn run(args: TrainArgs) -> anyhow::Result<()> {
+    if let Some(g) = args.gaps.iter().find(|&&g| g < 2) {
+        anyhow::bail!("--gaps {g}: need at least 2 frames between the keys");
+    }
     let windowing = Windowing {
         subsample: args.subsample.max(1),
+        gaps: args.gaps.clone(),
         ..Windowing::default()
     };
     let checkpoint = args

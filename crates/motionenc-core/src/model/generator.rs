@@ -1,8 +1,8 @@
 //! Latent curves for point-to-point generation: the curve families the generators predict
 //! and how their parameters are laid out.
 //!
-//! A generator maps the two endpoint codes `(z_0, z_M)` of a window to a Gaussian over the
-//! parameters of one latent curve. Curves are written in the window's normalised time
+//! A generator maps the two endpoint codes `(z_0, z_M)` of a window, and the gap's duration
+//! (see [`GeneratorForm`]), to a Gaussian over the parameters of one latent curve. Curves are written in the window's normalised time
 //! `s = (t - t_0) / (t_M - t_0)` in `[0, 1]`: the Bezier's time channel is taken as linear
 //! (evenly spaced control-point times), so `s` is the frame's own time and no inversion of the
 //! time channel is needed, at training or at sampling time. Any frame rate samples the same
@@ -10,22 +10,60 @@
 //!
 //! - `bezier4`: degree-5 Bezier through `z_0` and `z_M` whose 4 inner control points are
 //!   `lerp(z_0, z_M, k/5) + d_k` (the generator predicts the offsets `d_k`).
-//! - `sine3` / `sine6`: `c + sum_k a_k sin(w_k s + phi_k)` with `c = (z_0 + z_M)/2 + d_c` and
-//!   `w_k = pi (k + 1) + d_w` (the generator predicts `d_c`, `a`, `d_w`, `phi`).
+//! - `sine3` / `sine6`: `c + sum_k a_k sin(w_k s + phi_k)` with `c = base(s) + d_c` and
+//!   `w_k = pi (k + 1) + d_w` (the generator predicts `d_c`, `a`, `d_w`, `phi`); the base is
+//!   the straight line between the keys or their midpoint, by the generator's form.
 //!
 //! ```
-//! use motionenc_core::model::GeneratorKind;
+//! use motionenc_core::model::{GeneratorForm, GeneratorKind};
 //! let kind = GeneratorKind::Bezier4;
 //! let (z0, z1) = ([0.0f32, 1.0], [2.0f32, 1.0]);
 //! let params = vec![0.0f32; kind.param_count(2)];
 //! let mut out = [0.0f32; 2];
-//! kind.sample(&params, &z0, &z1, 0.5, &mut out);
+//! kind.sample(GeneratorForm::KeysAndGap, &params, &z0, &z1, 0.5, &mut out);
 //! assert!((out[0] - 1.0).abs() < 1e-6 && (out[1] - 1.0).abs() < 1e-6);
 //! ```
 
 use std::f32::consts::PI;
 use std::fmt;
 use std::str::FromStr;
+
+/// What a generator is given, and what its curves are drawn about.
+///
+/// A model file tells them apart by the generator's first layer: `2L` inputs for
+/// [`Keys`](GeneratorForm::Keys), `2L + 1` for [`KeysAndGap`](GeneratorForm::KeysAndGap).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum GeneratorForm {
+    /// The two key codes `[z_0, z_M]`; sines about the keys' midpoint (the paper's form, and
+    /// the models written before the gap was an input).
+    Keys,
+    /// The key codes and the gap's duration in seconds, `[z_0, z_M, t_M - t_0]`; every curve
+    /// drawn about the straight line between the keys. A generator that predicts zeros gives
+    /// latent LERP, and one that knows the gap can predict less motion for a short one.
+    KeysAndGap,
+}
+
+impl GeneratorForm {
+    /// The form of a generator whose first layer takes `inputs` values in a latent of
+    /// `latent` dimensions, or `None` if it is neither.
+    #[must_use]
+    pub fn of_inputs(inputs: usize, latent: usize) -> Option<GeneratorForm> {
+        match inputs.checked_sub(2 * latent)? {
+            0 => Some(GeneratorForm::Keys),
+            1 => Some(GeneratorForm::KeysAndGap),
+            _ => None,
+        }
+    }
+
+    /// Values a generator of this form takes in a latent of `latent` dimensions.
+    #[must_use]
+    pub fn inputs(self, latent: usize) -> usize {
+        match self {
+            GeneratorForm::Keys => 2 * latent,
+            GeneratorForm::KeysAndGap => 2 * latent + 1,
+        }
+    }
+}
 
 /// The curve family a generator predicts.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -76,7 +114,15 @@ impl GeneratorKind {
     }
 
     /// Writes the curve at normalised time `s` into `out` (of the latent's length).
-    pub fn sample(self, params: &[f32], z0: &[f32], z1: &[f32], s: f32, out: &mut [f32]) {
+    pub fn sample(
+        self,
+        form: GeneratorForm,
+        params: &[f32],
+        z0: &[f32],
+        z1: &[f32],
+        s: f32,
+        out: &mut [f32],
+    ) {
         let l = out.len();
         match self {
             GeneratorKind::Bezier4 => {
@@ -96,8 +142,12 @@ impl GeneratorKind {
                 let (c, rest) = params.split_at(l);
                 let (a, rest) = rest.split_at(n * l);
                 let (w, phi) = rest.split_at(n * l);
+                let u = match form {
+                    GeneratorForm::Keys => 0.5,
+                    GeneratorForm::KeysAndGap => s,
+                };
                 for d in 0..l {
-                    let mut v = 0.5 * (z0[d] + z1[d]) + c[d];
+                    let mut v = z0[d] + (z1[d] - z0[d]) * u + c[d];
                     for k in 0..n {
                         let i = k * l + d;
                         let freq = base_frequency(k) + w[i];
@@ -167,7 +217,7 @@ mod tests {
         let params = vec![0.0; GeneratorKind::Bezier4.param_count(3)];
         let mut out = [0.0; 3];
         for s in [0.0f32, 0.25, 0.6, 1.0] {
-            GeneratorKind::Bezier4.sample(&params, &z0, &z1, s, &mut out);
+            GeneratorKind::Bezier4.sample(GeneratorForm::Keys, &params, &z0, &z1, s, &mut out);
             for d in 0..3 {
                 assert!((out[d] - (z0[d] + (z1[d] - z0[d]) * s)).abs() < 1e-5);
             }
@@ -180,10 +230,38 @@ mod tests {
         let mut params = vec![0.0; kind.param_count(1)];
         params[1] = 2.0; // a_0
         let mut out = [0.0];
-        kind.sample(&params, &[0.0], &[2.0], 0.5, &mut out);
+        kind.sample(GeneratorForm::Keys, &params, &[0.0], &[2.0], 0.5, &mut out);
         // 1 + 2 sin(pi * 0.5)
         assert!((out[0] - 3.0).abs() < 1e-6);
+        // About the line, the same at the middle; at s = 0.25: 0.5 + 2 sin(pi / 4).
+        kind.sample(
+            GeneratorForm::KeysAndGap,
+            &params,
+            &[0.0],
+            &[2.0],
+            0.5,
+            &mut out,
+        );
+        assert!((out[0] - 3.0).abs() < 1e-6);
+        kind.sample(
+            GeneratorForm::KeysAndGap,
+            &params,
+            &[0.0],
+            &[2.0],
+            0.25,
+            &mut out,
+        );
+        assert!((out[0] - (0.5 + 2.0 * (PI / 4.0).sin())).abs() < 1e-6);
         assert_eq!("sine6".parse::<GeneratorKind>(), Ok(GeneratorKind::Sine6));
         assert!("sine4".parse::<GeneratorKind>().is_err());
+    }
+
+    #[test]
+    fn the_form_is_read_from_the_input_count() {
+        for form in [GeneratorForm::Keys, GeneratorForm::KeysAndGap] {
+            assert_eq!(GeneratorForm::of_inputs(form.inputs(8), 8), Some(form));
+        }
+        assert_eq!(GeneratorForm::of_inputs(15, 8), None);
+        assert_eq!(GeneratorForm::of_inputs(18, 8), None);
     }
 }

@@ -27,7 +27,7 @@ use glam::{DQuat, DVec3};
 use rand::{RngExt, SeedableRng};
 use thiserror::Error;
 
-use super::{GeneratorKind, PoseModel, SkeletonMismatch, GLOBAL_DIMS};
+use super::{GeneratorForm, GeneratorKind, PoseModel, SkeletonMismatch, GLOBAL_DIMS};
 use crate::clip::{Clip, ClipError, Pose};
 use crate::timeline::Timeline;
 
@@ -128,18 +128,19 @@ fn gaussians(seed: u64, n: usize) -> Vec<f32> {
         .collect()
 }
 
-/// The latent curve parameters a generator gives for two endpoint codes: the mean, or with
-/// `seed` a sample of the predicted Gaussian.
+/// The latent curve parameters a generator gives for two endpoint codes `gap` seconds apart:
+/// the mean, or with `seed` a sample of the predicted Gaussian; and the generator's form.
 pub fn curve_params(
     model: &PoseModel,
     kind: GeneratorKind,
     z0: &[f32],
     z1: &[f32],
+    gap: f64,
     seed: Option<u64>,
-) -> Result<Vec<f32>, InbetweenError> {
+) -> Result<(Vec<f32>, GeneratorForm), InbetweenError> {
     let endpoints: Vec<f32> = z0.iter().chain(z1).copied().collect();
-    let (mut mean, logvar) = model
-        .generate(kind, &endpoints, 1)
+    let (mut mean, logvar, form) = model
+        .generate(kind, &endpoints, &[gap as f32], 1)
         .ok_or(InbetweenError::NoGenerator(kind))?;
     if let Some(seed) = seed {
         for ((m, lv), e) in mean
@@ -150,16 +151,17 @@ pub fn curve_params(
             *m += (0.5 * lv).exp() * e;
         }
     }
-    Ok(mean)
+    Ok((mean, form))
 }
 
-/// Latent codes at normalised times `s` (each in `[0, 1]`) between `z0` and `z1`: the
-/// generator's curve, or the straight line for `Method::Lerp`.
+/// Latent codes at normalised times `s` (each in `[0, 1]`) between `z0` and `z1`, `gap`
+/// seconds apart: the generator's curve, or the straight line for `Method::Lerp`.
 pub fn latent_path(
     model: &PoseModel,
     method: Method,
     z0: &[f32],
     z1: &[f32],
+    gap: f64,
     s: &[f32],
     seed: Option<u64>,
 ) -> Result<Vec<f32>, InbetweenError> {
@@ -167,9 +169,9 @@ pub fn latent_path(
     let mut out = vec![0.0; s.len() * l];
     match method.generator() {
         Some(kind) => {
-            let params = curve_params(model, kind, z0, z1, seed)?;
+            let (params, form) = curve_params(model, kind, z0, z1, gap, seed)?;
             for (row, &t) in out.chunks_exact_mut(l).zip(s) {
-                kind.sample(&params, z0, z1, t, row);
+                kind.sample(form, &params, z0, z1, t, row);
             }
         }
         None => {
@@ -244,7 +246,7 @@ pub fn inbetween(
     let mut s_all = vec![0.0, 1.0];
     s_all.extend_from_slice(&s);
     let s32: Vec<f32> = s_all.iter().map(|&u| u as f32).collect();
-    let path = latent_path(model, method, z0, z1, &s32, seed)?;
+    let path = latent_path(model, method, z0, z1, t1 - t0, &s32, seed)?;
     let global: Vec<f64> = s_all
         .iter()
         .flat_map(|&u| (0..GLOBAL_DIMS).map(move |k| g0[k] + (g1[k] - g0[k]) * u))

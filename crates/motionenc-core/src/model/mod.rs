@@ -22,6 +22,7 @@ mod generator;
 mod inbetween;
 mod pose;
 
+use std::borrow::Cow;
 use std::collections::HashMap;
 use std::path::Path;
 use std::sync::OnceLock;
@@ -36,7 +37,7 @@ use thiserror::Error;
 
 pub use dense::{elu_in_place, Dense};
 pub use eval::Scores;
-pub use generator::{base_frequency, bernstein5, GeneratorKind, UnknownGenerator};
+pub use generator::{base_frequency, bernstein5, GeneratorForm, GeneratorKind, UnknownGenerator};
 pub use inbetween::{curve_params, inbetween, latent_path, InbetweenError, Method};
 pub use pose::{describe_skeleton, BodyLayout, LayoutError, GLOBAL_DIMS};
 
@@ -112,7 +113,8 @@ pub struct SkeletonMismatch {
 pub struct ModelInfo {
     /// Latent dimensions.
     pub latent: usize,
-    /// Hidden width of the VAE and generator layers.
+    /// Hidden width of the VAE's layers (a generator's is its tensors' shape; the training
+    /// default is the same).
     pub hidden: usize,
     /// Weight of the VAE's KL term.
     pub kl_weight: f64,
@@ -144,13 +146,23 @@ pub struct Vae {
     pub dec_linear: Option<Dense>,
 }
 
-/// A generator: `(z_0, z_M)` -> mean and log-variance of the curve parameters.
+/// A generator: `(z_0, z_M)`, and the gap by its form, -> mean and log-variance of the curve
+/// parameters.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Generator {
     pub l1: Dense,
     pub l2: Dense,
     pub mean: Dense,
     pub logvar: Dense,
+}
+
+impl Generator {
+    /// What this generator takes, by its first layer's width, in a latent of `latent`
+    /// dimensions (`None` if that fits no form).
+    #[must_use]
+    pub fn form(&self, latent: usize) -> Option<GeneratorForm> {
+        GeneratorForm::of_inputs(self.l1.inputs(), latent)
+    }
 }
 
 /// The hidden activations of [`PoseModel::decode_into`], kept between calls.
@@ -230,7 +242,7 @@ impl PoseModel {
                 .as_ref()
                 .is_none_or(|l| l.inputs() == info.latent && l.outputs() == d)
             && generators.iter().all(|(k, g)| {
-                g.l1.inputs() == 2 * info.latent && g.mean.outputs() == k.param_count(info.latent)
+                g.form(info.latent).is_some() && g.mean.outputs() == k.param_count(info.latent)
             });
         ok.then_some(PoseModel {
             layout,
@@ -498,20 +510,35 @@ impl PoseModel {
     }
 
     /// Mean and log-variance of the curve parameters for `rows` endpoint pairs
-    /// (`[z_0, z_M]` concatenated per row), or `None` when the model has no such generator.
+    /// (`[z_0, z_M]` concatenated per row) `gaps` seconds apart (one per row; a generator of
+    /// [`GeneratorForm::Keys`] does not use them), with the generator's form, or `None` when
+    /// the model has no such generator.
     #[must_use]
     pub fn generate(
         &self,
         kind: GeneratorKind,
         endpoints: &[f32],
+        gaps: &[f32],
         rows: usize,
-    ) -> Option<(Vec<f32>, Vec<f32>)> {
+    ) -> Option<(Vec<f32>, Vec<f32>, GeneratorForm)> {
         let g = self.generator(kind)?;
-        let h = hidden_pass(&g.l1, &g.l2, endpoints, rows);
+        let l = self.info.latent;
+        let form = g.form(l)?;
+        let input: Cow<[f32]> = match form {
+            GeneratorForm::Keys => Cow::Borrowed(endpoints),
+            GeneratorForm::KeysAndGap => Cow::Owned(
+                endpoints
+                    .chunks_exact(2 * l)
+                    .zip(gaps)
+                    .flat_map(|(keys, &gap)| keys.iter().copied().chain([gap]))
+                    .collect(),
+            ),
+        };
+        let h = hidden_pass(&g.l1, &g.l2, &input, rows);
         let (mut mean, mut logvar) = (Vec::new(), Vec::new());
         g.mean.forward(&h, rows, &mut mean);
         g.logvar.forward(&h, rows, &mut logvar);
-        Some((mean, logvar))
+        Some((mean, logvar, form))
     }
 
     /// Every layer with its tensor-name prefix, in file order.
@@ -704,13 +731,26 @@ impl PoseModel {
             .map(|kind| {
                 let p = kind.param_count(l);
                 let name = |n: &str| format!("generator.{kind}.{n}");
+                // Its form and width are the first layer's shape.
+                let first = name("l1.weight");
+                let shape = tensors
+                    .tensor(&first)
+                    .map_err(|_| ModelError::MissingTensor {
+                        name: first.clone(),
+                    })?
+                    .shape()
+                    .to_vec();
+                let (inputs, width) = match shape[..] {
+                    [i, w] if GeneratorForm::of_inputs(i, l).is_some() => (i, w),
+                    _ => (2 * l + 1, h),
+                };
                 Ok((
                     kind,
                     Generator {
-                        l1: dense(&name("l1"), 2 * l, h)?,
-                        l2: dense(&name("l2"), h, h)?,
-                        mean: dense(&name("mean"), h, p)?,
-                        logvar: dense(&name("logvar"), h, p)?,
+                        l1: dense(&name("l1"), inputs, width)?,
+                        l2: dense(&name("l2"), width, width)?,
+                        mean: dense(&name("mean"), width, p)?,
+                        logvar: dense(&name("logvar"), width, p)?,
                     },
                 ))
             })
@@ -749,5 +789,60 @@ mod tests {
         // Reading F16 weights gives the values the layers hold.
         let again = PoseModel::from_bytes(&model.to_bytes().unwrap()).unwrap();
         assert_eq!(&again, model);
+    }
+
+    /// A generator of each form, of its own width, survives the file, and its form is read
+    /// from its first layer; a first layer that fits no form is an error.
+    #[test]
+    fn generators_of_either_form_round_trip_through_the_file() {
+        let base = PoseModel::embedded().unwrap().vae_only();
+        let l = base.info.latent;
+        let layer = |inputs: usize, outputs: usize| {
+            let weight = (0..inputs * outputs)
+                .map(|i| (i as f32 * 0.1).sin() * 0.01)
+                .collect();
+            Dense::new(inputs, outputs, weight, vec![0.01; outputs]).unwrap()
+        };
+        let generator = |form: GeneratorForm, width: usize, kind: GeneratorKind| Generator {
+            l1: layer(form.inputs(l), width),
+            l2: layer(width, width),
+            mean: layer(width, kind.param_count(l)),
+            logvar: layer(width, kind.param_count(l)),
+        };
+        let mut model = base.clone();
+        model.generators = vec![
+            (
+                GeneratorKind::Bezier4,
+                generator(GeneratorForm::Keys, 24, GeneratorKind::Bezier4),
+            ),
+            (
+                GeneratorKind::Sine3,
+                generator(GeneratorForm::KeysAndGap, 16, GeneratorKind::Sine3),
+            ),
+        ];
+        let back = PoseModel::from_bytes(&model.to_bytes().unwrap()).unwrap();
+        assert_eq!(back, model);
+        let keys = vec![0.5; 2 * l];
+        let (_, _, form) = back
+            .generate(GeneratorKind::Bezier4, &keys, &[1.0], 1)
+            .unwrap();
+        assert_eq!(form, GeneratorForm::Keys);
+        // The gap is an input of the other: another gap, another curve.
+        let (short, _, form) = back
+            .generate(GeneratorKind::Sine3, &keys, &[0.3], 1)
+            .unwrap();
+        let (long, _, _) = back
+            .generate(GeneratorKind::Sine3, &keys, &[2.0], 1)
+            .unwrap();
+        assert_eq!(form, GeneratorForm::KeysAndGap);
+        assert_ne!(short, long);
+
+        let mut wrong = base;
+        wrong.generators = vec![(
+            GeneratorKind::Sine6,
+            generator(GeneratorForm::Keys, 16, GeneratorKind::Sine6),
+        )];
+        wrong.generators[0].1.l1 = layer(2 * l + 3, 16);
+        assert!(PoseModel::from_bytes(&wrong.to_bytes().unwrap()).is_err());
     }
 }
