@@ -34,6 +34,11 @@ pub fn error_line(e: &anyhow::Error) -> String {
              `motionenc train vae --data DIR -o MODEL` and pass `--model MODEL`",
         );
     }
+    if e.chain()
+        .any(|c| matches!(c.downcast_ref(), Some(InbetweenError::NoGenerator(_))))
+    {
+        line.push_str(" (train one with `motionenc train generator`)");
+    }
     line
 }
 
@@ -57,3 +62,19 @@ impl fmt::Display for AlreadyReported {
 }
 
 impl std::error::Error for AlreadyReported {}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use motionenc_core::model::GeneratorKind;
+
+    /// The library names no command; the binary's line says how to get the generator.
+    #[test]
+    fn a_missing_generator_is_told_how_to_train_one() {
+        let e = anyhow::Error::new(InbetweenError::NoGenerator(GeneratorKind::Sine6));
+        assert_eq!(
+            error_line(&e.context("walk.bvh")),
+            "walk.bvh: the model has no sine6 generator (train one with `motionenc train generator`)"
+        );
+    }
+}

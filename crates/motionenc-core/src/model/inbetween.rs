@@ -110,7 +110,7 @@ pub enum InbetweenError {
     },
     #[error(transparent)]
     Skeleton(#[from] SkeletonMismatch),
-    #[error("the model has no {0} generator (train one with `motionenc train generator`)")]
+    #[error("the model has no {0} generator")]
     NoGenerator(GeneratorKind),
     #[error(transparent)]
     Clip(#[from] ClipError),
