@@ -26,14 +26,32 @@ use thiserror::Error;
 use crate::backend;
 use crate::data::{windows, ClipFeatures, Dataset};
 use crate::nets::{
-    eval_curves, kl_to_standard_normal, matrix, to_vec, GeneratorNet, PrincipalAxes, VaeNet,
+    eval_curves, kl_to_standard_normal, matrix, to_vec, vector, GeneratorNet, PrincipalAxes, VaeNet,
 };
+
+/// Why a checkpoint could not be read or written.
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum CheckpointError {
+    #[error(transparent)]
+    Io(#[from] std::io::Error),
+    #[error(transparent)]
+    State(#[from] serde_json::Error),
+    #[error(transparent)]
+    Record(#[from] burn::store::RecordError),
+    #[error("was written with other settings; remove it or use the same settings")]
+    OtherSettings,
+}
 
 /// Why a training run stopped.
 #[derive(Debug, Error)]
+#[non_exhaustive]
 pub enum TrainError {
-    #[error("checkpoint {path}: {message}")]
-    Checkpoint { path: String, message: String },
+    #[error("checkpoint {}: {source}", path.display())]
+    Checkpoint {
+        path: PathBuf,
+        source: CheckpointError,
+    },
     #[error("no training windows of {window} frames (clips too short?)")]
     NoWindows { window: usize },
     #[error("{stage} training diverged at epoch {epoch}, step {step} (loss {loss}); try a lower learning rate")]
@@ -103,10 +121,10 @@ struct CheckpointState {
     stats: TrainStats,
 }
 
-fn checkpoint_error(path: &Path, message: impl ToString) -> TrainError {
+fn checkpoint_error(path: &Path, source: impl Into<CheckpointError>) -> TrainError {
     TrainError::Checkpoint {
-        path: path.display().to_string(),
-        message: message.to_string(),
+        path: path.to_path_buf(),
+        source: source.into(),
     }
 }
 
@@ -163,7 +181,7 @@ impl Checkpoint {
         if &same != config {
             return Err(checkpoint_error(
                 &state_path,
-                "was written with other settings; remove it or use the same settings",
+                CheckpointError::OtherSettings,
             ));
         }
         let (model_path, optim_path) = (
@@ -172,9 +190,9 @@ impl Checkpoint {
         );
         let model = model
             .try_load_file(&model_path)
-            .map_err(|e| checkpoint_error(&model_path, format!("{e:?}")))?;
-        let record = OptimizerRecord::load(&optim_path)
-            .map_err(|e| checkpoint_error(&optim_path, format!("{e:?}")))?;
+            .map_err(|e| checkpoint_error(&model_path, e))?;
+        let record =
+            OptimizerRecord::load(&optim_path).map_err(|e| checkpoint_error(&optim_path, e))?;
         Ok((
             model,
             optim.load_record(record),
@@ -197,12 +215,12 @@ impl Checkpoint {
             .clone()
             .into_record()
             .into_bytes()
-            .map_err(|e| checkpoint_error(&model_path, format!("{e:?}")))?;
+            .map_err(|e| checkpoint_error(&model_path, e))?;
         write_atomically(&model_path, &bytes)?;
         let bytes = optim
             .to_record()
             .into_bytes()
-            .map_err(|e| checkpoint_error(&optim_path, format!("{e:?}")))?;
+            .map_err(|e| checkpoint_error(&optim_path, e))?;
         write_atomically(&optim_path, &bytes)?;
         let state = CheckpointState {
             config: config.clone(),
@@ -502,10 +520,14 @@ pub fn window_times(window: usize) -> Vec<f32> {
         .collect()
 }
 
-/// The generator loss of a batch: latent curve reconstruction (MSE against the true codes),
+/// The generator loss of a batch: latent curve reconstruction (MSE against the true codes)
 /// plus pose reconstruction (MSE of the decoded curve against the true normalised features),
-/// plus `kl_weight` times the KL of the parameter Gaussian to N(0, I). With `sample` false
-/// the mean parameters are used (validation). Returns (loss, latent, pose).
+/// both relative to the latent MSE of the straight line between the keys, plus `kl_weight`
+/// times the KL of the parameter Gaussian to N(0, I). Relative, because a short gap's
+/// motion departs little from the line: in absolute terms its windows would hardly count,
+/// and the generator would learn to add to short gaps the motion of long ones. With `sample`
+/// false the mean parameters are used (validation). Returns (loss, latent, pose), the latter
+/// two relative.
 fn generator_loss(
     net: &GeneratorNet,
     decoder: &VaeNet,
@@ -522,11 +544,21 @@ fn generator_loss(
     } else {
         mean.clone()
     };
+    let [b, l] = batch.z0.dims();
+    let w = s.len();
+    let time = vector(s.to_vec(), &batch.z0.device()).reshape([1, w, 1]);
+    let line = batch.z0.clone().unsqueeze_dim::<3>(1)
+        + (batch.z1.clone() - batch.z0.clone()).unsqueeze_dim::<3>(1) * time;
+    let scale = (line - batch.latents.clone())
+        .powi_scalar(2)
+        .mean()
+        .detach()
+        .add_scalar(1e-6)
+        .recip();
     let curves = eval_curves(kind, params, batch.z0, batch.z1, s);
-    let [b, w, l] = curves.dims();
-    let latent = (curves.clone() - batch.latents).powi_scalar(2).mean();
+    let latent = (curves.clone() - batch.latents).powi_scalar(2).mean() * scale.clone();
     let decoded = decoder.decode(curves.reshape([b * w, l]));
-    let pose = (decoded - batch.features).powi_scalar(2).mean();
+    let pose = (decoded - batch.features).powi_scalar(2).mean() * scale;
     let kl = kl_to_standard_normal(mean, logvar);
     (
         latent.clone() + pose.clone() + kl.mul_scalar(kl_weight),
