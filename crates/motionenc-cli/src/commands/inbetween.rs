@@ -58,9 +58,10 @@ const GENERATOR: Method = Method::Bezier;
 /// The method to use and, when it is not a generator's curve as asked, why, in one line.
 ///
 /// By default: [`GENERATOR`] when both keys are within the model's depth and the gap is at
-/// least the model's window, joint SLERP otherwise (on held-out clips SLERP beat every
-/// generator at gaps shorter than the window, and everywhere on poses out of depth). An
-/// explicit method is kept, with that warning when the measurements say it loses.
+/// least the model's window, joint SLERP otherwise (on held-out styles SLERP beat every
+/// generator at a gap of 10 frames, though the generators are told the gap and win there on
+/// the training styles, and everywhere on poses out of depth; MODEL.md). An explicit method
+/// is kept, with that warning when the measurements say it loses.
 fn choose(
     model: &PoseModel,
     clip: &Clip,
@@ -89,7 +90,7 @@ fn choose(
         )
     } else if gap < window {
         format!(
-            "a gap of {gap} frames is shorter than the model's {window}-frame window, where SLERP measured closer to the truth (MODEL.md)"
+            "at a gap of {gap} frames (under {window}) SLERP measured closer to the truth on motion unlike the training data (MODEL.md)"
         )
     } else {
         return Ok((requested.unwrap_or(GENERATOR), None));
