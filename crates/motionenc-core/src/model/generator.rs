@@ -225,33 +225,22 @@ mod tests {
     }
 
     #[test]
-    fn sine_curve_adds_its_waves_to_the_midpoint() {
+    fn sine_curve_adds_its_waves_to_the_midpoint_or_the_line() {
         let kind = GeneratorKind::Sine3;
         let mut params = vec![0.0; kind.param_count(1)];
         params[1] = 2.0; // a_0
-        let mut out = [0.0];
-        kind.sample(GeneratorForm::Keys, &params, &[0.0], &[2.0], 0.5, &mut out);
-        // 1 + 2 sin(pi * 0.5)
-        assert!((out[0] - 3.0).abs() < 1e-6);
-        // About the line, the same at the middle; at s = 0.25: 0.5 + 2 sin(pi / 4).
-        kind.sample(
-            GeneratorForm::KeysAndGap,
-            &params,
-            &[0.0],
-            &[2.0],
-            0.5,
-            &mut out,
-        );
-        assert!((out[0] - 3.0).abs() < 1e-6);
-        kind.sample(
-            GeneratorForm::KeysAndGap,
-            &params,
-            &[0.0],
-            &[2.0],
-            0.25,
-            &mut out,
-        );
-        assert!((out[0] - (0.5 + 2.0 * (PI / 4.0).sin())).abs() < 1e-6);
+        let at = |form: GeneratorForm, s: f32| {
+            let mut out = [0.0];
+            kind.sample(form, &params, &[0.0], &[2.0], s, &mut out);
+            out[0]
+        };
+        // 1 + 2 sin(pi * 0.5), about the midpoint and about the line alike.
+        assert!((at(GeneratorForm::Keys, 0.5) - 3.0).abs() < 1e-6);
+        assert!((at(GeneratorForm::KeysAndGap, 0.5) - 3.0).abs() < 1e-6);
+        // At s = 0.25: 1 + 2 sin(pi / 4) about the midpoint, 0.5 + 2 sin(pi / 4) about the line.
+        let wave = 2.0 * (PI / 4.0).sin();
+        assert!((at(GeneratorForm::Keys, 0.25) - (1.0 + wave)).abs() < 1e-6);
+        assert!((at(GeneratorForm::KeysAndGap, 0.25) - (0.5 + wave)).abs() < 1e-6);
         assert_eq!("sine6".parse::<GeneratorKind>(), Ok(GeneratorKind::Sine6));
         assert!("sine4".parse::<GeneratorKind>().is_err());
     }
