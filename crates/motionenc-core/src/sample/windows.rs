@@ -231,6 +231,7 @@ impl Windows {
                 .extend(scratch.body.iter().map(|&v| f64::from(v)));
             let (global, above) = scratch.features.split_at(GLOBAL_DIMS);
             self.compose(
+                latent,
                 global,
                 above,
                 &scratch.body64,
@@ -280,6 +281,7 @@ impl Windows {
             for f in 0..frames {
                 let (global, rest) = row(f).split_at(GLOBAL_DIMS);
                 self.compose(
+                    latent,
                     global,
                     &rest[latent.dims..],
                     &body[f * d..(f + 1) * d],
@@ -305,15 +307,13 @@ impl Windows {
     #[cfg(feature = "model")]
     fn compose(
         &self,
+        latent: &Latent,
         global: &[f64],
         above: &[f64],
         body: &[f64],
         rotations: &mut [DQuat],
         translations: &mut [DVec3],
     ) {
-        let Some(latent) = &self.latent else {
-            return;
-        };
         let scale = self.layout.scale;
         let global = [
             global[0] * scale,
