@@ -55,7 +55,7 @@ pub struct Selection {
 }
 
 /// How clips become training samples.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Windowing {
     /// Frames per window of the paper's reconstruction (what `eval` scores by default).
     pub window: usize,

@@ -24,7 +24,7 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::backend;
-use crate::data::{windows, ClipFeatures, Dataset};
+use crate::data::{windows, ClipFeatures, Dataset, Windowing};
 use crate::nets::{
     eval_curves, kl_to_standard_normal, matrix, to_vec, vector, GeneratorNet, PrincipalAxes, VaeNet,
 };
@@ -117,6 +117,9 @@ pub struct TrainStats {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 struct CheckpointState {
     config: TrainConfig,
+    /// How the clips were cut (absent in checkpoints written before it was stored).
+    #[serde(default)]
+    windowing: Option<Windowing>,
     epochs_done: usize,
     stats: TrainStats,
 }
@@ -146,6 +149,7 @@ fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), TrainError> {
 struct Checkpoint {
     dir: PathBuf,
     name: String,
+    windowing: Windowing,
 }
 
 impl Checkpoint {
@@ -178,7 +182,11 @@ impl Checkpoint {
             epochs: config.epochs,
             ..state.config.clone()
         };
-        if &same != config {
+        let cut_alike = state
+            .windowing
+            .as_ref()
+            .is_none_or(|w| *w == self.windowing);
+        if &same != config || !cut_alike {
             return Err(checkpoint_error(
                 &state_path,
                 CheckpointError::OtherSettings,
@@ -224,6 +232,7 @@ impl Checkpoint {
         write_atomically(&optim_path, &bytes)?;
         let state = CheckpointState {
             config: config.clone(),
+            windowing: Some(self.windowing.clone()),
             epochs_done,
             stats: stats.clone(),
         };
@@ -371,6 +380,7 @@ pub fn train_vae(
     let ckpt = checkpoint.map(|dir| Checkpoint {
         dir: dir.to_path_buf(),
         name: "vae".into(),
+        windowing: data.windowing.clone(),
     });
     let (mut start, mut stats) = (0, TrainStats::default());
     if let Some(c) = &ckpt {
@@ -613,6 +623,7 @@ pub fn train_generator(
     let ckpt = checkpoint.map(|dir| Checkpoint {
         dir: dir.to_path_buf(),
         name: format!("generator-{kind}"),
+        windowing: data.windowing.clone(),
     });
     let (mut start, mut stats) = (0, TrainStats::default());
     if let Some(c) = &ckpt {
@@ -772,7 +783,8 @@ mod tests {
         assert_eq!(names, ["vae.2.model.bpk", "vae.2.optim.bpk", "vae.json"]);
     }
 
-    /// A checkpoint of other settings is refused, not silently mixed in.
+    /// A checkpoint of other settings (training or windowing) is refused, not silently
+    /// mixed in.
     #[test]
     fn a_checkpoint_of_other_settings_is_an_error() {
         let _seeded = crate::SEEDED
@@ -789,6 +801,12 @@ mod tests {
         };
         let err = train_vae(&data, &mean, &std, &other, Some(dir.path()), false).unwrap_err();
         assert!(err.to_string().contains("other settings"), "{err}");
+        // Clips cut otherwise are other settings too.
+        let mut recut = data.clone();
+        recut.windowing.gaps = vec![10];
+        let err = train_vae(&recut, &mean, &std, &config, Some(dir.path()), false).unwrap_err();
+        assert!(err.to_string().contains("other settings"), "{err}");
+        train_vae(&data, &mean, &std, &config, Some(dir.path()), false).unwrap();
     }
 
     #[test]
