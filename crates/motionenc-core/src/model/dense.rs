@@ -6,9 +6,9 @@
 //! `[inputs, outputs]` row-major.
 //!
 //! Weights are half-precision (f16) values, what a model file stores: a layer keeps them as
-//! f32 for `gemm` and as f16 for products of a few rows, which then read half the bytes. A
-//! sampler decodes one pose at a time, and the f16 copy of a decoder fits in a core's L2 cache
-//! where the f32 one does not. Both copies hold the same values, so one row and a batch agree.
+//! f32 for `gemm` and as f16 for products of a few rows, which then read half the bytes: a
+//! sampler decodes one pose at a time and reads every weight of the decoder's later layers for
+//! each. Both copies hold the same values, so one row and a batch agree.
 //!
 //! ```
 //! use motionenc_core::model::Dense;
