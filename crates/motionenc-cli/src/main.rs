@@ -11,6 +11,7 @@ mod encoding;
 mod figure;
 mod files;
 mod fit_latent;
+mod gaps;
 mod input;
 mod model;
 mod output;

@@ -319,6 +319,13 @@ impl GeneratorNet {
     }
 }
 
+/// The straight line between `z0` and `z1` (`[batch, L]`) at the normalised times `s`:
+/// `[batch, frames, L]` (what every generator's curve is drawn about, and latent LERP).
+pub fn straight_line(z0: Tensor<2>, z1: Tensor<2>, s: &[f32]) -> Tensor<3> {
+    let time = vector(s.to_vec(), &z0.device()).reshape([1, s.len(), 1]);
+    z0.clone().unsqueeze_dim::<3>(1) + (z1 - z0).unsqueeze_dim::<3>(1) * time
+}
+
 /// Evaluates curves of `kind` (parameters `[batch, P]`) between `z0`, `z1` (`[batch, L]`) at
 /// the normalised times `s`: `[batch, frames, L]`. The same formulas as
 /// `GeneratorKind::sample` of `GeneratorForm::KeysAndGap` in core, written with tensors so
@@ -364,11 +371,11 @@ pub fn eval_curves(
                 .collect();
             let base = vector(base, &device).reshape([1, n * latent]);
             let freq = (w + base).reshape([batch, 1, n, latent]);
-            let s = vector(s.to_vec(), &device).reshape([1, frames, 1, 1]);
-            let waves = (freq * s.clone() + phi).sin() * a; // [batch, frames, n, L]
-            let line = z0.clone().unsqueeze_dim::<3>(1)
-                + (z1 - z0).unsqueeze_dim::<3>(1) * s.reshape([1, frames, 1]);
-            waves.sum_dim(2).reshape([batch, frames, latent]) + line + c.unsqueeze_dim(1)
+            let time = vector(s.to_vec(), &device).reshape([1, frames, 1, 1]);
+            let waves = (freq * time + phi).sin() * a; // [batch, frames, n, L]
+            waves.sum_dim(2).reshape([batch, frames, latent])
+                + straight_line(z0, z1, s)
+                + c.unsqueeze_dim(1)
         }
     }
 }

@@ -26,7 +26,8 @@ use thiserror::Error;
 use crate::backend;
 use crate::data::{windows, ClipFeatures, Dataset, Windowing};
 use crate::nets::{
-    eval_curves, kl_to_standard_normal, matrix, to_vec, vector, GeneratorNet, PrincipalAxes, VaeNet,
+    eval_curves, kl_to_standard_normal, matrix, straight_line, to_vec, GeneratorNet, PrincipalAxes,
+    VaeNet,
 };
 
 /// Why a checkpoint could not be read or written.
@@ -556,10 +557,7 @@ fn generator_loss(
     };
     let [b, l] = batch.z0.dims();
     let w = s.len();
-    let time = vector(s.to_vec(), &batch.z0.device()).reshape([1, w, 1]);
-    let line = batch.z0.clone().unsqueeze_dim::<3>(1)
-        + (batch.z1.clone() - batch.z0.clone()).unsqueeze_dim::<3>(1) * time;
-    let scale = (line - batch.latents.clone())
+    let scale = (straight_line(batch.z0.clone(), batch.z1.clone(), s) - batch.latents.clone())
         .powi_scalar(2)
         .mean()
         .detach()

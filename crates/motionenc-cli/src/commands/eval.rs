@@ -268,9 +268,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
     }
     let window = args.window.unwrap_or(model.info.window);
     anyhow::ensure!(window >= 2, "--window {window}: need at least 2 frames");
-    if let Some(g) = args.gap.iter().find(|&&g| g < 2) {
-        anyhow::bail!("--gap {g}: need at least 2 frames between the keys");
-    }
+    crate::gaps::check("--gap", &args.gap)?;
     let cm = motionenc_core::units::cm_per_unit(&model.layout.skeleton);
     let per_clip = files
         .par_iter()

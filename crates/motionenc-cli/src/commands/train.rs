@@ -84,9 +84,7 @@ pub struct TrainArgs {
 
 /// Runs `motionenc train`.
 pub fn run(args: TrainArgs) -> anyhow::Result<()> {
-    if let Some(g) = args.gaps.iter().find(|&&g| g < 2) {
-        anyhow::bail!("--gaps {g}: need at least 2 frames between the keys");
-    }
+    crate::gaps::check("--gaps", &args.gaps)?;
     let windowing = Windowing {
         subsample: args.subsample.max(1),
         gaps: args.gaps.clone(),

@@ -19,7 +19,7 @@
 //! ```
 
 use super::bezier::{bernstein, TimeInverse, MAX_DEGREE};
-use super::sine::{local_weight, MAX_CURVES};
+use super::sine::MAX_CURVES;
 use super::{Bezier, Curve, Encoding, Interval, Lerp, ParamsError, Sine};
 
 /// The most rows a window curve has ([`WindowCurve::rows`]): a constant and a sine and cosine
@@ -77,16 +77,7 @@ impl WindowCurve {
     pub fn rows(&self) -> Vec<f64> {
         match self {
             WindowCurve::Bezier(b) => b.points().to_vec(),
-            WindowCurve::Sine(s) => {
-                let (dims, curves) = (s.dims(), s.frequencies().len());
-                let (alpha, beta) = s.coefficients();
-                let mut rows = s.constant().to_vec();
-                for k in 0..curves {
-                    rows.extend_from_slice(&alpha[k * dims..(k + 1) * dims]);
-                    rows.extend_from_slice(&beta[k * dims..(k + 1) * dims]);
-                }
-                rows
-            }
+            WindowCurve::Sine(s) => s.rows(),
             WindowCurve::Lerp(l) => l.params(),
         }
     }
@@ -107,22 +98,7 @@ impl WindowCurve {
     pub fn weights_at(&self, t: f64, out: &mut [f64]) {
         match self {
             WindowCurve::Bezier(b) => bernstein(b.degree(), b.parameter_at(t), out),
-            WindowCurve::Sine(s) => {
-                let tau = t - s.domain().start;
-                let x = tau / s.domain().length();
-                let (global, local) = (s.global_curves(), s.local_curves());
-                out[0] = 1.0;
-                for (k, &w) in s.frequencies().iter().enumerate() {
-                    let weight = if k < global {
-                        1.0
-                    } else {
-                        local_weight(k - global, local, x)
-                    };
-                    let (sin, cos) = (w * tau).sin_cos();
-                    out[1 + 2 * k] = weight * sin;
-                    out[2 + 2 * k] = weight * cos;
-                }
-            }
+            WindowCurve::Sine(s) => s.weights_at(t, out),
             WindowCurve::Lerp(l) => {
                 let u = (t - l.domain().start) / l.domain().length();
                 out[0] = 1.0 - u;

@@ -188,11 +188,49 @@ impl Sine {
         &self.constant
     }
 
-    /// The coefficients of `sin(w_k tau)` and of `cos(w_k tau)`, each curve-major
-    /// (`[k * dims + i]`), as [`from_coefficients`](Sine::from_coefficients) takes them.
+    /// The curve as weighted rows (see
+    /// [`WindowCurve::rows`](super::WindowCurve::rows)): the constants, then for each sine
+    /// the coefficients of its `sin(w_k tau)` and of its `cos(w_k tau)`.
     #[must_use]
-    pub fn coefficients(&self) -> (&[f64], &[f64]) {
-        (&self.alpha, &self.beta)
+    pub fn rows(&self) -> Vec<f64> {
+        let mut rows = self.constant.clone();
+        for (a, b) in self
+            .alpha
+            .chunks_exact(self.dims.max(1))
+            .zip(self.beta.chunks_exact(self.dims.max(1)))
+        {
+            rows.extend_from_slice(a);
+            rows.extend_from_slice(b);
+        }
+        rows
+    }
+
+    /// The weights of [`rows`](Sine::rows) at `t` (in the domain) into `out` (`1 + 2 K`
+    /// values for `K` sines).
+    #[inline]
+    pub fn weights_at(&self, t: f64, out: &mut [f64]) {
+        let tau = t - self.domain.start;
+        let x = tau / self.domain.length();
+        out[0] = 1.0;
+        for k in 0..self.freqs.len() {
+            (out[1 + 2 * k], out[2 + 2 * k]) = self.term(k, tau, x);
+        }
+    }
+
+    /// Sine `k`'s `sin(w_k tau)` and `cos(w_k tau)` at `tau` into the window (window fraction
+    /// `x`), each times its weight (1 for a global sine, its bump for a local one).
+    #[inline]
+    fn term(&self, k: usize, tau: f64, x: f64) -> (f64, f64) {
+        let weight = if k < self.global {
+            1.0
+        } else {
+            local_weight(k - self.global, self.local_curves(), x)
+        };
+        if weight == 0.0 {
+            return (0.0, 0.0);
+        }
+        let (s, c) = (self.freqs[k] * tau).sin_cos();
+        (weight * s, weight * c)
     }
 }
 
@@ -209,19 +247,12 @@ impl Curve for Sine {
     fn sample_unchecked(&self, t: f64, out: &mut [f64]) {
         let tau = t - self.domain.start;
         let x = tau / self.domain.length();
-        let local = self.local_curves();
         out.copy_from_slice(&self.constant);
-        for (k, &w) in self.freqs.iter().enumerate() {
-            let weight = if k < self.global {
-                1.0
-            } else {
-                local_weight(k - self.global, local, x)
-            };
-            if weight == 0.0 {
+        for k in 0..self.freqs.len() {
+            let (s, c) = self.term(k, tau, x);
+            if s == 0.0 && c == 0.0 {
                 continue;
             }
-            let (s, c) = (w * tau).sin_cos();
-            let (s, c) = (weight * s, weight * c);
             let range = k * self.dims..(k + 1) * self.dims;
             for ((o, a), b) in out
                 .iter_mut()

@@ -426,8 +426,12 @@ impl PoseModel {
         out: &mut Vec<f32>,
     ) {
         self.decode_normalised_into(z, rows, scratch, out);
-        let d = self.layout.body_dims();
-        for row in out.chunks_exact_mut(d) {
+        self.denormalise(out);
+    }
+
+    /// Normalised features (rows of them) back in feature units: `x std + mean`.
+    fn denormalise(&self, features: &mut [f32]) {
+        for row in features.chunks_exact_mut(self.layout.body_dims().max(1)) {
             for ((v, m), s) in row.iter_mut().zip(&self.mean).zip(&self.std) {
                 *v = *v * s + m;
             }
@@ -477,9 +481,7 @@ impl PoseModel {
             }
             add_weighted(out, weights, &rows.linear);
         }
-        for ((v, m), s) in out.iter_mut().zip(&self.mean).zip(&self.std) {
-            *v = *v * s + m;
-        }
+        self.denormalise(out);
     }
 
     /// The decoder's raw (normalised) output for `rows` latent codes.
