@@ -81,7 +81,7 @@ fn a_clip_of_another_skeleton_is_refused_with_what_to_do() {
 fn inbetween_fills_the_span_at_any_rate_and_meets_both_poses() {
     let dir = tempfile::tempdir().unwrap();
     let clip = bvh::read(example(BANDAI)).unwrap();
-    for method in ["bezier", "sine", "sine6", "lerp", "slerp"] {
+    for method in ["bezier", "sine", "sine6", "lerp", "slerp", "hermite"] {
         let out = dir.path().join(format!("{method}.bvh"));
         succeed(
             motionenc()
@@ -169,7 +169,10 @@ fn eval_prints_every_row_as_json() {
     for g in &generation[..2] {
         let rows = g["rows"].as_array().unwrap();
         let names: Vec<_> = rows.iter().map(|r| r["method"].as_str().unwrap()).collect();
-        assert_eq!(names, ["lerp", "bezier4", "sine3", "sine6", "slerp"]);
+        assert_eq!(
+            names,
+            ["lerp", "bezier4", "sine3", "sine6", "slerp", "hermite"]
+        );
         for row in rows.iter().chain(recon["rows"].as_array().unwrap()) {
             assert!(
                 row["joint_angle_mse_per_sequence"].as_f64().unwrap() > 0.0,
@@ -368,20 +371,29 @@ fn inbetween_says_which_method_it_used_and_why() {
         inbetween(&example(BANDAI), &["--from", "10", "--to", "40"]),
         ""
     );
-    // A short gap: SLERP, in one line that says why.
+    // A short gap: the joint Hermite, in one line that says why.
     let note = inbetween(&example(BANDAI), &["--from", "10", "--to", "20"]);
     assert_eq!(note.lines().count(), 1, "{note}");
     assert!(
-        note.contains("joint SLERP") && note.contains("gap of 10 frames"),
+        note.contains("joint Hermite") && note.contains("gap of 10 frames"),
         "{note}"
     );
     let made = bvh::read(&out).unwrap();
     inbetween(
         &example(BANDAI),
-        &["--from", "10", "--to", "20", "--method", "slerp"],
+        &["--from", "10", "--to", "20", "--method", "hermite"],
     );
-    let slerp = bvh::read(&out).unwrap();
-    assert_eq!(made.all_rotations(), slerp.all_rotations());
+    let hermite = bvh::read(&out).unwrap();
+    assert_eq!(made.all_rotations(), hermite.all_rotations());
+    // From the clip's first frame: no velocity there, said.
+    let note = inbetween(&example(BANDAI), &["--from", "0", "--to", "30"]);
+    assert!(
+        note.contains("frame 0 has no frame before it") && note.lines().count() == 1,
+        "{note}"
+    );
+    // A short gap from the first frame: SLERP, which needs no velocity.
+    let note = inbetween(&example(BANDAI), &["--from", "0", "--to", "10"]);
+    assert!(note.contains("joint SLERP, not bezier"), "{note}");
     // Keys out of the model's depth: SLERP by default, a warning for an explicit generator.
     let bent = contorted(dir.path());
     let note = inbetween(&bent, &["--from", "5", "--to", "45"]);

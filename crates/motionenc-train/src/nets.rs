@@ -272,9 +272,9 @@ pub fn kl_to_standard_normal(mu: Tensor<2>, logvar: Tensor<2>) -> Tensor<1> {
     terms.sum_dim(1).mean().mul_scalar(-0.5)
 }
 
-/// A generator: `[z_0, z_M, gap seconds] -> 2 x (Linear, ELU) -> (mean, logvar)` of curve
-/// parameters, its curves drawn about the line between the keys (core's
-/// `GeneratorForm::KeysAndGap`).
+/// A generator: `[z_0, z_M, gap seconds, m_0, m_M] -> 2 x (Linear, ELU) -> (mean, logvar)`
+/// of curve parameters, its curves drawn about the line between the keys (core's
+/// `GeneratorForm::KeysAndTangents`: `m` are the keys' latent tangents).
 #[derive(Module, Debug)]
 pub struct GeneratorNet {
     pub l1: Linear,
@@ -293,15 +293,15 @@ impl GeneratorNet {
         let mean = near_zero(lin(hidden, p));
         let logvar = with_bias(near_zero(lin(hidden, p)), -4.0);
         GeneratorNet {
-            l1: lin(GeneratorForm::KeysAndGap.inputs(latent), hidden),
+            l1: lin(GeneratorForm::KeysAndTangents.inputs(latent), hidden),
             l2: lin(hidden, hidden),
             mean,
             logvar,
         }
     }
 
-    /// Mean and log-variance of the curve parameters for inputs `[batch, 2 latent + 1]` (the
-    /// key codes, then the gap in seconds).
+    /// Mean and log-variance of the curve parameters for inputs `[batch, 4 latent + 1]` (the
+    /// key codes, the gap in seconds, the keys' tangents).
     pub fn forward(&self, inputs: Tensor<2>) -> (Tensor<2>, Tensor<2>) {
         let h = elu1(self.l2.forward(elu1(self.l1.forward(inputs))));
         (self.mean.forward(h.clone()), self.logvar.forward(h))
@@ -328,8 +328,8 @@ pub fn straight_line(z0: Tensor<2>, z1: Tensor<2>, s: &[f32]) -> Tensor<3> {
 
 /// Evaluates curves of `kind` (parameters `[batch, P]`) between `z0`, `z1` (`[batch, L]`) at
 /// the normalised times `s`: `[batch, frames, L]`. The same formulas as
-/// `GeneratorKind::sample` of `GeneratorForm::KeysAndGap` in core, written with tensors so
-/// gradients flow to the parameters.
+/// `GeneratorKind::sample` of `GeneratorForm::KeysAndTangents` (and `KeysAndGap`) in core,
+/// written with tensors so gradients flow to the parameters.
 pub fn eval_curves(
     kind: GeneratorKind,
     params: Tensor<2>,
@@ -384,7 +384,7 @@ pub fn eval_curves(
 mod tests {
     use super::*;
     use glam::{DQuat, DVec3};
-    use motionenc_core::model::{BodyLayout, ModelInfo, PoseModel};
+    use motionenc_core::model::{BodyLayout, GapKeys, ModelInfo, PoseModel};
     use motionenc_core::rotation::Axis;
     use motionenc_core::{Joint, Skeleton};
 
@@ -482,30 +482,32 @@ mod tests {
         let decoded = to_vec(vae.decode(mu));
         assert!(max_abs_diff(&decoded, &core.decode_normalised(&core_mu, rows)) <= 1e-5);
 
-        let endpoints: Vec<f32> = core_mu[..rows / 2 * 2 * latent].to_vec();
+        // Pairs of rows as keys, the gap and tangents made up.
         let pairs = rows / 2;
-        let gaps: Vec<f32> = (0..pairs).map(|i| 0.3 + 0.01 * i as f32).collect();
-        let inputs: Vec<f32> = endpoints
-            .chunks(2 * latent)
-            .zip(&gaps)
-            .flat_map(|(e, &g)| e.iter().copied().chain([g]))
+        let code = |r: usize| &core_mu[r * latent..(r + 1) * latent];
+        let tangents: Vec<Vec<f32>> = (0..rows)
+            .map(|r| code(r).iter().map(|v| 0.5 * v - 0.1).collect())
             .collect();
+        let keys: Vec<GapKeys> = (0..pairs)
+            .map(|i| GapKeys {
+                codes: [code(2 * i), code(2 * i + 1)],
+                seconds: 0.3 + 0.01 * i as f32,
+                tangents: [&tangents[2 * i], &tangents[2 * i + 1]],
+            })
+            .collect();
+        let form = GeneratorForm::KeysAndTangents;
+        let mut inputs = Vec::new();
+        keys.iter().for_each(|k| k.push_input(form, &mut inputs));
         let s: Vec<f32> = (0..30).map(|i| i as f32 / 29.0).collect();
         for (kind, g) in &generators {
-            let (m, lv) = g.forward(matrix(inputs.clone(), pairs, 2 * latent + 1, &device));
-            let (core_m, core_lv, form) = core.generate(*kind, &endpoints, &gaps, pairs).unwrap();
-            assert_eq!(form, GeneratorForm::KeysAndGap);
+            let (m, lv) = g.forward(matrix(inputs.clone(), pairs, form.inputs(latent), &device));
+            let (core_m, core_lv, core_form) = core.generate(*kind, &keys).unwrap();
+            assert_eq!(core_form, form);
             assert!(max_abs_diff(&to_vec(m.clone()), &core_m) <= 1e-5, "{kind}");
             assert!(max_abs_diff(&to_vec(lv), &core_lv) <= 1e-5, "{kind}");
             // Curves evaluated in burn and in core at the same times.
-            let z0: Vec<f32> = endpoints
-                .chunks(2 * latent)
-                .flat_map(|e| e[..latent].to_vec())
-                .collect();
-            let z1: Vec<f32> = endpoints
-                .chunks(2 * latent)
-                .flat_map(|e| e[latent..].to_vec())
-                .collect();
+            let z0: Vec<f32> = keys.iter().flat_map(|k| k.codes[0].to_vec()).collect();
+            let z1: Vec<f32> = keys.iter().flat_map(|k| k.codes[1].to_vec()).collect();
             let curves = to_vec(eval_curves(
                 *kind,
                 m,

@@ -17,7 +17,7 @@ use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer, OptimizerRecord}
 use burn::prelude::*;
 use burn::tensor::Distribution;
 use indicatif::{ProgressBar, ProgressStyle};
-use motionenc_core::model::GeneratorKind;
+use motionenc_core::model::{GapKeys, GeneratorForm, GeneratorKind};
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use serde::{Deserialize, Serialize};
@@ -455,8 +455,8 @@ struct WindowSource<'a> {
     latent: usize,
 }
 
-/// Windows as batches of tensors: generator inputs `[B, 2L + 1]` (the key codes and the gap
-/// in seconds), key codes `[B, L]`, latent targets `[B, W, L]`, feature targets `[B * W, D]`.
+/// Windows as batches of tensors: generator inputs `[B, 4L + 1]` (see `GeneratorNet`), key
+/// codes `[B, L]`, latent targets `[B, W, L]`, feature targets `[B * W, D]`.
 struct WindowBatch {
     inputs: Tensor<2>,
     z0: Tensor<2>,
@@ -490,33 +490,50 @@ impl WindowSource<'_> {
         }
     }
 
-    /// The windows of `window` frames starting at `idx` (`(clip, first frame)`).
+    /// The windows of `window` frames from key to key, each of `idx` (`(clip, frame)`) the
+    /// frame before its first key: a window's frames and one frame beside each key, for the
+    /// keys' tangents.
     fn batch(&self, idx: &[(usize, usize)], window: usize, device: &Device) -> WindowBatch {
         let (b, latent, dims) = (idx.len(), self.latent, self.dims);
-        let (mut z0, mut z1, mut gaps, mut zs, mut xs) = (
+        let (mut inputs, mut z0, mut z1, mut zs, mut xs) = (
+            Vec::with_capacity(b * GeneratorForm::KeysAndTangents.inputs(latent)),
             Vec::with_capacity(b * latent),
             Vec::with_capacity(b * latent),
-            Vec::with_capacity(b),
             Vec::with_capacity(b * window * latent),
             Vec::with_capacity(b * window * dims),
         );
-        for &(c, start) in idx {
+        for &(c, before) in idx {
             let z = &self.latents[c];
-            let last = start + window - 1;
-            z0.extend_from_slice(&z[start * latent..(start + 1) * latent]);
-            z1.extend_from_slice(&z[last * latent..(last + 1) * latent]);
-            let timeline = self.clips[c].clip.timeline();
-            gaps.push((timeline.time(last) - timeline.time(start)) as f32);
-            zs.extend_from_slice(&z[start * latent..(start + window) * latent]);
-            xs.extend_from_slice(&self.features[c][start * dims..(start + window) * dims]);
+            let code = |f: usize| &z[f * latent..(f + 1) * latent];
+            let (start, last) = (before + 1, before + window);
+            let time = |f: usize| self.clips[c].clip.timeline().time(f);
+            let gap = time(last) - time(start);
+            // The latent velocity at a key times the gap, from the frame beside it.
+            let tangent = |a: usize, b: usize| -> Vec<f32> {
+                let scale = (gap / (time(b) - time(a))) as f32;
+                code(a)
+                    .iter()
+                    .zip(code(b))
+                    .map(|(p, q)| (q - p) * scale)
+                    .collect()
+            };
+            let (m0, m1) = (tangent(before, start), tangent(last, last + 1));
+            let keys = GapKeys {
+                codes: [code(start), code(last)],
+                seconds: gap as f32,
+                tangents: [&m0, &m1],
+            };
+            keys.push_input(GeneratorForm::KeysAndTangents, &mut inputs);
+            z0.extend_from_slice(code(start));
+            z1.extend_from_slice(code(last));
+            zs.extend_from_slice(&z[start * latent..(last + 1) * latent]);
+            xs.extend_from_slice(&self.features[c][start * dims..(last + 1) * dims]);
         }
-        let z0 = matrix(z0, b, latent, device);
-        let z1 = matrix(z1, b, latent, device);
-        let gaps = matrix(gaps, b, 1, device);
+        let width = GeneratorForm::KeysAndTangents.inputs(latent);
         WindowBatch {
-            inputs: Tensor::cat(vec![z0.clone(), z1.clone(), gaps], 1),
-            z0,
-            z1,
+            inputs: matrix(inputs, b, width, device),
+            z0: matrix(z0, b, latent, device),
+            z1: matrix(z1, b, latent, device),
             latents: Tensor::from_data(TensorData::new(zs, [b, window, latent]), device),
             features: matrix(xs, b * window, dims, device),
         }
@@ -594,10 +611,11 @@ pub fn train_generator(
     let valid = WindowSource::new(&data.valid, vae, mean, std, &plain);
     // One list of windows per gap; a batch holds windows of one length.
     let lengths: Vec<usize> = data.windowing.gaps.iter().map(|g| g + 1).collect();
+    // Each window with a frame beside each key.
     let cut = |clips: &[ClipFeatures]| -> Vec<Vec<(usize, usize)>> {
         lengths
             .iter()
-            .map(|&n| windows(clips, n, data.windowing.stride))
+            .map(|&n| windows(clips, n + 2, data.windowing.stride))
             .collect()
     };
     let (train_w, valid_w) = (cut(&data.train), cut(&data.valid));

@@ -6,9 +6,11 @@
 //! - reconstruction, windows of `--window` frames: the true latent trajectory (the VAE's
 //!   codes of every frame) is fitted with a Bezier (4 control points), sine-3 and sine-6 curve
 //!   at the frames' times, sampled back and decoded; the VAE row decodes the codes themselves;
-//! - point-to-point generation, for each `--gap` G, windows of G + 1 frames whose first and
-//!   last frame are the keys: latent LERP, the Bezier, sine-3 and sine-6 generators (their
-//!   mean curves) and joint-space SLERP, each exactly as `motionenc inbetween` makes it.
+//! - point-to-point generation, for each `--gap` G, spans of G + 1 frames from key to key,
+//!   with a frame beside each key (which the generators and the Hermite use for the keys'
+//!   velocities): latent LERP, the Bezier, sine-3 and sine-6 generators (their mean curves),
+//!   joint-space SLERP and the joint-space Hermite, each exactly as `motionenc inbetween`
+//!   makes it.
 //!
 //! Scores are those of `motionenc_core::model::Scores`, with the true global part everywhere:
 //! the paper's joint-angle MSE (rad², summed over a window's frames and body joints, mean over
@@ -190,9 +192,12 @@ fn reconstruction(model: &PoseModel, window: &Clip) -> anyhow::Result<Vec<Scores
     Ok(rows)
 }
 
-/// Generation scores of one window from its first and last frame, a row per method.
-fn generation(model: &PoseModel, window: &Clip) -> anyhow::Result<Vec<Scores>> {
-    let last = window.frames() - 1;
+/// Generation scores of one window between its second and its last but one frame, a row
+/// per method: the frames beside the keys are there for the methods that use the keys'
+/// velocities, and only the frames from key to key are scored.
+fn generation(model: &PoseModel, context: &Clip) -> anyhow::Result<Vec<Scores>> {
+    let (from, to) = (1, context.frames() - 2);
+    let window = context.slice(from..to + 1);
     let mut rows = Vec::new();
     for method in Method::ALL {
         let mut s = Scores::default();
@@ -203,15 +208,15 @@ fn generation(model: &PoseModel, window: &Clip) -> anyhow::Result<Vec<Scores>> {
         {
             let made = inbetween(
                 model,
-                window,
-                0,
-                last,
+                context,
+                from,
+                to,
                 method,
                 window.timeline().clone(),
                 None,
             )?;
             let (_, body) = model.layout.split_clip(&made);
-            s.add_window(&model.layout, window, &body);
+            s.add_window(&model.layout, &window, &body);
         }
         rows.push(s);
     }
@@ -236,11 +241,12 @@ fn score_clip(
         merge_rows(&mut tally.recon, &reconstruction(model, &w)?);
     }
     for (g, &gap) in gaps.iter().enumerate() {
-        if clip.frames() <= gap {
+        if clip.frames() < gap + 3 {
             tally.generation_skipped[g].push(name.clone());
         }
-        // Neighbouring windows share a key, as a chain of in-betweens would.
-        for w in windows(&clip, gap + 1, gap) {
+        // Neighbouring windows share a key, as a chain of in-betweens would; each has a frame
+        // beside each key.
+        for w in windows(&clip, gap + 3, gap) {
             merge_rows(&mut tally.generation[g], &generation(model, &w)?);
         }
     }
@@ -283,7 +289,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
     let longest = args
         .gap
         .iter()
-        .map(|g| g + 1)
+        .map(|g| g + 3)
         .chain([window])
         .max()
         .unwrap_or(window);
@@ -295,7 +301,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
             .sum::<usize>();
     anyhow::ensure!(
         scored > 0,
-        "every clip is shorter than its windows ({} clips; --window {window} needs {window} frames, --gap G needs G + 1, up to {longest})",
+        "every clip is shorter than its windows ({} clips; --window {window} needs {window} frames, --gap G needs G + 3 (a frame beside each key), up to {longest})",
         files.len()
     );
     let recon_rows: Vec<Value> = RECONSTRUCTION

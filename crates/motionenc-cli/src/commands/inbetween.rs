@@ -1,5 +1,5 @@
 //! `motionenc inbetween`: the motion between two frames of a clip, generated from the two
-//! poses alone and sampled at any rate.
+//! poses (and the frames beside them, for their velocities) and sampled at any rate.
 
 use std::path::PathBuf;
 
@@ -23,9 +23,12 @@ pub struct InbetweenArgs {
     /// Where to write the generated motion (BVH), from the first pose to the last.
     #[arg(short = 'o', long)]
     pub output: PathBuf,
-    /// bezier, sine, sine6 (the generators), lerp (straight line in latent space) or slerp
-    /// (joint-space interpolation, no model); by default the one that measured best on
-    /// held-out clips, or SLERP when the keys are out of the model's depth (said in one line).
+    /// bezier, sine, sine6 (the generators), lerp (straight line in latent space), slerp or
+    /// hermite (joint-space interpolation, no model; the Hermite carries on each key's
+    /// velocity); by default the one that measured best on held-out clips, or a joint-space
+    /// one when the keys are out of the model's depth (said in one line). The generators and
+    /// the Hermite take each key's velocity from the frame beside it (the frame before
+    /// `--from`, the frame after `--to`), as zero where the clip has none.
     #[arg(long)]
     pub method: Option<Method>,
     /// Output frame rate (default: the clip's); the span is divided into the nearest whole
@@ -55,13 +58,20 @@ fn frame_step(span: f64, n: usize) -> f64 {
 /// more: the best of the three there on held-out clips (`motionenc eval`, MODEL.md).
 const GENERATOR: Method = Method::Bezier;
 
+/// Whether a method uses the keys' velocities (from the frames beside them).
+fn uses_velocities(method: Method) -> bool {
+    method == Method::Hermite || method.generator().is_some()
+}
+
 /// The method to use and, when it is not a generator's curve as asked, why, in one line.
 ///
 /// By default: [`GENERATOR`] when both keys are within the model's depth and the gap is at
-/// least the model's window, joint SLERP otherwise (on held-out styles SLERP beat every
-/// generator at a gap of 10 frames, though the generators are told the gap and win there on
-/// the training styles, and everywhere on poses out of depth; MODEL.md). An explicit method
-/// is kept, with that warning when the measurements say it loses.
+/// least the model's window; otherwise a joint-space method, the Hermite for gaps under the
+/// window when both keys have a frame beside them (on held-out styles it beat SLERP and every
+/// generator at a gap of 10 frames, and overshoots at 30 and 60; MODEL.md), SLERP else. An
+/// explicit method is kept, with a warning when the measurements say it loses. A key without
+/// a frame beside it (the clip's first or last frame) has its velocity taken as zero, which
+/// is said too.
 fn choose(
     model: &PoseModel,
     clip: &Clip,
@@ -69,41 +79,59 @@ fn choose(
     to: usize,
     requested: Option<Method>,
 ) -> anyhow::Result<(Method, Option<String>)> {
-    if requested == Some(Method::Slerp) {
-        return Ok((Method::Slerp, None));
-    }
-    if requested.is_none() && model.check_skeleton(clip.skeleton()).is_err() {
-        return Ok((
-            Method::Slerp,
-            Some("joint SLERP: the clip's skeleton is not the model's".into()),
-        ));
-    }
-    let mut worst: f64 = 0.0;
-    for f in [from, to] {
-        let (error, _) = crate::model::depth(model, &clip.slice(f..f + 1))?;
-        worst = worst.max(error);
-    }
     let (gap, window) = (to - from, model.info.window);
-    let why = if worst > OUT_OF_DEPTH_CM {
-        format!(
-            "the key poses are up to {worst:.2} cm from what the model reproduces (beyond {OUT_OF_DEPTH_CM} cm, docs/model.md)"
-        )
-    } else if gap < window {
-        format!(
-            "at a gap of {gap} frames (under {window}) SLERP measured closer to the truth on motion unlike the training data (MODEL.md)"
-        )
+    let beside = from > 0 && to + 1 < clip.frames();
+    let joint_space = if gap < window && beside {
+        Method::Hermite
     } else {
-        return Ok((requested.unwrap_or(GENERATOR), None));
+        Method::Slerp
     };
-    Ok(match requested {
-        None => (
-            Method::Slerp,
-            Some(format!("joint SLERP, not {GENERATOR}: {why}")),
-        ),
-        Some(m) => (
+    let still = || {
+        let key = if from == 0 { from } else { to };
+        let side = if from == 0 { "before" } else { "after" };
+        format!("the key at frame {key} has no frame {side} it: its velocity is taken as zero")
+    };
+    let velocity_note = |m: Method| (!beside && uses_velocities(m)).then(still);
+    let why = if matches!(requested, Some(Method::Slerp | Method::Hermite)) {
+        None
+    } else if model.check_skeleton(clip.skeleton()).is_err() {
+        // An explicit model method then fails with the mismatch.
+        requested
+            .is_none()
+            .then(|| "the clip's skeleton is not the model's".to_string())
+    } else {
+        let mut worst: f64 = 0.0;
+        for f in [from, to] {
+            let (error, _) = crate::model::depth(model, &clip.slice(f..f + 1))?;
+            worst = worst.max(error);
+        }
+        if worst > OUT_OF_DEPTH_CM {
+            Some(format!(
+                "the key poses are up to {worst:.2} cm from what the model reproduces (beyond {OUT_OF_DEPTH_CM} cm, docs/model.md)"
+            ))
+        } else if gap < window {
+            Some(format!(
+                "at a gap of {gap} frames (under {window}) the generators measured no closer to the truth than joint-space interpolation on motion unlike the training data (MODEL.md)"
+            ))
+        } else {
+            None
+        }
+    };
+    Ok(match (requested, why) {
+        (Some(m), None) => (m, velocity_note(m)),
+        (None, None) => (GENERATOR, velocity_note(GENERATOR)),
+        (None, Some(why)) => {
+            let name = if joint_space == Method::Hermite {
+                "joint Hermite"
+            } else {
+                "joint SLERP"
+            };
+            (joint_space, Some(format!("{name}, not {GENERATOR}: {why}")))
+        }
+        (Some(m), Some(why)) => (
             m,
             Some(format!(
-                "{m}, as asked, though {why}; --method slerp needs no model"
+                "{m}, as asked, though {why}; --method {joint_space} needs no model"
             )),
         ),
     })

@@ -2,7 +2,8 @@
 //! and how their parameters are laid out.
 //!
 //! A generator maps the two endpoint codes `(z_0, z_M)` of a window, and the gap's duration
-//! (see [`GeneratorForm`]), to a Gaussian over the parameters of one latent curve. Curves are written in the window's normalised time
+//! and the keys' latent tangents (see [`GeneratorForm`]), to a Gaussian over the parameters
+//! of one latent curve. Curves are written in the window's normalised time
 //! `s = (t - t_0) / (t_M - t_0)` in `[0, 1]`: the Bezier's time channel is taken as linear
 //! (evenly spaced control-point times), so `s` is the frame's own time and no inversion of the
 //! time channel is needed, at training or at sampling time. Any frame rate samples the same
@@ -20,7 +21,7 @@
 //! let (z0, z1) = ([0.0f32, 1.0], [2.0f32, 1.0]);
 //! let params = vec![0.0f32; kind.param_count(2)];
 //! let mut out = [0.0f32; 2];
-//! kind.sample(GeneratorForm::KeysAndGap, &params, &z0, &z1, 0.5, &mut out);
+//! kind.sample(GeneratorForm::KeysAndTangents, &params, &z0, &z1, 0.5, &mut out);
 //! assert!((out[0] - 1.0).abs() < 1e-6 && (out[1] - 1.0).abs() < 1e-6);
 //! ```
 
@@ -31,7 +32,8 @@ use std::str::FromStr;
 /// What a generator is given, and what its curves are drawn about.
 ///
 /// A model file tells them apart by the generator's first layer: `2L` inputs for
-/// [`Keys`](GeneratorForm::Keys), `2L + 1` for [`KeysAndGap`](GeneratorForm::KeysAndGap).
+/// [`Keys`](GeneratorForm::Keys), `2L + 1` for [`KeysAndGap`](GeneratorForm::KeysAndGap),
+/// `4L + 1` for [`KeysAndTangents`](GeneratorForm::KeysAndTangents).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum GeneratorForm {
     /// The two key codes `[z_0, z_M]`; sines about the keys' midpoint (the paper's form, and
@@ -41,6 +43,11 @@ pub enum GeneratorForm {
     /// drawn about the straight line between the keys. A generator that predicts zeros gives
     /// latent LERP, and one that knows the gap can predict less motion for a short one.
     KeysAndGap,
+    /// As [`KeysAndGap`](GeneratorForm::KeysAndGap), then the keys' latent tangents
+    /// `[m_0, m_M]` (see [`GapKeys::tangents`]): the direction and speed the motion has at
+    /// each key, which two poses alone cannot tell (a pose of a swing forward and of a swing
+    /// back look alike). Curves as for `KeysAndGap`.
+    KeysAndTangents,
 }
 
 impl GeneratorForm {
@@ -48,11 +55,13 @@ impl GeneratorForm {
     /// `latent` dimensions, or `None` if it is neither.
     #[must_use]
     pub fn of_inputs(inputs: usize, latent: usize) -> Option<GeneratorForm> {
-        match inputs.checked_sub(2 * latent)? {
-            0 => Some(GeneratorForm::Keys),
-            1 => Some(GeneratorForm::KeysAndGap),
-            _ => None,
-        }
+        [
+            GeneratorForm::Keys,
+            GeneratorForm::KeysAndGap,
+            GeneratorForm::KeysAndTangents,
+        ]
+        .into_iter()
+        .find(|form| form.inputs(latent) == inputs)
     }
 
     /// Values a generator of this form takes in a latent of `latent` dimensions.
@@ -61,6 +70,37 @@ impl GeneratorForm {
         match self {
             GeneratorForm::Keys => 2 * latent,
             GeneratorForm::KeysAndGap => 2 * latent + 1,
+            GeneratorForm::KeysAndTangents => 4 * latent + 1,
+        }
+    }
+}
+
+/// What a generator is told about one gap.
+#[derive(Clone, Copy, Debug)]
+pub struct GapKeys<'a> {
+    /// The codes of the first and the last key.
+    pub codes: [&'a [f32]; 2],
+    /// Seconds from the first key to the last.
+    pub seconds: f32,
+    /// Each key's latent velocity times the gap's duration: the curve's derivative in the
+    /// window's normalised time that carries the motion on at the speed it has at the key.
+    /// Measured from the frame before the first key and the frame after the last; zero where
+    /// the clip has none.
+    pub tangents: [&'a [f32]; 2],
+}
+
+impl GapKeys<'_> {
+    /// Appends the generator input of `form` for these keys to `out`.
+    pub fn push_input(&self, form: GeneratorForm, out: &mut Vec<f32>) {
+        out.extend_from_slice(self.codes[0]);
+        out.extend_from_slice(self.codes[1]);
+        if form == GeneratorForm::Keys {
+            return;
+        }
+        out.push(self.seconds);
+        if form == GeneratorForm::KeysAndTangents {
+            out.extend_from_slice(self.tangents[0]);
+            out.extend_from_slice(self.tangents[1]);
         }
     }
 }
@@ -144,7 +184,7 @@ impl GeneratorKind {
                 let (w, phi) = rest.split_at(n * l);
                 let u = match form {
                     GeneratorForm::Keys => 0.5,
-                    GeneratorForm::KeysAndGap => s,
+                    GeneratorForm::KeysAndGap | GeneratorForm::KeysAndTangents => s,
                 };
                 for d in 0..l {
                     let mut v = z0[d] + (z1[d] - z0[d]) * u + c[d];
@@ -237,6 +277,7 @@ mod tests {
         // 1 + 2 sin(pi * 0.5), about the midpoint and about the line alike.
         assert!((at(GeneratorForm::Keys, 0.5) - 3.0).abs() < 1e-6);
         assert!((at(GeneratorForm::KeysAndGap, 0.5) - 3.0).abs() < 1e-6);
+        assert!((at(GeneratorForm::KeysAndTangents, 0.5) - 3.0).abs() < 1e-6);
         // At s = 0.25: 1 + 2 sin(pi / 4) about the midpoint, 0.5 + 2 sin(pi / 4) about the line.
         let wave = 2.0 * (PI / 4.0).sin();
         assert!((at(GeneratorForm::Keys, 0.25) - (1.0 + wave)).abs() < 1e-6);
@@ -247,10 +288,37 @@ mod tests {
 
     #[test]
     fn the_form_is_read_from_the_input_count() {
-        for form in [GeneratorForm::Keys, GeneratorForm::KeysAndGap] {
+        for form in [
+            GeneratorForm::Keys,
+            GeneratorForm::KeysAndGap,
+            GeneratorForm::KeysAndTangents,
+        ] {
             assert_eq!(GeneratorForm::of_inputs(form.inputs(8), 8), Some(form));
         }
         assert_eq!(GeneratorForm::of_inputs(15, 8), None);
         assert_eq!(GeneratorForm::of_inputs(18, 8), None);
+        assert_eq!(GeneratorForm::of_inputs(32, 8), None);
+    }
+
+    #[test]
+    fn each_form_takes_its_part_of_the_keys() {
+        let (a, b, ma, mb) = ([1.0f32, 2.0], [3.0f32, 4.0], [5.0f32, 6.0], [7.0f32, 8.0]);
+        let keys = GapKeys {
+            codes: [&a, &b],
+            seconds: 0.5,
+            tangents: [&ma, &mb],
+        };
+        let input = |form| {
+            let mut out = Vec::new();
+            keys.push_input(form, &mut out);
+            assert_eq!(out.len(), form.inputs(2));
+            out
+        };
+        assert_eq!(input(GeneratorForm::Keys), [1.0, 2.0, 3.0, 4.0]);
+        assert_eq!(input(GeneratorForm::KeysAndGap), [1.0, 2.0, 3.0, 4.0, 0.5]);
+        assert_eq!(
+            input(GeneratorForm::KeysAndTangents),
+            [1.0, 2.0, 3.0, 4.0, 0.5, 5.0, 6.0, 7.0, 8.0]
+        );
     }
 }

@@ -1,10 +1,13 @@
 //! Point-to-point generation: the motion between two poses of a clip, from the generators'
-//! latent curves, a straight line in latent space, or a joint-space SLERP.
+//! latent curves, a straight line in latent space, or a joint-space SLERP or Hermite.
 //!
-//! Only the two endpoint poses are used. The body comes from the method; the global part
-//! (root translation and heading) is interpolated linearly between the endpoints for every
-//! method, so methods differ only where the latent does. The result is sampled at any times
-//! in the span, which is how a 12 fps window is re-generated at 24 fps.
+//! The two key poses are used, and for the generators and the Hermite the frame before the
+//! first key and the frame after the last, for the keys' velocities (as an animator's keys
+//! carry their tangents; taken as zero where the clip has no such frame). The body comes from
+//! the method; for the latent methods the global part (root translation and heading) is
+//! interpolated linearly between the keys, so they differ only where the latent does. The
+//! result is sampled at any times in the span, which is how a 12 fps window is re-generated
+//! at 24 fps.
 //!
 //! ```
 //! use motionenc_core::model::{inbetween, Method, PoseModel};
@@ -27,7 +30,7 @@ use glam::{DQuat, DVec3};
 use rand::{RngExt, SeedableRng};
 use thiserror::Error;
 
-use super::{GeneratorForm, GeneratorKind, PoseModel, SkeletonMismatch, GLOBAL_DIMS};
+use super::{GapKeys, GeneratorForm, GeneratorKind, PoseModel, SkeletonMismatch, GLOBAL_DIMS};
 use crate::clip::{Clip, ClipError, Pose};
 use crate::timeline::Timeline;
 
@@ -44,16 +47,20 @@ pub enum Method {
     Lerp,
     /// Joint-space SLERP of every joint's rotation between the two poses (no model).
     Slerp,
+    /// Joint-space cubic Hermite of every joint's rotation and translation, with each key's
+    /// velocity from the frame beside it (no model).
+    Hermite,
 }
 
 impl Method {
     /// Every method, in the order of the evaluation table.
-    pub const ALL: [Method; 5] = [
+    pub const ALL: [Method; 6] = [
         Method::Lerp,
         Method::Bezier,
         Method::Sine,
         Method::Sine6,
         Method::Slerp,
+        Method::Hermite,
     ];
 
     /// The generator the method uses, if any.
@@ -63,7 +70,7 @@ impl Method {
             Method::Bezier => Some(GeneratorKind::Bezier4),
             Method::Sine => Some(GeneratorKind::Sine3),
             Method::Sine6 => Some(GeneratorKind::Sine6),
-            Method::Lerp | Method::Slerp => None,
+            Method::Lerp | Method::Slerp | Method::Hermite => None,
         }
     }
 
@@ -76,6 +83,7 @@ impl Method {
             Method::Sine6 => "sine6",
             Method::Lerp => "lerp",
             Method::Slerp => "slerp",
+            Method::Hermite => "hermite",
         }
     }
 }
@@ -100,7 +108,7 @@ impl FromStr for Method {
 /// Why no in-between motion could be made.
 #[derive(Debug, Error)]
 pub enum InbetweenError {
-    #[error("unknown method `{0}` (expected bezier, sine, sine6, lerp or slerp)")]
+    #[error("unknown method `{0}` (expected bezier, sine, sine6, lerp, slerp or hermite)")]
     UnknownMethod(String),
     #[error("frames {from}..{to} are not an increasing pair of frames of a {frames}-frame clip")]
     BadFrames {
@@ -128,19 +136,16 @@ fn gaussians(seed: u64, n: usize) -> Vec<f32> {
         .collect()
 }
 
-/// The latent curve parameters a generator gives for two endpoint codes `gap` seconds apart:
-/// the mean, or with `seed` a sample of the predicted Gaussian; and the generator's form.
+/// The latent curve parameters a generator gives for `keys`: the mean, or with `seed` a
+/// sample of the predicted Gaussian; and the generator's form.
 pub fn curve_params(
     model: &PoseModel,
     kind: GeneratorKind,
-    z0: &[f32],
-    z1: &[f32],
-    gap: f64,
+    keys: GapKeys,
     seed: Option<u64>,
 ) -> Result<(Vec<f32>, GeneratorForm), InbetweenError> {
-    let endpoints: Vec<f32> = z0.iter().chain(z1).copied().collect();
     let (mut mean, logvar, form) = model
-        .generate(kind, &endpoints, &[gap as f32], 1)
+        .generate(kind, &[keys])
         .ok_or(InbetweenError::NoGenerator(kind))?;
     if let Some(seed) = seed {
         for ((m, lv), e) in mean
@@ -154,22 +159,21 @@ pub fn curve_params(
     Ok((mean, form))
 }
 
-/// Latent codes at normalised times `s` (each in `[0, 1]`) between `z0` and `z1`, `gap`
-/// seconds apart: the generator's curve, or the straight line for `Method::Lerp`.
+/// Latent codes at normalised times `s` (each in `[0, 1]`) between the codes of `keys`: the
+/// generator's curve, or the straight line for `Method::Lerp`.
 pub fn latent_path(
     model: &PoseModel,
     method: Method,
-    z0: &[f32],
-    z1: &[f32],
-    gap: f64,
+    keys: GapKeys,
     s: &[f32],
     seed: Option<u64>,
 ) -> Result<Vec<f32>, InbetweenError> {
+    let [z0, z1] = keys.codes;
     let l = z0.len();
     let mut out = vec![0.0; s.len() * l];
     match method.generator() {
         Some(kind) => {
-            let (params, form) = curve_params(model, kind, z0, z1, gap, seed)?;
+            let (params, form) = curve_params(model, kind, keys, seed)?;
             for (row, &t) in out.chunks_exact_mut(l).zip(s) {
                 kind.sample(form, &params, z0, z1, t, row);
             }
@@ -215,6 +219,9 @@ pub fn inbetween(
         .collect();
     let skeleton = clip.skeleton();
     let (a, b) = (clip.pose(from), clip.pose(to));
+    if method == Method::Hermite {
+        return Ok(hermite(clip, from, to, &s, times)?);
+    }
     if method == Method::Slerp {
         let n = skeleton.len();
         let mut rotations = Vec::with_capacity(s.len() * n);
@@ -236,17 +243,36 @@ pub fn inbetween(
         return Ok(Clip::new(skeleton.clone(), times, rotations, translations)?);
     }
     model.check_skeleton(skeleton)?;
-    let ends = clip.slice(from..to + 1);
-    let (global, z) = model.encode_clip(&ends)?;
+    // The keys and the frames beside them, where the clip has them.
+    let first = from.saturating_sub(1);
+    let last = (to + 1).min(clip.frames() - 1);
+    let near = clip.slice(first..last + 1);
+    let (global, z) = model.encode_clip(&near)?;
     let l = model.info.latent;
-    let last = ends.frames() - 1;
-    let (z0, z1) = (&z[..l], &z[last * l..(last + 1) * l]);
-    let (g0, g1) = (&global[..GLOBAL_DIMS], &global[last * GLOBAL_DIMS..]);
+    let code = |f: usize| &z[(f - first) * l..(f - first + 1) * l];
+    let (z0, z1) = (code(from), code(to));
+    let tangent = |inner: usize, outer: usize| -> Vec<f32> {
+        if inner == outer {
+            return vec![0.0; l];
+        }
+        let step = (clip.timeline().time(outer) - clip.timeline().time(inner)).abs();
+        let scale = ((t1 - t0) / step) as f32;
+        let (a, b) = (code(inner.min(outer)), code(inner.max(outer)));
+        a.iter().zip(b).map(|(a, b)| (b - a) * scale).collect()
+    };
+    let (m0, m1) = (tangent(from, first), tangent(to, last));
+    let keys = GapKeys {
+        codes: [z0, z1],
+        seconds: (t1 - t0) as f32,
+        tangents: [&m0, &m1],
+    };
+    let g = |f: usize| &global[(f - first) * GLOBAL_DIMS..(f - first + 1) * GLOBAL_DIMS];
+    let (g0, g1) = (g(from), g(to));
     // The made motion at the keys' own times first, then at the requested times.
     let mut s_all = vec![0.0, 1.0];
     s_all.extend_from_slice(&s);
     let s32: Vec<f32> = s_all.iter().map(|&u| u as f32).collect();
-    let path = latent_path(model, method, z0, z1, t1 - t0, &s32, seed)?;
+    let path = latent_path(model, method, keys, &s32, seed)?;
     let global: Vec<f64> = s_all
         .iter()
         .flat_map(|&u| (0..GLOBAL_DIMS).map(move |k| g0[k] + (g1[k] - g0[k]) * u))
@@ -254,6 +280,53 @@ pub fn inbetween(
     let unit = Timeline::uniform(0.0, 1.0, s_all.len()).expect("a positive step");
     let made = model.decode_clip(&global, &path, skeleton, unit)?;
     Ok(meet_keys(&made, [&a, &b], &s, times)?)
+}
+
+/// Joint-space cubic Hermite between frames `from` and `to` at normalised times `s`, with
+/// each joint's velocity at a key from the frame beside it (zero where there is none).
+/// Rotations are a cubic in the rotation vector relative to the first key's, so the two
+/// keys are met exactly.
+fn hermite(
+    clip: &Clip,
+    from: usize,
+    to: usize,
+    s: &[f64],
+    times: Timeline,
+) -> Result<Clip, ClipError> {
+    let tl = clip.timeline();
+    let span = tl.time(to) - tl.time(from);
+    let n = clip.skeleton().len();
+    let before = (from > 0).then(|| (from - 1, span / (tl.time(from) - tl.time(from - 1))));
+    let after = (to + 1 < clip.frames()).then(|| (to + 1, span / (tl.time(to + 1) - tl.time(to))));
+    let mut rotations = Vec::with_capacity(s.len() * n);
+    let mut translations = Vec::with_capacity(s.len() * n);
+    let near = |p: DQuat, q: DQuat| if p.dot(q) < 0.0 { -q } else { q };
+    for &u in s {
+        let (u2, u3) = (u * u, u * u * u);
+        let (h10, h01, h11) = (u3 - 2.0 * u2 + u, -2.0 * u3 + 3.0 * u2, u3 - u2);
+        let h00 = 2.0 * u3 - 3.0 * u2 + 1.0;
+        for j in 0..n {
+            let q0 = clip.rotations(from)[j];
+            let q1 = near(q0, clip.rotations(to)[j]);
+            let x1 = (q0.inverse() * q1).to_scaled_axis();
+            let m0 = before.map_or(DVec3::ZERO, |(f, k)| {
+                let qp = near(q0, clip.rotations(f)[j]);
+                (qp.inverse() * q0).to_scaled_axis() * k
+            });
+            let m1 = after.map_or(DVec3::ZERO, |(f, k)| {
+                let qn = near(q1, clip.rotations(f)[j]);
+                (q1.inverse() * qn).to_scaled_axis() * k
+            });
+            let x = m0 * h10 + x1 * h01 + m1 * h11;
+            rotations.push((q0 * DQuat::from_scaled_axis(x)).normalize());
+            let p0 = clip.translations(from)[j];
+            let p1 = clip.translations(to)[j];
+            let d0 = before.map_or(DVec3::ZERO, |(f, k)| (p0 - clip.translations(f)[j]) * k);
+            let d1 = after.map_or(DVec3::ZERO, |(f, k)| (clip.translations(f)[j] - p1) * k);
+            translations.push(p0 * h00 + d0 * h10 + p1 * h01 + d1 * h11);
+        }
+    }
+    Clip::new(clip.skeleton().clone(), times, rotations, translations)
 }
 
 /// `p` to `q` along the shorter arc.
@@ -322,6 +395,53 @@ mod tests {
     }
 
     #[test]
+    fn the_hermite_leaves_each_key_at_the_velocity_the_clip_has_there() {
+        let model = PoseModel::embedded().unwrap();
+        let clip = bvh::read(
+            motionenc_testdata::workspace_root()
+                .join("examples/data/bandai-raise-up-both-hands_active_033.bvh"),
+        )
+        .unwrap();
+        let (from, to) = (10, 20);
+        let tl = clip.timeline();
+        let (t0, t1, dt) = (
+            tl.time(from),
+            tl.time(to),
+            tl.time(from) - tl.time(from - 1),
+        );
+        let eps = 1e-4;
+        let times = Timeline::variable(vec![t0, t0 + eps, t1 - eps, t1]).unwrap();
+        let out = inbetween(model, &clip, from, to, Method::Hermite, times, None).unwrap();
+        let speed = |a: DQuat, b: DQuat, step: f64| {
+            let b = if a.dot(b) < 0.0 { -b } else { b };
+            (a.inverse() * b).to_scaled_axis() / step
+        };
+        let mut moving = 0;
+        for j in 0..clip.skeleton().len() {
+            // Leaving the first key as the clip arrives at it, arriving at the last as the
+            // clip leaves it (rad/s).
+            let pairs = [
+                (
+                    speed(out.rotations(0)[j], out.rotations(1)[j], eps),
+                    speed(clip.rotations(from - 1)[j], clip.rotations(from)[j], dt),
+                ),
+                (
+                    speed(out.rotations(2)[j], out.rotations(3)[j], eps),
+                    speed(clip.rotations(to)[j], clip.rotations(to + 1)[j], dt),
+                ),
+            ];
+            for (made, truth) in pairs {
+                assert!(
+                    (made - truth).length() < 1e-2 * (1.0 + truth.length()),
+                    "joint {j}: {made} against {truth} rad/s"
+                );
+                moving += usize::from(truth.length() > 0.1);
+            }
+        }
+        assert!(moving > 10, "the clip moves at the keys");
+    }
+
+    #[test]
     fn every_method_meets_both_keys_on_real_clips() {
         let model = PoseModel::embedded().unwrap();
         let mut clips = vec![motionenc_testdata::workspace_root()
@@ -333,8 +453,9 @@ mod tests {
         }
         for path in clips {
             let clip = bvh::read(&path).unwrap();
-            for gap in [10, 30, 60] {
-                let (from, to) = (5, 5 + gap);
+            // From inside the clip, and from its first frame (no velocity there).
+            for (from, gap) in [(5, 10), (5, 30), (5, 60), (0, 30)] {
+                let to = from + gap;
                 if to >= clip.frames() {
                     continue;
                 }
@@ -352,7 +473,7 @@ mod tests {
                     let last = worst(&out, out.frames() - 1, &clip, to);
                     assert!(
                         first < 1e-4 && last < 1e-4,
-                        "{}, gap {gap}, {method}: keys off by {first} and {last} cm",
+                        "{}, frames {from} to {to}, {method}: keys off by {first} and {last} cm",
                         path.display()
                     );
                 }

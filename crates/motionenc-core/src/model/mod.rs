@@ -22,7 +22,6 @@ mod generator;
 mod inbetween;
 mod pose;
 
-use std::borrow::Cow;
 use std::collections::HashMap;
 use std::path::Path;
 use std::sync::OnceLock;
@@ -37,7 +36,9 @@ use thiserror::Error;
 
 pub use dense::{elu_in_place, Dense};
 pub use eval::Scores;
-pub use generator::{base_frequency, bernstein5, GeneratorForm, GeneratorKind, UnknownGenerator};
+pub use generator::{
+    base_frequency, bernstein5, GapKeys, GeneratorForm, GeneratorKind, UnknownGenerator,
+};
 pub use inbetween::{curve_params, inbetween, latent_path, InbetweenError, Method};
 pub use pose::{describe_skeleton, BodyLayout, LayoutError, GLOBAL_DIMS};
 
@@ -146,8 +147,8 @@ pub struct Vae {
     pub dec_linear: Option<Dense>,
 }
 
-/// A generator: `(z_0, z_M)`, and the gap by its form, -> mean and log-variance of the curve
-/// parameters.
+/// A generator: `(z_0, z_M)`, and the gap and the keys' tangents by its form, -> mean and
+/// log-variance of the curve parameters.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Generator {
     pub l1: Dense,
@@ -511,31 +512,22 @@ impl PoseModel {
         }
     }
 
-    /// Mean and log-variance of the curve parameters for `rows` endpoint pairs
-    /// (`[z_0, z_M]` concatenated per row) `gaps` seconds apart (one per row; a generator of
-    /// [`GeneratorForm::Keys`] does not use them), with the generator's form, or `None` when
-    /// the model has no such generator.
+    /// Mean and log-variance of the curve parameters for each of `keys` (one row each, the
+    /// parts of it the generator's form takes), with the generator's form, or `None` when the
+    /// model has no such generator.
     #[must_use]
     pub fn generate(
         &self,
         kind: GeneratorKind,
-        endpoints: &[f32],
-        gaps: &[f32],
-        rows: usize,
+        keys: &[GapKeys],
     ) -> Option<(Vec<f32>, Vec<f32>, GeneratorForm)> {
         let g = self.generator(kind)?;
-        let l = self.info.latent;
-        let form = g.form(l)?;
-        let input: Cow<[f32]> = match form {
-            GeneratorForm::Keys => Cow::Borrowed(endpoints),
-            GeneratorForm::KeysAndGap => Cow::Owned(
-                endpoints
-                    .chunks_exact(2 * l)
-                    .zip(gaps)
-                    .flat_map(|(keys, &gap)| keys.iter().copied().chain([gap]))
-                    .collect(),
-            ),
-        };
+        let form = g.form(self.info.latent)?;
+        let rows = keys.len();
+        let mut input = Vec::with_capacity(rows * g.l1.inputs());
+        for k in keys {
+            k.push_input(form, &mut input);
+        }
         let h = hidden_pass(&g.l1, &g.l2, &input, rows);
         let (mut mean, mut logvar) = (Vec::new(), Vec::new());
         g.mean.forward(&h, rows, &mut mean);
@@ -731,7 +723,6 @@ impl PoseModel {
         let generators = generators
             .into_iter()
             .map(|kind| {
-                let p = kind.param_count(l);
                 let name = |n: &str| format!("generator.{kind}.{n}");
                 // Its form and width are the first layer's shape.
                 let first = name("l1.weight");
@@ -742,10 +733,13 @@ impl PoseModel {
                     })?
                     .shape()
                     .to_vec();
-                let (inputs, width) = match shape[..] {
-                    [i, w] if GeneratorForm::of_inputs(i, l).is_some() => (i, w),
-                    _ => (2 * l + 1, h),
+                let (form, width) = match shape[..] {
+                    [i, w] => (GeneratorForm::of_inputs(i, l), w),
+                    _ => (None, h),
                 };
+                // A width of no form is reported against the current one.
+                let form = form.unwrap_or(GeneratorForm::KeysAndTangents);
+                let (inputs, p) = (form.inputs(l), kind.param_count(l));
                 Ok((
                     kind,
                     Generator {
@@ -821,23 +815,35 @@ mod tests {
                 GeneratorKind::Sine3,
                 generator(GeneratorForm::KeysAndGap, 16, GeneratorKind::Sine3),
             ),
+            (
+                GeneratorKind::Sine6,
+                generator(GeneratorForm::KeysAndTangents, 16, GeneratorKind::Sine6),
+            ),
         ];
         let back = PoseModel::from_bytes(&model.to_bytes().unwrap()).unwrap();
         assert_eq!(back, model);
-        let keys = vec![0.5; 2 * l];
-        let (_, _, form) = back
-            .generate(GeneratorKind::Bezier4, &keys, &[1.0], 1)
-            .unwrap();
+        let (code, tangent) = (vec![0.5; l], vec![0.1; l]);
+        let keys = |seconds| GapKeys {
+            codes: [&code, &code],
+            seconds,
+            tangents: [&tangent, &tangent],
+        };
+        let (_, _, form) = back.generate(GeneratorKind::Bezier4, &[keys(1.0)]).unwrap();
         assert_eq!(form, GeneratorForm::Keys);
         // The gap is an input of the other: another gap, another curve.
-        let (short, _, form) = back
-            .generate(GeneratorKind::Sine3, &keys, &[0.3], 1)
-            .unwrap();
-        let (long, _, _) = back
-            .generate(GeneratorKind::Sine3, &keys, &[2.0], 1)
-            .unwrap();
+        let (short, _, form) = back.generate(GeneratorKind::Sine3, &[keys(0.3)]).unwrap();
+        let (long, _, _) = back.generate(GeneratorKind::Sine3, &[keys(2.0)]).unwrap();
         assert_eq!(form, GeneratorForm::KeysAndGap);
         assert_ne!(short, long);
+        // The third is told the keys' tangents too.
+        let (moving, _, form) = back.generate(GeneratorKind::Sine6, &[keys(1.0)]).unwrap();
+        let still = GapKeys {
+            tangents: [&code, &code],
+            ..keys(1.0)
+        };
+        let (other, _, _) = back.generate(GeneratorKind::Sine6, &[still]).unwrap();
+        assert_eq!(form, GeneratorForm::KeysAndTangents);
+        assert_ne!(moving, other);
 
         let mut wrong = base;
         wrong.generators = vec![(
