@@ -52,6 +52,10 @@ pub struct Selection {
     pub valid_styles: Vec<String>,
     /// Add every training clip's left/right mirror image.
     pub mirror: bool,
+    /// How many times each folder's training clips are used, one count per folder in order
+    /// (missing counts are 1): a small set of motion unlike a large one's would otherwise
+    /// hardly count. Validation clips are used once.
+    pub repeat: Vec<usize>,
 }
 
 /// How clips become training samples.
@@ -141,21 +145,37 @@ pub fn read_split(
     windowing: &Windowing,
     selection: &Selection,
 ) -> Result<(Vec<NamedClip>, Vec<NamedClip>), DataError> {
-    let mut files = bvh_files(dirs)?;
+    // Each file with its folder's repeat count.
+    let mut files = Vec::new();
+    for (i, dir) in dirs.iter().enumerate() {
+        let count = selection.repeat.get(i).copied().unwrap_or(1);
+        files.extend(
+            bvh_files(std::slice::from_ref(dir))?
+                .into_iter()
+                .map(|p| (p, count)),
+        );
+    }
+    files.sort();
     if let Some(n) = selection.limit {
         files.truncate(n);
     }
     let clips = files
         .par_iter()
-        .map(|p| bvh::read(p).map(|c| (p.clone(), subsample(&c, windowing.subsample))))
+        .map(|(p, count)| {
+            bvh::read(p).map(|c| ((p.clone(), subsample(&c, windowing.subsample)), *count))
+        })
         .collect::<Result<Vec<_>, _>>()?;
     let (valid, train): (Vec<_>, Vec<_>) = clips
         .into_iter()
-        .partition(|(p, _)| is_held_out(p, &selection.valid_styles));
+        .partition(|((p, _), _)| is_held_out(p, &selection.valid_styles));
     if valid.is_empty() {
         return Err(DataError::NoValidation(train.len()));
     }
-    Ok((train, valid))
+    let train = train
+        .into_iter()
+        .flat_map(|(clip, count)| std::iter::repeat_n(clip, count))
+        .collect();
+    Ok((train, valid.into_iter().map(|(clip, _)| clip).collect()))
 }
 
 /// The training clips, followed by their mirror images if the selection asks for them (named
@@ -302,4 +322,34 @@ pub fn windows(clips: &[ClipFeatures], frames: usize, stride: usize) -> Vec<(usi
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_repeated_folder_counts_its_training_clips_that_many_times() {
+        let clip = motionenc_testdata::workspace_root()
+            .join("examples/data/bandai-raise-up-both-hands_active_033.bvh");
+        let temp: Vec<_> = (0..2).map(|_| tempfile::tempdir().unwrap()).collect();
+        let dirs: Vec<PathBuf> = temp.iter().map(|d| d.path().to_path_buf()).collect();
+        // Folder 0: a training take and a validation take (number divisible by 10); folder 1:
+        // one training take.
+        for (dir, name) in [(0, "a_walk_001"), (0, "a_walk_010"), (1, "b_bow_001")] {
+            std::fs::copy(&clip, dirs[dir].join(format!("{name}.bvh"))).unwrap();
+        }
+        let selection = Selection {
+            repeat: vec![1, 3],
+            ..Selection::default()
+        };
+        let (train, valid) = read_split(&dirs, &Windowing::default(), &selection).unwrap();
+        let mut names: Vec<String> = train
+            .iter()
+            .map(|(p, _)| p.file_stem().unwrap().to_string_lossy().into_owned())
+            .collect();
+        names.sort();
+        assert_eq!(names, ["a_walk_001", "b_bow_001", "b_bow_001", "b_bow_001"]);
+        assert_eq!(valid.len(), 1);
+    }
 }

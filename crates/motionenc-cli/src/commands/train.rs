@@ -72,6 +72,11 @@ pub struct TrainArgs {
     /// `Left`/`Right`).
     #[arg(long)]
     pub mirror: bool,
+    /// Use each `--data` folder's training clips this many times an epoch (comma-separated,
+    /// one count per folder in order; missing counts are 1), so a small set of varied motion
+    /// beside a large one counts; validation clips are used once.
+    #[arg(long, value_delimiter = ',')]
+    pub repeat: Vec<usize>,
     /// Train the VAE without the linear paths beside its networks (the paper's VAE). With
     /// them (the default) training starts from the principal axes of the training poses,
     /// which reconstruct motion unlike the training data far better.
@@ -105,15 +110,27 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
         seed: args.seed,
         linear_path: !args.no_linear_path,
     };
+    anyhow::ensure!(
+        args.repeat.len() <= args.data.len() && !args.repeat.contains(&0),
+        "--repeat {}: one count of at least 1 per --data folder ({} given)",
+        args.repeat
+            .iter()
+            .map(usize::to_string)
+            .collect::<Vec<_>>()
+            .join(","),
+        args.data.len()
+    );
     let selection = Selection {
         limit: args.limit,
         valid_styles: args.valid_styles.clone(),
         mirror: args.mirror,
+        repeat: args.repeat.clone(),
     };
     let data_record = serde_json::json!({
         "folders": args.data.iter().map(|d| d.display().to_string()).collect::<Vec<_>>(),
         "valid_styles": &args.valid_styles,
         "mirror": args.mirror,
+        "repeat": &args.repeat,
     });
     let progress = std::io::IsTerminal::is_terminal(&std::io::stderr());
     match args.stage {
