@@ -411,7 +411,7 @@ fn markdown(out: &Value) -> String {
     let Some(first) = gens.first() else {
         return s;
     };
-    s += "\nGeneration from the two key poses (angle MSE / seq in rad², MPJPE in cm):\n\n|";
+    s += "\nGeneration between two key poses, a frame beside each for their velocities (angle MSE / seq in rad², MPJPE in cm):\n\n|";
     let mut rule = "|---|".to_string();
     for g in &gens {
         s += &format!(

@@ -111,7 +111,7 @@ fn choose(
             ))
         } else if gap < window {
             Some(format!(
-                "at a gap of {gap} frames (under {window}) the generators measured no closer to the truth than joint-space interpolation on motion unlike the training data (MODEL.md)"
+                "at a gap of {gap} frames (under {window}) the generators measured further from the true joint positions than joint-space interpolation on motion unlike the training data (MODEL.md)"
             ))
         } else {
             None
