@@ -226,6 +226,28 @@ fn eval_says_what_it_cannot_score() {
 
 #[cfg(feature = "train")]
 #[test]
+fn train_refuses_repeat_counts_its_folders_do_not_have() {
+    let data = bandai_folder();
+    let dir = tempfile::tempdir().unwrap();
+    for repeat in ["1,2", "0"] {
+        let out = motionenc()
+            .args(["train", "vae", "--data"])
+            .arg(data.path())
+            .args(["--repeat", repeat, "-o"])
+            .arg(dir.path().join("m.safetensors"))
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "--repeat {repeat}");
+        assert!(
+            err.starts_with("error: --repeat") && err.contains("one count of at least 1"),
+            "{err}"
+        );
+    }
+}
+
+#[cfg(feature = "train")]
+#[test]
 fn a_tiny_training_run_gives_a_model_the_commands_use() {
     let data = bandai_folder();
     let dir = tempfile::tempdir().unwrap();
