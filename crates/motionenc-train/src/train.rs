@@ -17,7 +17,7 @@ use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer, OptimizerRecord}
 use burn::prelude::*;
 use burn::tensor::Distribution;
 use indicatif::{ProgressBar, ProgressStyle};
-use motionenc_core::model::{GapKeys, GeneratorForm, GeneratorKind};
+use motionenc_core::model::{latent_tangent, GapKeys, GeneratorForm, GeneratorKind};
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use serde::{Deserialize, Serialize};
@@ -509,14 +509,8 @@ impl WindowSource<'_> {
             let time = |f: usize| self.clips[c].clip.timeline().time(f);
             let gap = time(last) - time(start);
             // The latent velocity at a key times the gap, from the frame beside it.
-            let tangent = |a: usize, b: usize| -> Vec<f32> {
-                let scale = (gap / (time(b) - time(a))) as f32;
-                code(a)
-                    .iter()
-                    .zip(code(b))
-                    .map(|(p, q)| (q - p) * scale)
-                    .collect()
-            };
+            let tangent =
+                |a: usize, b: usize| latent_tangent(code(a), code(b), time(b) - time(a), gap);
             let (m0, m1) = (tangent(before, start), tangent(last, last + 1));
             let keys = GapKeys {
                 codes: [code(start), code(last)],

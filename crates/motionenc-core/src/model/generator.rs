@@ -89,6 +89,18 @@ pub struct GapKeys<'a> {
     pub tangents: [&'a [f32]; 2],
 }
 
+/// A key's latent tangent (see [`GapKeys::tangents`]): the change from the code `earlier` to
+/// the code `later`, `step` seconds apart, times the gap's `seconds`.
+#[must_use]
+pub fn latent_tangent(earlier: &[f32], later: &[f32], step: f64, seconds: f64) -> Vec<f32> {
+    let scale = (seconds / step) as f32;
+    earlier
+        .iter()
+        .zip(later)
+        .map(|(a, b)| (b - a) * scale)
+        .collect()
+}
+
 impl GapKeys<'_> {
     /// Appends the generator input of `form` for these keys to `out`.
     pub fn push_input(&self, form: GeneratorForm, out: &mut Vec<f32>) {

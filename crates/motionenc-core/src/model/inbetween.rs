@@ -30,8 +30,11 @@ use glam::{DQuat, DVec3};
 use rand::{RngExt, SeedableRng};
 use thiserror::Error;
 
-use super::{GapKeys, GeneratorForm, GeneratorKind, PoseModel, SkeletonMismatch, GLOBAL_DIMS};
+use super::{
+    latent_tangent, GapKeys, GeneratorForm, GeneratorKind, PoseModel, SkeletonMismatch, GLOBAL_DIMS,
+};
 use crate::clip::{Clip, ClipError, Pose};
+use crate::rotation::quat_to_axis_angle;
 use crate::timeline::Timeline;
 
 /// How the in-between motion is made.
@@ -251,16 +254,15 @@ pub fn inbetween(
     let l = model.info.latent;
     let code = |f: usize| &z[(f - first) * l..(f - first + 1) * l];
     let (z0, z1) = (code(from), code(to));
-    let tangent = |inner: usize, outer: usize| -> Vec<f32> {
-        if inner == outer {
+    // Each key's tangent from the frames `a` before `b`; zero where `a == b` (no frame).
+    let tangent = |a: usize, b: usize| -> Vec<f32> {
+        if a == b {
             return vec![0.0; l];
         }
-        let step = (clip.timeline().time(outer) - clip.timeline().time(inner)).abs();
-        let scale = ((t1 - t0) / step) as f32;
-        let (a, b) = (code(inner.min(outer)), code(inner.max(outer)));
-        a.iter().zip(b).map(|(a, b)| (b - a) * scale).collect()
+        let step = clip.timeline().time(b) - clip.timeline().time(a);
+        latent_tangent(code(a), code(b), step, t1 - t0)
     };
-    let (m0, m1) = (tangent(from, first), tangent(to, last));
+    let (m0, m1) = (tangent(first, from), tangent(to, last));
     let keys = GapKeys {
         codes: [z0, z1],
         seconds: (t1 - t0) as f32,
@@ -296,34 +298,41 @@ fn hermite(
     let tl = clip.timeline();
     let span = tl.time(to) - tl.time(from);
     let n = clip.skeleton().len();
+    // The frame beside each key and the factor from its step to the gap.
     let before = (from > 0).then(|| (from - 1, span / (tl.time(from) - tl.time(from - 1))));
     let after = (to + 1 < clip.frames()).then(|| (to + 1, span / (tl.time(to + 1) - tl.time(to))));
+    // Per joint, once: the first key, the rotation vector to the last, the two tangents (of
+    // rotation vectors and of translations).
+    let (q0, p0, p1) = (
+        clip.rotations(from),
+        clip.translations(from),
+        clip.translations(to),
+    );
+    let joints: Vec<[DVec3; 5]> = (0..n)
+        .map(|j| {
+            let q1 = clip.rotations(to)[j];
+            let x1 = quat_to_axis_angle(q0[j].inverse() * q1);
+            let (m0, d0) = before.map_or((DVec3::ZERO, DVec3::ZERO), |(f, k)| {
+                let r = quat_to_axis_angle(clip.rotations(f)[j].inverse() * q0[j]);
+                (r * k, (p0[j] - clip.translations(f)[j]) * k)
+            });
+            let (m1, d1) = after.map_or((DVec3::ZERO, DVec3::ZERO), |(f, k)| {
+                let r = quat_to_axis_angle(q1.inverse() * clip.rotations(f)[j]);
+                (r * k, (clip.translations(f)[j] - p1[j]) * k)
+            });
+            [x1, m0, m1, d0, d1]
+        })
+        .collect();
     let mut rotations = Vec::with_capacity(s.len() * n);
     let mut translations = Vec::with_capacity(s.len() * n);
-    let near = |p: DQuat, q: DQuat| if p.dot(q) < 0.0 { -q } else { q };
     for &u in s {
         let (u2, u3) = (u * u, u * u * u);
         let (h10, h01, h11) = (u3 - 2.0 * u2 + u, -2.0 * u3 + 3.0 * u2, u3 - u2);
         let h00 = 2.0 * u3 - 3.0 * u2 + 1.0;
-        for j in 0..n {
-            let q0 = clip.rotations(from)[j];
-            let q1 = near(q0, clip.rotations(to)[j]);
-            let x1 = (q0.inverse() * q1).to_scaled_axis();
-            let m0 = before.map_or(DVec3::ZERO, |(f, k)| {
-                let qp = near(q0, clip.rotations(f)[j]);
-                (qp.inverse() * q0).to_scaled_axis() * k
-            });
-            let m1 = after.map_or(DVec3::ZERO, |(f, k)| {
-                let qn = near(q1, clip.rotations(f)[j]);
-                (q1.inverse() * qn).to_scaled_axis() * k
-            });
-            let x = m0 * h10 + x1 * h01 + m1 * h11;
-            rotations.push((q0 * DQuat::from_scaled_axis(x)).normalize());
-            let p0 = clip.translations(from)[j];
-            let p1 = clip.translations(to)[j];
-            let d0 = before.map_or(DVec3::ZERO, |(f, k)| (p0 - clip.translations(f)[j]) * k);
-            let d1 = after.map_or(DVec3::ZERO, |(f, k)| (clip.translations(f)[j] - p1) * k);
-            translations.push(p0 * h00 + d0 * h10 + p1 * h01 + d1 * h11);
+        for (j, [x1, m0, m1, d0, d1]) in joints.iter().enumerate() {
+            let x = *m0 * h10 + *x1 * h01 + *m1 * h11;
+            rotations.push((q0[j] * DQuat::from_scaled_axis(x)).normalize());
+            translations.push(p0[j] * h00 + *d0 * h10 + p1[j] * h01 + *d1 * h11);
         }
     }
     Clip::new(clip.skeleton().clone(), times, rotations, translations)
@@ -412,10 +421,7 @@ mod tests {
         let eps = 1e-4;
         let times = Timeline::variable(vec![t0, t0 + eps, t1 - eps, t1]).unwrap();
         let out = inbetween(model, &clip, from, to, Method::Hermite, times, None).unwrap();
-        let speed = |a: DQuat, b: DQuat, step: f64| {
-            let b = if a.dot(b) < 0.0 { -b } else { b };
-            (a.inverse() * b).to_scaled_axis() / step
-        };
+        let speed = |a: DQuat, b: DQuat, step: f64| quat_to_axis_angle(a.inverse() * b) / step;
         let mut moving = 0;
         for j in 0..clip.skeleton().len() {
             // Leaving the first key as the clip arrives at it, arriving at the last as the

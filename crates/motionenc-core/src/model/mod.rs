@@ -37,7 +37,8 @@ use thiserror::Error;
 pub use dense::{elu_in_place, Dense};
 pub use eval::Scores;
 pub use generator::{
-    base_frequency, bernstein5, GapKeys, GeneratorForm, GeneratorKind, UnknownGenerator,
+    base_frequency, bernstein5, latent_tangent, GapKeys, GeneratorForm, GeneratorKind,
+    UnknownGenerator,
 };
 pub use inbetween::{curve_params, inbetween, latent_path, InbetweenError, Method};
 pub use pose::{describe_skeleton, BodyLayout, LayoutError, GLOBAL_DIMS};
