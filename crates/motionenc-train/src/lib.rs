@@ -21,6 +21,7 @@
 pub mod augment;
 pub mod backend;
 pub mod data;
+pub mod fk;
 pub mod nets;
 pub mod train;
 

@@ -25,6 +25,7 @@ use thiserror::Error;
 
 use crate::backend;
 use crate::data::{windows, ClipFeatures, Dataset, Windowing};
+use crate::fk::TensorFk;
 use crate::nets::{
     eval_curves, kl_to_standard_normal, matrix, straight_line, to_vec, GeneratorNet, PrincipalAxes,
     VaeNet,
@@ -76,6 +77,9 @@ pub struct TrainConfig {
     pub kl_weight: f64,
     /// Weight of the generators' KL term.
     pub generator_kl_weight: f64,
+    /// Weight of the generators' joint-position term (0 in runs from before it existed).
+    #[serde(default)]
+    pub position_weight: f64,
     pub epochs: usize,
     pub batch: usize,
     pub learning_rate: f64,
@@ -93,6 +97,7 @@ impl Default for TrainConfig {
             hidden: 256,
             kl_weight: 1e-4,
             generator_kl_weight: 1e-4,
+            position_weight: 1.0,
             epochs: 20,
             batch: 256,
             learning_rate: 1e-3,
@@ -542,23 +547,27 @@ pub fn window_times(window: usize) -> Vec<f32> {
         .collect()
 }
 
-/// The generator loss of a batch: latent curve reconstruction (MSE against the true codes)
-/// plus pose reconstruction (MSE of the decoded curve against the true normalised features),
-/// both relative to the latent MSE of the straight line between the keys, plus `kl_weight`
-/// times the KL of the parameter Gaussian to N(0, I). Relative, because a short gap's
-/// motion departs little from the line: in absolute terms its windows would hardly count,
-/// and the generator would learn to add to short gaps the motion of long ones. With `sample`
-/// false the mean parameters are used (validation). Returns (loss, latent, pose), the latter
-/// two relative.
+/// The generator loss of a batch: latent curve reconstruction (MSE against the true codes),
+/// pose reconstruction (MSE of the decoded curve against the true normalised features) and
+/// `position_weight` times joint positions (MSE of the decoded curve's joints against the
+/// true ones, relative to the straight line's), plus `kl_weight` times the KL of the
+/// parameter Gaussian to N(0, I). The first two are relative to the latent MSE of the
+/// straight line between the keys: a short gap's motion departs little from the line, and in
+/// absolute terms its windows would hardly count (the generator would learn to add to short
+/// gaps the motion of long ones). With `sample` false the mean parameters are used
+/// (validation). Returns (loss, latent, pose, position), the latter three relative.
+#[allow(clippy::too_many_arguments)]
 fn generator_loss(
     net: &GeneratorNet,
     decoder: &VaeNet,
+    fk: &TensorFk,
     kind: GeneratorKind,
     batch: WindowBatch,
     s: &[f32],
-    kl_weight: f64,
+    weights: (f64, f64),
     sample: bool,
-) -> (Tensor<1>, Tensor<1>, Tensor<1>) {
+) -> [Tensor<1>; 4] {
+    let (kl_weight, position_weight) = weights;
     let (mean, logvar) = net.forward(batch.inputs);
     let params = if sample {
         let eps = Tensor::random(mean.dims(), Distribution::Normal(0.0, 1.0), &mean.device());
@@ -568,7 +577,8 @@ fn generator_loss(
     };
     let [b, l] = batch.z0.dims();
     let w = s.len();
-    let scale = (straight_line(batch.z0.clone(), batch.z1.clone(), s) - batch.latents.clone())
+    let line = straight_line(batch.z0.clone(), batch.z1.clone(), s);
+    let scale = (line.clone() - batch.latents.clone())
         .powi_scalar(2)
         .mean()
         .detach()
@@ -577,13 +587,27 @@ fn generator_loss(
     let curves = eval_curves(kind, params, batch.z0, batch.z1, s);
     let latent = (curves.clone() - batch.latents).powi_scalar(2).mean() * scale.clone();
     let decoded = decoder.decode(curves.reshape([b * w, l]));
-    let pose = (decoded - batch.features).powi_scalar(2).mean() * scale;
+    let pose = (decoded.clone() - batch.features.clone())
+        .powi_scalar(2)
+        .mean()
+        * scale;
     let kl = kl_to_standard_normal(mean, logvar);
-    (
-        latent.clone() + pose.clone() + kl.mul_scalar(kl_weight),
-        latent,
-        pose,
-    )
+    let mut loss = latent.clone() + pose.clone() + kl.mul_scalar(kl_weight);
+    let mut position = Tensor::zeros([1], &decoded.device());
+    if position_weight > 0.0 {
+        let truth = fk.positions(batch.features).detach();
+        let line = fk
+            .positions(decoder.decode(line.reshape([b * w, l])))
+            .detach();
+        let line_error = (line - truth.clone())
+            .powi_scalar(2)
+            .mean()
+            .add_scalar(1e-6)
+            .recip();
+        position = (fk.positions(decoded) - truth).powi_scalar(2).mean() * line_error;
+        loss = loss + position.clone().mul_scalar(position_weight);
+    }
+    [loss, latent, pose, position]
 }
 
 /// Trains the generator of one curve family through the frozen decoder of `vae`.
@@ -623,6 +647,7 @@ pub fn train_generator(
     // weights are not trained: only the generator's gradients are handed to the optimiser.
     let frozen = vae.to_core();
     let decoder = VaeNet::from_core(&frozen, &device).no_grad();
+    let fk = TensorFk::new(&data.layout, mean, std);
     let mut net = GeneratorNet::new(kind, config.latent, config.hidden, &device);
     // Gradients clipped by norm: a sine's frequency and phase can send one step far enough to
     // make the loss explode.
@@ -661,13 +686,14 @@ pub fn train_generator(
         let mut epoch_loss = 0.0;
         for (step, (g, idx)) in batches.iter().enumerate() {
             let batch = train.batch(idx, lengths[*g], &device);
-            let (loss, lat, pose) = generator_loss(
+            let [loss, lat, pose, position] = generator_loss(
                 &net,
                 &decoder,
+                &fk,
                 kind,
                 batch,
                 &times[*g],
-                config.generator_kl_weight,
+                (config.generator_kl_weight, config.position_weight),
                 true,
             );
             let value = f64::from(loss.clone().into_scalar::<f32>());
@@ -680,8 +706,9 @@ pub fn train_generator(
             if step % 20 == 0 {
                 let lat = lat.into_scalar::<f32>();
                 let pose = pose.into_scalar::<f32>();
+                let position = position.into_scalar::<f32>();
                 bar.set_message(format!(
-                    "epoch {}, latent {lat:.4}, pose {pose:.4}",
+                    "epoch {}, latent {lat:.4}, pose {pose:.4}, positions {position:.4}",
                     epoch + 1
                 ));
             }
@@ -694,13 +721,14 @@ pub fn train_generator(
         for (g, w) in valid_w.iter().enumerate() {
             for idx in w.chunks(256) {
                 let batch = valid.batch(idx, lengths[g], &plain);
-                let (loss, _, _) = generator_loss(
+                let [loss, ..] = generator_loss(
                     &valid_net,
                     &valid_decoder,
+                    &fk,
                     kind,
                     batch,
                     &times[g],
-                    0.0,
+                    (0.0, config.position_weight),
                     false,
                 );
                 sum += f64::from(loss.into_scalar::<f32>()) * idx.len() as f64;

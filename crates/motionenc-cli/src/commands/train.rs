@@ -49,6 +49,10 @@ pub struct TrainArgs {
     /// Weight of the KL term (the VAE's, or the generators' with `generator`).
     #[arg(long, default_value_t = 1e-4)]
     pub kl_weight: f64,
+    /// Weight of the generators' joint-position term (their error in joint positions, as
+    /// MPJPE scores it, relative to the straight line's), beside their latent and feature terms.
+    #[arg(long, default_value_t = 1.0)]
+    pub position_weight: f64,
     /// Frames per batch (the generators take a quarter as many windows).
     #[arg(long, default_value_t = 256)]
     pub batch: usize,
@@ -104,6 +108,7 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
         hidden: args.hidden,
         kl_weight: args.kl_weight,
         generator_kl_weight: args.kl_weight,
+        position_weight: args.position_weight,
         epochs: args.epochs,
         batch: args.batch,
         learning_rate: args.lr,
