@@ -5,9 +5,11 @@
 //! first key and the frame after the last, for the keys' velocities (as an animator's keys
 //! carry their tangents; taken as zero where the clip has no such frame). The body comes from
 //! the method; for the latent methods the global part (root translation and heading) is
-//! interpolated linearly between the keys, so they differ only where the latent does. The
-//! result is sampled at any times in the span, which is how a 12 fps window is re-generated
-//! at 24 fps.
+//! interpolated linearly between the keys, so they differ only where the latent does. Every
+//! method's motion meets both keys exactly; a generator's also leaves each key at the
+//! velocity the clip has there (see `meet_velocities`), so it joins the clip without a jolt.
+//! The result is sampled at any times in the span, which is how a 12 fps window is
+//! re-generated at 24 fps.
 //!
 //! ```
 //! use motionenc_core::model::{inbetween, Method, PoseModel};
@@ -197,7 +199,8 @@ pub fn latent_path(
 ///
 /// The motion passes through both key poses exactly, whatever the method: what the model
 /// makes of each key (the VAE's error, and every joint it leaves out) is measured in joint
-/// space and carried across the span (see `meet_keys`).
+/// space and carried across the span (see `meet_keys`). A generator's motion is then bent
+/// near each key whose neighbour frame the clip has, to leave the key at its velocity.
 pub fn inbetween(
     model: &PoseModel,
     clip: &Clip,
@@ -270,8 +273,15 @@ pub fn inbetween(
     };
     let g = |f: usize| &global[(f - first) * GLOBAL_DIMS..(f - first + 1) * GLOBAL_DIMS];
     let (g0, g1) = (g(from), g(to));
-    // The made motion at the keys' own times first, then at the requested times.
-    let mut s_all = vec![0.0, 1.0];
+    // The made motion at the keys' own times first, then a frame's step inside each (the
+    // step to the clip's frame beside the key), then at the requested times.
+    let step = |a: usize, b: usize| (clip.timeline().time(b) - clip.timeline().time(a)) / (t1 - t0);
+    let steps = [
+        (from > first).then(|| step(first, from)),
+        (last > to).then(|| step(to, last)),
+    ];
+    let inside = steps.map(|d| d.unwrap_or(0.5).min(0.5));
+    let mut s_all = vec![0.0, 1.0, inside[0], 1.0 - inside[1]];
     s_all.extend_from_slice(&s);
     let s32: Vec<f32> = s_all.iter().map(|&u| u as f32).collect();
     let path = latent_path(model, method, keys, &s32, seed)?;
@@ -281,7 +291,132 @@ pub fn inbetween(
         .collect();
     let unit = Timeline::uniform(0.0, 1.0, s_all.len()).expect("a positive step");
     let made = model.decode_clip(&global, &path, skeleton, unit)?;
-    Ok(meet_keys(&made, [&a, &b], &s, times)?)
+    let mut motion = meet_keys(&made, [&a, &b], &s_all[2..]);
+    if method.generator().is_some() {
+        let reach = (VELOCITY_REACH / (t1 - t0)).min(1.0);
+        let velocities = key_velocities(clip, from, to);
+        meet_velocities(&mut motion, [&a, &b], &velocities, steps, reach);
+    }
+    let n = skeleton.len();
+    motion.rotations.drain(..2 * n);
+    motion.translations.drain(..2 * n);
+    Ok(Clip::new(
+        skeleton.clone(),
+        times,
+        motion.rotations,
+        motion.translations,
+    )?)
+}
+
+/// How far from a key (seconds) a generator's motion is bent to leave the key at its own
+/// velocity; beyond it the motion is left as made. Chosen on dataset-2's validation takes
+/// (MODEL.md): a key's velocity says little about the motion much further on.
+const VELOCITY_REACH: f64 = 0.2;
+
+/// Every joint's rotation and translation at normalised times `s`, frame-major.
+struct Motion {
+    rotations: Vec<DQuat>,
+    translations: Vec<DVec3>,
+    s: Vec<f64>,
+}
+
+/// A joint's velocity at a key, per unit of the gap's normalised time: the rotation vector
+/// in the joint's own frame and the translation.
+type JointVelocity = (DVec3, DVec3);
+
+/// From pose `(qa, pa)` to `(qb, pb)` in normalised time `dt`: every joint's velocity.
+fn velocity(qa: &[DQuat], pa: &[DVec3], qb: &[DQuat], pb: &[DVec3], dt: f64) -> Vec<JointVelocity> {
+    (0..qa.len())
+        .map(|j| {
+            (
+                quat_to_axis_angle(qa[j].inverse() * qb[j]) / dt,
+                (pb[j] - pa[j]) / dt,
+            )
+        })
+        .collect()
+}
+
+/// Every joint's velocity at the two keys from the frame beside each (before the first,
+/// after the last), per unit of the gap's normalised time; `None` where the clip has no
+/// such frame.
+fn key_velocities(clip: &Clip, from: usize, to: usize) -> [Option<Vec<JointVelocity>>; 2] {
+    let tl = clip.timeline();
+    let span = tl.time(to) - tl.time(from);
+    let between = |a: usize, b: usize| {
+        let dt = (tl.time(b) - tl.time(a)) / span;
+        let (qa, qb) = (clip.rotations(a), clip.rotations(b));
+        velocity(qa, clip.translations(a), qb, clip.translations(b), dt)
+    };
+    [
+        (from > 0).then(|| between(from - 1, from)),
+        (to + 1 < clip.frames()).then(|| between(to, to + 1)),
+    ]
+}
+
+/// Bends `motion` (its first two frames a step inside each key, which it meets) so that its
+/// first step from each key whose velocity is known (`velocities`, over `steps`) moves as
+/// the clip's step beside the key does, and leaves it unchanged beyond `reach` of the key
+/// (normalised times): each joint's lack of velocity over the step, times a bump through 0
+/// and the step with unit slope and of no value or slope at the reach, composed in the
+/// joint's own frame. The keys stay met.
+fn meet_velocities(
+    motion: &mut Motion,
+    keys: [&Pose; 2],
+    velocities: &[Option<Vec<JointVelocity>>; 2],
+    steps: [Option<f64>; 2],
+    reach: f64,
+) {
+    let n = keys[0].rotations.len();
+    let pose = |f: usize| {
+        (
+            &motion.rotations[f * n..(f + 1) * n],
+            &motion.translations[f * n..(f + 1) * n],
+        )
+    };
+    // Per key: what the made motion lacks of the key's velocity over the step (the turn and
+    // shift, per unit of time, from the made pose there to the pose the key's velocity
+    // reaches), and the bump's scale (so that it is the step at the step).
+    let lacks: Vec<Option<(Vec<JointVelocity>, f64)>> = (0..2)
+        .map(|k| {
+            let (own, step) = (velocities[k].as_ref()?, steps[k].filter(|&d| d < reach)?);
+            // Onwards from the first key, back from the last.
+            let toward = if k == 0 { step } else { -step };
+            let (q, p) = pose(k);
+            let lack = (0..n).map(|j| {
+                let (key_q, key_p) = (keys[k].rotations[j], keys[k].translations[j]);
+                let q_reached = key_q * DQuat::from_scaled_axis(own[j].0 * toward);
+                let p_reached = key_p + own[j].1 * toward;
+                (
+                    quat_to_axis_angle(q[j].inverse() * q_reached) / toward,
+                    (p_reached - p[j]) / toward,
+                )
+            });
+            Some((lack.collect(), (1.0 - step / reach).powi(-2)))
+        })
+        .collect();
+    let bump = |d: f64| {
+        if d < reach {
+            d * (1.0 - d / reach).powi(2)
+        } else {
+            0.0
+        }
+    };
+    for (f, &u) in motion.s.iter().enumerate() {
+        // Leaving the first key forwards; arriving at the last, so its bump counts backwards.
+        let weights = [bump(u), -bump(1.0 - u)];
+        for (lack, w) in lacks.iter().zip(weights) {
+            let Some((lack, scale)) = lack.as_ref().filter(|_| w != 0.0) else {
+                continue;
+            };
+            let w = w * scale;
+            for (j, (dr, dp)) in lack.iter().enumerate() {
+                let i = f * n + j;
+                motion.rotations[i] =
+                    (motion.rotations[i] * DQuat::from_scaled_axis(*dr * w)).normalize();
+                motion.translations[i] += *dp * w;
+            }
+        }
+    }
 }
 
 /// Joint-space cubic Hermite between frames `from` and `to` at normalised times `s`, with
@@ -348,7 +483,7 @@ fn slerp(p: DQuat, q: DQuat, u: f64) -> DQuat {
 /// `s = 0` and `s = 1`), each corrected by the keys' residuals blended at its `s`: for every
 /// joint, the rotation `truth * made^-1` of each key slerped, and the translation
 /// `truth - made` lerped. At `s = 0` and `s = 1` the result is the key itself.
-fn meet_keys(made: &Clip, keys: [&Pose; 2], s: &[f64], times: Timeline) -> Result<Clip, ClipError> {
+fn meet_keys(made: &Clip, keys: [&Pose; 2], s: &[f64]) -> Motion {
     let n = made.skeleton().len();
     let residual = |k: usize| -> (Vec<DQuat>, Vec<DVec3>) {
         let rotations = keys[k]
@@ -384,7 +519,11 @@ fn meet_keys(made: &Clip, keys: [&Pose; 2], s: &[f64], times: Timeline) -> Resul
                 .map(|((a, b), m)| *m + a.lerp(*b, u)),
         );
     }
-    Clip::new(made.skeleton().clone(), times, rotations, translations)
+    Motion {
+        rotations,
+        translations,
+        s: s.to_vec(),
+    }
 }
 
 #[cfg(test)]
@@ -403,8 +542,10 @@ mod tests {
             .fold(0.0, f64::max)
     }
 
+    /// The Hermite leaves each key at the clip's velocity there; a generator's first step
+    /// from each key moves as the clip's step beside it.
     #[test]
-    fn the_hermite_leaves_each_key_at_the_velocity_the_clip_has_there() {
+    fn the_hermite_and_the_generators_leave_each_key_at_the_velocity_the_clip_has_there() {
         let model = PoseModel::embedded().unwrap();
         let clip = bvh::read(
             motionenc_testdata::workspace_root()
@@ -418,33 +559,35 @@ mod tests {
             tl.time(to),
             tl.time(from) - tl.time(from - 1),
         );
-        let eps = 1e-4;
-        let times = Timeline::variable(vec![t0, t0 + eps, t1 - eps, t1]).unwrap();
-        let out = inbetween(model, &clip, from, to, Method::Hermite, times, None).unwrap();
         let speed = |a: DQuat, b: DQuat, step: f64| quat_to_axis_angle(a.inverse() * b) / step;
-        let mut moving = 0;
-        for j in 0..clip.skeleton().len() {
-            // Leaving the first key as the clip arrives at it, arriving at the last as the
-            // clip leaves it (rad/s).
-            let pairs = [
-                (
-                    speed(out.rotations(0)[j], out.rotations(1)[j], eps),
-                    speed(clip.rotations(from - 1)[j], clip.rotations(from)[j], dt),
-                ),
-                (
-                    speed(out.rotations(2)[j], out.rotations(3)[j], eps),
-                    speed(clip.rotations(to)[j], clip.rotations(to + 1)[j], dt),
-                ),
-            ];
-            for (made, truth) in pairs {
-                assert!(
-                    (made - truth).length() < 1e-2 * (1.0 + truth.length()),
-                    "joint {j}: {made} against {truth} rad/s"
-                );
-                moving += usize::from(truth.length() > 0.1);
+        for method in [Method::Hermite, Method::Bezier, Method::Sine6] {
+            let step = if method == Method::Hermite { 1e-4 } else { dt };
+            let times = Timeline::variable(vec![t0, t0 + step, t1 - step, t1]).unwrap();
+            let out = inbetween(model, &clip, from, to, method, times, None).unwrap();
+            let mut moving = 0;
+            for j in 0..clip.skeleton().len() {
+                // Leaving the first key as the clip arrives at it, arriving at the last as the
+                // clip leaves it (rad/s).
+                let pairs = [
+                    (
+                        speed(out.rotations(0)[j], out.rotations(1)[j], step),
+                        speed(clip.rotations(from - 1)[j], clip.rotations(from)[j], dt),
+                    ),
+                    (
+                        speed(out.rotations(2)[j], out.rotations(3)[j], step),
+                        speed(clip.rotations(to)[j], clip.rotations(to + 1)[j], dt),
+                    ),
+                ];
+                for (made, truth) in pairs {
+                    assert!(
+                        (made - truth).length() < 1e-2 * (1.0 + truth.length()),
+                        "{method}, joint {j}: {made} against {truth} rad/s"
+                    );
+                    moving += usize::from(truth.length() > 0.1);
+                }
             }
+            assert!(moving > 10, "the clip moves at the keys");
         }
-        assert!(moving > 10, "the clip moves at the keys");
     }
 
     #[test]
