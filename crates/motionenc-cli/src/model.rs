@@ -29,7 +29,8 @@ pub fn load_with_id(path: Option<&Path>) -> anyhow::Result<(Cow<'static, PoseMod
                 std::fs::read(p).with_context(|| format!("cannot read model {}", p.display()))?;
             let loaded = PoseModel::from_bytes(&bytes)
                 .with_context(|| format!("cannot read model {}", p.display()))?;
-            Ok((Cow::Owned(loaded), model::model_id(&bytes)))
+            let id = model::model_id(&loaded);
+            Ok((Cow::Owned(loaded), id))
         }
         None => Ok((load(None)?, model::embedded_id())),
     }

@@ -59,18 +59,58 @@ static EMBEDDED: &[u8] = include_bytes!("../../models/default.safetensors");
 pub const OUT_OF_DEPTH_CM: f64 = 2.0;
 
 /// The identifier a `.mcurve` file stores for the model its latent curves belong to: the
-/// CRC-32 of the model file, so a file is only ever decoded with the very model that made it.
+/// CRC-32 of all that turning a code into a pose depends on (the skeleton and body layout,
+/// the feature normalisation and the VAE's decoder), so a file is only ever decoded with a
+/// model that decodes its codes as the one that made it did; retrained generators keep it.
 #[must_use]
-pub fn model_id(model_file: &[u8]) -> String {
-    format!("crc32:{:08x}", crc32fast::hash(model_file))
+pub fn model_id(model: &PoseModel) -> String {
+    let mut h = crc32fast::Hasher::new();
+    let layout = &model.layout;
+    for joint in layout.skeleton.joints() {
+        h.update(joint.name.as_bytes());
+        h.update(&joint.parent.map_or(u64::MAX, |p| p as u64).to_le_bytes());
+        for v in joint.offset.to_array() {
+            h.update(&v.to_le_bytes());
+        }
+    }
+    h.update(&(layout.root as u64).to_le_bytes());
+    h.update(format!("{:?}", layout.up).as_bytes());
+    for &j in &layout.body_joints {
+        h.update(&(j as u64).to_le_bytes());
+    }
+    for q in &layout.rest_rotations {
+        for v in q.to_array() {
+            h.update(&v.to_le_bytes());
+        }
+    }
+    let vae = &model.vae;
+    let decoder = [
+        Some(&vae.dec1),
+        Some(&vae.dec2),
+        Some(&vae.out),
+        vae.dec_linear.as_ref(),
+    ];
+    let floats = [&model.mean[..], &model.std[..]].into_iter().chain(
+        decoder
+            .into_iter()
+            .flatten()
+            .flat_map(|d| [d.weight(), d.bias()]),
+    );
+    for values in floats {
+        for v in values {
+            h.update(&v.to_le_bytes());
+        }
+    }
+    format!("crc32:{:08x}", h.finalize())
 }
 
 /// The identifier of the embedded default model (see [`model_id`]), hashed once: every
-/// latent file opened checks it.
+/// latent file opened checks it. Were the embedded model unreadable, it would match no file.
 #[must_use]
 pub fn embedded_id() -> String {
     static ID: OnceLock<String> = OnceLock::new();
-    ID.get_or_init(|| model_id(EMBEDDED)).clone()
+    ID.get_or_init(|| PoseModel::embedded().map_or_else(|_| "unreadable".into(), model_id))
+        .clone()
 }
 
 /// What is wrong with a model file.
@@ -768,6 +808,25 @@ impl PoseModel {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Latent files name the model by what decodes their codes: other generators (or none)
+    /// keep the identifier, another normalisation or decoder does not.
+    #[test]
+    fn a_models_identifier_is_that_of_its_decoding() {
+        let model = PoseModel::embedded().unwrap();
+        let id = model_id(model);
+        assert_eq!(id, embedded_id());
+        let mut other = model.vae_only();
+        assert_eq!(model_id(&other), id);
+        other.mean[0] += 1e-3;
+        assert_ne!(model_id(&other), id);
+        let mut other = model.vae_only();
+        other.vae.dec_linear = None;
+        assert_ne!(model_id(&other), id);
+        let mut other = model.vae_only();
+        other.vae.enc_linear = None;
+        assert_eq!(model_id(&other), id, "the encoder does not decode");
+    }
 
     /// The embedded model has linear paths and they change its codes; a model without them
     /// (the layout of files written before them) round-trips through its file without them.
