@@ -415,7 +415,10 @@ fn inbetween_says_which_method_it_used_and_why() {
     );
     // A short gap from the first frame: SLERP, which needs no velocity.
     let note = inbetween(&example(BANDAI), &["--from", "0", "--to", "10"]);
-    assert!(note.contains("joint SLERP, not bezier"), "{note}");
+    assert!(
+        note.contains("joint SLERP, not bezier") && note.contains("frame 0 has none before it"),
+        "{note}"
+    );
     // Keys out of the model's depth: SLERP by default, a warning for an explicit generator.
     let bent = contorted(dir.path());
     let note = inbetween(&bent, &["--from", "5", "--to", "45"]);

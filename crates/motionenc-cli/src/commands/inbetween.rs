@@ -86,11 +86,13 @@ fn choose(
     } else {
         Method::Slerp
     };
-    let still = || {
-        let key = if from == 0 { from } else { to };
-        let side = if from == 0 { "before" } else { "after" };
-        format!("the key at frame {key} has no frame {side} it: its velocity is taken as zero")
+    let (key, side) = if from == 0 {
+        (from, "before")
+    } else {
+        (to, "after")
     };
+    let still =
+        || format!("the key at frame {key} has no frame {side} it: its velocity is taken as zero");
     let velocity_note = |m: Method| (!beside && uses_velocities(m)).then(still);
     let why = if matches!(requested, Some(Method::Slerp | Method::Hermite)) {
         None
@@ -109,9 +111,13 @@ fn choose(
             Some(format!(
                 "the key poses are up to {worst:.2} cm from what the model reproduces (beyond {OUT_OF_DEPTH_CM} cm, docs/model.md)"
             ))
+        } else if gap < window && beside {
+            Some(format!(
+                "at a gap of {gap} frames (under {window}) the joint Hermite measured closer to the true joint positions than the generators on motion unlike the training data (MODEL.md)"
+            ))
         } else if gap < window {
             Some(format!(
-                "at a gap of {gap} frames (under {window}) the generators measured further from the true joint positions than joint-space interpolation on motion unlike the training data (MODEL.md)"
+                "at a gap of {gap} frames (under {window}) the generators are measured only with a frame beside each key, and the key at frame {key} has none {side} it (MODEL.md)"
             ))
         } else {
             None
