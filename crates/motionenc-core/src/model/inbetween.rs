@@ -280,6 +280,7 @@ pub fn inbetween(
         (from > first).then(|| step(first, from)),
         (last > to).then(|| step(to, last)),
     ];
+    // (Where a key has no frame beside it, the point inside it is decoded but not used.)
     let inside = steps.map(|d| d.unwrap_or(0.5).min(0.5));
     let mut s_all = vec![0.0, 1.0, inside[0], 1.0 - inside[1]];
     s_all.extend_from_slice(&s);
@@ -430,14 +431,12 @@ fn hermite(
     s: &[f64],
     times: Timeline,
 ) -> Result<Clip, ClipError> {
-    let tl = clip.timeline();
-    let span = tl.time(to) - tl.time(from);
     let n = clip.skeleton().len();
-    // The frame beside each key and the factor from its step to the gap.
-    let before = (from > 0).then(|| (from - 1, span / (tl.time(from) - tl.time(from - 1))));
-    let after = (to + 1 < clip.frames()).then(|| (to + 1, span / (tl.time(to + 1) - tl.time(to))));
-    // Per joint, once: the first key, the rotation vector to the last, the two tangents (of
-    // rotation vectors and of translations).
+    let [before, after] = key_velocities(clip, from, to);
+    let still = (DVec3::ZERO, DVec3::ZERO);
+    let at = |v: &Option<Vec<JointVelocity>>, j: usize| v.as_ref().map_or(still, |v| v[j]);
+    // Per joint, once: the rotation vector from the first key to the last, and the two keys'
+    // velocities (of rotation vectors and of translations).
     let (q0, p0, p1) = (
         clip.rotations(from),
         clip.translations(from),
@@ -445,16 +444,8 @@ fn hermite(
     );
     let joints: Vec<[DVec3; 5]> = (0..n)
         .map(|j| {
-            let q1 = clip.rotations(to)[j];
-            let x1 = quat_to_axis_angle(q0[j].inverse() * q1);
-            let (m0, d0) = before.map_or((DVec3::ZERO, DVec3::ZERO), |(f, k)| {
-                let r = quat_to_axis_angle(clip.rotations(f)[j].inverse() * q0[j]);
-                (r * k, (p0[j] - clip.translations(f)[j]) * k)
-            });
-            let (m1, d1) = after.map_or((DVec3::ZERO, DVec3::ZERO), |(f, k)| {
-                let r = quat_to_axis_angle(q1.inverse() * clip.rotations(f)[j]);
-                (r * k, (clip.translations(f)[j] - p1[j]) * k)
-            });
+            let x1 = quat_to_axis_angle(q0[j].inverse() * clip.rotations(to)[j]);
+            let ((m0, d0), (m1, d1)) = (at(&before, j), at(&after, j));
             [x1, m0, m1, d0, d1]
         })
         .collect();
