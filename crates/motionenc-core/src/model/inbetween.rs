@@ -274,14 +274,12 @@ pub fn inbetween(
     let g = |f: usize| &global[(f - first) * GLOBAL_DIMS..(f - first + 1) * GLOBAL_DIMS];
     let (g0, g1) = (g(from), g(to));
     // The made motion at the keys' own times first, then a frame's step inside each (the
-    // step to the clip's frame beside the key), then at the requested times.
-    let step = |a: usize, b: usize| (clip.timeline().time(b) - clip.timeline().time(a)) / (t1 - t0);
-    let steps = [
-        (from > first).then(|| step(first, from)),
-        (last > to).then(|| step(to, last)),
-    ];
-    // (Where a key has no frame beside it, the point inside it is decoded but not used.)
-    let inside = steps.map(|d| d.unwrap_or(0.5).min(0.5));
+    // step to the clip's frame beside the key), then at the requested times. (Where a key
+    // has no frame beside it, the point inside it is decoded but not used.)
+    let velocities = key_velocities(clip, from, to);
+    let inside = velocities
+        .each_ref()
+        .map(|v| v.as_ref().map_or(0.5, |v| v.step.min(0.5)));
     let mut s_all = vec![0.0, 1.0, inside[0], 1.0 - inside[1]];
     s_all.extend_from_slice(&s);
     let s32: Vec<f32> = s_all.iter().map(|&u| u as f32).collect();
@@ -295,8 +293,7 @@ pub fn inbetween(
     let mut motion = meet_keys(&made, [&a, &b], &s_all[2..]);
     if method.generator().is_some() {
         let reach = (VELOCITY_REACH / (t1 - t0)).min(1.0);
-        let velocities = key_velocities(clip, from, to);
-        meet_velocities(&mut motion, [&a, &b], &velocities, steps, reach);
+        meet_velocities(&mut motion, [&a, &b], &velocities, reach);
     }
     let n = skeleton.len();
     motion.rotations.drain(..2 * n);
@@ -325,28 +322,32 @@ struct Motion {
 /// in the joint's own frame and the translation.
 type JointVelocity = (DVec3, DVec3);
 
-/// From pose `(qa, pa)` to `(qb, pb)` in normalised time `dt`: every joint's velocity.
-fn velocity(qa: &[DQuat], pa: &[DVec3], qb: &[DQuat], pb: &[DVec3], dt: f64) -> Vec<JointVelocity> {
-    (0..qa.len())
-        .map(|j| {
-            (
-                quat_to_axis_angle(qa[j].inverse() * qb[j]) / dt,
-                (pb[j] - pa[j]) / dt,
-            )
-        })
-        .collect()
+/// Every joint's velocity at a key, from the clip's step between the key and the frame
+/// beside it.
+struct KeyVelocity {
+    /// That step, in the gap's normalised time.
+    step: f64,
+    joints: Vec<JointVelocity>,
 }
 
-/// Every joint's velocity at the two keys from the frame beside each (before the first,
-/// after the last), per unit of the gap's normalised time; `None` where the clip has no
-/// such frame.
-fn key_velocities(clip: &Clip, from: usize, to: usize) -> [Option<Vec<JointVelocity>>; 2] {
+/// The velocities at the two keys from the frame beside each (before the first, after the
+/// last); `None` where the clip has no such frame.
+fn key_velocities(clip: &Clip, from: usize, to: usize) -> [Option<KeyVelocity>; 2] {
     let tl = clip.timeline();
     let span = tl.time(to) - tl.time(from);
     let between = |a: usize, b: usize| {
-        let dt = (tl.time(b) - tl.time(a)) / span;
+        let step = (tl.time(b) - tl.time(a)) / span;
         let (qa, qb) = (clip.rotations(a), clip.rotations(b));
-        velocity(qa, clip.translations(a), qb, clip.translations(b), dt)
+        let (pa, pb) = (clip.translations(a), clip.translations(b));
+        let joints = (0..qa.len())
+            .map(|j| {
+                (
+                    quat_to_axis_angle(qa[j].inverse() * qb[j]) / step,
+                    (pb[j] - pa[j]) / step,
+                )
+            })
+            .collect();
+        KeyVelocity { step, joints }
     };
     [
         (from > 0).then(|| between(from - 1, from)),
@@ -355,7 +356,7 @@ fn key_velocities(clip: &Clip, from: usize, to: usize) -> [Option<Vec<JointVeloc
 }
 
 /// Bends `motion` (its first two frames a step inside each key, which it meets) so that its
-/// first step from each key whose velocity is known (`velocities`, over `steps`) moves as
+/// first step from each key whose velocity is known (`velocities`) moves as
 /// the clip's step beside the key does, and leaves it unchanged beyond `reach` of the key
 /// (normalised times): each joint's lack of velocity over the step, times a bump through 0
 /// and the step with unit slope and of no value or slope at the reach, composed in the
@@ -363,8 +364,7 @@ fn key_velocities(clip: &Clip, from: usize, to: usize) -> [Option<Vec<JointVeloc
 fn meet_velocities(
     motion: &mut Motion,
     keys: [&Pose; 2],
-    velocities: &[Option<Vec<JointVelocity>>; 2],
-    steps: [Option<f64>; 2],
+    velocities: &[Option<KeyVelocity>; 2],
     reach: f64,
 ) {
     let n = keys[0].rotations.len();
@@ -379,7 +379,9 @@ fn meet_velocities(
     // reaches), and the bump's scale (so that it is the step at the step).
     let lacks: Vec<Option<(Vec<JointVelocity>, f64)>> = (0..2)
         .map(|k| {
-            let (own, step) = (velocities[k].as_ref()?, steps[k].filter(|&d| d < reach)?);
+            let KeyVelocity { step, joints: own } =
+                velocities[k].as_ref().filter(|v| v.step < reach)?;
+            let step = *step;
             // Onwards from the first key, back from the last.
             let toward = if k == 0 { step } else { -step };
             let (q, p) = pose(k);
@@ -434,7 +436,7 @@ fn hermite(
     let n = clip.skeleton().len();
     let [before, after] = key_velocities(clip, from, to);
     let still = (DVec3::ZERO, DVec3::ZERO);
-    let at = |v: &Option<Vec<JointVelocity>>, j: usize| v.as_ref().map_or(still, |v| v[j]);
+    let at = |v: &Option<KeyVelocity>, j: usize| v.as_ref().map_or(still, |v| v.joints[j]);
     // Per joint, once: the rotation vector from the first key to the last, and the two keys'
     // velocities (of rotation vectors and of translations).
     let (q0, p0, p1) = (
