@@ -5,14 +5,11 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
 use motionenc_core::codec;
-use motionenc_core::formats::{bvh, mcurve, npz};
+use motionenc_core::formats::{self, mcurve, ReadOptions};
 use motionenc_core::Clip;
 
-use crate::files::{check_file, extension, has_extension};
+use crate::files::{check_file, has_extension};
 use crate::times::at_rate;
-
-/// The formats commands read clips from, as file extensions.
-pub const CLIP_EXTENSIONS: &[&str] = &["bvh", "npz"];
 
 /// Options of the clip inputs that need more than the file itself.
 #[derive(clap::Args, Clone, Debug, Default)]
@@ -21,6 +18,19 @@ pub struct InputArgs {
     /// (pelvis, left_hip, ...), offsets in metres. Default: the built-in neutral SMPL body.
     #[arg(long, value_name = "FILE.bvh")]
     pub skeleton: Option<PathBuf>,
+    /// Which animation of a glTF or FBX file that holds several: its name, or its index
+    /// (`motionenc info FILE` lists them). Default: the first.
+    #[arg(long, value_name = "NAME|INDEX")]
+    pub animation: Option<String>,
+}
+
+impl InputArgs {
+    fn options(&self) -> ReadOptions {
+        ReadOptions {
+            animation: self.animation.clone(),
+            skeleton: self.skeleton.clone(),
+        }
+    }
 }
 
 /// The clip at `path`: a `.mcurve` sampled at `fps` (default: the encoded clip's own
@@ -45,58 +55,42 @@ pub fn load_clip(path: &Path, fps: Option<f64>) -> anyhow::Result<Clip> {
     }
 }
 
-/// Reads the clip at `path`; errors name the file (and line, where there is one).
+/// Reads the clip at `path`; errors name the file (and line, where there is one). What the
+/// reader noticed is printed as `note:` lines.
 pub fn read_clip(path: &Path) -> anyhow::Result<Clip> {
     read_clip_with(path, &InputArgs::default())
 }
 
-/// Reads the clip at `path` with the input options of the command.
+/// Reads the clip at `path` with the input options of the command, printing its notes.
 pub fn read_clip_with(path: &Path, options: &InputArgs) -> anyhow::Result<Clip> {
+    let (clip, notes) = read_input(path, options)?;
+    for note in notes {
+        eprintln!("note: {}: {note}", path.display());
+    }
+    Ok(clip)
+}
+
+/// Reads the clip at `path` with the input options of the command, and what the reader
+/// noticed (which animation it took of several, what it left out), one line each.
+pub fn read_input(path: &Path, options: &InputArgs) -> anyhow::Result<(Clip, Vec<String>)> {
     check_file(path)?;
-    let ext = extension(path);
-    if ext != "npz" && options.skeleton.is_some() {
+    if has_extension(path, "mcurve") {
         bail!(
-            "{}: --skeleton applies to .npz (SMPL) input only; a BVH file has its own",
+            "{}: a curve file, not a clip (`motionenc decode` turns it into a BVH clip)",
             path.display()
         );
     }
-    match ext.as_str() {
-        "bvh" => Ok(bvh::read(path)?),
-        "mcurve" => bail!(
-            "{}: a curve file, not a clip (`motionenc decode` turns it into a BVH clip)",
-            path.display()
-        ),
-        "npz" => read_npz(path, options.skeleton.as_deref()),
-        _ => bail!(
-            "{}: unsupported clip format (expected a file ending in .{})",
-            path.display(),
-            CLIP_EXTENSIONS.join(", .")
-        ),
-    }
-}
-
-/// An AMASS-style `.npz` on the built-in SMPL skeleton or the rest pose of `skeleton`.
-fn read_npz(path: &Path, skeleton: Option<&Path>) -> anyhow::Result<Clip> {
-    let motion = npz::AmassMotion::read(path)?;
-    let rest = match skeleton {
-        None => None,
-        Some(file) => {
-            let rest = bvh::read(file)?;
-            let smpl = motion
-                .layout
-                .skeleton_from(rest.skeleton())
-                .with_context(|| {
-                    format!(
-                        "{}: cannot use it as the rest skeleton of {} ({} SMPL joints)",
-                        file.display(),
-                        path.display(),
-                        motion.layout.joints()
-                    )
-                })?;
-            Some(smpl)
+    let read = formats::read_clip(path, &options.options())?;
+    let mut notes = Vec::new();
+    if let (Some(animation), None) = (&read.animation, &options.animation) {
+        if read.animations > 1 {
+            notes.push(format!(
+                "took animation {} (the first of {}); --animation NAME|INDEX picks another",
+                animation.label(),
+                read.animations
+            ));
         }
-    };
-    motion
-        .to_clip(rest.as_ref())
-        .with_context(|| format!("{}: cannot make a clip", path.display()))
+    }
+    notes.extend(read.notes);
+    Ok((read.clip, notes))
 }

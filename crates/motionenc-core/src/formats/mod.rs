@@ -5,12 +5,22 @@ pub mod bvh;
 #[cfg(feature = "gltf")]
 pub mod gltf;
 pub mod mcurve;
+#[cfg(feature = "gltf")]
+mod nodes;
 #[cfg(feature = "npz")]
 pub mod npy;
 #[cfg(feature = "npz")]
 pub mod npz;
+mod open;
 pub mod sniff;
 pub mod tracks;
+
+#[cfg(feature = "gltf")]
+pub use nodes::NodesError;
+pub use open::{
+    is_clip_file, list_animations, read_clip, read_every_clip, AnimationInfo, ReadClip, ReadError,
+    ReadOptions, CLIP_EXTENSIONS,
+};
 
 use std::path::Path;
 

@@ -1,46 +1,4 @@
-//! glTF 2.0 export of a clip, so that engines and viewers (Blender, three.js, Godot, ...) can
-//! play it.
-//!
-//! The skeleton becomes a node hierarchy with the joints' names; each node's rest translation
-//! is the joint's offset. One animation carries a LINEAR rotation channel for every joint
-//! (quaternions x,y,z,w, neighbouring keys in the same hemisphere so LINEAR's slerp takes the
-//! short arc) and a translation channel for every joint with position channels. Animation time
-//! 0 is the clip's first frame. The document is built with `gltf-json`'s types and written as
-//! `.glb` ([`Export::to_glb`]) or `.gltf` + external `.bin` ([`Export::to_gltf`]).
-//!
-//! Units: glTF is in metres. [`metres_per_unit`] guesses the file's unit from the height of
-//! the rest skeleton, as every other part of the library does; pass [`ExportOptions::scale`]
-//! to override it.
-//!
-//! With [`MeshKind::Sticks`] the file also gets a skinned mesh, a thin box along every bone
-//! bound rigidly to the bone's parent joint, so viewers show a moving figure instead of empty
-//! nodes.
-//!
-//! ```
-//! use glam::{DQuat, DVec3};
-//! use motionenc_core::formats::gltf::{Export, ExportOptions};
-//! use motionenc_core::{Channel, Clip, Joint, Skeleton, Timeline};
-//!
-//! let joint = |name: &str, parent, offset| Joint {
-//!     name: String::from(name),
-//!     parent,
-//!     offset,
-//!     channels: vec![Channel::Zrotation, Channel::Xrotation, Channel::Yrotation],
-//!     end_site: None,
-//! };
-//! let skeleton = Skeleton::new(vec![
-//!     joint("hip", None, DVec3::ZERO),
-//!     joint("knee", Some(0), DVec3::new(0.0, -45.0, 0.0)),
-//! ])?;
-//! let frames = 3;
-//! let rotations = (0..frames * 2).map(|i| DQuat::from_rotation_x(0.1 * i as f64)).collect();
-//! let translations = (0..frames).flat_map(|_| [DVec3::ZERO, DVec3::new(0.0, -45.0, 0.0)]).collect();
-//! let clip = Clip::new(skeleton, Timeline::uniform(0.0, 1.0 / 30.0, frames)?, rotations, translations)?;
-//!
-//! let glb = Export::new(&clip, &ExportOptions::default())?.to_glb()?;
-//! assert_eq!(&glb[..4], b"glTF");
-//! # Ok::<(), Box<dyn std::error::Error>>(())
-//! ```
+//! Writing a clip as glTF 2.0: the document and its buffer, as `.glb` or `.gltf` + `.bin`.
 
 use std::borrow::Cow;
 use std::collections::BTreeMap;
@@ -152,6 +110,23 @@ impl Export {
             nodes: scene_nodes,
         });
         builder.root.scene = Some(Index::new(0));
+        Ok(builder.finish())
+    }
+
+    /// Only the animation of `clip`, in file units, its channels aimed at the nodes `nodes`
+    /// (one per joint) of another document: what [`super::write_onto`] merges into a
+    /// character's file.
+    pub(super) fn animation_for(
+        clip: &Clip,
+        nodes: &[usize],
+        name: &str,
+    ) -> Result<Export, GltfError> {
+        let mut builder = Builder::new();
+        let nodes: Vec<_> = nodes
+            .iter()
+            .map(|&n| Index::new(u32::try_from(n).unwrap_or(u32::MAX)))
+            .collect();
+        builder.animation(clip, 1.0, &nodes, name)?;
         Ok(builder.finish())
     }
 

@@ -1,0 +1,279 @@
+//! A clip from any file the library reads, chosen by its extension: the one way in for every
+//! tool that takes motion (BVH, AMASS `.npz`, glTF, FBX). Files that hold several animations
+//! (glTF, FBX) give the one [`ReadOptions::animation`] names, or the first.
+//!
+//! ```
+//! use motionenc_core::formats::{read_clip, ReadOptions};
+//! let read = read_clip("../../examples/data/m21-walk.bvh", &ReadOptions::default())?;
+//! assert_eq!(read.clip.frames(), 162);
+//! assert!(read.animation.is_none(), "a BVH file is one clip");
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+use std::path::{Path, PathBuf};
+
+use thiserror::Error;
+
+use crate::clip::Clip;
+#[cfg(feature = "bvh")]
+use crate::formats::bvh::{self, BvhError};
+#[cfg(feature = "fbx")]
+use crate::formats::fbx::{self, FbxError};
+#[cfg(feature = "gltf")]
+use crate::formats::gltf::{GltfFile, GltfReadError};
+#[cfg(feature = "npz")]
+use crate::formats::npz::{self, ReadNpzError};
+#[cfg(all(feature = "npz", feature = "bvh"))]
+use crate::smpl::SmplSkeletonError;
+
+/// The extensions of the clip files this build reads, in lower case.
+pub const CLIP_EXTENSIONS: &[&str] = &[
+    #[cfg(feature = "bvh")]
+    "bvh",
+    #[cfg(feature = "npz")]
+    "npz",
+    #[cfg(feature = "gltf")]
+    "glb",
+    #[cfg(feature = "gltf")]
+    "gltf",
+    #[cfg(feature = "fbx")]
+    "fbx",
+];
+
+/// How to read a clip file, beyond its path.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ReadOptions {
+    /// Which animation of a file that holds several (glTF, FBX): its name, or its index when
+    /// no animation has that name. `None` takes the first.
+    pub animation: Option<String>,
+    /// The rest skeleton of an `.npz` (SMPL) clip: a BVH file whose joints carry SMPL's names
+    /// (pelvis, left_hip, ...). `None` uses the built-in neutral body.
+    pub skeleton: Option<PathBuf>,
+}
+
+/// One animation of a file that holds several (glTF, FBX).
+#[derive(Clone, Debug, PartialEq)]
+pub struct AnimationInfo {
+    /// Its place in the file's list.
+    pub index: usize,
+    /// Its name in the file, if it has one.
+    pub name: Option<String>,
+    /// Number of channels (animated node properties).
+    pub channels: usize,
+    /// Its first and last key time, in seconds (both 0 with no keys).
+    pub span: (f64, f64),
+}
+
+impl AnimationInfo {
+    /// How messages name it: `` `walk` ``, or `#2` without a name.
+    #[must_use]
+    pub fn label(&self) -> String {
+        match &self.name {
+            Some(name) => format!("`{name}`"),
+            None => format!("#{}", self.index),
+        }
+    }
+}
+
+/// A clip read from a file, with what the reader noticed.
+#[derive(Clone, Debug)]
+pub struct ReadClip {
+    /// The motion.
+    pub clip: Clip,
+    /// Which animation of the file it is, for formats that hold several.
+    pub animation: Option<AnimationInfo>,
+    /// How many animations the file has (0 for formats of one clip).
+    pub animations: usize,
+    /// What the reader left out or changed, one line each.
+    pub notes: Vec<String>,
+}
+
+/// Why a clip file could not be read.
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum ReadError {
+    #[cfg(feature = "bvh")]
+    #[error("{0}")]
+    Bvh(#[from] BvhError),
+    #[cfg(feature = "npz")]
+    #[error("{0}")]
+    Npz(#[from] ReadNpzError),
+    #[cfg(feature = "gltf")]
+    #[error("{0}")]
+    Gltf(#[from] GltfReadError),
+    #[cfg(feature = "fbx")]
+    #[error("{0}")]
+    Fbx(#[from] FbxError),
+    #[cfg(all(feature = "npz", feature = "bvh"))]
+    #[error("{}: cannot use it as the rest skeleton of {}: {source}", skeleton.display(), path.display())]
+    SmplSkeleton {
+        path: PathBuf,
+        skeleton: PathBuf,
+        source: SmplSkeletonError,
+    },
+    #[error("{}: a rest skeleton applies to .npz (SMPL) clips only", path.display())]
+    SkeletonNotNpz { path: PathBuf },
+    #[error("{}: a BVH or .npz file holds one clip, not animation `{animation}`", path.display())]
+    OneClip { path: PathBuf, animation: String },
+    #[error("{}: unsupported clip format (expected a file ending in .{})", path.display(), CLIP_EXTENSIONS.join(", ."))]
+    Unsupported { path: PathBuf },
+}
+
+/// The format of a clip file, from its extension.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Format {
+    #[cfg(feature = "bvh")]
+    Bvh,
+    #[cfg(feature = "npz")]
+    Npz,
+    #[cfg(feature = "gltf")]
+    Gltf,
+    #[cfg(feature = "fbx")]
+    Fbx,
+}
+
+fn format(path: &Path) -> Result<Format, ReadError> {
+    Ok(match super::extension(path).as_str() {
+        #[cfg(feature = "bvh")]
+        "bvh" => Format::Bvh,
+        #[cfg(feature = "npz")]
+        "npz" => Format::Npz,
+        #[cfg(feature = "gltf")]
+        "glb" | "gltf" => Format::Gltf,
+        #[cfg(feature = "fbx")]
+        "fbx" => Format::Fbx,
+        _ => {
+            return Err(ReadError::Unsupported {
+                path: path.to_path_buf(),
+            })
+        }
+    })
+}
+
+/// Whether this build reads clips from files like `path` (by its extension).
+#[must_use]
+pub fn is_clip_file(path: &Path) -> bool {
+    format(path).is_ok()
+}
+
+/// Reads the clip at `path` (the animation `options` names, for glTF and FBX).
+pub fn read_clip(path: impl AsRef<Path>, options: &ReadOptions) -> Result<ReadClip, ReadError> {
+    let path = path.as_ref();
+    let format = format(path)?;
+    #[cfg(feature = "npz")]
+    let npz = format == Format::Npz;
+    #[cfg(not(feature = "npz"))]
+    let npz = false;
+    if options.skeleton.is_some() && !npz {
+        return Err(ReadError::SkeletonNotNpz {
+            path: path.to_path_buf(),
+        });
+    }
+    let one = |clip: Clip| ReadClip {
+        clip,
+        animation: None,
+        animations: 0,
+        notes: Vec::new(),
+    };
+    let single = || match &options.animation {
+        Some(animation) => Err(ReadError::OneClip {
+            path: path.to_path_buf(),
+            animation: animation.clone(),
+        }),
+        None => Ok(()),
+    };
+    match format {
+        #[cfg(feature = "bvh")]
+        Format::Bvh => {
+            single()?;
+            Ok(one(bvh::read(path)?))
+        }
+        #[cfg(feature = "npz")]
+        Format::Npz => {
+            single()?;
+            Ok(one(read_npz(path, options.skeleton.as_deref())?))
+        }
+        #[cfg(feature = "gltf")]
+        Format::Gltf => {
+            let file = GltfFile::open(path)?;
+            let index = match &options.animation {
+                Some(name) => Some(file.find_animation(name)?),
+                None => None,
+            };
+            Ok(file.clip(index)?.into())
+        }
+        #[cfg(feature = "fbx")]
+        Format::Fbx => Ok(fbx::read_clip(path, options.animation.as_deref())?),
+    }
+}
+
+/// Every animation of the file at `path` as a clip (one for a BVH or `.npz` file).
+pub fn read_every_clip(
+    path: impl AsRef<Path>,
+    options: &ReadOptions,
+) -> Result<Vec<ReadClip>, ReadError> {
+    let path = path.as_ref();
+    match format(path)? {
+        #[cfg(feature = "gltf")]
+        Format::Gltf => {
+            let file = GltfFile::open(path)?;
+            if file.animation_count() == 0 {
+                return Ok(vec![file.clip(None)?.into()]);
+            }
+            let clips: Result<Vec<_>, _> = (0..file.animation_count())
+                .map(|i| file.clip(Some(i)).map(ReadClip::from))
+                .collect();
+            Ok(clips?)
+        }
+        #[cfg(feature = "fbx")]
+        Format::Fbx => Ok(fbx::read_every_clip(path)?),
+        #[allow(unreachable_patterns)]
+        _ => Ok(vec![read_clip(path, options)?]),
+    }
+}
+
+/// The animations of the file at `path`: those of a glTF or FBX file, none for a format of
+/// one clip.
+pub fn list_animations(path: impl AsRef<Path>) -> Result<Vec<AnimationInfo>, ReadError> {
+    let path = path.as_ref();
+    match format(path)? {
+        #[cfg(feature = "gltf")]
+        Format::Gltf => Ok(GltfFile::open(path)?.animations()?),
+        #[cfg(feature = "fbx")]
+        Format::Fbx => Ok(fbx::animations(path)?),
+        #[allow(unreachable_patterns)]
+        _ => Ok(Vec::new()),
+    }
+}
+
+#[cfg(feature = "npz")]
+fn read_npz(path: &Path, skeleton: Option<&Path>) -> Result<Clip, ReadError> {
+    let motion = npz::AmassMotion::read(path)?;
+    #[cfg(feature = "bvh")]
+    let rest = match skeleton {
+        None => None,
+        Some(file) => {
+            let rest = bvh::read(file)?;
+            let smpl = motion
+                .layout
+                .skeleton_from(rest.skeleton())
+                .map_err(|source| ReadError::SmplSkeleton {
+                    path: path.to_path_buf(),
+                    skeleton: file.to_path_buf(),
+                    source,
+                })?;
+            Some(smpl)
+        }
+    };
+    #[cfg(not(feature = "bvh"))]
+    let rest = {
+        let _ = skeleton;
+        None
+    };
+    motion.to_clip(rest.as_ref()).map_err(|source| {
+        ReadError::Npz(ReadNpzError::Motion {
+            file: path.display().to_string(),
+            source,
+        })
+    })
+}
