@@ -40,6 +40,7 @@
 //! | BVH files | `formats::bvh` | `bvh` |
 //! | AMASS/SMPL `.npz` and `.npy` | `formats::npz`, `formats::npy`, `smpl` | `npz` |
 //! | glTF 2.0 export | `formats::gltf` | `gltf` |
+//! | FBX files in (binary and ASCII, 6.1 to 7.7) | `formats::fbx` | `fbx` |
 //! | pose VAE, curve generators, in-betweening | `model` | `model` |
 //!
 //! ## Features

@@ -2,10 +2,14 @@
 
 #[cfg(feature = "bvh")]
 pub mod bvh;
+#[cfg(feature = "fbx")]
+pub mod fbx;
 #[cfg(feature = "gltf")]
 pub mod gltf;
 pub mod mcurve;
-#[cfg(feature = "gltf")]
+#[cfg(any(feature = "gltf", feature = "fbx"))]
+// Writing onto a file's own nodes is glTF's only.
+#[cfg_attr(not(feature = "gltf"), allow(dead_code))]
 mod nodes;
 #[cfg(feature = "npz")]
 pub mod npy;
@@ -15,7 +19,7 @@ mod open;
 pub mod sniff;
 pub mod tracks;
 
-#[cfg(feature = "gltf")]
+#[cfg(any(feature = "gltf", feature = "fbx"))]
 pub use nodes::NodesError;
 pub use open::{
     is_clip_file, list_animations, read_clip, read_every_clip, AnimationInfo, ReadClip, ReadError,

@@ -11,11 +11,18 @@
 
 /// What [`kind`] calls a BVH file (readers of BVH compare with it).
 pub const BVH: &str = "a BVH file";
+/// What [`kind`] calls a binary FBX file.
+pub const FBX: &str = "a binary FBX file";
+/// What [`kind`] calls an FBX text file (the header comment FBX SDKs write; a text file
+/// without it may still be ASCII FBX).
+pub const FBX_TEXT: &str = "an ASCII FBX file";
 
 /// File signatures (the bytes a file starts with) and what they mean.
 const SIGNATURES: &[(&[u8], &str)] = &[
     (b"\x89MCURVE\n", "a .mcurve curve file"),
     (b"HIERARCH", BVH),
+    (b"Kaydara FBX Binary", FBX),
+    (b"; FBX ", FBX_TEXT),
     (b"\x89PNG", "a PNG image"),
     (b"\xff\xd8\xff", "a JPEG image"),
     (b"GIF8", "a GIF image"),
@@ -63,6 +70,13 @@ mod tests {
             Some("a .mcurve curve file")
         );
         assert_eq!(kind(b"PK\x03\x04\x14\0"), Some("a zip archive (.npz?)"));
+        let fbx = std::fs::read(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../examples/data/m21-walk.fbx"
+        ))
+        .unwrap();
+        assert_eq!(kind(&fbx), Some(FBX));
+        assert_eq!(kind(b"; FBX 7.4.0 project file\n"), Some(FBX_TEXT));
         assert_eq!(kind(b"\x93NUMPY\x01\0"), Some("a NumPy .npy array"));
         assert_eq!(kind(b" \n{\"asset\":{}}"), Some("a JSON (or .gltf) file"));
         assert_eq!(kind(b""), None);

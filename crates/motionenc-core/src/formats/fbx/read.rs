@@ -1,0 +1,612 @@
+//! Reading an FBX file's animation stacks into clips (see the module's documentation).
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use glam::{DQuat, DVec3};
+
+use super::{FbxError, FbxErrorKind};
+use crate::formats::nodes::{self, Hierarchy, Motion, Node, Trs};
+use crate::formats::{sniff, AnimationInfo, ReadClip};
+use crate::timeline::Timeline;
+
+type Kind = FbxErrorKind;
+
+/// Node hierarchies deeper than this are refused by ufbx (a real skeleton is a few dozen
+/// levels deep; walks up the hierarchy stay short).
+const DEPTH_LIMIT: u32 = 4096;
+
+/// The memory each of ufbx's two allocators (its working memory and the scene it returns) may
+/// take: this much, plus [`MEMORY_PER_BYTE`] for each byte of the file. A real file needs a
+/// few times its size (a key, 12 bytes in a binary file, is 40 in the scene; deflated arrays
+/// of constant keys expand more); a file whose counts or compressed arrays claim far more is
+/// refused before it exhausts the machine.
+const MEMORY_BASE: usize = 256 << 20;
+const MEMORY_PER_BYTE: usize = 64;
+
+/// A stack may make at least this many samples (frames times joints) whatever its keys, and
+/// [`SAMPLES_PER_KEY`] per key of the skeleton's curves beyond that: a hand-keyed clip of a
+/// few keys still bakes into minutes of frames, but a span of a billion seconds over two keys
+/// is an error instead of an allocation the size of the machine.
+const MIN_SAMPLES: u64 = 1 << 22;
+const SAMPLES_PER_KEY: u64 = 64;
+
+/// A key within this fraction of a frame of the frame rate's grid lies on it (FBX key times
+/// are integers of 1/46186158000 s, exporters' frame times round to them).
+const GRID_TOLERANCE: f64 = 1e-4;
+
+/// The node properties ufbx composes a node's transform of (its `ufbxi_transform_props_all`).
+const TRANSFORM_PROPS: [&str; 10] = [
+    "Lcl Rotation",
+    "Lcl Scaling",
+    "Lcl Translation",
+    "PostRotation",
+    "PreRotation",
+    "RotationOffset",
+    "RotationOrder",
+    "RotationPivot",
+    "ScalingOffset",
+    "ScalingPivot",
+];
+
+/// An FBX file loaded for reading: its node hierarchy and animation stacks, as ufbx holds them.
+pub struct FbxFile {
+    path: Option<PathBuf>,
+    scene: ufbx::SceneRoot,
+}
+
+impl fmt::Debug for FbxFile {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("FbxFile")
+            .field("path", &self.path)
+            .field("nodes", &self.scene.nodes.len())
+            .field("animation_stacks", &self.scene.anim_stacks.len())
+            .finish_non_exhaustive()
+    }
+}
+
+impl FbxFile {
+    /// Loads the FBX file at `path` (binary or ASCII).
+    pub fn open(path: impl AsRef<Path>) -> Result<FbxFile, FbxError> {
+        let path = path.as_ref();
+        let at = |kind: Kind| FbxError {
+            path: Some(path.to_path_buf()),
+            kind,
+        };
+        let bytes = std::fs::read(path).map_err(|e| at(Kind::Io(e)))?;
+        let scene = load(&bytes).map_err(at)?;
+        Ok(FbxFile {
+            path: Some(path.to_path_buf()),
+            scene,
+        })
+    }
+
+    /// Loads an FBX file from its bytes.
+    pub fn from_slice(bytes: &[u8]) -> Result<FbxFile, FbxError> {
+        Ok(FbxFile {
+            path: None,
+            scene: load(bytes)?,
+        })
+    }
+
+    fn located(&self, kind: Kind) -> FbxError {
+        FbxError {
+            path: self.path.clone(),
+            kind,
+        }
+    }
+
+    /// How many animation stacks the file has.
+    #[must_use]
+    pub fn animation_count(&self) -> usize {
+        self.scene.anim_stacks.len()
+    }
+
+    /// The file's animation stacks, in order. `channels` counts the animated properties of
+    /// each (of every element, in all its layers).
+    #[must_use]
+    pub fn animations(&self) -> Vec<AnimationInfo> {
+        (0..self.animation_count()).map(|i| self.info(i)).collect()
+    }
+
+    fn info(&self, index: usize) -> AnimationInfo {
+        let stack = &self.scene.anim_stacks[index];
+        AnimationInfo {
+            index,
+            name: Some(stack.element.name.to_string()).filter(|n| !n.is_empty()),
+            channels: stack.layers.iter().map(|l| l.anim_props.len()).sum(),
+            span: (stack.time_begin, stack.time_end),
+        }
+    }
+
+    /// The index of the animation stack called `name`, or numbered `name` when no stack has
+    /// that name.
+    pub fn find_animation(&self, name: &str) -> Result<usize, FbxError> {
+        let stacks = &self.scene.anim_stacks;
+        let count = stacks.len();
+        (0..count)
+            .find(|&i| &*stacks[i].element.name == name)
+            .or_else(|| name.parse().ok().filter(|&i: &usize| i < count))
+            .ok_or_else(|| {
+                let available = match count {
+                    0 => String::from("none"),
+                    n => {
+                        let labels: Vec<String> =
+                            self.animations().iter().map(AnimationInfo::label).collect();
+                        format!("{n}: {}", labels.join(", "))
+                    }
+                };
+                self.located(Kind::NoSuchAnimation {
+                    wanted: format!("`{name}`"),
+                    available,
+                })
+            })
+    }
+
+    /// Animation stack `index` (default: the first) as a clip. A file without animation reads
+    /// as its rest pose, one frame, with a note.
+    pub fn clip(&self, index: Option<usize>) -> Result<ReadClip, FbxError> {
+        self.read(index).map_err(|k| self.located(k))
+    }
+
+    fn read(&self, index: Option<usize>) -> Result<ReadClip, Kind> {
+        let scene = &*self.scene;
+        let count = scene.anim_stacks.len();
+        let stack = match (index, count) {
+            (None, 0) => None,
+            (None, _) => Some(0),
+            (Some(i), n) if i < n => Some(i),
+            (Some(i), n) => {
+                return Err(Kind::NoSuchAnimation {
+                    wanted: format!("#{i}"),
+                    available: n.to_string(),
+                })
+            }
+        };
+        let stack = stack.map(|s| (s, &scene.anim_stacks[s]));
+        let nodes: Vec<&ufbx::Node> = scene.nodes.iter().map(|n| &**n).collect();
+        let mut notes = Vec::new();
+
+        let moving: Vec<bool> = match stack {
+            Some((_, stack)) => nodes.iter().map(|n| moves(stack, n)).collect(),
+            None => vec![false; nodes.len()],
+        };
+        let tree = hierarchy(&nodes, |i| trs(&nodes[i].local_transform))?;
+        let joints = skeleton(&tree, &nodes, scene, &moving, &mut notes)?;
+        let mut is_joint = vec![false; nodes.len()];
+        for &i in &joints {
+            is_joint[i] = true;
+        }
+        // The joints and the nodes above them: what the clip's motion is made of.
+        let mut used = is_joint.clone();
+        for &j in &joints {
+            let mut up = tree.parent(j);
+            while let Some(p) = up.filter(|&p| !used[p]) {
+                used[p] = true;
+                up = tree.parent(p);
+            }
+        }
+        for (i, node) in nodes.iter().enumerate() {
+            if used[i]
+                && node.use_rotation_space
+                && node.rotation_order == ufbx::RotationOrder::Spheric
+            {
+                return Err(Kind::SphericRotation {
+                    node: tree.label(i),
+                });
+            }
+        }
+
+        let (timeline, motion, info) = match stack {
+            Some((s, stack)) => {
+                let name = self.info(s).label();
+                let timeline = frames(scene, stack, &name, &nodes, &joints, &mut notes)?;
+                let motion = Evaluated::new(&stack.anim, &nodes, &joints, &timeline);
+                (timeline, motion, Some(self.info(s)))
+            }
+            None => {
+                notes.push(String::from(
+                    "the file has no animation: its rest pose is read as one frame",
+                ));
+                let fps = scene.settings.frames_per_second;
+                let step = if fps.is_finite() && fps > 0.0 {
+                    1.0 / fps
+                } else {
+                    1.0 / 30.0
+                };
+                let timeline = Timeline::uniform(0.0, step, 1)?;
+                let motion = Evaluated {
+                    joints: joints.len(),
+                    locals: joints
+                        .iter()
+                        .map(|&i| trs(&nodes[i].local_transform))
+                        .collect(),
+                };
+                (timeline, motion, None)
+            }
+        };
+        // The nodes above the skeleton as they stand at its first frame (their animation, if
+        // any, is constant: a moving one is a joint); the joints' rest is their own transform.
+        let tree = match stack {
+            Some((_, stack)) => {
+                let start = timeline.time(0);
+                hierarchy(&nodes, |i| {
+                    if is_joint[i] {
+                        trs(&nodes[i].local_transform)
+                    } else {
+                        trs(&ufbx::evaluate_transform(&stack.anim, nodes[i], start))
+                    }
+                })?
+            }
+            None => tree,
+        };
+        let (clip, _) = nodes::to_clip(&tree, &joints, timeline, &motion, &mut notes)?;
+        Ok(ReadClip {
+            clip,
+            animation: info,
+            animations: count,
+            notes,
+        })
+    }
+}
+
+/// Loads a scene from FBX bytes with the options this reader relies on.
+fn load(bytes: &[u8]) -> Result<ufbx::SceneRoot, Kind> {
+    if bytes.is_empty() {
+        return Err(Kind::Empty);
+    }
+    if let Some(kind) = sniff::kind(bytes).filter(|&k| k != sniff::FBX && k != sniff::FBX_TEXT) {
+        return Err(Kind::NotFbx(kind));
+    }
+    let limit = MEMORY_BASE.saturating_add(bytes.len().saturating_mul(MEMORY_PER_BYTE));
+    let allocator = || ufbx::AllocatorOpts {
+        allocator: ufbx::Allocator::Libc,
+        memory_limit: limit,
+        ..Default::default()
+    };
+    let opts = ufbx::LoadOpts {
+        temp_allocator: allocator(),
+        result_allocator: allocator(),
+        ignore_geometry: true,
+        ignore_embedded: true,
+        load_external_files: false,
+        file_format: ufbx::FileFormat::Fbx,
+        // Y up, right-handed, as BVH; the turn goes into the root node. No unit conversion.
+        target_axes: ufbx::axes_right_handed_y_up(),
+        space_conversion: ufbx::SpaceConversion::TransformRoot,
+        // A child that ignores its parent's (constant, uniform) scale gets local transforms
+        // that compose as usual; any other parent scale is an error of `nodes` anyway.
+        inherit_mode_handling: ufbx::InheritModeHandling::CompensateNoFallback,
+        node_depth_limit: DEPTH_LIMIT,
+        ..Default::default()
+    };
+    ufbx::load_memory(bytes, opts).map_err(|e| load_error(&e, limit, bytes))
+}
+
+/// What a ufbx loading error means for the user.
+fn load_error(error: &ufbx::Error, limit: usize, bytes: &[u8]) -> Kind {
+    use ufbx::ErrorType as E;
+    // ufbx's own text: `ufbx v0.x.y error: DESCRIPTION (INFO)` on the first line.
+    let mut buffer = [0u8; 1024];
+    let n = ufbx::format_error(&mut buffer, error).min(buffer.len());
+    let text = String::from_utf8_lossy(&buffer[..n]);
+    let line = text.lines().next().unwrap_or("");
+    let message = line.split_once("error: ").map_or(line, |(_, m)| m).trim();
+    let info = message
+        .strip_suffix(')')
+        .and_then(|m| m.rsplit_once(" ("))
+        .map_or("", |(_, info)| info);
+    match error.type_ {
+        // ufbx calls a file of a header and nothing else empty.
+        E::EmptyFile if !bytes.is_empty() => Kind::Truncated,
+        E::EmptyFile => Kind::Empty,
+        E::TruncatedFile => Kind::Truncated,
+        // A binary file cut short often fails inside the data it lost (a deflated array, a
+        // record): say what happened to it.
+        _ if binary_cut_short(bytes) => Kind::Truncated,
+        E::UnrecognizedFileFormat => Kind::Unrecognised,
+        E::UnsupportedVersion => Kind::UnsupportedVersion(info.to_string()),
+        E::MemoryLimit | E::AllocationLimit | E::OutOfMemory => Kind::MemoryLimit {
+            limit_mb: limit >> 20,
+            bytes: bytes.len(),
+        },
+        E::NodeDepthLimit => Kind::DepthLimit(DEPTH_LIMIT),
+        _ => Kind::Malformed(lowercase_first(message)),
+    }
+}
+
+/// Whether `bytes` are a binary FBX file whose top-level records run past its end. Each
+/// record starts with the offset of its end (4 bytes before version 7500, 8 from it), and the
+/// list ends with a record of zeros.
+fn binary_cut_short(bytes: &[u8]) -> bool {
+    const HEADER: usize = 27;
+    if !bytes.starts_with(b"Kaydara FBX Binary") || bytes.len() < HEADER {
+        return bytes.starts_with(b"Kaydara FBX Binary");
+    }
+    let version = u32::from_le_bytes([bytes[23], bytes[24], bytes[25], bytes[26]]);
+    let width = if version >= 7500 { 8 } else { 4 };
+    let mut pos = HEADER;
+    loop {
+        let Some(field) = bytes.get(pos..pos + width) else {
+            return true;
+        };
+        let end = field
+            .iter()
+            .rev()
+            .fold(0u64, |acc, &b| (acc << 8) | u64::from(b));
+        if end == 0 {
+            return false;
+        }
+        if end > bytes.len() as u64 {
+            return true;
+        }
+        if end <= pos as u64 {
+            return false;
+        }
+        pos = end as usize;
+    }
+}
+
+fn lowercase_first(s: &str) -> String {
+    let mut chars = s.chars();
+    match chars.next() {
+        Some(c) => c.to_lowercase().chain(chars).collect(),
+        None => String::from("(ufbx gives no reason)"),
+    }
+}
+
+fn trs(t: &ufbx::Transform) -> Trs {
+    Trs {
+        translation: DVec3::new(t.translation.x, t.translation.y, t.translation.z),
+        rotation: DQuat::from_xyzw(t.rotation.x, t.rotation.y, t.rotation.z, t.rotation.w),
+        scale: DVec3::new(t.scale.x, t.scale.y, t.scale.z),
+    }
+}
+
+/// The scene's nodes as a hierarchy, each with the transform `rest` gives it.
+fn hierarchy(
+    nodes: &[&ufbx::Node],
+    rest: impl Fn(usize) -> Trs,
+) -> Result<Hierarchy, nodes::NodesError> {
+    Hierarchy::new(
+        nodes
+            .iter()
+            .enumerate()
+            .map(|(i, node)| Node {
+                name: Some(node.element.name.to_string()).filter(|n| !n.is_empty()),
+                rest: rest(i),
+                children: node
+                    .children
+                    .iter()
+                    .map(|c| c.element.typed_id as usize)
+                    .collect(),
+            })
+            .collect(),
+    )
+}
+
+/// Whether `node`'s transform changes over `stack`: one of its transform properties has a
+/// curve whose keys differ (or bend between equal values) in some layer.
+fn moves(stack: &ufbx::AnimStack, node: &ufbx::Node) -> bool {
+    stack.layers.iter().any(|layer| {
+        ufbx::find_anim_props(layer, &node.element)
+            .iter()
+            .filter(|p| TRANSFORM_PROPS.contains(&&*p.prop_name))
+            .flat_map(|p| p.anim_value.curves.iter().flatten())
+            .any(|curve| {
+                curve.min_value != curve.max_value
+                    || curve.keyframes.iter().any(|k| {
+                        k.interpolation == ufbx::Interpolation::Cubic
+                            && (k.left.dy != 0.0 || k.right.dy != 0.0)
+                    })
+            })
+    })
+}
+
+/// The nodes of the skeleton (see the module's documentation), parents first.
+fn skeleton(
+    tree: &Hierarchy,
+    nodes: &[&ufbx::Node],
+    scene: &ufbx::Scene,
+    moving: &[bool],
+    notes: &mut Vec<String>,
+) -> Result<Vec<usize>, Kind> {
+    let n = tree.len();
+    let mut bone: Vec<bool> = nodes.iter().map(|node| node.bone.is_some()).collect();
+    for cluster in &scene.skin_clusters {
+        if let Some(node) = &cluster.bone_node {
+            if let Some(b) = bone.get_mut(node.element.typed_id as usize) {
+                *b = true;
+            }
+        }
+    }
+    let order = tree.skeleton_nodes(&vec![true; n]);
+    let mut seeds = bone.clone();
+    if bone.iter().any(|&b| b) {
+        // Below a bone (parents come first in `order`), and above one.
+        let mut below = vec![false; n];
+        for &i in &order {
+            below[i] = tree.parent(i).is_some_and(|p| bone[p] || below[p]);
+        }
+        let mut above = vec![false; n];
+        for &i in order.iter().rev() {
+            if bone[i] || above[i] {
+                if let Some(p) = tree.parent(i) {
+                    above[p] = true;
+                }
+            }
+        }
+        let mut ignored = Vec::new();
+        for i in 0..n {
+            let null =
+                nodes[i].attrib.is_none() || nodes[i].attrib_type == ufbx::ElementType::Empty;
+            if below[i] && null {
+                seeds[i] = true;
+            }
+            if moving[i] && !nodes[i].is_root && !bone[i] {
+                if below[i] || above[i] {
+                    seeds[i] = true;
+                    if above[i] {
+                        notes.push(format!(
+                            "node {} above the bones moves: it is a joint of the clip",
+                            tree.label(i)
+                        ));
+                    }
+                } else {
+                    ignored.push(tree.label(i));
+                }
+            }
+        }
+        if !ignored.is_empty() {
+            notes.push(format!(
+                "the animation of {} nodes outside the skeleton is ignored: {}",
+                ignored.len(),
+                ignored.join(", ")
+            ));
+        }
+    } else {
+        for i in 0..n {
+            seeds[i] = moving[i] && !nodes[i].is_root;
+        }
+        if !seeds.iter().any(|&s| s) {
+            return Err(Kind::NoSkeleton);
+        }
+    }
+    Ok(tree.skeleton_nodes(&seeds))
+}
+
+/// The frames of `stack` (see the module's documentation), after checking that they are not
+/// more than its keys allow.
+fn frames(
+    scene: &ufbx::Scene,
+    stack: &ufbx::AnimStack,
+    name: &str,
+    nodes: &[&ufbx::Node],
+    joints: &[usize],
+    notes: &mut Vec<String>,
+) -> Result<Timeline, Kind> {
+    let fps = scene.settings.frames_per_second;
+    if !(fps.is_finite() && fps > 0.0) {
+        return Err(Kind::FrameRate(fps));
+    }
+    let (mut begin, mut end) = (stack.time_begin, stack.time_end);
+    if !(begin.is_finite() && end.is_finite() && end >= begin) {
+        return Err(Kind::Span {
+            animation: name.to_string(),
+            begin,
+            end,
+        });
+    }
+    let curves: Vec<&ufbx::AnimCurve> = joints
+        .iter()
+        .flat_map(|&i| {
+            stack.layers.iter().flat_map(move |layer| {
+                ufbx::find_anim_props(layer, &nodes[i].element)
+                    .iter()
+                    .filter(|p| TRANSFORM_PROPS.contains(&&*p.prop_name))
+                    .flat_map(|p| p.anim_value.curves.iter().flatten().map(|c| &**c))
+            })
+        })
+        .collect();
+    let keys: usize = curves.iter().map(|c| c.keyframes.len()).sum();
+    if end == begin {
+        // A stack that declares no span: its keys' span, if they have one.
+        let first = curves
+            .iter()
+            .filter_map(|c| c.keyframes.first())
+            .map(|k| k.time);
+        let last = curves
+            .iter()
+            .filter_map(|c| c.keyframes.last())
+            .map(|k| k.time);
+        let (lo, hi) = (
+            first.fold(f64::INFINITY, f64::min),
+            last.fold(f64::NEG_INFINITY, f64::max),
+        );
+        if lo.is_finite() && hi.is_finite() && hi > lo {
+            notes.push(format!(
+                "animation {name} declares no time span: read over its keys, {lo} s to {hi} s"
+            ));
+            (begin, end) = (lo, hi);
+        }
+    }
+    let step = 1.0 / fps;
+    let span_frames = ((end - begin) * fps + GRID_TOLERANCE).floor() + 1.0;
+    let limit = MIN_SAMPLES.max(SAMPLES_PER_KEY.saturating_mul(keys as u64));
+    let too_long = |frames: f64| Kind::TooLong {
+        animation: name.to_string(),
+        frames: frames as u64,
+        joints: joints.len(),
+        seconds: end - begin,
+        fps,
+        keys,
+        limit,
+    };
+    if span_frames * joints.len() as f64 > limit as f64 {
+        return Err(too_long(span_frames));
+    }
+    let frames = span_frames as usize;
+    // Keys within the span that are off the grid.
+    let tolerance = GRID_TOLERANCE * step;
+    let mut off: Vec<f64> = Vec::new();
+    for curve in &curves {
+        for key in curve.keyframes.iter() {
+            let t = key.time;
+            if !(t >= begin - tolerance && t <= end + tolerance) {
+                continue;
+            }
+            let i = ((t - begin) * fps).round();
+            if (t - (begin + i * step)).abs() > tolerance {
+                off.push(t);
+            }
+        }
+    }
+    if off.is_empty() {
+        return Ok(Timeline::uniform(begin, step, frames)?);
+    }
+    let mut times: Vec<f64> = (0..frames).map(|i| begin + i as f64 * step).collect();
+    times.extend(off);
+    times.sort_by(f64::total_cmp);
+    times.dedup_by(|b, a| *b - *a <= tolerance);
+    if times.len() as f64 * joints.len() as f64 > limit as f64 {
+        return Err(too_long(times.len() as f64));
+    }
+    notes.push(format!(
+        "keys of animation {name} are off its {fps} fps grid: its frames are the grid's and the \
+         keys' own times (a variable frame rate)"
+    ));
+    Ok(Timeline::variable(times)?)
+}
+
+/// The joints' local transforms at every frame, as ufbx evaluates them.
+struct Evaluated {
+    joints: usize,
+    locals: Vec<Trs>,
+}
+
+impl Evaluated {
+    fn new(
+        anim: &ufbx::Anim,
+        nodes: &[&ufbx::Node],
+        joints: &[usize],
+        timeline: &Timeline,
+    ) -> Evaluated {
+        let mut locals = Vec::with_capacity(timeline.len() * joints.len());
+        for f in 0..timeline.len() {
+            let t = timeline.time(f);
+            for &i in joints {
+                locals.push(trs(&ufbx::evaluate_transform(anim, nodes[i], t)));
+            }
+        }
+        Evaluated {
+            joints: joints.len(),
+            locals,
+        }
+    }
+}
+
+impl Motion for Evaluated {
+    fn local(&self, frame: usize, k: usize) -> Trs {
+        self.locals[frame * self.joints + k]
+    }
+}

@@ -1,0 +1,225 @@
+use std::path::PathBuf;
+
+use glam::DVec3;
+
+use super::*;
+use crate::formats::bvh;
+use crate::{fk, Clip};
+
+fn bundled(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../examples/data")
+        .join(name)
+}
+
+/// Each joint of `clip`'s world positions at every frame, frame-major, in the joint order of
+/// `names`' skeleton (joints matched by name).
+fn world_by_name(clip: &Clip, names: &Clip) -> Vec<DVec3> {
+    let order: Vec<usize> = names
+        .skeleton()
+        .joints()
+        .iter()
+        .map(|j| {
+            clip.skeleton()
+                .find(&j.name)
+                .unwrap_or_else(|| panic!("no joint `{}`", j.name))
+        })
+        .collect();
+    let world = fk::clip_world_positions(clip);
+    let n = clip.skeleton().len();
+    (0..clip.frames())
+        .flat_map(|f| order.iter().map(move |&k| f * n + k))
+        .map(|i| world[i])
+        .collect()
+}
+
+#[test]
+fn the_bundled_walk_moves_its_joints_where_its_bvh_does_times_100() {
+    let bvh = bvh::read(bundled("m21-walk.bvh")).unwrap();
+    let read = read_clip(&bundled("m21-walk.fbx"), None).unwrap();
+    let clip = &read.clip;
+    assert_eq!(read.animations, 1);
+    assert_eq!(
+        read.animation.as_ref().and_then(|a| a.name.as_deref()),
+        Some("Scene")
+    );
+    assert!(read.notes.is_empty(), "{:?}", read.notes);
+    assert_eq!(clip.skeleton().len(), bvh.skeleton().len());
+    assert_eq!(clip.frames(), bvh.frames());
+    // Blender's frame 1 is the BVH's frame 0: the clip starts one frame in, at the file's
+    // own rate (Blender writes 60 fps as 59.9988, and its key times agree).
+    let fps = clip.timeline().fps().expect("one frame rate");
+    assert!((fps - 59.9988).abs() < 1e-4, "{fps}");
+    assert!((clip.timeline().time(0) - 1.0 / fps).abs() < 1e-9);
+    // The joints keep the BVH's names and tree.
+    for (a, b) in clip.skeleton().joints().iter().zip(bvh.skeleton().joints()) {
+        assert_eq!(a.name, b.name);
+        assert_eq!(
+            a.parent.map(|p| &clip.skeleton().joints()[p].name),
+            b.parent.map(|p| &bvh.skeleton().joints()[p].name)
+        );
+    }
+    let ours = world_by_name(clip, &bvh);
+    let theirs = fk::clip_world_positions(&bvh);
+    let worst = ours
+        .iter()
+        .zip(&theirs)
+        .map(|(a, b)| a.distance(*b * 100.0))
+        .fold(0.0, f64::max);
+    assert!(worst < 0.0005 * 100.0, "{worst} FBX units");
+    // ... and not by chance: a frame later is far off.
+    let shifted = ours[..ours.len() - 21]
+        .iter()
+        .zip(&theirs[21..])
+        .map(|(a, b)| a.distance(*b * 100.0))
+        .fold(0.0, f64::max);
+    assert!(shifted > 1.0, "{shifted}");
+}
+
+#[test]
+fn the_rest_pose_is_the_nodes_own_transforms() {
+    // Blender writes no bind pose for a bare armature, and as the nodes' own transforms the
+    // pose of the frame it exported from: the BVH's first. So that frame is the rest, every
+    // joint turned by the identity, and the offsets are the BVH's bones (times 100) turned
+    // into that pose.
+    let bvh = bvh::read(bundled("m21-walk.bvh")).unwrap();
+    let clip = read_clip(&bundled("m21-walk.fbx"), None).unwrap().clip;
+    for (k, (a, b)) in clip
+        .skeleton()
+        .joints()
+        .iter()
+        .zip(bvh.skeleton().joints())
+        .enumerate()
+    {
+        if k > 0 {
+            let (ours, theirs) = (a.offset.length(), 100.0 * b.offset.length());
+            assert!(
+                (ours - theirs).abs() < 0.01,
+                "joint `{}`: {ours} vs {theirs}",
+                a.name
+            );
+        }
+        // Only the hips carry position channels (Blender writes constant translation keys
+        // for every bone, which stay offsets).
+        assert_eq!(a.has_position(), k == 0, "joint `{}`", a.name);
+        let turn = clip.rotations(0)[k].angle_between(glam::DQuat::IDENTITY);
+        assert!(turn < 1e-5, "joint `{}` turned {turn} rad at rest", a.name);
+    }
+    // Later frames turn.
+    let turn = clip.rotations(80)[1].angle_between(glam::DQuat::IDENTITY);
+    assert!(turn > 0.1, "{turn}");
+}
+
+#[test]
+fn animations_are_listed_and_found_by_name_or_index() {
+    let path = bundled("m21-walk.fbx");
+    let list = animations(&path).unwrap();
+    assert_eq!(list.len(), 1);
+    assert_eq!(list[0].label(), "`Scene`");
+    // Three curves for each of three properties of 22 nodes (the bones and `Armature`).
+    assert_eq!(list[0].channels, 66);
+    let (begin, end) = list[0].span;
+    assert!((begin - 1.0 / 59.9988).abs() < 1e-6 && (end - 162.0 / 59.9988).abs() < 1e-6);
+    let file = FbxFile::open(&path).unwrap();
+    assert_eq!(file.find_animation("Scene").unwrap(), 0);
+    assert_eq!(file.find_animation("0").unwrap(), 0);
+    let err = file.find_animation("run").unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        format!(
+            "{}: no animation `run`: the file has 1: `Scene`",
+            path.display()
+        )
+    );
+    let err = file.clip(Some(1)).unwrap_err();
+    assert!(matches!(err.kind, FbxErrorKind::NoSuchAnimation { .. }));
+    assert_eq!(read_every_clip(&path).unwrap().len(), 1);
+}
+
+/// The error reading `bytes` as a file called `name`, and the line it prints.
+fn error_of(name: &str, bytes: &[u8]) -> (FbxErrorKind, String) {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join(name);
+    std::fs::write(&path, bytes).unwrap();
+    let err = read_clip(&path, None).unwrap_err();
+    let line = err.to_string();
+    assert!(line.starts_with(&format!("{}: ", path.display())), "{line}");
+    assert_eq!(line.lines().count(), 1, "{line}");
+    (err.kind, line)
+}
+
+#[test]
+fn a_file_cut_short_anywhere_is_an_error_naming_it() {
+    let bytes = std::fs::read(bundled("m21-walk.fbx")).unwrap();
+    for cut in [
+        10,
+        27,
+        100,
+        1000,
+        bytes.len() / 3,
+        bytes.len() / 2,
+        bytes.len() - 200,
+    ] {
+        let (kind, line) = error_of("cut.fbx", &bytes[..cut]);
+        assert!(
+            matches!(kind, FbxErrorKind::Truncated | FbxErrorKind::Malformed(_)),
+            "cut at {cut}: {line}"
+        );
+    }
+    let (kind, _) = error_of("cut.fbx", &bytes[..bytes.len() / 2]);
+    assert!(matches!(kind, FbxErrorKind::Truncated), "{kind:?}");
+}
+
+#[test]
+fn garbage_empty_files_and_pictures_are_named_as_what_they_are() {
+    let (kind, line) = error_of("empty.fbx", b"");
+    assert!(matches!(kind, FbxErrorKind::Empty), "{line}");
+    assert!(line.ends_with("empty file (not an FBX file)"), "{line}");
+
+    let png = b"\x89PNG\r\n\x1a\n\0\0\0\rIHDR\0\0\0\x10\0\0\0\x10\x08\x02\0\0\0";
+    let (kind, line) = error_of("picture.fbx", png);
+    assert!(matches!(kind, FbxErrorKind::NotFbx(_)), "{line}");
+    assert!(
+        line.ends_with("not an FBX file: this is a PNG image"),
+        "{line}"
+    );
+
+    let bvh = std::fs::read(bundled("m21-walk.bvh")).unwrap();
+    let (_, line) = error_of("walk.fbx", &bvh);
+    assert!(
+        line.ends_with("not an FBX file: this is a BVH file"),
+        "{line}"
+    );
+
+    // Bytes of no known kind: ufbx parses them as FBX text and fails.
+    let mut garbage = vec![0u8; 4096];
+    fastrand::Rng::with_seed(7).fill(&mut garbage);
+    let (kind, line) = error_of("garbage.fbx", &garbage);
+    assert!(
+        matches!(
+            kind,
+            FbxErrorKind::Malformed(_) | FbxErrorKind::Unrecognised
+        ),
+        "{line}"
+    );
+
+    // A binary header with nothing after it.
+    let (kind, line) = error_of("header.fbx", b"Kaydara FBX Binary  \0\x1a\0\xe8\x1c\0\0");
+    assert!(
+        matches!(kind, FbxErrorKind::Truncated | FbxErrorKind::Malformed(_)),
+        "{line}"
+    );
+}
+
+#[test]
+fn bytes_and_paths_read_the_same() {
+    let bytes = std::fs::read(bundled("m21-walk.fbx")).unwrap();
+    let a = FbxFile::from_slice(&bytes).unwrap().clip(None).unwrap();
+    let b = FbxFile::open(bundled("m21-walk.fbx"))
+        .unwrap()
+        .clip(None)
+        .unwrap();
+    assert_eq!(a.clip, b.clip);
+    let err = FbxFile::from_slice(b"").unwrap_err();
+    assert_eq!(err.to_string(), "empty file (not an FBX file)");
+}
