@@ -71,6 +71,7 @@ use crate::formats::nodes::NodesError;
 use crate::formats::{AnimationInfo, ReadClip};
 use crate::timeline::TimelineError;
 
+mod evaluate;
 mod read;
 
 pub use read::FbxFile;
@@ -126,6 +127,25 @@ pub enum FbxErrorKind {
         fps: f64,
         keys: usize,
         limit: u64,
+    },
+    #[error("animation {animation}: node {node}, `{property}`: key {key} is not finite")]
+    NotFiniteKey {
+        animation: String,
+        node: String,
+        property: String,
+        key: usize,
+    },
+    #[error(
+        "animation {animation}: node {node}, `{property}`: key {key} at {time} s goes back \
+         from {previous} s"
+    )]
+    KeysGoBack {
+        animation: String,
+        node: String,
+        property: String,
+        key: usize,
+        time: f64,
+        previous: f64,
     },
     #[error("node {node}: rotation order SphericXYZ is not supported")]
     SphericRotation { node: String },

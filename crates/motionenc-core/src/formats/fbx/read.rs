@@ -5,8 +5,9 @@ use std::path::{Path, PathBuf};
 
 use glam::{DQuat, DVec3};
 
+use super::evaluate::Evaluated;
 use super::{FbxError, FbxErrorKind};
-use crate::formats::nodes::{self, Hierarchy, Motion, Node, Trs};
+use crate::formats::nodes::{self, Hierarchy, Node, Trs};
 use crate::formats::{sniff, AnimationInfo, ReadClip};
 use crate::timeline::Timeline;
 
@@ -87,6 +88,12 @@ impl FbxFile {
             path: None,
             scene: load(bytes)?,
         })
+    }
+
+    /// The scene as ufbx loaded it.
+    #[cfg(test)]
+    pub(super) fn scene(&self) -> &ufbx::Scene {
+        &self.scene
     }
 
     fn located(&self, kind: Kind) -> FbxError {
@@ -200,8 +207,8 @@ impl FbxFile {
         let (timeline, motion, info) = match stack {
             Some((s, stack)) => {
                 let name = self.info(s).label();
-                let timeline = frames(scene, stack, &name, &nodes, &joints, &mut notes)?;
-                let motion = Evaluated::new(&stack.anim, &nodes, &joints, &timeline);
+                let timeline = frames(scene, stack, &name, &tree, &nodes, &joints, &mut notes)?;
+                let motion = Evaluated::new(stack, &nodes, &joints, &timeline);
                 (timeline, motion, Some(self.info(s)))
             }
             None => {
@@ -215,13 +222,13 @@ impl FbxFile {
                     1.0 / 30.0
                 };
                 let timeline = Timeline::uniform(0.0, step, 1)?;
-                let motion = Evaluated {
-                    joints: joints.len(),
-                    locals: joints
+                let motion = Evaluated::given(
+                    joints.len(),
+                    joints
                         .iter()
                         .map(|&i| trs(&nodes[i].local_transform))
                         .collect(),
-                };
+                );
                 (timeline, motion, None)
             }
         };
@@ -355,7 +362,7 @@ fn lowercase_first(s: &str) -> String {
     }
 }
 
-fn trs(t: &ufbx::Transform) -> Trs {
+pub(super) fn trs(t: &ufbx::Transform) -> Trs {
     Trs {
         translation: DVec3::new(t.translation.x, t.translation.y, t.translation.z),
         rotation: DQuat::from_xyzw(t.rotation.x, t.rotation.y, t.rotation.z, t.rotation.w),
@@ -475,12 +482,13 @@ fn skeleton(
     Ok(tree.skeleton_nodes(&seeds))
 }
 
-/// The frames of `stack` (see the module's documentation), after checking that they are not
-/// more than its keys allow.
+/// The frames of `stack` (see the module's documentation), after checking the skeleton's keys
+/// (finite, in time order) and that the frames are not more than those keys allow.
 fn frames(
     scene: &ufbx::Scene,
     stack: &ufbx::AnimStack,
     name: &str,
+    tree: &Hierarchy,
     nodes: &[&ufbx::Node],
     joints: &[usize],
     notes: &mut Vec<String>,
@@ -497,17 +505,53 @@ fn frames(
             end,
         });
     }
-    let curves: Vec<&ufbx::AnimCurve> = joints
+    // The curves of the joints' transforms, each with its node and property.
+    let curves: Vec<(usize, &str, &ufbx::AnimCurve)> = joints
         .iter()
         .flat_map(|&i| {
             stack.layers.iter().flat_map(move |layer| {
                 ufbx::find_anim_props(layer, &nodes[i].element)
                     .iter()
                     .filter(|p| TRANSFORM_PROPS.contains(&&*p.prop_name))
-                    .flat_map(|p| p.anim_value.curves.iter().flatten().map(|c| &**c))
+                    .flat_map(move |p| {
+                        let name: &str = &p.prop_name;
+                        p.anim_value
+                            .curves
+                            .iter()
+                            .flatten()
+                            .map(move |c| (i, name, &**c))
+                    })
             })
         })
         .collect();
+    for &(node, property, curve) in &curves {
+        let mut previous = f64::NEG_INFINITY;
+        for (key, k) in curve.keyframes.iter().enumerate() {
+            let at = || (name.to_string(), tree.label(node), property.to_string());
+            if !(k.time.is_finite() && k.value.is_finite()) {
+                let (animation, node, property) = at();
+                return Err(Kind::NotFiniteKey {
+                    animation,
+                    node,
+                    property,
+                    key,
+                });
+            }
+            if k.time < previous {
+                let (animation, node, property) = at();
+                return Err(Kind::KeysGoBack {
+                    animation,
+                    node,
+                    property,
+                    key,
+                    time: k.time,
+                    previous,
+                });
+            }
+            previous = k.time;
+        }
+    }
+    let curves: Vec<&ufbx::AnimCurve> = curves.into_iter().map(|(_, _, c)| c).collect();
     let keys: usize = curves.iter().map(|c| c.keyframes.len()).sum();
     if end == begin {
         // A stack that declares no span: its keys' span, if they have one.
@@ -576,37 +620,4 @@ fn frames(
          keys' own times (a variable frame rate)"
     ));
     Ok(Timeline::variable(times)?)
-}
-
-/// The joints' local transforms at every frame, as ufbx evaluates them.
-struct Evaluated {
-    joints: usize,
-    locals: Vec<Trs>,
-}
-
-impl Evaluated {
-    fn new(
-        anim: &ufbx::Anim,
-        nodes: &[&ufbx::Node],
-        joints: &[usize],
-        timeline: &Timeline,
-    ) -> Evaluated {
-        let mut locals = Vec::with_capacity(timeline.len() * joints.len());
-        for f in 0..timeline.len() {
-            let t = timeline.time(f);
-            for &i in joints {
-                locals.push(trs(&ufbx::evaluate_transform(anim, nodes[i], t)));
-            }
-        }
-        Evaluated {
-            joints: joints.len(),
-            locals,
-        }
-    }
-}
-
-impl Motion for Evaluated {
-    fn local(&self, frame: usize, k: usize) -> Trs {
-        self.locals[frame * self.joints + k]
-    }
 }

@@ -6,6 +6,9 @@ use super::*;
 use crate::formats::bvh;
 use crate::{fk, Clip};
 
+mod craft;
+use craft::{Document, Record, Value};
+
 fn bundled(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("../../examples/data")
@@ -222,4 +225,253 @@ fn bytes_and_paths_read_the_same() {
     assert_eq!(a.clip, b.clip);
     let err = FbxFile::from_slice(b"").unwrap_err();
     assert_eq!(err.to_string(), "empty file (not an FBX file)");
+}
+
+/// The bundled walk as records, to change.
+fn walk_records() -> Document {
+    Document::parse(&std::fs::read(bundled("m21-walk.fbx")).unwrap())
+}
+
+/// Reads FBX bytes written to a file called `name`.
+fn read_bytes(name: &str, bytes: &[u8]) -> Result<ReadClip, FbxError> {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join(name);
+    std::fs::write(&path, bytes).unwrap();
+    read_clip(&path, None)
+}
+
+fn text(v: &Value) -> String {
+    match v {
+        Value::Str(s) => String::from_utf8_lossy(s).into_owned(),
+        other => panic!("not a string: {other:?}"),
+    }
+}
+
+fn id(v: &Value) -> i64 {
+    match v {
+        Value::I64(x) => *x,
+        other => panic!("not an id: {other:?}"),
+    }
+}
+
+/// The `Objects` record called `name` (of class `class`), to change.
+fn object<'a>(doc: &'a mut Document, class: &str, name: &str) -> &'a mut Record {
+    let full = format!("{name}\0\x01{class}");
+    doc.record_mut("Objects")
+        .children
+        .iter_mut()
+        .find(|r| r.values.get(1).is_some_and(|v| text(v) == full))
+        .unwrap_or_else(|| panic!("no {class} `{name}`"))
+}
+
+/// Sets the `Properties70` entry `name` of `record` to the numbers `values` (adding it).
+fn set_property(record: &mut Record, name: &str, kind: &str, values: Vec<Value>) {
+    let props = record.child_mut("Properties70");
+    props.children.retain(|p| text(&p.values[0]) != name);
+    let mut entry = vec![
+        Value::Str(name.into()),
+        Value::Str(kind.into()),
+        Value::Str(Vec::new()),
+        Value::Str(b"A".to_vec()),
+    ];
+    entry.extend(values);
+    props.children.push(Record {
+        name: String::from("P"),
+        values: entry,
+        children: Vec::new(),
+    });
+}
+
+/// The ids of the curves (x, y, z) of node `name`'s property `property`.
+fn curves(doc: &Document, name: &str, property: &str) -> Vec<i64> {
+    let objects = doc.records.iter().find(|r| r.name == "Objects").unwrap();
+    let model = objects
+        .children
+        .iter()
+        .find(|r| {
+            r.values
+                .get(1)
+                .is_some_and(|v| text(v) == format!("{name}\0\x01Model"))
+        })
+        .map(|r| id(&r.values[0]))
+        .expect("the model");
+    let links = &doc
+        .records
+        .iter()
+        .find(|r| r.name == "Connections")
+        .unwrap()
+        .children;
+    let target = |child: i64, parent: i64, label: &str| {
+        links.iter().any(|c| {
+            id(&c.values[1]) == child
+                && id(&c.values[2]) == parent
+                && c.values.get(3).is_some_and(|v| text(v) == label)
+        })
+    };
+    let node = objects
+        .children
+        .iter()
+        .map(|r| id(&r.values[0]))
+        .find(|&n| target(n, model, property))
+        .expect("the curve node");
+    ["d|X", "d|Y", "d|Z"]
+        .iter()
+        .map(|axis| {
+            objects
+                .children
+                .iter()
+                .map(|r| id(&r.values[0]))
+                .find(|&c| target(c, node, axis))
+                .expect("the curve")
+        })
+        .collect()
+}
+
+/// The key values of curve `curve`, to change.
+fn key_values(doc: &mut Document, curve: i64) -> &mut Vec<f32> {
+    let record = doc
+        .record_mut("Objects")
+        .children
+        .iter_mut()
+        .find(|r| id(&r.values[0]) == curve)
+        .unwrap();
+    match &mut record.child_mut("KeyValueFloat").values[0] {
+        Value::F32s(v) => v,
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn records_written_again_as_binary_or_as_text_read_as_the_file_does() {
+    let doc = walk_records();
+    assert_eq!(doc.version, 7400);
+    let ours = read_clip(&bundled("m21-walk.fbx"), None).unwrap();
+    let binary = read_bytes("again.fbx", &doc.to_binary()).unwrap();
+    assert_eq!(binary.clip, ours.clip);
+    // FBX text: the same clip, to ufbx's text parsing of numbers (not quite correctly
+    // rounded: a few 1e-8 rad).
+    let ascii = doc.to_ascii();
+    assert!(ascii.starts_with("; FBX 7.4.0 project file"));
+    let text = read_bytes("text.fbx", ascii.as_bytes()).unwrap();
+    assert_eq!(text.clip.skeleton(), ours.clip.skeleton());
+    assert_eq!(text.clip.timeline(), ours.clip.timeline());
+    let worst = text
+        .clip
+        .all_rotations()
+        .iter()
+        .zip(ours.clip.all_rotations())
+        .map(|(a, b)| a.angle_between(*b))
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-6, "{worst}");
+    let (a, b) = (
+        fk::clip_world_positions(&text.clip),
+        fk::clip_world_positions(&ours.clip),
+    );
+    let far = a
+        .iter()
+        .zip(&b)
+        .map(|(a, b)| a.distance(*b))
+        .fold(0.0, f64::max);
+    assert!(far < 1e-3, "{far} units");
+    // Cut short, the text says so too.
+    let err = read_bytes("cut.fbx", &ascii.as_bytes()[..ascii.len() / 2]).unwrap_err();
+    assert!(
+        matches!(
+            err.kind,
+            FbxErrorKind::Truncated | FbxErrorKind::Malformed(_)
+        ),
+        "{err}"
+    );
+}
+
+#[test]
+fn nan_keys_and_keys_that_go_back_are_errors_naming_the_curve() {
+    let mut doc = walk_records();
+    let rotation = curves(&doc, "LeftLeg", "Lcl Rotation");
+    key_values(&mut doc, rotation[1])[5] = f32::NAN;
+    let err = read_bytes("nan.fbx", &doc.to_binary()).unwrap_err();
+    assert!(
+        err.to_string().ends_with(
+            "animation `Scene`: node 6 (`LeftLeg`), `Lcl Rotation`: key 5 is not finite"
+        ),
+        "{err}"
+    );
+
+    let mut doc = walk_records();
+    let curve = curves(&doc, "Spine", "Lcl Translation")[0];
+    let record = doc
+        .record_mut("Objects")
+        .children
+        .iter_mut()
+        .find(|r| id(&r.values[0]) == curve)
+        .unwrap();
+    let Value::I64s(times) = &mut record.child_mut("KeyTime").values[0] else {
+        panic!("KeyTime");
+    };
+    times.swap(10, 11);
+    let err = read_bytes("back.fbx", &doc.to_binary()).unwrap_err();
+    assert!(
+        matches!(err.kind, FbxErrorKind::KeysGoBack { key: 11, .. }),
+        "{err}"
+    );
+}
+
+#[test]
+fn scale_that_a_clip_cannot_hold_and_spheric_rotation_are_errors_naming_the_node() {
+    // Blender's bones are scaled 1 (in single precision): make one 1, 2, 1.
+    let mut doc = walk_records();
+    for (axis, curve) in curves(&doc, "LeftArm", "Lcl Scaling")
+        .into_iter()
+        .enumerate()
+    {
+        let v = if axis == 1 { 2.0 } else { 1.0 };
+        key_values(&mut doc, curve).iter_mut().for_each(|x| *x = v);
+    }
+    let err = read_bytes("flat.fbx", &doc.to_binary()).unwrap_err();
+    assert!(
+        err.to_string()
+            .contains("node 17 (`LeftArm`): non-uniform scale [1.0, 2.0, 1.0]"),
+        "{err}"
+    );
+    // Growing over the clip.
+    let mut doc = walk_records();
+    for curve in curves(&doc, "LeftArm", "Lcl Scaling") {
+        for (i, x) in key_values(&mut doc, curve).iter_mut().enumerate() {
+            *x = 1.0 + i as f32 / 100.0;
+        }
+    }
+    let err = read_bytes("grow.fbx", &doc.to_binary()).unwrap_err();
+    assert!(
+        err.to_string()
+            .contains("node 17 (`LeftArm`): animated scale (from 1 to 2.61"),
+        "{err}"
+    );
+    let mut doc = walk_records();
+    let hips = object(&mut doc, "Model", "Hips");
+    set_property(hips, "RotationActive", "bool", vec![Value::I32(1)]);
+    set_property(hips, "RotationOrder", "enum", vec![Value::I32(6)]);
+    let err = read_bytes("spheric.fbx", &doc.to_binary()).unwrap_err();
+    assert!(
+        err.to_string()
+            .ends_with("node 2 (`Hips`): rotation order SphericXYZ is not supported"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_span_of_years_over_few_keys_is_an_error_not_an_allocation() {
+    let mut doc = walk_records();
+    let stack = object(&mut doc, "AnimStack", "Scene");
+    // FBX time: 46186158000 ticks a second.
+    let stop = Value::I64(46_186_158_000 * 100_000_000);
+    set_property(stack, "LocalStop", "KTime", vec![stop.clone()]);
+    set_property(stack, "ReferenceStop", "KTime", vec![stop]);
+    let err = read_bytes("long.fbx", &doc.to_binary()).unwrap_err();
+    assert!(matches!(err.kind, FbxErrorKind::TooLong { .. }), "{err}");
+    // 21 joints, 9 curves each, 162 keys a curve.
+    assert!(
+        err.to_string()
+            .contains("are more than its 30618 keys allow"),
+        "{err}"
+    );
 }

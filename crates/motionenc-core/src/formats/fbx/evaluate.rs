@@ -1,0 +1,365 @@
+//! The joints' local transforms at every frame of a stack.
+//!
+//! ufbx's `evaluate_transform` finds a node's animated properties and searches each curve for
+//! the time anew on every call (about a microsecond): an hour of a 22-joint clip would take
+//! seconds. Most nodes are simpler than what it handles in general: their `Lcl` curves
+//! animated in the stack's only layer (whose values ufbx takes as they are), no pivots,
+//! offsets, connections, compensations or special inheritance. For those, [`Walk`] does ufbx's own arithmetic on the same curves, walking
+//! them in time order: the key at or before the time and the one after it, the same linear or
+//! constant interpolation (ufbx's `evaluate_curve` for cubic segments and extrapolation), the
+//! same Euler angles to quaternion (ufbx's `euler_to_quat`) and `pre * R * post⁻¹`. A node
+//! takes that walk only when it agrees with ufbx at frames spread over the clip; any other
+//! node is evaluated by ufbx at every frame.
+
+use glam::{DQuat, DVec3};
+
+use super::read::trs;
+use crate::formats::nodes::{Motion, Trs};
+use crate::timeline::Timeline;
+
+/// How many frames, spread over the clip, a walked node is checked at against ufbx.
+const CHECKS: usize = 32;
+
+/// Agreement with ufbx that a walk must show: quaternions and translations to this relative
+/// difference (a last bit or two of the same arithmetic in another order).
+const AGREE: f64 = 1e-9;
+
+/// The joints' local transforms at every frame, frame-major.
+pub(super) struct Evaluated {
+    joints: usize,
+    locals: Vec<Trs>,
+}
+
+impl Evaluated {
+    /// The local transforms of the nodes `joints` over `stack` at the times of `timeline`.
+    pub fn new(
+        stack: &ufbx::AnimStack,
+        nodes: &[&ufbx::Node],
+        joints: &[usize],
+        timeline: &Timeline,
+    ) -> Evaluated {
+        let anim = &stack.anim;
+        let times = timeline.times();
+        let n = joints.len();
+        let mut locals = vec![Trs::default(); times.len() * n];
+        for (k, &i) in joints.iter().enumerate() {
+            let node = nodes[i];
+            match Walk::plan(stack, node).filter(|w| w.agrees(anim, node, &times)) {
+                Some(walk) => {
+                    let mut cursors = walk.cursors();
+                    for (f, &t) in times.iter().enumerate() {
+                        locals[f * n + k] = walk.at(&mut cursors, t);
+                    }
+                }
+                None => {
+                    for (f, &t) in times.iter().enumerate() {
+                        locals[f * n + k] = trs(&ufbx::evaluate_transform(anim, node, t));
+                    }
+                }
+            }
+        }
+        Evaluated { joints: n, locals }
+    }
+
+    /// The transforms of `joints` nodes given at every frame, frame-major.
+    pub fn given(joints: usize, locals: Vec<Trs>) -> Evaluated {
+        Evaluated { joints, locals }
+    }
+}
+
+impl Motion for Evaluated {
+    fn local(&self, frame: usize, k: usize) -> Trs {
+        self.locals[frame * self.joints + k]
+    }
+}
+
+/// One `Lcl` property of a node: its value outside the animation, or the layer's value and
+/// curves (one per component, where there is one).
+struct Property<'a> {
+    value: [f64; 3],
+    curves: [Option<&'a ufbx::AnimCurve>; 3],
+}
+
+impl<'a> Property<'a> {
+    fn new(
+        layer: &'a ufbx::AnimLayer,
+        node: &'a ufbx::Node,
+        name: &str,
+        default: f64,
+    ) -> Property<'a> {
+        match ufbx::find_anim_prop(layer, &node.element, name) {
+            Some(prop) => {
+                let v = &prop.anim_value.default_value;
+                let c = &prop.anim_value.curves;
+                Property {
+                    value: [v.x, v.y, v.z],
+                    curves: [c[0].as_deref(), c[1].as_deref(), c[2].as_deref()],
+                }
+            }
+            None => Property {
+                value: static_vec3(node, name).unwrap_or([default; 3]),
+                curves: [None; 3],
+            },
+        }
+    }
+
+    /// Its value at `t`, each curve's cursor at or before `t` (times only grow).
+    #[inline]
+    fn at(&self, cursors: &mut [usize; 3], t: f64) -> [f64; 3] {
+        let mut out = self.value;
+        for c in 0..3 {
+            if let Some(curve) = self.curves[c] {
+                out[c] = evaluate(curve, &mut cursors[c], t, out[c]);
+            }
+        }
+        out
+    }
+}
+
+/// A node's static `name` property as a vector, if it has one.
+fn static_vec3(node: &ufbx::Node, name: &str) -> Option<[f64; 3]> {
+    ufbx::find_prop(&node.element.props, name).map(|p| {
+        let v = &p.value_vec4;
+        [v.x, v.y, v.z]
+    })
+}
+
+/// Curve `curve` at `t`, as ufbx's `evaluate_curve` computes it, with `cursor` the index of
+/// the key at or before the previous time asked.
+#[inline]
+fn evaluate(curve: &ufbx::AnimCurve, cursor: &mut usize, t: f64, default: f64) -> f64 {
+    let keys: &[ufbx::Keyframe] = &curve.keyframes;
+    match keys.len() {
+        0 => return default,
+        1 => return keys[0].value,
+        _ => {}
+    }
+    if t < curve.min_time || t > curve.max_time {
+        return ufbx::evaluate_curve(curve, t, default);
+    }
+    let mut i = (*cursor).min(keys.len() - 1);
+    if keys[i].time > t {
+        i = 0;
+    }
+    while i + 1 < keys.len() && keys[i + 1].time <= t {
+        i += 1;
+    }
+    *cursor = i;
+    let Some(next) = keys.get(i + 1) else {
+        return keys[keys.len() - 1].value;
+    };
+    let prev = &keys[i];
+    if prev.time == t {
+        return prev.value;
+    }
+    let rcp_delta = 1.0 / (next.time - prev.time);
+    let u = (t - prev.time) * rcp_delta;
+    match prev.interpolation {
+        ufbx::Interpolation::ConstantPrev => prev.value,
+        ufbx::Interpolation::ConstantNext => next.value,
+        ufbx::Interpolation::Linear => prev.value * (1.0 - u) + next.value * u,
+        ufbx::Interpolation::Cubic => ufbx::evaluate_curve(curve, t, default),
+    }
+}
+
+/// A node whose transform is its `Lcl` properties, with pre- and post-rotation.
+struct Walk<'a> {
+    translation: Property<'a>,
+    rotation: Property<'a>,
+    scale: Property<'a>,
+    order: ufbx::RotationOrder,
+    pre: DQuat,
+    post_inverse: DQuat,
+}
+
+/// The `Lcl` properties a walk reads.
+const WALKED: [&str; 3] = ["Lcl Translation", "Lcl Rotation", "Lcl Scaling"];
+
+/// Pivots and offsets a walked node must not have.
+const PIVOTS: [&str; 4] = [
+    "RotationOffset",
+    "RotationPivot",
+    "ScalingOffset",
+    "ScalingPivot",
+];
+
+impl<'a> Walk<'a> {
+    /// The walk of `node` over `stack`, if the node is one a walk can follow.
+    fn plan(stack: &'a ufbx::AnimStack, node: &'a ufbx::Node) -> Option<Walk<'a>> {
+        let anim = &stack.anim;
+        if stack.layers.len() != 1 {
+            return None;
+        }
+        let layer = &stack.layers[0];
+        // One layer: ufbx takes its values as they are, whatever its weight and blend mode.
+        let plain_anim = anim.layers.len() == 1
+            && anim.prop_overrides.is_empty()
+            && anim.transform_overrides.is_empty()
+            && anim.override_layer_weights.is_empty();
+        let plain_node = !node.is_root
+            && !node.has_adjust_transform
+            && node.adjust_mirror_axis == ufbx::MirrorAxis::None
+            && node.inherit_mode == ufbx::InheritMode::Normal
+            && !node.is_scale_helper
+            && node.scale_helper.is_none()
+            && node.inherit_scale_node.is_none()
+            && node
+                .parent
+                .as_ref()
+                .is_none_or(|p| p.scale_helper.is_none() && p.inherit_scale_node.is_none())
+            && node.rotation_order != ufbx::RotationOrder::Spheric;
+        if !(plain_anim && plain_node) {
+            return None;
+        }
+        let only_lcl = ufbx::find_anim_props(layer, &node.element)
+            .iter()
+            .all(|p| WALKED.contains(&&*p.prop_name));
+        // A property connected to another element's is evaluated from there.
+        let unconnected = WALKED.iter().all(|name| {
+            ufbx::find_prop(&node.element.props, name)
+                .is_none_or(|p| !p.flags.has_any(ufbx::PropFlags::CONNECTED))
+        });
+        let no_pivots = PIVOTS
+            .iter()
+            .all(|name| static_vec3(node, name).is_none_or(|v| v == [0.0; 3]));
+        if !(only_lcl && unconnected && no_pivots) {
+            return None;
+        }
+        let euler = |name: &str| {
+            let [x, y, z] = static_vec3(node, name).unwrap_or([0.0; 3]);
+            quat(ufbx::euler_to_quat(
+                ufbx::Vec3 { x, y, z },
+                ufbx::RotationOrder::Xyz,
+            ))
+        };
+        let (order, pre, post_inverse) = if node.use_rotation_space {
+            (
+                node.rotation_order,
+                euler("PreRotation"),
+                euler("PostRotation").conjugate(),
+            )
+        } else {
+            (ufbx::RotationOrder::Xyz, DQuat::IDENTITY, DQuat::IDENTITY)
+        };
+        Some(Walk {
+            translation: Property::new(layer, node, WALKED[0], 0.0),
+            rotation: Property::new(layer, node, WALKED[1], 0.0),
+            scale: Property::new(layer, node, WALKED[2], 1.0),
+            order,
+            pre,
+            post_inverse,
+        })
+    }
+
+    /// Fresh cursors: translation, rotation and scale, three components each.
+    fn cursors(&self) -> [[usize; 3]; 3] {
+        [[0; 3]; 3]
+    }
+
+    /// The node's local transform at `t` (times only grow between calls with `cursors`).
+    #[inline]
+    fn at(&self, cursors: &mut [[usize; 3]; 3], t: f64) -> Trs {
+        let [tx, ty, tz] = self.translation.at(&mut cursors[0], t);
+        let [rx, ry, rz] = self.rotation.at(&mut cursors[1], t);
+        let [sx, sy, sz] = self.scale.at(&mut cursors[2], t);
+        let euler = quat(ufbx::euler_to_quat(
+            ufbx::Vec3 {
+                x: rx,
+                y: ry,
+                z: rz,
+            },
+            self.order,
+        ));
+        Trs {
+            translation: DVec3::new(tx, ty, tz),
+            rotation: self.pre * euler * self.post_inverse,
+            scale: DVec3::new(sx, sy, sz),
+        }
+    }
+
+    /// Whether the walk gives what ufbx gives at [`CHECKS`] frames spread over `times`
+    /// (first and last among them).
+    fn agrees(&self, anim: &ufbx::Anim, node: &ufbx::Node, times: &[f64]) -> bool {
+        let mut cursors = self.cursors();
+        let last = times.len().saturating_sub(1);
+        let checks = CHECKS.min(times.len());
+        (0..checks).all(|c| {
+            let f = if checks > 1 {
+                c * last / (checks - 1)
+            } else {
+                0
+            };
+            let t = times[f];
+            let ours = self.at(&mut cursors, t);
+            let theirs = trs(&ufbx::evaluate_transform(anim, node, t));
+            let close = |a: DVec3, b: DVec3| a.distance(b) <= AGREE * (1.0 + b.length());
+            ours.rotation.dot(theirs.rotation).abs() >= 1.0 - AGREE
+                && close(ours.translation, theirs.translation)
+                && close(ours.scale, theirs.scale)
+        })
+    }
+}
+
+fn quat(q: ufbx::Quat) -> DQuat {
+    DQuat::from_xyzw(q.x, q.y, q.z, q.w)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every joint of the bundled walk (Blender: `Lcl` curves in one layer) takes the walk,
+    /// and the walk gives what ufbx gives at every frame.
+    #[test]
+    fn the_walk_agrees_with_ufbx_at_every_frame() {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../examples/data/m21-walk.fbx"
+        );
+        let file = super::super::FbxFile::open(path).unwrap();
+        let scene = file.scene();
+        let stack = &scene.anim_stacks[0];
+        let nodes: Vec<&ufbx::Node> = scene.nodes.iter().map(|n| &**n).collect();
+        let timeline = Timeline::uniform(stack.time_begin, 1.0 / 60.0, 170).unwrap();
+        let mut walks = 0;
+        for node in nodes.iter().filter(|n| n.bone.is_some()) {
+            let walk = Walk::plan(stack, node).expect("a walked bone");
+            walks += 1;
+            let mut cursors = walk.cursors();
+            for &t in &timeline.times() {
+                let ours = walk.at(&mut cursors, t);
+                let theirs = trs(&ufbx::evaluate_transform(&stack.anim, node, t));
+                assert!(
+                    ours.rotation.dot(theirs.rotation).abs() > 1.0 - 1e-12,
+                    "{t}"
+                );
+                assert!(ours.translation.distance(theirs.translation) < 1e-9, "{t}");
+                assert!(ours.scale.distance(theirs.scale) < 1e-12, "{t}");
+            }
+        }
+        assert_eq!(walks, 21);
+        // The root and its axis turn are ufbx's.
+        assert!(Walk::plan(stack, nodes[0]).is_none());
+    }
+
+    #[test]
+    fn a_curve_walked_forward_or_back_gives_ufbxs_values() {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../examples/data/m21-walk.fbx"
+        );
+        let file = super::super::FbxFile::open(path).unwrap();
+        let curve = &file.scene().anim_curves[100];
+        let (lo, hi) = (curve.min_time, curve.max_time);
+        let mut cursor = 0;
+        // Before, inside (on keys and between) and after the keys, then back again.
+        let times: Vec<f64> = (-20..=400)
+            .map(|i| lo + (hi - lo) * f64::from(i) / 370.0)
+            .chain([lo, 0.5 * (lo + hi)])
+            .collect();
+        for &t in &times {
+            let ours = evaluate(curve, &mut cursor, t, -7.0);
+            assert_eq!(ours, ufbx::evaluate_curve(curve, t, -7.0), "{t}");
+        }
+    }
+}
