@@ -6,14 +6,15 @@
 //! animated in the stack's only layer (whose values ufbx takes as they are), no pivots,
 //! offsets, connections, compensations or special inheritance. For those, [`Walk`] does ufbx's own arithmetic on the same curves, walking
 //! them in time order: the key at or before the time and the one after it, the same linear or
-//! constant interpolation (ufbx's `evaluate_curve` for cubic segments and extrapolation), the
+//! constant interpolation (ufbx's `evaluate_curve` for cubic segments and extrapolation; a
+//! curve that holds one value is that value), the
 //! same Euler angles to quaternion (ufbx's `euler_to_quat`) and `pre * R * post⁻¹`. A node
 //! takes that walk only when it agrees with ufbx at frames spread over the clip; any other
 //! node is evaluated by ufbx at every frame.
 
 use glam::{DQuat, DVec3};
 
-use super::read::trs;
+use super::read::{trs, Constants};
 use crate::formats::nodes::{Motion, Trs};
 use crate::timeline::Timeline;
 
@@ -37,6 +38,7 @@ impl Evaluated {
         nodes: &[&ufbx::Node],
         joints: &[usize],
         timeline: &Timeline,
+        constants: &Constants,
     ) -> Evaluated {
         let anim = &stack.anim;
         let times = timeline.times();
@@ -44,7 +46,7 @@ impl Evaluated {
         let mut locals = vec![Trs::default(); times.len() * n];
         for (k, &i) in joints.iter().enumerate() {
             let node = nodes[i];
-            match Walk::plan(stack, node).filter(|w| w.agrees(anim, node, &times)) {
+            match Walk::plan(stack, node, constants).filter(|w| w.agrees(anim, node, &times)) {
                 Some(walk) => {
                     let mut cursors = walk.cursors();
                     for (f, &t) in times.iter().enumerate() {
@@ -74,7 +76,7 @@ impl Motion for Evaluated {
 }
 
 /// One `Lcl` property of a node: its value outside the animation, or the layer's value and
-/// curves (one per component, where there is one).
+/// curves (one per component, where there is one; none where a curve holds one value).
 struct Property<'a> {
     value: [f64; 3],
     curves: [Option<&'a ufbx::AnimCurve>; 3],
@@ -86,15 +88,22 @@ impl<'a> Property<'a> {
         node: &'a ufbx::Node,
         name: &str,
         default: f64,
+        constants: &Constants,
     ) -> Property<'a> {
         match ufbx::find_anim_prop(layer, &node.element, name) {
             Some(prop) => {
                 let v = &prop.anim_value.default_value;
-                let c = &prop.anim_value.curves;
-                Property {
-                    value: [v.x, v.y, v.z],
-                    curves: [c[0].as_deref(), c[1].as_deref(), c[2].as_deref()],
+                let mut value = [v.x, v.y, v.z];
+                let mut curves: [Option<&ufbx::AnimCurve>; 3] = [None; 3];
+                for (c, curve) in prop.anim_value.curves.iter().enumerate() {
+                    if let Some(curve) = curve.as_deref() {
+                        match constants.get(curve) {
+                            Some(v) => value[c] = v,
+                            None => curves[c] = Some(curve),
+                        }
+                    }
                 }
+                Property { value, curves }
             }
             None => Property {
                 value: static_vec3(node, name).unwrap_or([default; 3]),
@@ -107,9 +116,9 @@ impl<'a> Property<'a> {
     #[inline]
     fn at(&self, cursors: &mut [usize; 3], t: f64) -> [f64; 3] {
         let mut out = self.value;
-        for c in 0..3 {
-            if let Some(curve) = self.curves[c] {
-                out[c] = evaluate(curve, &mut cursors[c], t, out[c]);
+        for ((value, curve), cursor) in out.iter_mut().zip(&self.curves).zip(cursors) {
+            if let Some(curve) = curve {
+                *value = evaluate(curve, cursor, t, *value);
             }
         }
         out
@@ -185,7 +194,11 @@ const PIVOTS: [&str; 4] = [
 
 impl<'a> Walk<'a> {
     /// The walk of `node` over `stack`, if the node is one a walk can follow.
-    fn plan(stack: &'a ufbx::AnimStack, node: &'a ufbx::Node) -> Option<Walk<'a>> {
+    fn plan(
+        stack: &'a ufbx::AnimStack,
+        node: &'a ufbx::Node,
+        constants: &Constants,
+    ) -> Option<Walk<'a>> {
         let anim = &stack.anim;
         if stack.layers.len() != 1 {
             return None;
@@ -242,9 +255,9 @@ impl<'a> Walk<'a> {
             (ufbx::RotationOrder::Xyz, DQuat::IDENTITY, DQuat::IDENTITY)
         };
         Some(Walk {
-            translation: Property::new(layer, node, WALKED[0], 0.0),
-            rotation: Property::new(layer, node, WALKED[1], 0.0),
-            scale: Property::new(layer, node, WALKED[2], 1.0),
+            translation: Property::new(layer, node, WALKED[0], 0.0, constants),
+            rotation: Property::new(layer, node, WALKED[1], 0.0, constants),
+            scale: Property::new(layer, node, WALKED[2], 1.0, constants),
             order,
             pre,
             post_inverse,
@@ -323,7 +336,7 @@ mod tests {
         let timeline = Timeline::uniform(stack.time_begin, 1.0 / 60.0, 170).unwrap();
         let mut walks = 0;
         for node in nodes.iter().filter(|n| n.bone.is_some()) {
-            let walk = Walk::plan(stack, node).expect("a walked bone");
+            let walk = Walk::plan(stack, node, &Constants::none()).expect("a walked bone");
             walks += 1;
             let mut cursors = walk.cursors();
             for &t in &timeline.times() {
@@ -339,7 +352,7 @@ mod tests {
         }
         assert_eq!(walks, 21);
         // The root and its axis turn are ufbx's.
-        assert!(Walk::plan(stack, nodes[0]).is_none());
+        assert!(Walk::plan(stack, nodes[0], &Constants::none()).is_none());
     }
 
     #[test]

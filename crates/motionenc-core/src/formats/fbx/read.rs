@@ -1,6 +1,7 @@
 //! Reading an FBX file's animation stacks into clips (see the module's documentation).
 
 use std::fmt;
+use std::io::Read as _;
 use std::path::{Path, PathBuf};
 
 use glam::{DQuat, DVec3};
@@ -67,15 +68,27 @@ impl fmt::Debug for FbxFile {
 }
 
 impl FbxFile {
-    /// Loads the FBX file at `path` (binary or ASCII).
+    /// Loads the FBX file at `path` (binary or ASCII). ufbx reads it as a stream, so the file
+    /// is never in memory whole beside the scene.
     pub fn open(path: impl AsRef<Path>) -> Result<FbxFile, FbxError> {
         let path = path.as_ref();
         let at = |kind: Kind| FbxError {
             path: Some(path.to_path_buf()),
             kind,
         };
-        let bytes = std::fs::read(path).map_err(|e| at(Kind::Io(e)))?;
-        let scene = load(&bytes).map_err(at)?;
+        let io = |e| at(Kind::Io(e));
+        let mut file = std::fs::File::open(path).map_err(io)?;
+        let size = file.metadata().map_err(io)?.len();
+        let mut head = Vec::with_capacity(HEAD);
+        (&mut file)
+            .take(HEAD as u64)
+            .read_to_end(&mut head)
+            .map_err(io)?;
+        check_head(&head).map_err(at)?;
+        let size = usize::try_from(size).unwrap_or(usize::MAX);
+        let (opts, limit) = options(size);
+        let scene = ufbx::load_stream_prefix(ufbx::Stream::File(file), &head, opts)
+            .map_err(|e| at(load_error(&e, limit, size, || file_cut_short(path))))?;
         Ok(FbxFile {
             path: Some(path.to_path_buf()),
             scene,
@@ -174,8 +187,13 @@ impl FbxFile {
         let nodes: Vec<&ufbx::Node> = scene.nodes.iter().map(|n| &**n).collect();
         let mut notes = Vec::new();
 
+        // Whether each node other than a bone moves (a bone is a joint whether it moves or not;
+        // asking would read all its keys).
         let moving: Vec<bool> = match stack {
-            Some((_, stack)) => nodes.iter().map(|n| moves(stack, n)).collect(),
+            Some((_, stack)) => nodes
+                .iter()
+                .map(|n| n.bone.is_none() && moves(stack, n))
+                .collect(),
             None => vec![false; nodes.len()],
         };
         let tree = hierarchy(&nodes, |i| trs(&nodes[i].local_transform))?;
@@ -207,8 +225,9 @@ impl FbxFile {
         let (timeline, motion, info) = match stack {
             Some((s, stack)) => {
                 let name = self.info(s).label();
-                let timeline = frames(scene, stack, &name, &tree, &nodes, &joints, &mut notes)?;
-                let motion = Evaluated::new(stack, &nodes, &joints, &timeline);
+                let (timeline, constants) =
+                    frames(scene, stack, &name, &tree, &nodes, &joints, &mut notes)?;
+                let motion = Evaluated::new(stack, &nodes, &joints, &timeline, &constants);
                 (timeline, motion, Some(self.info(s)))
             }
             None => {
@@ -257,15 +276,23 @@ impl FbxFile {
     }
 }
 
-/// Loads a scene from FBX bytes with the options this reader relies on.
-fn load(bytes: &[u8]) -> Result<ufbx::SceneRoot, Kind> {
-    if bytes.is_empty() {
+/// How much of a file [`check_head`] looks at.
+const HEAD: usize = 64;
+
+/// Whether a file starting with `head` may be FBX: not empty, and not a file of another kind.
+fn check_head(head: &[u8]) -> Result<(), Kind> {
+    if head.is_empty() {
         return Err(Kind::Empty);
     }
-    if let Some(kind) = sniff::kind(bytes).filter(|&k| k != sniff::FBX && k != sniff::FBX_TEXT) {
-        return Err(Kind::NotFbx(kind));
+    match sniff::kind(head) {
+        Some(k) if k != sniff::FBX && k != sniff::FBX_TEXT => Err(Kind::NotFbx(k)),
+        _ => Ok(()),
     }
-    let limit = MEMORY_BASE.saturating_add(bytes.len().saturating_mul(MEMORY_PER_BYTE));
+}
+
+/// The options this reader loads a file of `size` bytes with, and its memory limit.
+fn options(size: usize) -> (ufbx::LoadOpts<'static>, usize) {
+    let limit = MEMORY_BASE.saturating_add(size.saturating_mul(MEMORY_PER_BYTE));
     let allocator = || ufbx::AllocatorOpts {
         allocator: ufbx::Allocator::Libc,
         memory_limit: limit,
@@ -287,11 +314,24 @@ fn load(bytes: &[u8]) -> Result<ufbx::SceneRoot, Kind> {
         node_depth_limit: DEPTH_LIMIT,
         ..Default::default()
     };
-    ufbx::load_memory(bytes, opts).map_err(|e| load_error(&e, limit, bytes))
+    (opts, limit)
+}
+
+/// Loads a scene from FBX bytes.
+fn load(bytes: &[u8]) -> Result<ufbx::SceneRoot, Kind> {
+    check_head(&bytes[..bytes.len().min(HEAD)])?;
+    let (opts, limit) = options(bytes.len());
+    ufbx::load_memory(bytes, opts)
+        .map_err(|e| load_error(&e, limit, bytes.len(), || bytes_cut_short(bytes)))
 }
 
 /// What a ufbx loading error means for the user.
-fn load_error(error: &ufbx::Error, limit: usize, bytes: &[u8]) -> Kind {
+fn load_error(
+    error: &ufbx::Error,
+    limit: usize,
+    bytes: usize,
+    cut_short: impl FnOnce() -> bool,
+) -> Kind {
     use ufbx::ErrorType as E;
     // ufbx's own text: `ufbx v0.x.y error: DESCRIPTION (INFO)` on the first line.
     let mut buffer = [0u8; 1024];
@@ -305,53 +345,84 @@ fn load_error(error: &ufbx::Error, limit: usize, bytes: &[u8]) -> Kind {
         .map_or("", |(_, info)| info);
     match error.type_ {
         // ufbx calls a file of a header and nothing else empty.
-        E::EmptyFile if !bytes.is_empty() => Kind::Truncated,
+        E::EmptyFile if bytes > 0 => Kind::Truncated,
         E::EmptyFile => Kind::Empty,
         E::TruncatedFile => Kind::Truncated,
-        // A binary file cut short often fails inside the data it lost (a deflated array, a
-        // record): say what happened to it.
-        _ if binary_cut_short(bytes) => Kind::Truncated,
         E::UnrecognizedFileFormat => Kind::Unrecognised,
         E::UnsupportedVersion => Kind::UnsupportedVersion(info.to_string()),
         E::MemoryLimit | E::AllocationLimit | E::OutOfMemory => Kind::MemoryLimit {
             limit_mb: limit >> 20,
-            bytes: bytes.len(),
+            bytes,
         },
         E::NodeDepthLimit => Kind::DepthLimit(DEPTH_LIMIT),
+        // A binary file cut short often fails inside the data it lost (a deflated array, a
+        // record): say what happened to it.
+        _ if cut_short() => Kind::Truncated,
         _ => Kind::Malformed(lowercase_first(message)),
     }
 }
 
-/// Whether `bytes` are a binary FBX file whose top-level records run past its end. Each
-/// record starts with the offset of its end (4 bytes before version 7500, 8 from it), and the
-/// list ends with a record of zeros.
-fn binary_cut_short(bytes: &[u8]) -> bool {
-    const HEADER: usize = 27;
-    if !bytes.starts_with(b"Kaydara FBX Binary") || bytes.len() < HEADER {
-        return bytes.starts_with(b"Kaydara FBX Binary");
+/// Whether a binary FBX file of `len` bytes has top-level records that run past its end, with
+/// `read_at(pos, buf)` reading its bytes at `pos` (false where it cannot). Each record starts
+/// with the offset of its end (4 bytes before version 7500, 8 from it), and the list ends with
+/// a record of zeros.
+fn binary_cut_short(len: u64, mut read_at: impl FnMut(u64, &mut [u8]) -> bool) -> bool {
+    const HEADER: u64 = 27;
+    let mut head = [0u8; HEADER as usize];
+    if !read_at(0, &mut head) {
+        return len >= 18 && read_at(0, &mut head[..18]) && head.starts_with(b"Kaydara FBX Binary");
     }
-    let version = u32::from_le_bytes([bytes[23], bytes[24], bytes[25], bytes[26]]);
+    if !head.starts_with(b"Kaydara FBX Binary") {
+        return false;
+    }
+    let version = u32::from_le_bytes([head[23], head[24], head[25], head[26]]);
     let width = if version >= 7500 { 8 } else { 4 };
     let mut pos = HEADER;
     loop {
-        let Some(field) = bytes.get(pos..pos + width) else {
+        let mut field = [0u8; 8];
+        if pos + width as u64 > len || !read_at(pos, &mut field[..width]) {
             return true;
-        };
-        let end = field
-            .iter()
-            .rev()
-            .fold(0u64, |acc, &b| (acc << 8) | u64::from(b));
+        }
+        let end = u64::from_le_bytes(field);
         if end == 0 {
             return false;
         }
-        if end > bytes.len() as u64 {
+        if end > len {
             return true;
         }
-        if end <= pos as u64 {
+        if end <= pos {
             return false;
         }
-        pos = end as usize;
+        pos = end;
     }
+}
+
+/// [`binary_cut_short`] of bytes in memory.
+fn bytes_cut_short(bytes: &[u8]) -> bool {
+    binary_cut_short(bytes.len() as u64, |pos, buf| {
+        let at = usize::try_from(pos).ok();
+        match at.and_then(|p| bytes.get(p..p.checked_add(buf.len())?)) {
+            Some(src) => {
+                buf.copy_from_slice(src);
+                true
+            }
+            None => false,
+        }
+    })
+}
+
+/// [`binary_cut_short`] of the file at `path`.
+fn file_cut_short(path: &Path) -> bool {
+    use std::io::{Seek, SeekFrom};
+    let Ok(mut file) = std::fs::File::open(path) else {
+        return false;
+    };
+    let Ok(len) = file.metadata().map(|m| m.len()) else {
+        return false;
+    };
+    binary_cut_short(len, |pos, buf| {
+        file.seek(SeekFrom::Start(pos)).is_ok() && file.read_exact(buf).is_ok()
+    })
 }
 
 fn lowercase_first(s: &str) -> String {
@@ -483,7 +554,8 @@ fn skeleton(
 }
 
 /// The frames of `stack` (see the module's documentation), after checking the skeleton's keys
-/// (finite, in time order) and that the frames are not more than those keys allow.
+/// (finite, in time order) and that the frames are not more than those keys allow; and the
+/// curves that hold one value.
 fn frames(
     scene: &ufbx::Scene,
     stack: &ufbx::AnimStack,
@@ -492,7 +564,7 @@ fn frames(
     nodes: &[&ufbx::Node],
     joints: &[usize],
     notes: &mut Vec<String>,
-) -> Result<Timeline, Kind> {
+) -> Result<(Timeline, Constants), Kind> {
     let fps = scene.settings.frames_per_second;
     if !(fps.is_finite() && fps > 0.0) {
         return Err(Kind::FrameRate(fps));
@@ -524,48 +596,14 @@ fn frames(
             })
         })
         .collect();
-    for &(node, property, curve) in &curves {
-        let mut previous = f64::NEG_INFINITY;
-        for (key, k) in curve.keyframes.iter().enumerate() {
-            let at = || (name.to_string(), tree.label(node), property.to_string());
-            if !(k.time.is_finite() && k.value.is_finite()) {
-                let (animation, node, property) = at();
-                return Err(Kind::NotFiniteKey {
-                    animation,
-                    node,
-                    property,
-                    key,
-                });
-            }
-            if k.time < previous {
-                let (animation, node, property) = at();
-                return Err(Kind::KeysGoBack {
-                    animation,
-                    node,
-                    property,
-                    key,
-                    time: k.time,
-                    previous,
-                });
-            }
-            previous = k.time;
-        }
-    }
-    let curves: Vec<&ufbx::AnimCurve> = curves.into_iter().map(|(_, _, c)| c).collect();
-    let keys: usize = curves.iter().map(|c| c.keyframes.len()).sum();
+    let keys: usize = curves.iter().map(|(_, _, c)| c.keyframes.len()).sum();
     if end == begin {
         // A stack that declares no span: its keys' span, if they have one.
-        let first = curves
-            .iter()
-            .filter_map(|c| c.keyframes.first())
-            .map(|k| k.time);
-        let last = curves
-            .iter()
-            .filter_map(|c| c.keyframes.last())
-            .map(|k| k.time);
+        let first = curves.iter().filter_map(|(_, _, c)| c.keyframes.first());
+        let last = curves.iter().filter_map(|(_, _, c)| c.keyframes.last());
         let (lo, hi) = (
-            first.fold(f64::INFINITY, f64::min),
-            last.fold(f64::NEG_INFINITY, f64::max),
+            first.map(|k| k.time).fold(f64::INFINITY, f64::min),
+            last.map(|k| k.time).fold(f64::NEG_INFINITY, f64::max),
         );
         if lo.is_finite() && hi.is_finite() && hi > lo {
             notes.push(format!(
@@ -590,23 +628,56 @@ fn frames(
         return Err(too_long(span_frames));
     }
     let frames = span_frames as usize;
-    // Keys within the span that are off the grid.
+    // One pass over the keys: finite, in time order, and (within the span) on the grid or not;
+    // and which curves hold one value.
     let tolerance = GRID_TOLERANCE * step;
     let mut off: Vec<f64> = Vec::new();
-    for curve in &curves {
-        for key in curve.keyframes.iter() {
-            let t = key.time;
-            if !(t >= begin - tolerance && t <= end + tolerance) {
-                continue;
+    let mut constants = Constants(vec![None; scene.anim_curves.len()]);
+    for &(node, property, curve) in &curves {
+        let mut previous = f64::NEG_INFINITY;
+        let first = curve.keyframes.first().map_or(0.0, |k| k.value);
+        let mut one_value = true;
+        for (key, k) in curve.keyframes.iter().enumerate() {
+            one_value &= k.value == first && k.interpolation != ufbx::Interpolation::Cubic;
+            let t = k.time;
+            let at = || (name.to_string(), tree.label(node), property.to_string());
+            if !(t.is_finite() && k.value.is_finite()) {
+                let (animation, node, property) = at();
+                return Err(Kind::NotFiniteKey {
+                    animation,
+                    node,
+                    property,
+                    key,
+                });
             }
-            let i = ((t - begin) * fps).round();
-            if (t - (begin + i * step)).abs() > tolerance {
-                off.push(t);
+            if t < previous {
+                let (animation, node, property) = at();
+                return Err(Kind::KeysGoBack {
+                    animation,
+                    node,
+                    property,
+                    key,
+                    time: t,
+                    previous,
+                });
+            }
+            previous = t;
+            if t >= begin - tolerance && t <= end + tolerance {
+                // The nearest frame (a cast, not `round`: this runs for every key).
+                let i = ((t - begin) * fps + 0.5).max(0.0) as u64 as f64;
+                if (t - (begin + i * step)).abs() > tolerance {
+                    off.push(t);
+                }
+            }
+        }
+        if one_value && !curve.keyframes.is_empty() && repeats_ends(curve) {
+            if let Some(c) = constants.0.get_mut(curve.element.typed_id as usize) {
+                *c = Some(first);
             }
         }
     }
     if off.is_empty() {
-        return Ok(Timeline::uniform(begin, step, frames)?);
+        return Ok((Timeline::uniform(begin, step, frames)?, constants));
     }
     let mut times: Vec<f64> = (0..frames).map(|i| begin + i as f64 * step).collect();
     times.extend(off);
@@ -619,5 +690,33 @@ fn frames(
         "keys of animation {name} are off its {fps} fps grid: its frames are the grid's and the \
          keys' own times (a variable frame rate)"
     ));
-    Ok(Timeline::variable(times)?)
+    Ok((Timeline::variable(times)?, constants))
+}
+
+/// The one value of each curve (by its index in the scene) that holds one at every time: keys
+/// of one value, no cubic segment, extrapolated by repeating them. Blender writes such curves
+/// for every bone's translation and scale; a walk need not read them.
+pub(super) struct Constants(Vec<Option<f64>>);
+
+impl Constants {
+    /// None known.
+    #[cfg(test)]
+    pub fn none() -> Constants {
+        Constants(Vec::new())
+    }
+
+    /// The one value of `curve`, if it has one.
+    pub fn get(&self, curve: &ufbx::AnimCurve) -> Option<f64> {
+        self.0
+            .get(curve.element.typed_id as usize)
+            .copied()
+            .flatten()
+    }
+}
+
+/// Whether `curve` is extrapolated before and after its keys by repeating them.
+fn repeats_ends(curve: &ufbx::AnimCurve) -> bool {
+    use ufbx::ExtrapolationMode::{Constant, Mirror, Repeat};
+    let repeats = |e: &ufbx::Extrapolation| matches!(e.mode, Constant | Repeat | Mirror);
+    repeats(&curve.pre_extrapolation) && repeats(&curve.post_extrapolation)
 }

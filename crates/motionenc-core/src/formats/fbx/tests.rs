@@ -475,3 +475,141 @@ fn a_span_of_years_over_few_keys_is_an_error_not_an_allocation() {
         "{err}"
     );
 }
+
+/// `doc` cut to the first `n` keys of every curve, its stack and take ending at the last.
+fn cut(doc: &mut Document, n: usize) {
+    let mut stop = 0;
+    for record in &mut doc.record_mut("Objects").children {
+        if record.name != "AnimationCurve" {
+            continue;
+        }
+        for child in &mut record.children {
+            match (child.name.as_str(), &mut child.values[0]) {
+                ("KeyTime", Value::I64s(times)) => {
+                    times.truncate(n);
+                    stop = stop.max(*times.last().unwrap());
+                }
+                ("KeyValueFloat", Value::F32s(values)) => values.truncate(n),
+                ("KeyAttrRefCount", Value::I32s(counts)) => *counts = vec![n as i32],
+                _ => {}
+            }
+        }
+    }
+    let stack = object(doc, "AnimStack", "Scene");
+    for name in ["LocalStop", "ReferenceStop"] {
+        set_property(stack, name, "KTime", vec![Value::I64(stop)]);
+    }
+    let take = doc.record_mut("Takes").child_mut("Take");
+    for name in ["LocalTime", "ReferenceTime"] {
+        take.child_mut(name).values[1] = Value::I64(stop);
+    }
+}
+
+/// `doc` with only the models called `keep` (and what belongs to them: attributes, curve
+/// nodes, curves and their connections).
+fn keep_models(doc: &mut Document, keep: &[&str]) {
+    use std::collections::HashSet;
+    let links: Vec<(i64, i64)> = doc
+        .records
+        .iter()
+        .find(|r| r.name == "Connections")
+        .unwrap()
+        .children
+        .iter()
+        .map(|c| (id(&c.values[1]), id(&c.values[2])))
+        .collect();
+    let objects = &doc.record_mut("Objects").children;
+    let class = |r: &Record| {
+        text(&r.values[1])
+            .rsplit('\x01')
+            .next()
+            .unwrap()
+            .to_string()
+    };
+    let mut kept: HashSet<i64> = objects
+        .iter()
+        .filter(|r| {
+            let c = class(r);
+            !["Model", "NodeAttribute", "AnimCurveNode", "AnimCurve"].contains(&c.as_str())
+                || (c == "Model" && keep.contains(&text(&r.values[1]).split('\0').next().unwrap()))
+        })
+        .map(|r| id(&r.values[0]))
+        .collect();
+    let class_of: std::collections::HashMap<i64, String> = objects
+        .iter()
+        .map(|r| (id(&r.values[0]), class(r)))
+        .collect();
+    let is = |id: i64, c: &str| class_of.get(&id).is_some_and(|k| k == c);
+    // Attributes of kept models and curve nodes on them, then the curves on those.
+    for (part, owner) in [
+        ("NodeAttribute", "Model"),
+        ("AnimCurveNode", "Model"),
+        ("AnimCurve", "AnimCurveNode"),
+    ] {
+        for &(child, parent) in &links {
+            if is(child, part) && is(parent, owner) && kept.contains(&parent) {
+                kept.insert(child);
+            }
+        }
+    }
+    let objects = &mut doc.record_mut("Objects").children;
+    objects.retain(|r| kept.contains(&id(&r.values[0])));
+    doc.record_mut("Connections").children.retain(|c| {
+        let (child, parent) = (id(&c.values[1]), id(&c.values[2]));
+        kept.contains(&child) && (parent == 0 || kept.contains(&parent))
+    });
+}
+
+/// The fuzz target's seeds (`fuzz/seeds/fbx`): the bundled walk's first four joints (its
+/// armature, hips and left leg) cut to three keys a curve, as binary FBX 7.4, as 7.5 (64-bit
+/// record offsets) and as FBX text.
+fn seeds() -> Vec<(&'static str, Vec<u8>)> {
+    let mut doc = walk_records();
+    keep_models(&mut doc, &["Armature", "Hips", "LeftUpLeg", "LeftLeg"]);
+    cut(&mut doc, 3);
+    let mut wide = doc.clone();
+    wide.version = 7500;
+    vec![
+        ("m21-walk-3keys-7400.fbx", doc.to_binary()),
+        ("m21-walk-3keys-7500.fbx", wide.to_binary()),
+        ("m21-walk-3keys-ascii.fbx", doc.to_ascii().into_bytes()),
+    ]
+}
+
+#[test]
+fn the_walk_cut_short_reads_as_its_first_frames_in_every_form_of_the_file() {
+    let whole = read_clip(&bundled("m21-walk.fbx"), None).unwrap().clip;
+    let whole = fk::clip_world_positions(&whole);
+    let seeds = seeds();
+    for (name, bytes) in &seeds {
+        let clip = read_bytes(name, bytes)
+            .unwrap_or_else(|e| panic!("{name}: {e}"))
+            .clip;
+        assert_eq!(clip.frames(), 3, "{name}");
+        let names: Vec<&str> = clip.skeleton().joints().iter().map(|j| &*j.name).collect();
+        assert_eq!(names, ["Hips", "LeftUpLeg", "LeftLeg"], "{name}");
+        // The hips and left leg are the whole walk's first three joints.
+        let ours = fk::clip_world_positions(&clip);
+        for f in 0..3 {
+            for k in 0..3 {
+                let d = ours[f * 3 + k].distance(whole[f * 21 + k]);
+                assert!(d < 1e-3, "{name}: frame {f} joint {k}: {d}");
+            }
+        }
+    }
+    // The committed seeds are these (`MOTIONENC_WRITE_FUZZ_SEEDS=1` writes them again).
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../fuzz/seeds/fbx");
+    for (name, bytes) in &seeds {
+        let path = dir.join(name);
+        if std::env::var_os("MOTIONENC_WRITE_FUZZ_SEEDS").is_some() {
+            std::fs::create_dir_all(&dir).unwrap();
+            std::fs::write(&path, bytes).unwrap();
+        }
+        let committed = std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        assert!(
+            &committed == bytes,
+            "{} is not the walk cut as this test cuts it",
+            path.display()
+        );
+    }
+}
