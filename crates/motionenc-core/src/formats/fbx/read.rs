@@ -197,6 +197,7 @@ impl FbxFile {
             None => vec![false; nodes.len()],
         };
         let tree = hierarchy(&nodes, |i| trs(&nodes[i].local_transform))?;
+        two_parents(&tree, &nodes)?;
         let joints = skeleton(&tree, &nodes, scene, &moving, &mut notes)?;
         let mut is_joint = vec![false; nodes.len()];
         for &i in &joints {
@@ -358,6 +359,11 @@ fn load_error(
         // A binary file cut short often fails inside the data it lost (a deflated array, a
         // record): say what happened to it.
         _ if cut_short() => Kind::Truncated,
+        _ if message.eq_ignore_ascii_case("not an fbx file") => Kind::Unrecognised,
+        // Most of ufbx's checks carry no text.
+        _ if message.is_empty() || message.eq_ignore_ascii_case("unknown error") => {
+            Kind::Malformed(String::from("ufbx cannot parse it (and says no more)"))
+        }
         _ => Kind::Malformed(lowercase_first(message)),
     }
 }
@@ -427,10 +433,9 @@ fn file_cut_short(path: &Path) -> bool {
 
 fn lowercase_first(s: &str) -> String {
     let mut chars = s.chars();
-    match chars.next() {
-        Some(c) => c.to_lowercase().chain(chars).collect(),
-        None => String::from("(ufbx gives no reason)"),
-    }
+    chars
+        .next()
+        .map_or_else(String::new, |c| c.to_lowercase().chain(chars).collect())
 }
 
 pub(super) fn trs(t: &ufbx::Transform) -> Trs {
@@ -461,6 +466,35 @@ fn hierarchy(
             })
             .collect(),
     )
+}
+
+/// An error naming a node the file connects to two parent nodes (ufbx keeps the last of them
+/// without a word, which would move the joint elsewhere in the skeleton).
+fn two_parents(tree: &Hierarchy, nodes: &[&ufbx::Node]) -> Result<(), nodes::NodesError> {
+    for (i, node) in nodes.iter().enumerate() {
+        let mut parents = node
+            .element
+            .connections_src
+            .iter()
+            .filter(|c| {
+                c.dst.type_ == ufbx::ElementType::Node
+                    && c.src_prop.is_empty()
+                    && c.dst_prop.is_empty()
+            })
+            .map(|c| c.dst.typed_id as usize)
+            .filter(|&p| p < nodes.len());
+        let Some(first) = parents.next() else {
+            continue;
+        };
+        if let Some(second) = parents.find(|&p| p != first) {
+            return Err(nodes::NodesError::TwoParents {
+                node: tree.label(i),
+                first: tree.label(first),
+                second: tree.label(second),
+            });
+        }
+    }
+    Ok(())
 }
 
 /// Whether `node`'s transform changes over `stack`: one of its transform properties has a

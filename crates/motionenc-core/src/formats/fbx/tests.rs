@@ -613,3 +613,40 @@ fn the_walk_cut_short_reads_as_its_first_frames_in_every_form_of_the_file() {
         );
     }
 }
+
+/// Adds the connection `child` -> `parent` (object to object) to `doc`.
+fn connect(doc: &mut Document, child: i64, parent: i64) {
+    doc.record_mut("Connections").children.push(Record {
+        name: String::from("C"),
+        values: vec![Value::Str(b"OO".to_vec()), Value::I64(child), Value::I64(parent)],
+        children: Vec::new(),
+    });
+}
+
+fn model_id(doc: &mut Document, name: &str) -> i64 {
+    id(&object(doc, "Model", name).values[0])
+}
+
+#[test]
+fn a_second_parent_or_a_cycle_in_the_connections_is_refused_naming_the_node() {
+    // `LeftLeg` connected under `RightArm` too: ufbx would keep the second parent and move the
+    // leg to the arm without a word.
+    let mut doc = walk_records();
+    let (leg, arm) = (model_id(&mut doc, "LeftLeg"), model_id(&mut doc, "RightArm"));
+    connect(&mut doc, leg, arm);
+    let err = read_bytes("two.fbx", &doc.to_binary()).unwrap_err();
+    assert!(
+        err.to_string()
+            .ends_with("node 17 (`LeftLeg`) has two parents (3 (`LeftUpLeg`) and 15 (`RightArm`))"),
+        "{err}"
+    );
+    // `Hips` under its own grandchild: a cycle, refused by ufbx.
+    let mut doc = walk_records();
+    let (hips, knee) = (model_id(&mut doc, "Hips"), model_id(&mut doc, "LeftLeg"));
+    connect(&mut doc, hips, knee);
+    let err = read_bytes("cycle.fbx", &doc.to_binary()).unwrap_err();
+    assert!(
+        err.to_string().ends_with("not a valid FBX file: cyclic node hierarchy"),
+        "{err}"
+    );
+}
