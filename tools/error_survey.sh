@@ -22,6 +22,14 @@ head -c 5000 walk.bvh > truncated.bvh
 head -c 300 walk.mcurve > truncated.mcurve
 echo x > a_file
 printf '0.0\n0.5\n0.25\n' > times.txt
+# FBX: the bundled walk, cut short; a PNG, a BVH and text of no kind named .fbx; an empty one.
+cp "$root/examples/data/m21-walk.fbx" walk.fbx
+head -c 100000 walk.fbx > truncated.fbx
+cp image.bvh image.fbx
+cp walk.bvh bvh.fbx
+yes "not an fbx file" | head -c 4096 > garbage.fbx
+: > empty.fbx
+mkdir dir.fbx
 # .npy arrays for `fit`: a [5, 2] float64 array, one whose header claims 10^9 rows, and a
 # 1-dimensional one (header padded to 64 bytes as NumPy writes it).
 npy() {
@@ -111,6 +119,17 @@ cases=(
   "motionenc fit traj.npy --window 1"
   "motionenc fit traj.npy --encoding sine --curves 100000"
   "motionenc fit traj.npy --encoding bezier --curves 5"
+  "motionenc info missing.fbx"
+  "motionenc info truncated.fbx"
+  "motionenc info image.fbx"
+  "motionenc info bvh.fbx"
+  "motionenc info garbage.fbx"
+  "motionenc info empty.fbx"
+  "motionenc info dir.fbx"
+  "motionenc info walk.fbx --animation run"
+  "motionenc info walk.fbx --animation 3"
+  "motionenc encode truncated.fbx -o out.mcurve"
+  "motionenc compare walk.fbx truncated.fbx"
 )
 
 echo "| Command | stderr | exit |"
