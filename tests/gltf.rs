@@ -15,42 +15,8 @@ use motionenc_testdata as testdata;
 use serde_json::Value;
 
 mod common;
+use common::js::{js_dir, node, three_positions};
 use common::motionenc;
-
-/// The folder of the Node scripts, checked to be ready to run.
-fn js_dir() -> PathBuf {
-    let dir = testdata::workspace_root().join("tests/js");
-    let node = Command::new("node").arg("--version").output();
-    assert!(
-        node.is_ok_and(|o| o.status.success()),
-        "node is not installed: the glTF client tests need Node.js (>= 18) on the PATH"
-    );
-    for package in ["gltf-validator", "three"] {
-        assert!(
-            dir.join("node_modules").join(package).is_dir(),
-            "npm package `{package}` is missing: run `npm ci` in {}",
-            dir.display()
-        );
-    }
-    dir
-}
-
-/// Runs `node SCRIPT ARGS...` in `tests/js` and returns its standard output.
-fn node(script: &str, args: &[&std::ffi::OsStr]) -> String {
-    let dir = js_dir();
-    let out = Command::new("node")
-        .arg(dir.join(script))
-        .args(args)
-        .current_dir(&dir)
-        .output()
-        .expect("run node");
-    assert!(
-        out.status.success(),
-        "node {script} failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).expect("utf-8 output")
-}
 
 /// Every fixture, the bundled clips and a spread of Bandai clips.
 fn clips() -> Vec<PathBuf> {
@@ -143,57 +109,13 @@ fn every_export_passes_the_khronos_validator() {
     eprintln!("{} exports validated: 0 errors, 0 warnings", outputs.len());
 }
 
-/// World positions three.js computes for `glb` at `times` (seconds from the first frame),
-/// keyed by the file's own node names, in the order of `clip`'s joints.
-fn three_positions(glb: &Path, times: &[f64], clip: &Clip) -> Vec<Vec<DVec3>> {
-    let mut args = vec![glb.as_os_str().to_owned()];
-    args.extend(times.iter().map(|t| t.to_string().into()));
-    let args: Vec<_> = args.iter().map(|a| a.as_os_str()).collect();
-    let out: Value = serde_json::from_str(&node("world_positions.mjs", &args)).unwrap();
-    let names: Vec<&str> = out["names"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|n| n.as_str().unwrap())
-        .collect();
-    let order: Vec<usize> =
-        clip.skeleton()
-            .joints()
-            .iter()
-            .map(|j| {
-                names.iter().position(|n| *n == j.name).unwrap_or_else(|| {
-                    panic!("{}: no node `{}` in {names:?}", glb.display(), j.name)
-                })
-            })
-            .collect();
-    out["positions"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|frame| {
-            let frame = frame.as_array().unwrap();
-            order
-                .iter()
-                .map(|&i| {
-                    let p = frame[i].as_array().unwrap();
-                    DVec3::new(
-                        p[0].as_f64().unwrap(),
-                        p[1].as_f64().unwrap(),
-                        p[2].as_f64().unwrap(),
-                    )
-                })
-                .collect()
-        })
-        .collect()
-}
-
 /// Checks that three.js's world positions of `glb` at `times` are `clip`'s FK at the same
 /// times (times `scale`), within 1e-3 of the figure's size; returns the largest error (m).
 fn check_three(glb: &Path, clip: &Clip, times: &[f64]) -> f64 {
     let scale = motionenc_core::units::metres_per_unit(clip.skeleton());
     let tolerance = 1e-3 * motionenc_core::units::figure_size(clip.skeleton()) * scale;
     let start = clip.timeline().time(0);
-    let got = three_positions(glb, times, clip);
+    let got = three_positions(glb, times, clip.skeleton());
     let mut worst: f64 = 0.0;
     for (t, positions) in times.iter().zip(&got) {
         let pose = clip.pose_at(start + t);

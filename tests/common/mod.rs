@@ -3,6 +3,8 @@
 //! (`mod common;`) and uses part of it.
 #![allow(dead_code)]
 
+pub mod js;
+
 use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};

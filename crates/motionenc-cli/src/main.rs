@@ -12,6 +12,7 @@ mod figure;
 mod files;
 mod fit_latent;
 mod gaps;
+mod gltf_out;
 mod input;
 mod model;
 mod output;

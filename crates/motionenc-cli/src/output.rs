@@ -152,16 +152,18 @@ pub struct Plan {
     pub batch: bool,
 }
 
-/// Maps `inputs` (files, or directories searched recursively for `.{input_ext}` files) to
+/// Maps `inputs` (files, or directories searched recursively for files with one of the
+/// extensions `input_exts`) to
 /// outputs. One input file with an `output` that is not a directory writes `output`; otherwise
 /// `output` is a directory (created if missing) and each result keeps its input's path
 /// relative to the directory given, with the extension `output_ext`.
 pub fn plan(
     inputs: &[PathBuf],
     output: &Path,
-    input_ext: &str,
+    input_exts: &[&str],
     output_ext: &str,
 ) -> anyhow::Result<Plan> {
+    let input_ext = input_exts.join(", .");
     if inputs.is_empty() {
         bail!("no input files given");
     }
@@ -188,7 +190,7 @@ pub fn plan(
     let mut jobs = Vec::new();
     for input in inputs {
         if input.is_dir() {
-            let files = files_with_extension(input, input_ext)?;
+            let files = files_with_extension(input, input_exts)?;
             if files.is_empty() && inputs.len() == 1 {
                 bail!(
                     "{}: no .{input_ext} files in this directory",
@@ -249,8 +251,8 @@ pub fn plan(
     })
 }
 
-/// Every file under `dir` whose extension is `ext` (any case), sorted.
-fn files_with_extension(dir: &Path, ext: &str) -> anyhow::Result<Vec<PathBuf>> {
+/// Every file under `dir` whose extension is one of `exts` (any case), sorted.
+fn files_with_extension(dir: &Path, exts: &[&str]) -> anyhow::Result<Vec<PathBuf>> {
     let mut out = Vec::new();
     let mut stack = vec![dir.to_path_buf()];
     while let Some(d) = stack.pop() {
@@ -262,7 +264,7 @@ fn files_with_extension(dir: &Path, ext: &str) -> anyhow::Result<Vec<PathBuf>> {
                 .path();
             if path.is_dir() {
                 stack.push(path);
-            } else if has_extension(&path, ext) {
+            } else if exts.iter().any(|ext| has_extension(&path, ext)) {
                 out.push(path);
             }
         }
@@ -375,7 +377,7 @@ mod tests {
         let one = plan(
             &[src.join("a.bvh")],
             &dir.path().join("o.bvh"),
-            "bvh",
+            &["bvh"],
             "bvh",
         )
         .unwrap();
@@ -383,7 +385,7 @@ mod tests {
         assert_eq!(one.jobs[0].output, dir.path().join("o.bvh"));
 
         let out = dir.path().join("out");
-        let batch = plan(std::slice::from_ref(&src), &out, "bvh", "mcurve").unwrap();
+        let batch = plan(std::slice::from_ref(&src), &out, &["bvh"], "mcurve").unwrap();
         assert!(batch.batch);
         let outputs: Vec<&Path> = batch.jobs.iter().map(|j| j.output.as_path()).collect();
         assert_eq!(
@@ -397,12 +399,12 @@ mod tests {
         let err = plan(
             &[src.join("a.bvh"), src.join("deep/a.bvh")],
             &out,
-            "bvh",
+            &["bvh"],
             "bvh",
         )
         .unwrap_err();
         assert!(err.to_string().contains("would both write"), "{err}");
-        let err = plan(&[src.join("nope.bvh")], &out, "bvh", "bvh").unwrap_err();
+        let err = plan(&[src.join("nope.bvh")], &out, &["bvh"], "bvh").unwrap_err();
         assert!(err.to_string().contains("no such file"), "{err}");
     }
 }

@@ -113,6 +113,82 @@ pub fn bandai_sample(n: usize) -> Option<Vec<PathBuf>> {
     Some(all.into_iter().step_by(step).take(n).collect())
 }
 
+/// One clip as a real exporter wrote it: Blender 3.4.1's glTF and FBX exports of a BVH clip
+/// (`shared/data/dcc/`, whose README says how they were made), with the BVH they came from.
+#[derive(Clone, Debug)]
+pub struct DccClip {
+    /// The pair's name (`m21-walk`).
+    pub name: String,
+    /// Blender's binary glTF.
+    pub glb: PathBuf,
+    /// Blender's binary FBX 7.4.
+    pub fbx: PathBuf,
+    /// The source BVH clip.
+    pub bvh: PathBuf,
+}
+
+/// The clips of `shared/data/dcc/`, in name order (unpacking the Bandai set for the sources of
+/// its three); `None` without `shared/`.
+///
+/// # Panics
+/// If `shared/data/dcc` lacks a file its README lists.
+#[must_use]
+pub fn dcc_clips() -> Option<Vec<DccClip>> {
+    let shared = shared_dir()?;
+    let fixtures = shared.join("data/fixtures");
+    let bandai = bandai_dir()?;
+    let sources = [
+        (
+            "bandai-dataset-2_run_active_049",
+            bandai.join("dataset-2_run_active_049.bvh"),
+        ),
+        (
+            "bandai-dataset-2_walk_normal_004",
+            bandai.join("dataset-2_walk_normal_004.bvh"),
+        ),
+        (
+            "bandai-dataset-2_wave-left-hand_elderly_023",
+            bandai.join("dataset-2_wave-left-hand_elderly_023.bvh"),
+        ),
+        (
+            "bvhtoolbox-mocapbank",
+            fixtures.join("bvhtoolbox-tests/test_mocapbank.bvh"),
+        ),
+        (
+            "cmu-131_01",
+            fixtures.join("cmu131-bvh11/resources/131_01.bvh"),
+        ),
+        (
+            "m21-dance",
+            fixtures.join("m21-zzzark/m21_data/content/dance.bvh"),
+        ),
+        (
+            "m21-walk",
+            fixtures.join("m21-zzzark/m21_data/content/walk.bvh"),
+        ),
+        (
+            "pymo-AV_8Walk_Meredith",
+            fixtures.join("pymo/demos/data/AV_8Walk_Meredith_HVHA_Rep1.bvh"),
+        ),
+    ];
+    let dcc = shared.join("data/dcc");
+    let clips: Vec<DccClip> = sources
+        .into_iter()
+        .map(|(name, bvh)| DccClip {
+            name: name.to_string(),
+            glb: dcc.join(format!("{name}.glb")),
+            fbx: dcc.join(format!("{name}.fbx")),
+            bvh,
+        })
+        .collect();
+    for clip in &clips {
+        for file in [&clip.glb, &clip.fbx, &clip.bvh] {
+            assert!(file.is_file(), "{} is missing", file.display());
+        }
+    }
+    Some(clips)
+}
+
 /// Prints why a test is skipped; returns the value so tests can write
 /// `let Some(dir) = skip_unless(bandai_dir(), "Bandai set") else { return };`.
 pub fn skip_unless<T>(value: Option<T>, what: &str) -> Option<T> {

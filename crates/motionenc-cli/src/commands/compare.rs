@@ -17,8 +17,8 @@ use crate::print::print_stdout;
 pub struct CompareArgs {
     /// The original clip (any clip file).
     pub original: PathBuf,
-    /// The clip to measure against it (any clip file or `.mcurve`, sampled at the original's
-    /// times).
+    /// The clip to measure against it (any clip file or `.mcurve`), sampled at the original's
+    /// times (a clip at other times by slerp between its frames, as glTF's LINEAR keys play).
     pub decoded: PathBuf,
     /// Distance of the shell metric's virtual vertices from each joint, in centimetres.
     #[arg(long, value_name = "CM", default_value_t = Bound::DEFAULT_SHELL_CM, allow_negative_numbers = true)]
@@ -63,15 +63,21 @@ pub fn run(args: CompareArgs) -> anyhow::Result<()> {
             args.decoded.display()
         );
     }
-    if original.frames() != decoded.frames() {
-        bail!(
-            "{} has {} frames, {} has {}: compare needs the same frames",
-            args.original.display(),
-            original.frames(),
-            args.decoded.display(),
-            decoded.frames()
-        );
-    }
+    // Frame for frame when both have as many; a clip with other frames (a file resampled by
+    // a tool such as gltfpack) is measured where the original has frames, from its start, as
+    // a player interpolates it.
+    let decoded = if decoded.frames() == original.frames() {
+        decoded
+    } else {
+        let shift = decoded.timeline().time(0) - original.timeline().time(0);
+        let times = original
+            .timeline()
+            .times()
+            .iter()
+            .map(|t| t + shift)
+            .collect();
+        decoded.resample_slerp(motionenc_core::Timeline::variable(times)?)
+    };
     let cm = args
         .unit_cm
         .unwrap_or_else(|| motionenc_core::units::cm_per_unit(original.skeleton()));

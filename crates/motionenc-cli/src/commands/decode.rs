@@ -1,5 +1,6 @@
 //! `motionenc decode IN.mcurve -o OUT.bvh [--fps F | --times FILE]`: samples a curve file
-//! into a BVH clip (or an AMASS `.npz` for `-o OUT.npz` when the skeleton is SMPL's), at the original timestamps by default, or at any frame rate or list of
+//! into a BVH clip (or an AMASS `.npz` for `-o OUT.npz` when the skeleton is SMPL's, or glTF
+//! for `-o OUT.glb`, onto a character's file with `--onto`), at the original timestamps by default, or at any frame rate or list of
 //! times. Several inputs (or directories) with `-o DIR` run as a batch.
 
 use std::path::PathBuf;
@@ -7,12 +8,14 @@ use std::path::PathBuf;
 use anyhow::Context;
 use glam::{DQuat, DVec3};
 use motionenc_core::codec::{self, DecodeError};
+use motionenc_core::formats::gltf::ExportOptions;
 use motionenc_core::formats::npz::AmassMotion;
 use motionenc_core::formats::{bvh, mcurve};
 use motionenc_core::sample::{LocalPose, Sampler, SamplerError};
 use motionenc_core::Timeline;
 
 use crate::files::has_extension;
+use crate::gltf_out::{animation_name, is_gltf, write_gltf};
 use crate::output;
 use crate::times::{at_rate, read_times, warn_if_uneven};
 
@@ -35,6 +38,10 @@ pub struct DecodeArgs {
     /// comment; times outside the encoded span hold the first or last pose).
     #[arg(long)]
     pub times: Option<PathBuf>,
+    /// With `-o OUT.glb`: a character's `.glb` to write the motion onto (its meshes, skins
+    /// and materials kept, its animations replaced), matched by joint name.
+    #[arg(long, value_name = "CHARACTER.glb")]
+    pub onto: Option<PathBuf>,
     /// The model a latent-space file was made with, when it is not the embedded one.
     #[arg(long, value_name = "PATH")]
     pub model: Option<PathBuf>,
@@ -50,7 +57,7 @@ pub fn run(args: DecodeArgs) -> anyhow::Result<()> {
         .as_deref()
         .map(|p| crate::model::load_with_id(Some(p)))
         .transpose()?;
-    let plan = output::plan(&args.inputs, &args.output, "mcurve", "bvh")?;
+    let plan = output::plan(&args.inputs, &args.output, &["mcurve"], "bvh")?;
     output::run(&plan, "decoded", |job, inputs| {
         let file = mcurve::read(&job.input)?;
         let timeline = match (&times, args.fps) {
@@ -72,7 +79,14 @@ pub fn run(args: DecodeArgs) -> anyhow::Result<()> {
             }
         };
         let npz = has_extension(&job.output, "npz");
-        if let (mcurve::Mcurve::Tracks(tracks), false) = (&file, npz) {
+        let gltf = is_gltf(&job.output);
+        if args.onto.is_some() && !gltf {
+            anyhow::bail!(
+                "{}: --onto writes onto a character's glTF; name a .glb output",
+                job.output.display()
+            );
+        }
+        if let (mcurve::Mcurve::Tracks(tracks), false, false) = (&file, npz, gltf) {
             // Sampled frame by frame as it is written: memory follows the output.
             let sampler = Sampler::new(tracks);
             let mut pose = LocalPose::new(tracks.skeleton.len());
@@ -99,6 +113,13 @@ pub fn run(args: DecodeArgs) -> anyhow::Result<()> {
             };
             anyhow::Error::from(e).context(format!("{}: cannot decode{hint}", job.input.display()))
         })?;
+        if gltf {
+            let options = ExportOptions {
+                animation_name: animation_name(&job.input),
+                ..ExportOptions::default()
+            };
+            return write_gltf(&clip, &job.output, inputs, args.onto.as_deref(), &options);
+        }
         if npz {
             let npz = AmassMotion::from_clip(&clip)
                 .with_context(|| format!("cannot write {}", job.output.display()))?

@@ -25,6 +25,7 @@ use crate::encoding::{Family, ShapeArgs};
 use crate::input::{read_clip_with, InputArgs};
 use crate::output::{self, Job};
 use crate::print::print_stdout;
+use motionenc_core::formats::CLIP_EXTENSIONS;
 
 /// The paper's fixed-shape encodings: every window of the same curve family and size.
 /// Giving any of these flags encodes with fixed shapes instead of the error-bounded tracks.
@@ -204,7 +205,7 @@ pub fn run(args: EncodeArgs) -> anyhow::Result<()> {
         .as_deref()
         .map(crate::times::read_times)
         .transpose()?;
-    let plan = output::plan(&args.inputs, &args.output, "bvh", "mcurve")?;
+    let plan = output::plan(&args.inputs, &args.output, CLIP_EXTENSIONS, "mcurve")?;
     let done = Mutex::new(Vec::new());
     let result = output::run(&plan, "encoded", |job, inputs| {
         let original = input_clip(job, &args, times.as_deref())?;

@@ -2,12 +2,11 @@
 
 use std::path::PathBuf;
 
-use anyhow::{bail, Context};
-use motionenc_core::formats::gltf::{Export, ExportOptions, MeshKind};
+use anyhow::bail;
+use motionenc_core::formats::gltf::{ExportOptions, MeshKind};
 
-use crate::files::extension;
+use crate::gltf_out::{animation_name, write_gltf};
 use crate::input::load_clip;
-use crate::output::write_file;
 
 /// Export a clip as glTF 2.0 (`.glb`, or `.gltf` with its buffer in a `.bin` beside it).
 #[derive(clap::Args)]
@@ -28,10 +27,14 @@ pub struct ExportArgs {
     /// centimetres, millimetres, inches and CMU units).
     #[arg(long)]
     pub scale: Option<f64>,
+    /// A character's `.glb` to write the animation onto (its meshes, skins and materials
+    /// kept; its animations replaced), matched by joint name.
+    #[arg(long, value_name = "CHARACTER.glb")]
+    pub onto: Option<PathBuf>,
 }
 
 /// `--mesh` values.
-#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Mesh {
     None,
     Sticks,
@@ -45,33 +48,16 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
             Mesh::None => MeshKind::None,
             Mesh::Sticks => MeshKind::Sticks,
         },
-        animation_name: args.input.file_stem().map_or_else(
-            || String::from("motion"),
-            |s| s.to_string_lossy().into_owned(),
-        ),
+        animation_name: animation_name(&args.input),
     };
-    let export = Export::new(&clip, &options)
-        .with_context(|| format!("cannot export {}", args.input.display()))?;
-
-    let inputs = [args.input.clone()];
-    let bytes = |bytes: Vec<u8>| {
-        move |w: &mut dyn std::io::Write| -> anyhow::Result<()> { Ok(w.write_all(&bytes)?) }
-    };
-    match extension(&args.output).as_str() {
-        "glb" => write_file(&args.output, &inputs, bytes(export.to_glb()?))?,
-        "gltf" => {
-            let bin = args.output.with_extension("bin");
-            let bin_name = bin
-                .file_name()
-                .map(|n| n.to_string_lossy().into_owned())
-                .unwrap_or_default();
-            write_file(&bin, &inputs, bytes(export.bin().to_vec()))?;
-            write_file(&args.output, &inputs, bytes(export.to_gltf(&bin_name)?))?;
-        }
-        _ => bail!(
-            "{}: unsupported output format (expected a file ending in .glb or .gltf)",
-            args.output.display()
-        ),
+    if args.onto.is_some() && (args.mesh != Mesh::None || args.scale.is_some()) {
+        bail!("--onto keeps the character's own meshes and units; --mesh and --scale do not apply");
     }
-    Ok(())
+    write_gltf(
+        &clip,
+        &args.output,
+        &[args.input.clone()],
+        args.onto.as_deref(),
+        &options,
+    )
 }

@@ -1,5 +1,6 @@
 //! `motionenc resample IN.bvh -o OUT.bvh (--fps F | --times FILE) [--method curve|slerp]`: a
-//! clip at a new frame rate or at given timestamps, sampled from Catmull-Rom cubics through
+//! clip (of any format) at a new frame rate or at given timestamps, written as BVH or glTF (a
+//! `.glb` input is a character, kept with its meshes in a `.glb` output), sampled from Catmull-Rom cubics through
 //! its frames (default), or by slerp of rotations and lerp of translations between the
 //! neighbouring frames. Several inputs (or directories) with `-o DIR` run as a batch.
 
@@ -8,11 +9,15 @@ use std::path::PathBuf;
 use anyhow::{bail, Context};
 use motionenc_core::compress;
 use motionenc_core::formats::bvh;
+use motionenc_core::formats::gltf::ExportOptions;
 use motionenc_core::Timeline;
 
+use crate::files::extension;
+use crate::gltf_out::{animation_name, is_gltf, write_gltf};
 use crate::input::{read_clip_with, InputArgs};
 use crate::output::{self, Job};
 use crate::times::{at_rate, read_times, warn_if_uneven};
+use motionenc_core::formats::CLIP_EXTENSIONS;
 
 /// How poses between the source frames are made.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
@@ -65,7 +70,7 @@ pub fn run(args: ResampleArgs) -> anyhow::Result<()> {
     if let Target::Times(times) = &target {
         warn_if_uneven(times);
     }
-    let plan = output::plan(&args.inputs, &args.output, "bvh", "bvh")?;
+    let plan = output::plan(&args.inputs, &args.output, CLIP_EXTENSIONS, "bvh")?;
     output::run(&plan, "resampled", |job, inputs| {
         resample_file(job, inputs, &target, args.method, &args.input)
     })
@@ -89,5 +94,14 @@ fn resample_file(
             .with_context(|| format!("{}: cannot fit curves", job.input.display()))?,
         Method::Slerp => clip.resample_slerp(timeline),
     };
+    if is_gltf(&job.output) {
+        // A glTF input is a character: its meshes and materials go to the output too.
+        let onto = (extension(&job.input) == "glb").then_some(job.input.as_path());
+        let options = ExportOptions {
+            animation_name: animation_name(&job.input),
+            ..ExportOptions::default()
+        };
+        return write_gltf(&resampled, &job.output, inputs, onto, &options);
+    }
     output::write_file(&job.output, inputs, |w| Ok(bvh::write_to(&resampled, w)?))
 }

@@ -173,7 +173,7 @@ fn pose(
             .map(|(k, joint)| Joint {
                 // Translation channels where the clip moves the joint.
                 channels: match matched[k] {
-                    Some(j) if ours.joints()[j].has_position() => joint.channels.clone(),
+                    Some(j) if ours.joints()[j].has_position() => ours.joints()[j].channels.clone(),
                     _ => joint
                         .channels
                         .iter()

@@ -1,0 +1,278 @@
+//! Reading glTF files that real tools wrote, checked against an independent reader of the
+//! same file (three.js's GLTFLoader, with its meshopt decoder, run by Node from `tests/js`)
+//! and against the BVH clip they were made from; and writing clips back onto a character.
+//!
+//! The files: Blender 3.4.1's exports of eight shared clips (`../shared/data/dcc/`, see its
+//! README), gltfpack's `-cc` and `-c` output of those (meshopt compression, quantized keys,
+//! resampled to 30 Hz), and our own exports.
+
+use std::path::{Path, PathBuf};
+
+use motionenc_core::formats::{bvh, read_clip, ReadOptions};
+use motionenc_core::{fk, Clip};
+use motionenc_testdata as testdata;
+use serde_json::Value;
+
+mod common;
+use common::js::{gltfpack, js_dir, node, three_positions};
+use common::{motionenc, stderr, succeed};
+
+fn read(path: &Path) -> Clip {
+    read_clip(path, &ReadOptions::default())
+        .unwrap_or_else(|e| panic!("{e}"))
+        .clip
+}
+
+/// The largest distance between our reader's joint world positions of `glb` and three.js's,
+/// at every frame of the clip we read.
+fn worst_against_three(glb: &Path) -> f64 {
+    let clip = read(glb);
+    let times = clip.timeline().times();
+    let theirs = three_positions(glb, &times, clip.skeleton());
+    let ours = fk::clip_world_positions(&clip);
+    let n = clip.skeleton().len();
+    let mut worst: f64 = 0.0;
+    for (f, frame) in theirs.iter().enumerate() {
+        for (j, p) in frame.iter().enumerate() {
+            worst = worst.max(p.distance(ours[f * n + j]));
+        }
+    }
+    worst
+}
+
+/// Blender's glTF, gltfpack's output and the BVH they came from.
+fn dcc() -> Option<Vec<testdata::DccClip>> {
+    testdata::skip_unless(testdata::dcc_clips(), "shared/data/dcc")
+}
+
+#[test]
+fn blenders_gltf_reads_as_three_js_reads_it_and_as_its_bvh_moves() {
+    js_dir();
+    let Some(clips) = dcc() else { return };
+    for dcc in clips {
+        let worst = worst_against_three(&dcc.glb);
+        assert!(worst < 1e-3, "{}: {worst} units from three.js", dcc.name);
+
+        // Frame f of the BVH is Blender's frame f + 1, the glTF's key f: compare joint by
+        // name, frame by frame, within what Blender's single-precision bake keeps.
+        let ours = read(&dcc.glb);
+        let source = bvh::read(&dcc.bvh).unwrap();
+        assert_eq!(ours.frames(), source.frames(), "{}", dcc.name);
+        let fps = source.timeline().fps().unwrap();
+        assert!(
+            (ours.timeline().time(0) - 1.0 / fps).abs() < 1e-6,
+            "{}",
+            dcc.name
+        );
+        let (a, b) = (
+            fk::clip_world_positions(&ours),
+            fk::clip_world_positions(&source),
+        );
+        let (n, m) = (ours.skeleton().len(), source.skeleton().len());
+        let mut from_bvh: f64 = 0.0;
+        for (k, joint) in ours.skeleton().joints().iter().enumerate() {
+            let j = source.skeleton().find(&joint.name).unwrap();
+            for f in 0..ours.frames() {
+                from_bvh = from_bvh.max(a[f * n + k].distance(b[f * m + j]));
+            }
+        }
+        assert!(
+            from_bvh < 0.07,
+            "{}: {from_bvh} units from the BVH",
+            dcc.name
+        );
+        // Rotations come back in the BVH's own convention, so the clips compare as clips.
+        let shell = motionenc_core::metric::ShellReference::new(&source, 3.0).measure(&ours);
+        eprintln!(
+            "{}: {worst:.1e} units from three.js, {from_bvh:.1e} from the BVH, shell error {:.1e}",
+            dcc.name, shell.max_shell
+        );
+    }
+}
+
+#[test]
+fn gltfpack_output_reads_as_three_js_reads_it() {
+    js_dir();
+    let Some(clips) = dcc() else { return };
+    let tmp = tempfile::tempdir().unwrap();
+    for dcc in clips {
+        for (flag, args) in [("cc", &["-cc"][..]), ("c", &["-c"][..])] {
+            let packed = tmp.path().join(format!("{}-{flag}.glb", dcc.name));
+            gltfpack(&dcc.glb, &packed, args);
+            let worst = worst_against_three(&packed);
+            // 0.01 cm, in the file's units (Blender wrote BVH units, centimetres or inches).
+            let cm = motionenc_core::units::cm_per_unit(read(&packed).skeleton());
+            assert!(
+                worst * cm < 0.01,
+                "{} (gltfpack -{flag}): {worst} units from three.js",
+                dcc.name
+            );
+            eprintln!(
+                "{} (gltfpack -{flag}): {worst:.1e} units from three.js",
+                dcc.name
+            );
+        }
+    }
+}
+
+#[test]
+fn glb_encodes_and_decodes_within_the_bound() {
+    let Some(clips) = dcc() else { return };
+    let tmp = tempfile::tempdir().unwrap();
+    for dcc in clips.iter().step_by(2) {
+        let mcurve = tmp.path().join(format!("{}.mcurve", dcc.name));
+        succeed(
+            motionenc()
+                .arg("encode")
+                .arg(&dcc.glb)
+                .arg("-o")
+                .arg(&mcurve),
+        );
+        let out = succeed(
+            motionenc()
+                .arg("compare")
+                .arg(&dcc.glb)
+                .arg(&mcurve)
+                .arg("--json"),
+        );
+        let report: Value = serde_json::from_slice(&out.stdout).unwrap();
+        let error = report["max_shell_error_cm"].as_f64().unwrap();
+        assert!(error <= 1.0, "{}: {error} cm", dcc.name);
+    }
+}
+
+/// The bundled walk exported with a stick figure, and encoded.
+fn character_and_clip(dir: &Path) -> (PathBuf, PathBuf) {
+    let bvh = testdata::workspace_root().join("examples/data/m21-walk.bvh");
+    let character = dir.join("walk-sticks.glb");
+    succeed(
+        motionenc()
+            .arg("export")
+            .arg(&bvh)
+            .arg("-o")
+            .arg(&character)
+            .args(["--mesh", "sticks"]),
+    );
+    let mcurve = dir.join("walk.mcurve");
+    succeed(motionenc().arg("encode").arg(&bvh).arg("-o").arg(&mcurve));
+    (character, mcurve)
+}
+
+#[test]
+fn decode_onto_a_character_keeps_its_mesh_and_three_js_plays_it() {
+    js_dir();
+    let tmp = tempfile::tempdir().unwrap();
+    let (character, mcurve) = character_and_clip(tmp.path());
+    let out = tmp.path().join("onto.glb");
+    succeed(
+        motionenc()
+            .arg("decode")
+            .arg(&mcurve)
+            .arg("-o")
+            .arg(&out)
+            .arg("--onto")
+            .arg(&character),
+    );
+    let report: Value =
+        serde_json::from_str(node("validate.mjs", &[out.as_os_str()]).trim()).unwrap();
+    assert_eq!(report["errors"], 0, "{}", report["messages"]);
+
+    // three.js finds the skinned stick figure, and its bones move as the decoded clip does
+    // (in the character's metres).
+    let decoded = read(&out);
+    let times = decoded.timeline().times();
+    let mut args = vec![out.as_os_str().to_owned()];
+    args.extend(times.iter().map(|t| t.to_string().into()));
+    let args: Vec<_> = args.iter().map(|a| a.as_os_str()).collect();
+    let three: Value = serde_json::from_str(&node("world_positions.mjs", &args)).unwrap();
+    assert_eq!(three["skinned"][0]["bones"], 21, "{}", three["skinned"]);
+    let theirs = three_positions(&out, &times, decoded.skeleton());
+    let sampled = motionenc_core::Sampler::open(&mcurve).unwrap();
+    let mut pose = motionenc_core::LocalPose::new(sampled.skeleton().len());
+    let (mut worst, mut moved): (f64, f64) = (0.0, 0.0);
+    for (f, frame) in theirs.iter().enumerate() {
+        // Both start at time 0: the export's first key is the clip's first frame.
+        sampled.sample_into(times[f] - times[0], &mut pose);
+        let rotations: Vec<_> = pose.rotations.iter().map(|q| q.as_dquat()).collect();
+        let translations: Vec<_> = pose.translations.iter().map(|t| t.as_dvec3()).collect();
+        let want = fk::world_positions(sampled.skeleton(), &rotations, &translations);
+        for (k, p) in frame.iter().enumerate() {
+            let j = sampled
+                .skeleton()
+                .find(&decoded.skeleton().joints()[k].name)
+                .unwrap();
+            // The character is in metres, the clip in centimetres.
+            worst = worst.max(p.distance(want[j] * 0.01));
+            moved = moved.max(p.distance(theirs[0][k]));
+        }
+    }
+    assert!(worst < 1e-4, "{worst} m from the decoded clip");
+    assert!(moved > 0.5, "the figure walks ({moved} m)");
+
+    // The character's mesh, skin and materials are those of the character file.
+    let ours = gltf_json(&out);
+    let theirs = gltf_json(&character);
+    for key in ["meshes", "skins", "materials", "nodes"] {
+        assert_eq!(ours[key], theirs[key], "{key}");
+    }
+    assert_eq!(ours["animations"].as_array().unwrap().len(), 1);
+}
+
+#[test]
+fn onto_a_different_skeleton_is_one_clear_error() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (_, mcurve) = character_and_clip(tmp.path());
+    let other = testdata::workspace_root().join("examples/data/cmu-131_01.bvh");
+    let cmu = tmp.path().join("cmu.glb");
+    succeed(
+        motionenc()
+            .arg("export")
+            .arg(&other)
+            .arg("-o")
+            .arg(&cmu)
+            .args(["--mesh", "sticks"]),
+    );
+    let out = tmp.path().join("onto.glb");
+    let run = motionenc()
+        .arg("decode")
+        .arg(&mcurve)
+        .arg("-o")
+        .arg(&out)
+        .arg("--onto")
+        .arg(&cmu)
+        .output()
+        .unwrap();
+    assert!(!run.status.success());
+    let err = stderr(&run);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.starts_with("error: "), "{err}");
+    assert!(err.contains("cmu.glb") && err.contains("joint"), "{err}");
+    assert!(!out.exists());
+}
+
+#[test]
+fn resampling_a_character_keeps_it() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (character, _) = character_and_clip(tmp.path());
+    let out = tmp.path().join("30fps.glb");
+    succeed(
+        motionenc()
+            .arg("resample")
+            .arg(&character)
+            .arg("-o")
+            .arg(&out)
+            .args(["--fps", "30"]),
+    );
+    let ours = gltf_json(&out);
+    assert_eq!(ours["meshes"], gltf_json(&character)["meshes"]);
+    let clip = read(&out);
+    assert_eq!(clip.timeline().fps().map(f64::round), Some(30.0));
+    assert_eq!(clip.frames(), 81);
+}
+
+/// The JSON of a `.glb`.
+fn gltf_json(glb: &Path) -> Value {
+    let bytes = std::fs::read(glb).unwrap();
+    let length = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
+    serde_json::from_slice(&bytes[20..20 + length]).unwrap()
+}
