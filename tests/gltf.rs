@@ -6,7 +6,6 @@
 //! client has read is not tested.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use glam::DVec3;
 use motionenc_core::formats::bvh;

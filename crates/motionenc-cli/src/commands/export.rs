@@ -56,7 +56,7 @@ pub fn run(args: ExportArgs) -> anyhow::Result<()> {
     write_gltf(
         &clip,
         &args.output,
-        &[args.input.clone()],
+        std::slice::from_ref(&args.input),
         args.onto.as_deref(),
         &options,
     )
