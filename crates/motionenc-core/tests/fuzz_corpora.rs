@@ -86,3 +86,16 @@ fn mcurve_corpus_never_panics() {
         }
     });
 }
+
+#[test]
+fn gltf_corpus_never_panics() {
+    replay("gltf", |data| {
+        if let Ok(file) = motionenc_core::formats::gltf::GltfFile::from_slice(data, None) {
+            let _ = file.animations();
+            for i in 0..file.animation_count().min(4) {
+                let _ = file.clip(Some(i));
+            }
+            let _ = file.clip(None);
+        }
+    });
+}

@@ -79,3 +79,6 @@ mod write;
 pub use onto::{write_onto, OntoError};
 pub use read::{GltfClip, GltfFile, GltfReadError, GltfReadErrorKind};
 pub use write::{Export, ExportOptions, GltfError, MeshKind};
+
+#[cfg(test)]
+mod tests;

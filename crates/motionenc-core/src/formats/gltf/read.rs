@@ -593,10 +593,28 @@ fn validate(root: &json::Root) -> Result<(), Kind> {
         };
         first = Some((path().to_string(), problem));
     });
+    if let Some(at) = first_missing_target(root) {
+        first.get_or_insert((at, "index out of range"));
+    }
     match first {
         Some((at, problem)) => Err(Kind::Invalid { at, problem }),
         None => Ok(()),
     }
+}
+
+/// The first animation channel aimed at a node the file does not have: gltf-json checks an
+/// animation's samplers but not its channels' targets.
+fn first_missing_target(root: &json::Root) -> Option<String> {
+    root.animations
+        .iter()
+        .enumerate()
+        .find_map(|(a, animation)| {
+            let c = animation
+                .channels
+                .iter()
+                .position(|c| c.target.node.value() >= root.nodes.len())?;
+            Some(format!("animations[{a}].channels[{c}].target.node"))
+        })
 }
 
 /// The file's nodes with their rest transforms and children, checked for cycles and shared
