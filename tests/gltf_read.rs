@@ -276,3 +276,160 @@ fn gltf_json(glb: &Path) -> Value {
     let length = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
     serde_json::from_slice(&bytes[20..20 + length]).unwrap()
 }
+
+/// The bundled Blender export with its JSON changed by `edit` (and its BIN chunk by `bin`).
+fn edited_glb(dir: &Path, name: &str, edit: impl FnOnce(&mut Value, &mut Vec<u8>)) -> PathBuf {
+    let bytes =
+        std::fs::read(testdata::workspace_root().join("examples/data/m21-walk.glb")).unwrap();
+    let length = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
+    let mut json: Value = serde_json::from_slice(&bytes[20..20 + length]).unwrap();
+    let mut bin = bytes[20 + length + 8..].to_vec();
+    edit(&mut json, &mut bin);
+    let mut text = serde_json::to_vec(&json).unwrap();
+    text.resize(text.len().next_multiple_of(4), b' ');
+    let mut out = b"glTF".to_vec();
+    out.extend(2u32.to_le_bytes());
+    out.extend(((12 + 8 + text.len() + 8 + bin.len()) as u32).to_le_bytes());
+    out.extend((text.len() as u32).to_le_bytes());
+    out.extend(b"JSON");
+    out.extend(text);
+    out.extend((bin.len() as u32).to_le_bytes());
+    out.extend(b"BIN\0");
+    out.extend(bin);
+    let path = dir.join(format!("{name}.glb"));
+    std::fs::write(&path, out).unwrap();
+    path
+}
+
+#[test]
+fn broken_gltf_files_are_one_error_line_and_write_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let walk =
+        std::fs::read(testdata::workspace_root().join("examples/data/m21-walk.glb")).unwrap();
+    let truncated = dir.join("truncated.glb");
+    std::fs::write(&truncated, &walk[..walk.len() / 2]).unwrap();
+    // The first sampler's input and output accessors, and where the output's data starts.
+    let times = |j: &Value| j["animations"][0]["samplers"][0]["input"].as_u64().unwrap() as usize;
+    let view_start = |j: &Value, accessor: usize| {
+        let view = j["accessors"][accessor]["bufferView"].as_u64().unwrap() as usize;
+        j["bufferViews"][view]["byteOffset"].as_u64().unwrap_or(0) as usize
+    };
+    let cases = [
+        (truncated, "truncated .glb"),
+        (
+            edited_glb(dir, "accessor", |j, _| {
+                let a = times(j);
+                j["accessors"][a]["count"] = serde_json::json!(100_000);
+            }),
+            "needs 400000 bytes of buffer view",
+        ),
+        (
+            edited_glb(dir, "huge", |j, _| {
+                let a = times(j);
+                j["accessors"][a]["count"] = serde_json::json!(1u64 << 40);
+            }),
+            "accessor",
+        ),
+        (
+            edited_glb(dir, "cycle", |j, _| {
+                // Hips (the armature's child) made a child of its own left foot.
+                j["nodes"][1]["children"] = serde_json::json!([0, 20]);
+            }),
+            "two parents",
+        ),
+        (
+            edited_glb(dir, "parents", |j, _| {
+                j["nodes"][21]["children"] = serde_json::json!([20, 3]);
+            }),
+            "has two parents",
+        ),
+        (
+            edited_glb(dir, "nan", |j, bin| {
+                let output = j["animations"][0]["samplers"][0]["output"]
+                    .as_u64()
+                    .unwrap() as usize;
+                let at = view_start(j, output);
+                bin[at..at + 4].copy_from_slice(&f32::NAN.to_le_bytes());
+            }),
+            "not finite",
+        ),
+        (
+            edited_glb(dir, "back", |j, bin| {
+                let at = view_start(j, times(j));
+                bin[at + 8..at + 12].copy_from_slice(&0.0f32.to_le_bytes());
+            }),
+            "goes back",
+        ),
+    ];
+    for (file, says) in cases {
+        let out = dir.join("out.mcurve");
+        let run = motionenc()
+            .arg("encode")
+            .arg(&file)
+            .arg("-o")
+            .arg(&out)
+            .output()
+            .unwrap();
+        let err = stderr(&run);
+        assert_eq!(run.status.code(), Some(1), "{}: {err}", file.display());
+        assert_eq!(err.lines().count(), 1, "{err}");
+        let name = file.display().to_string();
+        assert!(err.starts_with(&format!("error: {name}")), "{err}");
+        assert!(err.contains(says), "{name}: `{err}` lacks `{says}`");
+        assert!(!out.exists(), "{name}: wrote a file");
+    }
+}
+
+#[test]
+fn a_file_of_several_animations_lists_them_and_reads_the_one_named() {
+    let tmp = tempfile::tempdir().unwrap();
+    // The walk twice: as Blender wrote it, and a copy called `second`.
+    let two = edited_glb(tmp.path(), "two", |j, _| {
+        let mut second = j["animations"][0].clone();
+        second["name"] = serde_json::json!("second");
+        j["animations"].as_array_mut().unwrap().push(second);
+    });
+    let info = common::json([
+        std::ffi::OsStr::new("info"),
+        two.as_os_str(),
+        std::ffi::OsStr::new("--json"),
+    ]);
+    let names: Vec<&str> = info["animations"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|a| a["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, ["walk", "second"]);
+    let run = motionenc().arg("info").arg(&two).output().unwrap();
+    assert!(
+        stderr(&run).contains("took animation `walk` (the first of 2)"),
+        "{}",
+        stderr(&run)
+    );
+    let named = motionenc()
+        .arg("info")
+        .arg(&two)
+        .args(["--animation", "second"])
+        .output()
+        .unwrap();
+    assert!(
+        named.status.success() && stderr(&named).is_empty(),
+        "{}",
+        stderr(&named)
+    );
+    let missing = motionenc()
+        .arg("info")
+        .arg(&two)
+        .args(["--animation", "jump"])
+        .output()
+        .unwrap();
+    assert_eq!(
+        stderr(&missing).trim(),
+        format!(
+            "error: {}: no animation `jump`: the file has 2: 0 (`walk`), 1 (`second`)",
+            two.display()
+        )
+    );
+}

@@ -18,7 +18,7 @@ use std::path::{Path, PathBuf};
 
 use thiserror::Error;
 
-use crate::formats::has_extension;
+use crate::formats::{is_clip_file, CLIP_EXTENSIONS};
 
 /// Why the clips of a folder could not be listed.
 #[derive(Debug, Error)]
@@ -29,8 +29,8 @@ pub enum TakesError {
         path: String,
         source: std::io::Error,
     },
-    #[error("no .bvh files in {0}")]
-    NoClips(String),
+    #[error("no clip files (.{}) in {dir}", CLIP_EXTENSIONS.join(", ."))]
+    NoClips { dir: String },
 }
 
 /// The take number at the end of a file stem (`dataset-2_walk_normal_010` -> 10).
@@ -60,9 +60,9 @@ pub fn is_held_out(path: &Path, styles: &[String]) -> bool {
     is_validation(path) || style(path).is_some_and(|s| styles.iter().any(|v| v == s))
 }
 
-/// Every `.bvh` file directly in the folders, sorted (the order fixes a training run); a
-/// folder without one is an error.
-pub fn bvh_files(dirs: &[PathBuf]) -> Result<Vec<PathBuf>, TakesError> {
+/// Every clip file (BVH, glTF, FBX, ...) directly in the folders, sorted (the order fixes a
+/// training run); a folder without one is an error.
+pub fn clip_files(dirs: &[PathBuf]) -> Result<Vec<PathBuf>, TakesError> {
     let mut files = Vec::new();
     for dir in dirs {
         let entries = std::fs::read_dir(dir).map_err(|source| TakesError::ReadDir {
@@ -72,12 +72,14 @@ pub fn bvh_files(dirs: &[PathBuf]) -> Result<Vec<PathBuf>, TakesError> {
         let before = files.len();
         for entry in entries.flatten() {
             let path = entry.path();
-            if has_extension(&path, "bvh") {
+            if is_clip_file(&path) {
                 files.push(path);
             }
         }
         if files.len() == before {
-            return Err(TakesError::NoClips(dir.display().to_string()));
+            return Err(TakesError::NoClips {
+                dir: dir.display().to_string(),
+            });
         }
     }
     files.sort();
@@ -111,19 +113,20 @@ mod tests {
     }
 
     #[test]
-    fn folders_list_their_bvh_files_sorted_and_an_empty_one_is_an_error() {
+    fn folders_list_their_clip_files_sorted_and_an_empty_one_is_an_error() {
         let dir = tempfile::tempdir().unwrap();
-        for name in ["b_002.BVH", "a_010.bvh", "notes.txt"] {
+        for name in ["b_002.BVH", "a_010.bvh", "c_001.glb", "notes.txt"] {
             std::fs::write(dir.path().join(name), "").unwrap();
         }
-        let files = bvh_files(&[dir.path().to_path_buf()]).unwrap();
+        let files = clip_files(&[dir.path().to_path_buf()]).unwrap();
         let names: Vec<_> = files.iter().map(|p| p.file_name().unwrap()).collect();
-        assert_eq!(names, ["a_010.bvh", "b_002.BVH"]);
+        assert_eq!(names, ["a_010.bvh", "b_002.BVH", "c_001.glb"]);
         let empty = tempfile::tempdir().unwrap();
-        let err = bvh_files(&[empty.path().to_path_buf()]).unwrap_err();
-        assert_eq!(
-            err.to_string(),
-            format!("no .bvh files in {}", empty.path().display())
+        let err = clip_files(&[empty.path().to_path_buf()]).unwrap_err();
+        assert!(
+            err.to_string()
+                .starts_with(&format!("no clip files (.bvh, ")),
+            "{err}"
         );
     }
 }

@@ -16,11 +16,11 @@
 
 use std::path::PathBuf;
 
-use motionenc_core::formats::bvh;
+use motionenc_core::formats::{bvh, read_clip, ReadError, ReadOptions};
 use motionenc_core::model::{BodyLayout, LayoutError};
 use motionenc_core::rotation::Axis;
 use motionenc_core::takes::TakesError;
-pub use motionenc_core::takes::{bvh_files, is_held_out, is_validation, take_number};
+pub use motionenc_core::takes::{clip_files, is_held_out, is_validation, take_number};
 use motionenc_core::{Clip, Timeline};
 use rayon::prelude::*;
 use thiserror::Error;
@@ -31,7 +31,7 @@ pub enum DataError {
     #[error(transparent)]
     Takes(#[from] TakesError),
     #[error(transparent)]
-    Bvh(#[from] bvh::BvhError),
+    Read(#[from] ReadError),
     #[error(transparent)]
     Layout(#[from] LayoutError),
     #[error(
@@ -150,7 +150,7 @@ pub fn read_split(
     for (i, dir) in dirs.iter().enumerate() {
         let count = selection.repeat.get(i).copied().unwrap_or(1);
         files.extend(
-            bvh_files(std::slice::from_ref(dir))?
+            clip_files(std::slice::from_ref(dir))?
                 .into_iter()
                 .map(|p| (p, count)),
         );
@@ -162,7 +162,12 @@ pub fn read_split(
     let clips = files
         .par_iter()
         .map(|(p, count)| {
-            bvh::read(p).map(|c| ((p.clone(), subsample(&c, windowing.subsample)), *count))
+            read_clip(p, &ReadOptions::default()).map(|read| {
+                (
+                    (p.clone(), subsample(&read.clip, windowing.subsample)),
+                    *count,
+                )
+            })
         })
         .collect::<Result<Vec<_>, _>>()?;
     let (valid, train): (Vec<_>, Vec<_>) = clips

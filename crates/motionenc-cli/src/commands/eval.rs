@@ -21,9 +21,8 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use motionenc_core::curve::Encoding;
-use motionenc_core::formats::bvh;
 use motionenc_core::model::{inbetween, Method, PoseModel, Scores};
-use motionenc_core::takes::{bvh_files, is_validation};
+use motionenc_core::takes::{clip_files, is_validation};
 use motionenc_core::Clip;
 use rayon::prelude::*;
 use serde_json::{json, Value};
@@ -109,7 +108,7 @@ fn clips_to_score(data: &[PathBuf], all: bool) -> anyhow::Result<Vec<PathBuf>> {
             files.push(path.clone());
             continue;
         }
-        let clips = bvh_files(std::slice::from_ref(path))?;
+        let clips = clip_files(std::slice::from_ref(path))?;
         in_folders += clips.len();
         files.extend(clips.into_iter().filter(|p| all || is_validation(p)));
     }
@@ -230,7 +229,7 @@ fn score_clip(
     window: usize,
     gaps: &[usize],
 ) -> anyhow::Result<Tally> {
-    let clip = bvh::read(path)?;
+    let clip = crate::input::read_clip(path)?;
     model.check_skeleton(clip.skeleton())?;
     let name = path.display().to_string();
     let mut tally = Tally::new(gaps.len());

@@ -12,8 +12,10 @@ use motionenc_core::Timeline;
 /// Arguments of `motionenc inbetween`.
 #[derive(clap::Args)]
 pub struct InbetweenArgs {
-    /// The BVH clip holding the two poses.
+    /// The clip holding the two poses (BVH, glTF, FBX, ...).
     pub input: PathBuf,
+    #[command(flatten)]
+    pub input_options: crate::input::InputArgs,
     /// First pose (0-based frame).
     #[arg(long)]
     pub from: usize,
@@ -145,7 +147,7 @@ fn choose(
 
 /// Runs `motionenc inbetween`.
 pub fn run(args: InbetweenArgs) -> anyhow::Result<()> {
-    let clip = bvh::read(&args.input)?;
+    let clip = crate::input::read_clip_with(&args.input, &args.input_options)?;
     anyhow::ensure!(
         args.from < args.to && args.to < clip.frames(),
         "--from {} --to {}: need two increasing frames of the clip's {}",

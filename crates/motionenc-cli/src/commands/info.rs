@@ -4,10 +4,11 @@
 use std::path::PathBuf;
 
 use anyhow::Context;
+use motionenc_core::formats;
 use motionenc_core::{Clip, Timeline};
 use serde::Serialize;
 
-use crate::files::has_extension;
+use crate::files::{extension, has_extension};
 use crate::input::{read_clip_with, InputArgs};
 use crate::print::print_stdout;
 
@@ -15,7 +16,7 @@ mod curves;
 
 #[derive(clap::Args)]
 pub struct InfoArgs {
-    /// The clip (.bvh, AMASS .npz) or curve file (.mcurve) to describe.
+    /// The clip (.bvh, AMASS .npz, .glb/.gltf, .fbx) or curve file (.mcurve) to describe.
     pub file: PathBuf,
     #[command(flatten)]
     pub input: InputArgs,
@@ -38,6 +39,19 @@ struct Info<'a> {
     variable_rate: bool,
     channels: usize,
     joints: Vec<JointInfo<'a>>,
+    /// A glTF or FBX file's animations (the clip described is the one `--animation` names, or
+    /// the first); absent for formats of one clip.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    animations: Option<Vec<AnimationEntry>>,
+}
+
+#[derive(Serialize)]
+struct AnimationEntry {
+    index: usize,
+    name: Option<String>,
+    channels: usize,
+    start_s: f64,
+    end_s: f64,
 }
 
 #[derive(Serialize)]
@@ -60,7 +74,21 @@ pub fn run(args: InfoArgs) -> anyhow::Result<()> {
     let file_size = std::fs::metadata(&args.file)
         .with_context(|| format!("{}: cannot read", args.file.display()))?
         .len();
-    let info = describe(&clip, args.file.display().to_string(), file_size);
+    let mut info = describe(&clip, args.file.display().to_string(), file_size);
+    if matches!(extension(&args.file).as_str(), "glb" | "gltf" | "fbx") {
+        let list = formats::list_animations(&args.file)?;
+        info.animations = Some(
+            list.into_iter()
+                .map(|a| AnimationEntry {
+                    index: a.index,
+                    name: a.name,
+                    channels: a.channels,
+                    start_s: a.span.0,
+                    end_s: a.span.1,
+                })
+                .collect(),
+        );
+    }
     let text = if args.json {
         serde_json::to_string(&info)? + "\n"
     } else {
@@ -81,6 +109,7 @@ fn describe(clip: &Clip, file: String, file_size: u64) -> Info<'_> {
         frame_time_s: timeline.step(),
         variable_rate: matches!(timeline, Timeline::Variable(_)),
         channels: clip.skeleton().channel_count(),
+        animations: None,
         joints: joints
             .iter()
             .map(|j| JointInfo {
@@ -99,6 +128,20 @@ fn text(clip: &Clip, info: &Info<'_>) -> String {
     let mut out = String::new();
     let _ = writeln!(out, "file:       {}", info.file);
     let _ = writeln!(out, "size:       {} bytes", info.file_size);
+    if let Some(animations) = &info.animations {
+        let _ = writeln!(out, "animations: {}", animations.len());
+        for a in animations {
+            let name = a
+                .name
+                .as_deref()
+                .map_or_else(String::new, |n| format!(" `{n}`"));
+            let _ = writeln!(
+                out,
+                "  {}{name}: {} channels, {:.4} to {:.4} s",
+                a.index, a.channels, a.start_s, a.end_s
+            );
+        }
+    }
     let _ = writeln!(out, "frames:     {}", info.frames);
     let _ = writeln!(out, "duration:   {:.4} s", info.duration_s);
     let _ = match (info.fps, info.frame_time_s) {

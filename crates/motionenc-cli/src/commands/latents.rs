@@ -3,15 +3,17 @@
 use std::path::PathBuf;
 
 use anyhow::Context;
-use motionenc_core::formats::{bvh, npy};
+use motionenc_core::formats::npy;
 
 use crate::output::write_file;
 
 /// Arguments of `motionenc latents`.
 #[derive(clap::Args)]
 pub struct LatentsArgs {
-    /// The BVH clip.
+    /// The clip (BVH, glTF, FBX, ...).
     pub input: PathBuf,
+    #[command(flatten)]
+    pub input_options: crate::input::InputArgs,
     /// Where to write the codes (`.npy`, float64, shape `[frames, latent]`).
     #[arg(short = 'o', long)]
     pub output: PathBuf,
@@ -23,7 +25,7 @@ pub struct LatentsArgs {
 /// Runs `motionenc latents`.
 pub fn run(args: LatentsArgs) -> anyhow::Result<()> {
     let model = crate::model::load(args.model.as_deref())?;
-    let clip = bvh::read(&args.input)?;
+    let clip = crate::input::read_clip_with(&args.input, &args.input_options)?;
     let (_, z) = model
         .encode_clip(&clip)
         .with_context(|| format!("{}", args.input.display()))?;
