@@ -30,6 +30,37 @@ npy() {
   printf '%-117s\n' "$header"
   head -c "$2" /dev/zero
 }
+# glTF: Blender's export of the walk, cut short, and with its JSON broken in each way a reader
+# must refuse (an accessor past its data, a count no file holds, a node with two parents, a
+# node its own ancestor, NaN keys, key times that go back).
+cp "$root/examples/data/m21-walk.glb" walk.glb
+head -c 5000 walk.glb > truncated.glb
+python3 - <<'PY'
+import json, struct
+data = open("walk.glb", "rb").read()
+n = struct.unpack("<I", data[12:16])[0]
+doc, bin_ = json.loads(data[20:20 + n]), bytearray(data[28 + n:])
+def write(name, edit):
+    j, b = json.loads(json.dumps(doc)), bytearray(bin_)
+    edit(j, b)
+    text = json.dumps(j).encode()
+    text += b" " * (-len(text) % 4)
+    out = b"glTF" + struct.pack("<II", 2, 28 + len(text) + len(b))
+    out += struct.pack("<I", len(text)) + b"JSON" + text + struct.pack("<I", len(b)) + b"BIN\0" + b
+    open(name, "wb").write(out)
+sampler = doc["animations"][0]["samplers"][0]
+start = lambda j, a: j["bufferViews"][j["accessors"][a]["bufferView"]].get("byteOffset", 0)
+def count(n):
+    return lambda j, b: j["accessors"][sampler["input"]].update(count=n)
+write("accessor.glb", count(100000))
+write("huge.glb", count(1 << 40))
+write("parents.glb", lambda j, b: j["nodes"][21].update(children=[20, 3]))
+write("cycle.glb", lambda j, b: j["nodes"][0].update(children=[21]))
+write("nan.glb", lambda j, b: b.__setitem__(slice(start(j, sampler["output"]), start(j, sampler["output"]) + 4), struct.pack("<f", float("nan"))))
+write("back.glb", lambda j, b: b.__setitem__(slice(start(j, sampler["input"]) + 8, start(j, sampler["input"]) + 12), struct.pack("<f", 0.0)))
+PY
+"$bin" export walk.bvh -o sticks.glb --mesh sticks > /dev/null 2>&1
+"$bin" export "$root/examples/data/cmu-131_01.bvh" -o cmu.glb > /dev/null 2>&1
 npy "(5, 2)" 80 > traj.npy
 npy "(1000000000, 2)" 80 > lying.npy
 npy "(10,)" 80 > flat.npy
@@ -102,6 +133,18 @@ cases=(
   "motionenc render walk.bvh -o out.gif --fps 0"
   "motionenc render walk.bvh -o out.gif --compare image.bvh"
   "motionenc render walk.bvh -o walk.bvh"
+  "motionenc info truncated.glb"
+  "motionenc encode accessor.glb -o out.mcurve"
+  "motionenc encode huge.glb -o out.mcurve"
+  "motionenc encode parents.glb -o out.mcurve"
+  "motionenc encode cycle.glb -o out.mcurve"
+  "motionenc encode nan.glb -o out.mcurve"
+  "motionenc encode back.glb -o out.mcurve"
+  "motionenc info walk.glb --animation run"
+  "motionenc encode walk.bvh -o out.mcurve --animation run"
+  "motionenc decode walk.mcurve -o out.bvh --onto sticks.glb"
+  "motionenc decode walk.mcurve -o out.glb --onto cmu.glb"
+  "motionenc decode walk.mcurve -o out.glb --onto walk.bvh"
   "motionenc fit missing.npy"
   "motionenc fit walk.bvh"
   "motionenc fit image.bvh"
