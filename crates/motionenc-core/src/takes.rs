@@ -124,8 +124,7 @@ mod tests {
         let empty = tempfile::tempdir().unwrap();
         let err = clip_files(&[empty.path().to_path_buf()]).unwrap_err();
         assert!(
-            err.to_string()
-                .starts_with(&format!("no clip files (.bvh, ")),
+            err.to_string().starts_with("no clip files (.bvh, "),
             "{err}"
         );
     }

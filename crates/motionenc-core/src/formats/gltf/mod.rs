@@ -70,7 +70,10 @@
 //! ```
 
 mod accessor;
+mod buffers;
+mod error;
 mod glb;
+mod keys;
 mod meshopt;
 mod onto;
 mod read;

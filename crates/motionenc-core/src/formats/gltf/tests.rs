@@ -197,7 +197,7 @@ fn step_and_linear_tracks_on_two_timelines_merge_into_one_variable_rate_clip() {
 }
 
 #[test]
-fn cubic_splines_and_sparse_accessors_read_as_glTF_defines_them() {
+fn cubic_splines_and_sparse_accessors_read_as_gltf_defines_them() {
     let file = two_animations().open().unwrap();
     let index = file.find_animation("cubic").unwrap();
     assert_eq!(file.find_animation("1").unwrap(), index);
