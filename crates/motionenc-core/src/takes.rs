@@ -14,10 +14,13 @@
 //! assert!(!is_validation(Path::new("dataset-2_walk_normal_011.bvh")));
 //! ```
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
+#[cfg(any(feature = "bvh", feature = "npz", feature = "gltf", feature = "fbx"))]
+use std::path::PathBuf;
 
 use thiserror::Error;
 
+#[cfg(any(feature = "bvh", feature = "npz", feature = "gltf", feature = "fbx"))]
 use crate::formats::{is_clip_file, CLIP_EXTENSIONS};
 
 /// Why the clips of a folder could not be listed.
@@ -29,8 +32,15 @@ pub enum TakesError {
         path: String,
         source: std::io::Error,
     },
-    #[error("no clip files (.{}) in {dir}", CLIP_EXTENSIONS.join(", ."))]
+    #[error("no clip files (.{}) in {dir}", clip_extensions())]
     NoClips { dir: String },
+}
+
+fn clip_extensions() -> String {
+    #[cfg(any(feature = "bvh", feature = "npz", feature = "gltf", feature = "fbx"))]
+    return CLIP_EXTENSIONS.join(", .");
+    #[cfg(not(any(feature = "bvh", feature = "npz", feature = "gltf", feature = "fbx")))]
+    return String::new();
 }
 
 /// The take number at the end of a file stem (`dataset-2_walk_normal_010` -> 10).
@@ -60,6 +70,7 @@ pub fn is_held_out(path: &Path, styles: &[String]) -> bool {
     is_validation(path) || style(path).is_some_and(|s| styles.iter().any(|v| v == s))
 }
 
+#[cfg(any(feature = "bvh", feature = "npz", feature = "gltf", feature = "fbx"))]
 /// Every clip file (BVH, glTF, FBX, ...) directly in the folders, sorted (the order fixes a
 /// training run); a folder without one is an error.
 pub fn clip_files(dirs: &[PathBuf]) -> Result<Vec<PathBuf>, TakesError> {
@@ -113,6 +124,7 @@ mod tests {
     }
 
     #[test]
+    #[cfg(feature = "bvh")]
     fn folders_list_their_clip_files_sorted_and_an_empty_one_is_an_error() {
         let dir = tempfile::tempdir().unwrap();
         for name in ["b_002.BVH", "a_010.bvh", "c_001.glb", "notes.txt"] {

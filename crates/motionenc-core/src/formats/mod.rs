@@ -5,18 +5,20 @@ pub mod bvh;
 #[cfg(feature = "gltf")]
 pub mod gltf;
 pub mod mcurve;
-#[cfg(feature = "gltf")]
+#[cfg(any(feature = "gltf", feature = "fbx"))]
 mod nodes;
 #[cfg(feature = "npz")]
 pub mod npy;
 #[cfg(feature = "npz")]
 pub mod npz;
+#[cfg(any(feature = "bvh", feature = "npz", feature = "gltf", feature = "fbx"))]
 mod open;
 pub mod sniff;
 pub mod tracks;
 
-#[cfg(feature = "gltf")]
+#[cfg(any(feature = "gltf", feature = "fbx"))]
 pub use nodes::NodesError;
+#[cfg(any(feature = "bvh", feature = "npz", feature = "gltf", feature = "fbx"))]
 pub use open::{
     is_clip_file, list_animations, read_clip, read_every_clip, AnimationInfo, ReadClip, ReadError,
     ReadOptions, CLIP_EXTENSIONS,

@@ -169,30 +169,13 @@ pub fn read_clip(path: impl AsRef<Path>, options: &ReadOptions) -> Result<ReadCl
             path: path.to_path_buf(),
         });
     }
-    let one = |clip: Clip| ReadClip {
-        clip,
-        animation: None,
-        animations: 0,
-        notes: Vec::new(),
-    };
-    let single = || match &options.animation {
-        Some(animation) => Err(ReadError::OneClip {
-            path: path.to_path_buf(),
-            animation: animation.clone(),
-        }),
-        None => Ok(()),
-    };
     match format {
         #[cfg(feature = "bvh")]
-        Format::Bvh => {
-            single()?;
-            Ok(one(bvh::read(path)?))
-        }
+        Format::Bvh => one_clip(path, options, || Ok(bvh::read(path)?)),
         #[cfg(feature = "npz")]
-        Format::Npz => {
-            single()?;
-            Ok(one(read_npz(path, options.skeleton.as_deref())?))
-        }
+        Format::Npz => one_clip(path, options, || {
+            read_npz(path, options.skeleton.as_deref())
+        }),
         #[cfg(feature = "gltf")]
         Format::Gltf => {
             let file = GltfFile::open(path)?;
@@ -205,6 +188,27 @@ pub fn read_clip(path: impl AsRef<Path>, options: &ReadOptions) -> Result<ReadCl
         #[cfg(feature = "fbx")]
         Format::Fbx => Ok(fbx::read_clip(path, options.animation.as_deref())?),
     }
+}
+
+/// The clip of a format that holds one (BVH, `.npz`), which no animation name can pick.
+#[cfg(any(feature = "bvh", feature = "npz"))]
+fn one_clip(
+    path: &Path,
+    options: &ReadOptions,
+    read: impl FnOnce() -> Result<Clip, ReadError>,
+) -> Result<ReadClip, ReadError> {
+    if let Some(animation) = &options.animation {
+        return Err(ReadError::OneClip {
+            path: path.to_path_buf(),
+            animation: animation.clone(),
+        });
+    }
+    Ok(ReadClip {
+        clip: read()?,
+        animation: None,
+        animations: 0,
+        notes: Vec::new(),
+    })
 }
 
 /// Every animation of the file at `path` as a clip (one for a BVH or `.npz` file).

@@ -361,6 +361,7 @@ fn glb_and_foreign_bytes_are_told_apart() {
 }
 
 #[test]
+#[cfg(feature = "bvh")]
 fn the_bundled_blender_export_reads_back_as_its_bvh() {
     let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/data/");
     let file = GltfFile::open(format!("{root}m21-walk.glb")).unwrap();
