@@ -16,7 +16,7 @@
 
 use std::path::PathBuf;
 
-use motionenc_core::formats::{bvh, read_clip, ReadError, ReadOptions};
+use motionenc_core::formats::{read_clip, ReadError, ReadOptions};
 use motionenc_core::model::{BodyLayout, LayoutError};
 use motionenc_core::rotation::Axis;
 use motionenc_core::takes::TakesError;

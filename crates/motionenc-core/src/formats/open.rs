@@ -88,22 +88,23 @@ pub struct ReadClip {
     pub notes: Vec<String>,
 }
 
-/// Why a clip file could not be read.
+/// Why a clip file could not be read. The readers' own errors are boxed: they carry the file
+/// and where in it, and this travels in every `Result` of a clip.
 #[derive(Debug, Error)]
 #[non_exhaustive]
 pub enum ReadError {
     #[cfg(feature = "bvh")]
     #[error("{0}")]
-    Bvh(#[from] BvhError),
+    Bvh(Box<BvhError>),
     #[cfg(feature = "npz")]
     #[error("{0}")]
-    Npz(#[from] ReadNpzError),
+    Npz(Box<ReadNpzError>),
     #[cfg(feature = "gltf")]
     #[error("{0}")]
-    Gltf(#[from] GltfReadError),
+    Gltf(Box<GltfReadError>),
     #[cfg(feature = "fbx")]
     #[error("{0}")]
-    Fbx(#[from] FbxError),
+    Fbx(Box<FbxError>),
     #[cfg(all(feature = "npz", feature = "bvh"))]
     #[error("{}: cannot use it as the rest skeleton of {}: {source}", skeleton.display(), path.display())]
     SmplSkeleton {
@@ -117,6 +118,24 @@ pub enum ReadError {
     OneClip { path: PathBuf, animation: String },
     #[error("{}: unsupported clip format (expected a file ending in .{})", path.display(), CLIP_EXTENSIONS.join(", ."))]
     Unsupported { path: PathBuf },
+}
+
+macro_rules! boxed_from {
+    ($($feature:literal, $variant:ident, $error:ty;)*) => {$(
+        #[cfg(feature = $feature)]
+        impl From<$error> for ReadError {
+            fn from(e: $error) -> ReadError {
+                ReadError::$variant(Box::new(e))
+            }
+        }
+    )*};
+}
+
+boxed_from! {
+    "bvh", Bvh, BvhError;
+    "npz", Npz, ReadNpzError;
+    "gltf", Gltf, GltfReadError;
+    "fbx", Fbx, FbxError;
 }
 
 /// The format of a clip file, from its extension.
@@ -275,7 +294,7 @@ fn read_npz(path: &Path, skeleton: Option<&Path>) -> Result<Clip, ReadError> {
         None
     };
     motion.to_clip(rest.as_ref()).map_err(|source| {
-        ReadError::Npz(ReadNpzError::Motion {
+        ReadError::from(ReadNpzError::Motion {
             file: path.display().to_string(),
             source,
         })
