@@ -433,3 +433,50 @@ fn a_file_of_several_animations_lists_them_and_reads_the_one_named() {
         )
     );
 }
+
+#[test]
+fn onto_a_character_scaled_to_metres_above_its_root_the_clip_plays_to_scale() {
+    // Blender's walk with its `Armature` node scaled by 0.01, as characters converted from
+    // centimetre FBX files are: the same skeleton, in metres.
+    let tmp = tempfile::tempdir().unwrap();
+    let character = edited_glb(tmp.path(), "metres", |j, _| {
+        let armature = j["nodes"]
+            .as_array_mut()
+            .unwrap()
+            .iter_mut()
+            .find(|n| n["name"] == "Armature")
+            .unwrap();
+        armature["scale"] = serde_json::json!([0.01, 0.01, 0.01]);
+    });
+    let bvh = testdata::workspace_root().join("examples/data/m21-walk.bvh");
+    let mcurve = tmp.path().join("walk.mcurve");
+    succeed(motionenc().arg("encode").arg(&bvh).arg("-o").arg(&mcurve));
+    let out = tmp.path().join("onto.glb");
+    succeed(
+        motionenc()
+            .arg("decode")
+            .arg(&mcurve)
+            .arg("-o")
+            .arg(&out)
+            .arg("--onto")
+            .arg(&character),
+    );
+    let ours = read(&out);
+    let clip = motionenc_core::Sampler::open(&mcurve)
+        .unwrap()
+        .clip(ours.timeline())
+        .unwrap();
+    let (a, b) = (
+        fk::clip_world_positions(&ours),
+        fk::clip_world_positions(&clip),
+    );
+    let worst = a
+        .iter()
+        .zip(&b)
+        .map(|(p, q)| p.distance(*q * 0.01))
+        .fold(0.0, f64::max);
+    assert!(
+        worst < 1e-5,
+        "{worst} m from the clip at a hundredth of its size"
+    );
+}

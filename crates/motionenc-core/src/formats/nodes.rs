@@ -423,7 +423,7 @@ pub(crate) fn to_clip(
         }
     }
     let names = hierarchy.joint_names(joints, notes);
-    let mut offsets: Vec<DVec3> = joints
+    let offsets: Vec<DVec3> = joints
         .iter()
         .enumerate()
         .map(|(k, &i)| {
@@ -431,8 +431,7 @@ pub(crate) fn to_clip(
             rest.to_clip(k, r.rotation.normalize(), r.translation).1
         })
         .collect();
-    // A joint whose translation never leaves its rest offset has no position channels; an
-    // animated root keeps them (it carries the figure through the world).
+    // A joint whose translation never leaves its rest offset has no position channels.
     let extent = offsets
         .iter()
         .map(|o| o.length())
@@ -447,9 +446,6 @@ pub(crate) fn to_clip(
             for f in 0..frames {
                 translations[f * n + k] = offsets[k];
             }
-        } else if frames > 0 && rest.parent(k).is_none() {
-            // A moving root's offset is where it starts, as in a BVH file.
-            offsets[k] = translations[k];
         }
     }
     let skeleton = Skeleton::new(

@@ -5,9 +5,10 @@
 //! The clip's rotations are in the BVH convention (identity at rest), the character's nodes
 //! have rest rotations of their own; each joint is turned back into its node's frame (the
 //! inverse of what reading does), so the clip plays on the character as it played on its own
-//! skeleton. A joint's translation is the character's rest offset plus the clip's movement
-//! away from its own rest offset (scaled from the clip's units to the character's by the two
-//! figures' sizes), so a character of other proportions keeps its own bones.
+//! skeleton. The root goes through the world where the clip's goes, scaled from the clip's units
+//! to the character's by the two figures' sizes; a joint below it that the clip translates moves
+//! from the character's rest offset as the clip's moves from its own, so a character of other
+//! proportions keeps its own bones.
 
 use std::path::{Path, PathBuf};
 
@@ -154,6 +155,11 @@ fn pose(
     for f in 0..clip.frames() {
         for (k, joint) in theirs.joints().iter().enumerate() {
             let (q, t) = match matched[k] {
+                // A root goes where the clip's goes, to scale; a joint below it moves from
+                // the character's own rest offset as the clip's moves from its.
+                Some(j) if joint.parent.is_none() => {
+                    (clip.rotations(f)[j], clip.translations(f)[j] * scale)
+                }
                 Some(j) => {
                     let moved = clip.translations(f)[j] - ours.joints()[j].offset;
                     (clip.rotations(f)[j], joint.offset + moved * scale)
