@@ -463,13 +463,15 @@ fn sampler_error(animation: &str, sampler: usize, problem: Kind) -> Kind {
     }
 }
 
-/// Checks what gltf-json checks (indices in range, known enum values, required fields),
-/// except its list of supported extensions: this reader needs only meshopt among the ones
-/// files require (the others concern meshes and materials, which it does not read).
+/// Checks what gltf-json checks (indices in range, known enum values, required fields) of the
+/// parts this reader reads: buffers, views, accessors, nodes, skins and animations. Meshes,
+/// materials and the file's list of required extensions are not read here (gltf-json's check
+/// of a mesh indexes its POSITION accessor unchecked, and the extensions files require
+/// concern meshes and materials but for meshopt, which this reader decodes).
 fn validate(root: &json::Root) -> Result<(), Kind> {
     let mut first: Option<(String, &'static str)> = None;
-    root.validate(root, json::Path::new, &mut |path, error| {
-        if first.is_some() || error == json::validation::Error::Unsupported {
+    let mut report = |path: &dyn Fn() -> json::Path, error| {
+        if first.is_some() {
             return;
         }
         let problem = match error {
@@ -480,7 +482,14 @@ fn validate(root: &json::Root) -> Result<(), Kind> {
             json::validation::Error::Unsupported => "unsupported",
         };
         first = Some((path().to_string(), problem));
-    });
+    };
+    let at = |field: &'static str| move || json::Path::new().field(field);
+    root.buffers.validate(root, at("buffers"), &mut report);
+    root.buffer_views.validate(root, at("bufferViews"), &mut report);
+    root.accessors.validate(root, at("accessors"), &mut report);
+    root.nodes.validate(root, at("nodes"), &mut report);
+    root.skins.validate(root, at("skins"), &mut report);
+    root.animations.validate(root, at("animations"), &mut report);
     if let Some(at) = first_missing_target(root) {
         first.get_or_insert((at, "index out of range"));
     }
