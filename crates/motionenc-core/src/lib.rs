@@ -74,7 +74,6 @@ pub mod skeleton;
 pub mod smpl;
 pub mod takes;
 pub mod timeline;
-#[cfg(any(feature = "encode", feature = "gltf", feature = "model"))]
 pub mod units;
 
 pub use clip::{Clip, Pose};
