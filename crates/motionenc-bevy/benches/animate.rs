@@ -16,7 +16,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicIsize, Ordering};
 use std::time::Duration;
 
-use bevy_animation::graph::{AnimationGraph, AnimationGraphHandle, AnimationNodeIndex};
+use bevy_animation::graph::{AnimationGraph, AnimationGraphHandle};
 use bevy_animation::prelude::AnimatableCurve;
 use bevy_animation::{
     animated_field, AnimationClip, AnimationPlayer, AnimationPlugin, AnimationTargetId,

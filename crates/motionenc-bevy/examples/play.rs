@@ -10,6 +10,7 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+use bevy_internal::animation::AnimationTargetId;
 use bevy_internal::prelude::*;
 use bevy_internal::render::view::screenshot::{save_to_disk, Screenshot, ScreenshotCaptured};
 use bevy_internal::world_serialization::WorldAssetRoot;

@@ -78,7 +78,7 @@ pub struct McurveNodes {
 }
 
 /// The joints a clip and a character do not share: the clip plays the others.
-#[derive(Clone, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Debug, Default, PartialEq, Eq, Hash)]
 pub struct Mismatch {
     /// The clip's name (its asset path).
     pub clip: String,
@@ -107,11 +107,13 @@ pub(crate) struct Bindings {
     graphs: HashMap<BindingKey, (Handle<AnimationGraph>, Vec<AnimationNodeIndex>)>,
 }
 
-/// Every number that goes into a character's clips, bit for bit.
+/// Every number that goes into a character's clips, bit for bit, and the joints they do not
+/// share (so that a character of another kind is warned about in its turn).
 #[derive(Clone, PartialEq, Eq, Hash)]
 struct BindingKey {
     clips: Vec<AssetId<McurveClip>>,
     joints: Vec<(AnimationTargetId, Vec<u32>)>,
+    mismatches: Vec<Mismatch>,
 }
 
 /// One node below the rig's root, at rest.
@@ -436,6 +438,7 @@ pub(crate) fn bind_rigs(
         let mut key = BindingKey {
             clips: rig.clips.iter().map(Handle::id).collect(),
             joints: Vec::new(),
+            mismatches: mismatches.clone(),
         };
         let built: Vec<AnimationClip> = loaded
             .iter()
