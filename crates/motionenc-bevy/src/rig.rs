@@ -7,10 +7,11 @@
 //! their local Y), so each joint is turned by its rest frame, as `formats::nodes` of
 //! motionenc-core does when it writes a clip onto a file's nodes: with `frame` the joint's
 //! rest rotation relative to the character's root and `parent_frame` its parent's,
-//! `q = parent_frame⁻¹ * q_clip * frame`. A joint that the clip translates (the hips) moves
-//! by the clip's displacement from its own rest offset, turned the same way and scaled from
-//! the clip's units to the character's by the two figures' sizes; every other joint keeps the
-//! character's own offset, so a character of other proportions keeps its bones. A character
+//! `q = parent_frame⁻¹ * q_clip * frame`. The clip's root goes where it goes in the clip's
+//! world (relative to the rig's root), scaled from the clip's units to the character's by the
+//! two figures' sizes; a joint below it that the clip translates moves from the character's
+//! rest offset as the clip's moves from its own; every other joint keeps the character's own
+//! offset, so a character of other proportions keeps its bones. A character
 //! with identity rest rotations and the clip's offsets (what `motionenc export` writes) gets
 //! exactly the sampler's rotations and translations.
 
@@ -23,7 +24,7 @@ use bevy_animation::{
 };
 use bevy_asset::{AssetId, Assets, Handle};
 use bevy_ecs::prelude::*;
-use bevy_math::{DQuat, DVec3};
+use bevy_math::{DQuat, DVec3, Vec3};
 use bevy_transform::components::Transform;
 use motionenc_core::{units, Joint, Skeleton};
 use tracing::warn;
@@ -280,9 +281,11 @@ fn animation_clip(
     for (j, joint) in skeleton.joints().iter().enumerate() {
         let Some(k) = matched[j] else { continue };
         let node = &nodes[k];
-        let (parent_frame, parent_scale) = node
+        let (parent_frame, parent_scale, base) = node
             .parent
-            .map_or((DQuat::IDENTITY, 1.0), |p| (nodes[p].frame, nodes[p].scale));
+            .map_or((DQuat::IDENTITY, 1.0, DVec3::ZERO), |p| {
+                (nodes[p].frame, nodes[p].scale, nodes[p].position)
+            });
         let id = ids[&k];
         let before = parent_frame.conjugate().as_quat();
         let after = node.frame.as_quat();
@@ -307,8 +310,16 @@ fn animation_clip(
         if clip.translates(j) {
             let turn = parent_frame.conjugate();
             let s = scale / parent_scale;
-            let offset = DVec3::from_array(joint.offset.to_array());
-            let shift = node.rest.translation.as_dvec3() - turn * (s * offset);
+            let shift = if joint.parent.is_none() {
+                // The clip's root goes where it goes in the clip's world, to scale.
+                -(turn * (base / parent_scale))
+            } else {
+                // A joint below moves from the character's rest offset as the clip's moves from
+                // its own (single precision, as the sampler gives rest translations, so that a
+                // character at the sampler's offsets gets exactly the sampler's translation).
+                let offset = Vec3::from_array(joint.offset.as_vec3().to_array()).as_dvec3();
+                node.rest.translation.as_dvec3() - turn * (s * offset)
+            };
             let (turn, s, shift) = (turn.as_quat(), s as f32, shift.as_vec3());
             bits.extend(
                 turn.to_array()
