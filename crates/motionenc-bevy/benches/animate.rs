@@ -271,9 +271,19 @@ fn largest_distance(inputs: &Inputs) -> f32 {
     };
     let (jk, jo) = (joints(&mut keys, roots_k[0]), joints(&mut ours, roots_o[0]));
     let mut largest = 0.0_f32;
-    for _ in 0..300 {
-        keys.update();
-        ours.update();
+    let duration = inputs.clip.timeline().duration() as f32;
+    for k in 0..300 {
+        // Both at the same time (the two apps bound their clips on different frames).
+        let t = k as f32 / 300.0 * duration;
+        for app in [&mut keys, &mut ours] {
+            let mut players = app.world_mut().query::<&mut AnimationPlayer>();
+            for mut player in players.iter_mut(app.world_mut()) {
+                for (_, animation) in player.playing_animations_mut() {
+                    animation.set_seek_time(t);
+                }
+            }
+            app.update();
+        }
         for (a, b) in jk.iter().zip(&jo) {
             let pa = keys
                 .world()
@@ -315,6 +325,7 @@ fn memory(inputs: &Inputs) -> (isize, isize) {
     let joints = inputs.clip.skeleton().len();
     let threads = std::thread::available_parallelism().map_or(1, usize::from);
     let pose = threads * joints * (std::mem::size_of::<Quat>() + std::mem::size_of::<Vec3>());
+    eprintln!("mcurve bytes: sampler {sampler}, binding {binding}, poses {pose}");
     (keys, sampler + binding + pose as isize)
 }
 
