@@ -11,7 +11,7 @@
 //!   corrupt file is a load error, [`McurveLoadError`]).
 //! - [`McurveRig`] on a character's root binds clips to the joints below it by name (a glTF
 //!   scene's nodes, or any hierarchy of [`Name`](bevy_ecs::name::Name)d entities), turned
-//!   into the character's rest frames (see [`rig`](crate::rig) for the convention), and adds
+//!   into the character's rest frames (see [`rig`] for the convention), and adds
 //!   [`McurveNodes`]: the player entity and each clip's graph node.
 //!
 //! ```no_run
