@@ -88,22 +88,23 @@ pub struct ReadClip {
     pub notes: Vec<String>,
 }
 
-/// Why a clip file could not be read.
+/// Why a clip file could not be read. The readers' own errors are boxed: they carry the file
+/// and where in it, and this travels in every `Result` of a clip.
 #[derive(Debug, Error)]
 #[non_exhaustive]
 pub enum ReadError {
     #[cfg(feature = "bvh")]
     #[error("{0}")]
-    Bvh(#[from] BvhError),
+    Bvh(Box<BvhError>),
     #[cfg(feature = "npz")]
     #[error("{0}")]
-    Npz(#[from] ReadNpzError),
+    Npz(Box<ReadNpzError>),
     #[cfg(feature = "gltf")]
     #[error("{0}")]
-    Gltf(#[from] GltfReadError),
+    Gltf(Box<GltfReadError>),
     #[cfg(feature = "fbx")]
     #[error("{0}")]
-    Fbx(#[from] FbxError),
+    Fbx(Box<FbxError>),
     #[cfg(all(feature = "npz", feature = "bvh"))]
     #[error("{}: cannot use it as the rest skeleton of {}: {source}", skeleton.display(), path.display())]
     SmplSkeleton {
@@ -117,6 +118,24 @@ pub enum ReadError {
     OneClip { path: PathBuf, animation: String },
     #[error("{}: unsupported clip format (expected a file ending in .{})", path.display(), CLIP_EXTENSIONS.join(", ."))]
     Unsupported { path: PathBuf },
+}
+
+macro_rules! boxed_from {
+    ($($feature:literal, $variant:ident, $error:ty;)*) => {$(
+        #[cfg(feature = $feature)]
+        impl From<$error> for ReadError {
+            fn from(e: $error) -> ReadError {
+                ReadError::$variant(Box::new(e))
+            }
+        }
+    )*};
+}
+
+boxed_from! {
+    "bvh", Bvh, BvhError;
+    "npz", Npz, ReadNpzError;
+    "gltf", Gltf, GltfReadError;
+    "fbx", Fbx, FbxError;
 }
 
 /// The format of a clip file, from its extension.
@@ -169,30 +188,13 @@ pub fn read_clip(path: impl AsRef<Path>, options: &ReadOptions) -> Result<ReadCl
             path: path.to_path_buf(),
         });
     }
-    let one = |clip: Clip| ReadClip {
-        clip,
-        animation: None,
-        animations: 0,
-        notes: Vec::new(),
-    };
-    let single = || match &options.animation {
-        Some(animation) => Err(ReadError::OneClip {
-            path: path.to_path_buf(),
-            animation: animation.clone(),
-        }),
-        None => Ok(()),
-    };
     match format {
         #[cfg(feature = "bvh")]
-        Format::Bvh => {
-            single()?;
-            Ok(one(bvh::read(path)?))
-        }
+        Format::Bvh => one_clip(path, options, || Ok(bvh::read(path)?)),
         #[cfg(feature = "npz")]
-        Format::Npz => {
-            single()?;
-            Ok(one(read_npz(path, options.skeleton.as_deref())?))
-        }
+        Format::Npz => one_clip(path, options, || {
+            read_npz(path, options.skeleton.as_deref())
+        }),
         #[cfg(feature = "gltf")]
         Format::Gltf => {
             let file = GltfFile::open(path)?;
@@ -205,6 +207,27 @@ pub fn read_clip(path: impl AsRef<Path>, options: &ReadOptions) -> Result<ReadCl
         #[cfg(feature = "fbx")]
         Format::Fbx => Ok(fbx::read_clip(path, options.animation.as_deref())?),
     }
+}
+
+/// The clip of a format that holds one (BVH, `.npz`), which no animation name can pick.
+#[cfg(any(feature = "bvh", feature = "npz"))]
+fn one_clip(
+    path: &Path,
+    options: &ReadOptions,
+    read: impl FnOnce() -> Result<Clip, ReadError>,
+) -> Result<ReadClip, ReadError> {
+    if let Some(animation) = &options.animation {
+        return Err(ReadError::OneClip {
+            path: path.to_path_buf(),
+            animation: animation.clone(),
+        });
+    }
+    Ok(ReadClip {
+        clip: read()?,
+        animation: None,
+        animations: 0,
+        notes: Vec::new(),
+    })
 }
 
 /// Every animation of the file at `path` as a clip (one for a BVH or `.npz` file).
@@ -271,7 +294,7 @@ fn read_npz(path: &Path, skeleton: Option<&Path>) -> Result<Clip, ReadError> {
         None
     };
     motion.to_clip(rest.as_ref()).map_err(|source| {
-        ReadError::Npz(ReadNpzError::Motion {
+        ReadError::from(ReadNpzError::Motion {
             file: path.display().to_string(),
             source,
         })
