@@ -485,11 +485,13 @@ fn validate(root: &json::Root) -> Result<(), Kind> {
     };
     let at = |field: &'static str| move || json::Path::new().field(field);
     root.buffers.validate(root, at("buffers"), &mut report);
-    root.buffer_views.validate(root, at("bufferViews"), &mut report);
+    root.buffer_views
+        .validate(root, at("bufferViews"), &mut report);
     root.accessors.validate(root, at("accessors"), &mut report);
     root.nodes.validate(root, at("nodes"), &mut report);
     root.skins.validate(root, at("skins"), &mut report);
-    root.animations.validate(root, at("animations"), &mut report);
+    root.animations
+        .validate(root, at("animations"), &mut report);
     if let Some(at) = first_missing_target(root) {
         first.get_or_insert((at, "index out of range"));
     }
