@@ -15,12 +15,14 @@ mod nodes;
 pub mod npy;
 #[cfg(feature = "npz")]
 pub mod npz;
+#[cfg(any(feature = "bvh", feature = "npz", feature = "gltf", feature = "fbx"))]
 mod open;
 pub mod sniff;
 pub mod tracks;
 
 #[cfg(any(feature = "gltf", feature = "fbx"))]
 pub use nodes::NodesError;
+#[cfg(any(feature = "bvh", feature = "npz", feature = "gltf", feature = "fbx"))]
 pub use open::{
     is_clip_file, list_animations, read_clip, read_every_clip, AnimationInfo, ReadClip, ReadError,
     ReadOptions, CLIP_EXTENSIONS,

@@ -70,7 +70,10 @@
 //! ```
 
 mod accessor;
+mod buffers;
+mod error;
 mod glb;
+mod keys;
 mod meshopt;
 mod onto;
 mod read;
@@ -79,3 +82,6 @@ mod write;
 pub use onto::{write_onto, OntoError};
 pub use read::{GltfClip, GltfFile, GltfReadError, GltfReadErrorKind};
 pub use write::{Export, ExportOptions, GltfError, MeshKind};
+
+#[cfg(test)]
+mod tests;

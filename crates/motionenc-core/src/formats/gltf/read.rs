@@ -1,135 +1,23 @@
 //! Reading a glTF file's animations into clips (see the module's documentation).
 
 use std::collections::HashMap;
-use std::fmt;
 use std::path::{Path, PathBuf};
 
-use base64::Engine as _;
 use glam::{DMat4, DQuat, DVec3};
 use gltf_json as json;
 use json::accessor::Type;
 use json::animation::{Interpolation, Property};
 use json::validation::{Checked, Validate};
-use thiserror::Error;
 
-use super::accessor::{Floats, Views};
-use super::{glb, meshopt};
+use super::accessor::Views;
+use super::buffers::{decode_views, load_buffers};
+use super::error::GltfReadErrorKind as Kind;
+pub use super::error::{GltfReadError, GltfReadErrorKind};
+use super::glb;
+use super::keys::{key_times, Interp, Path3, Sampled, Track, Tracks};
 use crate::clip::Clip;
-use crate::formats::nodes::{self, Hierarchy, Motion, Node, NodesError, RestFrames, Trs};
+use crate::formats::nodes::{self, Hierarchy, Node, RestFrames, Trs};
 use crate::formats::{sniff, AnimationInfo, ReadClip};
-use crate::timeline::{Timeline, TimelineError};
-
-/// What is wrong with a glTF file.
-#[derive(Debug, Error)]
-#[non_exhaustive]
-pub enum GltfReadErrorKind {
-    #[error("cannot read the file: {0}")]
-    Io(#[source] std::io::Error),
-    #[error("not a glTF file: this is {0}")]
-    NotGltf(&'static str),
-    #[error("not a glTF file (neither a binary .glb nor glTF JSON)")]
-    Unrecognised,
-    #[error("{0}")]
-    Container(String),
-    #[error("not valid glTF JSON: {0}")]
-    Json(#[source] serde_json::Error),
-    #[error("`{at}`: {problem}")]
-    Invalid { at: String, problem: &'static str },
-    #[error("buffer {buffer}: {problem}")]
-    Buffer { buffer: usize, problem: String },
-    #[error("buffer view {view} has no data: buffer {buffer} has none (a meshopt fallback?)")]
-    NoBufferData { view: usize, buffer: usize },
-    #[error(
-        "buffer view {view} spans bytes {start}..{} of buffer {buffer}, which has {has}",
-        start + length
-    )]
-    ViewOutOfRange {
-        view: usize,
-        buffer: usize,
-        start: u64,
-        length: u64,
-        has: usize,
-    },
-    #[error("buffer view {view}: {problem}")]
-    Meshopt { view: usize, problem: String },
-    #[error("accessor {accessor} needs {needs} bytes of buffer view {view}, which has {has}")]
-    AccessorOutOfRange {
-        accessor: usize,
-        view: usize,
-        needs: u64,
-        has: usize,
-    },
-    #[error("accessor {accessor} has no buffer view and no sparse values for its elements")]
-    AccessorNoData { accessor: usize },
-    #[error("accessor {accessor}: count {count} is more than this machine can address")]
-    AccessorCount { accessor: usize, count: u64 },
-    #[error("accessor {accessor} is {found}, expected {expected}")]
-    AccessorType {
-        accessor: usize,
-        found: String,
-        expected: String,
-    },
-    #[error("accessor {accessor}: {problem}")]
-    Values { accessor: usize, problem: String },
-    #[error("animation {animation}, sampler {sampler}: {problem}")]
-    Sampler {
-        animation: String,
-        sampler: usize,
-        problem: String,
-    },
-    #[error("animation {animation}: {problem}")]
-    Animation { animation: String, problem: String },
-    #[error("no animation {wanted}: the file has {available}")]
-    NoSuchAnimation { wanted: String, available: String },
-    #[error("no skeleton: the file has no skin and no animated node")]
-    NoSkeleton,
-    #[error("{0}")]
-    Nodes(#[from] NodesError),
-    #[error("{0}")]
-    Timeline(#[from] TimelineError),
-}
-
-/// A [`GltfReadErrorKind`] with the file it is about (when known) and the line of the JSON
-/// (0 when the error is not about one).
-#[derive(Debug)]
-pub struct GltfReadError {
-    pub path: Option<PathBuf>,
-    pub line: usize,
-    pub kind: GltfReadErrorKind,
-}
-
-impl fmt::Display for GltfReadError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match (&self.path, self.line) {
-            (Some(p), 0) => write!(f, "{}: {}", p.display(), self.kind),
-            (Some(p), line) => write!(f, "{}:{line}: {}", p.display(), self.kind),
-            (None, 0) => write!(f, "{}", self.kind),
-            (None, line) => write!(f, "line {line}: {}", self.kind),
-        }
-    }
-}
-
-impl std::error::Error for GltfReadError {
-    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
-        self.kind.source()
-    }
-}
-
-impl From<GltfReadErrorKind> for GltfReadError {
-    fn from(kind: GltfReadErrorKind) -> Self {
-        let line = match &kind {
-            GltfReadErrorKind::Json(e) => e.line(),
-            _ => 0,
-        };
-        GltfReadError {
-            path: None,
-            line,
-            kind,
-        }
-    }
-}
-
-type Kind = GltfReadErrorKind;
 
 /// A clip read from a glTF file, with what the reader noticed on the way.
 #[derive(Clone, Debug)]
@@ -575,13 +463,15 @@ fn sampler_error(animation: &str, sampler: usize, problem: Kind) -> Kind {
     }
 }
 
-/// Checks what gltf-json checks (indices in range, known enum values, required fields),
-/// except its list of supported extensions: this reader needs only meshopt among the ones
-/// files require (the others concern meshes and materials, which it does not read).
+/// Checks what gltf-json checks (indices in range, known enum values, required fields) of the
+/// parts this reader reads: buffers, views, accessors, nodes, skins and animations. Meshes,
+/// materials and the file's list of required extensions are not read here (gltf-json's check
+/// of a mesh indexes its POSITION accessor unchecked, and the extensions files require
+/// concern meshes and materials but for meshopt, which this reader decodes).
 fn validate(root: &json::Root) -> Result<(), Kind> {
     let mut first: Option<(String, &'static str)> = None;
-    root.validate(root, json::Path::new, &mut |path, error| {
-        if first.is_some() || error == json::validation::Error::Unsupported {
+    let mut report = |path: &dyn Fn() -> json::Path, error| {
+        if first.is_some() {
             return;
         }
         let problem = match error {
@@ -592,11 +482,38 @@ fn validate(root: &json::Root) -> Result<(), Kind> {
             json::validation::Error::Unsupported => "unsupported",
         };
         first = Some((path().to_string(), problem));
-    });
+    };
+    let at = |field: &'static str| move || json::Path::new().field(field);
+    root.buffers.validate(root, at("buffers"), &mut report);
+    root.buffer_views
+        .validate(root, at("bufferViews"), &mut report);
+    root.accessors.validate(root, at("accessors"), &mut report);
+    root.nodes.validate(root, at("nodes"), &mut report);
+    root.skins.validate(root, at("skins"), &mut report);
+    root.animations
+        .validate(root, at("animations"), &mut report);
+    if let Some(at) = first_missing_target(root) {
+        first.get_or_insert((at, "index out of range"));
+    }
     match first {
         Some((at, problem)) => Err(Kind::Invalid { at, problem }),
         None => Ok(()),
     }
+}
+
+/// The first animation channel aimed at a node the file does not have: gltf-json checks an
+/// animation's samplers but not its channels' targets.
+fn first_missing_target(root: &json::Root) -> Option<String> {
+    root.animations
+        .iter()
+        .enumerate()
+        .find_map(|(a, animation)| {
+            let c = animation
+                .channels
+                .iter()
+                .position(|c| c.target.node.value() >= root.nodes.len())?;
+            Some(format!("animations[{a}].channels[{c}].target.node"))
+        })
 }
 
 /// The file's nodes with their rest transforms and children, checked for cycles and shared
@@ -635,436 +552,4 @@ fn hierarchy(root: &json::Root) -> Result<Hierarchy, Kind> {
         })
         .collect();
     Ok(Hierarchy::new(nodes)?)
-}
-
-/// Which buffer views the animations read: their accessors' views and sparse views.
-fn animation_views(root: &json::Root) -> Vec<usize> {
-    let mut views = Vec::new();
-    let mut add = |accessor: usize| {
-        if let Some(a) = root.accessors.get(accessor) {
-            views.extend(a.buffer_view.map(|v| v.value()));
-            if let Some(s) = &a.sparse {
-                views.push(s.indices.buffer_view.value());
-                views.push(s.values.buffer_view.value());
-            }
-        }
-    };
-    for animation in &root.animations {
-        for sampler in &animation.samplers {
-            add(sampler.input.value());
-            add(sampler.output.value());
-        }
-    }
-    views.sort_unstable();
-    views.dedup();
-    views
-}
-
-fn view_compression(root: &json::Root, view: usize) -> Result<Option<meshopt::Compressed>, Kind> {
-    let Some(ext) = &root.buffer_views[view].extensions else {
-        return Ok(None);
-    };
-    meshopt::compressed(&ext.others).map_err(|problem| Kind::Meshopt { view, problem })
-}
-
-/// The data of every buffer the animations read; `None` for the others.
-fn load_buffers(
-    root: &json::Root,
-    bin: Option<&[u8]>,
-    folder: Option<&Path>,
-) -> Result<Vec<Option<Vec<u8>>>, Kind> {
-    let mut needed = vec![false; root.buffers.len()];
-    for view in animation_views(root) {
-        match view_compression(root, view)? {
-            Some(c) => {
-                let n = needed.len();
-                *needed.get_mut(c.buffer).ok_or(Kind::Meshopt {
-                    view,
-                    problem: format!("compressed data in buffer {}, of {n}", c.buffer),
-                })? = true;
-            }
-            None => needed[root.buffer_views[view].buffer.value()] = true,
-        }
-    }
-    let mut buffers = Vec::with_capacity(root.buffers.len());
-    for (i, buffer) in root.buffers.iter().enumerate() {
-        if !needed[i] {
-            buffers.push(None);
-            continue;
-        }
-        let problem = |problem: String| Kind::Buffer { buffer: i, problem };
-        let data = match (&buffer.uri, i, bin) {
-            (None, 0, Some(bin)) => bin.to_vec(),
-            (None, _, _) => {
-                buffers.push(None);
-                continue;
-            }
-            (Some(uri), _, _) if uri.starts_with("data:") => {
-                let (_, payload) = uri
-                    .split_once(";base64,")
-                    .ok_or_else(|| problem(String::from("a data URI that is not base64")))?;
-                base64::engine::general_purpose::STANDARD
-                    .decode(payload)
-                    .map_err(|e| problem(format!("bad base64 data: {e}")))?
-            }
-            (Some(uri), _, _) => {
-                let name = percent_encoding::percent_decode_str(uri).decode_utf8_lossy();
-                if name.contains("://") {
-                    return Err(problem(format!("`{uri}` is not a relative file name")));
-                }
-                let folder = folder.ok_or_else(|| {
-                    problem(format!(
-                        "external file `{name}` with no folder to find it in"
-                    ))
-                })?;
-                let file = folder.join(name.as_ref());
-                std::fs::read(&file)
-                    .map_err(|e| problem(format!("cannot read {}: {e}", file.display())))?
-            }
-        };
-        if (data.len() as u64) < buffer.byte_length.0 {
-            return Err(problem(format!(
-                "{} bytes of data, but it declares {}",
-                data.len(),
-                buffer.byte_length.0
-            )));
-        }
-        buffers.push(Some(data));
-    }
-    Ok(buffers)
-}
-
-/// The animations' meshopt-compressed views, decoded.
-fn decode_views(
-    root: &json::Root,
-    buffers: &[Option<Vec<u8>>],
-) -> Result<HashMap<usize, Vec<u8>>, Kind> {
-    let mut decoded = HashMap::new();
-    for view in animation_views(root) {
-        let Some(c) = view_compression(root, view)? else {
-            continue;
-        };
-        let problem = |problem: String| Kind::Meshopt { view, problem };
-        let source = buffers[c.buffer]
-            .as_deref()
-            .and_then(|b| b.get(c.offset..c.offset.checked_add(c.length)?))
-            .ok_or_else(|| {
-                problem(format!(
-                    "compressed bytes {}..{} are not in buffer {}",
-                    c.offset,
-                    c.offset.saturating_add(c.length),
-                    c.buffer
-                ))
-            })?;
-        let bytes = c.decode(source).map_err(problem)?;
-        let declared = root.buffer_views[view].byte_length.0;
-        if (bytes.len() as u64) < declared {
-            return Err(problem(format!(
-                "decodes to {} bytes, but the view declares {declared}",
-                bytes.len()
-            )));
-        }
-        decoded.insert(view, bytes);
-    }
-    Ok(decoded)
-}
-
-/// The key times of a sampler's input: finite, and never going back.
-fn key_times(views: &Views<'_>, input: usize) -> Result<Vec<f64>, Kind> {
-    let times = views.floats(input, &[Type::Scalar], 0)?;
-    let mut out: Vec<f64> = Vec::with_capacity(times.len());
-    for (i, &t) in times.data.iter().enumerate() {
-        let t = f64::from(t);
-        if !t.is_finite() {
-            return Err(Kind::Values {
-                accessor: input,
-                problem: format!("key time {i} is not finite"),
-            });
-        }
-        if let Some(&previous) = out.last() {
-            if t < previous {
-                return Err(Kind::Values {
-                    accessor: input,
-                    problem: format!("key time {i} ({t} s) goes back from {previous} s"),
-                });
-            }
-        }
-        out.push(t);
-    }
-    Ok(out)
-}
-
-/// The animated properties of a node.
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum Path3 {
-    Translation = 0,
-    Rotation = 1,
-    Scale = 2,
-}
-
-impl Path3 {
-    fn name(self) -> &'static str {
-        match self {
-            Path3::Translation => "translation",
-            Path3::Rotation => "rotation",
-            Path3::Scale => "scale",
-        }
-    }
-}
-
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum Interp {
-    Linear,
-    Step,
-    Cubic,
-}
-
-/// One animated property: its key times (an index into [`Tracks::times`]), values and
-/// interpolation.
-#[derive(Debug)]
-struct Track {
-    times: usize,
-    values: Floats,
-    interpolation: Interp,
-}
-
-/// An animation's tracks by node, and the key times they share.
-#[derive(Debug, Default)]
-struct Tracks {
-    times: Vec<Vec<f64>>,
-    by_node: HashMap<usize, [Option<Track>; 3]>,
-}
-
-/// Whether two key times are the same time written twice (in single precision, by different
-/// samplers).
-fn same_time(a: f64, b: f64) -> bool {
-    (a - b).abs() <= 2.0 * f64::from(f32::EPSILON) * a.abs().max(b.abs()).max(1e-3)
-}
-
-/// The union of key times, as a timeline: one frame rate when they lie on an even grid (to
-/// within single precision), else the times themselves.
-fn union_timeline(times: &[Vec<f64>]) -> Result<Timeline, TimelineError> {
-    let mut all: Vec<f64> = times.iter().flatten().copied().collect();
-    all.sort_by(f64::total_cmp);
-    all.dedup_by(|b, a| same_time(*a, *b));
-    match all.len() {
-        0 => Timeline::uniform(0.0, 1.0 / 30.0, 1),
-        1 => Timeline::uniform(all[0], 1.0 / 30.0, 1),
-        n => {
-            let (first, last) = (all[0], all[n - 1]);
-            let on = |step: f64| {
-                all.iter().enumerate().all(|(i, &t)| {
-                    same_time(t, first + i as f64 * step)
-                        || (t - first - i as f64 * step).abs() < 1e-9
-                })
-            };
-            let step = (last - first) / (n - 1) as f64;
-            // Frame rates are whole numbers (or 1000/1001 of one); keys in single precision
-            // only say so to within its rounding.
-            let fps = 1.0 / step;
-            let snapped = [fps.round(), (fps * 1.001).round() / 1.001]
-                .into_iter()
-                .map(|f| 1.0 / f)
-                .find(|&s| (s - step).abs() <= 1e-6 * step && on(s));
-            match snapped {
-                Some(step) => Timeline::uniform(first, step, n),
-                None if on(step) => Timeline::uniform(first, step, n),
-                None => Timeline::variable(all),
-            }
-        }
-    }
-}
-
-/// Where each frame of the clip falls among a track's keys: the key at or before it and the
-/// fraction of the way to the next (0 at a key, and before the first or after the last).
-fn cursors(keys: &[f64], timeline: &Timeline) -> Vec<(u32, f32)> {
-    let mut out = Vec::with_capacity(timeline.len());
-    let mut i = 0;
-    for f in 0..timeline.len() {
-        let t = timeline.time(f);
-        while i + 1 < keys.len() && (keys[i + 1] <= t || same_time(keys[i + 1], t)) {
-            i += 1;
-        }
-        let u = if i + 1 < keys.len() && !same_time(keys[i], t) && t > keys[i] {
-            ((t - keys[i]) / (keys[i + 1] - keys[i])).clamp(0.0, 1.0) as f32
-        } else {
-            0.0
-        };
-        out.push((i as u32, u));
-    }
-    out
-}
-
-/// An animation sampled at the clip's frames: each joint's tracks and where each frame falls
-/// among their keys.
-struct Sampled<'a> {
-    timeline: Timeline,
-    rest: Vec<Trs>,
-    tracks: Vec<[Option<&'a Track>; 3]>,
-    cursors: Vec<Vec<(u32, f32)>>,
-    times: &'a [Vec<f64>],
-}
-
-impl<'a> Sampled<'a> {
-    fn new(
-        hierarchy: &Hierarchy,
-        joints: &[usize],
-        tracks: &'a Tracks,
-    ) -> Result<Sampled<'a>, Kind> {
-        let used: Vec<[Option<&Track>; 3]> = joints
-            .iter()
-            .map(|i| match tracks.by_node.get(i) {
-                Some([t, r, s]) => [t.as_ref(), r.as_ref(), s.as_ref()],
-                None => [None, None, None],
-            })
-            .collect();
-        let mut keys_used = vec![false; tracks.times.len()];
-        for t in used.iter().flatten().flatten() {
-            keys_used[t.times] = true;
-        }
-        let sets: Vec<Vec<f64>> = tracks
-            .times
-            .iter()
-            .zip(&keys_used)
-            .filter(|(_, u)| **u)
-            .map(|(t, _)| t.clone())
-            .collect();
-        let timeline = union_timeline(&sets)?;
-        let cursors = tracks
-            .times
-            .iter()
-            .zip(&keys_used)
-            .map(|(keys, &u)| {
-                if u {
-                    cursors(keys, &timeline)
-                } else {
-                    Vec::new()
-                }
-            })
-            .collect();
-        Ok(Sampled {
-            timeline,
-            rest: joints.iter().map(|&i| hierarchy.nodes()[i].rest).collect(),
-            tracks: used,
-            cursors,
-            times: &tracks.times,
-        })
-    }
-
-    fn eval3(&self, track: &Track, frame: usize) -> DVec3 {
-        let (i, u) = self.cursors[track.times][frame];
-        let (i, u) = (i as usize, f64::from(u));
-        let v = |k: usize| {
-            let c = track.values.get(k);
-            DVec3::new(c[0].into(), c[1].into(), c[2].into())
-        };
-        match track.interpolation {
-            Interp::Step => v(i),
-            Interp::Linear if u == 0.0 => v(i),
-            Interp::Linear => v(i).lerp(v(i + 1), u),
-            Interp::Cubic if u == 0.0 => v(3 * i + 1),
-            Interp::Cubic => {
-                let dt = self.times[track.times][i + 1] - self.times[track.times][i];
-                let [a, b, c, d] = hermite(u);
-                v(3 * i + 1) * a
-                    + v(3 * i + 2) * (b * dt)
-                    + v(3 * (i + 1) + 1) * c
-                    + v(3 * (i + 1)) * (d * dt)
-            }
-        }
-    }
-
-    fn eval_rotation(&self, track: &Track, frame: usize) -> DQuat {
-        let (i, u) = self.cursors[track.times][frame];
-        let (i, u) = (i as usize, f64::from(u));
-        let q = |k: usize| {
-            let c = track.values.get(k);
-            DQuat::from_xyzw(c[0].into(), c[1].into(), c[2].into(), c[3].into())
-        };
-        let unit = |q: DQuat| {
-            if q.length_squared() > 0.0 {
-                q.normalize()
-            } else {
-                DQuat::IDENTITY
-            }
-        };
-        match track.interpolation {
-            Interp::Step => unit(q(i)),
-            Interp::Linear if u == 0.0 => unit(q(i)),
-            Interp::Linear => unit(q(i)).slerp(unit(q(i + 1)), u),
-            Interp::Cubic if u == 0.0 => unit(q(3 * i + 1)),
-            Interp::Cubic => {
-                let dt = self.times[track.times][i + 1] - self.times[track.times][i];
-                let [a, b, c, d] = hermite(u);
-                unit(
-                    q(3 * i + 1) * a
-                        + q(3 * i + 2) * (b * dt)
-                        + q(3 * (i + 1) + 1) * c
-                        + q(3 * (i + 1)) * (d * dt),
-                )
-            }
-        }
-    }
-}
-
-/// The cubic Hermite basis at `u`: weights of the first value, its out-tangent, the second
-/// value and its in-tangent.
-fn hermite(u: f64) -> [f64; 4] {
-    let (u2, u3) = (u * u, u * u * u);
-    [
-        2.0 * u3 - 3.0 * u2 + 1.0,
-        u3 - 2.0 * u2 + u,
-        -2.0 * u3 + 3.0 * u2,
-        u3 - u2,
-    ]
-}
-
-impl Motion for Sampled<'_> {
-    fn local(&self, frame: usize, k: usize) -> Trs {
-        let [t, r, s] = self.tracks[k];
-        let rest = self.rest[k];
-        Trs {
-            translation: t.map_or(rest.translation, |t| self.eval3(t, frame)),
-            rotation: r.map_or(rest.rotation, |r| self.eval_rotation(r, frame)),
-            scale: s.map_or(rest.scale, |s| self.eval3(s, frame)),
-        }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn key_times_on_a_grid_make_a_frame_rate_and_others_stay_as_they_are() {
-        let sixty: Vec<f64> = (1..=162).map(|i| f64::from(i as f32 / 60.0)).collect();
-        let t = union_timeline(std::slice::from_ref(&sixty)).unwrap();
-        assert_eq!(t.len(), 162);
-        assert_eq!(t.fps(), Some(60.0));
-        // Another sampler's keys at the same times, written separately, merge into them.
-        let again: Vec<f64> = sixty.iter().map(|t| t + 1e-9).collect();
-        assert_eq!(union_timeline(&[sixty.clone(), again]).unwrap().len(), 162);
-        // Keys at 30 fps and others at 24 fps: the union, as it is.
-        let thirty: Vec<f64> = (0..31).map(|i| f64::from(i as f32 / 30.0)).collect();
-        let film: Vec<f64> = (0..25).map(|i| f64::from(i as f32 / 24.0)).collect();
-        let mixed = union_timeline(&[thirty, film]).unwrap();
-        assert!(mixed.fps().is_none());
-        assert_eq!(mixed.len(), 31 + 25 - 7);
-    }
-
-    #[test]
-    fn cursors_hit_keys_exactly_and_clamp_outside() {
-        let keys = [0.0, 1.0, 2.0];
-        let t = Timeline::variable(vec![-1.0, 0.0, 0.5, 1.0, 2.0, 3.0]).unwrap();
-        assert_eq!(
-            cursors(&keys, &t),
-            [(0, 0.0), (0, 0.0), (0, 0.5), (1, 0.0), (2, 0.0), (2, 0.0)]
-        );
-    }
-
-    #[test]
-    fn hermite_basis_meets_its_ends() {
-        assert_eq!(hermite(0.0), [1.0, 0.0, 0.0, 0.0]);
-        assert_eq!(hermite(1.0), [0.0, 0.0, 1.0, 0.0]);
-    }
 }
