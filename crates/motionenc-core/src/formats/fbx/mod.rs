@@ -39,6 +39,8 @@
 //! | uniform constant scale (Blender's 100 on its `Armature`) | folded into the translations below it |
 //! | non-uniform or animated scale | an error naming the node (a clip has no scale) |
 //! | rotation order `SphericXYZ` | an error naming the node |
+//! | a node connected to two parents | an error naming the node and both parents (ufbx alone would keep the last) |
+//! | a node cycle | an error (`cyclic node hierarchy`, ufbx's check) |
 //! | geometric transforms | not needed: they move the geometry on a node, never its children |
 //! | meshes, skins' weights, blend shapes, materials, cameras, lights | not read |
 //! | constraints, IK, character (HumanIK) definitions | not evaluated: the clip is what the curves say (exporters bake constraints into curves) |
