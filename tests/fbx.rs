@@ -9,15 +9,14 @@
 //! `../shared` the tests on its files say they are skipped.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use glam::DVec3;
 use motionenc_core::formats::{self, bvh, ReadOptions};
 use motionenc_core::{fk, Clip};
 use motionenc_testdata as testdata;
-use serde_json::Value;
 
 mod common;
+use common::js::{self, js_dir};
 use common::{assert_one_error, example, json, motionenc, names_in, succeed};
 
 /// The FBX files of `../shared/data/dcc`, sorted; `None` without `../shared`.
@@ -58,22 +57,6 @@ fn read(path: &Path) -> Clip {
         .clip
 }
 
-/// The folder of the Node scripts, checked to be ready to run.
-fn js_dir() -> PathBuf {
-    let dir = testdata::workspace_root().join("tests/js");
-    let node = Command::new("node").arg("--version").output();
-    assert!(
-        node.is_ok_and(|o| o.status.success()),
-        "node is not installed: the FBXLoader tests need Node.js (>= 18) on the PATH"
-    );
-    assert!(
-        dir.join("node_modules/three").is_dir(),
-        "npm package `three` is missing: run `npm ci` in {}",
-        dir.display()
-    );
-    dir
-}
-
 /// How three.js's FBXLoader names an object (`PropertyBinding.sanitizeNodeName`).
 fn three_name(name: &str) -> String {
     name.chars()
@@ -85,60 +68,18 @@ fn three_name(name: &str) -> String {
 /// World positions three.js gives the joints of `clip` (matched by name) in `fbx` at the
 /// times of `clip`'s frames.
 fn three_positions(fbx: &Path, clip: &Clip) -> Vec<Vec<DVec3>> {
-    let dir = js_dir();
-    let times: Vec<String> = clip.timeline().times().iter().map(f64::to_string).collect();
-    let out = Command::new("node")
-        .arg(dir.join("fbx_world_positions.mjs"))
-        .arg(fbx)
-        .args(&times)
-        .current_dir(&dir)
-        .output()
-        .expect("run node");
-    assert!(
-        out.status.success(),
-        "node fbx_world_positions.mjs {} failed: {}",
-        fbx.display(),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let out: Value = serde_json::from_slice(&out.stdout).unwrap();
-    let names: Vec<&str> = out["names"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|n| n.as_str().unwrap())
-        .collect();
-    let order: Vec<usize> = clip
+    let names: Vec<String> = clip
         .skeleton()
         .joints()
         .iter()
-        .map(|j| {
-            let want = three_name(&j.name);
-            names
-                .iter()
-                .position(|n| *n == want)
-                .unwrap_or_else(|| panic!("{}: no object `{want}` in {names:?}", fbx.display()))
-        })
+        .map(|j| three_name(&j.name))
         .collect();
-    out["positions"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|frame| {
-            let frame = frame.as_array().unwrap();
-            order
-                .iter()
-                .map(|&i| {
-                    let p: Vec<f64> = frame[i]
-                        .as_array()
-                        .unwrap()
-                        .iter()
-                        .map(|v| v.as_f64().unwrap())
-                        .collect();
-                    DVec3::new(p[0], p[1], p[2])
-                })
-                .collect()
-        })
-        .collect()
+    js::positions_of(
+        "fbx_world_positions.mjs",
+        fbx,
+        &clip.timeline().times(),
+        &names,
+    )
 }
 
 /// How far a clip may be from three.js: 0.001 file units, plus the single-precision noise of
@@ -329,7 +270,11 @@ fn bad_fbx_files_are_one_error_line_and_write_nothing() {
             good[..good.len() / 2].to_vec(),
             "truncated FBX file",
         ),
-        ("garbage.fbx", garbage, "not "),
+        (
+            "garbage.fbx",
+            garbage,
+            "not an FBX file (neither binary FBX nor FBX text)",
+        ),
         ("empty.fbx", Vec::new(), "empty file (not an FBX file)"),
         ("image.fbx", png, "not an FBX file: this is a PNG image"),
     ];

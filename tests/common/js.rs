@@ -49,24 +49,30 @@ pub fn node(script: &str, args: &[&std::ffi::OsStr]) -> String {
 /// World positions three.js computes for `glb` at `times` (seconds from the first frame),
 /// keyed by the file's own node names, in the order of `skeleton`'s joints.
 pub fn three_positions(glb: &Path, times: &[f64], skeleton: &Skeleton) -> Vec<Vec<DVec3>> {
-    let mut args = vec![glb.as_os_str().to_owned()];
+    let names: Vec<String> = skeleton.joints().iter().map(|j| j.name.clone()).collect();
+    positions_of("world_positions.mjs", glb, times, &names)
+}
+
+/// What `script` (one of the world-position scripts here: glTF's, FBX's) prints for `file` at
+/// `times`: at each time, the world positions of the objects called `names`, in that order.
+pub fn positions_of(script: &str, file: &Path, times: &[f64], names: &[String]) -> Vec<Vec<DVec3>> {
+    let mut args = vec![file.as_os_str().to_owned()];
     args.extend(times.iter().map(|t| t.to_string().into()));
     let args: Vec<_> = args.iter().map(|a| a.as_os_str()).collect();
-    let out: Value = serde_json::from_str(&node("world_positions.mjs", &args)).unwrap();
-    let names: Vec<&str> = out["names"]
+    let out: Value = serde_json::from_str(&node(script, &args)).unwrap();
+    let found: Vec<&str> = out["names"]
         .as_array()
         .unwrap()
         .iter()
         .map(|n| n.as_str().unwrap())
         .collect();
-    let order: Vec<usize> = skeleton
-        .joints()
+    let order: Vec<usize> = names
         .iter()
-        .map(|j| {
-            names
+        .map(|want| {
+            found
                 .iter()
-                .position(|n| *n == j.name)
-                .unwrap_or_else(|| panic!("{}: no node `{}` in {names:?}", glb.display(), j.name))
+                .position(|n| n == want)
+                .unwrap_or_else(|| panic!("{}: no object `{want}` in {found:?}", file.display()))
         })
         .collect();
     out["positions"]
