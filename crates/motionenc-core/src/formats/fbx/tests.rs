@@ -618,7 +618,11 @@ fn the_walk_cut_short_reads_as_its_first_frames_in_every_form_of_the_file() {
 fn connect(doc: &mut Document, child: i64, parent: i64) {
     doc.record_mut("Connections").children.push(Record {
         name: String::from("C"),
-        values: vec![Value::Str(b"OO".to_vec()), Value::I64(child), Value::I64(parent)],
+        values: vec![
+            Value::Str(b"OO".to_vec()),
+            Value::I64(child),
+            Value::I64(parent),
+        ],
         children: Vec::new(),
     });
 }
@@ -632,7 +636,10 @@ fn a_second_parent_or_a_cycle_in_the_connections_is_refused_naming_the_node() {
     // `LeftLeg` connected under `RightArm` too: ufbx would keep the second parent and move the
     // leg to the arm without a word.
     let mut doc = walk_records();
-    let (leg, arm) = (model_id(&mut doc, "LeftLeg"), model_id(&mut doc, "RightArm"));
+    let (leg, arm) = (
+        model_id(&mut doc, "LeftLeg"),
+        model_id(&mut doc, "RightArm"),
+    );
     connect(&mut doc, leg, arm);
     let err = read_bytes("two.fbx", &doc.to_binary()).unwrap_err();
     assert!(
@@ -646,7 +653,8 @@ fn a_second_parent_or_a_cycle_in_the_connections_is_refused_naming_the_node() {
     connect(&mut doc, hips, knee);
     let err = read_bytes("cycle.fbx", &doc.to_binary()).unwrap_err();
     assert!(
-        err.to_string().ends_with("not a valid FBX file: cyclic node hierarchy"),
+        err.to_string()
+            .ends_with("not a valid FBX file: cyclic node hierarchy"),
         "{err}"
     );
 }
