@@ -24,6 +24,8 @@
 //! ```
 
 use glam::{DQuat, DVec3};
+use serde::Serialize;
+use thiserror::Error;
 
 use crate::clip::Clip;
 use crate::fk;
@@ -82,6 +84,82 @@ pub struct ShellErrors {
     /// Mean and largest joint-position distance.
     pub mean_joint: f64,
     pub max_joint: f64,
+}
+
+impl ShellErrors {
+    /// The errors in centimetres, at `cm` centimetres per file unit.
+    #[must_use]
+    pub fn in_cm(&self, cm: f64) -> ErrorsCm {
+        ErrorsCm {
+            max_shell_error_cm: self.max_shell * cm,
+            mean_joint_error_cm: self.mean_joint * cm,
+            max_joint_error_cm: self.max_joint * cm,
+        }
+    }
+}
+
+/// The errors of one decoding in centimetres, as every report states them: an encoding's
+/// (`encode::Report`) and a comparison's ([`Comparison`]) alike.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct ErrorsCm {
+    /// The largest shell-vertex (or joint) distance over every frame and joint.
+    pub max_shell_error_cm: f64,
+    /// Mean and largest joint-position distance over every frame and joint.
+    pub mean_joint_error_cm: f64,
+    pub max_joint_error_cm: f64,
+}
+
+/// One clip measured against another of the same skeleton and frames (`motionenc compare`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Comparison {
+    pub frames: usize,
+    pub joints: usize,
+    /// Centimetres per file unit the errors were converted with.
+    pub cm_per_unit: f64,
+    /// Distance of the shell's virtual vertices from each joint.
+    pub shell_cm: f64,
+    #[serde(flatten)]
+    pub errors: ErrorsCm,
+}
+
+/// Why two clips cannot be compared.
+#[derive(Debug, Error, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum CompareError {
+    #[error("different skeletons")]
+    Skeletons,
+    #[error("{original} frames against {decoded}: a comparison needs the same frames")]
+    Frames { original: usize, decoded: usize },
+}
+
+/// `decoded` measured against `original` with shell vertices `shell_cm` from each joint, at
+/// `cm_per_unit` centimetres per file unit (guessed from the skeleton when `None`, see
+/// [`crate::units::cm_per_unit`]). The clips must share their skeleton's hierarchy and their frame count;
+/// the times are not compared, so a decoding at other times is the caller's to avoid.
+pub fn compare(
+    original: &Clip,
+    decoded: &Clip,
+    shell_cm: f64,
+    cm_per_unit: Option<f64>,
+) -> Result<Comparison, CompareError> {
+    if !original.skeleton().same_topology(decoded.skeleton()) {
+        return Err(CompareError::Skeletons);
+    }
+    if original.frames() != decoded.frames() {
+        return Err(CompareError::Frames {
+            original: original.frames(),
+            decoded: decoded.frames(),
+        });
+    }
+    let cm = cm_per_unit.unwrap_or_else(|| crate::units::cm_per_unit(original.skeleton()));
+    let errors = ShellReference::new(original, shell_cm / cm).measure(decoded);
+    Ok(Comparison {
+        frames: original.frames(),
+        joints: original.skeleton().len(),
+        cm_per_unit: cm,
+        shell_cm,
+        errors: errors.in_cm(cm),
+    })
 }
 
 /// The joint and its two shell vertices of every joint of one pose.

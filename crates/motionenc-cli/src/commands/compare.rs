@@ -5,10 +5,8 @@
 
 use std::path::PathBuf;
 
-use anyhow::bail;
 use motionenc_core::compress::Bound;
-use motionenc_core::metric::ShellReference;
-use serde::Serialize;
+use motionenc_core::metric::{self, CompareError};
 
 use crate::input::read_clip;
 use crate::print::print_stdout;
@@ -31,18 +29,6 @@ pub struct CompareArgs {
     pub json: bool,
 }
 
-/// What `compare` prints.
-#[derive(Serialize)]
-struct Comparison {
-    frames: usize,
-    joints: usize,
-    cm_per_unit: f64,
-    shell_cm: f64,
-    max_shell_error_cm: f64,
-    mean_joint_error_cm: f64,
-    max_joint_error_cm: f64,
-}
-
 pub fn run(args: CompareArgs) -> anyhow::Result<()> {
     crate::bound::check(&Bound {
         shell_cm: args.shell,
@@ -56,41 +42,22 @@ pub fn run(args: CompareArgs) -> anyhow::Result<()> {
     } else {
         read_clip(&args.decoded)?
     };
-    if !original.skeleton().same_topology(decoded.skeleton()) {
-        bail!(
-            "{} and {} have different skeletons",
-            args.original.display(),
-            args.decoded.display()
-        );
-    }
-    if original.frames() != decoded.frames() {
-        bail!(
-            "{} has {} frames, {} has {}: compare needs the same frames",
-            args.original.display(),
-            original.frames(),
-            args.decoded.display(),
-            decoded.frames()
-        );
-    }
-    let cm = args
-        .unit_cm
-        .unwrap_or_else(|| motionenc_core::units::cm_per_unit(original.skeleton()));
-    let errors = ShellReference::new(&original, args.shell / cm).measure(&decoded);
-    let c = Comparison {
-        frames: original.frames(),
-        joints: original.skeleton().len(),
-        cm_per_unit: cm,
-        shell_cm: args.shell,
-        max_shell_error_cm: errors.max_shell * cm,
-        mean_joint_error_cm: errors.mean_joint * cm,
-        max_joint_error_cm: errors.max_joint * cm,
-    };
+    let (a, b) = (args.original.display(), args.decoded.display());
+    let c =
+        metric::compare(&original, &decoded, args.shell, args.unit_cm).map_err(|e| match e {
+            CompareError::Frames { original, decoded } => anyhow::anyhow!(
+                "{a} has {original} frames, {b} has {decoded}: compare needs the same frames"
+            ),
+            CompareError::Skeletons => anyhow::anyhow!("{a} and {b} have different skeletons"),
+            e => e.into(),
+        })?;
     let text = if args.json {
         serde_json::to_string(&c)? + "\n"
     } else {
+        let e = &c.errors;
         format!(
             "{} frames, {} joints: max shell error {:.4} cm ({} cm shell), joint error mean {:.4} cm, max {:.4} cm\n",
-            c.frames, c.joints, c.max_shell_error_cm, c.shell_cm, c.mean_joint_error_cm, c.max_joint_error_cm
+            c.frames, c.joints, e.max_shell_error_cm, c.shell_cm, e.mean_joint_error_cm, e.max_joint_error_cm
         )
     };
     print_stdout(&text)
