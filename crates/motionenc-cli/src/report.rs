@@ -2,7 +2,7 @@
 
 use std::fmt;
 
-use motionenc_core::codec::EncodeError;
+use motionenc_core::encode::EncodeError;
 use motionenc_core::model::{InbetweenError, SkeletonMismatch};
 
 /// Prints an error as one `error:` line (the causes joined with `: `), unless it only says
@@ -46,7 +46,8 @@ pub fn error_line(e: &anyhow::Error) -> String {
 /// the flags that get past it (the library's error names no flag).
 fn is_skeleton_mismatch(e: &(dyn std::error::Error + 'static)) -> bool {
     e.is::<SkeletonMismatch>()
-        || matches!(e.downcast_ref(), Some(EncodeError::Skeleton(_)))
+        || e.downcast_ref::<EncodeError>()
+            .is_some_and(|e| e.skeleton_mismatch().is_some())
         || matches!(e.downcast_ref(), Some(InbetweenError::Skeleton(_)))
 }
 

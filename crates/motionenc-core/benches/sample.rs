@@ -17,7 +17,7 @@ use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use motionenc_core::codec::{self, EncodeOptions};
 use motionenc_core::compress::{self, Bound};
 use motionenc_core::formats::bvh;
-use motionenc_core::model::{self, PoseModel};
+use motionenc_core::model::PoseModel;
 use motionenc_core::{Clip, LocalPose, Sampler};
 
 /// The clips to sample, by name: `(name, path)`.
@@ -76,13 +76,8 @@ fn bench(c: &mut Criterion) {
             let sampler = Sampler::from_windows(&windows.file).expect("opens");
             bench_sampler(&mut group, "joint windows, bezier-4", &sampler);
             let model = PoseModel::embedded().expect("the embedded model");
-            let latent = codec::encode_latent(
-                &clip,
-                &EncodeOptions::default(),
-                model,
-                &model::embedded_id(),
-            )
-            .expect("encodes");
+            let latent =
+                codec::encode_latent(&clip, &EncodeOptions::default(), model).expect("encodes");
             let sampler = Sampler::from_windows(&latent.file).expect("opens");
             bench_sampler(
                 &mut group,

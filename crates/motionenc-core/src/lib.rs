@@ -35,6 +35,7 @@
 //! | read a `.mcurve` file, from a path or bytes | [`mcurve::read`], [`mcurve::from_bytes`] | always |
 //! | the motion model: joints, timestamps, poses | [`Skeleton`], [`Timeline`], [`Clip`], [`rotation`], [`fk`] | always |
 //! | curves and their evaluation | [`curve`] | always |
+//! | encode a clip as `motionenc encode` does, with one report | `encode` | `encode` |
 //! | compress a clip within an error bound | `compress` | `encode` |
 //! | the paper's fixed-shape windows, fitting | `codec`, `fit` | `encode` |
 //! | BVH files | `formats::bvh` | `bvh` |
@@ -56,6 +57,8 @@ pub mod codec;
 #[cfg(feature = "encode")]
 pub mod compress;
 pub mod curve;
+#[cfg(feature = "encode")]
+pub mod encode;
 pub mod features;
 #[cfg(feature = "encode")]
 pub mod fit;

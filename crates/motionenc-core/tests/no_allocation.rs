@@ -79,7 +79,7 @@ fn sampling_allocates_nothing_after_the_first_pose() {
 fn window_files_sample_without_allocating_in_joint_and_latent_space() {
     use motionenc_core::codec::{self, EncodeOptions};
     use motionenc_core::formats::bvh;
-    use motionenc_core::model::{self, PoseModel};
+    use motionenc_core::model::PoseModel;
 
     let path = motionenc_testdata::workspace_root()
         .join("examples/data/bandai-raise-up-both-hands_active_033.bvh");
@@ -87,7 +87,7 @@ fn window_files_sample_without_allocating_in_joint_and_latent_space() {
     let options = EncodeOptions::default();
     let joint = codec::encode(&clip, &options).unwrap();
     let model = PoseModel::embedded().unwrap();
-    let latent = codec::encode_latent(&clip, &options, model, &model::embedded_id()).unwrap();
+    let latent = codec::encode_latent(&clip, &options, model).unwrap();
     for (space, encoded) in [("joint", joint), ("latent", latent)] {
         let sampler = Sampler::from_bytes(&encoded.bytes).unwrap();
         let (allocated, moved) = allocations_of_sampling(&sampler);

@@ -5,21 +5,22 @@
 //! `--local-curves`, `--window`, `--f16`, `--space latent`) stay available for experiments.
 //! Several inputs (or directories) with `-o DIR` run as a batch; `--json` then prints one
 //! object with the totals and a `clips` list.
+//!
+//! What each file becomes (tracks or windows, the fallback, the model's depth) and what it
+//! reports are `motionenc_core::encode`'s: this turns flags into an `EncodeSpec`, reads and
+//! writes files, and prints.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
 use anyhow::Context;
-use motionenc_core::codec::report::EncodeReport;
-use motionenc_core::codec::{self, EncodeOptions};
-use motionenc_core::compress::{self, Bound};
+use motionenc_core::codec::EncodeOptions;
+use motionenc_core::compress::Bound;
+use motionenc_core::encode::{DropFrames, EncodeError, EncodeSpec, Report, Totals, WindowsSpec};
 use motionenc_core::formats::mcurve::Precision;
-use motionenc_core::metric::ShellReference;
-use serde::Serialize;
-
-use motionenc_core::formats::mcurve;
 use motionenc_core::irregular;
 use motionenc_core::Clip;
+use serde::Serialize;
 
 use crate::encoding::{Family, ShapeArgs};
 use crate::input::{read_clip_with, InputArgs};
@@ -117,55 +118,20 @@ pub enum SpaceArg {
     Joint,
 }
 
-/// One encoded file in the output.
+/// One encoded file in the output: where it came from and went, and the library's report.
 #[derive(Serialize)]
 struct FileReport {
     input: String,
     output: String,
-    /// Frames dropped by --drop-frames before encoding (the error fields are measured on
-    /// all original frames).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    dropped_frames: Option<usize>,
-    /// Why a fixed-shape encoding was replaced by error-bounded tracks.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    fallback: Option<String>,
-    /// `--space latent`: the mean distance of the poses from what the model's VAE reproduces.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    model_error_cm: Option<f64>,
-    frames: usize,
-    joints: usize,
-    encoded_bytes: usize,
-    raw_bytes: usize,
-    ratio: f64,
-    /// The largest shell error (--shell cm vertices) over every frame and joint.
-    max_shell_error_cm: f64,
-    mean_joint_error_cm: f64,
-    max_joint_error_cm: f64,
-    /// The bound asked for, if any.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    max_error_bound_cm: Option<f64>,
-    /// The error-bounded encoder's report.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    bounded: Option<compress::Report>,
-    /// The fixed-shape encoder's report.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    fixed: Option<EncodeReport>,
+    #[serde(flatten)]
+    report: Report,
 }
 
 /// A batch in the JSON output: totals over all clips, then each clip.
 #[derive(Serialize)]
 struct BatchReport<'a> {
-    files: usize,
-    frames: usize,
-    encoded_bytes: usize,
-    raw_bytes: usize,
-    /// Total raw bytes over total encoded bytes.
-    ratio: f64,
-    /// The largest over the clips.
-    max_shell_error_cm: f64,
-    /// Frame-weighted mean over the clips.
-    mean_joint_error_cm: f64,
-    max_joint_error_cm: f64,
+    #[serde(flatten)]
+    totals: Totals,
     clips: &'a [FileReport],
 }
 
@@ -192,13 +158,24 @@ pub fn run(args: EncodeArgs) -> anyhow::Result<()> {
         anyhow::bail!("--model is for --space latent; the other encodings do not use it");
     }
     let model = if latent {
-        Some(crate::model::load_with_id(args.model.as_deref())?)
+        Some(crate::model::load(args.model.as_deref())?)
     } else {
         None
     };
-    if let Some(p) = args.drop_frames {
-        irregular::drop_frames(3, p, args.seed).context("--drop-frames")?;
-    }
+    let drop_frames = args
+        .drop_frames
+        .map(|p| DropFrames::new(p, args.seed))
+        .transpose()
+        .context("--drop-frames")?;
+    let spec = EncodeSpec {
+        bound,
+        windows: options.map(|options| WindowsSpec {
+            options,
+            model: model.as_deref(),
+            enforce_bound: args.max_error.is_some(),
+        }),
+        drop_frames,
+    };
     let times = args
         .times
         .as_deref()
@@ -207,110 +184,8 @@ pub fn run(args: EncodeArgs) -> anyhow::Result<()> {
     let plan = output::plan(&args.inputs, &args.output, "bvh", "mcurve")?;
     let done = Mutex::new(Vec::new());
     let result = output::run(&plan, "encoded", |job, inputs| {
-        let original = input_clip(job, &args, times.as_deref())?;
-        let (clip, dropped_frames) = match args.drop_frames {
-            None => (original.clone(), None),
-            Some(p) => {
-                let kept = irregular::drop_frames(original.frames(), p, args.seed)?;
-                let dropped = original.frames() - kept.len();
-                (irregular::keep_frames(&original, &kept)?, Some(dropped))
-            }
-        };
-        let cm = bound
-            .cm_per_unit
-            .unwrap_or_else(|| motionenc_core::units::cm_per_unit(clip.skeleton()));
-        let cannot = || format!("{}: cannot encode", job.input.display());
-        let mut fixed_report = None;
-        let mut bytes = None;
-        // A clip the model cannot reproduce is kept in joint space, under the error bound.
-        let mut model_error_cm = None;
-        let mut fallback = match &model {
-            Some((model, _)) => {
-                let (mean, out) = crate::model::depth(model, &clip).with_context(cannot)?;
-                model_error_cm = Some(mean);
-                out.then(|| {
-                    format!(
-                        "its poses are {mean:.2} cm on average from what the model reproduces (beyond {} cm, docs/model.md); stored as error-bounded tracks within {} cm",
-                        motionenc_core::model::OUT_OF_DEPTH_CM,
-                        bound.max_error_cm
-                    )
-                })
-            }
-            None => None,
-        };
-        if let (Some(options), None) = (&options, &fallback) {
-            let encoded = match &model {
-                Some((model, id)) => codec::encode_latent(&clip, options, model, id),
-                None => codec::encode(&clip, options),
-            };
-            let encoded = encoded.with_context(|| {
-                let hint = if args.f16 { " (try without --f16)" } else { "" };
-                format!("{}{hint}", cannot())
-            })?;
-            let file = mcurve::Mcurve::Windows(encoded.file.clone());
-            let decoded = decode(&file, clip.timeline(), model.as_ref())?;
-            let shell = ShellReference::new(&clip, bound.shell_cm / cm).measure(&decoded);
-            match args.max_error {
-                Some(max) if shell.max_shell * cm > max => {
-                    fallback = Some(format!(
-                        "{} misses --max-error {max} cm ({:.3} cm); stored as error-bounded tracks",
-                        encoded.report.encoding,
-                        shell.max_shell * cm
-                    ));
-                }
-                max => {
-                    if max.is_none() && shell.max_shell * cm > bound.max_error_cm {
-                        eprintln!(
-                            "note: {}: {} is {:.3} cm from the input (shell error), beyond {} cm; --max-error {} would store error-bounded tracks instead",
-                            job.input.display(),
-                            encoded.report.encoding,
-                            shell.max_shell * cm,
-                            bound.max_error_cm,
-                            bound.max_error_cm
-                        );
-                    }
-                    bytes = Some(encoded.bytes);
-                    fixed_report = Some(encoded.report);
-                }
-            }
-        }
-        let mut bounded = None;
-        let bytes = match bytes {
-            Some(bytes) => bytes,
-            None => {
-                let encoded = compress::encode(&clip, &bound).with_context(cannot)?;
-                bounded = Some(encoded.report);
-                encoded.bytes
-            }
-        };
-        if let Some(note) = &fallback {
-            eprintln!("note: {}: {note}", job.input.display());
-        }
-        output::write_file(&job.output, inputs, |w| Ok(w.write_all(&bytes)?))?;
-        // Measured again from the bytes, against every original frame.
-        let file = mcurve::from_bytes(&bytes)?;
-        let decoded = decode(&file, original.timeline(), model.as_ref())?;
-        let errors = ShellReference::new(&original, bound.shell_cm / cm).measure(&decoded);
-        let raw_bytes = 4 * original.skeleton().channel_count() * original.frames();
-        let report = FileReport {
-            input: job.input.display().to_string(),
-            output: job.output.display().to_string(),
-            dropped_frames,
-            fallback,
-            model_error_cm,
-            frames: original.frames(),
-            joints: original.skeleton().len(),
-            encoded_bytes: bytes.len(),
-            raw_bytes,
-            ratio: raw_bytes as f64 / bytes.len() as f64,
-            max_shell_error_cm: errors.max_shell * cm,
-            mean_joint_error_cm: errors.mean_joint * cm,
-            max_joint_error_cm: errors.max_joint * cm,
-            max_error_bound_cm: (args.max_error.is_some() || !fixed || bounded.is_some())
-                .then_some(bound.max_error_cm),
-            bounded,
-            fixed: fixed_report,
-        };
+        let clip = input_clip(job, &args, times.as_deref())?;
+        let report = encode_to(&clip, &spec, &job.input, &job.output, inputs, args.f16)?;
         done.lock()
             .map_err(|_| anyhow::anyhow!("a worker panicked"))?
             .push(report);
@@ -326,24 +201,55 @@ pub fn run(args: EncodeArgs) -> anyhow::Result<()> {
             .map(|r| serde_json::to_string(r).map(|s| s + "\n"))
             .transpose()?
             .unwrap_or_default(),
-        (true, true) => serde_json::to_string(&batch(&done))? + "\n",
+        (true, true) => {
+            let batch = BatchReport {
+                totals: Totals::of(done.iter().map(|f| &f.report)),
+                clips: &done,
+            };
+            serde_json::to_string(&batch)? + "\n"
+        }
         (false, _) => done.iter().map(line).collect(),
     };
     print_stdout(&text)?;
     result
 }
 
-/// The clip `file` holds at the times of `timeline`.
-fn decode(
-    file: &mcurve::Mcurve,
-    timeline: &motionenc_core::Timeline,
-    model: Option<&(
-        std::borrow::Cow<'_, motionenc_core::model::PoseModel>,
-        String,
-    )>,
-) -> anyhow::Result<Clip> {
-    let model = model.map(|(m, id)| (&**m, id.as_str()));
-    Ok(codec::decode_file(file, timeline, model)?)
+/// Encodes `clip` (read from `input`) into `output`, printing the library's notes; one call
+/// per output file, so an input that holds several clips writes each in its own call.
+fn encode_to(
+    clip: &Clip,
+    spec: &EncodeSpec<'_>,
+    input: &Path,
+    output: &Path,
+    inputs: &[PathBuf],
+    f16: bool,
+) -> anyhow::Result<FileReport> {
+    let encoded = motionenc_core::encode::encode(clip, spec).map_err(|e| {
+        let hint = if f16 && matches!(e, EncodeError::Windows(_)) {
+            " (try without --f16)"
+        } else {
+            ""
+        };
+        anyhow::Error::new(e).context(format!("{}: cannot encode{hint}", input.display()))
+    })?;
+    let report = encoded.report;
+    if let (Some(error_cm), Some(fixed)) = (encoded.beyond_bound, &report.fixed) {
+        let max = spec.bound.max_error_cm;
+        eprintln!(
+            "note: {}: {} is {error_cm:.3} cm from the input (shell error), beyond {max} cm; --max-error {max} would store error-bounded tracks instead",
+            input.display(),
+            fixed.encoding,
+        );
+    }
+    if let Some(fallback) = &report.fallback {
+        eprintln!("note: {}: {fallback}", input.display());
+    }
+    output::write_file(output, inputs, |w| Ok(w.write_all(&encoded.bytes)?))?;
+    Ok(FileReport {
+        input: input.display().to_string(),
+        output: output.display().to_string(),
+        report,
+    })
 }
 
 /// The clip of `job`, at the times of `--times` when given.
@@ -359,33 +265,11 @@ fn input_clip(job: &Job, args: &EncodeArgs, times: Option<&[f64]>) -> anyhow::Re
     }
 }
 
-/// Totals of a batch.
-fn batch(clips: &[FileReport]) -> BatchReport<'_> {
-    let frames: usize = clips.iter().map(|c| c.frames).sum();
-    let encoded_bytes = clips.iter().map(|c| c.encoded_bytes).sum();
-    let raw_bytes = clips.iter().map(|c| c.raw_bytes).sum();
-    let max = |f: fn(&FileReport) -> f64| clips.iter().map(f).fold(0.0, f64::max);
-    BatchReport {
-        files: clips.len(),
-        frames,
-        encoded_bytes,
-        raw_bytes,
-        ratio: raw_bytes as f64 / encoded_bytes as f64,
-        max_shell_error_cm: max(|c| c.max_shell_error_cm),
-        mean_joint_error_cm: clips
-            .iter()
-            .map(|c| c.mean_joint_error_cm * c.frames as f64)
-            .sum::<f64>()
-            / frames.max(1) as f64,
-        max_joint_error_cm: max(|c| c.max_joint_error_cm),
-        clips,
-    }
-}
-
 /// The text line of one encoded file.
 fn line(file: &FileReport) -> String {
-    let what = match (&file.fixed, &file.max_error_bound_cm) {
-        (Some(r), _) => format!("{} ({}), {} windows", r.encoding, r.precision, r.windows),
+    let r = &file.report;
+    let what = match (&r.fixed, &r.max_error_bound_cm) {
+        (Some(w), _) => format!("{} ({}), {} windows", w.encoding, w.precision, w.windows),
         (None, Some(b)) => format!("error-bounded tracks within {b} cm"),
         (None, None) => "error-bounded tracks".into(),
     };
@@ -393,10 +277,10 @@ fn line(file: &FileReport) -> String {
         "{} -> {}: {what}, {} bytes, ratio {:.2}, max shell error {:.4} cm, joint error mean {:.4} cm max {:.4} cm\n",
         file.input,
         file.output,
-        file.encoded_bytes,
-        file.ratio,
-        file.max_shell_error_cm,
-        file.mean_joint_error_cm,
-        file.max_joint_error_cm,
+        r.encoded_bytes,
+        r.ratio,
+        r.errors.max_shell_error_cm,
+        r.errors.mean_joint_error_cm,
+        r.errors.max_joint_error_cm,
     )
 }

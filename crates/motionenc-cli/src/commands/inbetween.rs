@@ -104,7 +104,7 @@ fn choose(
     } else {
         let mut worst: f64 = 0.0;
         for f in [from, to] {
-            let (error, _) = crate::model::depth(model, &clip.slice(f..f + 1))?;
+            let error = model.depth_error_cm(&clip.slice(f..f + 1))?;
             worst = worst.max(error);
         }
         if worst > OUT_OF_DEPTH_CM {

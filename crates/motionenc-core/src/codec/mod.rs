@@ -37,7 +37,7 @@ use crate::timeline::Timeline;
 
 pub mod report;
 
-use report::{measure, EncodeReport};
+use report::{measure, WindowsReport};
 
 /// How to encode a clip.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -78,7 +78,7 @@ impl Default for EncodeOptions {
 pub struct Encoded {
     pub file: CurveFile,
     pub bytes: Vec<u8>,
-    pub report: EncodeReport,
+    pub report: WindowsReport,
 }
 
 /// Why a clip cannot be encoded.
@@ -162,16 +162,73 @@ fn store(
     Ok((file, bytes))
 }
 
-/// Encodes a clip and measures the result (on the clip decoded from the file's bytes).
+/// Encodes a clip and measures the result (on the clip decoded from the file's bytes, in
+/// centimetres by [`crate::units::cm_per_unit`]).
 pub fn encode(clip: &Clip, options: &EncodeOptions) -> Result<Encoded, EncodeError> {
-    let (layout, curves) = fit(clip, options)?;
-    let (file, bytes) = store(Space::Joint, layout, clip, options, &curves)?;
-    let decoded = decode(&read_windows(&bytes)?, clip.timeline())?;
-    let report = measure(clip, &decoded, &file, bytes.len());
+    encode_and_measure(clip, options, None)
+}
+
+/// The windows file of `clip` and its bytes, without measuring them: in joint space, or in
+/// the latent space of `model` (see [`encode_latent`]).
+pub(crate) fn encode_windows(
+    clip: &Clip,
+    options: &EncodeOptions,
+    model: Option<&PoseModel>,
+) -> Result<(CurveFile, Vec<u8>), EncodeError> {
+    let Some(model) = model else {
+        let (layout, curves) = fit(clip, options)?;
+        return store(Space::Joint, layout, clip, options, &curves);
+    };
+    if clip.frames() < 2 {
+        return Err(EncodeError::TooFewFrames(clip.frames()));
+    }
+    if !(2..=mcurve::MAX_WINDOW_FRAMES).contains(&options.window_frames) {
+        return Err(EncodeError::BadWindow(options.window_frames));
+    }
+    let layout = above_root(FeatureLayout::for_clip(clip), model.layout.root);
+    let (z, dims) = latent_trajectory(clip, model, &layout)?;
+    let curves = fit_piecewise(
+        options.encoding,
+        &clip.timeline().times(),
+        &z,
+        dims,
+        options.window_frames as usize,
+    )?;
+    let space = Space::Latent {
+        model: crate::model::id_of(model),
+        dims: dims as u32,
+    };
+    store(space, layout, clip, options, &curves)
+}
+
+/// [`encode_windows`], measured on the clip decoded from the file's bytes.
+fn encode_and_measure(
+    clip: &Clip,
+    options: &EncodeOptions,
+    model: Option<&PoseModel>,
+) -> Result<Encoded, EncodeError> {
+    let (file, bytes) = encode_windows(clip, options, model)?;
+    let decoded = decode_bytes(&bytes, clip.timeline(), model)?;
+    let cm = crate::units::cm_per_unit(clip.skeleton());
+    let report = measure(clip, &decoded, &file, bytes.len(), cm);
     Ok(Encoded {
         file,
         bytes,
         report,
+    })
+}
+
+/// The clip the bytes of a windows file this module wrote hold at the times of `timeline`,
+/// latent codes through `model`.
+pub(crate) fn decode_bytes(
+    bytes: &[u8],
+    timeline: &Timeline,
+    model: Option<&PoseModel>,
+) -> Result<Clip, EncodeError> {
+    let file = read_windows(bytes)?;
+    Ok(match model {
+        Some(model) => decode_with_model(&file, timeline, model, &crate::model::id_of(model))?,
+        None => decode(&file, timeline)?,
     })
 }
 
@@ -247,7 +304,7 @@ pub fn decode_with_model(
     Ok(Sampler::with_model(file, model, model_id)?.clip(timeline)?)
 }
 
-/// Encodes a clip in the latent space of `model` (identified in the file by `model_id`, see
+/// Encodes a clip in the latent space of `model` (identified in the file by
 /// [`crate::model::model_id`]): the curves run through `[global; latent]` per frame, where
 /// global is the root translation divided by the skeleton's size and the heading in radians.
 /// The report is measured on the clip decoded from the file's bytes, like [`encode`].
@@ -255,35 +312,8 @@ pub fn encode_latent(
     clip: &Clip,
     options: &EncodeOptions,
     model: &PoseModel,
-    model_id: &str,
 ) -> Result<Encoded, EncodeError> {
-    if clip.frames() < 2 {
-        return Err(EncodeError::TooFewFrames(clip.frames()));
-    }
-    if !(2..=mcurve::MAX_WINDOW_FRAMES).contains(&options.window_frames) {
-        return Err(EncodeError::BadWindow(options.window_frames));
-    }
-    let layout = above_root(FeatureLayout::for_clip(clip), model.layout.root);
-    let (z, dims) = latent_trajectory(clip, model, &layout)?;
-    let curves = fit_piecewise(
-        options.encoding,
-        &clip.timeline().times(),
-        &z,
-        dims,
-        options.window_frames as usize,
-    )?;
-    let space = Space::Latent {
-        model: model_id.to_string(),
-        dims: dims as u32,
-    };
-    let (file, bytes) = store(space, layout, clip, options, &curves)?;
-    let decoded = decode_with_model(&read_windows(&bytes)?, clip.timeline(), model, model_id)?;
-    let report = measure(clip, &decoded, &file, bytes.len());
-    Ok(Encoded {
-        file,
-        bytes,
-        report,
-    })
+    encode_and_measure(clip, options, Some(model))
 }
 
 /// `layout` restricted to the joints above the model's `root` (a `Root` node that carries the

@@ -1,16 +1,17 @@
-//! What an encoding cost: the size of the file and the error of the clip it decodes to,
-//! against the original ([`measure`] into an [`EncodeReport`]).
+//! What a fixed-shape encoding cost: the size of the file and the error of the clip it
+//! decodes to, against the original (`measure` into a [`WindowsReport`], the `fixed`
+//! section of [`crate::encode::Report`]).
 
 use serde::Serialize;
 
 use crate::clip::Clip;
 use crate::formats::mcurve::CurveFile;
 use crate::metric;
-use crate::units::cm_per_unit;
 
-/// Size and accuracy of an encoding, measured on the clip decoded from the file's bytes.
+/// Size and accuracy of a fixed-shape encoding, measured on the clip decoded from the file's
+/// bytes.
 #[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct EncodeReport {
+pub struct WindowsReport {
     /// Encoding label, e.g. `bezier-4`, `sine-3+3`, `lerp`.
     pub encoding: String,
     /// `f32` or `f16`.
@@ -29,7 +30,7 @@ pub struct EncodeReport {
     pub raw_bytes: usize,
     /// `raw_bytes / encoded_bytes`.
     pub ratio: f64,
-    /// Centimetres per file unit used for the errors (see [`cm_per_unit`]).
+    /// Centimetres per file unit used for the errors.
     pub cm_per_unit: f64,
     /// Mean and maximum world-position error over all joints (root included) and frames.
     pub mean_joint_error_cm: f64,
@@ -40,21 +41,21 @@ pub struct EncodeReport {
     pub max_rotation_error_deg: f64,
 }
 
-/// Size and error of `decoded` against `original` (public so that a clip encoded from part of
-/// its frames can be measured against all of them); the errors are
-/// [`metric::joint_errors`], in centimetres by [`cm_per_unit`].
+/// Size and error of `decoded` against `original`; the errors are
+/// [`metric::joint_errors`], in centimetres at `cm` per file unit (the unit the caller
+/// measures everything else in, so that the report's figures agree).
 #[must_use]
-pub fn measure(
+pub(crate) fn measure(
     original: &Clip,
     decoded: &Clip,
     file: &CurveFile,
     encoded_bytes: usize,
-) -> EncodeReport {
+    cm: f64,
+) -> WindowsReport {
     let skeleton = original.skeleton();
-    let cm = cm_per_unit(skeleton);
     let errors = metric::joint_errors(original, decoded);
     let raw_bytes = 4 * skeleton.channel_count() * original.frames();
-    EncodeReport {
+    WindowsReport {
         encoding: file.encoding.label(),
         precision: file.precision().name(),
         window_frames: file.fit.window_frames,
@@ -84,7 +85,8 @@ mod tests {
     use crate::formats::bvh;
 
     /// A clip whose root is moved one file unit along x in every frame is off by exactly one
-    /// unit at every joint, with no rotation error; sizes come from the arguments.
+    /// unit at every joint, with no rotation error, in centimetres at the unit given (not the
+    /// one the skeleton suggests); sizes come from the arguments.
     #[test]
     fn measures_a_known_offset_in_centimetres() {
         let path = workspace_root().join("examples/data/m21-walk.bvh");
@@ -103,8 +105,9 @@ mod tests {
         )
         .unwrap();
 
-        let report = measure(&clip, &moved, &file, 1000);
-        let cm = cm_per_unit(clip.skeleton());
+        let cm = 2.5;
+        assert_ne!(crate::units::cm_per_unit(clip.skeleton()), cm);
+        let report = measure(&clip, &moved, &file, 1000, cm);
         assert_eq!(report.cm_per_unit, cm);
         assert!((report.mean_joint_error_cm - cm).abs() < 1e-9, "{report:?}");
         assert!((report.max_joint_error_cm - cm).abs() < 1e-9, "{report:?}");

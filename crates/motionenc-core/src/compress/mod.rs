@@ -19,7 +19,7 @@
 //! use motionenc_core::formats::bvh;
 //! let clip = bvh::read("walk.bvh").unwrap();
 //! let encoded = compress::encode(&clip, &Bound::default()).unwrap();
-//! assert!(encoded.report.max_shell_error_cm <= 1.0);
+//! assert!(encoded.report.errors.max_shell_error_cm <= 1.0);
 //! ```
 
 pub(crate) mod budget;
@@ -31,7 +31,7 @@ use thiserror::Error;
 use crate::clip::Clip;
 use crate::formats::mcurve::{self, Mcurve, McurveError};
 use crate::formats::tracks::{JointTracks, TrackFile};
-use crate::metric::{ShellErrors, ShellReference};
+use crate::metric::{ErrorsCm, ShellErrors, ShellReference};
 use crate::sample::{At, Sampler};
 use crate::units::cm_per_unit;
 
@@ -61,6 +61,13 @@ impl Bound {
 }
 
 impl Bound {
+    /// Centimetres per unit of `skeleton`'s clips: the bound's own, or guessed from the
+    /// skeleton's size ([`cm_per_unit`]).
+    #[must_use]
+    pub fn cm_per_unit_of(&self, skeleton: &crate::skeleton::Skeleton) -> f64 {
+        self.cm_per_unit.unwrap_or_else(|| cm_per_unit(skeleton))
+    }
+
     /// Checks the numbers before any clip is read.
     pub fn validate(&self) -> Result<(), CompressError> {
         if !(self.max_error_cm.is_finite() && self.max_error_cm >= Bound::MIN_MAX_ERROR_CM) {
@@ -115,12 +122,14 @@ pub enum CompressError {
 pub struct Encoded {
     pub file: TrackFile,
     pub bytes: Vec<u8>,
-    pub report: Report,
+    pub report: TracksReport,
 }
 
-/// Size and accuracy of an encoding, measured on the clip decoded from the file's bytes.
+/// What the tracks encoder did: size and accuracy measured on the clip decoded from the
+/// file's bytes, against the clip it was given, and how the tracks are stored (the
+/// `bounded` section of [`crate::encode::Report`]).
 #[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct Report {
+pub struct TracksReport {
     /// `bounded` (this encoder).
     pub encoding: &'static str,
     pub frames: usize,
@@ -136,11 +145,8 @@ pub struct Report {
     pub max_error_bound_cm: f64,
     pub shell_cm: f64,
     pub cm_per_unit: f64,
-    /// The largest shell error over all frames and joints.
-    pub max_shell_error_cm: f64,
-    /// Mean and largest world-position error over all joints and frames.
-    pub mean_joint_error_cm: f64,
-    pub max_joint_error_cm: f64,
+    #[serde(flatten)]
+    pub errors: ErrorsCm,
     /// Tracks stored as rest value, constant, or curve.
     pub rest_tracks: usize,
     pub constant_tracks: usize,
@@ -163,9 +169,7 @@ struct Encoder<'a> {
 /// Encodes `clip` within `bound`; see the module docs.
 pub fn encode(clip: &Clip, bound: &Bound) -> Result<Encoded, CompressError> {
     bound.validate()?;
-    let cm = bound
-        .cm_per_unit
-        .unwrap_or_else(|| cm_per_unit(clip.skeleton()));
+    let cm = bound.cm_per_unit_of(clip.skeleton());
     if !(cm.is_finite() && cm > 0.0) {
         return Err(CompressError::BadUnit(cm));
     }
@@ -312,7 +316,7 @@ impl<'a> Encoder<'a> {
         cm: f64,
         bound: &Bound,
         scale: f64,
-    ) -> Report {
+    ) -> TracksReport {
         use crate::formats::tracks::{RotationTrack as R, TranslationTrack as T};
         let skeleton = self.clip.skeleton();
         let raw_bytes = 4 * skeleton.channel_count() * self.clip.frames();
@@ -329,7 +333,7 @@ impl<'a> Encoder<'a> {
                 T::Animated(_) => animated += 1,
             }
         }
-        Report {
+        TracksReport {
             encoding: "bounded",
             frames: self.clip.frames(),
             joints: skeleton.len(),
@@ -340,9 +344,7 @@ impl<'a> Encoder<'a> {
             max_error_bound_cm: bound.max_error_cm,
             shell_cm: bound.shell_cm,
             cm_per_unit: cm,
-            max_shell_error_cm: errors.max_shell * cm,
-            mean_joint_error_cm: errors.mean_joint * cm,
-            max_joint_error_cm: errors.max_joint * cm,
+            errors: errors.in_cm(cm),
             rest_tracks: rest,
             constant_tracks: constant,
             animated_tracks: animated,

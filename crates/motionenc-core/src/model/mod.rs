@@ -113,6 +113,15 @@ pub fn embedded_id() -> String {
         .clone()
 }
 
+/// [`model_id`] of `model`, hashed only once for the embedded model (which every latent
+/// file of the default model is checked against).
+pub(crate) fn id_of(model: &PoseModel) -> String {
+    match PoseModel::embedded() {
+        Ok(embedded) if std::ptr::eq(embedded, model) => embedded_id(),
+        _ => model_id(model),
+    }
+}
+
 /// What is wrong with a model file.
 #[derive(Debug, Error)]
 pub enum ModelError {
@@ -383,6 +392,15 @@ impl PoseModel {
             })
             .collect();
         Ok(errors)
+    }
+
+    /// The mean over the poses of `clip` of their [`reconstruction_error`](Self::reconstruction_error)
+    /// (cm): how far the clip is from what the model can represent. Beyond
+    /// [`OUT_OF_DEPTH_CM`] it is out of the model's depth, and latent curves through the
+    /// model would carry the VAE's error on top of the curves'.
+    pub fn depth_error_cm(&self, clip: &Clip) -> Result<f64, SkeletonMismatch> {
+        let errors = self.reconstruction_error(clip)?;
+        Ok(errors.iter().sum::<f64>() / errors.len().max(1) as f64)
     }
 
     /// Feature means (body features are normalised as `(x - mean) / std`).

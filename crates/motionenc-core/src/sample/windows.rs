@@ -394,8 +394,7 @@ mod tests {
         let clip = bandai();
         let embedded = PoseModel::embedded().unwrap();
         let id = model::embedded_id();
-        let encoded =
-            codec::encode_latent(&clip, &EncodeOptions::default(), embedded, &id).unwrap();
+        let encoded = codec::encode_latent(&clip, &EncodeOptions::default(), embedded).unwrap();
         assert!(matches!(encoded.file.space, Space::Latent { .. }));
         // One row against a batch: the products sum in another order.
         assert_samples_match_the_report(&encoded, &clip, 0.05, 0.01);

@@ -1,0 +1,502 @@
+//! One way to encode a clip: [`encode`] turns a [`Clip`] into the bytes of a `.mcurve` file as
+//! an [`EncodeSpec`] asks, and says what it cost in one [`Report`].
+//!
+//! The spec's [`Bound`] is the promise. By default a clip becomes error-bounded tracks
+//! ([`crate::compress`]) whose every frame and joint decodes within it. A spec may ask for the
+//! paper's fixed-shape windows instead ([`WindowsSpec`], [`crate::codec`]), in joint space or
+//! in the latent space of a pose model; then the encoder decides, in this order:
+//! - a clip out of the model's depth (its poses further on average than
+//!   [`OUT_OF_DEPTH_CM`] from what the model reproduces) is stored as tracks: latent curves
+//!   would carry the model's error on top of their own;
+//! - windows that miss the bound are replaced by tracks when the spec enforces the bound, and
+//!   kept otherwise, with their error in [`Encoded::beyond_bound`] for the caller to mention.
+//!
+//! Every figure of the report is measured on what the file's bytes decode to, against every
+//! frame of the clip given (also when [`DropFrames`] encoded only some of them).
+//!
+//! ```
+//! use motionenc_core::encode::{encode, EncodeSpec};
+//! use motionenc_core::formats::bvh;
+//!
+//! let clip = bvh::read("../../examples/data/m21-walk.bvh")?;
+//! let encoded = encode(&clip, &EncodeSpec::default())?;
+//! assert!(encoded.report.errors.max_shell_error_cm <= 1.0);
+//! println!("{} bytes, ratio {:.1}", encoded.bytes.len(), encoded.report.ratio);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+use std::borrow::Cow;
+use std::fmt;
+
+use serde::{Serialize, Serializer};
+use thiserror::Error;
+
+use crate::clip::Clip;
+use crate::codec::{self, report::WindowsReport, EncodeOptions};
+use crate::compress::{self, Bound, CompressError, TracksReport};
+use crate::irregular::{self, DropFramesError};
+use crate::metric::{ErrorsCm, ShellReference};
+use crate::model::{PoseModel, SkeletonMismatch, OUT_OF_DEPTH_CM};
+
+/// What to encode a clip as. The default is what `motionenc encode` does without flags:
+/// error-bounded tracks within [`Bound::default`].
+#[derive(Clone, Copy, Debug, Default)]
+pub struct EncodeSpec<'m> {
+    /// The promise, and the unit and shell distance every error is measured with.
+    pub bound: Bound,
+    /// The paper's fixed-shape windows instead of tracks.
+    pub windows: Option<WindowsSpec<'m>>,
+    /// Encode only some of the frames (to study irregular sampling), measuring against all.
+    pub drop_frames: Option<DropFrames>,
+}
+
+/// Fixed-shape windows: every window of the same curve family and size.
+#[derive(Clone, Copy, Debug)]
+pub struct WindowsSpec<'m> {
+    pub options: EncodeOptions,
+    /// The pose model whose latent codes the curves run through; joint space without one.
+    pub model: Option<&'m PoseModel>,
+    /// Whether windows that miss the bound are replaced by tracks (the caller asked for the
+    /// bound) or kept (the caller asked for the shape; [`Encoded::beyond_bound`] says how far
+    /// they are).
+    pub enforce_bound: bool,
+}
+
+/// A seeded share of a clip's frames to leave out before encoding (the first and last are
+/// kept; see [`irregular::drop_frames`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DropFrames {
+    fraction: f64,
+    seed: u64,
+}
+
+impl DropFrames {
+    /// Drops `fraction` of the frames, chosen by `seed`; refuses a fraction outside [0, 1)
+    /// before any clip is read.
+    pub fn new(fraction: f64, seed: u64) -> Result<DropFrames, DropFramesError> {
+        irregular::drop_frames(3, fraction, seed)?;
+        Ok(DropFrames { fraction, seed })
+    }
+}
+
+/// An encoded clip: the file's bytes and what they cost.
+#[derive(Clone, Debug)]
+pub struct Encoded {
+    pub bytes: Vec<u8>,
+    pub report: Report,
+    /// The shell error (cm, on the frames encoded) of fixed-shape windows kept although it
+    /// is beyond a bound the spec did not enforce; enforcing it would have stored tracks.
+    pub beyond_bound: Option<f64>,
+}
+
+/// Size and accuracy of an encoding, measured on the clip decoded from the file's bytes
+/// against every frame of the clip given, with the sections of the encoder that made it.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Report {
+    /// Frames left out by [`DropFrames`] before encoding.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub dropped_frames: Option<usize>,
+    /// Why fixed-shape windows were asked for and tracks were stored.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fallback: Option<Fallback>,
+    /// Latent windows: the mean distance of the poses from what the model reproduces.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub model_error_cm: Option<f64>,
+    pub frames: usize,
+    pub joints: usize,
+    /// Size of the `.mcurve` file.
+    pub encoded_bytes: usize,
+    /// Size of the motion as float32 channels: `4 * channels * frames`.
+    pub raw_bytes: usize,
+    /// `raw_bytes / encoded_bytes`.
+    pub ratio: f64,
+    #[serde(flatten)]
+    pub errors: ErrorsCm,
+    /// The bound the file keeps: set when tracks were stored or the bound was enforced.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_error_bound_cm: Option<f64>,
+    /// The tracks encoder's report (measured on the frames encoded).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bounded: Option<TracksReport>,
+    /// The fixed-shape encoder's report (measured on the frames encoded).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fixed: Option<WindowsReport>,
+}
+
+/// Why tracks were stored where fixed-shape windows were asked for.
+#[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum Fallback {
+    /// The clip is out of the model's depth: its poses are `error_cm` on average from what
+    /// the model reproduces.
+    OutOfDepth { error_cm: f64, bound_cm: f64 },
+    /// The windows (labelled `encoding`) decode `error_cm` from the clip, beyond the
+    /// enforced bound.
+    MissedBound {
+        encoding: String,
+        error_cm: f64,
+        bound_cm: f64,
+    },
+}
+
+impl fmt::Display for Fallback {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Fallback::OutOfDepth { error_cm, bound_cm } => write!(
+                f,
+                "its poses are {error_cm:.2} cm on average from what the model reproduces \
+                 (beyond {OUT_OF_DEPTH_CM} cm, docs/model.md); stored as error-bounded tracks \
+                 within {bound_cm} cm"
+            ),
+            Fallback::MissedBound {
+                encoding,
+                error_cm,
+                bound_cm,
+            } => write!(
+                f,
+                "{encoding} misses --max-error {bound_cm} cm ({error_cm:.3} cm); stored as \
+                 error-bounded tracks"
+            ),
+        }
+    }
+}
+
+impl Serialize for Fallback {
+    /// As its sentence: reports are read by people and by scripts that print them.
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.collect_str(self)
+    }
+}
+
+/// Sums over the reports of many clips: what a batch cost.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Totals {
+    pub files: usize,
+    pub frames: usize,
+    pub encoded_bytes: usize,
+    pub raw_bytes: usize,
+    /// Total raw bytes over total encoded bytes.
+    pub ratio: f64,
+    /// The largest errors over the clips, and the frame-weighted mean joint error.
+    #[serde(flatten)]
+    pub errors: ErrorsCm,
+}
+
+impl Totals {
+    /// The totals of `reports`.
+    #[must_use]
+    pub fn of<'a, I>(reports: I) -> Totals
+    where
+        I: IntoIterator<Item = &'a Report>,
+        I::IntoIter: Clone,
+    {
+        let reports = reports.into_iter();
+        let frames: usize = reports.clone().map(|r| r.frames).sum();
+        let encoded_bytes = reports.clone().map(|r| r.encoded_bytes).sum();
+        let raw_bytes = reports.clone().map(|r| r.raw_bytes).sum();
+        let max =
+            |f: fn(&ErrorsCm) -> f64| reports.clone().map(|r| f(&r.errors)).fold(0.0, f64::max);
+        Totals {
+            files: reports.clone().count(),
+            frames,
+            encoded_bytes,
+            raw_bytes,
+            ratio: raw_bytes as f64 / encoded_bytes as f64,
+            errors: ErrorsCm {
+                max_shell_error_cm: max(|e| e.max_shell_error_cm),
+                mean_joint_error_cm: reports
+                    .clone()
+                    .map(|r| r.errors.mean_joint_error_cm * r.frames as f64)
+                    .sum::<f64>()
+                    / frames.max(1) as f64,
+                max_joint_error_cm: max(|e| e.max_joint_error_cm),
+            },
+        }
+    }
+}
+
+/// Why a clip cannot be encoded.
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum EncodeError {
+    /// A bad bound, or tracks that cannot keep it.
+    #[error(transparent)]
+    Tracks(#[from] CompressError),
+    #[error(transparent)]
+    Windows(#[from] codec::EncodeError),
+    #[error(transparent)]
+    DropFrames(#[from] DropFramesError),
+    /// The clip is not on the model's skeleton.
+    #[error(transparent)]
+    Skeleton(#[from] SkeletonMismatch),
+}
+
+impl EncodeError {
+    /// The skeleton mismatch behind this error, if that is what it is (the model's refusal
+    /// of the clip, which a caller may answer with joint space or another model).
+    #[must_use]
+    pub fn skeleton_mismatch(&self) -> Option<&SkeletonMismatch> {
+        match self {
+            EncodeError::Skeleton(e) | EncodeError::Windows(codec::EncodeError::Skeleton(e)) => {
+                Some(e)
+            }
+            _ => None,
+        }
+    }
+}
+
+/// Fixed-shape windows kept: their bytes, their report, their errors on the frames encoded.
+struct KeptWindows {
+    bytes: Vec<u8>,
+    report: WindowsReport,
+    errors: ErrorsCm,
+}
+
+/// Encodes `clip` as `spec` asks; see the module docs for the choices it makes.
+pub fn encode(clip: &Clip, spec: &EncodeSpec<'_>) -> Result<Encoded, EncodeError> {
+    let bound = &spec.bound;
+    bound.validate()?;
+    let cm = bound.cm_per_unit_of(clip.skeleton());
+    let shell = bound.shell_cm / cm;
+    let (encoded, dropped_frames) = match spec.drop_frames {
+        None => (Cow::Borrowed(clip), None),
+        Some(DropFrames { fraction, seed }) => {
+            let kept = irregular::drop_frames(clip.frames(), fraction, seed)?;
+            let dropped = clip.frames() - kept.len();
+            (
+                Cow::Owned(irregular::keep_frames(clip, &kept)?),
+                Some(dropped),
+            )
+        }
+    };
+
+    let mut fallback = None;
+    let mut model_error_cm = None;
+    let mut beyond_bound = None;
+    let mut windows = None;
+    if let Some(spec) = &spec.windows {
+        if let Some(model) = spec.model {
+            let error_cm = model.depth_error_cm(&encoded)?;
+            model_error_cm = Some(error_cm);
+            if error_cm > OUT_OF_DEPTH_CM {
+                fallback = Some(Fallback::OutOfDepth {
+                    error_cm,
+                    bound_cm: bound.max_error_cm,
+                });
+            }
+        }
+        if fallback.is_none() {
+            let (file, bytes) = codec::encode_windows(&encoded, &spec.options, spec.model)?;
+            let decoded = codec::decode_bytes(&bytes, encoded.timeline(), spec.model)?;
+            let errors = ShellReference::new(&encoded, shell)
+                .measure(&decoded)
+                .in_cm(cm);
+            let error_cm = errors.max_shell_error_cm;
+            let report = codec::report::measure(&encoded, &decoded, &file, bytes.len(), cm);
+            let missed = error_cm > bound.max_error_cm;
+            if missed && spec.enforce_bound {
+                fallback = Some(Fallback::MissedBound {
+                    encoding: report.encoding,
+                    error_cm,
+                    bound_cm: bound.max_error_cm,
+                });
+            } else {
+                beyond_bound = missed.then_some(error_cm);
+                windows = Some(KeptWindows {
+                    bytes,
+                    report,
+                    errors,
+                });
+            }
+        }
+    }
+    let enforced = spec.windows.is_none_or(|w| w.enforce_bound);
+
+    let (bytes, errors, bounded, fixed) = match windows {
+        Some(w) => {
+            let errors = match dropped_frames {
+                None => w.errors,
+                Some(_) => {
+                    let model = spec.windows.and_then(|s| s.model);
+                    let all = codec::decode_bytes(&w.bytes, clip.timeline(), model)?;
+                    ShellReference::new(clip, shell).measure(&all).in_cm(cm)
+                }
+            };
+            (w.bytes, errors, None, Some(w.report))
+        }
+        None => {
+            let tracks = compress::encode(&encoded, bound)?;
+            let errors = match dropped_frames {
+                None => tracks.report.errors,
+                Some(_) => {
+                    let all = crate::sample::Sampler::new(&tracks.file)
+                        .clip(clip.timeline())
+                        .map_err(CompressError::Decode)?;
+                    ShellReference::new(clip, shell).measure(&all).in_cm(cm)
+                }
+            };
+            (tracks.bytes, errors, Some(tracks.report), None)
+        }
+    };
+    let raw_bytes = 4 * clip.skeleton().channel_count() * clip.frames();
+    let report = Report {
+        dropped_frames,
+        fallback,
+        model_error_cm,
+        frames: clip.frames(),
+        joints: clip.skeleton().len(),
+        encoded_bytes: bytes.len(),
+        raw_bytes,
+        ratio: raw_bytes as f64 / bytes.len() as f64,
+        errors,
+        max_error_bound_cm: (enforced || bounded.is_some()).then_some(bound.max_error_cm),
+        bounded,
+        fixed,
+    };
+    Ok(Encoded {
+        bytes,
+        report,
+        beyond_bound,
+    })
+}
+
+#[cfg(all(test, feature = "bvh"))]
+mod tests {
+    use motionenc_testdata::workspace_root;
+
+    use super::*;
+    use crate::formats::bvh;
+
+    fn walk() -> Clip {
+        bvh::read(workspace_root().join("examples/data/m21-walk.bvh")).unwrap()
+    }
+
+    /// `motionenc encode m21-walk.bvh -o m21-walk.mcurve`, without flags, wrote the bundled
+    /// file: the default spec is the command's default, to the byte. (After a deliberate
+    /// change of the encoder, write the file again with that command.)
+    #[test]
+    fn the_default_spec_writes_what_the_command_wrote() {
+        let bundled =
+            std::fs::read(workspace_root().join("examples/data/m21-walk.mcurve")).unwrap();
+        let encoded = encode(&walk(), &EncodeSpec::default()).unwrap();
+        assert!(
+            encoded.bytes == bundled,
+            "the bytes differ from m21-walk.mcurve"
+        );
+        let r = &encoded.report;
+        assert_eq!(r.max_error_bound_cm, Some(Bound::DEFAULT_MAX_ERROR_CM));
+        assert!(r.errors.max_shell_error_cm <= Bound::DEFAULT_MAX_ERROR_CM);
+        assert_eq!(r.bounded.as_ref().map(|b| b.errors), Some(r.errors));
+        assert!(r.fixed.is_none() && r.fallback.is_none() && encoded.beyond_bound.is_none());
+    }
+
+    /// Bezier-4 windows decode the walk about 1.5 cm away: beyond an enforced 1 cm they are
+    /// replaced by tracks that keep it, said in the fallback; not enforced, they are kept and
+    /// their error is handed back.
+    #[test]
+    fn windows_beyond_the_bound_are_replaced_only_when_it_is_enforced() {
+        let clip = walk();
+        let windows = |enforce_bound| EncodeSpec {
+            windows: Some(WindowsSpec {
+                options: EncodeOptions::default(),
+                model: None,
+                enforce_bound,
+            }),
+            ..EncodeSpec::default()
+        };
+        let kept = encode(&clip, &windows(false)).unwrap();
+        let r = &kept.report;
+        let fixed = r.fixed.as_ref().expect("windows kept");
+        assert!(r.bounded.is_none() && r.fallback.is_none(), "{r:?}");
+        assert_eq!(r.max_error_bound_cm, None);
+        assert_eq!(kept.beyond_bound, Some(r.errors.max_shell_error_cm));
+        assert!(r.errors.max_shell_error_cm > 1.0, "{r:?}");
+        assert_eq!(fixed.mean_joint_error_cm, r.errors.mean_joint_error_cm);
+
+        let replaced = encode(&clip, &windows(true)).unwrap();
+        let r = &replaced.report;
+        assert!(r.fixed.is_none() && r.bounded.is_some(), "{r:?}");
+        assert_eq!(r.max_error_bound_cm, Some(1.0));
+        assert!(r.errors.max_shell_error_cm <= 1.0, "{r:?}");
+        assert!(replaced.beyond_bound.is_none());
+        match &r.fallback {
+            Some(Fallback::MissedBound {
+                encoding, error_cm, ..
+            }) => {
+                assert_eq!(encoding, "bezier-4");
+                assert_eq!(*error_cm, kept.report.errors.max_shell_error_cm);
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+
+    /// The unit given is the unit of every figure, the fixed-shape section's too.
+    #[test]
+    fn every_section_measures_in_the_bounds_unit() {
+        let clip = walk();
+        let spec = |cm_per_unit| EncodeSpec {
+            bound: Bound {
+                cm_per_unit,
+                max_error_cm: 100.0,
+                ..Bound::default()
+            },
+            windows: Some(WindowsSpec {
+                options: EncodeOptions::default(),
+                model: None,
+                enforce_bound: false,
+            }),
+            ..EncodeSpec::default()
+        };
+        let guessed = encode(&clip, &spec(None)).unwrap().report;
+        let doubled = encode(
+            &clip,
+            &spec(Some(2.0 * crate::units::cm_per_unit(clip.skeleton()))),
+        )
+        .unwrap()
+        .report;
+        let (a, b) = (guessed.fixed.unwrap(), doubled.fixed.unwrap());
+        assert_eq!(b.cm_per_unit, 2.0 * a.cm_per_unit);
+        assert_eq!(b.max_joint_error_cm, doubled.errors.max_joint_error_cm);
+        assert!((b.max_joint_error_cm - 2.0 * a.max_joint_error_cm).abs() < 1e-9);
+    }
+
+    /// Frames left out are still measured: the report is against every frame, the tracks
+    /// encoder's section against those it was given.
+    #[test]
+    fn dropped_frames_are_measured_too() {
+        let clip = walk();
+        let spec = EncodeSpec {
+            drop_frames: Some(DropFrames::new(0.3, 1).unwrap()),
+            ..EncodeSpec::default()
+        };
+        let r = encode(&clip, &spec).unwrap().report;
+        let tracks = r.bounded.as_ref().unwrap();
+        let dropped = r.dropped_frames.unwrap();
+        assert_eq!(r.frames, clip.frames());
+        assert_eq!(tracks.frames + dropped, clip.frames());
+        assert!(r.errors.max_shell_error_cm >= tracks.errors.max_shell_error_cm);
+        assert!(DropFrames::new(1.0, 1).is_err());
+    }
+
+    #[test]
+    fn totals_add_sizes_and_weigh_the_mean_by_frames() {
+        let clip = walk();
+        let one = encode(&clip, &EncodeSpec::default()).unwrap().report;
+        let short = encode(&clip.slice(0..41), &EncodeSpec::default())
+            .unwrap()
+            .report;
+        let t = Totals::of([&one, &short]);
+        assert_eq!(t.files, 2);
+        assert_eq!(t.frames, 162 + 41);
+        assert_eq!(t.encoded_bytes, one.encoded_bytes + short.encoded_bytes);
+        let mean = (one.errors.mean_joint_error_cm * 162.0
+            + short.errors.mean_joint_error_cm * 41.0)
+            / 203.0;
+        assert!((t.errors.mean_joint_error_cm - mean).abs() < 1e-12);
+        let max = one
+            .errors
+            .max_shell_error_cm
+            .max(short.errors.max_shell_error_cm);
+        assert_eq!(t.errors.max_shell_error_cm, max);
+    }
+}
