@@ -150,6 +150,19 @@ fn one_file_reports_one_json_object_and_decodes_at_any_rate() {
     assert!((info["ratio"].as_f64().unwrap() - report["ratio"].as_f64().unwrap()).abs() < 1e-9);
 }
 
+/// The command with no flags writes what the library's default spec writes: the bundled
+/// `m21-walk.mcurve` (which the library's own test checks against that spec).
+#[test]
+fn the_command_writes_the_bundled_file_byte_for_byte() {
+    let data = motionenc_testdata::workspace_root().join("examples/data");
+    let tmp = tempfile::tempdir().unwrap();
+    let path = tmp.path().join("walk.mcurve");
+    let out = output_mixed(&[&"encode", &data.join("m21-walk.bvh"), &"-o", &path]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let bundled = std::fs::read(data.join("m21-walk.mcurve")).unwrap();
+    assert!(std::fs::read(path).unwrap() == bundled, "the bytes differ");
+}
+
 #[test]
 fn identical_runs_write_identical_bytes() {
     let Some(files) = skip_unless(fixture_bvhs(), "fixtures") else {
