@@ -128,14 +128,16 @@ pub struct Comparison {
 pub enum CompareError {
     #[error("different skeletons")]
     Skeletons,
-    #[error("{original} frames against {decoded}: a comparison needs the same frames")]
-    Frames { original: usize, decoded: usize },
+    #[error(transparent)]
+    Timeline(#[from] crate::timeline::TimelineError),
 }
 
 /// `decoded` measured against `original` with shell vertices `shell_cm` from each joint, at
 /// `cm_per_unit` centimetres per file unit (guessed from the skeleton when `None`, see
-/// [`crate::units::cm_per_unit`]). The clips must share their skeleton's hierarchy and their frame count;
-/// the times are not compared, so a decoding at other times is the caller's to avoid.
+/// [`crate::units::cm_per_unit`]). The clips must share their skeleton's hierarchy. Frame for
+/// frame when both have as many; a clip with other frames (a file resampled by a tool such as
+/// gltfpack) is measured where the original has frames, from its own start, by slerp between
+/// its frames as a player interpolates it.
 pub fn compare(
     original: &Clip,
     decoded: &Clip,
@@ -145,12 +147,20 @@ pub fn compare(
     if !original.skeleton().same_topology(decoded.skeleton()) {
         return Err(CompareError::Skeletons);
     }
-    if original.frames() != decoded.frames() {
-        return Err(CompareError::Frames {
-            original: original.frames(),
-            decoded: decoded.frames(),
-        });
-    }
+    let resampled;
+    let decoded = if decoded.frames() == original.frames() {
+        decoded
+    } else {
+        let shift = decoded.timeline().time(0) - original.timeline().time(0);
+        let times = original
+            .timeline()
+            .times()
+            .iter()
+            .map(|t| t + shift)
+            .collect();
+        resampled = decoded.resample_slerp(crate::timeline::Timeline::variable(times)?);
+        &resampled
+    };
     let cm = cm_per_unit.unwrap_or_else(|| crate::units::cm_per_unit(original.skeleton()));
     let errors = ShellReference::new(original, shell_cm / cm).measure(decoded);
     Ok(Comparison {

@@ -15,8 +15,8 @@ use crate::print::print_stdout;
 pub struct CompareArgs {
     /// The original clip (any clip file).
     pub original: PathBuf,
-    /// The clip to measure against it (any clip file or `.mcurve`, sampled at the original's
-    /// times).
+    /// The clip to measure against it (any clip file or `.mcurve`), sampled at the original's
+    /// times (a clip at other times by slerp between its frames, as glTF's LINEAR keys play).
     pub decoded: PathBuf,
     /// Distance of the shell metric's virtual vertices from each joint, in centimetres.
     #[arg(long, value_name = "CM", default_value_t = Bound::DEFAULT_SHELL_CM, allow_negative_numbers = true)]
@@ -43,14 +43,10 @@ pub fn run(args: CompareArgs) -> anyhow::Result<()> {
         read_clip(&args.decoded)?
     };
     let (a, b) = (args.original.display(), args.decoded.display());
-    let c =
-        metric::compare(&original, &decoded, args.shell, args.unit_cm).map_err(|e| match e {
-            CompareError::Frames { original, decoded } => anyhow::anyhow!(
-                "{a} has {original} frames, {b} has {decoded}: compare needs the same frames"
-            ),
-            CompareError::Skeletons => anyhow::anyhow!("{a} and {b} have different skeletons"),
-            e => e.into(),
-        })?;
+    let c = metric::compare(&original, &decoded, args.shell, args.unit_cm).map_err(|e| match e {
+        CompareError::Skeletons => anyhow::anyhow!("{a} and {b} have different skeletons"),
+        e => e.into(),
+    })?;
     let text = if args.json {
         serde_json::to_string(&c)? + "\n"
     } else {
