@@ -125,6 +125,12 @@ pub enum InbetweenError {
     Skeleton(#[from] SkeletonMismatch),
     #[error("the model has no {0} generator")]
     NoGenerator(GeneratorKind),
+    #[error("{0} frames over the span: need at least 2")]
+    TooFewFrames(usize),
+    #[error("a frame rate of {0}: must be positive")]
+    BadRate(f64),
+    #[error(transparent)]
+    Timeline(#[from] crate::timeline::TimelineError),
     #[error(transparent)]
     Clip(#[from] ClipError),
 }

@@ -16,6 +16,7 @@
 //! assert_eq!(model.decode(&z, 1).len(), d);
 //! ```
 
+mod choose;
 mod dense;
 mod eval;
 mod generator;
@@ -34,6 +35,7 @@ use crate::timeline::Timeline;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+pub use choose::{choose_method, span_times, Choice, Rate};
 pub use dense::{elu_in_place, Dense};
 pub use eval::Scores;
 pub use generator::{
