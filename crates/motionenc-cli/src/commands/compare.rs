@@ -43,10 +43,11 @@ pub fn run(args: CompareArgs) -> anyhow::Result<()> {
         read_clip(&args.decoded)?
     };
     let (a, b) = (args.original.display(), args.decoded.display());
-    let c = metric::compare(&original, &decoded, args.shell, args.unit_cm).map_err(|e| match e {
-        CompareError::Skeletons => anyhow::anyhow!("{a} and {b} have different skeletons"),
-        e => e.into(),
-    })?;
+    let c =
+        metric::compare(&original, &decoded, args.shell, args.unit_cm).map_err(|e| match e {
+            CompareError::Skeletons => anyhow::anyhow!("{a} and {b} have different skeletons"),
+            e => e.into(),
+        })?;
     let text = if args.json {
         serde_json::to_string(&c)? + "\n"
     } else {
