@@ -1,11 +1,13 @@
 //! The gap flags (`eval --gap`, `train --gaps`): frames between two key poses, checked one way
 //! for both.
 
-/// An error naming `flag` for the first gap under 2 frames (a gap needs a frame between its
-/// keys to generate).
+use motionenc_core::model::MIN_GAP;
+
+/// An error naming `flag` for the first gap under the library's [`MIN_GAP`] (a gap needs a
+/// frame between its keys to generate).
 pub fn check(flag: &str, gaps: &[usize]) -> anyhow::Result<()> {
-    match gaps.iter().find(|&&g| g < 2) {
-        Some(g) => anyhow::bail!("{flag} {g}: need at least 2 frames between the keys"),
+    match gaps.iter().find(|&&g| g < MIN_GAP) {
+        Some(g) => anyhow::bail!("{flag} {g}: need at least {MIN_GAP} frames between the keys"),
         None => Ok(()),
     }
 }

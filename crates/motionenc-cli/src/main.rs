@@ -10,7 +10,6 @@ mod commands;
 mod encoding;
 mod figure;
 mod files;
-mod fit_latent;
 mod gaps;
 mod gltf_out;
 mod input;

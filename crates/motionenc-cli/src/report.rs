@@ -3,7 +3,7 @@
 use std::fmt;
 
 use motionenc_core::encode::EncodeError;
-use motionenc_core::model::{InbetweenError, SkeletonMismatch};
+use motionenc_core::model::{EvalError, InbetweenError, SkeletonMismatch};
 
 /// Prints an error as one `error:` line (the causes joined with `: `), unless it only says
 /// that a batch's failures were already reported one by one.
@@ -49,6 +49,7 @@ fn is_skeleton_mismatch(e: &(dyn std::error::Error + 'static)) -> bool {
         || e.downcast_ref::<EncodeError>()
             .is_some_and(|e| e.skeleton_mismatch().is_some())
         || matches!(e.downcast_ref(), Some(InbetweenError::Skeleton(_)))
+        || matches!(e.downcast_ref(), Some(EvalError::Skeleton(_)))
 }
 
 /// The error of a batch in which some files failed; they were already reported one by one,

@@ -1,4 +1,5 @@
-//! Scores of predicted body motion against the truth, as in the paper's Table 1.
+//! Scores of predicted body motion against the truth, and the protocol of the paper's Table 1
+//! that produces them on any clips.
 //!
 //! A prediction is body features (see [`BodyLayout`]) for every frame of a window; the global
 //! part (root translation and heading) is the truth's for every method, so the scores measure
@@ -36,6 +37,11 @@ use super::{BodyLayout, GLOBAL_DIMS};
 use crate::clip::Clip;
 use crate::fk::world_positions;
 use crate::rotation::{quat_from_6d, rotation_angle_deg};
+
+#[cfg(feature = "encode")]
+mod protocol;
+#[cfg(feature = "encode")]
+pub use protocol::{EvalError, Protocol, Row, Table, Table1, Tally, MIN_GAP};
 
 /// Running sums of the scores over windows.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]

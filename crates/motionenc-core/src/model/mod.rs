@@ -38,6 +38,8 @@ use thiserror::Error;
 pub use choose::{choose_method, span_times, Choice, Rate};
 pub use dense::{elu_in_place, Dense};
 pub use eval::Scores;
+#[cfg(feature = "encode")]
+pub use eval::{EvalError, Protocol, Row, Table, Table1, Tally, MIN_GAP};
 pub use generator::{
     base_frequency, bernstein5, latent_tangent, GapKeys, GeneratorForm, GeneratorKind,
     UnknownGenerator,
