@@ -20,6 +20,7 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+use super::inbetween::check_keys;
 use super::{InbetweenError, Method, PoseModel, OUT_OF_DEPTH_CM};
 use crate::clip::Clip;
 use crate::timeline::Timeline;
@@ -59,13 +60,7 @@ pub fn choose_method(
     to: usize,
     requested: Option<Method>,
 ) -> Result<Choice, InbetweenError> {
-    if from >= to || to >= clip.frames() {
-        return Err(InbetweenError::BadFrames {
-            from,
-            to,
-            frames: clip.frames(),
-        });
-    }
+    check_keys(clip, from, to)?;
     let (gap, window) = (to - from, model.info.window);
     let beside = from > 0 && to + 1 < clip.frames();
     let joint_space = if gap < window && beside {
@@ -149,13 +144,7 @@ pub fn span_times(
     to: usize,
     rate: Rate,
 ) -> Result<Timeline, InbetweenError> {
-    if from >= to || to >= clip.frames() {
-        return Err(InbetweenError::BadFrames {
-            from,
-            to,
-            frames: clip.frames(),
-        });
-    }
+    check_keys(clip, from, to)?;
     let (t0, t1) = (clip.timeline().time(from), clip.timeline().time(to));
     let n = match rate {
         Rate::Frames(n) if n < 2 => return Err(InbetweenError::TooFewFrames(n)),

@@ -135,6 +135,18 @@ pub enum InbetweenError {
     Clip(#[from] ClipError),
 }
 
+/// Refuses keys that are not two increasing frames of `clip`.
+pub(super) fn check_keys(clip: &Clip, from: usize, to: usize) -> Result<(), InbetweenError> {
+    if from >= to || to >= clip.frames() {
+        return Err(InbetweenError::BadFrames {
+            from,
+            to,
+            frames: clip.frames(),
+        });
+    }
+    Ok(())
+}
+
 /// Standard normal samples from a seeded generator (Box-Muller).
 fn gaussians(seed: u64, n: usize) -> Vec<f32> {
     let mut rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(seed);
@@ -216,13 +228,7 @@ pub fn inbetween(
     times: Timeline,
     seed: Option<u64>,
 ) -> Result<Clip, InbetweenError> {
-    if from >= to || to >= clip.frames() {
-        return Err(InbetweenError::BadFrames {
-            from,
-            to,
-            frames: clip.frames(),
-        });
-    }
+    check_keys(clip, from, to)?;
     let (t0, t1) = (clip.timeline().time(from), clip.timeline().time(to));
     let s: Vec<f64> = times
         .times()
