@@ -197,7 +197,7 @@ fn step_and_linear_tracks_on_two_timelines_merge_into_one_variable_rate_clip() {
 }
 
 #[test]
-fn cubic_splines_and_sparse_accessors_read_as_glTF_defines_them() {
+fn cubic_splines_and_sparse_accessors_read_as_gltf_defines_them() {
     let file = two_animations().open().unwrap();
     let index = file.find_animation("cubic").unwrap();
     assert_eq!(file.find_animation("1").unwrap(), index);
@@ -361,6 +361,7 @@ fn glb_and_foreign_bytes_are_told_apart() {
 }
 
 #[test]
+#[cfg(feature = "bvh")]
 fn the_bundled_blender_export_reads_back_as_its_bvh() {
     let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/data/");
     let file = GltfFile::open(format!("{root}m21-walk.glb")).unwrap();
