@@ -202,7 +202,7 @@ fn a_curve_file_exports_its_decoded_motion() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let file = motionenc_core::formats::mcurve::read(&curves).unwrap();
+    let file = motionenc_core::Sampler::open(&curves).unwrap();
     for (fps, glb) in [(None, "walk.glb"), (Some("24"), "walk24.glb")] {
         let glb = tmp.path().join(glb);
         let mut extra = vec!["--mesh", "sticks"];
@@ -221,7 +221,7 @@ fn a_curve_file_exports_its_decoded_motion() {
             )
             .unwrap(),
         };
-        let decoded = motionenc_core::codec::decode_file(&file, &timeline, None).unwrap();
+        let decoded = file.clip(&timeline).unwrap();
         let times: Vec<f64> = [0, 5, timeline.len() / 2, timeline.len() - 1]
             .iter()
             .map(|&k| timeline.time(k) - timeline.time(0))

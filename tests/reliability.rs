@@ -980,7 +980,9 @@ fn read_without_panic(
             let (start, end) = file.timeline().span();
             Timeline::at_rate(start, (end - start).min(2.0), 16.0).unwrap()
         };
-        let _ = motionenc_core::codec::decode_file(&file, &timeline, None);
+        if let Ok(sampler) = motionenc_core::Sampler::from_bytes(bytes) {
+            let _ = sampler.clip(&timeline);
+        }
         Ok(())
     })
     .map_err(|panic| {

@@ -3,9 +3,9 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use motionenc_core::codec;
 use motionenc_core::formats::mcurve;
 use motionenc_core::timeline::Timeline;
+use motionenc_core::Sampler;
 
 /// Bytes of the header before the payload: magic, version, payload length, CRC-32.
 const HEADER_LEN: usize = 20;
@@ -31,6 +31,8 @@ fuzz_target!(|data: &[u8]| {
     }
     let (start, end) = file.timeline().span();
     if let Ok(times) = Timeline::at_rate(start, (end - start).min(2.0), 16.0) {
-        let _ = codec::decode_file(&file, &times, None);
+        if let Ok(sampler) = Sampler::from_bytes(&fixed) {
+            let _ = sampler.clip(&times);
+        }
     }
 });

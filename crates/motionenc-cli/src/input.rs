@@ -4,9 +4,9 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
-use motionenc_core::codec;
-use motionenc_core::formats::{self, mcurve, ReadOptions};
+use motionenc_core::formats::{self, ReadOptions};
 use motionenc_core::Clip;
+use motionenc_core::{Sampler, SamplerError};
 
 use crate::files::{check_file, has_extension};
 use crate::times::at_rate;
@@ -37,13 +37,17 @@ impl InputArgs {
 /// times), or any other clip file resampled at `fps` by slerp when given.
 pub fn load_clip(path: &Path, fps: Option<f64>) -> anyhow::Result<Clip> {
     if has_extension(path, "mcurve") {
-        let file = mcurve::read(path)?;
-        let timeline = match fps {
-            Some(fps) => at_rate(file.timeline(), file.skeleton().len(), fps)?,
-            None => file.timeline().clone(),
+        let cannot = || format!("{}: cannot decode", path.display());
+        let sampler = match Sampler::open(path) {
+            Ok(sampler) => sampler,
+            Err(e @ SamplerError::File(_)) => return Err(e.into()),
+            Err(e) => return Err(anyhow::Error::new(e).context(cannot())),
         };
-        return codec::decode_file(&file, &timeline, None)
-            .with_context(|| format!("{}: cannot decode", path.display()));
+        let timeline = match fps {
+            Some(fps) => at_rate(sampler.timeline(), sampler.skeleton().len(), fps)?,
+            None => sampler.timeline().clone(),
+        };
+        return sampler.clip(&timeline).with_context(cannot);
     }
     let clip = read_clip(path)?;
     match fps {

@@ -4,7 +4,7 @@ use std::borrow::Cow;
 use std::path::Path;
 
 use anyhow::Context;
-use motionenc_core::model::{self, PoseModel};
+use motionenc_core::model::PoseModel;
 
 /// The model at `path`, or the embedded default model.
 pub fn load(path: Option<&Path>) -> anyhow::Result<Cow<'static, PoseModel>> {
@@ -20,14 +20,4 @@ pub fn load(path: Option<&Path>) -> anyhow::Result<Cow<'static, PoseModel>> {
             .map(Cow::Borrowed)
             .map_err(|e| anyhow::anyhow!("the embedded model is unreadable: {e}")),
     }
-}
-
-/// The model at `path` (or the embedded one) with the identifier `.mcurve` files store for it.
-pub fn load_with_id(path: Option<&Path>) -> anyhow::Result<(Cow<'static, PoseModel>, String)> {
-    let loaded = load(path)?;
-    let id = match path {
-        Some(_) => model::model_id(&loaded),
-        None => model::embedded_id(),
-    };
-    Ok((loaded, id))
 }

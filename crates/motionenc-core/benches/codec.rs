@@ -7,7 +7,7 @@
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use motionenc_core::codec::{self, EncodeOptions};
 use motionenc_core::formats::{bvh, mcurve};
-use motionenc_core::Timeline;
+use motionenc_core::{Sampler, Timeline};
 
 fn clip() -> motionenc_core::Clip {
     let path = motionenc_testdata::bundled_bvhs()
@@ -32,8 +32,12 @@ fn bench(c: &mut Criterion) {
     let (start, _) = clip.timeline().span();
     let at_120 = Timeline::at_rate(start, clip.timeline().duration(), 120.0).expect("a rate");
     group.throughput(Throughput::Elements(at_120.len() as u64));
+    // From the file's bytes, as a reader decodes (the read alone is the bench above).
     group.bench_function("decode at 120 fps", |b| {
-        b.iter(|| codec::decode(&encoded.file, &at_120).expect("decodes"));
+        b.iter(|| {
+            let sampler = Sampler::from_bytes(&encoded.bytes).expect("opens");
+            sampler.clip(&at_120).expect("decodes")
+        });
     });
     group.finish();
 }

@@ -70,15 +70,16 @@ fn bench(c: &mut Criterion) {
         group.throughput(Throughput::Elements(1));
         group.sample_size(100);
         let tracks = compress::encode(&clip, &Bound::default()).expect("encodes");
-        bench_sampler(&mut group, "tracks at 1 cm", &Sampler::new(&tracks.file));
+        let sampler = Sampler::from_bytes(&tracks.bytes).expect("opens");
+        bench_sampler(&mut group, "tracks at 1 cm", &sampler);
         if name == "bandai walk" {
             let windows = codec::encode(&clip, &EncodeOptions::default()).expect("encodes");
-            let sampler = Sampler::from_windows(&windows.file).expect("opens");
+            let sampler = Sampler::from_bytes(&windows.bytes).expect("opens");
             bench_sampler(&mut group, "joint windows, bezier-4", &sampler);
             let model = PoseModel::embedded().expect("the embedded model");
             let latent =
                 codec::encode_latent(&clip, &EncodeOptions::default(), model).expect("encodes");
-            let sampler = Sampler::from_windows(&latent.file).expect("opens");
+            let sampler = Sampler::from_bytes(&latent.bytes).expect("opens");
             bench_sampler(
                 &mut group,
                 "latent windows, bezier-4 (VAE decoder)",

@@ -287,7 +287,8 @@ pub fn encode(clip: &Clip, spec: &EncodeSpec<'_>) -> Result<Encoded, EncodeError
         }
         if fallback.is_none() {
             let (file, bytes) = codec::encode_windows(&encoded, &spec.options, spec.model)?;
-            let decoded = codec::decode_bytes(&bytes, encoded.timeline(), spec.model)?;
+            let decoded = codec::decode_bytes(&bytes, encoded.timeline(), spec.model)
+                .map_err(codec::EncodeError::from)?;
             let errors = ShellReference::new(&encoded, shell)
                 .measure(&decoded)
                 .in_cm(cm);
@@ -318,7 +319,8 @@ pub fn encode(clip: &Clip, spec: &EncodeSpec<'_>) -> Result<Encoded, EncodeError
                 None => w.errors,
                 Some(_) => {
                     let model = spec.windows.and_then(|s| s.model);
-                    let all = codec::decode_bytes(&w.bytes, clip.timeline(), model)?;
+                    let all = codec::decode_bytes(&w.bytes, clip.timeline(), model)
+                        .map_err(codec::EncodeError::from)?;
                     ShellReference::new(clip, shell).measure(&all).in_cm(cm)
                 }
             };
@@ -329,7 +331,7 @@ pub fn encode(clip: &Clip, spec: &EncodeSpec<'_>) -> Result<Encoded, EncodeError
             let errors = match dropped_frames {
                 None => tracks.report.errors,
                 Some(_) => {
-                    let all = crate::sample::Sampler::new(&tracks.file)
+                    let all = crate::sample::Sampler::of_tracks(&tracks.file)
                         .clip(clip.timeline())
                         .map_err(CompressError::Decode)?;
                     ShellReference::new(clip, shell).measure(&all).in_cm(cm)

@@ -25,7 +25,7 @@ use std::path::Path;
 use thiserror::Error;
 
 use crate::clip::{Clip, ClipError};
-use crate::codec::{self, DecodeError};
+use crate::codec::DecodeError;
 use crate::fk::{clip_world_positions, position_error};
 use crate::formats::mcurve::CurveFile;
 use crate::timeline::{Timeline, TimelineError};
@@ -199,7 +199,7 @@ pub fn error_at_original_frames(
     file: &CurveFile,
     original: &Clip,
 ) -> Result<(f64, f64), DecodeError> {
-    let decoded = codec::decode(file, original.timeline())?;
+    let decoded = crate::sample::Sampler::of_windows(file)?.clip(original.timeline())?;
     let (mean, max) = position_error(
         &clip_world_positions(original),
         &clip_world_positions(&decoded),

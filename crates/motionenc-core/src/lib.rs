@@ -31,7 +31,7 @@
 //!
 //! | task | where | feature |
 //! |---|---|---|
-//! | sample any `.mcurve` file at any time | [`Sampler`] ([`sample`]) | always (latent files: `model`) |
+//! | decode any `.mcurve` file: a pose at any time, or a whole timeline | [`Sampler`] ([`sample`]): `open`, `from_bytes`, `with_model` | always (latent files: `model`) |
 //! | read a `.mcurve` file, from a path or bytes | [`mcurve::read`], [`mcurve::from_bytes`] | always |
 //! | the motion model: joints, timestamps, poses | [`Skeleton`], [`Timeline`], [`Clip`], [`rotation`], [`fk`] | always |
 //! | curves and their evaluation | [`curve`] | always |

@@ -12,10 +12,12 @@ use motionenc_core::{mcurve, Mcurve, Sampler};
 fn the_bundled_file_samples_the_walk_within_the_default_bound() {
     let data = motionenc_testdata::workspace_root().join("examples/data");
     let original = bvh::read(data.join("m21-walk.bvh")).unwrap();
-    let Mcurve::Tracks(file) = mcurve::read(&data.join("m21-walk.mcurve")).unwrap() else {
-        panic!("m21-walk.mcurve holds windows, not error-bounded tracks");
-    };
-    let sampler = Sampler::new(&file);
+    let path = data.join("m21-walk.mcurve");
+    assert!(
+        matches!(mcurve::read(&path).unwrap(), Mcurve::Tracks(_)),
+        "m21-walk.mcurve holds windows, not error-bounded tracks"
+    );
+    let sampler = Sampler::open(&path).unwrap();
     assert_eq!(sampler.skeleton().len(), original.skeleton().len());
     let decoded = sampler.clip(original.timeline()).unwrap();
     let cm = cm_per_unit(original.skeleton());

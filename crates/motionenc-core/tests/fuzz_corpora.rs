@@ -81,7 +81,9 @@ fn mcurve_corpus_never_panics() {
             }
             let (start, end) = file.timeline().span();
             if let Ok(times) = Timeline::at_rate(start, (end - start).min(2.0), 16.0) {
-                let _ = motionenc_core::codec::decode_file(&file, &times, None);
+                if let Ok(sampler) = motionenc_core::Sampler::from_bytes(&fixed) {
+                    let _ = sampler.clip(&times);
+                }
             }
         }
     });

@@ -66,10 +66,11 @@ fn allocations_of_sampling(sampler: &Sampler) -> (usize, f32) {
 #[test]
 fn sampling_allocates_nothing_after_the_first_pose() {
     let path = motionenc_testdata::workspace_root().join("examples/data/m21-walk.mcurve");
-    let Mcurve::Tracks(file) = mcurve::read(&path).unwrap() else {
-        panic!("m21-walk.mcurve holds windows, not tracks");
-    };
-    let (allocated, moved) = allocations_of_sampling(&Sampler::new(&file));
+    assert!(
+        matches!(mcurve::read(&path).unwrap(), Mcurve::Tracks(_)),
+        "m21-walk.mcurve holds windows, not tracks"
+    );
+    let (allocated, moved) = allocations_of_sampling(&Sampler::open(&path).unwrap());
     assert_eq!(allocated, 0, "{allocated} allocations in 1000 samples");
     assert!(moved > 0.0);
 }

@@ -37,8 +37,7 @@ pub fn run(args: CompareArgs) -> anyhow::Result<()> {
     })?;
     let original = read_clip(&args.original)?;
     let decoded = if crate::files::has_extension(&args.decoded, "mcurve") {
-        let file = motionenc_core::formats::mcurve::read(&args.decoded)?;
-        motionenc_core::codec::decode_file(&file, original.timeline(), None)?
+        motionenc_core::Sampler::open(&args.decoded)?.clip(original.timeline())?
     } else {
         read_clip(&args.decoded)?
     };

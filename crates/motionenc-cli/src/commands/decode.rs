@@ -7,11 +7,10 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use glam::{DQuat, DVec3};
-use motionenc_core::codec::{self, DecodeError};
+use motionenc_core::formats::bvh;
 use motionenc_core::formats::gltf::ExportOptions;
 use motionenc_core::formats::npz::AmassMotion;
-use motionenc_core::formats::{bvh, mcurve};
-use motionenc_core::sample::{LocalPose, Sampler, SamplerError};
+use motionenc_core::sample::{Sampler, SamplerError};
 use motionenc_core::Timeline;
 
 use crate::files::has_extension;
@@ -55,20 +54,40 @@ pub fn run(args: DecodeArgs) -> anyhow::Result<()> {
     let model = args
         .model
         .as_deref()
-        .map(|p| crate::model::load_with_id(Some(p)))
+        .map(|p| crate::model::load(Some(p)))
         .transpose()?;
     let plan = output::plan(&args.inputs, &args.output, &["mcurve"], "bvh")?;
     output::run(&plan, "decoded", |job, inputs| {
-        let file = mcurve::read(&job.input)?;
+        let cannot = |e: anyhow::Error| {
+            let foreign = e
+                .downcast_ref::<SamplerError>()
+                .is_some_and(|e| matches!(e, SamplerError::Latent { .. }));
+            let hint = if foreign {
+                " (pass its model: --model PATH)"
+            } else {
+                ""
+            };
+            e.context(format!("{}: cannot decode{hint}", job.input.display()))
+        };
+        let opened = match &model {
+            Some(model) => Sampler::with_model(model).open(&job.input),
+            None => Sampler::open(&job.input),
+        };
+        let sampler = match opened {
+            Ok(sampler) => sampler,
+            // A file that cannot be read says so itself.
+            Err(e @ SamplerError::File(_)) => return Err(e.into()),
+            Err(e) => return Err(cannot(e.into())),
+        };
         let timeline = match (&times, args.fps) {
             (Some(times), _) => Timeline::variable(times.clone())?,
-            (None, Some(fps)) => at_rate(file.timeline(), file.skeleton().len(), fps)?,
+            (None, Some(fps)) => at_rate(sampler.timeline(), sampler.skeleton().len(), fps)?,
             // npz keeps every frame's time.
-            (None, None) if has_extension(&job.output, "npz") => file.timeline().clone(),
+            (None, None) if has_extension(&job.output, "npz") => sampler.timeline().clone(),
             // BVH stores one frame time: irregular times are never written as uniform.
             (None, None) => {
-                let (cover, on_grid) = file.timeline().uniform_cover();
-                if let (Timeline::Variable(_), false) = (file.timeline(), on_grid) {
+                let (cover, on_grid) = sampler.timeline().uniform_cover();
+                if let (Timeline::Variable(_), false) = (sampler.timeline(), on_grid) {
                     eprintln!(
                         "note: {}: the encoded frames are unevenly spaced; written at {:.3} fps over the whole clip (their median spacing; --fps or --times choose others)",
                         job.input.display(),
@@ -86,33 +105,20 @@ pub fn run(args: DecodeArgs) -> anyhow::Result<()> {
                 job.output.display()
             );
         }
-        if let (mcurve::Mcurve::Tracks(tracks), false, false) = (&file, npz, gltf) {
-            // Sampled frame by frame as it is written: memory follows the output.
-            let sampler = Sampler::new(tracks);
-            let mut pose = LocalPose::new(tracks.skeleton.len());
+        if !npz && !gltf {
+            // Frame by frame as they are written (track files: memory follows the output).
+            let mut frames = sampler.frames(&timeline).map_err(|e| cannot(e.into()))?;
             return output::write_file(&job.output, inputs, |w| {
-                let frame = |f: usize, r: &mut [DQuat], t: &mut [DVec3]| {
-                    sampler.sample_at_file_time(timeline.time(f), &mut pose);
-                    for (out, q) in r.iter_mut().zip(&pose.rotations) {
-                        *out = q.as_dquat();
-                    }
-                    for (out, v) in t.iter_mut().zip(&pose.translations) {
-                        *out = v.as_dvec3();
-                    }
-                };
-                Ok(bvh::write_frames_to(&tracks.skeleton, &timeline, frame, w)?)
+                let frame = |f: usize, r: &mut [DQuat], t: &mut [DVec3]| frames.fill(f, r, t);
+                Ok(bvh::write_frames_to(
+                    sampler.skeleton(),
+                    &timeline,
+                    frame,
+                    w,
+                )?)
             });
         }
-        let model = model.as_ref().map(|(m, id)| (&**m, id.as_str()));
-        let clip = codec::decode_file(&file, &timeline, model).map_err(|e| {
-            let foreign = matches!(e, DecodeError::Sample(SamplerError::Latent { .. }));
-            let hint = if foreign {
-                " (pass its model: --model PATH)"
-            } else {
-                ""
-            };
-            anyhow::Error::from(e).context(format!("{}: cannot decode{hint}", job.input.display()))
-        })?;
+        let clip = sampler.clip(&timeline).map_err(|e| cannot(e.into()))?;
         if gltf {
             let options = ExportOptions {
                 animation_name: animation_name(&job.input),
@@ -120,12 +126,9 @@ pub fn run(args: DecodeArgs) -> anyhow::Result<()> {
             };
             return write_gltf(&clip, &job.output, inputs, args.onto.as_deref(), &options);
         }
-        if npz {
-            let npz = AmassMotion::from_clip(&clip)
-                .with_context(|| format!("cannot write {}", job.output.display()))?
-                .to_bytes()?;
-            return output::write_file(&job.output, inputs, |w| Ok(w.write_all(&npz)?));
-        }
-        output::write_file(&job.output, inputs, |w| Ok(bvh::write_to(&clip, w)?))
+        let npz = AmassMotion::from_clip(&clip)
+            .with_context(|| format!("cannot write {}", job.output.display()))?
+            .to_bytes()?;
+        output::write_file(&job.output, inputs, |w| Ok(w.write_all(&npz)?))
     })
 }

@@ -8,18 +8,20 @@
 //! Encoding turns the clip into per-frame features ([`FeatureLayout`]), fits them window by
 //! window ([`fit_piecewise`]), rounds the parameters to the file's precision and then measures
 //! the clip decoded from the file's own bytes against the original ([`report`]), so the
-//! reported error is exactly what a reader of the file gets. Decoding samples the curves at any timeline and
-//! rebuilds poses (6D rotations renormalised).
+//! reported error is exactly what a reader of the file gets. Decoding is the
+//! [`Sampler`]'s: it samples the curves at any timeline and rebuilds poses (6D rotations
+//! renormalised).
 //!
 //! ```no_run
 //! use motionenc_core::codec::{self, EncodeOptions};
 //! use motionenc_core::formats::bvh;
+//! use motionenc_core::Sampler;
 //! let clip = bvh::read("walk.bvh").unwrap();
 //! let encoded = codec::encode(&clip, &EncodeOptions::default()).unwrap();
 //! println!("{:.1}x, {:.2} cm", encoded.report.ratio, encoded.report.mean_joint_error_cm);
 //! let (start, _) = clip.timeline().span();
 //! let at_60 = motionenc_core::Timeline::at_rate(start, clip.timeline().duration(), 60.0).unwrap();
-//! let back = codec::decode(&encoded.file, &at_60).unwrap();
+//! let back = Sampler::from_bytes(&encoded.bytes).unwrap().clip(&at_60).unwrap();
 //! ```
 
 use thiserror::Error;
@@ -218,26 +220,18 @@ fn encode_and_measure(
     })
 }
 
-/// The clip the bytes of a windows file this module wrote hold at the times of `timeline`,
-/// latent codes through `model`.
+/// The clip the bytes of a `.mcurve` file hold at the times of `timeline`, latent codes
+/// through `model`.
 pub(crate) fn decode_bytes(
     bytes: &[u8],
     timeline: &Timeline,
     model: Option<&PoseModel>,
-) -> Result<Clip, EncodeError> {
-    let file = read_windows(bytes)?;
-    Ok(match model {
-        Some(model) => decode_with_model(&file, timeline, model, &crate::model::id_of(model))?,
-        None => decode(&file, timeline)?,
-    })
-}
-
-/// The windows file of `bytes` this module wrote.
-fn read_windows(bytes: &[u8]) -> Result<CurveFile, McurveError> {
-    match mcurve::from_bytes(bytes)? {
-        mcurve::Mcurve::Windows(file) => Ok(file),
-        mcurve::Mcurve::Tracks(_) => Err(McurveError::Invalid("tracks, not windows".into())),
-    }
+) -> Result<Clip, DecodeError> {
+    let sampler = match model {
+        Some(model) => Sampler::with_model(model).from_bytes(bytes)?,
+        None => Sampler::from_bytes(bytes)?,
+    };
+    Ok(sampler.clip(timeline)?)
 }
 
 /// The clip fitted with curves and sampled at the times of `timeline` (full precision, no
@@ -267,41 +261,6 @@ pub fn resample(
     };
     let sampler = Sampler::of_curves(layout, curves, clip.timeline().clone());
     Ok(sampler.clip(timeline).map_err(DecodeError::from)?)
-}
-
-/// The clip the file holds, sampled at the times of `timeline` (for example
-/// `file.timeline`, the original times). Times outside the encoded span hold the first or
-/// last pose.
-///
-/// Latent files are decoded with the embedded model when they were made with it; files of
-/// another model need [`decode_with_model`].
-pub fn decode(file: &CurveFile, timeline: &Timeline) -> Result<Clip, DecodeError> {
-    Ok(Sampler::from_windows(file)?.clip(timeline)?)
-}
-
-/// The clip any `.mcurve` file holds at the times of `timeline`: error-bounded tracks, or
-/// windows (latent windows through `model` and its identifier when given, else the
-/// embedded model).
-pub fn decode_file(
-    file: &mcurve::Mcurve,
-    timeline: &Timeline,
-    model: Option<(&PoseModel, &str)>,
-) -> Result<Clip, DecodeError> {
-    let sampler = match (file, model) {
-        (mcurve::Mcurve::Windows(w), Some((model, id))) => Sampler::with_model(w, model, id)?,
-        (file, _) => Sampler::from_mcurve(file)?,
-    };
-    Ok(sampler.clip(timeline)?)
-}
-
-/// Like [`decode`], with `model` (whose identifier is `model_id`) for latent files.
-pub fn decode_with_model(
-    file: &CurveFile,
-    timeline: &Timeline,
-    model: &PoseModel,
-    model_id: &str,
-) -> Result<Clip, DecodeError> {
-    Ok(Sampler::with_model(file, model, model_id)?.clip(timeline)?)
 }
 
 /// Encodes a clip in the latent space of `model` (identified in the file by
@@ -379,6 +338,11 @@ mod tests {
     use crate::formats::bvh;
     use crate::rotation::rotation_angle_deg;
     use crate::units::cm_per_unit;
+
+    /// The clip `file` holds at the times of `timeline`.
+    fn decode(file: &CurveFile, timeline: &Timeline) -> Result<Clip, DecodeError> {
+        Ok(Sampler::of_windows(file)?.clip(timeline)?)
+    }
 
     fn fixtures() -> Option<Vec<(String, Clip)>> {
         let files = skip_unless(fixture_bvhs(), "fixtures")?;

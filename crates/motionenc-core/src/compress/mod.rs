@@ -291,7 +291,7 @@ impl<'a> Encoder<'a> {
             joints,
         };
         let size = file.track_bytes();
-        let decoded = Sampler::new(&file).clip(self.clip.timeline())?;
+        let decoded = Sampler::of_tracks(&file).clip(self.clip.timeline())?;
         let errors = self.reference.measure(&decoded);
         Ok((file, size, errors))
     }
@@ -303,7 +303,7 @@ impl<'a> Encoder<'a> {
         let Mcurve::Tracks(read) = mcurve::from_bytes(&bytes)? else {
             unreachable!("a track file reads back as one");
         };
-        let decoded = Sampler::new(&read).clip(self.clip.timeline())?;
+        let decoded = Sampler::of_tracks(&read).clip(self.clip.timeline())?;
         let errors = self.reference.measure(&decoded);
         Ok((read, bytes, errors))
     }

@@ -46,8 +46,8 @@ fn uses_velocities(method: Method) -> bool {
 
 /// The method for the keys `from` and `to` of `clip`, `requested` or the default.
 ///
-/// By default: the Bezier generator when both keys are within the model's depth and the gap is at
-/// least the model's window; otherwise a joint-space method, the Hermite for gaps under the
+/// By default: the Bezier generator when both keys are within the model's depth and the gap
+/// is at least the model's window; otherwise a joint-space method, the Hermite for gaps under the
 /// window when both keys have a frame beside them (on held-out styles it beat SLERP and every
 /// generator at a gap of 10 frames, and overshoots at 30 and 60; `MODEL.md`), SLERP else. An
 /// explicit method is kept, with a note when the measurements say it loses. A key without a

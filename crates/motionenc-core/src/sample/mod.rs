@@ -1,8 +1,10 @@
 //! Poses from any `.mcurve` file at any time: what an engine calls every frame.
 //!
-//! [`Sampler`] opens a file once (from a path, bytes or a parsed [`Mcurve`]) and then writes
-//! every joint's local rotation and translation at a time into the caller's [`LocalPose`],
-//! without allocating. It samples the three kinds of file alike:
+//! [`Sampler`] opens a file once (from a path or its bytes; latent files of another model
+//! through `Sampler::with_model`, feature `model`) and then writes every joint's local
+//! rotation and translation at a time into the caller's [`LocalPose`], without allocating;
+//! [`Sampler::clip`] and [`Sampler::frames`] decode a whole timeline. It is the one way to
+//! decode a file, and samples the three kinds of file alike:
 //! - error-bounded tracks (`motionenc encode`): control points expanded once into f32 rows
 //!   and summed four channels at a time; the encoder checks its bound through this same code;
 //! - the paper's fixed-shape windows in joint space: each window's curve, then 6D rotations;
@@ -129,9 +131,35 @@ enum Source {
 }
 
 impl Sampler {
-    /// A sampler of error-bounded tracks (expanded once).
+    /// Reads and opens a `.mcurve` file of any kind: tracks, windows, or latent windows of the
+    /// embedded model (a file of another model opens through `Sampler::with_model`, feature `model`).
+    pub fn open(path: impl AsRef<Path>) -> Result<Sampler, SamplerError> {
+        Sampler::of_file(&mcurve::read(path.as_ref())?)
+    }
+
+    /// Opens the bytes of a `.mcurve` file, as [`open`](Sampler::open) does.
+    pub fn from_bytes(bytes: &[u8]) -> Result<Sampler, SamplerError> {
+        Sampler::of_file(&mcurve::from_bytes(bytes)?)
+    }
+
+    /// Opens files whose latent windows decode through `model` (the one that made them:
+    /// a file names its model, [`crate::model::model_id`], and any other is refused); other
+    /// files open as they do without it.
+    ///
+    /// ```no_run
+    /// use motionenc_core::{model::PoseModel, Sampler};
+    /// let model = PoseModel::load("my-model.safetensors".as_ref())?;
+    /// let sampler = Sampler::with_model(&model).open("walk.mcurve")?;
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    #[cfg(feature = "model")]
     #[must_use]
-    pub fn new(file: &TrackFile) -> Sampler {
+    pub fn with_model(model: &crate::model::PoseModel) -> WithModel<'_> {
+        WithModel { model }
+    }
+
+    /// A sampler of error-bounded tracks (expanded once).
+    pub(crate) fn of_tracks(file: &TrackFile) -> Sampler {
         Sampler {
             skeleton: file.skeleton.clone(),
             timeline: file.timeline.clone(),
@@ -139,42 +167,32 @@ impl Sampler {
         }
     }
 
-    /// Reads and opens a `.mcurve` file of any kind (latent files with the embedded model).
-    pub fn open(path: impl AsRef<Path>) -> Result<Sampler, SamplerError> {
-        Sampler::from_mcurve(&mcurve::read(path.as_ref())?)
-    }
-
-    /// Opens the bytes of a `.mcurve` file, as [`open`](Sampler::open) does.
-    pub fn from_bytes(bytes: &[u8]) -> Result<Sampler, SamplerError> {
-        Sampler::from_mcurve(&mcurve::from_bytes(bytes)?)
-    }
-
-    /// Opens a parsed file: tracks, or windows (see [`from_windows`](Sampler::from_windows)).
-    pub fn from_mcurve(file: &Mcurve) -> Result<Sampler, SamplerError> {
+    /// A sampler of a parsed file; latent windows must be of the embedded model.
+    pub(crate) fn of_file(file: &Mcurve) -> Result<Sampler, SamplerError> {
         match file {
-            Mcurve::Tracks(tracks) => Ok(Sampler::new(tracks)),
-            Mcurve::Windows(windows) => Sampler::from_windows(windows),
+            Mcurve::Tracks(tracks) => Ok(Sampler::of_tracks(tracks)),
+            Mcurve::Windows(windows) => Sampler::of_windows(windows),
         }
     }
 
-    /// A sampler of fixed-shape windows; latent ones must have been made with the embedded
-    /// model (else `with_model`, feature `model`).
-    pub fn from_windows(file: &CurveFile) -> Result<Sampler, SamplerError> {
-        Ok(Sampler::of_windows(file, Windows::new(file)?))
+    /// A sampler of fixed-shape windows; latent ones must be of the embedded model.
+    pub(crate) fn of_windows(file: &CurveFile) -> Result<Sampler, SamplerError> {
+        Ok(Sampler::windows(file, Windows::new(file)?))
     }
 
-    /// A sampler of fixed-shape windows whose latent codes are decoded by `model`, identified
-    /// by `model_id` ([`crate::model::model_id`] of its file); joint-space windows ignore it.
+    /// A sampler of a parsed file, latent windows decoded by `model`.
     #[cfg(feature = "model")]
-    pub fn with_model(
-        file: &CurveFile,
+    pub(crate) fn of_file_with(
+        file: &Mcurve,
         model: &crate::model::PoseModel,
-        model_id: &str,
     ) -> Result<Sampler, SamplerError> {
-        Ok(Sampler::of_windows(
-            file,
-            Windows::with_model(file, model, model_id)?,
-        ))
+        match file {
+            Mcurve::Tracks(tracks) => Ok(Sampler::of_tracks(tracks)),
+            Mcurve::Windows(windows) => Ok(Sampler::windows(
+                windows,
+                Windows::with_model(windows, model)?,
+            )),
+        }
     }
 
     /// A sampler of joint-space `curves` of `layout` fitted at the times of `timeline` (no
@@ -192,7 +210,7 @@ impl Sampler {
         }
     }
 
-    fn of_windows(file: &CurveFile, windows: Windows) -> Sampler {
+    fn windows(file: &CurveFile, windows: Windows) -> Sampler {
         Sampler {
             skeleton: file.layout.skeleton.clone(),
             timeline: file.timeline.clone(),
@@ -247,6 +265,22 @@ impl Sampler {
         }
     }
 
+    /// The poses at the (file) times of `timeline`, in f64, one frame at a time for a writer
+    /// that streams: track files are sampled as each frame is asked for (memory follows one
+    /// pose, however long the timeline; the rotations as sampled, which [`clip`](Self::clip)
+    /// normalises again in f64), window files decoded first, as `clip` does (latent codes as
+    /// one batch).
+    pub fn frames<'a>(&'a self, timeline: &'a Timeline) -> Result<Frames<'a>, ClipError> {
+        Ok(Frames(match &self.source {
+            Source::Tracks(_) => FramesOf::Tracks {
+                sampler: self,
+                timeline,
+                pose: LocalPose::new(self.skeleton.len()),
+            },
+            Source::Windows(_) => FramesOf::Clip(self.clip(timeline)?),
+        }))
+    }
+
     /// The clip sampled at the (file) times of `timeline`, in f64 (window files are sampled
     /// in f64 throughout, latent codes decoded as one batch).
     pub fn clip(&self, timeline: &Timeline) -> Result<Clip, ClipError> {
@@ -274,5 +308,104 @@ impl Sampler {
     }
 }
 
+/// Opens files with a given pose model ([`Sampler::with_model`]).
+#[cfg(feature = "model")]
+#[derive(Clone, Copy, Debug)]
+pub struct WithModel<'m> {
+    model: &'m crate::model::PoseModel,
+}
+
+#[cfg(feature = "model")]
+impl WithModel<'_> {
+    /// Reads and opens a `.mcurve` file of any kind, latent windows through the model.
+    pub fn open(self, path: impl AsRef<Path>) -> Result<Sampler, SamplerError> {
+        Sampler::of_file_with(&mcurve::read(path.as_ref())?, self.model)
+    }
+
+    /// Opens the bytes of a `.mcurve` file, latent windows through the model.
+    pub fn from_bytes(self, bytes: &[u8]) -> Result<Sampler, SamplerError> {
+        Sampler::of_file_with(&mcurve::from_bytes(bytes)?, self.model)
+    }
+}
+
+/// The poses of a timeline, frame by frame ([`Sampler::frames`]).
+#[derive(Debug)]
+pub struct Frames<'a>(FramesOf<'a>);
+
+#[derive(Debug)]
+#[allow(
+    clippy::large_enum_variant,
+    reason = "one per decoding; a box would only move the clip"
+)]
+enum FramesOf<'a> {
+    Tracks {
+        sampler: &'a Sampler,
+        timeline: &'a Timeline,
+        pose: LocalPose,
+    },
+    Clip(Clip),
+}
+
+impl Frames<'_> {
+    /// Writes the rotations and translations of frame `f` of the timeline.
+    ///
+    /// # Panics
+    /// If `f` is not a frame of the timeline, or the slices do not have one entry per joint.
+    pub fn fill(&mut self, f: usize, rotations: &mut [DQuat], translations: &mut [DVec3]) {
+        match &mut self.0 {
+            FramesOf::Tracks {
+                sampler,
+                timeline,
+                pose,
+            } => {
+                sampler.sample_at_file_time(timeline.time(f), pose);
+                for (out, q) in rotations.iter_mut().zip(&pose.rotations) {
+                    *out = q.as_dquat();
+                }
+                for (out, t) in translations.iter_mut().zip(&pose.translations) {
+                    *out = t.as_dvec3();
+                }
+            }
+            FramesOf::Clip(clip) => {
+                rotations.copy_from_slice(clip.rotations(f));
+                translations.copy_from_slice(clip.translations(f));
+            }
+        }
+    }
+}
+
 /// Frame-major rotations and translations of `frames` poses of `joints` joints.
 type Poses = (Vec<DQuat>, Vec<DVec3>);
+
+#[cfg(all(test, feature = "encode", feature = "bvh"))]
+mod tests {
+    use super::*;
+
+    /// Frame by frame are the poses of the whole clip: a track file's as sampled (which the
+    /// clip only normalises in f64), a window file's to the bit.
+    #[test]
+    fn frames_are_the_clips_poses() {
+        let data = motionenc_testdata::workspace_root().join("examples/data");
+        let clip = crate::formats::bvh::read(data.join("m21-walk.bvh")).unwrap();
+        let windows = crate::codec::encode(&clip, &crate::codec::EncodeOptions::default())
+            .unwrap()
+            .bytes;
+        let tracks = std::fs::read(data.join("m21-walk.mcurve")).unwrap();
+        for (bytes, normalise) in [(tracks, true), (windows, false)] {
+            let sampler = Sampler::from_bytes(&bytes).unwrap();
+            let at = Timeline::uniform(0.1, 0.05, 40).unwrap();
+            let whole = sampler.clip(&at).unwrap();
+            let mut frames = sampler.frames(&at).unwrap();
+            let n = sampler.skeleton().len();
+            let (mut r, mut t) = (vec![DQuat::IDENTITY; n], vec![DVec3::ZERO; n]);
+            for f in 0..at.len() {
+                frames.fill(f, &mut r, &mut t);
+                if normalise {
+                    r.iter_mut().for_each(|q| *q = q.normalize());
+                }
+                assert_eq!(r, whole.rotations(f));
+                assert_eq!(t, whole.translations(f));
+            }
+        }
+    }
+}

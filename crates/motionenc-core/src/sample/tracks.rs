@@ -640,7 +640,7 @@ mod tests {
         ];
         for timeline in timelines {
             let file = every_track(timeline.clone());
-            let sampler = Sampler::new(&file);
+            let sampler = Sampler::of_tracks(&file);
             let mut pose = LocalPose::new(file.skeleton.len());
             let (start, end) = timeline.span();
             let mut rng = fastrand::Rng::with_seed(5);
@@ -673,7 +673,7 @@ mod tests {
     #[test]
     fn sample_into_counts_from_the_first_frame() {
         let file = every_track(Timeline::uniform(2.0, 0.1, 9).unwrap());
-        let sampler = Sampler::new(&file);
+        let sampler = Sampler::of_tracks(&file);
         assert!((sampler.duration() - 0.8).abs() < 1e-12);
         let (mut a, mut b) = (LocalPose::new(13), LocalPose::new(13));
         sampler.sample_into(0.35, &mut a);

@@ -146,20 +146,22 @@ impl Windows {
         }
     }
 
-    /// Like [`new`](Windows::new), latent codes decoded by `model` (identified by `model_id`).
+    /// Like [`new`](Windows::new), latent codes decoded by `model`, which must be the one the
+    /// file names ([`crate::model::model_id`]).
     #[cfg(feature = "model")]
-    pub(crate) fn with_model(
-        file: &CurveFile,
-        model: &PoseModel,
-        model_id: &str,
-    ) -> Result<Windows, SamplerError> {
+    pub(crate) fn with_model(file: &CurveFile, model: &PoseModel) -> Result<Windows, SamplerError> {
         match &file.space {
             Space::Joint => Windows::new(file),
-            Space::Latent { model: id, .. } if id != model_id => Err(SamplerError::WrongModel {
-                file: id.clone(),
-                given: model_id.to_string(),
-            }),
-            Space::Latent { .. } => Windows::latent(file, Cow::Owned(model.vae_only())),
+            Space::Latent { model: id, .. } => {
+                let given = crate::model::id_of(model);
+                if *id != given {
+                    return Err(SamplerError::WrongModel {
+                        file: id.clone(),
+                        given,
+                    });
+                }
+                Windows::latent(file, Cow::Owned(model.vae_only()))
+            }
         }
     }
 
@@ -340,7 +342,7 @@ mod tests {
     use crate::clip::Clip;
     use crate::codec::{self, EncodeOptions, Encoded};
     use crate::formats::bvh;
-    use crate::formats::mcurve::Space;
+    use crate::formats::mcurve::{self, Space};
     use crate::model::{self, PoseModel};
     use crate::rotation::rotation_angle_deg;
     use crate::sample::{LocalPose, Sampler, SamplerError};
@@ -393,32 +395,38 @@ mod tests {
     fn latent_windows_sample_through_the_decoder_one_pose_at_a_time() {
         let clip = bandai();
         let embedded = PoseModel::embedded().unwrap();
-        let id = model::embedded_id();
         let encoded = codec::encode_latent(&clip, &EncodeOptions::default(), embedded).unwrap();
         assert!(matches!(encoded.file.space, Space::Latent { .. }));
         // One row against a batch: the products sum in another order.
         assert_samples_match_the_report(&encoded, &clip, 0.05, 0.01);
 
-        let given = Sampler::with_model(&encoded.file, embedded, &id).unwrap();
+        let given = Sampler::with_model(embedded)
+            .from_bytes(&encoded.bytes)
+            .unwrap();
         let mut a = LocalPose::new(clip.skeleton().len());
         let mut b = a.clone();
         given.sample_into(0.4, &mut a);
-        Sampler::from_windows(&encoded.file)
+        Sampler::from_bytes(&encoded.bytes)
             .unwrap()
             .sample_into(0.4, &mut b);
         assert_eq!(a.rotations, b.rotations);
 
-        assert!(matches!(
-            Sampler::with_model(&encoded.file, embedded, "another model"),
-            Err(SamplerError::WrongModel { .. })
-        ));
+        // A file of another model: refused by the embedded one, given or not.
         let mut foreign = encoded.file.clone();
+        let Space::Latent { dims, .. } = foreign.space else {
+            panic!("latent windows");
+        };
         foreign.space = Space::Latent {
             model: "another model".into(),
-            dims: 0,
+            dims,
         };
+        let foreign = mcurve::to_bytes(&foreign).unwrap();
         assert!(matches!(
-            Sampler::from_windows(&foreign),
+            Sampler::with_model(embedded).from_bytes(&foreign),
+            Err(SamplerError::WrongModel { file, given }) if file == "another model" && given == model::embedded_id()
+        ));
+        assert!(matches!(
+            Sampler::from_bytes(&foreign),
             Err(SamplerError::Latent { model }) if model == "another model"
         ));
     }
