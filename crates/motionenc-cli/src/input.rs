@@ -84,7 +84,17 @@ pub fn read_input(path: &Path, options: &InputArgs) -> anyhow::Result<(Clip, Vec
             path.display()
         );
     }
-    let read = formats::read_clip(path, &options.options())?;
+    let read = match formats::read_clip(path, &options.options()) {
+        Ok(read) => read,
+        // The library speaks of a rest skeleton; the user passed a flag.
+        Err(formats::ReadError::SkeletonNotNpz { .. }) => {
+            bail!(
+                "{}: --skeleton applies to .npz (SMPL) clips only",
+                path.display()
+            )
+        }
+        Err(e) => return Err(e.into()),
+    };
     let mut notes = Vec::new();
     if let (Some(animation), None) = (&read.animation, &options.animation) {
         if read.animations > 1 {
