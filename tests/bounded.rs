@@ -334,3 +334,31 @@ fn uneven_capture_times_round_trip_within_the_bound() {
         );
     }
 }
+
+/// `info` counts how a track file stores each joint, and shows none of a windows file's
+/// fields (no windows, no window length).
+#[test]
+fn info_describes_a_track_file_by_its_tracks() {
+    let path = common::example("m21-walk.mcurve");
+    let info = json([OsStr::new("info"), path.as_os_str(), OsStr::new("--json")]);
+    assert_eq!(info["encoding"], "bounded", "{info}");
+    for key in ["windows", "window_frames", "dims", "inversion", "precision"] {
+        assert!(info.get(key).is_none(), "{key}: {info}");
+    }
+    let joints = info["joints"].as_u64().unwrap();
+    for kind in ["rotations", "translations"] {
+        let counts = &info["tracks"][kind];
+        let sum: u64 = ["rest", "constant", "animated"]
+            .iter()
+            .map(|k| counts[k].as_u64().unwrap())
+            .sum();
+        assert_eq!(sum, joints, "{kind}: {info}");
+    }
+    assert!(info["tracks"]["rotations"]["animated"].as_u64().unwrap() > 0);
+    assert!(info["tracks"]["control_values"].as_u64().unwrap() > 0);
+    let text = String::from_utf8(output([OsStr::new("info"), path.as_os_str()]).stdout).unwrap();
+    assert!(
+        text.contains("error-bounded tracks") && !text.contains("windows"),
+        "{text}"
+    );
+}

@@ -1,15 +1,18 @@
-//! `motionenc info FILE.mcurve [--json]`: what a curve file holds (encoding, windows, size,
-//! compression ratio, the clip it decodes to), as text or one JSON object.
+//! `motionenc info FILE.mcurve [--json]`: what a curve file holds (its windows, or how its
+//! tracks are stored; size, compression ratio, the clip it decodes to), as text or one JSON
+//! object.
 
 use std::path::Path;
 
 use motionenc_core::formats::mcurve::{self, CurveFile, Space, TimeInversion};
 use motionenc_core::formats::tracks::TrackFile;
+use motionenc_core::{Skeleton, Timeline};
 use serde::Serialize;
 
 use crate::print::print_stdout;
 
-/// The JSON description of a curve file.
+/// The JSON description of a curve file: the fields of every file, then those of its kind
+/// (`windows` for the paper's fixed-shape windows, `tracks` for error-bounded tracks).
 #[derive(Serialize)]
 struct CurveInfo {
     file: String,
@@ -17,14 +20,8 @@ struct CurveInfo {
     format_version: u32,
     /// `joint`, or `latent:<model>`.
     space: String,
+    /// The windows' curve (`bezier-4`, `sine-6`, ...), or `bounded` for tracks.
     encoding: String,
-    precision: &'static str,
-    window_frames: u32,
-    windows: usize,
-    /// Values per curve sample.
-    dims: usize,
-    /// `exact` or `lookup:<samples>` (Bezier sampling).
-    inversion: String,
     frames: usize,
     duration_s: f64,
     fps: Option<f64>,
@@ -34,6 +31,54 @@ struct CurveInfo {
     raw_bytes: usize,
     /// `raw_bytes / file_size`.
     ratio: f64,
+    #[serde(flatten)]
+    body: Body,
+}
+
+/// What only one kind of file has: a windows file's fields beside the others (as they
+/// always were), a track file's under `tracks`.
+#[derive(Serialize)]
+#[serde(untagged)]
+enum Body {
+    Windows {
+        precision: &'static str,
+        window_frames: u32,
+        windows: usize,
+        /// Values per curve sample.
+        dims: usize,
+        /// `exact` or `lookup:<samples>` (Bezier sampling).
+        inversion: String,
+    },
+    Tracks {
+        tracks: Tracks,
+    },
+}
+
+/// How a track file's joints are stored, rotations and translations apart.
+#[derive(Serialize)]
+struct Tracks {
+    rotations: Kinds,
+    translations: Kinds,
+    /// Quantised values of all animated tracks' control points.
+    control_values: usize,
+}
+
+/// How many tracks keep the rest pose, hold one value, or follow a curve.
+#[derive(Default, Serialize)]
+struct Kinds {
+    rest: usize,
+    constant: usize,
+    animated: usize,
+}
+
+impl Kinds {
+    fn count(&mut self, rest: bool, constant: bool) {
+        match (rest, constant) {
+            (true, _) => self.rest += 1,
+            (false, true) => self.constant += 1,
+            (false, false) => self.animated += 1,
+        }
+    }
 }
 
 pub fn run(path: &Path, json: bool) -> anyhow::Result<()> {
@@ -56,17 +101,7 @@ pub fn run(path: &Path, json: bool) -> anyhow::Result<()> {
 }
 
 fn describe(file: &CurveFile, path: &Path, file_size: u64) -> CurveInfo {
-    let skeleton = file.skeleton();
-    let raw_bytes = 4 * skeleton.channel_count() * file.timeline.len();
-    CurveInfo {
-        file: path.display().to_string(),
-        file_size,
-        format_version: mcurve::FORMAT_VERSION,
-        space: match &file.space {
-            Space::Joint => "joint".into(),
-            Space::Latent { model, .. } => format!("latent:{model}"),
-        },
-        encoding: file.encoding.label(),
+    let body = Body::Windows {
         precision: file.precision().name(),
         window_frames: file.fit.window_frames,
         windows: file.windows.len(),
@@ -75,46 +110,84 @@ fn describe(file: &CurveFile, path: &Path, file_size: u64) -> CurveInfo {
             TimeInversion::Exact => "exact".into(),
             TimeInversion::Lookup { samples } => format!("lookup:{samples}"),
         },
-        frames: file.timeline.len(),
-        duration_s: file.timeline.duration(),
-        fps: file.timeline.fps(),
-        joints: skeleton.len(),
-        channels: skeleton.channel_count(),
-        raw_bytes,
-        ratio: raw_bytes as f64 / file_size as f64,
-    }
+    };
+    let space = match &file.space {
+        Space::Joint => "joint".into(),
+        Space::Latent { model, .. } => format!("latent:{model}"),
+    };
+    let encoding = file.encoding.label();
+    common(
+        file.skeleton(),
+        &file.timeline,
+        path,
+        file_size,
+        space,
+        encoding,
+        body,
+    )
 }
 
 fn describe_tracks(file: &TrackFile, path: &Path, file_size: u64) -> CurveInfo {
     use motionenc_core::formats::tracks::{RotationTrack as R, TranslationTrack as T};
-    let skeleton = &file.skeleton;
-    let raw_bytes = 4 * skeleton.channel_count() * file.timeline.len();
-    let animated = file
-        .joints
-        .iter()
-        .map(|j| {
-            usize::from(matches!(j.rotation, R::Animated { .. }))
-                + usize::from(matches!(j.translation, T::Animated(_)))
-        })
-        .sum::<usize>();
+    let mut tracks = Tracks {
+        rotations: Kinds::default(),
+        translations: Kinds::default(),
+        control_values: 0,
+    };
+    for joint in &file.joints {
+        let r = &joint.rotation;
+        let t = &joint.translation;
+        tracks
+            .rotations
+            .count(matches!(r, R::Rest), matches!(r, R::Constant(_)));
+        tracks
+            .translations
+            .count(matches!(t, T::Rest), matches!(t, T::Constant(_)));
+        if let R::Animated { body, .. } = r {
+            tracks.control_values += body.values.len();
+        }
+        if let T::Animated(body) = t {
+            tracks.control_values += body.values.len();
+        }
+    }
+    let body = Body::Tracks { tracks };
+    let (skeleton, timeline) = (&file.skeleton, &file.timeline);
+    common(
+        skeleton,
+        timeline,
+        path,
+        file_size,
+        "joint".into(),
+        "bounded".into(),
+        body,
+    )
+}
+
+/// The fields of every curve file.
+fn common(
+    skeleton: &Skeleton,
+    timeline: &Timeline,
+    path: &Path,
+    file_size: u64,
+    space: String,
+    encoding: String,
+    body: Body,
+) -> CurveInfo {
+    let raw_bytes = 4 * skeleton.channel_count() * timeline.len();
     CurveInfo {
         file: path.display().to_string(),
         file_size,
         format_version: mcurve::FORMAT_VERSION,
-        space: "joint".into(),
-        encoding: "bounded".into(),
-        precision: "quantised",
-        window_frames: 0,
-        windows: animated,
-        dims: 0,
-        inversion: "none".into(),
-        frames: file.timeline.len(),
-        duration_s: file.timeline.duration(),
-        fps: file.timeline.fps(),
+        space,
+        encoding,
+        frames: timeline.len(),
+        duration_s: timeline.duration(),
+        fps: timeline.fps(),
         joints: skeleton.len(),
         channels: skeleton.channel_count(),
         raw_bytes,
         ratio: raw_bytes as f64 / file_size as f64,
+        body,
     }
 }
 
@@ -123,50 +196,43 @@ fn text(info: &CurveInfo) -> String {
         Some(fps) => format!("{fps:.3} fps"),
         None => "variable".into(),
     };
-    if info.encoding == "bounded" {
-        return format!(
-            "file:       {}\n\
-             size:       {} bytes (.mcurve version {})\n\
-             encoding:   error-bounded tracks ({} animated)\n\
-             frames:     {} over {:.4} s ({rate})\n\
-             joints:     {} ({} channels)\n\
-             ratio:      {:.2} against float32 channels ({} bytes)\n",
-            info.file,
-            info.file_size,
-            info.format_version,
-            info.windows,
-            info.frames,
-            info.duration_s,
-            info.joints,
-            info.channels,
-            info.ratio,
-            info.raw_bytes,
-        );
-    }
-    format!(
+    let head = format!(
         "file:       {}\n\
-         size:       {} bytes (.mcurve version {})\n\
-         space:      {}\n\
-         encoding:   {} ({}, {} dims, {}-frame windows, {} inversion)\n\
-         windows:    {}\n\
-         frames:     {} over {:.4} s ({rate})\n\
+         size:       {} bytes (.mcurve version {})\n",
+        info.file, info.file_size, info.format_version,
+    );
+    let body = match &info.body {
+        Body::Tracks { tracks } => {
+            let kinds = |k: &Kinds| {
+                format!("{} animated, {} constant, {} at rest", k.animated, k.constant, k.rest)
+            };
+            format!(
+                "encoding:   error-bounded tracks ({} quantised control values)\n\
+                 rotations:  {}\n\
+                 offsets:    {}\n",
+                tracks.control_values,
+                kinds(&tracks.rotations),
+                kinds(&tracks.translations),
+            )
+        }
+        Body::Windows {
+            precision,
+            window_frames,
+            windows,
+            dims,
+            inversion,
+        } => format!(
+            "space:      {}\n\
+             encoding:   {} ({precision}, {dims} dims, {window_frames}-frame windows, {inversion} inversion)\n\
+             windows:    {windows}\n",
+            info.space, info.encoding,
+        ),
+    };
+    let tail = format!(
+        "frames:     {} over {:.4} s ({rate})\n\
          joints:     {} ({} channels)\n\
          ratio:      {:.2} against float32 channels ({} bytes)\n",
-        info.file,
-        info.file_size,
-        info.format_version,
-        info.space,
-        info.encoding,
-        info.precision,
-        info.dims,
-        info.window_frames,
-        info.inversion,
-        info.windows,
-        info.frames,
-        info.duration_s,
-        info.joints,
-        info.channels,
-        info.ratio,
-        info.raw_bytes,
-    )
+        info.frames, info.duration_s, info.joints, info.channels, info.ratio, info.raw_bytes,
+    );
+    head + &body + &tail
 }
