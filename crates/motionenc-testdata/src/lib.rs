@@ -7,7 +7,9 @@
 //!   `../shared/data/*.tar.xz` into the ignored `data/` folder of the workspace on first use,
 //!   so `cargo test` on a fresh clone needs no setup step.
 //!
-//! Tests call these and skip (with a message) only when `../shared` itself is absent.
+//! Tests call these and skip (with a message) only when `../shared` itself is absent; with
+//! `MOTIONENC_REQUIRE_DATA=1` (CI sets it) a missing folder or archive fails instead, naming
+//! it, so a run that lost its data cannot pass.
 
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -25,13 +27,35 @@ pub fn workspace_root() -> PathBuf {
         .expect("workspace root exists")
 }
 
+/// The variable that turns every skip for want of data into a failure.
+pub const REQUIRE_DATA: &str = "MOTIONENC_REQUIRE_DATA";
+
+/// Whether `MOTIONENC_REQUIRE_DATA=1`: missing data fails the test instead of skipping it.
+#[must_use]
+pub fn data_required() -> bool {
+    std::env::var_os(REQUIRE_DATA).is_some_and(|v| v == "1")
+}
+
+/// `None`, or with [`data_required`] a panic naming `what` is missing.
+fn missing<T>(what: &str) -> Option<T> {
+    assert!(!data_required(), "{REQUIRE_DATA}=1 and {what} is missing");
+    None
+}
+
 /// The read-only `shared/` folder beside the checkout, if there is one (or the folder the
 /// `MOTIONENC_SHARED` variable names, for checkouts that do not sit beside it, like worktrees).
+///
+/// # Panics
+/// Without the folder when [`data_required`].
 #[must_use]
 pub fn shared_dir() -> Option<PathBuf> {
     let dir = std::env::var_os("MOTIONENC_SHARED")
         .map_or_else(|| workspace_root().join("../shared"), PathBuf::from);
-    dir.is_dir().then_some(dir)
+    if dir.is_dir() {
+        Some(dir)
+    } else {
+        missing(&format!("the shared data folder {}", dir.display()))
+    }
 }
 
 /// The clips bundled in `examples/data/`.
@@ -76,7 +100,7 @@ fn unpacked(name: &str) -> Option<PathBuf> {
     }
     let archive = shared_dir()?.join(format!("data/{name}.tar.xz"));
     if !archive.is_file() {
-        return None;
+        return missing(&archive.display().to_string());
     }
     fs::create_dir_all(&root).expect("create data/");
     // Serialise concurrent test binaries: the first unpacks, the others wait on the lock.
@@ -191,8 +215,12 @@ pub fn dcc_clips() -> Option<Vec<DccClip>> {
 
 /// Prints why a test is skipped; returns the value so tests can write
 /// `let Some(dir) = skip_unless(bandai_dir(), "Bandai set") else { return };`.
+///
+/// # Panics
+/// When `value` is `None` and [`data_required`]: the test fails, naming `what`.
 pub fn skip_unless<T>(value: Option<T>, what: &str) -> Option<T> {
     if value.is_none() {
+        missing::<()>(what);
         eprintln!("skipped: {what} not available (no ../shared beside the checkout)");
     }
     value
