@@ -170,23 +170,40 @@ fn encoded_walk(dir: &Path) -> (PathBuf, PathBuf) {
     (input, curves)
 }
 
-#[test]
-fn plot_draws_every_frame_as_a_dot_and_the_curves_in_svg_and_png() {
-    let tmp = tempfile::tempdir().unwrap();
-    let (input, curves) = encoded_walk(tmp.path());
-    let svg = tmp.path().join("plot.svg");
+/// Plots `dims` of `curves` against `input` into `svg`: the SVG's text, and the input's frames.
+fn plot_against(curves: &Path, input: &Path, dims: &str, svg: &Path) -> (String, usize) {
     run(&[
         "plot".as_ref(),
         curves.as_os_str(),
         "-o".as_ref(),
         svg.as_os_str(),
         "--dims".as_ref(),
-        "0,5,120".as_ref(),
+        dims.as_ref(),
         "--against".as_ref(),
         input.as_os_str(),
     ]);
-    let text = std::fs::read_to_string(&svg).unwrap();
-    let frames = motionenc_core::formats::bvh::read(&input).unwrap().frames();
+    let text = std::fs::read_to_string(svg).unwrap();
+    let frames = motionenc_core::formats::bvh::read(input).unwrap().frames();
+    (text, frames)
+}
+
+/// The size of the PNG at `path`, and how many of its pixels are the curves' blue.
+fn blue_pixels(path: &Path) -> ((u32, u32), usize) {
+    let picture = tiny_skia::Pixmap::load_png(path).unwrap();
+    let blue = picture
+        .pixels()
+        .iter()
+        .filter(|p| p.blue() > 150 && p.red() < 100)
+        .count();
+    ((picture.width(), picture.height()), blue)
+}
+
+#[test]
+fn plot_draws_every_frame_as_a_dot_and_the_curves_in_svg_and_png() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (input, curves) = encoded_walk(tmp.path());
+    let svg = tmp.path().join("plot.svg");
+    let (text, frames) = plot_against(&curves, &input, "0,5,120", &svg);
     // One dot per frame and dimension, plus the legend's.
     assert_eq!(text.matches("<circle").count(), 3 * frames + 1);
     assert!(text.contains("Hips rot6d[0]") && text.contains("Hips rot6d[5]"));
@@ -210,13 +227,8 @@ fn plot_draws_every_frame_as_a_dot_and_the_curves_in_svg_and_png() {
         "--size".as_ref(),
         "700x500".as_ref(),
     ]);
-    let picture = tiny_skia::Pixmap::load_png(&png).unwrap();
-    assert_eq!((picture.width(), picture.height()), (700, 500));
-    let blue = picture
-        .pixels()
-        .iter()
-        .filter(|p| p.blue() > 150 && p.red() < 100)
-        .count();
+    let (size, blue) = blue_pixels(&png);
+    assert_eq!(size, (700, 500));
     assert!(
         blue > 500,
         "the fitted curves are drawn ({blue} blue pixels)"
@@ -250,28 +262,27 @@ fn plot_refuses_missing_dims_and_foreign_clips() {
             "{stderr}"
         );
     }
-    // Error-bounded tracks (the default encoding) have no windows to draw.
-    let tracks = tmp.path().join("tracks.mcurve");
-    run(&[
-        "encode".as_ref(),
-        example("m21-walk.bvh").as_os_str(),
-        "-o".as_ref(),
-        tracks.as_os_str(),
-    ]);
+}
+
+/// The default file, error-bounded tracks, is drawn too: its tracks as sampled, every frame
+/// of the source a dot, and no windows to mark.
+#[test]
+fn plot_draws_a_track_file_against_its_frames() {
+    let tmp = tempfile::tempdir().unwrap();
+    let input = example("m21-walk.bvh");
+    let tracks = example("m21-walk.mcurve");
     let svg = tmp.path().join("tracks.svg");
-    let out = motionenc()
-        .arg("plot")
-        .arg(&tracks)
-        .arg("-o")
-        .arg(&svg)
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(stderr.lines().count(), 1, "{stderr}");
-    assert!(
-        stderr.starts_with("error: ") && stderr.contains("plot draws fixed-shape windows"),
-        "{stderr}"
-    );
-    assert!(!svg.exists());
+    let (text, frames) = plot_against(&tracks, &input, "0,1,2", &svg);
+    assert_eq!(text.matches("<circle").count(), 3 * frames + 1);
+    assert!(text.contains("error-bounded tracks") && text.contains("Hips rot6d[0]"));
+    assert!(!text.contains("window boundaries"));
+    let png = tmp.path().join("tracks.png");
+    run(&[
+        "plot".as_ref(),
+        tracks.as_os_str(),
+        "-o".as_ref(),
+        png.as_os_str(),
+    ]);
+    let (_, blue) = blue_pixels(&png);
+    assert!(blue > 500, "the tracks are drawn ({blue} blue pixels)");
 }

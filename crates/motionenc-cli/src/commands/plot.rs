@@ -1,14 +1,17 @@
 //! `motionenc plot`: the fitted curves of a few feature dimensions of a `.mcurve` over time,
 //! with the per-frame values they were fitted to (from `--against`, the source clip) as dots
-//! and the window boundaries marked: the picture that shows what the encoding did.
+//! and a windows file's window boundaries marked: the picture that shows what the encoding
+//! did. Error-bounded tracks are drawn in the same joint-space features, sampled from the
+//! tracks as a reader samples them.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
 use motionenc_core::codec;
 use motionenc_core::curve::Curve;
 use motionenc_core::features::FeatureLayout;
 use motionenc_core::formats::mcurve;
+use motionenc_core::{Sampler, Timeline};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -26,7 +29,7 @@ pub struct PlotArgs {
     #[arg(short, long)]
     pub output: PathBuf,
     /// Feature dimensions to plot, comma-separated (6D rotation components of each moving
-    /// joint, then its scaled translations; `motionenc info FILE.mcurve` lists the layout).
+    /// joint, then its scaled translations; for track files, the joints that move in it).
     #[arg(long, value_delimiter = ',', default_value = "0,1,2")]
     pub dims: Vec<usize>,
     /// The clip the file was encoded from: its frames' feature values are drawn as dots.
@@ -74,6 +77,87 @@ struct Series {
     frames: Vec<(f64, f64)>,
 }
 
+/// What a file holds, as plot draws it: the feature dimensions of a layout (or a latent
+/// file's), sampled from the windows' curves or from the tracks through the sampler.
+struct Drawn {
+    layout: FeatureLayout,
+    latent: bool,
+    dims: usize,
+    frames: usize,
+    span: (f64, f64),
+    /// The windows' boundaries (none for tracks).
+    boundaries: Vec<f64>,
+    /// The encoding, for the title.
+    label: String,
+    curves: Curves,
+}
+
+enum Curves {
+    Windows(motionenc_core::curve::Piecewise),
+    Tracks(Box<Sampler>),
+}
+
+impl Drawn {
+    fn windows(file: mcurve::CurveFile, path: &Path) -> anyhow::Result<Drawn> {
+        let curves = motionenc_core::sample::curves(&file)
+            .with_context(|| format!("{}: cannot rebuild the curves", path.display()))?;
+        let boundaries = file
+            .windows
+            .iter()
+            .map(|w| w.domain.start)
+            .chain(file.windows.last().map(|w| w.domain.end))
+            .collect();
+        Ok(Drawn {
+            latent: matches!(file.space, mcurve::Space::Latent { .. }),
+            dims: file.dims(),
+            frames: file.timeline.len(),
+            span: file.timeline.span(),
+            boundaries,
+            label: format!("{}, {} windows", file.encoding.label(), file.windows.len()),
+            layout: file.layout,
+            curves: Curves::Windows(curves),
+        })
+    }
+
+    /// Error-bounded tracks, drawn as the joint-space features of the poses they sample to
+    /// (the layout of the joints that move in the file).
+    fn tracks(path: &Path) -> anyhow::Result<Drawn> {
+        let sampler = Sampler::open(path)?;
+        let timeline = sampler.timeline().clone();
+        let decoded = sampler
+            .clip(&timeline)
+            .with_context(|| format!("{}: cannot decode", path.display()))?;
+        let layout = FeatureLayout::for_clip(&decoded);
+        Ok(Drawn {
+            latent: false,
+            dims: layout.dims(),
+            frames: timeline.len(),
+            span: timeline.span(),
+            boundaries: Vec::new(),
+            label: "error-bounded tracks".into(),
+            layout,
+            curves: Curves::Tracks(Box::new(sampler)),
+        })
+    }
+
+    /// The values of every dimension at `times`, time-major.
+    fn sample(&self, times: &[f64]) -> anyhow::Result<Vec<f64>> {
+        Ok(match &self.curves {
+            Curves::Windows(curves) => {
+                let mut out = vec![0.0; times.len() * self.dims];
+                for (t, z) in times.iter().zip(out.chunks_exact_mut(self.dims)) {
+                    curves.sample_clamped(*t, z);
+                }
+                out
+            }
+            Curves::Tracks(sampler) => {
+                let dense = sampler.clip(&Timeline::variable(times.to_vec())?)?;
+                self.layout.encode_clip(&dense)
+            }
+        })
+    }
+}
+
 pub fn run(args: PlotArgs) -> anyhow::Result<()> {
     let svg = match extension(&args.output).as_str() {
         "svg" => true,
@@ -83,17 +167,11 @@ pub fn run(args: PlotArgs) -> anyhow::Result<()> {
             args.output.display()
         ),
     };
-    let Some(file) = mcurve::read(&args.input)?.into_windows() else {
-        bail!(
-            "{}: plot draws fixed-shape windows; this file holds error-bounded tracks \
-             (encode with --encoding to plot the paper's curves)",
-            args.input.display()
-        );
+    let drawn = match mcurve::read(&args.input)? {
+        mcurve::Mcurve::Windows(file) => Drawn::windows(file, &args.input)?,
+        mcurve::Mcurve::Tracks(_) => Drawn::tracks(&args.input)?,
     };
-    let curves = motionenc_core::sample::curves(&file)
-        .with_context(|| format!("{}: cannot rebuild the curves", args.input.display()))?;
-    let dims = file.dims();
-    let latent = matches!(file.space, mcurve::Space::Latent { .. });
+    let dims = drawn.dims;
     if args.dims.is_empty() || args.dims.len() > MAX_DIMS {
         bail!("--dims: give 1 to {MAX_DIMS} dimensions");
     }
@@ -106,7 +184,7 @@ pub fn run(args: PlotArgs) -> anyhow::Result<()> {
     let source = match &args.against {
         Some(path) => {
             let clip = read_clip(path)?;
-            if !clip.skeleton().same_topology(&file.layout.skeleton) {
+            if !clip.skeleton().same_topology(&drawn.layout.skeleton) {
                 bail!(
                     "{}: not the skeleton {} was encoded from",
                     path.display(),
@@ -119,38 +197,33 @@ pub fn run(args: PlotArgs) -> anyhow::Result<()> {
     };
 
     // Dense samples over the encoded span.
-    let timeline = &file.timeline;
-    let (start, end) = timeline.span();
-    let n = (timeline.len() * SAMPLES_PER_FRAME).max(2);
-    let mut z = vec![0.0; dims];
+    let (start, end) = drawn.span;
+    let n = (drawn.frames * SAMPLES_PER_FRAME).max(2);
+    let times: Vec<f64> = (0..n)
+        .map(|i| start + (end - start) * i as f64 / (n - 1) as f64)
+        .collect();
+    let dense = drawn.sample(&times)?;
     let mut series: Vec<Series> = args
         .dims
         .iter()
         .map(|&d| Series {
-            name: if latent {
+            name: if drawn.latent {
                 latent_dim_name(d)
             } else {
-                dim_name(&file.layout, d)
+                dim_name(&drawn.layout, d)
             },
-            curve: Vec::with_capacity(n),
+            curve: (0..n).map(|i| (times[i], dense[i * dims + d])).collect(),
             frames: Vec::new(),
         })
         .collect();
-    for i in 0..n {
-        let t = start + (end - start) * i as f64 / (n - 1) as f64;
-        curves.sample_clamped(t, &mut z);
-        for (s, &d) in series.iter_mut().zip(&args.dims) {
-            s.curve.push((t, z[d]));
-        }
-    }
     if let Some(clip) = &source {
-        let values = if latent {
+        let values = if drawn.latent {
             // The latent codes of the source, through the embedded model (the one `encode`
             // uses by default).
             let model = crate::model::load(None)?;
-            codec::latent_trajectory(clip, &model, &file.layout)?.0
+            codec::latent_trajectory(clip, &model, &drawn.layout)?.0
         } else {
-            file.layout.encode_clip(clip)
+            drawn.layout.encode_clip(clip)
         };
         for f in 0..clip.frames() {
             let t = clip.timeline().time(f);
@@ -159,25 +232,19 @@ pub fn run(args: PlotArgs) -> anyhow::Result<()> {
             }
         }
     }
-    let boundaries: Vec<f64> = file
-        .windows
-        .iter()
-        .map(|w| w.domain.start)
-        .chain(file.windows.last().map(|w| w.domain.end))
-        .collect();
     let title = format!(
-        "{} ({}, {} windows){}",
+        "{} ({}){}",
         args.input
             .file_name()
             .map_or_else(String::new, |n| n.to_string_lossy().into_owned()),
-        file.encoding.label(),
-        file.windows.len(),
+        drawn.label,
         if source.is_some() {
             ""
         } else {
             ": curves only, pass --against to see the frames"
         }
     );
+    let boundaries = &drawn.boundaries;
     let size = args.size.unwrap_or((1000, 60 + 240 * series.len() as u32));
 
     let inputs: Vec<PathBuf> = std::iter::once(args.input.clone())
@@ -189,7 +256,7 @@ pub fn run(args: PlotArgs) -> anyhow::Result<()> {
         let mut text = String::new();
         {
             let root = SVGBackend::with_string(&mut text, size).into_drawing_area();
-            draw(&root, &title, &series, &boundaries, (start, end))?;
+            draw(&root, &title, &series, boundaries, (start, end))?;
             root.present().context("cannot draw the plot")?;
         }
         write_file(&args.output, &inputs, |w| Ok(w.write_all(text.as_bytes())?))
@@ -198,7 +265,7 @@ pub fn run(args: PlotArgs) -> anyhow::Result<()> {
         let mut rgb = vec![0u8; (w * h * 3) as usize];
         {
             let root = BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area();
-            draw(&root, &title, &series, &boundaries, (start, end))?;
+            draw(&root, &title, &series, boundaries, (start, end))?;
             root.present().context("cannot draw the plot")?;
         }
         let rgba: Vec<u8> = rgb
@@ -277,13 +344,15 @@ where
             .map_err(failed)?;
         entry(&mut x, "frames it was fitted to")?;
     }
-    legend
-        .draw(&PathElement::new(
-            [(x + 8, y - 7), (x + 8, y + 7)],
-            window_color,
-        ))
-        .map_err(failed)?;
-    entry(&mut x, "window boundaries")?;
+    if !boundaries.is_empty() {
+        legend
+            .draw(&PathElement::new(
+                [(x + 8, y - 7), (x + 8, y + 7)],
+                window_color,
+            ))
+            .map_err(failed)?;
+        entry(&mut x, "window boundaries")?;
+    }
 
     let panels = root.split_evenly((series.len(), 1));
     for (i, (panel, s)) in panels.iter().zip(series).enumerate() {
