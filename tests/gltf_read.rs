@@ -435,6 +435,84 @@ fn a_file_of_several_animations_lists_them_and_reads_the_one_named() {
 }
 
 #[test]
+fn encode_animation_all_writes_each_animation_of_a_file_under_its_own_name() {
+    let tmp = tempfile::tempdir().unwrap();
+    // The walk, its copy under the same name, and a copy whose name is no file name and that
+    // moves only the first ten of its channels' properties (a different clip).
+    let three = edited_glb(tmp.path(), "three", |j, _| {
+        let walk = j["animations"][0].clone();
+        j["animations"].as_array_mut().unwrap().push(walk.clone());
+        let mut late = walk;
+        late["name"] = serde_json::json!("run/fast");
+        late["channels"].as_array_mut().unwrap().truncate(10);
+        j["animations"].as_array_mut().unwrap().push(late);
+    });
+    let dir = tmp.path().join("every");
+    let run = motionenc()
+        .arg("encode")
+        .arg(&three)
+        .args(["--animation", "all", "--json", "-o"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(run.status.success(), "{}", stderr(&run));
+    let report: Value = serde_json::from_slice(&run.stdout).unwrap();
+    let clips = report["clips"].as_array().unwrap();
+    let labels: Vec<&str> = clips
+        .iter()
+        .map(|c| c["animation"].as_str().unwrap())
+        .collect();
+    assert_eq!(labels.len(), 3);
+    for label in ["`walk`", "`run/fast`"] {
+        assert!(labels.contains(&label), "{labels:?}");
+    }
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(
+        names,
+        ["animation-1.mcurve", "run_fast.mcurve", "walk.mcurve"]
+    );
+    assert_ne!(
+        std::fs::read(dir.join("walk.mcurve")).unwrap(),
+        std::fs::read(dir.join("run_fast.mcurve")).unwrap()
+    );
+    // Each file is what encoding that one animation writes.
+    for (index, name) in [(0, "walk.mcurve"), (2, "run_fast.mcurve")] {
+        let one = tmp.path().join(format!("one-{index}.mcurve"));
+        let single = motionenc()
+            .arg("encode")
+            .arg(&three)
+            .args(["--animation", &index.to_string(), "-o"])
+            .arg(&one)
+            .output()
+            .unwrap();
+        assert!(single.status.success(), "{}", stderr(&single));
+        assert_eq!(
+            std::fs::read(&one).unwrap(),
+            std::fs::read(dir.join(name)).unwrap(),
+            "{name}"
+        );
+    }
+    let file = motionenc()
+        .arg("encode")
+        .arg(&three)
+        .args(["--animation", "all", "-o"])
+        .arg(tmp.path().join("x.mcurve"))
+        .output()
+        .unwrap();
+    assert_eq!(file.status.code(), Some(1));
+    assert!(
+        stderr(&file)
+            .contains("--animation all writes one .mcurve per animation: -o must be a directory"),
+        "{}",
+        stderr(&file)
+    );
+}
+
+#[test]
 fn onto_a_character_scaled_to_metres_above_its_root_the_clip_plays_to_scale() {
     // Blender's walk with its `Armature` node scaled by 0.01, as characters converted from
     // centimetre FBX files are: the same skeleton, in metres.

@@ -19,7 +19,8 @@ pub struct InputArgs {
     #[arg(long, value_name = "FILE.bvh")]
     pub skeleton: Option<PathBuf>,
     /// Which animation of a glTF or FBX file that holds several: its name, or its index
-    /// (`motionenc info FILE` lists them). Default: the first.
+    /// (`motionenc info FILE` lists them). Default: the first. `encode --animation all -o DIR`
+    /// writes each animation to its own file.
     #[arg(long, value_name = "NAME|INDEX")]
     pub animation: Option<String>,
 }

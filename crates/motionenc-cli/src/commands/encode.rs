@@ -4,7 +4,8 @@
 //! The paper's fixed-shape encodings (`--encoding`, `--control-points`, `--curves`,
 //! `--local-curves`, `--window`, `--f16`, `--space latent`) stay available for experiments.
 //! Several inputs (or directories) with `-o DIR` run as a batch; `--json` then prints one
-//! object with the totals and a `clips` list.
+//! object with the totals and a `clips` list. `--animation all -o DIR` writes every animation
+//! of a glTF or FBX file, one `.mcurve` each, named after the animation.
 //!
 //! What each file becomes (tracks or windows, the fallback, the model's depth) and what it
 //! reports are `motionenc_core::encode`'s: this turns flags into an `EncodeSpec`, reads and
@@ -18,6 +19,7 @@ use motionenc_core::codec::EncodeOptions;
 use motionenc_core::compress::Bound;
 use motionenc_core::encode::{DropFrames, EncodeError, EncodeSpec, Report, Totals, WindowsSpec};
 use motionenc_core::formats::mcurve::Precision;
+use motionenc_core::formats::{self, AnimationInfo, ReadOptions};
 use motionenc_core::irregular;
 use motionenc_core::Clip;
 use serde::Serialize;
@@ -119,10 +121,16 @@ pub enum SpaceArg {
     Joint,
 }
 
+/// `--animation` asking for every animation of the file.
+const EVERY_ANIMATION: &str = "all";
+
 /// One encoded file in the output: where it came from and went, and the library's report.
 #[derive(Serialize)]
 struct FileReport {
     input: String,
+    /// Which animation of the input, with `--animation all`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    animation: Option<String>,
     output: String,
     #[serde(flatten)]
     report: Report,
@@ -182,21 +190,36 @@ pub fn run(args: EncodeArgs) -> anyhow::Result<()> {
         .as_deref()
         .map(crate::times::read_times)
         .transpose()?;
+    let every = args.input.animation.as_deref() == Some(EVERY_ANIMATION);
+    if every {
+        check_every_animation(&args)?;
+    }
     let plan = output::plan(&args.inputs, &args.output, CLIP_EXTENSIONS, "mcurve")?;
     let done = Mutex::new(Vec::new());
     let result = output::run(&plan, "encoded", |job, inputs| {
-        let clip = input_clip(job, &args, times.as_deref())?;
-        let report = encode_to(&clip, &spec, &job.input, &job.output, inputs, args.f16)?;
+        let reports = if every {
+            encode_every_animation(job, &args, &spec, inputs, plan.batch)?
+        } else {
+            let clip = input_clip(job, &args, times.as_deref())?;
+            vec![encode_to(
+                &clip,
+                &spec,
+                &job.input,
+                &job.output,
+                inputs,
+                args.f16,
+            )?]
+        };
         done.lock()
             .map_err(|_| anyhow::anyhow!("a worker panicked"))?
-            .push(report);
+            .extend(reports);
         Ok(())
     });
     let mut done = done
         .into_inner()
         .map_err(|_| anyhow::anyhow!("a worker panicked"))?;
     done.sort_by(|a, b| a.input.cmp(&b.input));
-    let text = match (args.json, plan.batch) {
+    let text = match (args.json, plan.batch || every) {
         (true, false) => done
             .first()
             .map(|r| serde_json::to_string(r).map(|s| s + "\n"))
@@ -248,9 +271,104 @@ fn encode_to(
     output::write_file(output, inputs, |w| Ok(w.write_all(&encoded.bytes)?))?;
     Ok(FileReport {
         input: input.display().to_string(),
+        animation: None,
         output: output.display().to_string(),
         report,
     })
+}
+
+/// Refuses what `--animation all` cannot do: one output file, or one set of `--times`.
+fn check_every_animation(args: &EncodeArgs) -> anyhow::Result<()> {
+    let single = args.inputs.len() == 1 && !args.inputs[0].is_dir();
+    if single && (args.output.is_file() || crate::files::has_extension(&args.output, "mcurve")) {
+        anyhow::bail!(
+            "{}: --animation all writes one .mcurve per animation: -o must be a directory",
+            args.output.display()
+        );
+    }
+    if args.times.is_some() {
+        anyhow::bail!("--times gives the frames of one clip; it cannot go with --animation all");
+    }
+    Ok(())
+}
+
+/// Encodes every animation of `job`'s input into its own file: in `-o` for one input, in a
+/// folder named after the input in a batch.
+fn encode_every_animation(
+    job: &Job,
+    args: &EncodeArgs,
+    spec: &EncodeSpec<'_>,
+    inputs: &[PathBuf],
+    batch: bool,
+) -> anyhow::Result<Vec<FileReport>> {
+    let options = ReadOptions {
+        animation: None,
+        skeleton: args.input.skeleton.clone(),
+    };
+    crate::files::check_file(&job.input)?;
+    let clips = formats::read_every_clip(&job.input, &options)?;
+    let dir = if batch {
+        job.output.with_extension("")
+    } else {
+        job.output.clone()
+    };
+    std::fs::create_dir_all(&dir)
+        .with_context(|| format!("{}: cannot create this output directory", dir.display()))?;
+    let fallback = job
+        .input
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let stems = file_stems(clips.iter().map(|c| c.animation.as_ref()), &fallback);
+    let mut reports = Vec::with_capacity(clips.len());
+    for (read, stem) in clips.iter().zip(stems) {
+        for note in &read.notes {
+            eprintln!("note: {}: {note}", job.input.display());
+        }
+        let output = dir.join(stem).with_extension("mcurve");
+        let mut report = encode_to(&read.clip, spec, &job.input, &output, inputs, args.f16)?;
+        report.animation = read.animation.as_ref().map(AnimationInfo::label);
+        reports.push(report);
+    }
+    Ok(reports)
+}
+
+/// A file name for each animation: its own name made safe for a path (letters, digits, `-`,
+/// `_` and `.` kept, anything else `_`), `animation-INDEX` without one or where two would
+/// clash, `fallback` (the input's name) for a file of one clip.
+fn file_stems<'a>(
+    animations: impl Iterator<Item = Option<&'a AnimationInfo>>,
+    fallback: &str,
+) -> Vec<String> {
+    let mut used = std::collections::HashSet::new();
+    animations
+        .map(|info| {
+            let Some(info) = info else {
+                return fallback.to_string();
+            };
+            let safe: String = info
+                .name
+                .as_deref()
+                .unwrap_or_default()
+                .chars()
+                .map(|c| {
+                    if c.is_alphanumeric() || matches!(c, '-' | '_' | '.') {
+                        c
+                    } else {
+                        '_'
+                    }
+                })
+                .collect();
+            let safe = safe.trim_start_matches('.');
+            let stem = if safe.is_empty() || used.contains(&safe.to_lowercase()) {
+                format!("animation-{}", info.index)
+            } else {
+                safe.to_string()
+            };
+            used.insert(stem.to_lowercase());
+            stem
+        })
+        .collect()
 }
 
 /// The clip of `job`, at the times of `--times` when given.
@@ -274,8 +392,13 @@ fn line(file: &FileReport) -> String {
         (None, Some(b)) => format!("error-bounded tracks within {b} cm"),
         (None, None) => "error-bounded tracks".into(),
     };
+    let animation = file
+        .animation
+        .as_ref()
+        .map(|a| format!(" animation {a}"))
+        .unwrap_or_default();
     format!(
-        "{} -> {}: {what}, {} bytes, ratio {:.2}, max shell error {:.4} cm, joint error mean {:.4} cm max {:.4} cm\n",
+        "{}{animation} -> {}: {what}, {} bytes, ratio {:.2}, max shell error {:.4} cm, joint error mean {:.4} cm max {:.4} cm\n",
         file.input,
         file.output,
         r.encoded_bytes,
