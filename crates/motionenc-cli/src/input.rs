@@ -4,9 +4,9 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
-use motionenc_core::codec;
-use motionenc_core::formats::{self, mcurve, ReadOptions};
+use motionenc_core::formats::{self, ReadOptions};
 use motionenc_core::Clip;
+use motionenc_core::{Sampler, SamplerError};
 
 use crate::files::{check_file, has_extension};
 use crate::times::at_rate;
@@ -19,7 +19,8 @@ pub struct InputArgs {
     #[arg(long, value_name = "FILE.bvh")]
     pub skeleton: Option<PathBuf>,
     /// Which animation of a glTF or FBX file that holds several: its name, or its index
-    /// (`motionenc info FILE` lists them). Default: the first.
+    /// (`motionenc info FILE` lists them). Default: the first. `encode --animation all -o DIR`
+    /// writes each animation to its own file.
     #[arg(long, value_name = "NAME|INDEX")]
     pub animation: Option<String>,
 }
@@ -37,13 +38,17 @@ impl InputArgs {
 /// times), or any other clip file resampled at `fps` by slerp when given.
 pub fn load_clip(path: &Path, fps: Option<f64>) -> anyhow::Result<Clip> {
     if has_extension(path, "mcurve") {
-        let file = mcurve::read(path)?;
-        let timeline = match fps {
-            Some(fps) => at_rate(file.timeline(), file.skeleton().len(), fps)?,
-            None => file.timeline().clone(),
+        let cannot = || format!("{}: cannot decode", path.display());
+        let sampler = match Sampler::open(path) {
+            Ok(sampler) => sampler,
+            Err(e @ SamplerError::File(_)) => return Err(e.into()),
+            Err(e) => return Err(anyhow::Error::new(e).context(cannot())),
         };
-        return codec::decode_file(&file, &timeline, None)
-            .with_context(|| format!("{}: cannot decode", path.display()));
+        let timeline = match fps {
+            Some(fps) => at_rate(sampler.timeline(), sampler.skeleton().len(), fps)?,
+            None => sampler.timeline().clone(),
+        };
+        return sampler.clip(&timeline).with_context(cannot);
     }
     let clip = read_clip(path)?;
     match fps {
@@ -80,7 +85,17 @@ pub fn read_input(path: &Path, options: &InputArgs) -> anyhow::Result<(Clip, Vec
             path.display()
         );
     }
-    let read = formats::read_clip(path, &options.options())?;
+    let read = match formats::read_clip(path, &options.options()) {
+        Ok(read) => read,
+        // The library speaks of a rest skeleton; the user passed a flag.
+        Err(formats::ReadError::SkeletonNotNpz { .. }) => {
+            bail!(
+                "{}: --skeleton applies to .npz (SMPL) clips only",
+                path.display()
+            )
+        }
+        Err(e) => return Err(e.into()),
+    };
     let mut notes = Vec::new();
     if let (Some(animation), None) = (&read.animation, &options.animation) {
         if read.animations > 1 {

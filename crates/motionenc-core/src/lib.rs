@@ -31,10 +31,11 @@
 //!
 //! | task | where | feature |
 //! |---|---|---|
-//! | sample any `.mcurve` file at any time | [`Sampler`] ([`sample`]) | always (latent files: `model`) |
+//! | decode any `.mcurve` file: a pose at any time, or a whole timeline | [`Sampler`] ([`sample`]): `open`, `from_bytes`, `with_model` | always (latent files: `model`) |
 //! | read a `.mcurve` file, from a path or bytes | [`mcurve::read`], [`mcurve::from_bytes`] | always |
 //! | the motion model: joints, timestamps, poses | [`Skeleton`], [`Timeline`], [`Clip`], [`rotation`], [`fk`] | always |
 //! | curves and their evaluation | [`curve`] | always |
+//! | encode a clip as `motionenc encode` does, with one report | `encode` | `encode` |
 //! | compress a clip within an error bound | `compress` | `encode` |
 //! | the paper's fixed-shape windows, fitting | `codec`, `fit` | `encode` |
 //! | BVH files | `formats::bvh` | `bvh` |
@@ -57,6 +58,8 @@ pub mod codec;
 #[cfg(feature = "encode")]
 pub mod compress;
 pub mod curve;
+#[cfg(feature = "encode")]
+pub mod encode;
 pub mod features;
 #[cfg(feature = "encode")]
 pub mod fit;

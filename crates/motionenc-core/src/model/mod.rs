@@ -16,6 +16,7 @@
 //! assert_eq!(model.decode(&z, 1).len(), d);
 //! ```
 
+mod choose;
 mod dense;
 mod eval;
 mod generator;
@@ -34,8 +35,11 @@ use crate::timeline::Timeline;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+pub use choose::{choose_method, span_times, Choice, Rate};
 pub use dense::{elu_in_place, Dense};
 pub use eval::Scores;
+#[cfg(feature = "encode")]
+pub use eval::{EvalError, Protocol, Row, Table, Table1, Tally, MIN_GAP};
 pub use generator::{
     base_frequency, bernstein5, latent_tangent, GapKeys, GeneratorForm, GeneratorKind,
     UnknownGenerator,
@@ -111,6 +115,15 @@ pub fn embedded_id() -> String {
     static ID: OnceLock<String> = OnceLock::new();
     ID.get_or_init(|| PoseModel::embedded().map_or_else(|_| "unreadable".into(), model_id))
         .clone()
+}
+
+/// [`model_id`] of `model`, hashed only once for the embedded model (which every latent
+/// file of the default model is checked against).
+pub(crate) fn id_of(model: &PoseModel) -> String {
+    match PoseModel::embedded() {
+        Ok(embedded) if std::ptr::eq(embedded, model) => embedded_id(),
+        _ => model_id(model),
+    }
 }
 
 /// What is wrong with a model file.
@@ -383,6 +396,15 @@ impl PoseModel {
             })
             .collect();
         Ok(errors)
+    }
+
+    /// The mean over the poses of `clip` of their [`reconstruction_error`](Self::reconstruction_error)
+    /// (cm): how far the clip is from what the model can represent. Beyond
+    /// [`OUT_OF_DEPTH_CM`] it is out of the model's depth, and latent curves through the
+    /// model would carry the VAE's error on top of the curves'.
+    pub fn depth_error_cm(&self, clip: &Clip) -> Result<f64, SkeletonMismatch> {
+        let errors = self.reconstruction_error(clip)?;
+        Ok(errors.iter().sum::<f64>() / errors.len().max(1) as f64)
     }
 
     /// Feature means (body features are normalised as `(x - mean) / std`).
