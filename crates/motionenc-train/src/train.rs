@@ -25,10 +25,9 @@ use thiserror::Error;
 
 use crate::backend;
 use crate::data::{windows, ClipFeatures, Dataset, Windowing};
-use crate::fk::TensorFk;
+use crate::fk::Kinematics;
 use crate::nets::{
-    eval_curves, kl_to_standard_normal, matrix, straight_line, to_vec, GeneratorNet, PrincipalAxes,
-    VaeNet,
+    eval_curves, kl_to_standard_normal, matrix, to_vec, GeneratorNet, PrincipalAxes, VaeNet,
 };
 
 /// Why a checkpoint could not be read or written.
@@ -450,33 +449,55 @@ fn clip_latents(vae: &VaeNet, clips: &[Vec<f32>], dims: usize, device: &Device) 
         .collect()
 }
 
-/// Clips with their normalised features and latent codes: what generator windows are cut
-/// from.
+/// Clips with their normalised features, latent codes and joint positions: what generator
+/// windows are cut from.
 struct WindowSource<'a> {
     clips: &'a [ClipFeatures],
     features: Vec<Vec<f32>>,
     latents: Vec<Vec<f32>>,
+    /// Per clip, the joint positions of its every frame (`[frames, J, 3]`, see
+    /// [`Kinematics::positions`]): the truth of the joint-position term, computed once.
+    /// Empty without that term.
+    positions: Vec<Vec<f32>>,
     dims: usize,
     latent: usize,
 }
 
-/// Windows as batches of tensors: generator inputs `[B, 4L + 1]` (see `GeneratorNet`), key
-/// codes `[B, L]`, latent targets `[B, W, L]`, feature targets `[B * W, D]`.
-struct WindowBatch {
-    inputs: Tensor<2>,
-    z0: Tensor<2>,
-    z1: Tensor<2>,
-    latents: Tensor<3>,
-    features: Tensor<2>,
+/// A generator window: its clip, the frame before its first key (its window of frames from
+/// key to key has a frame beside each key, for the keys' tangents), and the squared error of
+/// the straight line between its keys, summed over its frames, in latent codes and in joint
+/// positions (what its loss is relative to; the same in every epoch, so reckoned once).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Window {
+    pub clip: usize,
+    pub before: usize,
+    pub line: [f64; 2],
+}
+
+/// Windows as batches: generator inputs `[B, 4L + 1]` (see `GeneratorNet`), key codes
+/// `[B, L]`, latent targets `[B, W, L]` and feature targets `[B * W, D]` as tensors; the true
+/// joint positions `[B * W, J, 3]` on the host, where the joint-position term is computed
+/// (empty without it); and the mean squared error of the straight line between the keys, in
+/// latent codes and in joint positions, over the batch.
+pub struct WindowBatch {
+    pub inputs: Tensor<2>,
+    pub z0: Tensor<2>,
+    pub z1: Tensor<2>,
+    pub latents: Tensor<3>,
+    pub features: Tensor<2>,
+    pub positions: Vec<f32>,
+    pub line_error: [f64; 2],
 }
 
 impl WindowSource<'_> {
-    /// The clips' codes and normalised features (by `mean`, `std`) through `vae`.
+    /// The clips' codes and normalised features (by `mean`, `std`) through `vae`, and with
+    /// `fk` their joint positions.
     fn new<'a>(
         clips: &'a [ClipFeatures],
         vae: &VaeNet,
         mean: &[f32],
         std: &[f32],
+        fk: Option<&Kinematics>,
         device: &Device,
     ) -> WindowSource<'a> {
         let dims = mean.len();
@@ -485,21 +506,89 @@ impl WindowSource<'_> {
             .map(|c| normalised_frames(&c.body, mean, std))
             .collect();
         let latents = clip_latents(vae, &features, dims, device);
+        let positions = fk.map_or_else(Vec::new, |fk| {
+            features.iter().map(|x| fk.positions(x)).collect()
+        });
         let latent = vae.mu.weight.val().dims()[1];
         WindowSource {
             clips,
             features,
             latents,
+            positions,
             dims,
             latent,
         }
     }
 
-    /// The windows of `window` frames from key to key, each of `idx` (`(clip, frame)`) the
-    /// frame before its first key: a window's frames and one frame beside each key, for the
-    /// keys' tangents.
-    fn batch(&self, idx: &[(usize, usize)], window: usize, device: &Device) -> WindowBatch {
-        let (b, latent, dims) = (idx.len(), self.latent, self.dims);
+    /// The codes of a clip's frames `first..=last`.
+    fn codes(&self, clip: usize, first: usize, last: usize) -> &[f32] {
+        &self.latents[clip][first * self.latent..(last + 1) * self.latent]
+    }
+
+    /// The joint positions of a clip's frames `first..=last`.
+    fn truth(&self, clip: usize, first: usize, last: usize) -> &[f32] {
+        let per_frame = self.positions[clip].len() / self.clips[clip].frames().max(1);
+        &self.positions[clip][first * per_frame..(last + 1) * per_frame]
+    }
+
+    /// The windows of `window` frames from key to key, one after each of `before`
+    /// (`(clip, frame)`), with their straight lines' errors: in joint positions through
+    /// `decoder` and `fk` (0 without `fk`).
+    fn windows(
+        &self,
+        before: &[(usize, usize)],
+        window: usize,
+        decoder: &VaeNet,
+        fk: Option<&Kinematics>,
+        device: &Device,
+    ) -> Vec<Window> {
+        let (latent, s) = (self.latent, window_times(window));
+        let mut out = Vec::with_capacity(before.len());
+        for chunk in before.chunks(256) {
+            let mut lines = Vec::with_capacity(chunk.len() * window * latent);
+            for &(c, b) in chunk {
+                let (z0, z1) = (
+                    self.codes(c, b + 1, b + 1),
+                    self.codes(c, b + window, b + window),
+                );
+                for &t in &s {
+                    // As `nets::straight_line` computes it.
+                    lines.extend(z0.iter().zip(z1).map(|(a, b)| a + (b - a) * t));
+                }
+            }
+            let decoded = fk.map(|_| {
+                let rows = chunk.len() * window;
+                to_vec(decoder.decode(matrix(lines.clone(), rows, latent, device)))
+            });
+            for (i, &(c, b)) in chunk.iter().enumerate() {
+                let line = &lines[i * window * latent..(i + 1) * window * latent];
+                let codes = self.codes(c, b + 1, b + window);
+                let in_latent = line
+                    .iter()
+                    .zip(codes)
+                    .map(|(a, b)| f64::from((a - b) * (a - b)))
+                    .sum();
+                let in_positions = match (fk, &decoded) {
+                    (Some(fk), Some(x)) => fk.squared_error(
+                        &x[i * window * self.dims..(i + 1) * window * self.dims],
+                        self.truth(c, b + 1, b + window),
+                        None,
+                    ),
+                    _ => 0.0,
+                };
+                out.push(Window {
+                    clip: c,
+                    before: b,
+                    line: [in_latent, in_positions],
+                });
+            }
+        }
+        out
+    }
+
+    /// The batch of `windows`, each of `window` frames from key to key.
+    fn batch(&self, windows: &[Window], window: usize, device: &Device) -> WindowBatch {
+        let (b, latent, dims) = (windows.len(), self.latent, self.dims);
         let (mut inputs, mut z0, mut z1, mut zs, mut xs) = (
             Vec::with_capacity(b * GeneratorForm::KeysAndTangents.inputs(latent)),
             Vec::with_capacity(b * latent),
@@ -507,7 +596,10 @@ impl WindowSource<'_> {
             Vec::with_capacity(b * window * latent),
             Vec::with_capacity(b * window * dims),
         );
-        for &(c, before) in idx {
+        let mut positions = Vec::new();
+        let mut line = [0.0; 2];
+        for w in windows {
+            let (c, before) = (w.clip, w.before);
             let z = &self.latents[c];
             let code = |f: usize| &z[f * latent..(f + 1) * latent];
             let (start, last) = (before + 1, before + window);
@@ -527,14 +619,26 @@ impl WindowSource<'_> {
             z1.extend_from_slice(code(last));
             zs.extend_from_slice(&z[start * latent..(last + 1) * latent]);
             xs.extend_from_slice(&self.features[c][start * dims..(last + 1) * dims]);
+            if !self.positions.is_empty() {
+                positions.extend_from_slice(self.truth(c, start, last));
+            }
+            line[0] += w.line[0];
+            line[1] += w.line[1];
         }
         let width = GeneratorForm::KeysAndTangents.inputs(latent);
+        let rows = (b * window).max(1) as f64;
+        let joints = positions.len() as f64 / rows;
         WindowBatch {
             inputs: matrix(inputs, b, width, device),
             z0: matrix(z0, b, latent, device),
             z1: matrix(z1, b, latent, device),
             latents: Tensor::from_data(TensorData::new(zs, [b, window, latent]), device),
             features: matrix(xs, b * window, dims, device),
+            positions,
+            line_error: [
+                line[0] / (rows * latent as f64),
+                line[1] / (rows * joints).max(1.0),
+            ],
         }
     }
 }
@@ -547,6 +651,36 @@ pub fn window_times(window: usize) -> Vec<f32> {
         .collect()
 }
 
+/// The joint-position term: the mean squared distance of the joints of `decoded` (normalised
+/// features `[rows, D]`) from `truth` (`[rows, J, 3]`), times `scale`. The kinematics run on
+/// the host ([`Kinematics::squared_error`], which gives the gradient as well); the term enters
+/// the graph as `(decoded - decoded.detach()) * gradient`, summed, plus its value: a zero
+/// whose gradient with respect to `decoded` is the term's. Without `gradient` only the value
+/// is reckoned (validation).
+fn position_term(
+    fk: &Kinematics,
+    decoded: Tensor<2>,
+    truth: &[f32],
+    scale: f64,
+    gradient: bool,
+) -> Tensor<1> {
+    let [rows, dims] = decoded.dims();
+    let device = decoded.device();
+    let x = to_vec(decoded.clone());
+    let factor = scale / truth.len().max(1) as f64;
+    if !gradient {
+        let sum = fk.squared_error(&x, truth, None);
+        return Tensor::from_data(TensorData::new(vec![(sum * factor) as f32], [1]), &device);
+    }
+    let mut grad = vec![0.0; x.len()];
+    let sum = fk.squared_error(&x, truth, Some(&mut grad));
+    grad.iter_mut().for_each(|g| *g *= factor as f32);
+    let grad = matrix(grad, rows, dims, &device);
+    ((decoded.clone() - decoded.detach()) * grad)
+        .sum()
+        .add_scalar(sum * factor)
+}
+
 /// The generator loss of a batch: latent curve reconstruction (MSE against the true codes),
 /// pose reconstruction (MSE of the decoded curve against the true normalised features) and
 /// `position_weight` times joint positions (MSE of the decoded curve's joints against the
@@ -554,13 +688,62 @@ pub fn window_times(window: usize) -> Vec<f32> {
 /// parameter Gaussian to N(0, I). The first two are relative to the latent MSE of the
 /// straight line between the keys: a short gap's motion departs little from the line, and in
 /// absolute terms its windows would hardly count (the generator would learn to add to short
-/// gaps the motion of long ones). With `sample` false the mean parameters are used
-/// (validation). Returns (loss, latent, pose, position), the latter three relative.
+/// gaps the motion of long ones). `training` samples the parameters (validation takes their
+/// mean) and reckons the joint-position term's gradient. Returns (loss, latent, pose,
+/// position), the latter three relative.
 #[allow(clippy::too_many_arguments)]
-fn generator_loss(
+pub fn generator_loss(
     net: &GeneratorNet,
     decoder: &VaeNet,
-    fk: &TensorFk,
+    fk: &Kinematics,
+    kind: GeneratorKind,
+    batch: WindowBatch,
+    s: &[f32],
+    weights: (f64, f64),
+    training: bool,
+) -> [Tensor<1>; 4] {
+    let (kl_weight, position_weight) = weights;
+    let (mean, logvar) = net.forward(batch.inputs);
+    let params = if training {
+        let eps = Tensor::random(mean.dims(), Distribution::Normal(0.0, 1.0), &mean.device());
+        mean.clone() + eps * logvar.clone().mul_scalar(0.5).exp()
+    } else {
+        mean.clone()
+    };
+    let [b, l] = batch.z0.dims();
+    let w = s.len();
+    let scale = 1.0 / (batch.line_error[0] + 1e-6);
+    let curves = eval_curves(kind, params, batch.z0, batch.z1, s);
+    let latent = (curves.clone() - batch.latents)
+        .powi_scalar(2)
+        .mean()
+        .mul_scalar(scale);
+    let decoded = decoder.decode(curves.reshape([b * w, l]));
+    let pose = (decoded.clone() - batch.features)
+        .powi_scalar(2)
+        .mean()
+        .mul_scalar(scale);
+    let kl = kl_to_standard_normal(mean, logvar);
+    let mut loss = latent.clone() + pose.clone() + kl.mul_scalar(kl_weight);
+    let mut position = Tensor::zeros([1], &decoded.device());
+    if position_weight > 0.0 {
+        let scale = 1.0 / (batch.line_error[1] + 1e-6);
+        position = position_term(fk, decoded, &batch.positions, scale, training);
+        loss = loss + position.clone().mul_scalar(position_weight);
+    }
+    [loss, latent, pose, position]
+}
+
+/// The generator loss as it was computed before the kinematics moved to the host: the
+/// truth's joint positions and the straight line's decoded and both put through
+/// tensor kinematics at every step: the reference [`generator_loss`] is tested against, and
+/// its speed measured against (`examples/generator_step.rs`). Not for training.
+#[doc(hidden)]
+#[allow(clippy::too_many_arguments)]
+pub fn reference_generator_loss(
+    net: &GeneratorNet,
+    decoder: &VaeNet,
+    fk: &crate::fk::tensor_reference::TensorFk,
     kind: GeneratorKind,
     batch: WindowBatch,
     s: &[f32],
@@ -577,7 +760,7 @@ fn generator_loss(
     };
     let [b, l] = batch.z0.dims();
     let w = s.len();
-    let line = straight_line(batch.z0.clone(), batch.z1.clone(), s);
+    let line = crate::nets::straight_line(batch.z0.clone(), batch.z1.clone(), s);
     let scale = (line.clone() - batch.latents.clone())
         .powi_scalar(2)
         .mean()
@@ -593,20 +776,17 @@ fn generator_loss(
         * scale;
     let kl = kl_to_standard_normal(mean, logvar);
     let mut loss = latent.clone() + pose.clone() + kl.mul_scalar(kl_weight);
-    let mut position = Tensor::zeros([1], &decoded.device());
-    if position_weight > 0.0 {
-        let truth = fk.positions(batch.features).detach();
-        let line = fk
-            .positions(decoder.decode(line.reshape([b * w, l])))
-            .detach();
-        let line_error = (line - truth.clone())
-            .powi_scalar(2)
-            .mean()
-            .add_scalar(1e-6)
-            .recip();
-        position = (fk.positions(decoded) - truth).powi_scalar(2).mean() * line_error;
-        loss = loss + position.clone().mul_scalar(position_weight);
-    }
+    let truth = fk.positions(batch.features).detach();
+    let line = fk
+        .positions(decoder.decode(line.reshape([b * w, l])))
+        .detach();
+    let line_error = (line - truth.clone())
+        .powi_scalar(2)
+        .mean()
+        .add_scalar(1e-6)
+        .recip();
+    let position = (fk.positions(decoded) - truth).powi_scalar(2).mean() * line_error;
+    loss = loss + position.clone().mul_scalar(position_weight);
     [loss, latent, pose, position]
 }
 
@@ -625,29 +805,34 @@ pub fn train_generator(
     let plain = backend::device()?;
     let device = plain.clone().autodiff();
     device.seed(config.seed);
-    let train = WindowSource::new(&data.train, vae, mean, std, &plain);
-    let valid = WindowSource::new(&data.valid, vae, mean, std, &plain);
+    let fk = Kinematics::new(&data.layout, mean, std);
+    let with_fk = (config.position_weight > 0.0).then_some(&fk);
+    let train = WindowSource::new(&data.train, vae, mean, std, with_fk, &plain);
+    let valid = WindowSource::new(&data.valid, vae, mean, std, with_fk, &plain);
+    // The decoder takes part in the graph (gradients flow through it to the curve) but its
+    // weights are not trained: only the generator's gradients are handed to the optimiser.
+    let frozen = vae.to_core();
+    let decoder = VaeNet::from_core(&frozen, &device).no_grad();
+    let valid_decoder = VaeNet::from_core(&frozen, &plain);
     // One list of windows per gap; a batch holds windows of one length.
     let lengths: Vec<usize> = data.windowing.gaps.iter().map(|g| g + 1).collect();
     // Each window with a frame beside each key.
-    let cut = |clips: &[ClipFeatures]| -> Vec<Vec<(usize, usize)>> {
+    let cut = |source: &WindowSource, clips: &[ClipFeatures]| -> Vec<Vec<Window>> {
         lengths
             .iter()
-            .map(|&n| windows(clips, n + 2, data.windowing.stride))
+            .map(|&n| {
+                let before = windows(clips, n + 2, data.windowing.stride);
+                source.windows(&before, n, &valid_decoder, with_fk, &plain)
+            })
             .collect()
     };
-    let (train_w, valid_w) = (cut(&data.train), cut(&data.valid));
+    let (train_w, valid_w) = (cut(&train, &data.train), cut(&valid, &data.valid));
     if train_w.iter().all(Vec::is_empty) {
         return Err(TrainError::NoWindows {
             window: lengths.iter().copied().min().unwrap_or(0),
         });
     }
     let times: Vec<Vec<f32>> = lengths.iter().map(|&n| window_times(n)).collect();
-    // The decoder takes part in the graph (gradients flow through it to the curve) but its
-    // weights are not trained: only the generator's gradients are handed to the optimiser.
-    let frozen = vae.to_core();
-    let decoder = VaeNet::from_core(&frozen, &device).no_grad();
-    let fk = TensorFk::new(&data.layout, mean, std);
     let mut net = GeneratorNet::new(kind, config.latent, config.hidden, &device);
     // Gradients clipped by norm: a sine's frequency and phase can send one step far enough to
     // make the loss explode.
@@ -676,7 +861,7 @@ pub fn train_generator(
         device.seed(epoch_seed(config.seed, epoch));
         let mut rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(epoch_seed(config.seed, epoch));
         // Each gap's windows shuffled and batched, then the batches of every gap shuffled.
-        let mut batches: Vec<(usize, Vec<(usize, usize)>)> = Vec::with_capacity(steps_per_epoch);
+        let mut batches: Vec<(usize, Vec<Window>)> = Vec::with_capacity(steps_per_epoch);
         for (g, w) in train_w.iter().enumerate() {
             let mut order = w.clone();
             order.shuffle(&mut rng);
@@ -715,7 +900,6 @@ pub fn train_generator(
         }
         stats.train_loss = epoch_loss / steps_per_epoch as f64;
         let valid_net = net.valid();
-        let valid_decoder = VaeNet::from_core(&frozen, &plain);
         let mut sum = 0.0;
         let mut n = 0;
         for (g, w) in valid_w.iter().enumerate() {
@@ -762,6 +946,7 @@ pub fn train_generator(
 mod tests {
     use super::*;
     use crate::data::Windowing;
+    use crate::fk::tensor_reference::TensorFk;
     use motionenc_core::formats::bvh;
     use motionenc_core::model::BodyLayout;
     use motionenc_core::rotation::Axis;
@@ -845,6 +1030,71 @@ mod tests {
         let err = train_vae(&recut, &mean, &std, &config, Some(dir.path()), false).unwrap_err();
         assert!(err.to_string().contains("other settings"), "{err}");
         train_vae(&data, &mean, &std, &config, Some(dir.path()), false).unwrap();
+    }
+
+    /// The same batch of a real clip gives the same four losses with the host kinematics and
+    /// cached truths as it did with tensor kinematics recomputed every step, for every curve
+    /// family, with sampled (training) and mean (validation) parameters, and the same
+    /// gradients in training.
+    #[test]
+    fn a_generator_step_has_the_loss_and_gradients_it_had_before() {
+        let _seeded = crate::SEEDED
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        let data = tiny_dataset();
+        let (mean, std) = data.normalisation();
+        let plain = crate::backend::device().unwrap();
+        let device = plain.clone().autodiff();
+        device.seed(11);
+        let vae = VaeNet::new(data.dims(), 16, 4, None, &plain);
+        let core = vae.to_core();
+        let (decoder, plain_decoder) = (
+            VaeNet::from_core(&core, &device).no_grad(),
+            VaeNet::from_core(&core, &plain),
+        );
+        let fk = Kinematics::new(&data.layout, &mean, &std);
+        let reference = TensorFk::new(&data.layout, &mean, &std);
+        let source = WindowSource::new(&data.train, &vae, &mean, &std, Some(&fk), &plain);
+        let n = 21;
+        let before = windows(&data.train, n + 2, 3);
+        let cut = source.windows(&before[..8], n, &plain_decoder, Some(&fk), &plain);
+        let s = window_times(n);
+        let close = |a: &[f32], b: &[f32], what: &str| {
+            let scale = b.iter().fold(1e-6f32, |m, v| m.max(v.abs()));
+            let worst = a
+                .iter()
+                .zip(b)
+                .fold(0.0f32, |m, (p, q)| m.max((p - q).abs()));
+            assert!(worst <= 2e-4 * scale, "{what}: {worst} against {scale}");
+        };
+        for kind in GeneratorKind::ALL {
+            let net = GeneratorNet::new(kind, 4, 16, &device);
+            for sample in [false, true] {
+                let run = |new: bool| {
+                    device.seed(5);
+                    let batch = source.batch(&cut, n, &device);
+                    let weights = (1e-4, 1.0);
+                    let losses = if new {
+                        generator_loss(&net, &decoder, &fk, kind, batch, &s, weights, sample)
+                    } else {
+                        reference_generator_loss(
+                            &net, &decoder, &reference, kind, batch, &s, weights, sample,
+                        )
+                    };
+                    let grads = losses[0].backward();
+                    let grad = to_vec(net.l1.weight.val().grad(&grads).unwrap());
+                    (losses.map(|l| l.into_scalar::<f32>()), grad)
+                };
+                let ((new, new_grad), (old, old_grad)) = (run(true), run(false));
+                close(&new, &old, &format!("{kind} losses"));
+                // Validation (mean parameters) never steps: its joint-position term is a
+                // value without a gradient, as `position_term` says. Training's is the same.
+                if sample {
+                    close(&new_grad, &old_grad, &format!("{kind} gradient"));
+                }
+                assert!(new[3] > 0.0, "{kind}: the position term counts");
+            }
+        }
     }
 
     #[test]
