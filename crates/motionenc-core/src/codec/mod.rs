@@ -8,18 +8,20 @@
 //! Encoding turns the clip into per-frame features ([`FeatureLayout`]), fits them window by
 //! window ([`fit_piecewise`]), rounds the parameters to the file's precision and then measures
 //! the clip decoded from the file's own bytes against the original ([`report`]), so the
-//! reported error is exactly what a reader of the file gets. Decoding samples the curves at any timeline and
-//! rebuilds poses (6D rotations renormalised).
+//! reported error is exactly what a reader of the file gets. Decoding is the
+//! [`Sampler`]'s: it samples the curves at any timeline and rebuilds poses (6D rotations
+//! renormalised).
 //!
 //! ```no_run
 //! use motionenc_core::codec::{self, EncodeOptions};
 //! use motionenc_core::formats::bvh;
+//! use motionenc_core::Sampler;
 //! let clip = bvh::read("walk.bvh").unwrap();
 //! let encoded = codec::encode(&clip, &EncodeOptions::default()).unwrap();
 //! println!("{:.1}x, {:.2} cm", encoded.report.ratio, encoded.report.mean_joint_error_cm);
 //! let (start, _) = clip.timeline().span();
 //! let at_60 = motionenc_core::Timeline::at_rate(start, clip.timeline().duration(), 60.0).unwrap();
-//! let back = codec::decode(&encoded.file, &at_60).unwrap();
+//! let back = Sampler::from_bytes(&encoded.bytes).unwrap().clip(&at_60).unwrap();
 //! ```
 
 use thiserror::Error;
@@ -37,7 +39,7 @@ use crate::timeline::Timeline;
 
 pub mod report;
 
-use report::{measure, EncodeReport};
+use report::{measure, WindowsReport};
 
 /// How to encode a clip.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -78,7 +80,7 @@ impl Default for EncodeOptions {
 pub struct Encoded {
     pub file: CurveFile,
     pub bytes: Vec<u8>,
-    pub report: EncodeReport,
+    pub report: WindowsReport,
 }
 
 /// Why a clip cannot be encoded.
@@ -162,12 +164,55 @@ fn store(
     Ok((file, bytes))
 }
 
-/// Encodes a clip and measures the result (on the clip decoded from the file's bytes).
+/// Encodes a clip and measures the result (on the clip decoded from the file's bytes, in
+/// centimetres by [`crate::units::cm_per_unit`]).
 pub fn encode(clip: &Clip, options: &EncodeOptions) -> Result<Encoded, EncodeError> {
-    let (layout, curves) = fit(clip, options)?;
-    let (file, bytes) = store(Space::Joint, layout, clip, options, &curves)?;
-    let decoded = decode(&read_windows(&bytes)?, clip.timeline())?;
-    let report = measure(clip, &decoded, &file, bytes.len());
+    encode_and_measure(clip, options, None)
+}
+
+/// The windows file of `clip` and its bytes, without measuring them: in joint space, or in
+/// the latent space of `model` (see [`encode_latent`]).
+pub(crate) fn encode_windows(
+    clip: &Clip,
+    options: &EncodeOptions,
+    model: Option<&PoseModel>,
+) -> Result<(CurveFile, Vec<u8>), EncodeError> {
+    let Some(model) = model else {
+        let (layout, curves) = fit(clip, options)?;
+        return store(Space::Joint, layout, clip, options, &curves);
+    };
+    if clip.frames() < 2 {
+        return Err(EncodeError::TooFewFrames(clip.frames()));
+    }
+    if !(2..=mcurve::MAX_WINDOW_FRAMES).contains(&options.window_frames) {
+        return Err(EncodeError::BadWindow(options.window_frames));
+    }
+    let layout = above_root(FeatureLayout::for_clip(clip), model.layout.root);
+    let (z, dims) = latent_trajectory(clip, model, &layout)?;
+    let curves = fit_piecewise(
+        options.encoding,
+        &clip.timeline().times(),
+        &z,
+        dims,
+        options.window_frames as usize,
+    )?;
+    let space = Space::Latent {
+        model: crate::model::id_of(model),
+        dims: dims as u32,
+    };
+    store(space, layout, clip, options, &curves)
+}
+
+/// [`encode_windows`], measured on the clip decoded from the file's bytes.
+fn encode_and_measure(
+    clip: &Clip,
+    options: &EncodeOptions,
+    model: Option<&PoseModel>,
+) -> Result<Encoded, EncodeError> {
+    let (file, bytes) = encode_windows(clip, options, model)?;
+    let decoded = decode_bytes(&bytes, clip.timeline(), model)?;
+    let cm = crate::units::cm_per_unit(clip.skeleton());
+    let report = measure(clip, &decoded, &file, bytes.len(), cm);
     Ok(Encoded {
         file,
         bytes,
@@ -175,12 +220,18 @@ pub fn encode(clip: &Clip, options: &EncodeOptions) -> Result<Encoded, EncodeErr
     })
 }
 
-/// The windows file of `bytes` this module wrote.
-fn read_windows(bytes: &[u8]) -> Result<CurveFile, McurveError> {
-    match mcurve::from_bytes(bytes)? {
-        mcurve::Mcurve::Windows(file) => Ok(file),
-        mcurve::Mcurve::Tracks(_) => Err(McurveError::Invalid("tracks, not windows".into())),
-    }
+/// The clip the bytes of a `.mcurve` file hold at the times of `timeline`, latent codes
+/// through `model`.
+pub(crate) fn decode_bytes(
+    bytes: &[u8],
+    timeline: &Timeline,
+    model: Option<&PoseModel>,
+) -> Result<Clip, DecodeError> {
+    let sampler = match model {
+        Some(model) => Sampler::with_model(model).from_bytes(bytes)?,
+        None => Sampler::from_bytes(bytes)?,
+    };
+    Ok(sampler.clip(timeline)?)
 }
 
 /// The clip fitted with curves and sampled at the times of `timeline` (full precision, no
@@ -212,42 +263,7 @@ pub fn resample(
     Ok(sampler.clip(timeline).map_err(DecodeError::from)?)
 }
 
-/// The clip the file holds, sampled at the times of `timeline` (for example
-/// `file.timeline`, the original times). Times outside the encoded span hold the first or
-/// last pose.
-///
-/// Latent files are decoded with the embedded model when they were made with it; files of
-/// another model need [`decode_with_model`].
-pub fn decode(file: &CurveFile, timeline: &Timeline) -> Result<Clip, DecodeError> {
-    Ok(Sampler::from_windows(file)?.clip(timeline)?)
-}
-
-/// The clip any `.mcurve` file holds at the times of `timeline`: error-bounded tracks, or
-/// windows (latent windows through `model` and its identifier when given, else the
-/// embedded model).
-pub fn decode_file(
-    file: &mcurve::Mcurve,
-    timeline: &Timeline,
-    model: Option<(&PoseModel, &str)>,
-) -> Result<Clip, DecodeError> {
-    let sampler = match (file, model) {
-        (mcurve::Mcurve::Windows(w), Some((model, id))) => Sampler::with_model(w, model, id)?,
-        (file, _) => Sampler::from_mcurve(file)?,
-    };
-    Ok(sampler.clip(timeline)?)
-}
-
-/// Like [`decode`], with `model` (whose identifier is `model_id`) for latent files.
-pub fn decode_with_model(
-    file: &CurveFile,
-    timeline: &Timeline,
-    model: &PoseModel,
-    model_id: &str,
-) -> Result<Clip, DecodeError> {
-    Ok(Sampler::with_model(file, model, model_id)?.clip(timeline)?)
-}
-
-/// Encodes a clip in the latent space of `model` (identified in the file by `model_id`, see
+/// Encodes a clip in the latent space of `model` (identified in the file by
 /// [`crate::model::model_id`]): the curves run through `[global; latent]` per frame, where
 /// global is the root translation divided by the skeleton's size and the heading in radians.
 /// The report is measured on the clip decoded from the file's bytes, like [`encode`].
@@ -255,35 +271,8 @@ pub fn encode_latent(
     clip: &Clip,
     options: &EncodeOptions,
     model: &PoseModel,
-    model_id: &str,
 ) -> Result<Encoded, EncodeError> {
-    if clip.frames() < 2 {
-        return Err(EncodeError::TooFewFrames(clip.frames()));
-    }
-    if !(2..=mcurve::MAX_WINDOW_FRAMES).contains(&options.window_frames) {
-        return Err(EncodeError::BadWindow(options.window_frames));
-    }
-    let layout = above_root(FeatureLayout::for_clip(clip), model.layout.root);
-    let (z, dims) = latent_trajectory(clip, model, &layout)?;
-    let curves = fit_piecewise(
-        options.encoding,
-        &clip.timeline().times(),
-        &z,
-        dims,
-        options.window_frames as usize,
-    )?;
-    let space = Space::Latent {
-        model: model_id.to_string(),
-        dims: dims as u32,
-    };
-    let (file, bytes) = store(space, layout, clip, options, &curves)?;
-    let decoded = decode_with_model(&read_windows(&bytes)?, clip.timeline(), model, model_id)?;
-    let report = measure(clip, &decoded, &file, bytes.len());
-    Ok(Encoded {
-        file,
-        bytes,
-        report,
-    })
+    encode_and_measure(clip, options, Some(model))
 }
 
 /// `layout` restricted to the joints above the model's `root` (a `Root` node that carries the
@@ -349,6 +338,11 @@ mod tests {
     use crate::formats::bvh;
     use crate::rotation::rotation_angle_deg;
     use crate::units::cm_per_unit;
+
+    /// The clip `file` holds at the times of `timeline`.
+    fn decode(file: &CurveFile, timeline: &Timeline) -> Result<Clip, DecodeError> {
+        Ok(Sampler::of_windows(file)?.clip(timeline)?)
+    }
 
     fn fixtures() -> Option<Vec<(String, Clip)>> {
         let files = skip_unless(fixture_bvhs(), "fixtures")?;

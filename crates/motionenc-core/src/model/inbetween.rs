@@ -125,8 +125,26 @@ pub enum InbetweenError {
     Skeleton(#[from] SkeletonMismatch),
     #[error("the model has no {0} generator")]
     NoGenerator(GeneratorKind),
+    #[error("{0} frames over the span: need at least 2")]
+    TooFewFrames(usize),
+    #[error("a frame rate of {0}: must be positive")]
+    BadRate(f64),
+    #[error(transparent)]
+    Timeline(#[from] crate::timeline::TimelineError),
     #[error(transparent)]
     Clip(#[from] ClipError),
+}
+
+/// Refuses keys that are not two increasing frames of `clip`.
+pub(super) fn check_keys(clip: &Clip, from: usize, to: usize) -> Result<(), InbetweenError> {
+    if from >= to || to >= clip.frames() {
+        return Err(InbetweenError::BadFrames {
+            from,
+            to,
+            frames: clip.frames(),
+        });
+    }
+    Ok(())
 }
 
 /// Standard normal samples from a seeded generator (Box-Muller).
@@ -210,13 +228,7 @@ pub fn inbetween(
     times: Timeline,
     seed: Option<u64>,
 ) -> Result<Clip, InbetweenError> {
-    if from >= to || to >= clip.frames() {
-        return Err(InbetweenError::BadFrames {
-            from,
-            to,
-            frames: clip.frames(),
-        });
-    }
+    check_keys(clip, from, to)?;
     let (t0, t1) = (clip.timeline().time(from), clip.timeline().time(to));
     let s: Vec<f64> = times
         .times()
