@@ -7,6 +7,11 @@
 //! has one or two takes per motion and style, so it is split by style, and its held-out
 //! clips are motion styles never seen.
 //!
+//! Clips of any other skeleton or naming are split either by a folder of validation clips of
+//! their own ([`Selection::valid_dirs`]) or by a fraction of the files chosen by a hash of
+//! their names ([`Selection::valid_fraction`], [`motionenc_core::takes::held_out_fraction`]).
+//! [`Selection::describe_split`] says in one line which rule a run used.
+//!
 //! Training clips can be doubled by their left/right mirror images ([`crate::augment`]).
 //!
 //! The generators learn from windows of several lengths, one per gap between their keys
@@ -20,7 +25,9 @@ use motionenc_core::formats::{read_clip, ReadError, ReadOptions};
 use motionenc_core::model::{BodyLayout, LayoutError};
 use motionenc_core::rotation::Axis;
 use motionenc_core::takes::TakesError;
-pub use motionenc_core::takes::{clip_files, is_held_out, is_validation, take_number};
+pub use motionenc_core::takes::{
+    clip_files, held_out_fraction, is_held_out, is_validation, take_number,
+};
 use motionenc_core::{Clip, Timeline};
 use rayon::prelude::*;
 use thiserror::Error;
@@ -35,9 +42,13 @@ pub enum DataError {
     #[error(transparent)]
     Layout(#[from] LayoutError),
     #[error(
-        "no validation clips (no take number divisible by 10, no held-out style) among {0} clips"
+        "no validation clips (no take number divisible by 10, no held-out style) among {0} \
+         clips: give a folder of validation clips (`--valid DIR`) or a fraction of the clips \
+         to hold out (`--valid-fraction 0.2`)"
     )]
     NoValidation(usize),
+    #[error("validation fraction {0}: must be above 0 and below 1")]
+    Fraction(f64),
     #[error("cannot mirror the clips: {0}")]
     Mirror(#[from] crate::augment::MirrorError),
 }
@@ -56,6 +67,42 @@ pub struct Selection {
     /// (missing counts are 1): a small set of motion unlike a large one's would otherwise
     /// hardly count. Validation clips are used once.
     pub repeat: Vec<usize>,
+    /// Folders of validation clips: when given, every clip of the training folders trains
+    /// and these validate (no clip is split off by name).
+    pub valid_dirs: Vec<PathBuf>,
+    /// Hold out this fraction of the clips (0 to 1), chosen by a hash of their file names
+    /// and `split_seed`, instead of the Bandai take rule: for folders whose names carry no
+    /// take numbers. Ignored with `valid_dirs`.
+    pub valid_fraction: Option<f64>,
+    /// The seed of `valid_fraction`'s choice.
+    pub split_seed: u64,
+}
+
+impl Selection {
+    /// The rule that splits the clips into training and validation clips, in one line.
+    #[must_use]
+    pub fn describe_split(&self) -> String {
+        if !self.valid_dirs.is_empty() {
+            let dirs: Vec<String> = self
+                .valid_dirs
+                .iter()
+                .map(|d| d.display().to_string())
+                .collect();
+            return format!("validation: the clips of {}", dirs.join(", "));
+        }
+        if let Some(f) = self.valid_fraction {
+            return format!(
+                "validation: {:.0}% of the clips, chosen by a hash of their file names (seed {})",
+                f * 100.0,
+                self.split_seed
+            );
+        }
+        let mut rule = "validation: takes numbered ..0 (Bandai names)".to_string();
+        if !self.valid_styles.is_empty() {
+            rule += &format!(" and the styles {}", self.valid_styles.join(", "));
+        }
+        rule
+    }
 }
 
 /// How clips become training samples.
@@ -139,12 +186,17 @@ pub fn subsample(clip: &Clip, k: usize) -> Clip {
 pub type NamedClip = (PathBuf, Clip);
 
 /// Reads (in parallel) and subsamples the clips of the folders, split into training and
-/// validation clips.
+/// validation clips by the selection's rule ([`Selection::describe_split`]).
 pub fn read_split(
     dirs: &[PathBuf],
     windowing: &Windowing,
     selection: &Selection,
 ) -> Result<(Vec<NamedClip>, Vec<NamedClip>), DataError> {
+    if let Some(f) = selection.valid_fraction {
+        if !(f > 0.0 && f < 1.0) {
+            return Err(DataError::Fraction(f));
+        }
+    }
     // Each file with its folder's repeat count.
     let mut files = Vec::new();
     for (i, dir) in dirs.iter().enumerate() {
@@ -159,20 +211,43 @@ pub fn read_split(
     if let Some(n) = selection.limit {
         files.truncate(n);
     }
-    let clips = files
-        .par_iter()
-        .map(|(p, count)| {
-            read_clip(p, &ReadOptions::default()).map(|read| {
-                (
-                    (p.clone(), subsample(&read.clip, windowing.subsample)),
-                    *count,
-                )
+    let read = |files: &[(PathBuf, usize)]| -> Result<Vec<(NamedClip, usize)>, DataError> {
+        files
+            .par_iter()
+            .map(|(p, count)| {
+                read_clip(p, &ReadOptions::default()).map(|read| {
+                    (
+                        (p.clone(), subsample(&read.clip, windowing.subsample)),
+                        *count,
+                    )
+                })
             })
-        })
-        .collect::<Result<Vec<_>, _>>()?;
-    let (valid, train): (Vec<_>, Vec<_>) = clips
-        .into_iter()
-        .partition(|((p, _), _)| is_held_out(p, &selection.valid_styles));
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(DataError::from)
+    };
+    let (valid, train): (Vec<_>, Vec<_>) = if selection.valid_dirs.is_empty() {
+        let paths: Vec<&PathBuf> = files.iter().map(|(p, _)| p).collect();
+        let held = match selection.valid_fraction {
+            Some(f) => held_out_fraction(&paths, f, selection.split_seed),
+            None => paths
+                .iter()
+                .map(|p| is_held_out(p, &selection.valid_styles))
+                .collect(),
+        };
+        let clips = read(&files)?;
+        let (valid, train): (Vec<_>, Vec<_>) =
+            clips.into_iter().zip(held).partition(|(_, held)| *held);
+        (
+            valid.into_iter().map(|(c, _)| c).collect(),
+            train.into_iter().map(|(c, _)| c).collect(),
+        )
+    } else {
+        let valid: Vec<(PathBuf, usize)> = clip_files(&selection.valid_dirs)?
+            .into_iter()
+            .map(|p| (p, 1))
+            .collect();
+        (read(&valid)?, read(&files)?)
+    };
     if valid.is_empty() {
         return Err(DataError::NoValidation(train.len()));
     }
@@ -356,5 +431,54 @@ mod tests {
         names.sort();
         assert_eq!(names, ["a_walk_001", "b_bow_001", "b_bow_001", "b_bow_001"]);
         assert_eq!(valid.len(), 1);
+    }
+
+    /// Clips named without take numbers are refused by the default rule, with the two ways
+    /// out named; a folder of validation clips, or a fraction of the files, splits them.
+    #[test]
+    fn clips_without_take_numbers_split_by_a_validation_folder_or_a_fraction() {
+        let clip = motionenc_testdata::workspace_root().join("examples/data/cmu-131_01.bvh");
+        let (data, valid_dir) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+        for name in ["131_01", "131_02", "131_03", "131_04"] {
+            std::fs::copy(&clip, data.path().join(format!("{name}.bvh"))).unwrap();
+        }
+        std::fs::copy(&clip, valid_dir.path().join("held.bvh")).unwrap();
+        let dirs = [data.path().to_path_buf()];
+        let windowing = Windowing {
+            subsample: 20,
+            ..Windowing::default()
+        };
+        let err = read_split(&dirs, &windowing, &Selection::default()).unwrap_err();
+        assert!(err.to_string().contains("--valid DIR"), "{err}");
+
+        let by_folder = Selection {
+            valid_dirs: vec![valid_dir.path().to_path_buf()],
+            ..Selection::default()
+        };
+        let (train, valid) = read_split(&dirs, &windowing, &by_folder).unwrap();
+        assert_eq!((train.len(), valid.len()), (4, 1));
+        assert!(valid[0].0.ends_with("held.bvh"));
+        assert!(by_folder
+            .describe_split()
+            .starts_with("validation: the clips of "));
+
+        let by_fraction = Selection {
+            valid_fraction: Some(0.25),
+            split_seed: 3,
+            ..Selection::default()
+        };
+        let (train, valid) = read_split(&dirs, &windowing, &by_fraction).unwrap();
+        assert_eq!((train.len(), valid.len()), (3, 1));
+        let (_, again) = read_split(&dirs, &windowing, &by_fraction).unwrap();
+        assert_eq!(valid[0].0, again[0].0, "the same file every time");
+        assert!(by_fraction.describe_split().contains("25% of the clips"));
+        let wrong = Selection {
+            valid_fraction: Some(1.0),
+            ..Selection::default()
+        };
+        assert!(matches!(
+            read_split(&dirs, &windowing, &wrong),
+            Err(DataError::Fraction(_))
+        ));
     }
 }

@@ -26,7 +26,8 @@ pub enum Stage {
 pub struct TrainArgs {
     /// vae or generator.
     pub stage: Stage,
-    /// Folders of BVH clips of one skeleton (takes numbered ..0 are held out for validation).
+    /// Folders of clips (BVH, glTF, FBX) of one skeleton. Takes numbered ..0 (Bandai names)
+    /// are held out for validation, unless `--valid` or `--valid-fraction` says otherwise.
     #[arg(long, num_args = 1.., required = true)]
     pub data: Vec<PathBuf>,
     /// The model file to write.
@@ -72,6 +73,15 @@ pub struct TrainArgs {
     /// is the second-to-last field of a name like `dataset-1_bow_sad_001.bvh`).
     #[arg(long, value_delimiter = ',')]
     pub valid_styles: Vec<String>,
+    /// Folders of validation clips: every clip of `--data` then trains (for folders whose
+    /// names carry no take numbers, such as CMU's or your own).
+    #[arg(long, num_args = 1..)]
+    pub valid: Vec<PathBuf>,
+    /// Hold out this fraction of the `--data` clips for validation (0 to 1, e.g. 0.2), chosen
+    /// by a hash of their file names and `--seed` (give `vae` and `generator` the same),
+    /// instead of the take rule.
+    #[arg(long, conflicts_with = "valid")]
+    pub valid_fraction: Option<f64>,
     /// Add every training clip's left/right mirror image (joint pairs by name: `_L`/`_R`,
     /// `Left`/`Right`).
     #[arg(long)]
@@ -130,13 +140,20 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
         valid_styles: args.valid_styles.clone(),
         mirror: args.mirror,
         repeat: args.repeat.clone(),
+        valid_dirs: args.valid.clone(),
+        valid_fraction: args.valid_fraction,
+        split_seed: args.seed,
     };
     let data_record = serde_json::json!({
         "folders": args.data.iter().map(|d| d.display().to_string()).collect::<Vec<_>>(),
         "valid_styles": &args.valid_styles,
         "mirror": args.mirror,
         "repeat": &args.repeat,
+        "valid": args.valid.iter().map(|d| d.display().to_string()).collect::<Vec<_>>(),
+        "valid_fraction": args.valid_fraction,
+        "split": selection.describe_split(),
     });
+    eprintln!("{}", selection.describe_split());
     let progress = std::io::IsTerminal::is_terminal(&std::io::stderr());
     match args.stage {
         Stage::Vae => {
