@@ -297,6 +297,115 @@ fn a_tiny_training_run_gives_a_model_the_commands_use() {
     assert_eq!(first.vae, second.vae);
 }
 
+/// The last number of the stderr line that starts with `prefix`.
+#[cfg(feature = "train")]
+fn last_number(err: &str, prefix: &str) -> f64 {
+    let line = err
+        .lines()
+        .find(|l| l.starts_with(prefix))
+        .unwrap_or_else(|| panic!("no line {prefix:?} in {err}"));
+    line.rsplit(' ').next().unwrap().parse().unwrap()
+}
+
+/// A new user's folder of CMU clips (31 joints, no take numbers in the names) with a folder
+/// of validation clips beside it: `train vae` and `train generator` run, and the model
+/// serves `eval` (the untrained generators named, not printed as NaN), `inbetween` (keys
+/// met) and `latents`.
+#[cfg(feature = "train")]
+#[test]
+fn a_model_trained_on_a_folder_of_cmu_clips_serves_eval_inbetween_and_latents() {
+    let (data, valid, dir) = (
+        tempfile::tempdir().unwrap(),
+        tempfile::tempdir().unwrap(),
+        tempfile::tempdir().unwrap(),
+    );
+    let cmu = example("cmu-131_01.bvh");
+    std::fs::copy(&cmu, data.path().join("131_01.bvh")).unwrap();
+    std::fs::copy(&cmu, valid.path().join("131_01-held.bvh")).unwrap();
+    let model = dir.path().join("cmu.safetensors");
+    let train = |stage: &str, extra: &[&str]| {
+        let out = succeed(
+            motionenc()
+                .args(["train", stage, "--data"])
+                .arg(data.path())
+                .arg("--valid")
+                .arg(valid.path())
+                .arg("-o")
+                .arg(&model)
+                .args([
+                    "--epochs", "2", "--hidden", "16", "--latent", "4", "--seed", "3",
+                ])
+                .args(["--subsample", "4", "--gaps", "10,20"])
+                .args(extra),
+        );
+        String::from_utf8_lossy(&out.stderr).into_owned()
+    };
+    let err = train("vae", &[]);
+    assert!(err.contains("validation: the clips of "), "{err}");
+    assert!(
+        err.contains("1 training clips, 1 validation clips"),
+        "{err}"
+    );
+    assert!(last_number(&err, "vae: ").is_finite(), "{err}");
+    let err = train("generator", &["--generators", "bezier4"]);
+    assert!(last_number(&err, "bezier4: ").is_finite(), "{err}");
+
+    let out = succeed(
+        motionenc()
+            .arg("eval")
+            .arg("--model")
+            .arg(&model)
+            .arg("--data")
+            .arg(&cmu)
+            .args(["--gap", "10"]),
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(!text.contains("NaN"), "{text}");
+    assert!(
+        text.contains("not trained in this model (no rows): sine3, sine6"),
+        "{text}"
+    );
+    assert!(
+        text.contains("  bezier4 ") && !text.contains("  sine3 "),
+        "{text}"
+    );
+
+    let made = dir.path().join("made.bvh");
+    succeed(
+        motionenc()
+            .arg("inbetween")
+            .arg(&cmu)
+            .args([
+                "--from", "100", "--to", "160", "--method", "bezier", "--model",
+            ])
+            .arg(&model)
+            .arg("-o")
+            .arg(&made),
+    );
+    let (clip, made) = (bvh::read(&cmu).unwrap(), bvh::read(&made).unwrap());
+    assert_eq!(made.skeleton().len(), 31);
+    let at = |c: &motionenc_core::Clip, f: usize| {
+        motionenc_core::fk::world_positions(c.skeleton(), c.rotations(f), c.translations(f))
+    };
+    for (f, key) in [(0, 100), (made.frames() - 1, 160)] {
+        let (_, worst) = motionenc_core::fk::position_error(&at(&made, f), &at(&clip, key));
+        assert!(worst < 0.01, "frame {f} is {worst} off its key");
+    }
+
+    let z = dir.path().join("z.npy");
+    succeed(
+        motionenc()
+            .arg("latents")
+            .arg(&cmu)
+            .arg("-o")
+            .arg(&z)
+            .arg("--model")
+            .arg(&model),
+    );
+    let header = String::from_utf8_lossy(&std::fs::read(&z).unwrap()[..128]).to_string();
+    assert!(header.contains("'shape': (994, 4)"), "{header}");
+}
+
 #[test]
 fn a_bandai_clip_encodes_in_latent_space_with_the_embedded_model_and_decodes_at_any_rate() {
     let dir = tempfile::tempdir().unwrap();

@@ -120,9 +120,20 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// A number of a table, `NaN` where the row scored nothing.
-fn or_nan(v: Option<f64>) -> f64 {
-    v.unwrap_or(f64::NAN)
+/// A number of a table, right-aligned in `width`, `-` where the row scored nothing.
+fn cell(v: Option<f64>, width: usize) -> String {
+    v.map_or_else(|| format!("{:>width$}", "-"), |x| format!("{x:>width$.3}"))
+}
+
+/// The line naming the generators the model has none of, or nothing.
+fn not_trained(out: &Table1) -> String {
+    if out.not_trained.is_empty() {
+        return String::new();
+    }
+    format!(
+        "not trained in this model (no rows): {}\n",
+        out.not_trained.join(", ")
+    )
 }
 
 /// The tables as aligned text.
@@ -131,6 +142,7 @@ fn text(out: &Table1) -> String {
         "{} clips; joint-angle MSE = squared angle (rad^2) summed over a sequence's frames and body joints, mean over sequences; MPJPE in cm\n",
         out.clips
     );
+    s += &not_trained(out);
     let mut table = |title: String, t: &Table| {
         let skipped = t.skipped_clips.len();
         let note = if skipped > 0 {
@@ -150,12 +162,12 @@ fn text(out: &Table1) -> String {
         );
         for r in &t.rows {
             s += &format!(
-                "  {:<14} {:>14.3} {:>10.3} {:>10.3} {:>10.3}\n",
+                "  {:<14} {} {} {} {}\n",
                 r.method,
-                or_nan(r.joint_angle_mse_per_sequence),
-                or_nan(r.mpjpe_cm),
-                or_nan(r.max_joint_error_cm),
-                or_nan(r.rotation_error_deg)
+                cell(r.joint_angle_mse_per_sequence, 14),
+                cell(r.mpjpe_cm, 10),
+                cell(r.max_joint_error_cm, 10),
+                cell(r.rotation_error_deg, 10)
             );
         }
     };
@@ -188,6 +200,9 @@ fn markdown(out: &Table1) -> String {
     let Some(first) = gens.first() else {
         return s;
     };
+    if !out.not_trained.is_empty() {
+        s += &format!("\n{}", not_trained(out));
+    }
     s += "\nGeneration between two key poses, a frame beside each for their velocities (angle MSE / seq in rad², MPJPE in cm):\n\n|";
     let mut rule = "|---|".to_string();
     for g in gens {

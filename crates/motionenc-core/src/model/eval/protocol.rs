@@ -229,6 +229,13 @@ impl Tally {
             .zip(&self.recon)
             .map(|((name, _), s)| Row::new(name, s, cm))
             .collect();
+        // A generator the model has none of has no row: it is named in `not_trained`.
+        let trained = |m: &Method| m.generator().is_none_or(|k| model.generator(k).is_some());
+        let not_trained = Method::ALL
+            .iter()
+            .filter(|m| !trained(m))
+            .map(|m| method_name(*m))
+            .collect();
         let generation = protocol
             .gaps
             .iter()
@@ -238,6 +245,7 @@ impl Tally {
                 let rows = Method::ALL
                     .iter()
                     .zip(rows)
+                    .filter(|(m, _)| trained(m))
                     .map(|(m, s)| Row::new(method_name(*m), s, cm))
                     .collect();
                 table(Some(gap), gap + 1, rows, skipped)
@@ -248,6 +256,7 @@ impl Tally {
             units: UNITS.iter().copied().collect(),
             reconstruction: table(None, protocol.window, recon, &self.recon_skipped),
             generation,
+            not_trained,
         })
     }
 }
@@ -261,6 +270,10 @@ pub struct Table1 {
     pub units: std::collections::BTreeMap<&'static str, &'static str>,
     pub reconstruction: Table,
     pub generation: Vec<Table>,
+    /// The generators the model was trained without (their rows are left out of the
+    /// generation tables rather than scored as nothing).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub not_trained: Vec<&'static str>,
 }
 
 /// One table: its windows and a row per method.
@@ -276,8 +289,7 @@ pub struct Table {
     pub rows: Vec<Row>,
 }
 
-/// One method's scores, `None` where it scored nothing (no window, or a model without its
-/// generator).
+/// One method's scores, `None` where it scored nothing (no window of the table's length).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Row {
     pub method: &'static str,
@@ -461,6 +473,22 @@ mod tests {
         assert_eq!(t.generation[2].skipped_clips, ["clip"]);
         assert!(t.generation[0].rows.iter().all(|r| r.mpjpe_cm.is_some()));
         assert!(t.generation[2].rows.iter().all(|r| r.mpjpe_cm.is_none()));
+        assert!(t.not_trained.is_empty());
+        // A model without the sine generators has no rows for them, and names them.
+        let mut fewer = model.clone();
+        fewer
+            .generators
+            .retain(|(k, _)| *k == crate::model::GeneratorKind::Bezier4);
+        let mut tally = Tally::new(&p);
+        tally.merge(Tally::of_clip(&fewer, &p, &clip, "clip").unwrap());
+        let t = tally.tables(&fewer, &p, 1).unwrap();
+        assert_eq!(t.not_trained, ["sine3", "sine6"]);
+        let rows: Vec<&str> = t.generation[0].rows.iter().map(|r| r.method).collect();
+        assert!(
+            !rows.contains(&"sine3") && rows.contains(&"bezier4"),
+            "{rows:?}"
+        );
+        assert!(t.generation[0].rows.iter().all(|r| r.mpjpe_cm.is_some()));
         let long = Protocol::new(model, Some(100), vec![60]).unwrap();
         let none = Tally::of_clip(model, &long, &clip, "clip").unwrap();
         assert!(matches!(
