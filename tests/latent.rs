@@ -365,8 +365,10 @@ fn a_model_trained_on_a_folder_of_cmu_clips_serves_eval_inbetween_and_latents() 
         text.contains("not trained in this model (no rows): sine3, sine6"),
         "{text}"
     );
+    // The reconstruction rows are curve fits, not generators: all four stay.
+    let generation = text.split("generation, gap 10").nth(1).unwrap();
     assert!(
-        text.contains("  bezier4 ") && !text.contains("  sine3 "),
+        generation.contains("  bezier4 ") && !generation.contains("  sine3 "),
         "{text}"
     );
 

@@ -193,7 +193,8 @@ pub fn read_split(
     selection: &Selection,
 ) -> Result<(Vec<NamedClip>, Vec<NamedClip>), DataError> {
     if let Some(f) = selection.valid_fraction {
-        if !(f > 0.0 && f < 1.0) {
+        let within = f > 0.0 && f < 1.0;
+        if !within {
             return Err(DataError::Fraction(f));
         }
     }
