@@ -141,18 +141,36 @@ fn glb_encodes_and_decodes_within_the_bound() {
     }
 }
 
+/// `motionenc export BVH -o OUT --mesh sticks`: a character of the clip's skeleton.
+fn export_sticks(bvh: &Path, out: &Path) {
+    succeed(
+        motionenc()
+            .arg("export")
+            .arg(bvh)
+            .arg("-o")
+            .arg(out)
+            .args(["--mesh", "sticks"]),
+    );
+}
+
+/// `motionenc decode MCURVE -o OUT --onto CHARACTER`, to run.
+fn decode_onto(mcurve: &Path, out: &Path, character: &Path) -> std::process::Command {
+    let mut command = motionenc();
+    command
+        .arg("decode")
+        .arg(mcurve)
+        .arg("-o")
+        .arg(out)
+        .arg("--onto")
+        .arg(character);
+    command
+}
+
 /// The bundled walk exported with a stick figure, and encoded.
 fn character_and_clip(dir: &Path) -> (PathBuf, PathBuf) {
     let bvh = testdata::workspace_root().join("examples/data/m21-walk.bvh");
     let character = dir.join("walk-sticks.glb");
-    succeed(
-        motionenc()
-            .arg("export")
-            .arg(&bvh)
-            .arg("-o")
-            .arg(&character)
-            .args(["--mesh", "sticks"]),
-    );
+    export_sticks(&bvh, &character);
     let mcurve = dir.join("walk.mcurve");
     succeed(motionenc().arg("encode").arg(&bvh).arg("-o").arg(&mcurve));
     (character, mcurve)
@@ -164,15 +182,7 @@ fn decode_onto_a_character_keeps_its_mesh_and_three_js_plays_it() {
     let tmp = tempfile::tempdir().unwrap();
     let (character, mcurve) = character_and_clip(tmp.path());
     let out = tmp.path().join("onto.glb");
-    succeed(
-        motionenc()
-            .arg("decode")
-            .arg(&mcurve)
-            .arg("-o")
-            .arg(&out)
-            .arg("--onto")
-            .arg(&character),
-    );
+    succeed(&mut decode_onto(&mcurve, &out, &character));
     let report: Value =
         serde_json::from_str(node("validate.mjs", &[out.as_os_str()]).trim()).unwrap();
     assert_eq!(report["errors"], 0, "{}", report["messages"]);
@@ -224,24 +234,9 @@ fn onto_a_different_skeleton_is_one_clear_error() {
     let (_, mcurve) = character_and_clip(tmp.path());
     let other = testdata::workspace_root().join("examples/data/cmu-131_01.bvh");
     let cmu = tmp.path().join("cmu.glb");
-    succeed(
-        motionenc()
-            .arg("export")
-            .arg(&other)
-            .arg("-o")
-            .arg(&cmu)
-            .args(["--mesh", "sticks"]),
-    );
+    export_sticks(&other, &cmu);
     let out = tmp.path().join("onto.glb");
-    let run = motionenc()
-        .arg("decode")
-        .arg(&mcurve)
-        .arg("-o")
-        .arg(&out)
-        .arg("--onto")
-        .arg(&cmu)
-        .output()
-        .unwrap();
+    let run = decode_onto(&mcurve, &out, &cmu).output().unwrap();
     assert!(!run.status.success());
     let err = stderr(&run);
     assert_eq!(err.lines().count(), 1, "{err}");
@@ -530,15 +525,7 @@ fn onto_a_character_scaled_to_metres_above_its_root_the_clip_plays_to_scale() {
     let mcurve = tmp.path().join("walk.mcurve");
     succeed(motionenc().arg("encode").arg(&bvh).arg("-o").arg(&mcurve));
     let out = tmp.path().join("onto.glb");
-    succeed(
-        motionenc()
-            .arg("decode")
-            .arg(&mcurve)
-            .arg("-o")
-            .arg(&out)
-            .arg("--onto")
-            .arg(&character),
-    );
+    succeed(&mut decode_onto(&mcurve, &out, &character));
     let ours = read(&out);
     let clip = motionenc_core::Sampler::open(&mcurve)
         .unwrap()

@@ -12,11 +12,5 @@ fuzz_target!(|data: &[u8]| {
         return;
     };
     let _ = file.animations();
-    let stacks: Vec<Option<usize>> = match file.animation_count() {
-        0 => vec![None],
-        n => (0..n.min(4)).map(Some).collect(),
-    };
-    for stack in stacks {
-        let _ = file.clip(stack);
-    }
+    file.clips().take(4).for_each(drop);
 });

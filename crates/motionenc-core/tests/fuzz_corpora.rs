@@ -110,13 +110,7 @@ fn fbx_corpus_never_panics() {
         // As the fuzz target does: every stack (at most four), or the rest pose.
         if let Ok(file) = FbxFile::from_slice(data) {
             let _ = file.animations();
-            let stacks: Vec<Option<usize>> = match file.animation_count() {
-                0 => vec![None],
-                n => (0..n.min(4)).map(Some).collect(),
-            };
-            for stack in stacks {
-                let _ = file.clip(stack);
-            }
+            file.clips().take(4).for_each(drop);
         }
     });
 }

@@ -111,12 +111,7 @@ pub struct BvhError {
 
 impl fmt::Display for BvhError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match (&self.path, self.line) {
-            (Some(p), 0) => write!(f, "{}: {}", p.display(), self.kind),
-            (Some(p), line) => write!(f, "{}:{line}: {}", p.display(), self.kind),
-            (None, 0) => write!(f, "{}", self.kind),
-            (None, line) => write!(f, "line {line}: {}", self.kind),
-        }
+        crate::formats::write_located(f, self.path.as_deref(), self.line, &self.kind)
     }
 }
 

@@ -45,3 +45,20 @@ pub fn extension(path: &Path) -> String {
 pub fn has_extension(path: &Path, ext: &str) -> bool {
     extension(path) == ext
 }
+
+/// Writes a reader's error as every message of a file names it: `FILE:LINE: what`, without
+/// the parts that are not known (`path` `None`, `line` 0).
+#[cfg(any(feature = "bvh", feature = "gltf", feature = "fbx"))]
+pub(crate) fn write_located(
+    f: &mut std::fmt::Formatter<'_>,
+    path: Option<&Path>,
+    line: usize,
+    what: &dyn std::fmt::Display,
+) -> std::fmt::Result {
+    match (path, line) {
+        (Some(p), 0) => write!(f, "{}: {what}", p.display()),
+        (Some(p), line) => write!(f, "{}:{line}: {what}", p.display()),
+        (None, 0) => write!(f, "{what}"),
+        (None, line) => write!(f, "line {line}: {what}"),
+    }
+}

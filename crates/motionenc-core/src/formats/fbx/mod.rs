@@ -166,10 +166,7 @@ pub struct FbxError {
 
 impl fmt::Display for FbxError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match &self.path {
-            Some(p) => write!(f, "{}: {}", p.display(), self.kind),
-            None => write!(f, "{}", self.kind),
-        }
+        crate::formats::write_located(f, self.path.as_deref(), 0, &self.kind)
     }
 }
 
@@ -197,11 +194,7 @@ pub fn read_clip(path: &Path, animation: Option<&str>) -> Result<ReadClip, FbxEr
 /// Every animation stack of the FBX file at `path` as a clip, in file order (its rest pose,
 /// one frame, for a file without animation).
 pub fn read_every_clip(path: &Path) -> Result<Vec<ReadClip>, FbxError> {
-    let file = FbxFile::open(path)?;
-    match file.animation_count() {
-        0 => Ok(vec![file.clip(None)?]),
-        n => (0..n).map(|i| file.clip(Some(i))).collect(),
-    }
+    FbxFile::open(path)?.clips().collect()
 }
 
 /// The animation stacks of the FBX file at `path`.

@@ -169,6 +169,16 @@ impl FbxFile {
         self.read(index).map_err(|k| self.located(k))
     }
 
+    /// Every animation stack as a clip, in file order, read as the iterator is advanced (the
+    /// rest pose alone for a file without animation).
+    pub fn clips(&self) -> impl Iterator<Item = Result<ReadClip, FbxError>> + '_ {
+        let stacks: Vec<Option<usize>> = match self.animation_count() {
+            0 => vec![None],
+            n => (0..n).map(Some).collect(),
+        };
+        stacks.into_iter().map(|stack| self.clip(stack))
+    }
+
     fn read(&self, index: Option<usize>) -> Result<ReadClip, Kind> {
         let scene = &*self.scene;
         let count = scene.anim_stacks.len();
