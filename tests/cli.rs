@@ -267,52 +267,6 @@ fn resample_rejects_bad_rates_and_arguments() {
     }
 }
 
-#[test]
-fn never_overwrites_an_input() {
-    let dir = tempfile::tempdir().unwrap();
-    let input = dir.path().join("clip.bvh");
-    std::fs::copy(&bundled_bvhs()[0], &input).unwrap();
-    let before = std::fs::read(&input).unwrap();
-    // The same file named directly, through `..`, and as the output directory of a batch.
-    let sub = dir.path().join("sub");
-    std::fs::create_dir(&sub).unwrap();
-    let roundabout = sub.join("../clip.bvh");
-    for out in [&input, &roundabout] {
-        let result = resample(&[&input], out, &["--fps", "10"]);
-        assert_one_error(&result, "refusing to overwrite the input");
-    }
-    let result = resample(&[dir.path()], dir.path(), &["--fps", "10"]);
-    assert!(!result.0);
-    assert!(
-        result.2.contains("refusing to overwrite the input"),
-        "{}",
-        result.2
-    );
-    assert_eq!(std::fs::read(&input).unwrap(), before);
-}
-
-#[test]
-fn missing_or_read_only_output_directory() {
-    let dir = tempfile::tempdir().unwrap();
-    let source = &bundled_bvhs()[0];
-    let out = dir.path().join("no/such/dir/out.bvh");
-    let result = resample(&[source], &out, &["--fps", "10"]);
-    assert_one_error(&result, "does not exist");
-
-    let locked = dir.path().join("locked");
-    std::fs::create_dir(&locked).unwrap();
-    let mut perms = std::fs::metadata(&locked).unwrap().permissions();
-    perms.set_readonly(true);
-    std::fs::set_permissions(&locked, perms).unwrap();
-    if std::fs::write(locked.join("probe"), "x").is_ok() {
-        eprintln!("skipped the read-only part: this user (root?) can write in read-only folders");
-        return;
-    }
-    let result = resample(&[source], &locked.join("out.bvh"), &["--fps", "10"]);
-    assert_one_error(&result, "cannot write");
-    assert!(names_in(&locked).is_empty());
-}
-
 /// One bad BVH file per kind of problem, with the line the error must name.
 fn bad_files() -> Vec<(&'static str, Vec<u8>, &'static str)> {
     let good = "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n JOINT Knee\n {\n  OFFSET 0 -40 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n  End Site\n  {\n   OFFSET 0 -40 0\n  }\n }\n}\nMOTION\nFrames: 2\nFrame Time: 0.04\n0 90 0 0 0 0 10 0 0\n1 90 0 5 0 0 20 0 0\n";
@@ -455,44 +409,4 @@ fn nesting_thousands_deep_is_no_stack_overflow() {
     let (ok, _, err) = resample(&[&deep], &out, &["--fps", "4"]);
     assert!(ok, "{err}");
     assert_eq!(info_json(&out)["frames"].as_u64(), Some(3));
-}
-
-#[test]
-fn batch_with_a_bad_file_finishes_the_others() {
-    let dir = tempfile::tempdir().unwrap();
-    let inputs = dir.path().join("in");
-    std::fs::create_dir_all(inputs.join("nested")).unwrap();
-    let bundled = bundled_bvhs();
-    std::fs::copy(&bundled[0], inputs.join("a.bvh")).unwrap();
-    std::fs::copy(&bundled[1], inputs.join("nested/b.bvh")).unwrap();
-    std::fs::write(inputs.join("nested/not-a-clip.txt"), "ignored").unwrap();
-    let (_, bad, _) = bad_files().into_iter().nth(12).unwrap();
-    std::fs::write(inputs.join("bad.bvh"), bad).unwrap();
-    let extra = dir.path().join("extra.bvh");
-    std::fs::copy(&bundled[2], &extra).unwrap();
-    let out = dir.path().join("out");
-    let (ok, _, err) = resample(&[&inputs, &extra], &out, &["--fps", "25"]);
-    assert!(!ok, "a failed file makes the exit code non-zero");
-    let errors: Vec<&str> = err.lines().filter(|l| l.starts_with("error:")).collect();
-    assert_eq!(errors.len(), 1, "{err}");
-    let bad_path = inputs.join("bad.bvh").display().to_string();
-    assert!(
-        errors[0].starts_with(&format!("error: {bad_path}:21: ")),
-        "{err}"
-    );
-    assert!(err.contains("resampled 3 of 4 files, 1 failed"), "{err}");
-    assert!(!err.contains("panicked"), "{err}");
-    for made in ["a.bvh", "nested/b.bvh", "extra.bvh"] {
-        let info = info_json(&out.join(made));
-        assert_eq!(info["fps"].as_f64(), Some(25.0), "{made}");
-    }
-    assert!(!out.join("bad.bvh").exists());
-    assert_eq!(names_in(&out).len(), 3, "{:?}", names_in(&out));
-
-    // All good: exit 0 and the summary.
-    std::fs::remove_file(inputs.join("bad.bvh")).unwrap();
-    let out2 = dir.path().join("out2");
-    let (ok, _, err) = resample(&[&inputs], &out2, &["--fps", "25"]);
-    assert!(ok, "{err}");
-    assert!(err.contains("resampled 2 of 2 files, 0 failed"), "{err}");
 }

@@ -15,7 +15,7 @@ use serde_json::Value;
 
 mod common;
 use common::js::{js_dir, node, three_positions};
-use common::motionenc;
+use common::{assert_each_refused, motionenc};
 
 /// Every fixture, the bundled clips and a spread of Bandai clips.
 fn clips() -> Vec<PathBuf> {
@@ -232,32 +232,20 @@ fn a_curve_file_exports_its_decoded_motion() {
 
 #[test]
 fn export_rejects_what_it_cannot_write() {
-    let tmp = tempfile::tempdir().unwrap();
     let input = testdata::workspace_root().join("examples/data/m21-walk.bvh");
-    for (extra, message) in [
-        (vec!["-o", "x.fbx"], "unsupported output format"),
-        (
-            vec!["-o", "x.glb", "--scale=-2"],
-            "scale must be a positive",
-        ),
-        (
-            vec!["-o", "x.glb", "--fps", "0"],
-            "--fps must be a positive",
-        ),
-    ] {
-        let out = motionenc()
-            .current_dir(tmp.path())
-            .arg("export")
-            .arg(&input)
-            .args(&extra)
-            .output()
-            .unwrap();
-        assert!(!out.status.success());
-        let stderr = String::from_utf8_lossy(&out.stderr);
-        assert!(
-            stderr.starts_with("error: ") && stderr.contains(message),
-            "{stderr}"
-        );
-        assert_eq!(stderr.lines().count(), 1, "{stderr}");
-    }
+    assert_each_refused(
+        "export",
+        &input,
+        &[
+            (vec!["-o", "x.fbx"], "unsupported output format"),
+            (
+                vec!["-o", "x.glb", "--scale=-2"],
+                "scale must be a positive",
+            ),
+            (
+                vec!["-o", "x.glb", "--fps", "0"],
+                "--fps must be a positive",
+            ),
+        ],
+    );
 }

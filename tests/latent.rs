@@ -408,20 +408,27 @@ fn a_model_trained_on_a_folder_of_cmu_clips_serves_eval_inbetween_and_latents() 
     assert!(header.contains("'shape': (994, 4)"), "{header}");
 }
 
+/// `motionenc encode CLIP -o OUT --space SPACE --json`, asserting success: its report and
+/// what it said on stderr.
+fn encode_json(clip: &Path, out: &Path, space: &str) -> (serde_json::Value, String) {
+    let out = succeed(
+        motionenc()
+            .arg("encode")
+            .arg(clip)
+            .arg("-o")
+            .arg(out)
+            .args(["--space", space, "--json"]),
+    );
+    let report = serde_json::from_slice(&out.stdout).unwrap();
+    (report, String::from_utf8_lossy(&out.stderr).into_owned())
+}
+
 #[test]
 fn a_bandai_clip_encodes_in_latent_space_with_the_embedded_model_and_decodes_at_any_rate() {
     let dir = tempfile::tempdir().unwrap();
     let clip = example("bandai-raise-up-both-hands_active_033.bvh");
     let curves = dir.path().join("clip.mcurve");
-    let out = succeed(
-        motionenc()
-            .arg("encode")
-            .arg(&clip)
-            .arg("-o")
-            .arg(&curves)
-            .args(["--space", "latent", "--json"]),
-    );
-    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let (report, _) = encode_json(&clip, &curves, "latent");
     // The latent dims plus 4 global channels per frame.
     assert_eq!(report["fixed"]["dims"], LATENT + 4, "{report}");
     let mean = report["mean_joint_error_cm"].as_f64().unwrap();
@@ -434,15 +441,7 @@ fn a_bandai_clip_encodes_in_latent_space_with_the_embedded_model_and_decodes_at_
 
     // Joint space stays available, and is more accurate at a lower ratio.
     let joint = dir.path().join("joint.mcurve");
-    let out = succeed(
-        motionenc()
-            .arg("encode")
-            .arg(&clip)
-            .arg("-o")
-            .arg(&joint)
-            .args(["--space", "joint", "--json"]),
-    );
-    let joint_report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let (joint_report, _) = encode_json(&clip, &joint, "joint");
     assert!(joint_report["mean_joint_error_cm"].as_f64().unwrap() < mean);
 
     let decoded = dir.path().join("clip60.bvh");
@@ -547,15 +546,7 @@ fn latent_encode_keeps_poses_out_of_the_models_depth_in_joint_space() {
     let dir = tempfile::tempdir().unwrap();
     let bent = contorted(dir.path());
     let curves = dir.path().join("bent.mcurve");
-    let out = succeed(
-        motionenc()
-            .arg("encode")
-            .arg(&bent)
-            .arg("-o")
-            .arg(&curves)
-            .args(["--space", "latent", "--json"]),
-    );
-    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let (report, err) = encode_json(&bent, &curves, "latent");
     let error = report["model_error_cm"].as_f64().unwrap();
     assert!(error > motionenc_core::model::OUT_OF_DEPTH_CM, "{report}");
     assert!(
@@ -569,18 +560,9 @@ fn latent_encode_keeps_poses_out_of_the_models_depth_in_joint_space() {
         report["max_shell_error_cm"].as_f64().unwrap() <= 1.0,
         "{report}"
     );
-    let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(err.lines().count(), 1, "{err}");
     // The bundled clip itself is within the model's depth and stays latent.
-    let out = succeed(
-        motionenc()
-            .arg("encode")
-            .arg(example(BANDAI))
-            .arg("-o")
-            .arg(&curves)
-            .args(["--space", "latent", "--json"]),
-    );
-    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let (report, _) = encode_json(&example(BANDAI), &curves, "latent");
     assert!(report["fallback"].is_null(), "{report}");
     assert!(report["model_error_cm"].as_f64().unwrap() < 1.5, "{report}");
 }

@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 mod common;
-use common::{example, motionenc};
+use common::{assert_each_refused, example, motionenc};
 
 fn run(args: &[&std::ffi::OsStr]) {
     let out = motionenc().args(args).output().expect("run motionenc");
@@ -130,28 +130,19 @@ fn png_contact_sheet_decodes_at_the_asked_size() {
 
 #[test]
 fn render_refuses_bad_sizes_and_formats_with_one_error_line() {
-    let tmp = tempfile::tempdir().unwrap();
-    let input = example("m21-walk.bvh");
-    for (extra, message) in [
-        (vec!["-o", "x.jpg"], "unsupported picture format"),
-        (vec!["-o", "x.gif", "--size", "12x9000"], "out of range"),
-        (vec!["-o", "x.gif", "--size", "big"], "WIDTHxHEIGHT"),
-        (
-            vec!["-o", "x.gif", "--fps", "0"],
-            "--fps must be a positive",
-        ),
-    ] {
-        let out = motionenc()
-            .current_dir(tmp.path())
-            .arg("render")
-            .arg(&input)
-            .args(&extra)
-            .output()
-            .unwrap();
-        assert!(!out.status.success());
-        let stderr = String::from_utf8_lossy(&out.stderr);
-        assert!(stderr.contains(message), "{extra:?}: {stderr}");
-    }
+    assert_each_refused(
+        "render",
+        &example("m21-walk.bvh"),
+        &[
+            (vec!["-o", "x.jpg"], "unsupported picture format"),
+            (vec!["-o", "x.gif", "--size", "12x9000"], "out of range"),
+            (vec!["-o", "x.gif", "--size", "big"], "WIDTHxHEIGHT"),
+            (
+                vec!["-o", "x.gif", "--fps", "0"],
+                "--fps must be a positive",
+            ),
+        ],
+    );
 }
 
 /// A curve file of the bundled walk in the paper's fixed-shape windows (what `plot` draws),

@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use motionenc_testdata::{bandai_dir, bundled_bvhs, skip_unless};
+use motionenc_testdata::bundled_bvhs;
 
 mod common;
 use common::{assert_one_error, is_temp_name, motionenc, names_in, nested_bvh, Finished};
@@ -422,7 +422,26 @@ fn an_input_is_never_overwritten_however_the_output_names_it() {
             .args(["--fps", "10"]),
     );
     assert_one_error(&outcome, "refusing to overwrite the input");
+    // A batch whose output directory is the folder of its inputs.
+    let batch = dir.path().join("batch");
+    std::fs::create_dir(&batch).unwrap();
+    std::fs::copy(&input, batch.join("clip.bvh")).unwrap();
+    let outcome = run([
+        OsStr::new("resample"),
+        batch.as_os_str(),
+        OsStr::new("-o"),
+        batch.as_os_str(),
+        OsStr::new("--fps"),
+        OsStr::new("10"),
+    ]);
+    assert_ne!(outcome.code, 0);
+    assert!(
+        outcome.stderr.contains("refusing to overwrite the input"),
+        "{}",
+        outcome.stderr
+    );
     assert_eq!(std::fs::read(&input).unwrap(), before);
+    assert_eq!(std::fs::read(batch.join("clip.bvh")).unwrap(), before);
     assert!(names_in(dir.path()).iter().all(|n| !is_temp_name(n)));
 }
 
@@ -526,15 +545,24 @@ fn a_batch_finishes_every_good_file_and_reports_each_bad_one_once() {
     for (name, bytes, _) in &bad {
         std::fs::write(inputs.join(name), bytes).unwrap();
     }
+    // A file that is not a clip is passed over; a clip named beside the folder is one more.
+    std::fs::write(inputs.join("deeper/notes.txt"), "not a clip").unwrap();
+    let extra = dir.path().join("extra.bvh");
+    std::fs::copy(&bundled[0], &extra).unwrap();
+    good.push(String::from("extra.bvh"));
     let out = dir.path().join("out");
-    let outcome = run([
-        OsStr::new("resample"),
-        inputs.as_os_str(),
-        OsStr::new("-o"),
-        out.as_os_str(),
-        OsStr::new("--fps"),
-        OsStr::new("20"),
-    ]);
+    let resample_to = |out: &Path| {
+        run([
+            OsStr::new("resample"),
+            inputs.as_os_str(),
+            extra.as_os_str(),
+            OsStr::new("-o"),
+            out.as_os_str(),
+            OsStr::new("--fps"),
+            OsStr::new("20"),
+        ])
+    };
+    let outcome = resample_to(&out);
     assert_ne!(
         outcome.code, 0,
         "a failed file makes the exit code non-zero"
@@ -553,7 +581,7 @@ fn a_batch_finishes_every_good_file_and_reports_each_bad_one_once() {
     }
     assert_eq!(
         lines.last().copied(),
-        Some("resampled 9 of 13 files, 4 failed")
+        Some("resampled 10 of 14 files, 4 failed")
     );
     for name in &good {
         let bytes = std::fs::read(out.join(name)).unwrap();
@@ -562,7 +590,19 @@ fn a_batch_finishes_every_good_file_and_reports_each_bad_one_once() {
     for (name, _, _) in &bad {
         assert!(!out.join(name).exists(), "{name}");
     }
+    assert!(!out.join("deeper/notes.txt").exists());
     assert!(!outcome.stderr.contains("panicked"));
+
+    // Without the bad files: exit 0 and the same summary line.
+    for (name, _, _) in &bad {
+        std::fs::remove_file(inputs.join(name)).unwrap();
+    }
+    let outcome = resample_to(&dir.path().join("out2"));
+    assert_eq!(outcome.code, 0, "{outcome:?}");
+    assert_eq!(
+        outcome.stderr.lines().last(),
+        Some("resampled 10 of 10 files, 0 failed")
+    );
 }
 
 // ---------------------------------------------------------------------------------------
@@ -692,6 +732,33 @@ fn assert_refused_within(path: &Path, needle: &str, limit_kib: u64) {
     assert!(!out.exists());
 }
 
+/// Writes `bytes` as `DIR/NAME.mcurve`, then runs `info` and `decode` on it, asserting each
+/// fails with one error line containing `needle` within [`SMALL_INPUT_LIMIT_KIB`] of memory
+/// and that `decode` writes nothing.
+fn assert_mcurve_refused(dir: &Path, name: &str, bytes: &[u8], needle: &str) {
+    let path = dir.join(format!("{name}.mcurve"));
+    std::fs::write(&path, bytes).unwrap();
+    let out = dir.join(format!("{name}.bvh"));
+    for args in [
+        vec![OsStr::new("info"), path.as_os_str()],
+        vec![
+            OsStr::new("decode"),
+            path.as_os_str(),
+            OsStr::new("-o"),
+            out.as_os_str(),
+        ],
+    ] {
+        let outcome = run(&args);
+        assert_one_error(&outcome, needle);
+        assert!(
+            outcome.max_rss_kib < SMALL_INPUT_LIMIT_KIB,
+            "{args:?}: {} KiB",
+            outcome.max_rss_kib
+        );
+    }
+    assert!(!out.exists(), "{name}: output left behind");
+}
+
 #[test]
 fn bvh_claims_cost_no_memory() {
     let dir = tempfile::tempdir().unwrap();
@@ -756,40 +823,6 @@ fn deep_nesting_costs_memory_in_proportion_to_the_file() {
         outcome.max_rss_kib
     );
     assert!(is_complete_bvh(&std::fs::read(&out).unwrap()));
-}
-
-// ---------------------------------------------------------------------------------------
-// One hour of motion, for the measurements of docs/reliability.md (not run by default)
-// ---------------------------------------------------------------------------------------
-
-/// Writes one hour of 30 fps Bandai motion (108 000 frames, clips of one skeleton
-/// concatenated) to `$MOTIONENC_HOUR_BVH` or `target/tmp/one-hour.bvh`:
-/// `cargo test -p motionenc-cli --test reliability -- --ignored one_hour --nocapture`.
-#[test]
-#[ignore = "writes a 140 MB file; run on demand for the one-hour measurement"]
-fn one_hour_of_bandai_motion() {
-    let Some(dir) = skip_unless(bandai_dir(), "Bandai set") else {
-        return;
-    };
-    let mut clips: Vec<PathBuf> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "bvh"))
-        .collect();
-    clips.sort();
-    let frames = 30 * 3600;
-    let text = concatenate(&clips, frames);
-    let path = std::env::var_os("MOTIONENC_HOUR_BVH").map_or_else(
-        || Path::new(env!("CARGO_TARGET_TMPDIR")).join("one-hour.bvh"),
-        PathBuf::from,
-    );
-    std::fs::write(&path, &text).unwrap();
-    eprintln!(
-        "{}: {} frames, {} bytes",
-        path.display(),
-        declared(&text, "Frames:"),
-        text.len()
-    );
 }
 
 /// `.mcurve` bytes without the checks of `mcurve::to_bytes` (which refuses what these tests
@@ -874,27 +907,7 @@ fn mcurve_claims_cost_no_memory() {
         ),
     ];
     for (name, bytes, needle) in cases {
-        let path = dir.path().join(format!("{name}.mcurve"));
-        std::fs::write(&path, bytes).unwrap();
-        let out = dir.path().join(format!("{name}.bvh"));
-        for args in [
-            vec![OsStr::new("info"), path.as_os_str()],
-            vec![
-                OsStr::new("decode"),
-                path.as_os_str(),
-                OsStr::new("-o"),
-                out.as_os_str(),
-            ],
-        ] {
-            let outcome = run(&args);
-            assert_one_error(&outcome, needle);
-            assert!(
-                outcome.max_rss_kib < SMALL_INPUT_LIMIT_KIB,
-                "{args:?}: {} KiB",
-                outcome.max_rss_kib
-            );
-        }
-        assert!(!out.exists());
+        assert_mcurve_refused(dir.path(), name, &bytes, needle);
     }
 }
 
@@ -1078,21 +1091,7 @@ fn every_cut_and_every_flipped_byte_of_a_real_track_file_is_an_error() {
         ),
     ];
     for (name, bad, needle) in cases {
-        let path = dir.path().join(format!("{name}.mcurve"));
-        std::fs::write(&path, bad).unwrap();
-        let out = dir.path().join(format!("{name}.bvh"));
-        for args in [
-            vec![OsStr::new("info"), path.as_os_str()],
-            vec![
-                OsStr::new("decode"),
-                path.as_os_str(),
-                OsStr::new("-o"),
-                out.as_os_str(),
-            ],
-        ] {
-            assert_one_error(&run(&args), needle);
-        }
-        assert!(!out.exists(), "{name}: output left behind");
+        assert_mcurve_refused(dir.path(), name, &bad, needle);
     }
 }
 
@@ -1170,26 +1169,6 @@ fn track_file_claims_cost_no_memory() {
         ("per-frame-2^40", track_file_claiming(&per_frame, 1 << 40)),
     ];
     for (name, bytes) in cases {
-        let path = dir.path().join(format!("{name}.mcurve"));
-        std::fs::write(&path, bytes).unwrap();
-        let out = dir.path().join(format!("{name}.bvh"));
-        for args in [
-            vec![OsStr::new("info"), path.as_os_str()],
-            vec![
-                OsStr::new("decode"),
-                path.as_os_str(),
-                OsStr::new("-o"),
-                out.as_os_str(),
-            ],
-        ] {
-            let outcome = run(&args);
-            assert_one_error(&outcome, &format!("{name}.mcurve"));
-            assert!(
-                outcome.max_rss_kib < SMALL_INPUT_LIMIT_KIB,
-                "{args:?}: {} KiB",
-                outcome.max_rss_kib
-            );
-        }
-        assert!(!out.exists());
+        assert_mcurve_refused(dir.path(), name, &bytes, &format!("{name}.mcurve"));
     }
 }

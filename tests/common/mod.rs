@@ -88,6 +88,36 @@ pub fn assert_one_error(run: &impl Finished, needle: &str) {
     assert!(!err.contains("panicked"), "{err}");
 }
 
+/// Runs `command INPUT ARGS...` for each `(ARGS, needle)` of `cases` in a fresh working
+/// directory, asserting each fails with one `error:` line, containing its needle (a usage
+/// error may add clap's hint to `--help` after it), and writes nothing there.
+pub fn assert_each_refused(command: &str, input: &Path, cases: &[(Vec<&str>, &str)]) {
+    let dir = tempfile::tempdir().expect("a temporary directory");
+    for (args, needle) in cases {
+        let out = motionenc()
+            .current_dir(dir.path())
+            .arg(command)
+            .arg(input)
+            .args(args)
+            .output()
+            .expect("runs the binary");
+        let err = stderr(&out);
+        assert!(
+            !out.status.success() && !err.contains("panicked"),
+            "{args:?}: {err}"
+        );
+        let errors: Vec<&str> = err.lines().filter(|l| l.starts_with("error: ")).collect();
+        assert!(
+            errors.len() == 1 && errors[0].contains(needle),
+            "{args:?}: {err}"
+        );
+        assert!(
+            names_in(dir.path()).is_empty(),
+            "{args:?}: output left behind"
+        );
+    }
+}
+
 /// A clip bundled in `examples/data`.
 pub fn example(name: &str) -> PathBuf {
     motionenc_testdata::workspace_root()
