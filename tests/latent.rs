@@ -171,7 +171,7 @@ fn eval_prints_every_row_as_json() {
         let names: Vec<_> = rows.iter().map(|r| r["method"].as_str().unwrap()).collect();
         assert_eq!(
             names,
-            ["lerp", "bezier4", "sine3", "sine6", "slerp", "hermite"]
+            ["lerp", "bezier4", "sine3", "sine6", "slerp", "hermite", "default"]
         );
         for row in rows.iter().chain(recon["rows"].as_array().unwrap()) {
             assert!(
@@ -503,11 +503,14 @@ fn inbetween_says_which_method_it_used_and_why() {
         inbetween(&example(BANDAI), &["--from", "10", "--to", "40"]),
         ""
     );
-    // A short gap: the joint Hermite, in one line that says why.
+    // A short gap with room for stretches like it after the span: the method closest on
+    // them (the joint Hermite), in one line that says so.
     let note = inbetween(&example(BANDAI), &["--from", "10", "--to", "20"]);
     assert_eq!(note.lines().count(), 1, "{note}");
     assert!(
-        note.contains("joint Hermite") && note.contains("gap of 10 frames"),
+        note.contains("hermite: closest on 3 stretches of this clip's own motion")
+            && note.contains("10-frame gap")
+            && note.contains("against bezier"),
         "{note}"
     );
     let made = bvh::read(&out).unwrap();

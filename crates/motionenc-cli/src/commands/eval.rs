@@ -136,6 +136,16 @@ fn not_trained(out: &Table1) -> String {
     )
 }
 
+/// What the default row picked over a table's windows: `bezier4 120, hermite 36`.
+fn picked(t: &Table) -> String {
+    let counts: Vec<String> = t
+        .default_picked
+        .iter()
+        .map(|(method, n)| format!("{method} {n}"))
+        .collect();
+    counts.join(", ")
+}
+
 /// The tables as aligned text.
 fn text(out: &Table1) -> String {
     let mut s = format!(
@@ -168,6 +178,13 @@ fn text(out: &Table1) -> String {
                 cell(r.mpjpe_cm, 10),
                 cell(r.max_joint_error_cm, 10),
                 cell(r.rotation_error_deg, 10)
+            );
+        }
+        if !t.default_picked.is_empty() {
+            s += &format!(
+                "  (default picked: {})
+",
+                picked(t)
             );
         }
     };
@@ -228,5 +245,13 @@ fn markdown(out: &Table1) -> String {
         }
         s += " |\n";
     }
+    let picks: Vec<String> = gens
+        .iter()
+        .map(|g| format!("gap {}: {}", g.gap.unwrap_or_default(), picked(g)))
+        .collect();
+    s += &format!(
+        "\n`default` is what `motionenc inbetween` picks, by rehearsing its candidates on the clip's own frames outside each span ({}).\n",
+        picks.join("; ")
+    );
     s
 }

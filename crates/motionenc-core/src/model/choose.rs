@@ -1,10 +1,15 @@
 //! Which in-between method runs, and at which times: what `motionenc inbetween` does by
 //! default, for any caller that wants the same.
 //!
-//! [`choose_method`] keeps an explicit method (warning when the measurements say it loses)
-//! and otherwise takes the generator for keys within the model's depth and gaps of a window
-//! or more, a joint-space method else; it says why in one line whenever the motion is not
-//! the plain default. [`span_times`] divides the span between the keys into whole frames.
+//! [`choose_method`] keeps an explicit method (warning when the measurements say it loses).
+//! Otherwise it rehearses: it makes the same gap's in-between with each candidate (the
+//! generator, when the keys are within the model's depth; the joint Hermite; joint SLERP) on
+//! stretches of the clip's own motion outside the span being replaced, and takes the one that
+//! came closest there. A model is only as good as the motion it learnt, and the clip around a
+//! gap is the best evidence of what the motion in it is like. Where the clip has no such
+//! stretch, or a key has no frame beside it, a fixed rule measured on held-out clips decides:
+//! the generator for gaps of a window or more, a joint-space method else. Either way it says
+//! in one line which method and why. [`span_times`] divides the span into whole frames.
 //!
 //! ```
 //! use motionenc_core::model::{choose_method, span_times, Method, PoseModel, Rate};
@@ -13,7 +18,8 @@
 //! let clip = bvh::read("../../examples/data/bandai-raise-up-both-hands_active_033.bvh")?;
 //! let model = PoseModel::embedded()?;
 //! let choice = choose_method(model, &clip, 10, 20, None)?;
-//! assert_eq!(choice.method, Method::Hermite); // a gap under the model's window
+//! // The Hermite came closest on the clip's own stretches of a 10-frame gap, and it says so.
+//! assert_eq!(choice.method, Method::Hermite);
 //! println!("{}", choice.note.unwrap_or_default());
 //! let times = span_times(&clip, 10, 20, Rate::Frames(21))?;
 //! assert_eq!(times.len(), 21);
@@ -21,13 +27,25 @@
 //! ```
 
 use super::inbetween::check_keys;
-use super::{InbetweenError, Method, PoseModel, OUT_OF_DEPTH_CM};
+use super::{inbetween, InbetweenError, Method, PoseModel, OUT_OF_DEPTH_CM};
 use crate::clip::Clip;
+use crate::fk::world_positions;
+use crate::rotation::rotation_angle_deg;
 use crate::timeline::Timeline;
 
 /// The generator the default picks for keys within the model's depth and gaps of a window or
 /// more: the best of the three there on held-out clips (`motionenc eval`, `MODEL.md`).
 const GENERATOR: Method = Method::Bezier;
+
+/// The most stretches of the clip's own motion a default choice is rehearsed on (the nearest
+/// to the gap, alternately before and after it): enough to outvote one odd stretch, few
+/// enough to cost little beside the in-between itself.
+const REHEARSALS: usize = 4;
+
+/// The share of its rehearsal score the generator is let off: a few stretches are noisy
+/// evidence, and on motion like its training data the generator is the better choice more
+/// often than they show (chosen on the validation sets of `MODEL.md`, not on held-out clips).
+const GENERATOR_CREDIT: f64 = 0.2;
 
 /// The method an in-betweening runs, and what a user should hear about it.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -46,13 +64,16 @@ fn uses_velocities(method: Method) -> bool {
 
 /// The method for the keys `from` and `to` of `clip`, `requested` or the default.
 ///
-/// By default: the Bezier generator when both keys are within the model's depth and the gap
-/// is at least the model's window; otherwise a joint-space method, the Hermite for gaps under the
-/// window when both keys have a frame beside them (on held-out styles it beat SLERP and every
-/// generator at a gap of 10 frames, and overshoots at 30 and 60; `MODEL.md`), SLERP else. An
-/// explicit method is kept, with a note when the measurements say it loses. A key without a
-/// frame beside it (the clip's first or last frame) has its velocity taken as zero, which is
-/// noted too.
+/// By default, when both keys have a frame beside them and the clip has stretches of the same
+/// gap outside the span: the candidate closest on those stretches (the Bezier generator, when
+/// the clip is of the model's skeleton and its keys within the model's depth; the joint
+/// Hermite; joint SLERP). Otherwise the rule: the Bezier generator when both keys are within
+/// the model's depth and the gap is at least the model's window; else a joint-space method,
+/// the Hermite for gaps under the window when both keys have a frame beside them (on held-out
+/// styles it beat SLERP and every generator at a gap of 10 frames, and overshoots at 30 and
+/// 60; `MODEL.md`), SLERP else. An explicit method is kept, with a note when the measurements
+/// say it loses. A key without a frame beside it (the clip's first or last frame) has its
+/// velocity taken as zero, which is noted too.
 pub fn choose_method(
     model: &PoseModel,
     clip: &Clip,
@@ -76,33 +97,54 @@ pub fn choose_method(
     let still =
         || format!("the key at frame {key} has no frame {side} it: its velocity is taken as zero");
     let velocity_note = |m: Method| (!beside && uses_velocities(m)).then(still);
-    let why = if matches!(requested, Some(Method::Slerp | Method::Hermite)) {
-        None
-    } else if model.check_skeleton(clip.skeleton()).is_err() {
-        // An explicit model method then fails with the mismatch.
-        requested
-            .is_none()
-            .then(|| "the clip's skeleton is not the model's".to_string())
-    } else {
+    let fits = model.check_skeleton(clip.skeleton()).is_ok();
+    // How far the keys are from what the model reproduces, where it can say.
+    let depth = if fits && !matches!(requested, Some(Method::Slerp | Method::Hermite)) {
         let mut worst: f64 = 0.0;
         for f in [from, to] {
             worst = worst.max(model.depth_error_cm(&clip.slice(f..f + 1))?);
         }
-        if worst > OUT_OF_DEPTH_CM {
-            Some(format!(
-                "the key poses are up to {worst:.2} cm from what the model reproduces (beyond {OUT_OF_DEPTH_CM} cm, docs/model.md)"
-            ))
-        } else if gap < window && beside {
-            Some(format!(
-                "at a gap of {gap} frames (under {window}) the joint Hermite measured closer to the true joint positions than the generators on motion unlike the training data (MODEL.md)"
-            ))
-        } else if gap < window {
-            Some(format!(
-                "at a gap of {gap} frames (under {window}) the generators are measured only with a frame beside each key, and the key at frame {key} has none {side} it (MODEL.md)"
-            ))
-        } else {
-            None
+        Some(worst)
+    } else {
+        None
+    };
+    let out_of_depth = depth.filter(|&worst| worst > OUT_OF_DEPTH_CM);
+    let trained = GENERATOR
+        .generator()
+        .is_some_and(|k| model.generator(k).is_some());
+    if requested.is_none() && beside {
+        let generator = fits && out_of_depth.is_none() && trained;
+        let candidates: Vec<Method> = [GENERATOR, Method::Hermite, Method::Slerp]
+            .into_iter()
+            .filter(|&m| m != GENERATOR || generator)
+            .collect();
+        if let Some(choice) = rehearse(model, clip, from, to, &candidates)? {
+            return Ok(choice);
         }
+    }
+    let why = if matches!(requested, Some(Method::Slerp | Method::Hermite)) {
+        None
+    } else if !fits {
+        // An explicit model method then fails with the mismatch.
+        requested
+            .is_none()
+            .then(|| "the clip's skeleton is not the model's".to_string())
+    } else if requested.is_none() && !trained {
+        Some("the model has no generator of that kind".to_string())
+    } else if let Some(worst) = out_of_depth {
+        Some(format!(
+            "the key poses are up to {worst:.2} cm from what the model reproduces (beyond {OUT_OF_DEPTH_CM} cm, docs/model.md)"
+        ))
+    } else if gap < window && beside {
+        Some(format!(
+            "at a gap of {gap} frames (under {window}) the joint Hermite measured closer to the true joint positions than the generators on motion unlike the training data (MODEL.md)"
+        ))
+    } else if gap < window {
+        Some(format!(
+            "at a gap of {gap} frames (under {window}) the generators are measured only with a frame beside each key, and the key at frame {key} has none {side} it (MODEL.md)"
+        ))
+    } else {
+        None
     };
     let (method, note) = match (requested, why) {
         (Some(m), None) => (m, velocity_note(m)),
@@ -123,6 +165,114 @@ pub fn choose_method(
         ),
     };
     Ok(Choice { method, note })
+}
+
+/// The key pairs `(a, a + gap)` of stretches of a clip of `frames` frames that have a frame
+/// beside each key and lie outside the frames strictly between `from` and `to` (what an
+/// in-between replaces), nearest to that span first, alternately before and after it.
+fn rehearsal_keys(frames: usize, from: usize, to: usize) -> Vec<(usize, usize)> {
+    let gap = to - from;
+    // Before: the last key's neighbour at `from` or earlier, the first key's at frame 0 or later.
+    let before = (0..)
+        .map(move |k| from.checked_sub(1 + k * gap))
+        .take_while(move |b| b.is_some_and(|b| b >= gap + 1))
+        .map(move |b| b.map(|b| (b - gap, b)));
+    // After: the first key's neighbour at `to` or later, the last key's inside the clip.
+    let after = (0..)
+        .map(move |k| to + 1 + k * gap)
+        .take_while(move |&a| a + gap + 1 < frames)
+        .map(move |a| Some((a, a + gap)));
+    let (mut before, mut after) = (before.flatten().peekable(), after.flatten().peekable());
+    let mut keys = Vec::new();
+    while keys.len() < REHEARSALS && (before.peek().is_some() || after.peek().is_some()) {
+        keys.extend(before.next());
+        if keys.len() < REHEARSALS {
+            keys.extend(after.next());
+        }
+    }
+    keys
+}
+
+/// Errors of an in-between against the truth it replaced: the summed world-position distance
+/// and the summed squared local rotation angle (radians) over every frame and joint.
+fn errors(made: &Clip, truth: &Clip) -> (f64, f64) {
+    let skeleton = truth.skeleton();
+    let (mut position, mut angle) = (0.0, 0.0);
+    for f in 0..truth.frames() {
+        let a = world_positions(skeleton, made.rotations(f), made.translations(f));
+        let b = world_positions(skeleton, truth.rotations(f), truth.translations(f));
+        position += a.iter().zip(&b).map(|(p, q)| p.distance(*q)).sum::<f64>();
+        angle += made
+            .rotations(f)
+            .iter()
+            .zip(truth.rotations(f))
+            .map(|(p, q)| rotation_angle_deg(*p, *q).to_radians().powi(2))
+            .sum::<f64>();
+    }
+    (position, angle)
+}
+
+/// The candidate that came closest on the clip's own stretches of the same gap, judged by
+/// joint positions and joint angles together (each relative to the best candidate's, so
+/// neither unit outweighs the other; the generator's with [`GENERATOR_CREDIT`]); `None` when
+/// the clip has no such stretch.
+fn rehearse(
+    model: &PoseModel,
+    clip: &Clip,
+    from: usize,
+    to: usize,
+    candidates: &[Method],
+) -> Result<Option<Choice>, InbetweenError> {
+    let keys = rehearsal_keys(clip.frames(), from, to);
+    if keys.is_empty() || candidates.len() < 2 {
+        return Ok(None);
+    }
+    let mut totals = vec![(0.0, 0.0); candidates.len()];
+    let mut frames = 0;
+    for &(a, b) in &keys {
+        let truth = clip.slice(a..b + 1);
+        frames += truth.frames() * clip.skeleton().len();
+        for (total, &method) in totals.iter_mut().zip(candidates) {
+            let made = inbetween(model, clip, a, b, method, truth.timeline().clone(), None)?;
+            let (p, q) = errors(&made, &truth);
+            *total = (total.0 + p, total.1 + q);
+        }
+    }
+    let best = |pick: fn(&(f64, f64)) -> f64| totals.iter().map(pick).fold(f64::INFINITY, f64::min);
+    let (best_position, best_angle) = (best(|t| t.0), best(|t| t.1));
+    let relative = |x: f64, best: f64| (x + 1e-12) / (best + 1e-12);
+    let score = |i: usize| {
+        let t = &totals[i];
+        let s = relative(t.0, best_position) + relative(t.1, best_angle);
+        if candidates[i].generator().is_some() {
+            s * (1.0 - GENERATOR_CREDIT)
+        } else {
+            s
+        }
+    };
+    let k = (0..totals.len())
+        .min_by(|&i, &j| score(i).total_cmp(&score(j)))
+        .expect("candidates");
+    let cm = crate::units::cm_per_unit(clip.skeleton()) / frames as f64;
+    let others: Vec<String> = candidates
+        .iter()
+        .zip(&totals)
+        .filter(|(m, _)| **m != candidates[k])
+        .map(|(m, t)| format!("{m} {:.2}", t.0 * cm))
+        .collect();
+    let note = format!(
+        "{}: closest on {} stretches of this clip's own motion with the same {}-frame gap \
+         (mean joint error {:.2} cm against {})",
+        candidates[k],
+        keys.len(),
+        to - from,
+        totals[k].0 * cm,
+        others.join(", ")
+    );
+    Ok(Some(Choice {
+        method: candidates[k],
+        note: Some(note),
+    }))
 }
 
 /// How many frames an in-betweening makes over its span.
@@ -186,9 +336,9 @@ mod tests {
     }
 
     /// On a Bandai clip (the model's skeleton, 54 frames, the model's window 30): the
-    /// generator for a gap of a window, the Hermite under it, SLERP when a short gap's key has
-    /// no frame beside it; an explicit generator is kept with the reason it loses; another
-    /// skeleton gets SLERP or the Hermite, saying why.
+    /// generator for a gap of a window with no room to rehearse, the rehearsal's pick under
+    /// it, SLERP when a short gap's key has no frame beside it; an explicit generator is kept
+    /// with the reason it loses; another skeleton gets SLERP or the Hermite, saying why.
     #[cfg(feature = "bvh")]
     #[test]
     fn the_default_follows_the_gap_the_neighbours_and_the_skeleton() {
@@ -202,12 +352,18 @@ mod tests {
                 note: None
             }
         );
+        // Room for stretches of a 10-frame gap after the span: rehearsed there.
         let short = choose(10, 20, None);
         assert_eq!(short.method, Method::Hermite);
-        assert!(short
-            .note
-            .unwrap()
-            .starts_with("joint Hermite, not bezier: at a gap of 10"));
+        let note = short.note.unwrap();
+        assert!(
+            note.starts_with(
+                "hermite: closest on 3 stretches of this clip's own motion with the same \
+                 10-frame gap (mean joint error"
+            ) && note.contains("against bezier")
+                && note.contains("slerp"),
+            "{note}"
+        );
         let first = choose(0, 20, None);
         assert_eq!(first.method, Method::Slerp);
         assert!(first
@@ -232,15 +388,22 @@ mod tests {
             Err(InbetweenError::BadFrames { .. })
         ));
 
+        // Another skeleton: the joint-space methods rehearsed where there is room, the rule
+        // where there is none (a 162-frame clip has no 60-frame stretch beside frames 50-110).
         let walk = clip("m21-walk.bvh");
         let other = choose_method(model, &walk, 10, 40, None).unwrap();
+        assert_eq!(other.method, Method::Hermite);
+        let note = other.note.unwrap();
+        assert!(
+            note.contains("against slerp") && !note.contains("bezier"),
+            "{note}"
+        );
+        let other = choose_method(model, &walk, 50, 110, None).unwrap();
         assert_eq!(other.method, Method::Slerp);
         assert_eq!(
             other.note.as_deref(),
             Some("joint SLERP, not bezier: the clip's skeleton is not the model's")
         );
-        let other = choose_method(model, &walk, 10, 20, None).unwrap();
-        assert_eq!(other.method, Method::Hermite);
     }
 
     #[cfg(feature = "bvh")]
@@ -266,6 +429,40 @@ mod tests {
             span_times(&bandai, 10, 40, Rate::Fps(-1.0)),
             Err(InbetweenError::BadRate(_))
         ));
+    }
+
+    /// Rehearsal stretches never touch the frames between the keys (what the in-between
+    /// replaces, unknown to it), each has a frame beside both its keys inside the clip, and
+    /// the nearest come first, alternately before and after.
+    #[test]
+    fn rehearsals_keep_out_of_the_span_they_stand_for() {
+        assert_eq!(
+            rehearsal_keys(200, 100, 130),
+            [(69, 99), (131, 161), (39, 69), (161, 191)]
+        );
+        assert_eq!(
+            rehearsal_keys(200, 40, 50),
+            [(29, 39), (51, 61), (19, 29), (61, 71)]
+        );
+        // Room after the span only; and no room at all.
+        assert_eq!(rehearsal_keys(54, 10, 20), [(21, 31), (31, 41), (41, 51)]);
+        assert!(rehearsal_keys(54, 10, 40).is_empty());
+        for frames in [40, 97, 200] {
+            for (from, to) in [(1, 11), (30, 60), (5, 35), (60, 70)] {
+                if to >= frames {
+                    continue;
+                }
+                for (a, b) in rehearsal_keys(frames, from, to) {
+                    assert_eq!(b - a, to - from);
+                    assert!(a >= 1 && b + 1 < frames, "{frames} {from} {to}: {a} {b}");
+                    assert!(b < from || a > to, "{frames} {from} {to}: {a} {b}");
+                    assert!(
+                        b + 1 <= from || a - 1 >= to,
+                        "{frames} {from} {to}: {a} {b}"
+                    );
+                }
+            }
+        }
     }
 
     #[test]

@@ -10,11 +10,15 @@
 //!   from key to key, with a frame beside each key (which the generators and the Hermite use
 //!   for the keys' velocities): latent LERP, the Bezier, sine-3 and sine-6 generators (their
 //!   mean curves), joint-space SLERP and the joint-space Hermite, each exactly as
-//!   [`crate::model::inbetween`] makes it. Neighbouring spans share a key, as a chain of
-//!   in-betweens would.
+//!   [`crate::model::inbetween`] makes it, and the method `motionenc inbetween` picks by
+//!   default ([`crate::model::choose_method`], given the whole clip but the frames between
+//!   the keys: it rehearses on the clip's other frames). Neighbouring spans share a key, as a
+//!   chain of in-betweens would.
 //!
 //! The scores are [`Scores`], with the true global part everywhere. A clip shorter than a
 //! table's windows is listed as skipped for that table.
+
+use std::collections::BTreeMap;
 
 use serde::Serialize;
 use thiserror::Error;
@@ -23,7 +27,11 @@ use super::Scores;
 use crate::clip::Clip;
 use crate::curve::{Curve, Encoding};
 use crate::fit::{fit_piecewise, FitError};
-use crate::model::{inbetween, InbetweenError, Method, PoseModel, SkeletonMismatch};
+use crate::model::{choose_method, inbetween, InbetweenError, Method, PoseModel, SkeletonMismatch};
+
+/// The generation row of the method `motionenc inbetween` picks by default, after
+/// [`Method::ALL`]'s rows.
+const DEFAULT_ROW: &str = "default";
 
 /// The fewest frames from key to key: a gap needs a frame between its keys to generate.
 pub const MIN_GAP: usize = 2;
@@ -130,13 +138,15 @@ impl Protocol {
 }
 
 /// Running scores of one clip or of many: the reconstruction rows, then per gap the
-/// generation rows (in [`Method::ALL`]'s order), with the clips too short for each table.
+/// generation rows (in [`Method::ALL`]'s order, then the default's), with the clips too short
+/// for each table and how often the default picked each method.
 #[derive(Clone, Debug, Default)]
 pub struct Tally {
     recon: Vec<Scores>,
     recon_skipped: Vec<String>,
     generation: Vec<Vec<Scores>>,
     generation_skipped: Vec<Vec<String>>,
+    picked: Vec<BTreeMap<&'static str, usize>>,
 }
 
 impl Tally {
@@ -147,8 +157,9 @@ impl Tally {
         Tally {
             recon: vec![Scores::default(); RECONSTRUCTION.len()],
             recon_skipped: Vec::new(),
-            generation: vec![vec![Scores::default(); Method::ALL.len()]; gaps],
+            generation: vec![vec![Scores::default(); Method::ALL.len() + 1]; gaps],
             generation_skipped: vec![Vec::new(); gaps],
+            picked: vec![BTreeMap::new(); gaps],
         }
     }
 
@@ -172,8 +183,13 @@ impl Tally {
             if clip.frames() < gap + 3 {
                 tally.generation_skipped[g].push(name.to_string());
             }
-            for w in windows(clip, gap + 3, gap) {
-                merge_rows(&mut tally.generation[g], &generation(model, &w)?);
+            for start in starts(clip, gap + 3, gap) {
+                let w = clip.slice(start..start + gap + 3);
+                let mut rows = generation(model, &w)?;
+                let (s, picked) = default_choice(model, clip, start + 1, start + 1 + gap)?;
+                rows.push(s);
+                merge_rows(&mut tally.generation[g], &rows);
+                *tally.picked[g].entry(method_name(picked)).or_default() += 1;
             }
         }
         Ok(tally)
@@ -192,6 +208,11 @@ impl Tally {
             .zip(other.generation_skipped)
         {
             a.extend(b);
+        }
+        for (a, b) in self.picked.iter_mut().zip(other.picked) {
+            for (method, n) in b {
+                *a.entry(method).or_default() += n;
+            }
         }
     }
 
@@ -223,6 +244,7 @@ impl Tally {
             sequences: rows.first().map_or(0, |r| r.sequences),
             skipped_clips: skipped.to_vec(),
             rows,
+            default_picked: BTreeMap::new(),
         };
         let recon = RECONSTRUCTION
             .iter()
@@ -241,14 +263,18 @@ impl Tally {
             .iter()
             .zip(&self.generation)
             .zip(&self.generation_skipped)
-            .map(|((&gap, rows), skipped)| {
-                let rows = Method::ALL
+            .zip(&self.picked)
+            .map(|(((&gap, rows), skipped), picked)| {
+                let mut named: Vec<Row> = Method::ALL
                     .iter()
                     .zip(rows)
                     .filter(|(m, _)| trained(m))
                     .map(|(m, s)| Row::new(method_name(*m), s, cm))
                     .collect();
-                table(Some(gap), gap + 1, rows, skipped)
+                named.push(Row::new(DEFAULT_ROW, &rows[Method::ALL.len()], cm));
+                let mut t = table(Some(gap), gap + 1, named, skipped);
+                t.default_picked = picked.clone();
+                t
             })
             .collect();
         Ok(Table1 {
@@ -287,6 +313,9 @@ pub struct Table {
     pub sequences: usize,
     pub skipped_clips: Vec<String>,
     pub rows: Vec<Row>,
+    /// Generation: how many of the windows the default row's method picked, by method.
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub default_picked: BTreeMap<&'static str, usize>,
 }
 
 /// One method's scores, `None` where it scored nothing (no window of the table's length).
@@ -325,12 +354,42 @@ fn merge_rows(into: &mut [Scores], from: &[Scores]) {
     into.iter_mut().zip(from).for_each(|(a, b)| a.merge(b));
 }
 
-/// Windows of `len` frames of a clip starting every `step` frames.
-fn windows(clip: &Clip, len: usize, step: usize) -> impl Iterator<Item = Clip> + '_ {
+/// The first frames of windows of `len` frames of a clip, one every `step` frames.
+fn starts(clip: &Clip, len: usize, step: usize) -> impl Iterator<Item = usize> {
+    let frames = clip.frames();
     (0..)
         .map(move |k| k * step)
-        .take_while(move |start| start + len <= clip.frames())
-        .map(move |start| clip.slice(start..start + len))
+        .take_while(move |start| start + len <= frames)
+}
+
+/// Windows of `len` frames of a clip starting every `step` frames.
+fn windows(clip: &Clip, len: usize, step: usize) -> impl Iterator<Item = Clip> + '_ {
+    starts(clip, len, step).map(move |start| clip.slice(start..start + len))
+}
+
+/// The score of the default in-between from key `from` to key `to` of `clip`, and the method
+/// it picked: chosen as `motionenc inbetween` chooses, from the frames outside the keys' span.
+fn default_choice(
+    model: &PoseModel,
+    clip: &Clip,
+    from: usize,
+    to: usize,
+) -> Result<(Scores, Method), EvalError> {
+    let method = choose_method(model, clip, from, to, None)?.method;
+    let truth = clip.slice(from..to + 1);
+    let made = inbetween(
+        model,
+        clip,
+        from,
+        to,
+        method,
+        truth.timeline().clone(),
+        None,
+    )?;
+    let (_, body) = model.layout.split_clip(&made);
+    let mut s = Scores::default();
+    s.add_window(&model.layout, &truth, &body);
+    Ok((s, method))
 }
 
 /// Reconstruction scores of one window, a row per entry of [`RECONSTRUCTION`].
@@ -454,7 +513,7 @@ mod tests {
 
     /// On a 54-frame Bandai clip with the defaults: one reconstruction window, generation at
     /// gaps 10 and 30, the clip listed as too short for gap 60, every row of the embedded
-    /// model filled where there were windows.
+    /// model and the default's filled where there were windows.
     #[cfg(feature = "bvh")]
     #[test]
     fn a_short_clip_fills_the_tables_it_is_long_enough_for() {
@@ -474,6 +533,11 @@ mod tests {
         assert!(t.generation[0].rows.iter().all(|r| r.mpjpe_cm.is_some()));
         assert!(t.generation[2].rows.iter().all(|r| r.mpjpe_cm.is_none()));
         assert!(t.not_trained.is_empty());
+        // The default's row comes last, and says what it picked for every window.
+        for (g, n) in t.generation.iter().zip([5, 1, 0]) {
+            assert_eq!(g.rows.last().map(|r| r.method), Some(DEFAULT_ROW));
+            assert_eq!(g.default_picked.values().sum::<usize>(), n);
+        }
         // A model without the sine generators has no rows for them, and names them.
         let mut fewer = model.clone();
         fewer
