@@ -184,6 +184,59 @@ fn eval_prints_every_row_as_json() {
     assert!(generation[2]["rows"][0]["mpjpe_cm"].is_null());
 }
 
+/// On clips of a style the embedded model never saw (dataset-1's `proud` takes), the default
+/// in-between is at least as close to the truth as the better of joint SLERP and the joint
+/// Hermite at every gap, in joint angles and in joint positions (2% tolerance), and its
+/// table says what it picked for every window.
+#[test]
+fn the_default_inbetween_is_never_worse_than_the_classical_methods_on_unseen_styles() {
+    let Some(dir) = motionenc_testdata::skip_unless(
+        motionenc_testdata::bandai1_dir(),
+        "Bandai dataset-1 subset",
+    ) else {
+        return;
+    };
+    let proud: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| {
+            p.to_string_lossy().contains("_proud_") && p.extension().is_some_and(|e| e == "bvh")
+        })
+        .collect();
+    assert!(proud.len() >= 10, "{proud:?}");
+    let out = succeed(motionenc().args(["eval", "--json", "--data"]).args(&proud));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for table in v["generation"].as_array().unwrap() {
+        let row = |name: &str| {
+            table["rows"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .find(|r| r["method"] == name)
+                .unwrap_or_else(|| panic!("no {name} row: {table}"))
+                .clone()
+        };
+        let (default, slerp, hermite) = (row("default"), row("slerp"), row("hermite"));
+        for metric in ["joint_angle_mse_per_sequence", "mpjpe_cm"] {
+            let of = |r: &serde_json::Value| r[metric].as_f64().unwrap();
+            let classical = of(&slerp).min(of(&hermite));
+            assert!(
+                of(&default) <= 1.02 * classical,
+                "gap {}: {metric} {} against {classical}",
+                table["gap"],
+                of(&default)
+            );
+        }
+        let picked: u64 = table["default_picked"]
+            .as_object()
+            .unwrap()
+            .values()
+            .map(|n| n.as_u64().unwrap())
+            .sum();
+        assert_eq!(picked, table["sequences"].as_u64().unwrap(), "{table}");
+    }
+}
+
 #[test]
 fn eval_says_what_it_cannot_score() {
     // No validation take: the error names --all.
