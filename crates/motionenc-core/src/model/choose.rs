@@ -175,7 +175,7 @@ fn rehearsal_keys(frames: usize, from: usize, to: usize) -> Vec<(usize, usize)> 
     // Before: the last key's neighbour at `from` or earlier, the first key's at frame 0 or later.
     let before = (0..)
         .map(move |k| from.checked_sub(1 + k * gap))
-        .take_while(move |b| b.is_some_and(|b| b >= gap + 1))
+        .take_while(move |b| b.is_some_and(|b| b > gap))
         .map(move |b| b.map(|b| (b - gap, b)));
     // After: the first key's neighbour at `to` or later, the last key's inside the clip.
     let after = (0..)
@@ -455,11 +455,8 @@ mod tests {
                 for (a, b) in rehearsal_keys(frames, from, to) {
                     assert_eq!(b - a, to - from);
                     assert!(a >= 1 && b + 1 < frames, "{frames} {from} {to}: {a} {b}");
+                    // Its frames a - 1 ..= b + 1 end at `from` or start at `to`.
                     assert!(b < from || a > to, "{frames} {from} {to}: {a} {b}");
-                    assert!(
-                        b + 1 <= from || a - 1 >= to,
-                        "{frames} {from} {to}: {a} {b}"
-                    );
                 }
             }
         }
