@@ -363,7 +363,7 @@ fn last_number(err: &str, prefix: &str) -> f64 {
 /// A new user's folder of CMU clips (31 joints, no take numbers in the names) with a folder
 /// of validation clips beside it: `train vae` and `train generator` run, and the model
 /// serves `eval` (the untrained generators named, not printed as NaN), `inbetween` (keys
-/// met) and `latents`.
+/// met), `latents` and latent `encode` (which finds the tiny model out of its depth).
 #[cfg(feature = "train")]
 #[test]
 fn a_model_trained_on_a_folder_of_cmu_clips_serves_eval_inbetween_and_latents() {
@@ -459,6 +459,33 @@ fn a_model_trained_on_a_folder_of_cmu_clips_serves_eval_inbetween_and_latents() 
     );
     let header = String::from_utf8_lossy(&std::fs::read(&z).unwrap()[..128]).to_string();
     assert!(header.contains("'shape': (994, 4)"), "{header}");
+
+    let curves = dir.path().join("cmu.mcurve");
+    let out = succeed(
+        motionenc()
+            .arg("encode")
+            .arg(&cmu)
+            .arg("-o")
+            .arg(&curves)
+            .args(["--space", "latent", "--json", "--model"])
+            .arg(&model),
+    );
+    // A model this small reproduces CMU poses only to several centimetres: latent encoding
+    // measures that on the clip's own skeleton, says so and keeps the bound in joint space.
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let error = report["model_error_cm"].as_f64().unwrap();
+    assert!(error > motionenc_core::model::OUT_OF_DEPTH_CM, "{report}");
+    assert!(report["fallback"]
+        .as_str()
+        .unwrap()
+        .contains("error-bounded tracks"));
+    assert!(
+        report["max_shell_error_cm"].as_f64().unwrap() <= 1.0,
+        "{report}"
+    );
+    let back = dir.path().join("back.bvh");
+    succeed(motionenc().arg("decode").arg(&curves).arg("-o").arg(&back));
+    assert_eq!(bvh::read(&back).unwrap().frames(), 994);
 }
 
 /// `motionenc encode CLIP -o OUT --space SPACE --json`, asserting success: its report and
