@@ -1,7 +1,9 @@
 //! Reading a clip from FBX against reading the same clip from BVH, file to clip, in frames
 //! per second of CPU time: the bundled walk (Blender's FBX of the bundled BVH) and, with
 //! `../shared`, Blender's FBX of a Bandai walk beside its source BVH. The file is read in
-//! each iteration (from the page cache), as `motionenc` reads it.
+//! each iteration (from the page cache), as `motionenc` reads it: `fbx` as `motionenc` does
+//! (Blender's keys read by the reader's own pass), `fbx_by_ufbx` with ufbx alone reading every
+//! key (the reference that pass must match), side by side.
 //!
 //! `cargo bench -p motionenc-core --bench fbx`
 
@@ -45,6 +47,12 @@ fn read(c: &mut Criterion<CpuTime>) {
         });
         group.bench_function(format!("{name}/fbx"), |b| {
             b.iter(|| fbx::read_clip(&fbx_path, None).expect("FBX reads"))
+        });
+        group.bench_function(format!("{name}/fbx_by_ufbx"), |b| {
+            b.iter(|| {
+                let file = fbx::FbxFile::open_by_ufbx(&fbx_path).expect("FBX loads");
+                file.clip(None).expect("FBX reads")
+            })
         });
     }
     group.finish();

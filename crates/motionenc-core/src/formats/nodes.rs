@@ -375,6 +375,11 @@ fn uniform(hierarchy: &Hierarchy, node: usize, scale: DVec3) -> Result<f64, Node
 pub(crate) trait Motion {
     /// Joint `k`'s local transform (file convention) in frame `frame`.
     fn local(&self, frame: usize, k: usize) -> Trs;
+
+    /// The scale of [`Motion::local`] (for a motion that finds it faster alone).
+    fn scale(&self, frame: usize, k: usize) -> DVec3 {
+        self.local(frame, k).scale
+    }
 }
 
 /// The clip of the nodes `joints` of `hierarchy` (parents first, as
@@ -394,10 +399,10 @@ pub(crate) fn to_clip(
     // Each joint's scale, which must stay the same (and uniform) over the clip.
     let mut scales = Vec::with_capacity(n);
     for (k, &i) in joints.iter().enumerate() {
-        let first = uniform(hierarchy, i, motion.local(0, k).scale)?;
+        let first = uniform(hierarchy, i, motion.scale(0, k))?;
         let (mut lo, mut hi) = (first, first);
         for f in 1..frames {
-            let s = uniform(hierarchy, i, motion.local(f, k).scale)?;
+            let s = uniform(hierarchy, i, motion.scale(f, k))?;
             lo = lo.min(s);
             hi = hi.max(s);
         }

@@ -12,8 +12,11 @@
 //! takes that walk only when it agrees with ufbx at frames spread over the clip; any other
 //! node is evaluated by ufbx at every frame.
 
+use std::cell::RefCell;
+
 use glam::{DQuat, DVec3};
 
+use super::curve::{Curve, Curves};
 use super::read::{trs, Constants};
 use crate::formats::nodes::{Motion, Trs};
 use crate::timeline::Timeline;
@@ -25,53 +28,86 @@ const CHECKS: usize = 32;
 /// difference (a last bit or two of the same arithmetic in another order).
 const AGREE: f64 = 1e-9;
 
-/// The joints' local transforms at every frame, frame-major.
-pub(super) struct Evaluated {
-    joints: usize,
-    locals: Vec<Trs>,
+/// The joints' local transforms at every frame: a walked joint's evaluated when asked (in
+/// time order, as `nodes::to_clip` asks, a clip's frames are never held twice), any other's
+/// as ufbx gives them at every frame.
+pub(super) struct Evaluated<'a> {
+    times: Vec<f64>,
+    joints: Vec<Joint<'a>>,
 }
 
-impl Evaluated {
+enum Joint<'a> {
+    Walked(Box<Walk<'a>>, RefCell<[[usize; 3]; 3]>),
+    Frames(Vec<Trs>),
+}
+
+impl<'a> Evaluated<'a> {
     /// The local transforms of the nodes `joints` over `stack` at the times of `timeline`.
     pub fn new(
-        stack: &ufbx::AnimStack,
-        nodes: &[&ufbx::Node],
+        stack: &'a ufbx::AnimStack,
+        nodes: &[&'a ufbx::Node],
         joints: &[usize],
         timeline: &Timeline,
         constants: &Constants,
-    ) -> Evaluated {
+        curves: &'a Curves,
+    ) -> Evaluated<'a> {
         let anim = &stack.anim;
         let times = timeline.times();
-        let n = joints.len();
-        let mut locals = vec![Trs::default(); times.len() * n];
-        for (k, &i) in joints.iter().enumerate() {
-            let node = nodes[i];
-            match Walk::plan(stack, node, constants).filter(|w| w.agrees(anim, node, &times)) {
-                Some(walk) => {
-                    let mut cursors = walk.cursors();
-                    for (f, &t) in times.iter().enumerate() {
-                        locals[f * n + k] = walk.at(&mut cursors, t);
+        let joints = joints
+            .iter()
+            .map(|&i| {
+                let node = nodes[i];
+                // Keys that ufbx did not load cannot be checked against it: the load made sure
+                // that every animated node has a walk (`walks_every_node`).
+                let walk = Walk::plan(stack, node, constants, curves)
+                    .filter(|w| !curves.by_ufbx() || w.agrees(anim, node, &times));
+                match walk {
+                    Some(walk) => {
+                        let cursors = RefCell::new(walk.cursors());
+                        Joint::Walked(Box::new(walk), cursors)
                     }
+                    None => Joint::Frames(
+                        times
+                            .iter()
+                            .map(|&t| trs(&ufbx::evaluate_transform(anim, node, t)))
+                            .collect(),
+                    ),
                 }
-                None => {
-                    for (f, &t) in times.iter().enumerate() {
-                        locals[f * n + k] = trs(&ufbx::evaluate_transform(anim, node, t));
-                    }
-                }
-            }
-        }
-        Evaluated { joints: n, locals }
+            })
+            .collect();
+        Evaluated { times, joints }
     }
 
-    /// The transforms of `joints` nodes given at every frame, frame-major.
-    pub fn given(joints: usize, locals: Vec<Trs>) -> Evaluated {
-        Evaluated { joints, locals }
+    /// The transforms `locals` of the joints, given at every frame, frame-major.
+    pub fn given(joints: usize, locals: Vec<Trs>) -> Evaluated<'a> {
+        let frames = locals.len() / joints.max(1);
+        Evaluated {
+            times: vec![0.0; frames],
+            joints: (0..joints)
+                .map(|k| Joint::Frames((0..frames).map(|f| locals[f * joints + k]).collect()))
+                .collect(),
+        }
     }
 }
 
-impl Motion for Evaluated {
+impl Motion for Evaluated<'_> {
     fn local(&self, frame: usize, k: usize) -> Trs {
-        self.locals[frame * self.joints + k]
+        match &self.joints[k] {
+            Joint::Walked(walk, cursors) => walk.at(&mut cursors.borrow_mut(), self.times[frame]),
+            Joint::Frames(locals) => locals[frame],
+        }
+    }
+
+    fn scale(&self, frame: usize, k: usize) -> DVec3 {
+        match &self.joints[k] {
+            Joint::Walked(walk, cursors) => {
+                let [x, y, z] = walk
+                    .scale
+                    .at(&mut cursors.borrow_mut()[2], self.times[frame]);
+                DVec3::new(x, y, z)
+            }
+            Joint::Frames(locals) => locals[frame].scale,
+        }
     }
 }
 
@@ -79,7 +115,7 @@ impl Motion for Evaluated {
 /// curves (one per component, where there is one; none where a curve holds one value).
 struct Property<'a> {
     value: [f64; 3],
-    curves: [Option<&'a ufbx::AnimCurve>; 3],
+    curves: [Option<Curve<'a>>; 3],
 }
 
 impl<'a> Property<'a> {
@@ -89,17 +125,18 @@ impl<'a> Property<'a> {
         name: &str,
         default: f64,
         constants: &Constants,
+        keys: &'a Curves,
     ) -> Property<'a> {
         match ufbx::find_anim_prop(layer, &node.element, name) {
             Some(prop) => {
                 let v = &prop.anim_value.default_value;
                 let mut value = [v.x, v.y, v.z];
-                let mut curves: [Option<&ufbx::AnimCurve>; 3] = [None; 3];
+                let mut curves: [Option<Curve<'a>>; 3] = [None; 3];
                 for (c, curve) in prop.anim_value.curves.iter().enumerate() {
                     if let Some(curve) = curve.as_deref() {
                         match constants.get(curve) {
                             Some(v) => value[c] = v,
-                            None => curves[c] = Some(curve),
+                            None => curves[c] = Some(keys.get(curve)),
                         }
                     }
                 }
@@ -118,7 +155,7 @@ impl<'a> Property<'a> {
         let mut out = self.value;
         for ((value, curve), cursor) in out.iter_mut().zip(&self.curves).zip(cursors) {
             if let Some(curve) = curve {
-                *value = evaluate(curve, cursor, t, *value);
+                *value = curve.at(cursor, t, *value);
             }
         }
         out
@@ -131,44 +168,6 @@ fn static_vec3(node: &ufbx::Node, name: &str) -> Option<[f64; 3]> {
         let v = &p.value_vec4;
         [v.x, v.y, v.z]
     })
-}
-
-/// Curve `curve` at `t`, as ufbx's `evaluate_curve` computes it, with `cursor` the index of
-/// the key at or before the previous time asked.
-#[inline]
-fn evaluate(curve: &ufbx::AnimCurve, cursor: &mut usize, t: f64, default: f64) -> f64 {
-    let keys: &[ufbx::Keyframe] = &curve.keyframes;
-    match keys.len() {
-        0 => return default,
-        1 => return keys[0].value,
-        _ => {}
-    }
-    if t < curve.min_time || t > curve.max_time {
-        return ufbx::evaluate_curve(curve, t, default);
-    }
-    let mut i = (*cursor).min(keys.len() - 1);
-    if keys[i].time > t {
-        i = 0;
-    }
-    while i + 1 < keys.len() && keys[i + 1].time <= t {
-        i += 1;
-    }
-    *cursor = i;
-    let Some(next) = keys.get(i + 1) else {
-        return keys[keys.len() - 1].value;
-    };
-    let prev = &keys[i];
-    if prev.time == t {
-        return prev.value;
-    }
-    let rcp_delta = 1.0 / (next.time - prev.time);
-    let u = (t - prev.time) * rcp_delta;
-    match prev.interpolation {
-        ufbx::Interpolation::ConstantPrev => prev.value,
-        ufbx::Interpolation::ConstantNext => next.value,
-        ufbx::Interpolation::Linear => prev.value * (1.0 - u) + next.value * u,
-        ufbx::Interpolation::Cubic => ufbx::evaluate_curve(curve, t, default),
-    }
 }
 
 /// A node whose transform is its `Lcl` properties, with pre- and post-rotation.
@@ -198,6 +197,7 @@ impl<'a> Walk<'a> {
         stack: &'a ufbx::AnimStack,
         node: &'a ufbx::Node,
         constants: &Constants,
+        curves: &'a Curves,
     ) -> Option<Walk<'a>> {
         let anim = &stack.anim;
         if stack.layers.len() != 1 {
@@ -255,9 +255,9 @@ impl<'a> Walk<'a> {
             (ufbx::RotationOrder::Xyz, DQuat::IDENTITY, DQuat::IDENTITY)
         };
         Some(Walk {
-            translation: Property::new(layer, node, WALKED[0], 0.0, constants),
-            rotation: Property::new(layer, node, WALKED[1], 0.0, constants),
-            scale: Property::new(layer, node, WALKED[2], 1.0, constants),
+            translation: Property::new(layer, node, WALKED[0], 0.0, constants, curves),
+            rotation: Property::new(layer, node, WALKED[1], 0.0, constants, curves),
+            scale: Property::new(layer, node, WALKED[2], 1.0, constants, curves),
             order,
             pre,
             post_inverse,
@@ -313,6 +313,49 @@ impl<'a> Walk<'a> {
     }
 }
 
+/// Whether ufbx need evaluate none of the file's animation: every node animated in a stack
+/// has a walk, and every curve of two keys or more is extrapolated by its ends' values. A file
+/// whose keys ufbx did not load must be so (ufbx would evaluate its curves without keys).
+pub(super) fn walks_every_node(scene: &ufbx::Scene, curves: &Curves) -> bool {
+    let constant = |e: &ufbx::Extrapolation| e.mode == ufbx::ExtrapolationMode::Constant;
+    let extrapolated = scene.anim_curves.iter().all(|c| {
+        curves.get(c).len() < 2
+            || (constant(&c.pre_extrapolation) && constant(&c.post_extrapolation))
+    });
+    extrapolated
+        && scene.anim_stacks.iter().all(|stack| {
+            stack.layers.len() <= 1
+                && scene.nodes.iter().all(|node| {
+                    !animated(stack, node)
+                        || Walk::plan(stack, node, &Constants::none(), curves).is_some()
+                })
+        })
+}
+
+/// Whether `node` has animated properties in `stack`.
+fn animated(stack: &ufbx::AnimStack, node: &ufbx::Node) -> bool {
+    stack
+        .layers
+        .iter()
+        .any(|layer| !ufbx::find_anim_props(layer, &node.element).is_empty())
+}
+
+/// `node`'s local transform at `t` over `stack`: ufbx's, or its walk's where ufbx did not load
+/// the keys and the node is animated.
+pub(super) fn transform_at(
+    stack: &ufbx::AnimStack,
+    node: &ufbx::Node,
+    curves: &Curves,
+    t: f64,
+) -> Trs {
+    if !curves.by_ufbx() && animated(stack, node) {
+        if let Some(walk) = Walk::plan(stack, node, &Constants::none(), curves) {
+            return walk.at(&mut walk.cursors(), t);
+        }
+    }
+    trs(&ufbx::evaluate_transform(&stack.anim, node, t))
+}
+
 fn quat(q: ufbx::Quat) -> DQuat {
     DQuat::from_xyzw(q.x, q.y, q.z, q.w)
 }
@@ -329,14 +372,15 @@ mod tests {
             env!("CARGO_MANIFEST_DIR"),
             "/../../examples/data/m21-walk.fbx"
         );
-        let file = super::super::FbxFile::open(path).unwrap();
+        let file = super::super::FbxFile::open_by_ufbx(path).unwrap();
         let scene = file.scene();
         let stack = &scene.anim_stacks[0];
         let nodes: Vec<&ufbx::Node> = scene.nodes.iter().map(|n| &**n).collect();
         let timeline = Timeline::uniform(stack.time_begin, 1.0 / 60.0, 170).unwrap();
         let mut walks = 0;
         for node in nodes.iter().filter(|n| n.bone.is_some()) {
-            let walk = Walk::plan(stack, node, &Constants::none()).expect("a walked bone");
+            let walk =
+                Walk::plan(stack, node, &Constants::none(), &Curves(None)).expect("a walked bone");
             walks += 1;
             let mut cursors = walk.cursors();
             for &t in &timeline.times() {
@@ -352,7 +396,7 @@ mod tests {
         }
         assert_eq!(walks, 21);
         // The root and its axis turn are ufbx's.
-        assert!(Walk::plan(stack, nodes[0], &Constants::none()).is_none());
+        assert!(Walk::plan(stack, nodes[0], &Constants::none(), &Curves(None)).is_none());
     }
 
     #[test]
@@ -361,7 +405,7 @@ mod tests {
             env!("CARGO_MANIFEST_DIR"),
             "/../../examples/data/m21-walk.fbx"
         );
-        let file = super::super::FbxFile::open(path).unwrap();
+        let file = super::super::FbxFile::open_by_ufbx(path).unwrap();
         let curve = &file.scene().anim_curves[100];
         let (lo, hi) = (curve.min_time, curve.max_time);
         let mut cursor = 0;
@@ -371,7 +415,7 @@ mod tests {
             .chain([lo, 0.5 * (lo + hi)])
             .collect();
         for &t in &times {
-            let ours = evaluate(curve, &mut cursor, t, -7.0);
+            let ours = Curves(None).get(curve).at(&mut cursor, t, -7.0);
             assert_eq!(ours, ufbx::evaluate_curve(curve, t, -7.0), "{t}");
         }
     }

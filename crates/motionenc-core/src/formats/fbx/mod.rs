@@ -51,6 +51,11 @@
 //! [`FbxError`] naming the file. ufbx reports no position of a fault, so unlike BVH and glTF
 //! errors these carry no line.
 //!
+//! Big files: a binary file (7.0 and up) whose animation is plain (linear or constant keys, one
+//! layer, no pivots; Blender's) has only its structure loaded by ufbx, and its keys read by a
+//! pass of this reader's own, compactly, as ufbx would read them; any other file is loaded by
+//! ufbx whole. The clip is the same either way ([`FbxFile::open_by_ufbx`] is the reference).
+//!
 //! ```
 //! use motionenc_core::formats::fbx::FbxFile;
 //! let file = FbxFile::open("../../examples/data/m21-walk.fbx")?;
@@ -73,6 +78,8 @@ use crate::formats::nodes::NodesError;
 use crate::formats::{AnimationInfo, ReadClip};
 use crate::timeline::TimelineError;
 
+mod binary;
+mod curve;
 mod evaluate;
 mod read;
 

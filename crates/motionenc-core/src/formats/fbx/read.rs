@@ -3,10 +3,13 @@
 use std::fmt;
 use std::io::Read as _;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use glam::{DQuat, DVec3};
 
-use super::evaluate::Evaluated;
+use super::binary::{self, ReadAt};
+use super::curve::{Curve, Curves};
+use super::evaluate::{self, Evaluated};
 use super::{FbxError, FbxErrorKind};
 use crate::formats::nodes::{self, Hierarchy, Node, Trs};
 use crate::formats::{sniff, AnimationInfo, ReadClip};
@@ -55,6 +58,7 @@ const TRANSFORM_PROPS: [&str; 10] = [
 pub struct FbxFile {
     path: Option<PathBuf>,
     scene: ufbx::SceneRoot,
+    curves: Curves,
 }
 
 impl fmt::Debug for FbxFile {
@@ -63,15 +67,27 @@ impl fmt::Debug for FbxFile {
             .field("path", &self.path)
             .field("nodes", &self.scene.nodes.len())
             .field("animation_stacks", &self.scene.anim_stacks.len())
+            .field("keys_by_ufbx", &self.curves.by_ufbx())
             .finish_non_exhaustive()
     }
 }
 
 impl FbxFile {
     /// Loads the FBX file at `path` (binary or ASCII). ufbx reads it as a stream, so the file
-    /// is never in memory whole beside the scene.
+    /// is never in memory whole beside the scene. A binary file's keys are read by a pass of
+    /// this reader's own where it can (see `binary`), by ufbx otherwise.
     pub fn open(path: impl AsRef<Path>) -> Result<FbxFile, FbxError> {
-        let path = path.as_ref();
+        Self::open_with(path.as_ref(), true)
+    }
+
+    /// Loads the FBX file at `path` as [`FbxFile::open`] does, but with ufbx alone reading
+    /// every key: the reader's reference, which [`FbxFile::open`] matches exactly (for
+    /// comparisons and benchmarks).
+    pub fn open_by_ufbx(path: impl AsRef<Path>) -> Result<FbxFile, FbxError> {
+        Self::open_with(path.as_ref(), false)
+    }
+
+    fn open_with(path: &Path, fast: bool) -> Result<FbxFile, FbxError> {
         let at = |kind: Kind| FbxError {
             path: Some(path.to_path_buf()),
             kind,
@@ -86,21 +102,70 @@ impl FbxFile {
             .map_err(io)?;
         check_head(&head).map_err(at)?;
         let size = usize::try_from(size).unwrap_or(usize::MAX);
+        if fast && binary_v7(&head) {
+            let fast = load_fast(
+                |opts| ufbx::load_stream_prefix(ufbx::Stream::File(file), &head, opts).ok(),
+                || std::fs::File::open(path).ok(),
+                size,
+            );
+            if let Some((scene, curves)) = fast {
+                return Ok(FbxFile {
+                    path: Some(path.to_path_buf()),
+                    scene,
+                    curves,
+                });
+            }
+            file = std::fs::File::open(path).map_err(io)?;
+            std::io::Seek::seek(&mut file, std::io::SeekFrom::Start(head.len() as u64))
+                .map_err(io)?;
+        }
         let (opts, limit) = options(size);
         let scene = ufbx::load_stream_prefix(ufbx::Stream::File(file), &head, opts)
             .map_err(|e| at(load_error(&e, limit, size, || file_cut_short(path))))?;
         Ok(FbxFile {
             path: Some(path.to_path_buf()),
             scene,
+            curves: Curves(None),
         })
     }
 
-    /// Loads an FBX file from its bytes.
+    /// Loads an FBX file from its bytes (the keys as [`FbxFile::open`] reads them).
     pub fn from_slice(bytes: &[u8]) -> Result<FbxFile, FbxError> {
+        Self::from_slice_with(bytes, true)
+    }
+
+    /// Loads an FBX file from its bytes with ufbx alone, as [`FbxFile::open_by_ufbx`].
+    pub fn from_slice_by_ufbx(bytes: &[u8]) -> Result<FbxFile, FbxError> {
+        Self::from_slice_with(bytes, false)
+    }
+
+    fn from_slice_with(bytes: &[u8], fast: bool) -> Result<FbxFile, FbxError> {
+        check_head(&bytes[..bytes.len().min(HEAD)])?;
+        if fast && binary_v7(bytes) {
+            let fast = load_fast(
+                |opts| ufbx::load_memory(bytes, opts).ok(),
+                || Some(bytes),
+                bytes.len(),
+            );
+            if let Some((scene, curves)) = fast {
+                return Ok(FbxFile {
+                    path: None,
+                    scene,
+                    curves,
+                });
+            }
+        }
         Ok(FbxFile {
             path: None,
             scene: load(bytes)?,
+            curves: Curves(None),
         })
+    }
+
+    /// Whether ufbx read the keys (else the reader's own pass did).
+    #[cfg(test)]
+    pub(super) fn keys_by_ufbx(&self) -> bool {
+        self.curves.by_ufbx()
     }
 
     /// The scene as ufbx loaded it.
@@ -202,7 +267,7 @@ impl FbxFile {
         let moving: Vec<bool> = match stack {
             Some((_, stack)) => nodes
                 .iter()
-                .map(|n| n.bone.is_none() && moves(stack, n))
+                .map(|n| n.bone.is_none() && moves(stack, n, &self.curves))
                 .collect(),
             None => vec![false; nodes.len()],
         };
@@ -237,8 +302,9 @@ impl FbxFile {
             Some((s, stack)) => {
                 let name = self.info(s).label();
                 let (timeline, constants) =
-                    frames(scene, stack, &name, &tree, &nodes, &joints, &mut notes)?;
-                let motion = Evaluated::new(stack, &nodes, &joints, &timeline, &constants);
+                    frames(self, stack, &name, &tree, &nodes, &joints, &mut notes)?;
+                let motion =
+                    Evaluated::new(stack, &nodes, &joints, &timeline, &constants, &self.curves);
                 (timeline, motion, Some(self.info(s)))
             }
             None => {
@@ -271,7 +337,7 @@ impl FbxFile {
                     if is_joint[i] {
                         trs(&nodes[i].local_transform)
                     } else {
-                        trs(&ufbx::evaluate_transform(&stack.anim, nodes[i], start))
+                        evaluate::transform_at(stack, nodes[i], &self.curves, start)
                     }
                 })?
             }
@@ -328,6 +394,38 @@ fn options(size: usize) -> (ufbx::LoadOpts<'static>, usize) {
     (opts, limit)
 }
 
+/// Whether a file starting with `head` is binary FBX of version 7000 or more.
+fn binary_v7(head: &[u8]) -> bool {
+    head.starts_with(b"Kaydara FBX Binary")
+        && head
+            .get(23..27)
+            .is_some_and(|v| u32::from_le_bytes([v[0], v[1], v[2], v[3]]) >= 7000)
+}
+
+/// A scene loaded by `load` without its keys, and the keys read by `binary` from the file
+/// `source` opens: `None` where that is not exactly what ufbx alone would read (the caller then
+/// loads it so, and reports what ufbx reports).
+fn load_fast<R: ReadAt + Send>(
+    load: impl FnOnce(ufbx::LoadOpts<'static>) -> Option<ufbx::SceneRoot>,
+    open: impl Fn() -> Option<R> + Sync,
+    size: usize,
+) -> Option<(ufbx::SceneRoot, Curves)> {
+    let (mut opts, limit) = options(size);
+    opts.ignore_animation = true;
+    let scene = load(opts)?;
+    let metadata = &scene.metadata;
+    if metadata.ascii || metadata.version < 7000 || metadata.ktime_second <= 0 {
+        return None;
+    }
+    let ktime = metadata.ktime_second as f64;
+    let keys = binary::read_keys(open, size as u64, ktime, limit)?;
+    if keys.len() != scene.anim_curves.len() {
+        return None;
+    }
+    let curves = Curves(Some(keys));
+    evaluate::walks_every_node(&scene, &curves).then_some((scene, curves))
+}
+
 /// Loads a scene from FBX bytes.
 fn load(bytes: &[u8]) -> Result<ufbx::SceneRoot, Kind> {
     check_head(&bytes[..bytes.len().min(HEAD)])?;
@@ -379,10 +477,10 @@ fn load_error(
 }
 
 /// Whether a binary FBX file of `len` bytes has top-level records that run past its end, with
-/// `read_at(pos, buf)` reading its bytes at `pos` (false where it cannot). Each record starts
-/// with the offset of its end (4 bytes before version 7500, 8 from it), and the list ends with
-/// a record of zeros.
-fn binary_cut_short(len: u64, mut read_at: impl FnMut(u64, &mut [u8]) -> bool) -> bool {
+/// its bytes read from `source`. Each record starts with the offset of its end (4 bytes before
+/// version 7500, 8 from it), and the list ends with a record of zeros.
+fn binary_cut_short(len: u64, mut source: impl ReadAt) -> bool {
+    let mut read_at = |pos, buf: &mut [u8]| source.read_at(pos, buf);
     const HEADER: u64 = 27;
     let mut head = [0u8; HEADER as usize];
     if !read_at(0, &mut head) {
@@ -415,30 +513,18 @@ fn binary_cut_short(len: u64, mut read_at: impl FnMut(u64, &mut [u8]) -> bool) -
 
 /// [`binary_cut_short`] of bytes in memory.
 fn bytes_cut_short(bytes: &[u8]) -> bool {
-    binary_cut_short(bytes.len() as u64, |pos, buf| {
-        let at = usize::try_from(pos).ok();
-        match at.and_then(|p| bytes.get(p..p.checked_add(buf.len())?)) {
-            Some(src) => {
-                buf.copy_from_slice(src);
-                true
-            }
-            None => false,
-        }
-    })
+    binary_cut_short(bytes.len() as u64, bytes)
 }
 
 /// [`binary_cut_short`] of the file at `path`.
 fn file_cut_short(path: &Path) -> bool {
-    use std::io::{Seek, SeekFrom};
-    let Ok(mut file) = std::fs::File::open(path) else {
+    let Ok(file) = std::fs::File::open(path) else {
         return false;
     };
     let Ok(len) = file.metadata().map(|m| m.len()) else {
         return false;
     };
-    binary_cut_short(len, |pos, buf| {
-        file.seek(SeekFrom::Start(pos)).is_ok() && file.read_exact(buf).is_ok()
-    })
+    binary_cut_short(len, file)
 }
 
 fn lowercase_first(s: &str) -> String {
@@ -509,18 +595,16 @@ fn two_parents(tree: &Hierarchy, nodes: &[&ufbx::Node]) -> Result<(), nodes::Nod
 
 /// Whether `node`'s transform changes over `stack`: one of its transform properties has a
 /// curve whose keys differ (or bend between equal values) in some layer.
-fn moves(stack: &ufbx::AnimStack, node: &ufbx::Node) -> bool {
+fn moves(stack: &ufbx::AnimStack, node: &ufbx::Node, curves: &Curves) -> bool {
     stack.layers.iter().any(|layer| {
         ufbx::find_anim_props(layer, &node.element)
             .iter()
             .filter(|p| TRANSFORM_PROPS.contains(&&*p.prop_name))
             .flat_map(|p| p.anim_value.curves.iter().flatten())
             .any(|curve| {
-                curve.min_value != curve.max_value
-                    || curve.keyframes.iter().any(|k| {
-                        k.interpolation == ufbx::Interpolation::Cubic
-                            && (k.left.dy != 0.0 || k.right.dy != 0.0)
-                    })
+                let curve = curves.get(curve);
+                let (lo, hi) = curve.range();
+                lo != hi || curve.bends()
             })
     })
 }
@@ -601,7 +685,7 @@ fn skeleton(
 /// (finite, in time order) and that the frames are not more than those keys allow; and the
 /// curves that hold one value.
 fn frames(
-    scene: &ufbx::Scene,
+    file: &FbxFile,
     stack: &ufbx::AnimStack,
     name: &str,
     tree: &Hierarchy,
@@ -609,6 +693,7 @@ fn frames(
     joints: &[usize],
     notes: &mut Vec<String>,
 ) -> Result<(Timeline, Constants), Kind> {
+    let (scene, keys) = (&*file.scene, &file.curves);
     let fps = scene.settings.frames_per_second;
     if !(fps.is_finite() && fps > 0.0) {
         return Err(Kind::FrameRate(fps));
@@ -622,7 +707,7 @@ fn frames(
         });
     }
     // The curves of the joints' transforms, each with its node and property.
-    let curves: Vec<(usize, &str, &ufbx::AnimCurve)> = joints
+    let curves: Vec<(usize, &str, Curve)> = joints
         .iter()
         .flat_map(|&i| {
             stack.layers.iter().flat_map(move |layer| {
@@ -635,19 +720,22 @@ fn frames(
                             .curves
                             .iter()
                             .flatten()
-                            .map(move |c| (i, name, &**c))
+                            .map(move |c| (i, name, keys.get(c)))
                     })
             })
         })
         .collect();
-    let keys: usize = curves.iter().map(|(_, _, c)| c.keyframes.len()).sum();
+    let keys: usize = curves.iter().map(|(_, _, c)| c.len()).sum();
     if end == begin {
         // A stack that declares no span: its keys' span, if they have one.
-        let first = curves.iter().filter_map(|(_, _, c)| c.keyframes.first());
-        let last = curves.iter().filter_map(|(_, _, c)| c.keyframes.last());
+        let with_keys = || curves.iter().filter(|(_, _, c)| c.len() > 0);
         let (lo, hi) = (
-            first.map(|k| k.time).fold(f64::INFINITY, f64::min),
-            last.map(|k| k.time).fold(f64::NEG_INFINITY, f64::max),
+            with_keys()
+                .map(|(_, _, c)| c.time(0))
+                .fold(f64::INFINITY, f64::min),
+            with_keys()
+                .map(|(_, _, c)| c.time(c.len() - 1))
+                .fold(f64::NEG_INFINITY, f64::max),
         );
         if lo.is_finite() && hi.is_finite() && hi > lo {
             notes.push(format!(
@@ -673,19 +761,25 @@ fn frames(
     }
     let frames = span_frames as usize;
     // One pass over the keys: finite, in time order, and (within the span) on the grid or not;
-    // and which curves hold one value.
+    // and which curves hold one value. Times shared with a curve checked before are that
+    // curve's: only the values are new.
     let tolerance = GRID_TOLERANCE * step;
     let mut off: Vec<f64> = Vec::new();
     let mut constants = Constants(vec![None; scene.anim_curves.len()]);
+    let mut checked: Vec<&Arc<[f64]>> = Vec::new();
     for &(node, property, curve) in &curves {
         let mut previous = f64::NEG_INFINITY;
-        let first = curve.keyframes.first().map_or(0.0, |k| k.value);
+        let n = curve.len();
+        let first = if n > 0 { curve.value(0) } else { 0.0 };
         let mut one_value = true;
-        for (key, k) in curve.keyframes.iter().enumerate() {
-            one_value &= k.value == first && k.interpolation != ufbx::Interpolation::Cubic;
-            let t = k.time;
+        let times = curve.shared_times();
+        let known = times.is_some_and(|t| checked.iter().any(|c| Arc::ptr_eq(c, t)));
+        for key in 0..n {
+            let value = curve.value(key);
+            one_value &= value == first && curve.interpolation(key) != ufbx::Interpolation::Cubic;
             let at = || (name.to_string(), tree.label(node), property.to_string());
-            if !(t.is_finite() && k.value.is_finite()) {
+            let t = if known { 0.0 } else { curve.time(key) };
+            if !(t.is_finite() && value.is_finite()) {
                 let (animation, node, property) = at();
                 return Err(Kind::NotFiniteKey {
                     animation,
@@ -693,6 +787,9 @@ fn frames(
                     property,
                     key,
                 });
+            }
+            if known {
+                continue;
             }
             if t < previous {
                 let (animation, node, property) = at();
@@ -714,8 +811,14 @@ fn frames(
                 }
             }
         }
-        if one_value && !curve.keyframes.is_empty() && repeats_ends(curve) {
-            if let Some(c) = constants.0.get_mut(curve.element.typed_id as usize) {
+        if let Some(t) = times.filter(|_| !known) {
+            checked.push(t);
+        }
+        if one_value && n > 0 && repeats_ends(curve.element()) {
+            if let Some(c) = constants
+                .0
+                .get_mut(curve.element().element.typed_id as usize)
+            {
                 *c = Some(first);
             }
         }
@@ -744,7 +847,6 @@ pub(super) struct Constants(Vec<Option<f64>>);
 
 impl Constants {
     /// None known.
-    #[cfg(test)]
     pub fn none() -> Constants {
         Constants(Vec::new())
     }

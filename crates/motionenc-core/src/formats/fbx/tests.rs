@@ -658,3 +658,181 @@ fn a_second_parent_or_a_cycle_in_the_connections_is_refused_naming_the_node() {
         "{err}"
     );
 }
+
+/// Reads `bytes` with the keys read by this reader's own pass (where it can) and by ufbx
+/// alone, and asserts the same outcome: the same clip (every joint's rotation and translation
+/// at every frame to 1e-12, the same timeline, skeleton, notes and stacks) or the same error.
+/// Returns whether the fast path read it.
+fn both_paths_agree(name: &str, bytes: &[u8]) -> bool {
+    let fast = FbxFile::from_slice(bytes);
+    let full = FbxFile::from_slice_by_ufbx(bytes);
+    let (fast, full) = match (fast, full) {
+        (Ok(fast), Ok(full)) => (fast, full),
+        (Err(a), Err(b)) => {
+            assert_eq!(a.to_string(), b.to_string(), "{name}");
+            return false;
+        }
+        (a, b) => panic!("{name}: {a:?} but {b:?}"),
+    };
+    assert!(full.keys_by_ufbx(), "{name}");
+    assert_eq!(fast.animations(), full.animations(), "{name}");
+    let ours: Vec<_> = fast.clips().collect();
+    let theirs: Vec<_> = full.clips().collect();
+    assert_eq!(ours.len(), theirs.len(), "{name}");
+    for (a, b) in ours.into_iter().zip(theirs) {
+        let (a, b) = match (a, b) {
+            (Ok(a), Ok(b)) => (a, b),
+            (Err(a), Err(b)) => {
+                assert_eq!(a.to_string(), b.to_string(), "{name}");
+                continue;
+            }
+            (a, b) => panic!("{name}: {a:?} but {b:?}"),
+        };
+        assert_eq!(a.notes, b.notes, "{name}");
+        assert_eq!(a.animation, b.animation, "{name}");
+        assert_eq!(a.clip.skeleton(), b.clip.skeleton(), "{name}");
+        assert_eq!(a.clip.timeline(), b.clip.timeline(), "{name}");
+        let rotations = a
+            .clip
+            .all_rotations()
+            .iter()
+            .zip(b.clip.all_rotations())
+            .map(|(p, q)| (*p - *q).length())
+            .fold(0.0, f64::max);
+        let translations = a
+            .clip
+            .all_translations()
+            .iter()
+            .zip(b.clip.all_translations())
+            .map(|(p, q)| (*p - *q).length() / (1.0 + q.length()))
+            .fold(0.0, f64::max);
+        assert!(
+            rotations <= 1e-12 && translations <= 1e-12,
+            "{name}: {rotations} {translations}"
+        );
+    }
+    !fast.keys_by_ufbx()
+}
+
+/// The `AnimationCurve` record of curve `curve`, to change.
+fn curve_record(doc: &mut Document, curve: i64) -> &mut Record {
+    doc.record_mut("Objects")
+        .children
+        .iter_mut()
+        .find(|r| id(&r.values[0]) == curve)
+        .unwrap()
+}
+
+/// The bundled walk with one byte of its first deflated `KeyTime` array changed.
+fn walk_with_damaged_deflate() -> Vec<u8> {
+    let mut bytes = std::fs::read(bundled("m21-walk.fbx")).unwrap();
+    let at = bytes
+        .windows(8)
+        .position(|w| w == b"KeyTimel")
+        .expect("a KeyTime array")
+        + 8;
+    let word = |i: usize| u32::from_le_bytes(bytes[i..i + 4].try_into().unwrap()) as usize;
+    assert_eq!(word(at + 4), 1, "deflated");
+    let stored = word(at + 8);
+    bytes[at + 12 + stored / 2] ^= 0x5a;
+    bytes
+}
+
+#[test]
+fn keys_read_by_our_pass_or_by_ufbx_give_the_same_clips_and_errors() {
+    let mut files: Vec<(String, Vec<u8>)> = Vec::new();
+    if let Some(shared) = motionenc_testdata::shared_dir() {
+        let mut dcc: Vec<PathBuf> = std::fs::read_dir(shared.join("data/dcc"))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|e| e == "fbx"))
+            .collect();
+        dcc.sort();
+        assert!(dcc.len() >= 8, "{dcc:?}");
+        for path in dcc {
+            let name = path.file_name().unwrap().to_string_lossy().into_owned();
+            files.push((name, std::fs::read(&path).unwrap()));
+        }
+    }
+    // The crafted files of the tests above.
+    let doc = walk_records();
+    let mut wide = doc.clone();
+    wide.version = 7500;
+    files.push((String::from("walk-again"), doc.to_binary()));
+    files.push((String::from("walk-7500"), wide.to_binary()));
+    for (name, bytes) in seeds() {
+        files.push((name.to_string(), bytes));
+    }
+    let mut nan = walk_records();
+    let rotation = curves(&nan, "LeftLeg", "Lcl Rotation");
+    key_values(&mut nan, rotation[1])[5] = f32::NAN;
+    files.push((String::from("nan"), nan.to_binary()));
+    let mut grow = walk_records();
+    for curve in curves(&grow, "LeftArm", "Lcl Scaling") {
+        for (i, x) in key_values(&mut grow, curve).iter_mut().enumerate() {
+            *x = 1.0 + i as f32 / 100.0;
+        }
+    }
+    files.push((String::from("grow"), grow.to_binary()));
+    let mut spheric = walk_records();
+    let hips = object(&mut spheric, "Model", "Hips");
+    set_property(hips, "RotationActive", "bool", vec![Value::I32(1)]);
+    set_property(hips, "RotationOrder", "enum", vec![Value::I32(6)]);
+    files.push((String::from("spheric"), spheric.to_binary()));
+    let mut pivot = walk_records();
+    let leg = object(&mut pivot, "Model", "LeftLeg");
+    set_property(
+        leg,
+        "RotationPivot",
+        "Vector3D",
+        vec![Value::F64(0.0), Value::F64(3.0), Value::F64(0.0)],
+    );
+    files.push((String::from("pivot"), pivot.to_binary()));
+    // Cubic keys and extrapolation by repeating: ufbx's, through the full load.
+    let mut cubic = walk_records();
+    let curve = curves(&cubic, "LeftLeg", "Lcl Rotation")[0];
+    let record = curve_record(&mut cubic, curve);
+    let Value::I32s(flags) = &mut record.child_mut("KeyAttrFlags").values[0] else {
+        panic!("KeyAttrFlags");
+    };
+    flags.iter_mut().for_each(|f| *f = 0x8);
+    files.push((String::from("cubic"), cubic.to_binary()));
+    let mut repeat = walk_records();
+    let curve = curves(&repeat, "LeftLeg", "Lcl Rotation")[0];
+    curve_record(&mut repeat, curve).children.push(Record {
+        name: String::from("Post-Extrapolation"),
+        values: Vec::new(),
+        children: vec![Record {
+            name: String::from("Type"),
+            values: vec![Value::I32(i32::from(b'R'))],
+            children: Vec::new(),
+        }],
+    });
+    files.push((String::from("repeat"), repeat.to_binary()));
+    for n in [1, 2, 7] {
+        let mut short = walk_records();
+        cut(&mut short, n);
+        files.push((format!("cut-{n}"), short.to_binary()));
+    }
+    files.push((String::from("damaged-deflate"), walk_with_damaged_deflate()));
+    let bytes = std::fs::read(bundled("m21-walk.fbx")).unwrap();
+    for cut in [1000, bytes.len() / 3, bytes.len() / 2, bytes.len() - 200] {
+        files.push((format!("walk-cut-at-{cut}"), bytes[..cut].to_vec()));
+    }
+    files.push((String::from("m21-walk"), bytes));
+    // Those our pass does not read: text, a pivot, spheric rotation, cubic keys, extrapolation
+    // by repeating, and the files ufbx refuses.
+    let by_ufbx = [
+        "m21-walk-3keys-ascii.fbx",
+        "pivot",
+        "spheric",
+        "cubic",
+        "repeat",
+        "damaged-deflate",
+    ];
+    for (name, bytes) in &files {
+        let read_fast = both_paths_agree(name, bytes);
+        let expected = !by_ufbx.contains(&name.as_str()) && !name.starts_with("walk-cut-at-");
+        assert_eq!(read_fast, expected, "{name}: read by our pass: {read_fast}");
+    }
+}

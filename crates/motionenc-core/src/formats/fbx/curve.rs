@@ -1,0 +1,239 @@
+//! One animation curve's keys, whoever read them: ufbx (its keyframes) or this reader's own
+//! pass over a binary file (`binary`), behind one view, [`Curve`], that the skeleton's choice,
+//! the timeline and the walk read.
+
+use std::sync::Arc;
+
+/// The keys of one curve as `binary` reads them.
+pub(super) struct Keys {
+    /// In seconds; shared by the curves that have the same.
+    pub times: Arc<[f64]>,
+    pub values: Values,
+    pub interpolation: Interpolations,
+    /// As ufbx computes them (0 without keys).
+    pub min_value: f64,
+    pub max_value: f64,
+}
+
+/// A curve's values, one per key.
+pub(super) enum Values {
+    /// Every key holds this one.
+    Same(f64),
+    F32(Box<[f32]>),
+    F64(Box<[f64]>),
+}
+
+impl Values {
+    #[inline]
+    fn get(&self, i: usize) -> f64 {
+        match self {
+            Values::Same(v) => *v,
+            Values::F32(v) => f64::from(v[i]),
+            Values::F64(v) => v[i],
+        }
+    }
+
+    /// The least and greatest of the first `n` values, in ufbx's order of comparisons (which
+    /// decides where a value is NaN).
+    pub fn range(&self, n: usize) -> (f64, f64) {
+        if n == 0 {
+            return (0.0, 0.0);
+        }
+        let first = self.get(0);
+        (1..n).fold((first, first), |(lo, hi), i| {
+            let v = self.get(i);
+            (if lo < v { lo } else { v }, if hi < v { v } else { hi })
+        })
+    }
+}
+
+/// A curve's keys' interpolations (none of them cubic).
+pub(super) enum Interpolations {
+    Same(ufbx::Interpolation),
+    Each(Box<[ufbx::Interpolation]>),
+}
+
+/// The keys of every curve of a file when `binary` read them (by the curve's index in the
+/// scene), or none when ufbx did.
+pub(super) struct Curves(pub Option<Vec<Keys>>);
+
+impl Curves {
+    /// Whether ufbx loaded the keys.
+    pub fn by_ufbx(&self) -> bool {
+        self.0.is_none()
+    }
+
+    /// The view of `curve`.
+    #[inline]
+    pub fn get<'a>(&'a self, curve: &'a ufbx::AnimCurve) -> Curve<'a> {
+        let keys = self
+            .0
+            .as_ref()
+            .and_then(|k| k.get(curve.element.typed_id as usize));
+        Curve { curve, keys }
+    }
+}
+
+/// One curve: its element in the scene and its keys, from ufbx's keyframes or from [`Keys`].
+#[derive(Clone, Copy)]
+pub(super) struct Curve<'a> {
+    curve: &'a ufbx::AnimCurve,
+    keys: Option<&'a Keys>,
+}
+
+impl<'a> Curve<'a> {
+    pub fn element(self) -> &'a ufbx::AnimCurve {
+        self.curve
+    }
+
+    #[inline]
+    pub fn len(self) -> usize {
+        match self.keys {
+            Some(k) => k.times.len(),
+            None => self.curve.keyframes.len(),
+        }
+    }
+
+    #[inline]
+    pub fn time(self, i: usize) -> f64 {
+        match self.keys {
+            Some(k) => k.times[i],
+            None => self.curve.keyframes[i].time,
+        }
+    }
+
+    #[inline]
+    pub fn value(self, i: usize) -> f64 {
+        match self.keys {
+            Some(k) => k.values.get(i),
+            None => self.curve.keyframes[i].value,
+        }
+    }
+
+    #[inline]
+    pub fn interpolation(self, i: usize) -> ufbx::Interpolation {
+        match self.keys {
+            Some(k) => match &k.interpolation {
+                Interpolations::Same(one) => *one,
+                Interpolations::Each(each) => each[i],
+            },
+            None => self.curve.keyframes[i].interpolation,
+        }
+    }
+
+    /// Its times when `binary` read them (shared with the curves that have the same).
+    pub fn shared_times(self) -> Option<&'a Arc<[f64]>> {
+        self.keys.map(|k| &k.times)
+    }
+
+    /// The least and greatest of its values.
+    pub fn range(self) -> (f64, f64) {
+        match self.keys {
+            Some(k) => (k.min_value, k.max_value),
+            None => (self.curve.min_value, self.curve.max_value),
+        }
+    }
+
+    /// Whether it has a cubic segment whose tangents leave the keys' values.
+    pub fn bends(self) -> bool {
+        // Keys of `binary` are never cubic.
+        self.keys.is_none()
+            && self.curve.keyframes.iter().any(|k| {
+                k.interpolation == ufbx::Interpolation::Cubic
+                    && (k.left.dy != 0.0 || k.right.dy != 0.0)
+            })
+    }
+
+    /// Its value at `t`, as ufbx's `evaluate_curve` computes it, with `cursor` the index of the
+    /// key at or before the previous time asked (faster when times grow between calls).
+    #[inline]
+    pub fn at(self, cursor: &mut usize, t: f64, default: f64) -> f64 {
+        let n = self.len();
+        match n {
+            0 => return default,
+            1 => return self.value(0),
+            _ => {}
+        }
+        if let Some(keys) = self.keys {
+            // Extrapolated by their ends' values (the file is ufbx's otherwise), never cubic.
+            let times = &keys.times[..];
+            let time = |k: usize| times[k];
+            let value = match (&keys.values, &keys.interpolation) {
+                (Values::F32(v), Interpolations::Same(i)) => {
+                    segment(n, time, |k| f64::from(v[k]), |_| *i, cursor, t)
+                }
+                (Values::F64(v), Interpolations::Same(i)) => {
+                    segment(n, time, |k| v[k], |_| *i, cursor, t)
+                }
+                _ => segment(
+                    n,
+                    time,
+                    |k| self.value(k),
+                    |k| self.interpolation(k),
+                    cursor,
+                    t,
+                ),
+            };
+            return value.unwrap_or(default);
+        }
+        let keys: &[ufbx::Keyframe] = &self.curve.keyframes;
+        let (first, last) = (keys[0].time, keys[n - 1].time);
+        let extrapolation = if t < first {
+            &self.curve.pre_extrapolation
+        } else {
+            &self.curve.post_extrapolation
+        };
+        if (t < first || t > last) && extrapolation.mode != ufbx::ExtrapolationMode::Constant {
+            return ufbx::evaluate_curve(self.curve, t, default);
+        }
+        segment(
+            n,
+            |k| keys[k].time,
+            |k| keys[k].value,
+            |k| keys[k].interpolation,
+            cursor,
+            t,
+        )
+        .unwrap_or_else(|| ufbx::evaluate_curve(self.curve, t, default))
+    }
+}
+
+/// The value at `t` of `n` keys (two or more) of `time`, `value` and `interpolation`: ufbx's
+/// `evaluate_curve` with its ends' values before the first key and after the last, and `None`
+/// in a cubic segment; with `cursor` as [`Curve::at`] has it.
+#[inline(always)]
+fn segment(
+    n: usize,
+    time: impl Fn(usize) -> f64,
+    value: impl Fn(usize) -> f64,
+    interpolation: impl Fn(usize) -> ufbx::Interpolation,
+    cursor: &mut usize,
+    t: f64,
+) -> Option<f64> {
+    if t < time(0) {
+        return Some(value(0));
+    }
+    let mut i = (*cursor).min(n - 1);
+    if time(i) > t {
+        i = 0;
+    }
+    while i + 1 < n && time(i + 1) <= t {
+        i += 1;
+    }
+    *cursor = i;
+    if i + 1 == n {
+        return Some(value(n - 1));
+    }
+    let (prev, next) = (time(i), time(i + 1));
+    if prev == t {
+        return Some(value(i));
+    }
+    let rcp_delta = 1.0 / (next - prev);
+    let u = (t - prev) * rcp_delta;
+    match interpolation(i) {
+        ufbx::Interpolation::ConstantPrev => Some(value(i)),
+        ufbx::Interpolation::ConstantNext => Some(value(i + 1)),
+        ufbx::Interpolation::Linear => Some(value(i) * (1.0 - u) + value(i + 1) * u),
+        ufbx::Interpolation::Cubic => None,
+    }
+}
