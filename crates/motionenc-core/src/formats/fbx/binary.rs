@@ -417,13 +417,10 @@ fn keys(
     };
     let values = values_of(values.element, &read(values)?);
     let interpolation = interpolations(&read(flags)?, &read(refs)?, n)?;
-    let (min_value, max_value) = values.range(n);
     Some(Keys {
         times,
         values,
         interpolation,
-        min_value,
-        max_value,
     })
 }
 

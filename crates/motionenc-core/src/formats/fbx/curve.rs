@@ -10,9 +10,6 @@ pub(super) struct Keys {
     pub times: Arc<[f64]>,
     pub values: Values,
     pub interpolation: Interpolations,
-    /// As ufbx computes them (0 without keys).
-    pub min_value: f64,
-    pub max_value: f64,
 }
 
 /// A curve's values, one per key.
@@ -33,8 +30,8 @@ impl Values {
         }
     }
 
-    /// The least and greatest of the first `n` values, in ufbx's order of comparisons (which
-    /// decides where a value is NaN).
+    /// The least and greatest of the first `n` values (0 for none), as ufbx computes them: in
+    /// its order of comparisons, which decides where a value is NaN.
     pub fn range(&self, n: usize) -> (f64, f64) {
         if n == 0 {
             return (0.0, 0.0);
@@ -126,10 +123,34 @@ impl<'a> Curve<'a> {
         self.keys.map(|k| &k.times)
     }
 
+    /// Whether every key holds the first one's value (compared as numbers) and none is cubic.
+    pub fn one_value(self) -> bool {
+        let n = self.len();
+        match self.keys.map(|k| &k.values) {
+            Some(Values::Same(_)) => true,
+            Some(Values::F32(v)) => v.iter().all(|&x| x == v[0]),
+            _ => {
+                let first = if n > 0 { self.value(0) } else { 0.0 };
+                (0..n).all(|i| {
+                    self.value(i) == first && self.interpolation(i) != ufbx::Interpolation::Cubic
+                })
+            }
+        }
+    }
+
+    /// The first key whose value is not finite.
+    pub fn not_finite(self) -> Option<usize> {
+        match self.keys.map(|k| &k.values) {
+            Some(Values::Same(v)) => (self.len() > 0 && !v.is_finite()).then_some(0),
+            Some(Values::F32(v)) => v.iter().position(|x| !x.is_finite()),
+            _ => (0..self.len()).find(|&i| !self.value(i).is_finite()),
+        }
+    }
+
     /// The least and greatest of its values.
     pub fn range(self) -> (f64, f64) {
         match self.keys {
-            Some(k) => (k.min_value, k.max_value),
+            Some(k) => k.values.range(k.times.len()),
             None => (self.curve.min_value, self.curve.max_value),
         }
     }

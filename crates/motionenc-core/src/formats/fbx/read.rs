@@ -774,11 +774,24 @@ fn frames(
         let mut one_value = true;
         let times = curve.shared_times();
         let known = times.is_some_and(|t| checked.iter().any(|c| Arc::ptr_eq(c, t)));
-        for key in 0..n {
+        // Known times: the values alone, at once.
+        let keys = if known { 0 } else { n };
+        if known {
+            one_value = curve.one_value();
+            if let Some(key) = curve.not_finite() {
+                return Err(Kind::NotFiniteKey {
+                    animation: name.to_string(),
+                    node: tree.label(node),
+                    property: property.to_string(),
+                    key,
+                });
+            }
+        }
+        for key in 0..keys {
             let value = curve.value(key);
             one_value &= value == first && curve.interpolation(key) != ufbx::Interpolation::Cubic;
             let at = || (name.to_string(), tree.label(node), property.to_string());
-            let t = if known { 0.0 } else { curve.time(key) };
+            let t = curve.time(key);
             if !(t.is_finite() && value.is_finite()) {
                 let (animation, node, property) = at();
                 return Err(Kind::NotFiniteKey {
@@ -787,9 +800,6 @@ fn frames(
                     property,
                     key,
                 });
-            }
-            if known {
-                continue;
             }
             if t < previous {
                 let (animation, node, property) = at();
