@@ -27,7 +27,7 @@ use thiserror::Error;
 use crate::clip::{Clip, ClipError};
 use crate::codec::DecodeError;
 use crate::fk::{clip_world_positions, position_error};
-use crate::formats::mcurve::CurveFile;
+use crate::formats::windows::CurveFile;
 use crate::timeline::{Timeline, TimelineError};
 
 /// What is wrong with a times file.

@@ -81,8 +81,9 @@ pub mod timeline;
 pub mod units;
 
 pub use clip::{Clip, Pose};
-pub use formats::mcurve::{self, CurveFile, Mcurve, McurveError, McurveFileError};
+pub use formats::mcurve::{self, Mcurve, McurveError, McurveFileError};
 pub use formats::tracks::TrackFile;
+pub use formats::windows::CurveFile;
 pub use sample::{LocalPose, Sampler, SamplerError};
 pub use skeleton::{Channel, Joint, Skeleton};
 pub use timeline::Timeline;

@@ -7,7 +7,7 @@
 use motionenc_core::codec::{self, EncodeOptions};
 use motionenc_core::curve::Encoding;
 use motionenc_core::formats::bvh;
-use motionenc_core::formats::mcurve::Precision;
+use motionenc_core::formats::windows::Precision;
 use motionenc_testdata::{bandai_dir, skip_unless};
 
 #[test]

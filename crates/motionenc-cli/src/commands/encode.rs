@@ -18,7 +18,7 @@ use anyhow::Context;
 use motionenc_core::codec::EncodeOptions;
 use motionenc_core::compress::Bound;
 use motionenc_core::encode::{DropFrames, EncodeError, EncodeSpec, Report, Totals, WindowsSpec};
-use motionenc_core::formats::mcurve::Precision;
+use motionenc_core::formats::windows::Precision;
 use motionenc_core::formats::{self, AnimationInfo, ReadOptions};
 use motionenc_core::irregular;
 use motionenc_core::Clip;

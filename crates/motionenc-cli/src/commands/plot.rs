@@ -10,7 +10,7 @@ use anyhow::{bail, Context};
 use motionenc_core::codec;
 use motionenc_core::curve::Curve;
 use motionenc_core::features::FeatureLayout;
-use motionenc_core::formats::mcurve;
+use motionenc_core::formats::{mcurve, windows};
 use motionenc_core::{Sampler, Timeline};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -98,7 +98,7 @@ enum Curves {
 }
 
 impl Drawn {
-    fn windows(file: mcurve::CurveFile, path: &Path) -> anyhow::Result<Drawn> {
+    fn windows(file: windows::CurveFile, path: &Path) -> anyhow::Result<Drawn> {
         let curves = motionenc_core::sample::curves(&file)
             .with_context(|| format!("{}: cannot rebuild the curves", path.display()))?;
         let boundaries = file
@@ -108,7 +108,7 @@ impl Drawn {
             .chain(file.windows.last().map(|w| w.domain.end))
             .collect();
         Ok(Drawn {
-            latent: matches!(file.space, mcurve::Space::Latent { .. }),
+            latent: matches!(file.space, windows::Space::Latent { .. }),
             dims: file.dims(),
             frames: file.timeline.len(),
             span: file.timeline.span(),

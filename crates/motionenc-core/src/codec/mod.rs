@@ -30,9 +30,8 @@ use crate::clip::{Clip, ClipError};
 use crate::curve::{Curve, Encoding, Piecewise};
 use crate::features::FeatureLayout;
 use crate::fit::{fit_piecewise, FitError};
-use crate::formats::mcurve::{
-    self, CurveFile, FitSettings, McurveError, Precision, Space, TimeInversion,
-};
+use crate::formats::mcurve::{self, McurveError};
+use crate::formats::windows::{self, CurveFile, FitSettings, Precision, Space, TimeInversion};
 use crate::model::{PoseModel, SkeletonMismatch, GLOBAL_DIMS};
 use crate::sample::{with_inversion, Sampler, SamplerError};
 use crate::timeline::Timeline;
@@ -91,7 +90,7 @@ pub enum EncodeError {
     TooFewFrames(usize),
     #[error("nothing moves in the clip: no feature to fit")]
     Static,
-    #[error("windows of {0} frames: 2 to {max} allowed", max = mcurve::MAX_WINDOW_FRAMES)]
+    #[error("windows of {0} frames: 2 to {max} allowed", max = windows::MAX_WINDOW_FRAMES)]
     BadWindow(u32),
     #[error("fitting the curves: {0}")]
     Fit(#[from] FitError),
@@ -118,7 +117,7 @@ fn fit(clip: &Clip, options: &EncodeOptions) -> Result<(FeatureLayout, Piecewise
     if clip.frames() < 2 {
         return Err(EncodeError::TooFewFrames(clip.frames()));
     }
-    if !(2..=mcurve::MAX_WINDOW_FRAMES).contains(&options.window_frames) {
+    if !(2..=windows::MAX_WINDOW_FRAMES).contains(&options.window_frames) {
         return Err(EncodeError::BadWindow(options.window_frames));
     }
     let layout = FeatureLayout::for_clip(clip);
@@ -184,7 +183,7 @@ pub(crate) fn encode_windows(
     if clip.frames() < 2 {
         return Err(EncodeError::TooFewFrames(clip.frames()));
     }
-    if !(2..=mcurve::MAX_WINDOW_FRAMES).contains(&options.window_frames) {
+    if !(2..=windows::MAX_WINDOW_FRAMES).contains(&options.window_frames) {
         return Err(EncodeError::BadWindow(options.window_frames));
     }
     let layout = above_root(FeatureLayout::for_clip(clip), model.layout.root);

@@ -5,7 +5,7 @@
 use serde::Serialize;
 
 use crate::clip::Clip;
-use crate::formats::mcurve::CurveFile;
+use crate::formats::windows::CurveFile;
 use crate::metric;
 
 /// Size and accuracy of a fixed-shape encoding, measured on the clip decoded from the file's

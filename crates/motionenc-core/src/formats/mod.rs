@@ -19,6 +19,7 @@ pub mod npz;
 mod open;
 pub mod sniff;
 pub mod tracks;
+pub mod windows;
 
 #[cfg(any(feature = "gltf", feature = "fbx"))]
 pub use nodes::NodesError;

@@ -676,7 +676,13 @@ fn read_rice(r: &mut Reader, k: u32) -> Result<u64, ReadFail> {
 
 #[cfg(test)]
 mod tests {
+    use glam::DVec3;
+
     use super::*;
+    use crate::formats::mcurve::tests::{framed, framed_as, hex, unhex};
+    use crate::formats::mcurve::{
+        from_bytes, take_all, to_bytes, Mcurve, McurveError, PayloadIn, HEADER_LEN,
+    };
 
     #[test]
     fn rice_codes_round_trip_with_escapes() {
@@ -726,5 +732,202 @@ mod tests {
             written >= counted && written < counted + 8,
             "{written} {counted}"
         );
+    }
+
+    /// A two-joint, three-frame track file with every kind of track: the hips' rotation
+    /// animated (vector part, samples), their translation a linear spline of one span, the
+    /// head's rotation constant, its translation at rest. Offsets are exact in f32, as the
+    /// file stores them.
+    fn tiny_tracks() -> TrackFile {
+        use Channel::*;
+        let hips = Joint {
+            name: "Hips".into(),
+            parent: None,
+            offset: DVec3::new(0.0, 90.0, 0.0),
+            channels: vec![
+                Xposition, Yposition, Zposition, Zrotation, Xrotation, Yrotation,
+            ],
+            end_site: None,
+        };
+        let head = Joint {
+            name: "Head".into(),
+            parent: Some(0),
+            offset: DVec3::new(0.0, 10.0, 0.0),
+            channels: vec![Zrotation, Xrotation, Yrotation],
+            end_site: Some(DVec3::new(0.0, 5.0, 0.0)),
+        };
+        TrackFile {
+            skeleton: Skeleton::new(vec![hips, head]).unwrap(),
+            timeline: Timeline::uniform(0.0, 0.5, 3).unwrap(),
+            joints: vec![
+                JointTracks {
+                    rotation: RotationTrack::Animated {
+                        reference: [0, 0, 16384],
+                        full: false,
+                        body: Body {
+                            basis: Basis::Samples,
+                            step: half::f16::from_f32(1.0 / 1024.0).to_bits(),
+                            order: 1,
+                            values: vec![0, 0, 0, 1, 0, -1, 2, 0, -3],
+                        },
+                    },
+                    translation: TranslationTrack::Animated(Body {
+                        basis: Basis::Spline(Spline {
+                            degree: 1,
+                            segments: 1,
+                        }),
+                        step: half::f16::from_f32(0.5).to_bits(),
+                        order: 2,
+                        values: vec![0, 180, 0, 10, 180, -20],
+                    }),
+                },
+                JointTracks {
+                    rotation: RotationTrack::Constant([0.0, 0.6, 0.0, 0.8]),
+                    translation: TranslationTrack::Rest,
+                },
+            ],
+        }
+    }
+
+    /// The version-2 payload of a track file: its skeleton (deflated), timeline and bits.
+    fn track_wire(bytes: &[u8]) -> TrackWire {
+        match take_all::<PayloadIn>(&bytes[HEADER_LEN..]).unwrap() {
+            PayloadIn::Tracks(wire) => wire,
+            PayloadIn::Windows(_) => panic!("windows, not tracks"),
+        }
+    }
+
+    #[test]
+    fn track_files_round_trip() {
+        let file = tiny_tracks();
+        let bytes = to_bytes(&file).unwrap();
+        let back = from_bytes(&bytes).unwrap();
+        assert_eq!(back.skeleton(), &file.skeleton);
+        assert_eq!(back.timeline(), &file.timeline);
+        assert_eq!(back, Mcurve::Tracks(file.clone()));
+        assert_eq!(to_bytes(&back).unwrap(), bytes);
+        assert_eq!(back.into_windows(), None);
+        // A version-1 file cannot hold tracks: the same payload under version 1 is refused.
+        assert!(from_bytes(&framed(&bytes[HEADER_LEN..])).is_err());
+    }
+
+    /// [`tiny_tracks`] as this crate writes it: hex bytes, `#` comments.
+    const TINY_TRACKS_HEX: &str = "
+        894d43555256450a 02000000 75000000 d172c5fa  # magic, version 2, length 117, CRC-32
+        01                                           # payload: Tracks
+        36                                           # skeleton: 54 bytes, deflated
+        2dc9b11100100c85e148c21c46419535             #   (TINY_TRACKS_SKELETON_HEX inflated)
+        dc51e8dc59c810062427aff88aff21cb
+        980bfe4e510338f4c4c0d26b7376c5ac
+        d2eb5676522f
+        00 0000000000000000 000000000000e03f 03      # timeline: Uniform, start 0, step 0.5, len 3
+        2a                                           # tracks: 42 bytes
+        8000000010000140001b0001748000009c00461a1f68 #   (TINY_TRACKS_BITS)
+        00187ba000000007e333334000000007e99999a0
+    ";
+
+    /// The skeleton of [`tiny_tracks`] before deflating: postcard, offsets in f32.
+    const TINY_TRACKS_SKELETON_HEX: &str = "
+        02                                           # 2 joints
+        04 48697073 00                               #   name \"Hips\", parent None
+        00000000 0000b442 00000000                   #   offset (0, 90, 0)
+        06 00 01 02 05 03 04                         #   6 channels: Xp Yp Zp Zr Xr Yr
+        00                                           #   end site None
+        04 48656164 01 00                            #   name \"Head\", parent Some(0)
+        00000000 00002041 00000000                   #   offset (0, 10, 0)
+        03 05 03 04                                  #   3 channels: Zr Xr Yr
+        01 00000000 0000a040 00000000                #   end site Some((0, 5, 0))
+    ";
+
+    /// The track bits of [`tiny_tracks`], most significant first, then zeros to a byte:
+    /// binary digits, `#` comments. Rice codes: `k` (5 bits), then per residual its quotient
+    /// in unary (ones ended by a zero) and its `k` low bits.
+    const TINY_TRACKS_BITS: &str = "
+        10                                           # Hips rotation: animated, vector part
+        0000000000000000 0000000000000000            #   reference x 0, y 0,
+        0100000000000000                             #   z 16384 (of 32767)
+        00 0001010000000000 0                        #   samples, step 0x1400 (2^-10), order 1
+        00000 0 110 110                              #   x: k 0, residuals 0 +1 +1 (zig-zag 0 2 2)
+        00000 0 0 0                                  #   y: k 0, 0 0 0
+        00000 0 10 1110                              #   z: k 0, 0 -1 -2 (zig-zag 0 1 3)
+        10                                           # Hips translation: animated
+        01 000000000000000000000001                  #   linear spline of 1 segment (2 controls)
+        0011100000000000 1                           #   step 0x3800 (0.5), order 2
+        00011 0 000 110 100                          #   x: k 3, 0 +10 (zig-zag 0 20)
+        00111 110 1101000 0 0000000                  #   y: k 7, +180 0 (zig-zag 360 0)
+        00011 0 000 11110 111                        #   z: k 3, 0 -20 (zig-zag 0 39)
+        01                                           # Head rotation: constant, f32 x y z w
+        00000000000000000000000000000000             #   0
+        00111111000110011001100110011010             #   0.6
+        00000000000000000000000000000000             #   0
+        00111111010011001100110011001101             #   0.8
+        00                                           # Head translation: rest
+        000                                          # to a byte
+    ";
+
+    /// Pins the track wire format: the file, its skeleton and its bits. Any change shows
+    /// here and must bump `FORMAT_VERSION` (and update section 9 of `docs/mcurve.md`).
+    #[test]
+    fn track_bytes_are_pinned() {
+        let bytes = to_bytes(&tiny_tracks()).unwrap();
+        assert_eq!(hex(&bytes), hex(&unhex(TINY_TRACKS_HEX)));
+        let wire = track_wire(&bytes);
+        let skeleton = miniz_oxide::inflate::decompress_to_vec(&wire.skeleton).unwrap();
+        assert_eq!(hex(&skeleton), hex(&unhex(TINY_TRACKS_SKELETON_HEX)));
+        let bits: String = wire.bits.iter().map(|b| format!("{b:08b}")).collect();
+        let expected: String = TINY_TRACKS_BITS
+            .lines()
+            .flat_map(|line| line.split('#').next())
+            .flat_map(str::split_whitespace)
+            .collect();
+        assert_eq!(bits, expected);
+        // The pinned bytes read back as the file.
+        let back = from_bytes(&unhex(TINY_TRACKS_HEX)).unwrap();
+        assert_eq!(back, Mcurve::Tracks(tiny_tracks()));
+    }
+
+    /// Every cut and every flipped byte of a track file is an error; past the checksum (its
+    /// length and CRC recomputed), every cut of the payload and every flipped bit of the
+    /// skeleton, timeline or tracks is an error or another valid file, never a panic.
+    #[test]
+    fn damaged_track_files_are_errors() {
+        let bytes = to_bytes(&tiny_tracks()).unwrap();
+        for len in 1..bytes.len() {
+            match from_bytes(&bytes[..len]) {
+                Err(McurveError::Truncated { got, .. }) => assert_eq!(got, len as u64),
+                other => panic!("{len} bytes: {other:?}"),
+            }
+        }
+        for i in HEADER_LEN..bytes.len() {
+            let mut bad = bytes.clone();
+            bad[i] ^= 0x10;
+            assert!(
+                matches!(from_bytes(&bad), Err(McurveError::Checksum { .. })),
+                "byte {i}"
+            );
+        }
+        let payload = &bytes[HEADER_LEN..];
+        for len in 0..payload.len() {
+            assert!(
+                from_bytes(&framed_as(2, &payload[..len])).is_err(),
+                "payload cut to {len} bytes"
+            );
+        }
+        let mut rejected = 0;
+        for i in 0..payload.len() {
+            for bit in 0..8 {
+                let mut bad = payload.to_vec();
+                bad[i] ^= 1 << bit;
+                match from_bytes(&framed_as(2, &bad)) {
+                    Err(_) => rejected += 1,
+                    Ok(file) => {
+                        let written = to_bytes(&file).unwrap();
+                        assert_eq!(from_bytes(&written).unwrap(), file, "byte {i} bit {bit}");
+                    }
+                }
+            }
+        }
+        // The kind tag, the deflated skeleton and the lengths leave little that still reads.
+        assert!(rejected > 8 * payload.len() / 2, "{rejected} rejected");
     }
 }

@@ -29,8 +29,9 @@ use thiserror::Error;
 
 use crate::clip::{Clip, ClipError};
 use crate::curve::{ParamsError, PiecewiseError};
-use crate::formats::mcurve::{self, CurveFile, Mcurve, McurveError, McurveFileError};
+use crate::formats::mcurve::{self, Mcurve, McurveError, McurveFileError};
 use crate::formats::tracks::TrackFile;
+use crate::formats::windows::CurveFile;
 use crate::skeleton::Skeleton;
 use crate::timeline::Timeline;
 

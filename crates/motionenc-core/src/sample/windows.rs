@@ -13,7 +13,7 @@ use super::{Poses, SamplerError};
 use crate::curve::MAX_ROWS;
 use crate::curve::{Curve, Inversion, Piecewise, WindowCurve};
 use crate::features::FeatureLayout;
-use crate::formats::mcurve::{CurveFile, Space, TimeInversion};
+use crate::formats::windows::{CurveFile, Space, TimeInversion};
 #[cfg(feature = "model")]
 use crate::model::{DecodeScratch, DecoderRows, PoseModel, GLOBAL_DIMS};
 use crate::timeline::Timeline;
@@ -342,7 +342,8 @@ mod tests {
     use crate::clip::Clip;
     use crate::codec::{self, EncodeOptions, Encoded};
     use crate::formats::bvh;
-    use crate::formats::mcurve::{self, Space};
+    use crate::formats::mcurve;
+    use crate::formats::windows::Space;
     use crate::model::{self, PoseModel};
     use crate::rotation::rotation_angle_deg;
     use crate::sample::{LocalPose, Sampler, SamplerError};

@@ -4,8 +4,9 @@
 
 use std::path::Path;
 
-use motionenc_core::formats::mcurve::{self, CurveFile, Space, TimeInversion};
+use motionenc_core::formats::mcurve;
 use motionenc_core::formats::tracks::TrackFile;
+use motionenc_core::formats::windows::{CurveFile, Space, TimeInversion};
 use motionenc_core::{Skeleton, Timeline};
 use serde::Serialize;
 
