@@ -6,43 +6,38 @@
 //! a generator seeded the same way. After every epoch the model and optimiser state are
 //! written to a checkpoint folder; a run started again with the same checkpoint folder
 //! continues after the last finished epoch, and ends with the weights an uninterrupted run
-//! would have.
+//! would have (`checkpoint.rs`). What a run shows is `progress.rs`; the generators' windows
+//! and batches are `batches.rs`.
+
+mod batches;
+mod checkpoint;
+mod progress;
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use burn::grad_clipping::GradientClippingConfig;
 use burn::module::Module;
-use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer, OptimizerRecord};
+use burn::optim::{AdamConfig, GradientsParams};
 use burn::prelude::*;
 use burn::tensor::Distribution;
-use indicatif::{ProgressBar, ProgressStyle};
-use motionenc_core::model::{latent_tangent, GapKeys, GeneratorForm, GeneratorKind};
+use motionenc_core::model::GeneratorKind;
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::backend;
-use crate::data::{windows, ClipFeatures, Dataset, Windowing};
+use crate::data::{windows, ClipFeatures, Dataset};
 use crate::fk::Kinematics;
 use crate::nets::{
     eval_curves, kl_to_standard_normal, matrix, to_vec, GeneratorNet, PrincipalAxes, VaeNet,
 };
-
-/// Why a checkpoint could not be read or written.
-#[derive(Debug, Error)]
-#[non_exhaustive]
-pub enum CheckpointError {
-    #[error(transparent)]
-    Io(#[from] std::io::Error),
-    #[error(transparent)]
-    State(#[from] serde_json::Error),
-    #[error(transparent)]
-    Record(#[from] burn::store::RecordError),
-    #[error("was written with other settings; remove it or use the same settings")]
-    OtherSettings,
-}
+use batches::WindowSource;
+pub use batches::{window_times, Window, WindowBatch};
+use checkpoint::Checkpoint;
+pub use checkpoint::CheckpointError;
+use progress::{epoch_line, log, progress_bar};
 
 /// Why a training run stopped.
 #[derive(Debug, Error)]
@@ -118,178 +113,6 @@ pub struct TrainStats {
     pub valid_loss: f64,
 }
 
-/// Where a run's checkpoint lives and what it has done.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-struct CheckpointState {
-    config: TrainConfig,
-    /// How the clips were cut (absent in checkpoints written before it was stored).
-    #[serde(default)]
-    windowing: Option<Windowing>,
-    epochs_done: usize,
-    stats: TrainStats,
-}
-
-fn checkpoint_error(path: &Path, source: impl Into<CheckpointError>) -> TrainError {
-    TrainError::Checkpoint {
-        path: path.to_path_buf(),
-        source: source.into(),
-    }
-}
-
-/// Writes `bytes` to a temporary file beside `path` and renames it over `path`, so a run
-/// killed while writing leaves the earlier file whole (as the CLI writes its outputs).
-fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), TrainError> {
-    let mut temp = path.as_os_str().to_owned();
-    temp.push(".tmp");
-    let temp = PathBuf::from(temp);
-    std::fs::write(&temp, bytes)
-        .and_then(|()| std::fs::rename(&temp, path))
-        .map_err(|e| checkpoint_error(path, e))
-}
-
-/// A checkpoint folder: `<name>.json` says how many epochs are done (`n`); the weights and
-/// the optimiser state after them are `<name>.<n>.model.bpk` and `<name>.<n>.optim.bpk`.
-/// The JSON is written last and each epoch's files under new names, so whenever a run
-/// stops, the JSON names files that exist and belong together.
-struct Checkpoint {
-    dir: PathBuf,
-    name: String,
-    windowing: Windowing,
-}
-
-impl Checkpoint {
-    fn path(&self, suffix: &str) -> PathBuf {
-        self.dir.join(format!("{}{suffix}", self.name))
-    }
-
-    fn model_path(&self, epochs_done: usize) -> PathBuf {
-        self.path(&format!(".{epochs_done}.model.bpk"))
-    }
-
-    fn optim_path(&self, epochs_done: usize) -> PathBuf {
-        self.path(&format!(".{epochs_done}.optim.bpk"))
-    }
-
-    fn load<M: Module>(
-        &self,
-        config: &TrainConfig,
-        model: M,
-        optim: ModuleOptimizer,
-    ) -> Result<(M, ModuleOptimizer, usize, TrainStats), TrainError> {
-        let state_path = self.path(".json");
-        let Ok(text) = std::fs::read_to_string(&state_path) else {
-            return Ok((model, optim, 0, TrainStats::default()));
-        };
-        let state: CheckpointState =
-            serde_json::from_str(&text).map_err(|e| checkpoint_error(&state_path, e))?;
-        // Only the epoch count may change between runs: a run can be extended or cut short.
-        let same = TrainConfig {
-            epochs: config.epochs,
-            ..state.config.clone()
-        };
-        let cut_alike = state
-            .windowing
-            .as_ref()
-            .is_none_or(|w| *w == self.windowing);
-        if &same != config || !cut_alike {
-            return Err(checkpoint_error(
-                &state_path,
-                CheckpointError::OtherSettings,
-            ));
-        }
-        let (model_path, optim_path) = (
-            self.model_path(state.epochs_done),
-            self.optim_path(state.epochs_done),
-        );
-        let model = model
-            .try_load_file(&model_path)
-            .map_err(|e| checkpoint_error(&model_path, e))?;
-        let record =
-            OptimizerRecord::load(&optim_path).map_err(|e| checkpoint_error(&optim_path, e))?;
-        Ok((
-            model,
-            optim.load_record(record),
-            state.epochs_done,
-            state.stats,
-        ))
-    }
-
-    fn save<M: Module + Clone>(
-        &self,
-        config: &TrainConfig,
-        model: &M,
-        optim: &ModuleOptimizer,
-        epochs_done: usize,
-        stats: &TrainStats,
-    ) -> Result<(), TrainError> {
-        std::fs::create_dir_all(&self.dir).map_err(|e| checkpoint_error(&self.dir, e))?;
-        let (model_path, optim_path) = (self.model_path(epochs_done), self.optim_path(epochs_done));
-        let bytes = model
-            .clone()
-            .into_record()
-            .into_bytes()
-            .map_err(|e| checkpoint_error(&model_path, e))?;
-        write_atomically(&model_path, &bytes)?;
-        let bytes = optim
-            .to_record()
-            .into_bytes()
-            .map_err(|e| checkpoint_error(&optim_path, e))?;
-        write_atomically(&optim_path, &bytes)?;
-        let state = CheckpointState {
-            config: config.clone(),
-            windowing: Some(self.windowing.clone()),
-            epochs_done,
-            stats: stats.clone(),
-        };
-        let text =
-            serde_json::to_string_pretty(&state).map_err(|e| checkpoint_error(&self.dir, e))?;
-        write_atomically(&self.path(".json"), text.as_bytes())?;
-        // The previous epoch's files are no longer named by the JSON; one left behind by a
-        // failed removal is only disk space.
-        if let Some(previous) = epochs_done.checked_sub(1) {
-            let _ = std::fs::remove_file(self.model_path(previous));
-            let _ = std::fs::remove_file(self.optim_path(previous));
-        }
-        Ok(())
-    }
-}
-
-/// The time a run still needs after `done` of `total` epochs, at the pace of this session's
-/// `done - start` epochs, as `1h02m` or `3m05s`.
-fn eta(seconds: f64, start: usize, done: usize, total: usize) -> String {
-    let left = (seconds / (done - start).max(1) as f64 * (total - done) as f64).round() as u64;
-    let (h, m, s) = (left / 3600, left / 60 % 60, left % 60);
-    if h > 0 {
-        format!("{h}h{m:02}m")
-    } else {
-        format!("{m}m{s:02}s")
-    }
-}
-
-/// Prints a line above the bar, or on stderr when there is no bar (not a terminal).
-fn log(bar: &ProgressBar, line: String) {
-    if bar.is_hidden() {
-        eprintln!("{line}");
-    } else {
-        bar.println(line);
-    }
-}
-
-fn progress_bar(len: usize, what: &str, show: bool) -> ProgressBar {
-    if !show {
-        return ProgressBar::hidden();
-    }
-    let bar = ProgressBar::new(len as u64);
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{prefix} [{elapsed_precise}] {bar:30} {pos}/{len} steps, {msg} ({eta} left)",
-        )
-        .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    bar.set_prefix(what.to_string());
-    bar
-}
-
 /// Normalises frame-major rows in place.
 fn normalise(rows: &mut [f32], mean: &[f32], std: &[f32]) {
     for row in rows.chunks_exact_mut(mean.len()) {
@@ -325,26 +148,6 @@ pub fn vae_reconstruction_mse(vae: &VaeNet, x: &[f32], dims: usize, device: &Dev
         sum += f64::from(err.into_scalar::<f32>());
     }
     sum / (rows.max(1) * dims) as f64
-}
-
-/// The line an epoch (counted from 0) ends with: its training and validation `measure` and
-/// the time left, estimated from the epochs run since `start`.
-fn epoch_line(
-    stage: &str,
-    measure: &str,
-    epoch: usize,
-    epochs: usize,
-    stats: &TrainStats,
-    clock: &Instant,
-    start: usize,
-) -> String {
-    format!(
-        "{stage} epoch {}/{epochs}: train {measure} {:.5}, valid {measure} {:.5} ({} left)",
-        epoch + 1,
-        stats.train_loss,
-        stats.valid_loss,
-        eta(clock.elapsed().as_secs_f64(), start, epoch + 1, epochs),
-    )
 }
 
 /// Nothing for a finite loss; otherwise why training stops (`epoch` counted from 0).
@@ -435,220 +238,6 @@ pub fn train_vae(
     bar.finish_and_clear();
     stats.seconds = earlier + clock.elapsed().as_secs_f64();
     Ok((model.valid(), stats))
-}
-
-/// Per-clip latent codes (posterior means) of normalised features, with the VAE.
-fn clip_latents(vae: &VaeNet, clips: &[Vec<f32>], dims: usize, device: &Device) -> Vec<Vec<f32>> {
-    clips
-        .iter()
-        .map(|x| {
-            let n = x.len() / dims;
-            let (mu, _) = vae.encode(matrix(x.clone(), n, dims, device));
-            to_vec(mu)
-        })
-        .collect()
-}
-
-/// Clips with their normalised features, latent codes and joint positions: what generator
-/// windows are cut from.
-struct WindowSource<'a> {
-    clips: &'a [ClipFeatures],
-    features: Vec<Vec<f32>>,
-    latents: Vec<Vec<f32>>,
-    /// Per clip, the joint positions of its every frame (`[frames, J, 3]`, see
-    /// [`Kinematics::positions`]): the truth of the joint-position term, computed once.
-    /// Empty without that term.
-    positions: Vec<Vec<f32>>,
-    dims: usize,
-    latent: usize,
-}
-
-/// A generator window: its clip, the frame before its first key (its window of frames from
-/// key to key has a frame beside each key, for the keys' tangents), and the squared error of
-/// the straight line between its keys, summed over its frames, in latent codes and in joint
-/// positions (what its loss is relative to; the same in every epoch, so reckoned once).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Window {
-    pub clip: usize,
-    pub before: usize,
-    pub line: [f64; 2],
-}
-
-/// Windows as batches: generator inputs `[B, 4L + 1]` (see `GeneratorNet`), key codes
-/// `[B, L]`, latent targets `[B, W, L]` and feature targets `[B * W, D]` as tensors; the true
-/// joint positions `[B * W, J, 3]` on the host, where the joint-position term is computed
-/// (empty without it); and the mean squared error of the straight line between the keys, in
-/// latent codes and in joint positions, over the batch.
-pub struct WindowBatch {
-    pub inputs: Tensor<2>,
-    pub z0: Tensor<2>,
-    pub z1: Tensor<2>,
-    pub latents: Tensor<3>,
-    pub features: Tensor<2>,
-    pub positions: Vec<f32>,
-    pub line_error: [f64; 2],
-}
-
-impl WindowSource<'_> {
-    /// The clips' codes and normalised features (by `mean`, `std`) through `vae`, and with
-    /// `fk` their joint positions.
-    fn new<'a>(
-        clips: &'a [ClipFeatures],
-        vae: &VaeNet,
-        mean: &[f32],
-        std: &[f32],
-        fk: Option<&Kinematics>,
-        device: &Device,
-    ) -> WindowSource<'a> {
-        let dims = mean.len();
-        let features: Vec<Vec<f32>> = clips
-            .iter()
-            .map(|c| normalised_frames(&c.body, mean, std))
-            .collect();
-        let latents = clip_latents(vae, &features, dims, device);
-        let positions = fk.map_or_else(Vec::new, |fk| {
-            features.iter().map(|x| fk.positions(x)).collect()
-        });
-        let latent = vae.mu.weight.val().dims()[1];
-        WindowSource {
-            clips,
-            features,
-            latents,
-            positions,
-            dims,
-            latent,
-        }
-    }
-
-    /// The codes of a clip's frames `first..=last`.
-    fn codes(&self, clip: usize, first: usize, last: usize) -> &[f32] {
-        &self.latents[clip][first * self.latent..(last + 1) * self.latent]
-    }
-
-    /// The joint positions of a clip's frames `first..=last`.
-    fn truth(&self, clip: usize, first: usize, last: usize) -> &[f32] {
-        let per_frame = self.positions[clip].len() / self.clips[clip].frames().max(1);
-        &self.positions[clip][first * per_frame..(last + 1) * per_frame]
-    }
-
-    /// The windows of `window` frames from key to key, one after each of `before`
-    /// (`(clip, frame)`), with their straight lines' errors: in joint positions through
-    /// `decoder` and `fk` (0 without `fk`).
-    fn windows(
-        &self,
-        before: &[(usize, usize)],
-        window: usize,
-        decoder: &VaeNet,
-        fk: Option<&Kinematics>,
-        device: &Device,
-    ) -> Vec<Window> {
-        let (latent, s) = (self.latent, window_times(window));
-        let mut out = Vec::with_capacity(before.len());
-        for chunk in before.chunks(256) {
-            let mut lines = Vec::with_capacity(chunk.len() * window * latent);
-            for &(c, b) in chunk {
-                let (z0, z1) = (
-                    self.codes(c, b + 1, b + 1),
-                    self.codes(c, b + window, b + window),
-                );
-                for &t in &s {
-                    // As `nets::straight_line` computes it.
-                    lines.extend(z0.iter().zip(z1).map(|(a, b)| a + (b - a) * t));
-                }
-            }
-            let decoded = fk.map(|_| {
-                let rows = chunk.len() * window;
-                to_vec(decoder.decode(matrix(lines.clone(), rows, latent, device)))
-            });
-            for (i, &(c, b)) in chunk.iter().enumerate() {
-                let line = &lines[i * window * latent..(i + 1) * window * latent];
-                let codes = self.codes(c, b + 1, b + window);
-                let in_latent = line
-                    .iter()
-                    .zip(codes)
-                    .map(|(a, b)| f64::from((a - b) * (a - b)))
-                    .sum();
-                let in_positions = match (fk, &decoded) {
-                    (Some(fk), Some(x)) => fk.squared_error(
-                        &x[i * window * self.dims..(i + 1) * window * self.dims],
-                        self.truth(c, b + 1, b + window),
-                        None,
-                    ),
-                    _ => 0.0,
-                };
-                out.push(Window {
-                    clip: c,
-                    before: b,
-                    line: [in_latent, in_positions],
-                });
-            }
-        }
-        out
-    }
-
-    /// The batch of `windows`, each of `window` frames from key to key.
-    fn batch(&self, windows: &[Window], window: usize, device: &Device) -> WindowBatch {
-        let (b, latent, dims) = (windows.len(), self.latent, self.dims);
-        let (mut inputs, mut z0, mut z1, mut zs, mut xs) = (
-            Vec::with_capacity(b * GeneratorForm::KeysAndTangents.inputs(latent)),
-            Vec::with_capacity(b * latent),
-            Vec::with_capacity(b * latent),
-            Vec::with_capacity(b * window * latent),
-            Vec::with_capacity(b * window * dims),
-        );
-        let mut positions = Vec::new();
-        let mut line = [0.0; 2];
-        for w in windows {
-            let (c, before) = (w.clip, w.before);
-            let z = &self.latents[c];
-            let code = |f: usize| &z[f * latent..(f + 1) * latent];
-            let (start, last) = (before + 1, before + window);
-            let time = |f: usize| self.clips[c].clip.timeline().time(f);
-            let gap = time(last) - time(start);
-            // The latent velocity at a key times the gap, from the frame beside it.
-            let tangent =
-                |a: usize, b: usize| latent_tangent(code(a), code(b), time(b) - time(a), gap);
-            let (m0, m1) = (tangent(before, start), tangent(last, last + 1));
-            let keys = GapKeys {
-                codes: [code(start), code(last)],
-                seconds: gap as f32,
-                tangents: [&m0, &m1],
-            };
-            keys.push_input(GeneratorForm::KeysAndTangents, &mut inputs);
-            z0.extend_from_slice(code(start));
-            z1.extend_from_slice(code(last));
-            zs.extend_from_slice(&z[start * latent..(last + 1) * latent]);
-            xs.extend_from_slice(&self.features[c][start * dims..(last + 1) * dims]);
-            if !self.positions.is_empty() {
-                positions.extend_from_slice(self.truth(c, start, last));
-            }
-            line[0] += w.line[0];
-            line[1] += w.line[1];
-        }
-        let width = GeneratorForm::KeysAndTangents.inputs(latent);
-        let rows = (b * window).max(1) as f64;
-        let joints = positions.len() as f64 / rows;
-        WindowBatch {
-            inputs: matrix(inputs, b, width, device),
-            z0: matrix(z0, b, latent, device),
-            z1: matrix(z1, b, latent, device),
-            latents: Tensor::from_data(TensorData::new(zs, [b, window, latent]), device),
-            features: matrix(xs, b * window, dims, device),
-            positions,
-            line_error: [
-                line[0] / (rows * latent as f64),
-                line[1] / (rows * joints).max(1.0),
-            ],
-        }
-    }
-}
-
-/// The normalised times of a window's frames (frames are taken as evenly spaced).
-#[must_use]
-pub fn window_times(window: usize) -> Vec<f32> {
-    (0..window)
-        .map(|i| i as f32 / (window - 1).max(1) as f32)
-        .collect()
 }
 
 /// The joint-position term: the mean squared distance of the joints of `decoded` (normalised
@@ -1095,12 +684,5 @@ mod tests {
                 assert!(new[3] > 0.0, "{kind}: the position term counts");
             }
         }
-    }
-
-    #[test]
-    fn eta_is_the_pace_so_far_times_the_epochs_left() {
-        assert_eq!(eta(120.0, 0, 2, 5), "3m00s");
-        // A resumed run paces itself on its own epochs only.
-        assert_eq!(eta(60.0, 3, 4, 70), "1h06m");
     }
 }
