@@ -475,7 +475,7 @@ impl Search {
             .fold((0, 0), |(a, b), (x, y)| (a + x, b + y));
         let order = if second < first { 2 } else { 1 };
         let header = match c.basis {
-            Basis::Samples | Basis::SmoothSamples => 2 + 16 + 1,
+            Basis::Samples => 2 + 16 + 1,
             Basis::Spline(_) => 2 + 24 + 16 + 1,
         };
         Some(Quantised {

@@ -94,9 +94,6 @@ pub struct Body {
 pub enum Basis {
     /// One control point per frame of the timeline, linear in between.
     Samples,
-    /// One control point per frame, a Catmull-Rom cubic in between (through every frame,
-    /// with continuous velocity: what resampling uses).
-    SmoothSamples,
     /// A uniform spline over `[first frame, last frame]`.
     Spline(Spline),
 }
@@ -106,7 +103,7 @@ impl Basis {
     #[must_use]
     pub fn controls(self, frames: usize) -> usize {
         match self {
-            Basis::Samples | Basis::SmoothSamples => frames,
+            Basis::Samples => frames,
             Basis::Spline(s) => s.controls(),
         }
     }
@@ -430,7 +427,6 @@ fn write_translation(w: &mut Writer, track: &TranslationTrack) {
 fn write_body(w: &mut Writer, body: &Body, channels: usize) {
     match body.basis {
         Basis::Samples => bits(w, 2, 0),
-        Basis::SmoothSamples => bits(w, 2, 3),
         Basis::Spline(s) => {
             bits(w, 2, if s.degree == 1 { 1 } else { 2 });
             bits(w, 24, u64::from(s.segments));
@@ -513,7 +509,7 @@ fn read_body(r: &mut Reader, total: u64, frames: usize, channels: usize) -> Resu
             }
             Basis::Spline(Spline { degree, segments })
         }
-        _ => Basis::SmoothSamples,
+        _ => return Err(ReadFail::Invalid("unknown basis 3".into())),
     };
     let step: u16 = r.read_var(16)?;
     let s = half::f16::from_bits(step);

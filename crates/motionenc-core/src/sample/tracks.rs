@@ -87,23 +87,13 @@ pub(crate) struct Controls {
 }
 
 /// Rows `rows` padded so that every time reads whole rows `first..first + count` of
-/// [`Terms`] without a branch: the first row repeated before Catmull-Rom samples (whose
-/// first span reads one row before it), the last row after them (two for Catmull-Rom), which
-/// is what clamping the row index would read.
-fn padded_rows(basis: Basis, rows: &[f32], width: usize) -> Vec<f32> {
-    let (lead, trail) = match basis {
-        Basis::SmoothSamples => (1, 2),
-        Basis::Samples | Basis::Spline(_) => (0, 1),
-    };
-    let (first, last) = (&rows[..width], &rows[rows.len() - width..]);
-    let mut out = Vec::with_capacity(rows.len() + (lead + trail) * width);
-    for _ in 0..lead {
-        out.extend_from_slice(first);
-    }
+/// [`Terms`] without a branch: the last row repeated once after them (linear samples at the
+/// last frame read one row past it), which is what clamping the row index would read.
+fn padded_rows(rows: &[f32], width: usize) -> Vec<f32> {
+    let last = &rows[rows.len() - width..];
+    let mut out = Vec::with_capacity(rows.len() + width);
     out.extend_from_slice(rows);
-    for _ in 0..trail {
-        out.extend_from_slice(last);
-    }
+    out.extend_from_slice(last);
     out
 }
 
@@ -114,7 +104,7 @@ impl Controls {
         Controls {
             basis: body.basis,
             channels,
-            values: padded_rows(body.basis, &rows, channels),
+            values: padded_rows(&rows, channels),
         }
     }
 
@@ -155,20 +145,6 @@ impl Terms {
                 count: 2,
                 w: [1.0 - f, f, 0.0, 0.0],
             },
-            Basis::SmoothSamples => {
-                let (f2, f3) = (f * f, f * f * f);
-                Terms {
-                    // Padded: row `i` is frame `i - 1`.
-                    first: i,
-                    count: 4,
-                    w: [
-                        0.5 * (-f3 + 2.0 * f2 - f),
-                        0.5 * (3.0 * f3 - 5.0 * f2 + 2.0),
-                        0.5 * (-3.0 * f3 + 4.0 * f2 + f),
-                        0.5 * (f3 - f2),
-                    ],
-                }
-            }
             Basis::Spline(Spline { degree, segments }) => {
                 // `u` is in [0, 1]: truncation is the floor.
                 let x = at.u * f64::from(segments);
@@ -573,12 +549,7 @@ mod tests {
             degree: 1,
             segments: 2,
         };
-        let bases = [
-            Basis::Samples,
-            Basis::SmoothSamples,
-            Basis::Spline(cubic),
-            Basis::Spline(linear),
-        ];
+        let bases = [Basis::Samples, Basis::Spline(cubic), Basis::Spline(linear)];
         let mut joints = Vec::new();
         let mut tracks = Vec::new();
         for j in 0..13 {
