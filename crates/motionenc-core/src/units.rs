@@ -25,10 +25,7 @@ const FILE_UNITS_M: [f64; 5] = [1.0, 0.01, 0.001, 0.0254, 0.0254 / 0.45];
 /// centimetres and more as millimetres (so a figure in centimetres shorter than 107 cm, a
 /// child, needs `scale`). The size is the largest side of the bounding box of the rest pose
 /// from the first branching joint (the hips) down, end sites included: exporters often put the
-/// hips far from a static root, which says nothing about the unit. It replaced a guess from
-/// the bones' span that agreed with it on every centimetre and metre clip bundled, among the
-/// fixtures and in the Bandai set, but only came near CMU's unit and read pymo's walk in no
-/// standard unit, where this one names CMU's exactly and reads the walk as inches.
+/// hips far from a static root, which says nothing about the unit.
 #[must_use]
 pub fn metres_per_unit(skeleton: &Skeleton) -> f64 {
     let size = figure_size(skeleton);

@@ -166,6 +166,25 @@ struct Encoder<'a> {
     translations: Vec<TranslationSearch>,
 }
 
+/// The budget scale tried first. Independent tracks' errors rarely align, so the first-order
+/// budgets (scale 1) can be widened a few times before the bound binds.
+const FIRST_SCALE: f64 = 2.5;
+/// A file whose error is within this fraction of the bound ends the search: a scale closer
+/// to the bound would save few bytes for another encoding and decoding of the clip.
+const CLOSE_ENOUGH: f64 = 0.95;
+/// The next scale aims this far below the bound, so that a prediction a little off still
+/// passes (a failed try adds no file to keep).
+const AIM: f64 = 0.97;
+/// Passed and failed scales this close (as a ratio) end the search: the files between them
+/// differ by a few bytes.
+const BRACKET: f64 = 1.08;
+/// The next scale keeps this ratio inside the bracket of tried scales, so that every try
+/// narrows it.
+const INSIDE: f64 = 1.02;
+/// A scale this large that still passes ends the search: the budgets no longer bind the
+/// tracks' choices.
+const MAX_SCALE: f64 = 64.0;
+
 /// Encodes `clip` within `bound`; see the module docs.
 pub fn encode(clip: &Clip, bound: &Bound) -> Result<Encoded, CompressError> {
     bound.validate()?;
@@ -183,7 +202,7 @@ pub fn encode(clip: &Clip, bound: &Bound) -> Result<Encoded, CompressError> {
     // to land just below the bound, kept inside the bracket of scales already tried.
     let mut best: Option<(f64, TrackFile, usize, ShellErrors)> = None;
     let (mut passed, mut failed): (Option<f64>, Option<f64>) = (None, None);
-    let mut scale = 2.5;
+    let mut scale = FIRST_SCALE;
     for _ in 0..10 {
         let (file, bytes, errors) = encoder.try_scale(scale * max_error)?;
         let error = errors.max_shell;
@@ -192,17 +211,17 @@ pub fn encode(clip: &Clip, bound: &Bound) -> Result<Encoded, CompressError> {
             if best.as_ref().is_none_or(|b| bytes <= b.2) {
                 best = Some((scale, file, bytes, errors));
             }
-            if error >= 0.95 * max_error {
+            if error >= CLOSE_ENOUGH * max_error {
                 break;
             }
         } else {
             failed = Some(failed.map_or(scale, |f: f64| f.min(scale)));
         }
-        let predicted = scale * 0.97 * max_error / error.max(1e-12 * max_error);
+        let predicted = scale * AIM * max_error / error.max(1e-12 * max_error);
         scale = match (passed, failed) {
-            (Some(p), Some(f)) if f / p <= 1.08 => break,
-            (Some(p), Some(f)) => predicted.clamp(p * 1.02, f / 1.02),
-            (Some(p), None) if p >= 64.0 => break,
+            (Some(p), Some(f)) if f / p <= BRACKET => break,
+            (Some(p), Some(f)) => predicted.clamp(p * INSIDE, f / INSIDE),
+            (Some(p), None) if p >= MAX_SCALE => break,
             (Some(p), None) => predicted.clamp(p * 1.1, p * 4.0),
             (None, Some(f)) if f <= 1.0 / 256.0 => break,
             (None, Some(f)) => predicted.clamp(f / 8.0, f / 1.1),

@@ -20,8 +20,8 @@ use crate::curve::Sine;
 /// The lowest frequency a fit may use, as the phase it turns through over the window: an
 /// eighth of a cycle. Below it a sine is nearly a straight line over the window, the design
 /// turns singular, and the fit pays for a tiny gain with huge, cancelling amplitudes (which
-/// then fail in float16 and ring between samples). Measured on 376 real windows, the bound
-/// also lowers the mean error: unbounded frequencies drifted to zero and stalled the solver.
+/// then fail in float16 and ring between samples). The bound also keeps the solver moving:
+/// an unbounded frequency can drift towards zero, where the cost is flat and it stalls.
 const LOWEST_PHASE: f64 = PI / 4.0;
 
 /// The projected sine problem of one window.
