@@ -7,7 +7,7 @@ use std::process::Command;
 
 use motionenc_core::formats::bvh;
 use motionenc_core::formats::npz::AmassMotion;
-use motionenc_core::smpl::SmplLayout;
+use motionenc_core::formats::smpl::SmplLayout;
 use motionenc_core::Timeline;
 
 use glam::DVec3;

@@ -825,7 +825,7 @@ fn mcurve_claims_cost_no_memory() {
     let bytes = std::fs::read(&real).unwrap();
     let file = mcurve::from_bytes(&bytes).unwrap().into_windows().unwrap();
     // The version-2 payload of a windows file: tag 0 (Windows), then the record.
-    let windows_payload = |file: &motionenc_core::formats::windows::CurveFile| {
+    let windows_payload = |file: &motionenc_core::formats::windows::WindowFile| {
         let mut payload = vec![0];
         payload.extend(postcard::to_allocvec(file).unwrap());
         payload

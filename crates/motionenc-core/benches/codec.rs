@@ -5,7 +5,7 @@
 //! `cargo bench -p motionenc-core --bench codec`
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use motionenc_core::codec::{self, EncodeOptions};
+use motionenc_core::encode::windows::{self, EncodeOptions};
 use motionenc_core::formats::{bvh, mcurve};
 use motionenc_core::{Sampler, Timeline};
 
@@ -23,9 +23,9 @@ fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("codec");
     group.throughput(Throughput::Elements(clip.frames() as u64));
     group.bench_function("encode bezier-4", |b| {
-        b.iter(|| codec::encode(&clip, &options).expect("encodes"));
+        b.iter(|| windows::encode(&clip, &options).expect("encodes"));
     });
-    let encoded = codec::encode(&clip, &options).expect("encodes");
+    let encoded = windows::encode(&clip, &options).expect("encodes");
     group.bench_function("read .mcurve", |b| {
         b.iter(|| mcurve::from_bytes(&encoded.bytes).expect("reads"));
     });

@@ -7,8 +7,8 @@
 //! `cargo bench -p motionenc-core --bench compress`
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use motionenc_core::codec::{self, EncodeOptions};
-use motionenc_core::compress::{self, Bound};
+use motionenc_core::encode::tracks::{self, Bound};
+use motionenc_core::encode::windows::{self, EncodeOptions};
 use motionenc_core::formats::bvh;
 
 fn bundled(name: &str) -> motionenc_core::Clip {
@@ -37,12 +37,13 @@ fn bench(c: &mut Criterion) {
         group.sample_size(20);
         group.bench_function("encode --max-error 1", |b| {
             b.iter(|| {
-                single.install(|| compress::encode(&clip, &Bound::default()).expect("encodes"))
+                single.install(|| tracks::encode(&clip, &Bound::default()).expect("encodes"))
             });
         });
         group.bench_function("encode fixed bezier-4 (before)", |b| {
             b.iter(|| {
-                single.install(|| codec::encode(&clip, &EncodeOptions::default()).expect("encodes"))
+                single
+                    .install(|| windows::encode(&clip, &EncodeOptions::default()).expect("encodes"))
             });
         });
         group.finish();

@@ -14,8 +14,8 @@
 use std::path::PathBuf;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use motionenc_core::codec::{self, EncodeOptions};
-use motionenc_core::compress::{self, Bound};
+use motionenc_core::encode::tracks::{self, Bound};
+use motionenc_core::encode::windows::{self, EncodeOptions};
 use motionenc_core::formats::bvh;
 use motionenc_core::model::PoseModel;
 use motionenc_core::{Clip, LocalPose, Sampler};
@@ -69,16 +69,16 @@ fn bench(c: &mut Criterion) {
         let mut group = c.benchmark_group(format!("sample_into {name} ({joints} joints)"));
         group.throughput(Throughput::Elements(1));
         group.sample_size(100);
-        let tracks = compress::encode(&clip, &Bound::default()).expect("encodes");
+        let tracks = tracks::encode(&clip, &Bound::default()).expect("encodes");
         let sampler = Sampler::from_bytes(&tracks.bytes).expect("opens");
         bench_sampler(&mut group, "tracks at 1 cm", &sampler);
         if name == "bandai walk" {
-            let windows = codec::encode(&clip, &EncodeOptions::default()).expect("encodes");
+            let windows = windows::encode(&clip, &EncodeOptions::default()).expect("encodes");
             let sampler = Sampler::from_bytes(&windows.bytes).expect("opens");
             bench_sampler(&mut group, "joint windows, bezier-4", &sampler);
             let model = PoseModel::embedded().expect("the embedded model");
             let latent =
-                codec::encode_latent(&clip, &EncodeOptions::default(), model).expect("encodes");
+                windows::encode_latent(&clip, &EncodeOptions::default(), model).expect("encodes");
             let sampler = Sampler::from_bytes(&latent.bytes).expect("opens");
             bench_sampler(
                 &mut group,

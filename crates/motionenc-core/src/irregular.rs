@@ -25,9 +25,9 @@ use std::path::Path;
 use thiserror::Error;
 
 use crate::clip::{Clip, ClipError};
-use crate::codec::DecodeError;
 use crate::fk::{clip_world_positions, position_error};
-use crate::formats::windows::CurveFile;
+use crate::formats::windows::WindowFile;
+use crate::sample::DecodeError;
 use crate::timeline::{Timeline, TimelineError};
 
 /// What is wrong with a times file.
@@ -196,7 +196,7 @@ pub fn keep_frames(clip: &Clip, kept: &[usize]) -> Result<Clip, DropFramesError>
 /// Mean and maximum joint position error in centimetres of `file` decoded at every frame time
 /// of `original` (the clip before frames were dropped), against `original`.
 pub fn error_at_original_frames(
-    file: &CurveFile,
+    file: &WindowFile,
     original: &Clip,
 ) -> Result<(f64, f64), DecodeError> {
     let decoded = crate::sample::Sampler::of_windows(file)?.clip(original.timeline())?;
@@ -258,7 +258,7 @@ mod tests {
     #[cfg(feature = "npz")] // on the SMPL skeleton
     #[test]
     fn kept_frames_stay_at_their_times() {
-        use crate::smpl::SmplLayout;
+        use crate::formats::smpl::SmplLayout;
         use glam::{DQuat, DVec3};
 
         let skeleton = SmplLayout::Body.rest_skeleton();

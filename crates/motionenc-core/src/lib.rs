@@ -36,10 +36,10 @@
 //! | the motion model: joints, timestamps, poses | [`Skeleton`], [`Timeline`], [`Clip`], [`rotation`], [`fk`] | always |
 //! | curves and their evaluation | [`curve`] | always |
 //! | encode a clip as `motionenc encode` does, with one report | `encode` | `encode` |
-//! | compress a clip within an error bound | `compress` | `encode` |
-//! | the paper's fixed-shape windows, fitting | `codec`, `fit` | `encode` |
+//! | error-bounded tracks: a clip within an error bound | `encode::tracks` | `encode` |
+//! | the paper's fixed-shape windows, fitting | `encode::windows`, `fit` | `encode` |
 //! | BVH files | `formats::bvh` | `bvh` |
-//! | AMASS/SMPL `.npz` and `.npy` | `formats::npz`, `formats::npy`, `smpl` | `npz` |
+//! | AMASS/SMPL `.npz` and `.npy` | `formats::npz`, `formats::npy`, `formats::smpl` | `npz` |
 //! | glTF 2.0 export | `formats::gltf` | `gltf` |
 //! | FBX files in (binary and ASCII, 6.1 to 7.7) | `formats::fbx` | `fbx` |
 //! | pose VAE, curve generators, in-betweening | `model` | `model` |
@@ -53,10 +53,6 @@
 //! follows it through the modules.
 
 pub mod clip;
-#[cfg(feature = "encode")]
-pub mod codec;
-#[cfg(feature = "encode")]
-pub mod compress;
 pub mod curve;
 #[cfg(feature = "encode")]
 pub mod encode;
@@ -74,8 +70,6 @@ pub mod model;
 pub mod rotation;
 pub mod sample;
 pub mod skeleton;
-#[cfg(feature = "npz")]
-pub mod smpl;
 pub mod takes;
 pub mod timeline;
 pub mod units;
@@ -83,7 +77,7 @@ pub mod units;
 pub use clip::{Clip, Pose};
 pub use formats::mcurve::{self, Mcurve, McurveError, McurveFileError};
 pub use formats::tracks::TrackFile;
-pub use formats::windows::CurveFile;
+pub use formats::windows::WindowFile;
 pub use sample::{LocalPose, Sampler, SamplerError};
 pub use skeleton::{Channel, Joint, Skeleton};
 pub use timeline::Timeline;

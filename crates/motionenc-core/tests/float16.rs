@@ -4,8 +4,8 @@
 //! (a fit running almost to a stop turned non-monotone) and sines (near-zero frequencies with
 //! huge cancelling amplitudes that did not fit in float16).
 
-use motionenc_core::codec::{self, EncodeOptions};
 use motionenc_core::curve::Encoding;
+use motionenc_core::encode::windows::{self, EncodeOptions};
 use motionenc_core::formats::bvh;
 use motionenc_core::formats::windows::Precision;
 use motionenc_testdata::{bandai_dir, skip_unless};
@@ -47,9 +47,9 @@ fn fifty_bandai_clips_store_in_float16() {
                 encoding,
                 ..EncodeOptions::default()
             };
-            let full = codec::encode(&clip, &options).unwrap();
+            let full = windows::encode(&clip, &options).unwrap();
             options.precision = Precision::F16;
-            let half = codec::encode(&clip, &options)
+            let half = windows::encode(&clip, &options)
                 .unwrap_or_else(|e| panic!("{}: {encoding:?} in f16: {e}", path.display()));
             f32_error += full.report.mean_joint_error_cm / count;
             f16_error += half.report.mean_joint_error_cm / count;

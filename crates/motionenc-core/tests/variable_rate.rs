@@ -1,8 +1,8 @@
 //! Irregular sampling: a Bandai walk (30 fps) encoded with 30% of its frames dropped at random
 //! and decoded at all the original timestamps stays close to the walk encoded from every frame.
 
-use motionenc_core::codec::{self, EncodeOptions};
 use motionenc_core::curve::Encoding;
+use motionenc_core::encode::windows::{self, EncodeOptions};
 use motionenc_core::formats::bvh;
 use motionenc_core::irregular::{drop_frames, error_at_original_frames, keep_frames};
 use motionenc_testdata::{bandai_dir, skip_unless};
@@ -42,7 +42,7 @@ fn dropping_30_percent_of_frames_costs_little() {
             ..EncodeOptions::default()
         };
         let error = |clip_to_encode, options: &EncodeOptions| {
-            let encoded = codec::encode(clip_to_encode, options).unwrap();
+            let encoded = windows::encode(clip_to_encode, options).unwrap();
             error_at_original_frames(&encoded.file, &clip).unwrap()
         };
         let (full_mean, full_max) = error(&clip, &options);

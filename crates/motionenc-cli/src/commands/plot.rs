@@ -7,7 +7,6 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
-use motionenc_core::codec;
 use motionenc_core::curve::Curve;
 use motionenc_core::features::FeatureLayout;
 use motionenc_core::formats::{mcurve, windows};
@@ -98,7 +97,7 @@ enum Curves {
 }
 
 impl Drawn {
-    fn windows(file: windows::CurveFile, path: &Path) -> anyhow::Result<Drawn> {
+    fn windows(file: windows::WindowFile, path: &Path) -> anyhow::Result<Drawn> {
         let curves = motionenc_core::sample::curves(&file)
             .with_context(|| format!("{}: cannot rebuild the curves", path.display()))?;
         let boundaries = file
@@ -221,7 +220,7 @@ pub fn run(args: PlotArgs) -> anyhow::Result<()> {
             // The latent codes of the source, through the embedded model (the one `encode`
             // uses by default).
             let model = crate::model::load(None)?;
-            codec::latent_trajectory(clip, &model, &drawn.layout)?.0
+            motionenc_core::encode::windows::latent_trajectory(clip, &model, &drawn.layout)?.0
         } else {
             drawn.layout.encode_clip(clip)
         };

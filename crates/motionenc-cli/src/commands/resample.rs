@@ -7,7 +7,7 @@
 use std::path::PathBuf;
 
 use anyhow::{bail, Context};
-use motionenc_core::compress;
+use motionenc_core::encode::tracks;
 use motionenc_core::formats::bvh;
 use motionenc_core::formats::gltf::ExportOptions;
 use motionenc_core::Timeline;
@@ -90,7 +90,7 @@ fn resample_file(
         Target::Times(times) => Timeline::variable(times.clone())?,
     };
     let resampled = match method {
-        Method::Curve => compress::resample(&clip, &timeline)
+        Method::Curve => tracks::resample(&clip, &timeline)
             .with_context(|| format!("{}: cannot fit curves", job.input.display()))?,
         Method::Slerp => clip.resample_slerp(timeline),
     };

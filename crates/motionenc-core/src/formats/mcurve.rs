@@ -4,7 +4,7 @@
 //! A file is a fixed 20-byte header (magic, format version, payload length, CRC-32 of the
 //! payload) followed by its body encoded with postcard, whose wire format is stable and
 //! documented: error-bounded tracks ([`TrackFile`], `formats::tracks`) or fixed-shape windows
-//! ([`CurveFile`], `formats::windows`). Reading checks everything before anything is trusted:
+//! ([`WindowFile`], `formats::windows`). Reading checks everything before anything is trusted:
 //! a claimed length is compared with the bytes really present before any allocation, the
 //! checksum before decoding, and the decoded model (skeleton, layout, timeline, windows,
 //! finite parameters) before it is returned. Writing is deterministic: the same file gives the same bytes.
@@ -12,7 +12,7 @@
 //! ```
 //! use motionenc_core::curve::{Encoding, Interval};
 //! use motionenc_core::formats::mcurve;
-//! use motionenc_core::formats::windows::{CurveFile, FitSettings, Precision, Space, TimeInversion};
+//! use motionenc_core::formats::windows::{WindowFile, FitSettings, Precision, Space, TimeInversion};
 //! use motionenc_core::features::{FeatureLayout, StaticPose};
 //! use motionenc_core::{Joint, Skeleton, Timeline};
 //! use glam::{DQuat, DVec3};
@@ -25,7 +25,7 @@
 //!     static_pose: StaticPose { rotations: vec![DQuat::IDENTITY], translations: vec![DVec3::ZERO] },
 //! };
 //! let timeline = Timeline::uniform(0.0, 0.5, 3).unwrap();
-//! let mut file = CurveFile {
+//! let mut file = WindowFile {
 //!     space: Space::Joint, layout, timeline, encoding: Encoding::Lerp,
 //!     fit: FitSettings { window_frames: 30, inversion: TimeInversion::Exact }, windows: vec![],
 //! };
@@ -42,7 +42,7 @@ use thiserror::Error;
 
 use crate::formats::sniff;
 use crate::formats::tracks::{TrackError, TrackFile, TrackWire};
-use crate::formats::windows::CurveFile;
+use crate::formats::windows::WindowFile;
 use crate::skeleton::{Skeleton, SkeletonError};
 use crate::timeline::{Timeline, TimelineError};
 
@@ -60,19 +60,19 @@ pub const HEADER_LEN: usize = 20;
 /// tracks (`encode --max-error`).
 #[derive(Clone, Debug, PartialEq)]
 pub enum Mcurve {
-    Windows(CurveFile),
+    Windows(WindowFile),
     Tracks(TrackFile),
 }
 
 /// A borrowed [`Mcurve`], what [`to_bytes`] writes.
 #[derive(Clone, Copy, Debug)]
 pub enum McurveRef<'a> {
-    Windows(&'a CurveFile),
+    Windows(&'a WindowFile),
     Tracks(&'a TrackFile),
 }
 
-impl<'a> From<&'a CurveFile> for McurveRef<'a> {
-    fn from(file: &'a CurveFile) -> Self {
+impl<'a> From<&'a WindowFile> for McurveRef<'a> {
+    fn from(file: &'a WindowFile) -> Self {
         McurveRef::Windows(file)
     }
 }
@@ -113,7 +113,7 @@ impl Mcurve {
 
     /// The fixed-shape windows, if the file holds them.
     #[must_use]
-    pub fn into_windows(self) -> Option<CurveFile> {
+    pub fn into_windows(self) -> Option<WindowFile> {
         match self {
             Mcurve::Windows(w) => Some(w),
             Mcurve::Tracks(_) => None,
@@ -124,13 +124,13 @@ impl Mcurve {
 /// The version-2 payload: which kind of file, then its record.
 #[derive(Serialize)]
 enum PayloadOut<'a> {
-    Windows(&'a CurveFile),
+    Windows(&'a WindowFile),
     Tracks(TrackWire),
 }
 
 #[derive(Deserialize)]
 pub(super) enum PayloadIn {
-    Windows(CurveFile),
+    Windows(WindowFile),
     Tracks(TrackWire),
 }
 
@@ -268,7 +268,7 @@ pub fn from_bytes(bytes: &[u8]) -> Result<Mcurve, McurveError> {
     // postcard never preallocates more than the remaining bytes can hold, so a corrupt
     // length inside the payload fails as end-of-input instead of allocating.
     if version == 1 {
-        let file: CurveFile = take_all(payload)?;
+        let file: WindowFile = take_all(payload)?;
         file.validate()?;
         return Ok(Mcurve::Windows(file));
     }
@@ -331,7 +331,7 @@ pub(crate) mod tests {
     use crate::formats::windows::tests::{tiny, LERP};
     use crate::formats::windows::Precision;
 
-    /// A version-1 file: header plus `payload` (a bare [`CurveFile`], as version 1 stores
+    /// A version-1 file: header plus `payload` (a bare [`WindowFile`], as version 1 stores
     /// it), with a correct length and checksum.
     pub(crate) fn framed(payload: &[u8]) -> Vec<u8> {
         framed_as(1, payload)

@@ -17,6 +17,8 @@ pub mod npy;
 pub mod npz;
 #[cfg(any(feature = "bvh", feature = "npz", feature = "gltf", feature = "fbx"))]
 mod open;
+#[cfg(feature = "npz")]
+pub mod smpl;
 pub mod sniff;
 pub mod tracks;
 pub mod windows;

@@ -18,7 +18,7 @@
 //! ```
 //! use glam::DVec3;
 //! use motionenc_core::formats::npz::AmassMotion;
-//! use motionenc_core::smpl::SmplLayout;
+//! use motionenc_core::formats::smpl::SmplLayout;
 //! use motionenc_core::Timeline;
 //!
 //! // Two frames of a 22-joint body, the second with the left knee bent.
@@ -49,9 +49,9 @@ use zip::write::SimpleFileOptions;
 
 use crate::clip::{Clip, ClipError};
 use crate::formats::npy::{self, FloatArray, NpyError};
+use crate::formats::smpl::SmplLayout;
 use crate::rotation::{quat_from_axis_angle, quat_to_axis_angle};
 use crate::skeleton::Skeleton;
-use crate::smpl::SmplLayout;
 use crate::timeline::{Timeline, TimelineError};
 
 /// The largest array member accepted, decompressed (a day of SMPL-H at 120 fps is 8 GB; an

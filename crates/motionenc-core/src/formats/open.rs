@@ -24,7 +24,7 @@ use crate::formats::gltf::{GltfFile, GltfReadError};
 #[cfg(feature = "npz")]
 use crate::formats::npz::{self, ReadNpzError};
 #[cfg(all(feature = "npz", feature = "bvh"))]
-use crate::smpl::SmplSkeletonError;
+use crate::formats::smpl::SmplSkeletonError;
 
 /// The extensions of the clip files this build reads, in lower case.
 pub const CLIP_EXTENSIONS: &[&str] = &[

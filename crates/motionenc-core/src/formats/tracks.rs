@@ -3,7 +3,7 @@
 //! rest value, a constant, or quantised control points of a curve through the frames.
 //!
 //! A [`TrackFile`] is what the bits say, losslessly: quantised integers, steps, curve shapes.
-//! [`crate::sample::Sampler`] turns it into poses at any time; `crate::compress` makes it.
+//! [`crate::sample::Sampler`] turns it into poses at any time; `crate::encode::tracks` makes it.
 //! The bit layout is specified in `docs/mcurve.md` (section "Tracks").
 //!
 //! Every animated track stores integers `n` whose values are `n * step` (f32), coded as

@@ -21,7 +21,7 @@ pub const MAX_CURVES: usize = 256;
 
 /// Fixed-shape windows of curves. Fields are in wire order (see `docs/mcurve.md`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct CurveFile {
+pub struct WindowFile {
     /// What the curves' values are.
     pub space: Space,
     /// How a feature vector maps to a pose; holds the skeleton and the static pose.
@@ -33,15 +33,15 @@ pub struct CurveFile {
     /// How the windows were cut.
     pub fit: FitSettings,
     /// The curves, in time order, each starting where the previous one ends; add them with
-    /// [`push_window`](CurveFile::push_window), read them with
-    /// [`window_params`](CurveFile::window_params).
+    /// [`push_window`](WindowFile::push_window), read them with
+    /// [`window_params`](WindowFile::window_params).
     pub windows: Vec<Window>,
 }
 
 /// The space the curves live in.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Space {
-    /// Joint-space features of [`CurveFile::layout`] (6D rotations and scaled translations).
+    /// Joint-space features of [`WindowFile::layout`] (6D rotations and scaled translations).
     Joint,
     /// `dims`-dimensional latent codes of the pose model identified by `model` (reserved for
     /// the latent codec; the layout still gives the skeleton and the static pose).
@@ -182,7 +182,7 @@ impl Window {
     }
 
     /// The stored parameters widened to `f64` (exactly: both storage precisions are subsets
-    /// of it); see [`CurveFile::window_params`] for the curve's parameters.
+    /// of it); see [`WindowFile::window_params`] for the curve's parameters.
     #[must_use]
     pub(crate) fn stored_params(&self) -> Vec<f64> {
         match &self.params {
@@ -195,7 +195,7 @@ impl Window {
     }
 }
 
-impl CurveFile {
+impl WindowFile {
     /// Values per sample of the curves.
     #[must_use]
     pub fn dims(&self) -> usize {
@@ -380,7 +380,7 @@ pub(crate) mod tests {
 
     /// A one-joint, three-frame file whose only feature is the hips' translation (3 dims),
     /// one Lerp window: small enough to pin byte for byte (the example of `docs/mcurve.md`).
-    pub(crate) fn tiny(precision: Precision) -> CurveFile {
+    pub(crate) fn tiny(precision: Precision) -> WindowFile {
         use Channel::*;
         let hips = Joint {
             name: "Hips".into(),
@@ -392,7 +392,7 @@ pub(crate) mod tests {
             end_site: Some(DVec3::new(0.0, 10.0, 0.0)),
         };
         let skeleton = Skeleton::new(vec![hips]).unwrap();
-        CurveFile {
+        WindowFile {
             space: Space::Joint,
             layout: FeatureLayout {
                 skeleton,
@@ -513,7 +513,7 @@ pub(crate) mod tests {
 
     #[test]
     fn rejects_inconsistent_contents() {
-        type Spoil = fn(&mut CurveFile);
+        type Spoil = fn(&mut WindowFile);
         let cases: [(&str, Spoil); 7] = [
             ("parameters", |f| f.encoding = Encoding::DEFAULT_SINE),
             ("window", |f| f.fit.window_frames = 2),

@@ -31,7 +31,7 @@ use crate::clip::{Clip, ClipError};
 use crate::curve::{ParamsError, PiecewiseError};
 use crate::formats::mcurve::{self, Mcurve, McurveError, McurveFileError};
 use crate::formats::tracks::TrackFile;
-use crate::formats::windows::CurveFile;
+use crate::formats::windows::WindowFile;
 use crate::skeleton::Skeleton;
 use crate::timeline::Timeline;
 
@@ -177,7 +177,7 @@ impl Sampler {
     }
 
     /// A sampler of fixed-shape windows; latent ones must be of the embedded model.
-    pub(crate) fn of_windows(file: &CurveFile) -> Result<Sampler, SamplerError> {
+    pub(crate) fn of_windows(file: &WindowFile) -> Result<Sampler, SamplerError> {
         Ok(Sampler::windows(file, Windows::new(file)?))
     }
 
@@ -211,7 +211,7 @@ impl Sampler {
         }
     }
 
-    fn windows(file: &CurveFile, windows: Windows) -> Sampler {
+    fn windows(file: &WindowFile, windows: Windows) -> Sampler {
         Sampler {
             skeleton: file.layout.skeleton.clone(),
             timeline: file.timeline.clone(),
@@ -329,6 +329,31 @@ impl WithModel<'_> {
     }
 }
 
+/// Why a curve file cannot be decoded into a clip.
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum DecodeError {
+    #[error(transparent)]
+    Sample(#[from] SamplerError),
+    #[error("decoded poses: {0}")]
+    Clip(#[from] ClipError),
+}
+
+/// The clip the bytes of a `.mcurve` file hold at the times of `timeline`, latent codes
+/// through `model`.
+#[cfg(feature = "encode")]
+pub(crate) fn decode_bytes(
+    bytes: &[u8],
+    timeline: &Timeline,
+    model: Option<&crate::model::PoseModel>,
+) -> Result<Clip, DecodeError> {
+    let sampler = match model {
+        Some(model) => Sampler::with_model(model).from_bytes(bytes)?,
+        None => Sampler::from_bytes(bytes)?,
+    };
+    Ok(sampler.clip(timeline)?)
+}
+
 /// The poses of a timeline, frame by frame ([`Sampler::frames`]).
 #[derive(Debug)]
 pub struct Frames<'a>(FramesOf<'a>);
@@ -388,9 +413,12 @@ mod tests {
     fn frames_are_the_clips_poses() {
         let data = motionenc_testdata::workspace_root().join("examples/data");
         let clip = crate::formats::bvh::read(data.join("m21-walk.bvh")).unwrap();
-        let windows = crate::codec::encode(&clip, &crate::codec::EncodeOptions::default())
-            .unwrap()
-            .bytes;
+        let windows = crate::encode::windows::encode(
+            &clip,
+            &crate::encode::windows::EncodeOptions::default(),
+        )
+        .unwrap()
+        .bytes;
         let tracks = std::fs::read(data.join("m21-walk.mcurve")).unwrap();
         for (bytes, normalise) in [(tracks, true), (windows, false)] {
             let sampler = Sampler::from_bytes(&bytes).unwrap();

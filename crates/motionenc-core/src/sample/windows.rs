@@ -13,13 +13,13 @@ use super::{Poses, SamplerError};
 use crate::curve::MAX_ROWS;
 use crate::curve::{Curve, Inversion, Piecewise, WindowCurve};
 use crate::features::FeatureLayout;
-use crate::formats::windows::{CurveFile, Space, TimeInversion};
+use crate::formats::windows::{Space, TimeInversion, WindowFile};
 #[cfg(feature = "model")]
 use crate::model::{DecodeScratch, DecoderRows, PoseModel, GLOBAL_DIMS};
 use crate::timeline::Timeline;
 
 /// The file's curves, rebuilt window by window and set to sample as the file says.
-pub fn curves(file: &CurveFile) -> Result<Piecewise, SamplerError> {
+pub fn curves(file: &WindowFile) -> Result<Piecewise, SamplerError> {
     let windows = (0..file.windows.len())
         .map(|window| {
             let domain = file.windows[window].domain;
@@ -128,7 +128,7 @@ impl Windows {
     }
 
     /// A joint-space file, or a latent one of the embedded model.
-    pub(crate) fn new(file: &CurveFile) -> Result<Windows, SamplerError> {
+    pub(crate) fn new(file: &WindowFile) -> Result<Windows, SamplerError> {
         match &file.space {
             Space::Joint => Ok(Windows::joint(curves(file)?, file.layout.clone())),
             #[cfg(feature = "model")]
@@ -149,7 +149,10 @@ impl Windows {
     /// Like [`new`](Windows::new), latent codes decoded by `model`, which must be the one the
     /// file names ([`crate::model::model_id`]).
     #[cfg(feature = "model")]
-    pub(crate) fn with_model(file: &CurveFile, model: &PoseModel) -> Result<Windows, SamplerError> {
+    pub(crate) fn with_model(
+        file: &WindowFile,
+        model: &PoseModel,
+    ) -> Result<Windows, SamplerError> {
         match &file.space {
             Space::Joint => Windows::new(file),
             Space::Latent { model: id, .. } => {
@@ -166,7 +169,7 @@ impl Windows {
     }
 
     #[cfg(feature = "model")]
-    fn latent(file: &CurveFile, model: Cow<'static, PoseModel>) -> Result<Windows, SamplerError> {
+    fn latent(file: &WindowFile, model: Cow<'static, PoseModel>) -> Result<Windows, SamplerError> {
         let (values, dims) = (file.dims(), model.info.latent);
         // Files may carry the moving joints above the model's root after the latent code.
         match values.checked_sub(GLOBAL_DIMS + dims) {
@@ -340,7 +343,7 @@ impl Windows {
 #[cfg(all(test, feature = "encode", feature = "bvh"))]
 mod tests {
     use crate::clip::Clip;
-    use crate::codec::{self, EncodeOptions, Encoded};
+    use crate::encode::windows::{self, EncodeOptions, Encoded};
     use crate::formats::bvh;
     use crate::formats::mcurve;
     use crate::formats::windows::Space;
@@ -386,7 +389,7 @@ mod tests {
     #[test]
     fn joint_windows_sample_as_the_encoder_measured() {
         let clip = bandai();
-        let encoded = codec::encode(&clip, &EncodeOptions::default()).unwrap();
+        let encoded = windows::encode(&clip, &EncodeOptions::default()).unwrap();
         assert!(encoded.report.max_joint_error_cm > 0.01);
         // f32 rounding only.
         assert_samples_match_the_report(&encoded, &clip, 1e-3, 1e-4);
@@ -396,7 +399,7 @@ mod tests {
     fn latent_windows_sample_through_the_decoder_one_pose_at_a_time() {
         let clip = bandai();
         let embedded = PoseModel::embedded().unwrap();
-        let encoded = codec::encode_latent(&clip, &EncodeOptions::default(), embedded).unwrap();
+        let encoded = windows::encode_latent(&clip, &EncodeOptions::default(), embedded).unwrap();
         assert!(matches!(encoded.file.space, Space::Latent { .. }));
         // One row against a batch: the products sum in another order.
         assert_samples_match_the_report(&encoded, &clip, 0.05, 0.01);

@@ -6,7 +6,7 @@ use std::path::Path;
 
 use motionenc_core::formats::mcurve;
 use motionenc_core::formats::tracks::TrackFile;
-use motionenc_core::formats::windows::{CurveFile, Space, TimeInversion};
+use motionenc_core::formats::windows::{Space, TimeInversion, WindowFile};
 use motionenc_core::{Skeleton, Timeline};
 use serde::Serialize;
 
@@ -101,7 +101,7 @@ pub fn run(path: &Path, json: bool) -> anyhow::Result<()> {
     print_stdout(&text)
 }
 
-fn describe(file: &CurveFile, path: &Path, file_size: u64) -> CurveInfo {
+fn describe(file: &WindowFile, path: &Path, file_size: u64) -> CurveInfo {
     let body = Body::Windows {
         precision: file.precision().name(),
         window_frames: file.fit.window_frames,

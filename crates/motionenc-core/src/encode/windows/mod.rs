@@ -1,4 +1,5 @@
-//! The codec: a [`Clip`] to a `.mcurve` [`CurveFile`] and back, at any times.
+//! Fixed-shape windows, the paper's encodings: a [`Clip`] to a `.mcurve` [`WindowFile`], sampled
+//! back at any times by the [`Sampler`].
 //!
 //! Two spaces: in joint space ([`encode`]) the curves run through the clip's own features and
 //! work for any skeleton; in latent space ([`encode_latent`]) they run through the pose VAE's
@@ -13,11 +14,11 @@
 //! renormalised).
 //!
 //! ```no_run
-//! use motionenc_core::codec::{self, EncodeOptions};
+//! use motionenc_core::encode::windows::{self, EncodeOptions};
 //! use motionenc_core::formats::bvh;
 //! use motionenc_core::Sampler;
 //! let clip = bvh::read("walk.bvh").unwrap();
-//! let encoded = codec::encode(&clip, &EncodeOptions::default()).unwrap();
+//! let encoded = windows::encode(&clip, &EncodeOptions::default()).unwrap();
 //! println!("{:.1}x, {:.2} cm", encoded.report.ratio, encoded.report.mean_joint_error_cm);
 //! let (start, _) = clip.timeline().span();
 //! let at_60 = motionenc_core::Timeline::at_rate(start, clip.timeline().duration(), 60.0).unwrap();
@@ -26,14 +27,14 @@
 
 use thiserror::Error;
 
-use crate::clip::{Clip, ClipError};
+use crate::clip::Clip;
 use crate::curve::{Curve, Encoding, Piecewise};
 use crate::features::FeatureLayout;
 use crate::fit::{fit_piecewise, FitError};
 use crate::formats::mcurve::{self, McurveError};
-use crate::formats::windows::{self, CurveFile, FitSettings, Precision, Space, TimeInversion};
+use crate::formats::windows::{self, FitSettings, Precision, Space, TimeInversion, WindowFile};
 use crate::model::{PoseModel, SkeletonMismatch, GLOBAL_DIMS};
-use crate::sample::{with_inversion, Sampler, SamplerError};
+use crate::sample::{decode_bytes, with_inversion, DecodeError, Sampler};
 use crate::timeline::Timeline;
 
 pub mod report;
@@ -77,7 +78,7 @@ impl Default for EncodeOptions {
 /// An encoded clip: the file, its bytes, and what it cost.
 #[derive(Clone, Debug)]
 pub struct Encoded {
-    pub file: CurveFile,
+    pub file: WindowFile,
     pub bytes: Vec<u8>,
     pub report: WindowsReport,
 }
@@ -100,16 +101,6 @@ pub enum EncodeError {
     Decode(#[from] DecodeError),
     #[error(transparent)]
     Skeleton(#[from] SkeletonMismatch),
-}
-
-/// Why a curve file cannot be decoded into a clip.
-#[derive(Debug, Error)]
-#[non_exhaustive]
-pub enum DecodeError {
-    #[error(transparent)]
-    Sample(#[from] SamplerError),
-    #[error("decoded poses: {0}")]
-    Clip(#[from] ClipError),
 }
 
 /// The features of `clip` and the curves fitted to them, in full precision.
@@ -144,8 +135,8 @@ fn store(
     clip: &Clip,
     options: &EncodeOptions,
     curves: &Piecewise,
-) -> Result<(CurveFile, Vec<u8>), EncodeError> {
-    let mut file = CurveFile {
+) -> Result<(WindowFile, Vec<u8>), EncodeError> {
+    let mut file = WindowFile {
         space,
         layout,
         timeline: clip.timeline().clone(),
@@ -175,7 +166,7 @@ pub(crate) fn encode_windows(
     clip: &Clip,
     options: &EncodeOptions,
     model: Option<&PoseModel>,
-) -> Result<(CurveFile, Vec<u8>), EncodeError> {
+) -> Result<(WindowFile, Vec<u8>), EncodeError> {
     let Some(model) = model else {
         let (layout, curves) = fit(clip, options)?;
         return store(Space::Joint, layout, clip, options, &curves);
@@ -217,20 +208,6 @@ fn encode_and_measure(
         bytes,
         report,
     })
-}
-
-/// The clip the bytes of a `.mcurve` file hold at the times of `timeline`, latent codes
-/// through `model`.
-pub(crate) fn decode_bytes(
-    bytes: &[u8],
-    timeline: &Timeline,
-    model: Option<&PoseModel>,
-) -> Result<Clip, DecodeError> {
-    let sampler = match model {
-        Some(model) => Sampler::with_model(model).from_bytes(bytes)?,
-        None => Sampler::from_bytes(bytes)?,
-    };
-    Ok(sampler.clip(timeline)?)
 }
 
 /// The clip fitted with curves and sampled at the times of `timeline` (full precision, no
@@ -339,7 +316,7 @@ mod tests {
     use crate::units::cm_per_unit;
 
     /// The clip `file` holds at the times of `timeline`.
-    fn decode(file: &CurveFile, timeline: &Timeline) -> Result<Clip, DecodeError> {
+    fn decode(file: &WindowFile, timeline: &Timeline) -> Result<Clip, DecodeError> {
         Ok(Sampler::of_windows(file)?.clip(timeline)?)
     }
 

@@ -5,7 +5,7 @@
 use serde::Serialize;
 
 use crate::clip::Clip;
-use crate::formats::windows::CurveFile;
+use crate::formats::windows::WindowFile;
 use crate::metric;
 
 /// Size and accuracy of a fixed-shape encoding, measured on the clip decoded from the file's
@@ -48,7 +48,7 @@ pub struct WindowsReport {
 pub(crate) fn measure(
     original: &Clip,
     decoded: &Clip,
-    file: &CurveFile,
+    file: &WindowFile,
     encoded_bytes: usize,
     cm: f64,
 ) -> WindowsReport {
@@ -81,7 +81,7 @@ mod tests {
     use motionenc_testdata::workspace_root;
 
     use super::*;
-    use crate::codec::{encode, EncodeOptions};
+    use crate::encode::windows::{encode, EncodeOptions};
     use crate::formats::bvh;
 
     /// A clip whose root is moved one file unit along x in every frame is off by exactly one

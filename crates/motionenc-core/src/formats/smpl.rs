@@ -21,7 +21,7 @@
 //! BVH file whose joints carry the SMPL names; [`SmplLayout::skeleton_from`] takes its offsets.
 //!
 //! ```
-//! use motionenc_core::smpl::SmplLayout;
+//! use motionenc_core::formats::smpl::SmplLayout;
 //!
 //! let layout = SmplLayout::from_pose_width(156).unwrap();
 //! assert_eq!(layout, SmplLayout::SmplH);

@@ -2,8 +2,8 @@
 //! an [`EncodeSpec`] asks, and says what it cost in one [`Report`].
 //!
 //! The spec's [`Bound`] is the promise. By default a clip becomes error-bounded tracks
-//! ([`crate::compress`]) whose every frame and joint decodes within it. A spec may ask for the
-//! paper's fixed-shape windows instead ([`WindowsSpec`], [`crate::codec`]), in joint space or
+//! ([`tracks`]) whose every frame and joint decodes within it. A spec may ask for the
+//! paper's fixed-shape windows instead ([`WindowsSpec`], [`windows`]), in joint space or
 //! in the latent space of a pose model; then the encoder decides, in this order:
 //! - a clip out of the model's depth (its poses further on average than
 //!   [`OUT_OF_DEPTH_CM`] from what the model reproduces) is stored as tracks: latent curves
@@ -25,6 +25,9 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+pub mod tracks;
+pub mod windows;
+
 use std::borrow::Cow;
 use std::fmt;
 
@@ -32,11 +35,11 @@ use serde::{Serialize, Serializer};
 use thiserror::Error;
 
 use crate::clip::Clip;
-use crate::codec::{self, report::WindowsReport, EncodeOptions};
-use crate::compress::{self, Bound, CompressError, TracksReport};
 use crate::irregular::{self, DropFramesError};
 use crate::metric::{ErrorsCm, ShellReference};
 use crate::model::{PoseModel, SkeletonMismatch, OUT_OF_DEPTH_CM};
+use tracks::{Bound, CompressError, TracksReport};
+use windows::{report::WindowsReport, EncodeOptions};
 
 /// What to encode a clip as. The default is what `motionenc encode` does without flags:
 /// error-bounded tracks within [`Bound::default`].
@@ -223,7 +226,7 @@ pub enum EncodeError {
     #[error(transparent)]
     Tracks(#[from] CompressError),
     #[error(transparent)]
-    Windows(#[from] codec::EncodeError),
+    Windows(#[from] windows::EncodeError),
     #[error(transparent)]
     DropFrames(#[from] DropFramesError),
     /// The clip is not on the model's skeleton.
@@ -237,7 +240,7 @@ impl EncodeError {
     #[must_use]
     pub fn skeleton_mismatch(&self) -> Option<&SkeletonMismatch> {
         match self {
-            EncodeError::Skeleton(e) | EncodeError::Windows(codec::EncodeError::Skeleton(e)) => {
+            EncodeError::Skeleton(e) | EncodeError::Windows(windows::EncodeError::Skeleton(e)) => {
                 Some(e)
             }
             _ => None,
@@ -286,14 +289,14 @@ pub fn encode(clip: &Clip, spec: &EncodeSpec<'_>) -> Result<Encoded, EncodeError
             }
         }
         if fallback.is_none() {
-            let (file, bytes) = codec::encode_windows(&encoded, &spec.options, spec.model)?;
-            let decoded = codec::decode_bytes(&bytes, encoded.timeline(), spec.model)
-                .map_err(codec::EncodeError::from)?;
+            let (file, bytes) = windows::encode_windows(&encoded, &spec.options, spec.model)?;
+            let decoded = crate::sample::decode_bytes(&bytes, encoded.timeline(), spec.model)
+                .map_err(windows::EncodeError::from)?;
             let errors = ShellReference::new(&encoded, shell)
                 .measure(&decoded)
                 .in_cm(cm);
             let error_cm = errors.max_shell_error_cm;
-            let report = codec::report::measure(&encoded, &decoded, &file, bytes.len(), cm);
+            let report = windows::report::measure(&encoded, &decoded, &file, bytes.len(), cm);
             let missed = error_cm > bound.max_error_cm;
             if missed && spec.enforce_bound {
                 fallback = Some(Fallback::MissedBound {
@@ -319,15 +322,15 @@ pub fn encode(clip: &Clip, spec: &EncodeSpec<'_>) -> Result<Encoded, EncodeError
                 None => w.errors,
                 Some(_) => {
                     let model = spec.windows.and_then(|s| s.model);
-                    let all = codec::decode_bytes(&w.bytes, clip.timeline(), model)
-                        .map_err(codec::EncodeError::from)?;
+                    let all = crate::sample::decode_bytes(&w.bytes, clip.timeline(), model)
+                        .map_err(windows::EncodeError::from)?;
                     ShellReference::new(clip, shell).measure(&all).in_cm(cm)
                 }
             };
             (w.bytes, errors, None, Some(w.report))
         }
         None => {
-            let tracks = compress::encode(&encoded, bound)?;
+            let tracks = tracks::encode(&encoded, bound)?;
             let errors = match dropped_frames {
                 None => tracks.report.errors,
                 Some(_) => {

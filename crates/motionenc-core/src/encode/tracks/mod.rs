@@ -15,10 +15,10 @@
 //! breaks the promise.
 //!
 //! ```no_run
-//! use motionenc_core::compress::{self, Bound};
+//! use motionenc_core::encode::tracks::{self, Bound};
 //! use motionenc_core::formats::bvh;
 //! let clip = bvh::read("walk.bvh").unwrap();
-//! let encoded = compress::encode(&clip, &Bound::default()).unwrap();
+//! let encoded = tracks::encode(&clip, &Bound::default()).unwrap();
 //! assert!(encoded.report.errors.max_shell_error_cm <= 1.0);
 //! ```
 
