@@ -34,7 +34,7 @@ use crate::rotation::rotation_angle_deg;
 /// Joint-position and local-rotation errors of a decoding, over every joint (root included)
 /// and frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct JointErrors {
+pub(crate) struct JointErrors {
     /// Mean and largest world-position distance, in file units.
     pub mean_position: f64,
     pub max_position: f64,
@@ -45,7 +45,7 @@ pub struct JointErrors {
 
 /// The [`JointErrors`] of `decoded` against `original` (the same skeleton and frames).
 #[must_use]
-pub fn joint_errors(original: &Clip, decoded: &Clip) -> JointErrors {
+pub(crate) fn joint_errors(original: &Clip, decoded: &Clip) -> JointErrors {
     let (mean_position, max_position) = fk::position_error(
         &fk::clip_world_positions(original),
         &fk::clip_world_positions(decoded),

@@ -145,7 +145,7 @@ impl EulerOrder {
 /// `angle` (degrees) shifted by whole turns to lie within 180 degrees of `reference`.
 #[must_use]
 #[inline]
-pub fn unwrap_near(angle: f64, reference: f64) -> f64 {
+pub(crate) fn unwrap_near(angle: f64, reference: f64) -> f64 {
     angle - 360.0 * ((angle - reference) / 360.0).round()
 }
 
@@ -165,7 +165,7 @@ pub fn rotation_angle_deg(a: DQuat, b: DQuat) -> f64 {
 /// `[m00, m10, m20, m01, m11, m21]`. Continuous, unlike Euler angles and quaternions, which is
 /// why curves and networks are fitted to it.
 #[must_use]
-pub fn quat_to_6d(q: DQuat) -> [f64; 6] {
+pub(crate) fn quat_to_6d(q: DQuat) -> [f64; 6] {
     let m = DMat3::from_quat(q.normalize());
     [
         m.x_axis.x, m.x_axis.y, m.x_axis.z, m.y_axis.x, m.y_axis.y, m.y_axis.z,
@@ -190,16 +190,18 @@ pub fn quat_from_6d(v: [f64; 6]) -> DQuat {
 }
 
 /// Axis-angle (rotation vector: axis times angle in radians), as SMPL and AMASS store poses.
+#[cfg_attr(not(feature = "npz"), allow(dead_code))]
 #[must_use]
 #[inline]
-pub fn quat_from_axis_angle(v: DVec3) -> DQuat {
+pub(crate) fn quat_from_axis_angle(v: DVec3) -> DQuat {
     DQuat::from_scaled_axis(v)
 }
 
 /// The rotation vector of `q` (angle in radians, in [0, pi]).
+#[cfg_attr(not(any(feature = "npz", feature = "model")), allow(dead_code))]
 #[must_use]
 #[inline]
-pub fn quat_to_axis_angle(q: DQuat) -> DVec3 {
+pub(crate) fn quat_to_axis_angle(q: DQuat) -> DVec3 {
     let q = q.normalize();
     let q = if q.w < 0.0 { -q } else { q };
     q.to_scaled_axis()
@@ -207,7 +209,8 @@ pub fn quat_to_axis_angle(q: DQuat) -> DVec3 {
 
 /// Flips quaternion signs so each is in the same hemisphere as its predecessor, which makes
 /// linear interpolation (and slerp along the short arc) of neighbouring keys well defined.
-pub fn make_sign_consistent(quats: &mut [DQuat]) {
+#[cfg_attr(not(feature = "gltf"), allow(dead_code))]
+pub(crate) fn make_sign_consistent(quats: &mut [DQuat]) {
     for i in 1..quats.len() {
         if quats[i].dot(quats[i - 1]) < 0.0 {
             quats[i] = -quats[i];

@@ -24,7 +24,7 @@
 use super::{check_params, Curve, Interval, ParamsError};
 
 /// The highest supported degree (so that per-sample work needs no allocation).
-pub const MAX_DEGREE: usize = 16;
+pub(crate) const MAX_DEGREE: usize = 16;
 
 /// How [`Bezier`] finds the curve parameter `s` with `T(s) = t`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]

@@ -114,7 +114,7 @@ pub fn fit(
 /// Least-squares fits of one spline shape at one set of times: the normal matrix is factored
 /// once and reused for every track sampled at those times.
 #[derive(Clone, Debug)]
-pub struct Fitter {
+pub(crate) struct Fitter {
     spline: Spline,
     /// Per time: the first control point and the weights.
     terms: Vec<(usize, [f64; 4])>,
@@ -173,6 +173,7 @@ impl Fitter {
     }
 
     /// The spline this fitter fits.
+    #[cfg_attr(not(feature = "encode"), allow(dead_code))]
     #[must_use]
     pub fn spline(&self) -> Spline {
         self.spline

@@ -33,7 +33,9 @@ pub mod sine;
 
 pub use bezier::{Bezier, Inversion, TimeInverse};
 pub use lerp::Lerp;
-pub use piecewise::{Piecewise, PiecewiseError, WindowCurve, MAX_ROWS};
+#[cfg(feature = "model")]
+pub(crate) use piecewise::MAX_ROWS;
+pub use piecewise::{Piecewise, PiecewiseError, WindowCurve};
 pub use sine::Sine;
 
 /// A closed time interval `[start, end]` in seconds.

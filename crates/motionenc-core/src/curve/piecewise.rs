@@ -24,7 +24,8 @@ use super::{Bezier, Curve, Encoding, Interval, Lerp, ParamsError, Sine};
 
 /// The most rows a window curve has ([`WindowCurve::rows`]): a constant and a sine and cosine
 /// row per sine.
-pub const MAX_ROWS: usize = if 1 + 2 * MAX_CURVES > MAX_DEGREE + 1 {
+#[cfg_attr(not(feature = "model"), allow(dead_code))]
+pub(crate) const MAX_ROWS: usize = if 1 + 2 * MAX_CURVES > MAX_DEGREE + 1 {
     1 + 2 * MAX_CURVES
 } else {
     MAX_DEGREE + 1
@@ -82,7 +83,7 @@ impl WindowCurve {
         }
     }
 
-    /// Number of [`rows`](WindowCurve::rows), at most [`MAX_ROWS`].
+    /// Number of [`rows`](WindowCurve::rows), at most `MAX_ROWS`.
     #[must_use]
     pub fn row_count(&self) -> usize {
         match self {

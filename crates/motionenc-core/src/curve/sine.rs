@@ -30,7 +30,7 @@ use std::f64::consts::PI;
 use super::{check_params, Curve, Interval, ParamsError};
 
 /// The most sines (global plus local) a window may have.
-pub const MAX_CURVES: usize = 32;
+pub(crate) const MAX_CURVES: usize = 32;
 
 /// A sum of global and local sines with shared frequencies; see the [module docs](self).
 #[derive(Clone, Debug, PartialEq)]

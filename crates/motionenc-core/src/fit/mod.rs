@@ -121,7 +121,8 @@ impl<'a> Window<'a> {
 
 /// Fits one window (the best fit of the window alone, [`Ends::Free`]); `z` holds
 /// `times.len()` frames of `dims` values, row-major.
-pub fn fit_window(
+#[cfg(test)]
+pub(crate) fn fit_window(
     encoding: Encoding,
     times: &[f64],
     z: &[f64],
@@ -131,7 +132,8 @@ pub fn fit_window(
 }
 
 /// Fits one window with the given treatment of its ends.
-pub fn fit_window_with(
+#[cfg(test)]
+pub(crate) fn fit_window_with(
     encoding: Encoding,
     times: &[f64],
     z: &[f64],

@@ -52,7 +52,7 @@ pub const MAGIC: [u8; 8] = *b"\x89MCURVE\n";
 /// The format version this crate writes.
 pub const FORMAT_VERSION: u32 = 2;
 /// The format versions this crate reads: 1 (fixed-shape windows only) and 2.
-pub const READ_VERSIONS: [u32; 2] = [1, 2];
+pub(crate) const READ_VERSIONS: [u32; 2] = [1, 2];
 /// Bytes before the payload: magic, version, payload length, CRC-32.
 pub const HEADER_LEN: usize = 20;
 

@@ -26,9 +26,11 @@ pub mod windows;
 #[cfg(any(feature = "gltf", feature = "fbx"))]
 pub use nodes::NodesError;
 #[cfg(any(feature = "bvh", feature = "npz", feature = "gltf", feature = "fbx"))]
+pub(crate) use open::is_clip_file;
+#[cfg(any(feature = "bvh", feature = "npz", feature = "gltf", feature = "fbx"))]
 pub use open::{
-    is_clip_file, list_animations, read_clip, read_every_clip, AnimationInfo, ReadClip, ReadError,
-    ReadOptions, CLIP_EXTENSIONS,
+    list_animations, read_clip, read_every_clip, AnimationInfo, ReadClip, ReadError, ReadOptions,
+    CLIP_EXTENSIONS,
 };
 
 use std::path::Path;

@@ -56,7 +56,7 @@ use crate::timeline::{Timeline, TimelineError};
 
 /// The largest array member accepted, decompressed (a day of SMPL-H at 120 fps is 8 GB; an
 /// hour at 60 fps, 270 MB): bounds what a small, highly compressed archive can expand to.
-pub const MAX_ARRAY_BYTES: u64 = 1 << 30;
+pub(crate) const MAX_ARRAY_BYTES: u64 = 1 << 30;
 
 /// What is wrong with an `.npz` file being read.
 #[derive(Debug, Error)]

@@ -171,7 +171,7 @@ fn format(path: &Path) -> Result<Format, ReadError> {
 
 /// Whether this build reads clips from files like `path` (by its extension).
 #[must_use]
-pub fn is_clip_file(path: &Path) -> bool {
+pub(crate) fn is_clip_file(path: &Path) -> bool {
     format(path).is_ok()
 }
 

@@ -10,12 +10,12 @@
 //! ```
 
 /// What [`kind`] calls a BVH file (readers of BVH compare with it).
-pub const BVH: &str = "a BVH file";
+pub(crate) const BVH: &str = "a BVH file";
 /// What [`kind`] calls a binary FBX file.
-pub const FBX: &str = "a binary FBX file";
+pub(crate) const FBX: &str = "a binary FBX file";
 /// What [`kind`] calls an FBX text file (the header comment FBX SDKs write; a text file
 /// without it may still be ASCII FBX).
-pub const FBX_TEXT: &str = "an ASCII FBX file";
+pub(crate) const FBX_TEXT: &str = "an ASCII FBX file";
 
 /// File signatures (the bytes a file starts with) and what they mean.
 const SIGNATURES: &[(&[u8], &str)] = &[

@@ -23,14 +23,14 @@ use glam::DVec3;
 
 /// The most spline segments a track may declare per frame of its clip (a bound that keeps a
 /// corrupt file from declaring a huge allocation; the encoder uses at most one per frame).
-pub const MAX_SEGMENTS_PER_FRAME: usize = 4;
+pub(crate) const MAX_SEGMENTS_PER_FRAME: usize = 4;
 /// The most frames a track file may claim (a clip of 2^32 frames is over a year at 120 fps).
-pub const MAX_FRAMES: usize = 1 << 32;
+pub(crate) const MAX_FRAMES: usize = 1 << 32;
 /// Rice quotients from this value on are escaped and stored in binary.
 const RICE_ESCAPE: u32 = 24;
 
 /// A clip as error-bounded tracks. The skeleton's offsets are stored as f32
-/// ([`stored_skeleton`]).
+/// (`stored_skeleton`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct TrackFile {
     pub skeleton: Skeleton,
@@ -164,8 +164,9 @@ struct WireJoint {
 const MAX_SKELETON_BYTES: usize = 1 << 24;
 
 /// `skeleton` with its offsets rounded to f32, as a track file stores it.
+#[cfg_attr(not(feature = "encode"), allow(dead_code))]
 #[must_use]
-pub fn stored_skeleton(skeleton: &Skeleton) -> Skeleton {
+pub(crate) fn stored_skeleton(skeleton: &Skeleton) -> Skeleton {
     let round = |v: DVec3| v.as_vec3().as_dvec3();
     let joints = skeleton
         .joints()

@@ -15,9 +15,9 @@ use crate::timeline::Timeline;
 
 /// The longest window, in frames, a file may declare. Windows are short (30 frames by
 /// default); the bound keeps a small corrupt file from declaring a huge timeline.
-pub const MAX_WINDOW_FRAMES: u32 = 1024;
+pub(crate) const MAX_WINDOW_FRAMES: u32 = 1024;
 /// The most curves (Bezier control points, sines) an encoding may declare.
-pub const MAX_CURVES: usize = 256;
+pub(crate) const MAX_CURVES: usize = 256;
 
 /// Fixed-shape windows of curves. Fields are in wire order (see `docs/mcurve.md`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -110,7 +110,7 @@ enum Params {
 /// first). Windows after the first do not store these values: they are the previous window's
 /// last sample, its last `dims` parameters.
 #[must_use]
-pub fn shared_start(encoding: &Encoding, dims: usize) -> Option<Range<usize>> {
+pub(crate) fn shared_start(encoding: &Encoding, dims: usize) -> Option<Range<usize>> {
     match *encoding {
         Encoding::Bezier { control_points } => Some(control_points..control_points + dims),
         Encoding::Lerp => Some(0..dims),
@@ -207,8 +207,8 @@ impl WindowFile {
 
     /// Appends the next window: its domain and its curve's parameters (as
     /// [`WindowCurve::params`](crate::curve::WindowCurve::params) gives them), stored rounded
-    /// to `precision`, without the first sample when the previous window ends with it (see
-    /// [`shared_start`]).
+    /// to `precision`, without the first sample when the previous window ends with it (Lerp
+    /// and Bezier windows after the first).
     pub fn push_window(
         &mut self,
         domain: Interval,

@@ -200,7 +200,7 @@ impl Dense {
         }
     }
 
-    /// [`Dense::forward`] followed by [`elu_in_place`]: a hidden layer.
+    /// [`Dense::forward`] followed by the ELU activation: a hidden layer.
     pub fn forward_elu(&self, x: &[f32], rows: usize, out: &mut Vec<f32>) {
         self.forward(x, rows, out);
         elu_in_place(out);
@@ -212,7 +212,7 @@ impl Dense {
 /// Vectorised (a polynomial `exp` rather than the C library's `expm1f`, which takes one value
 /// at a time and was called for every negative value of a hidden layer).
 #[inline]
-pub fn elu_in_place(values: &mut [f32]) {
+pub(crate) fn elu_in_place(values: &mut [f32]) {
     simd::elu(values);
 }
 

@@ -14,9 +14,9 @@ use super::{
 };
 
 /// The value of the `format` metadata entry of a model file.
-pub const FORMAT: &str = "motionenc-model";
+pub(crate) const FORMAT: &str = "motionenc-model";
 /// The version of the file layout this crate reads and writes.
-pub const VERSION: &str = "1";
+pub(crate) const VERSION: &str = "1";
 
 /// The default model (trained on Bandai-Namco's dataset-2 and its dataset-1 subset; see
 /// `models/MODEL.md`).
@@ -27,7 +27,7 @@ static EMBEDDED: &[u8] = include_bytes!("../../models/default.safetensors");
 /// the feature normalisation and the VAE's decoder), so a file is only ever decoded with a
 /// model that decodes its codes as the one that made it did; retrained generators keep it.
 #[must_use]
-pub fn model_id(model: &PoseModel) -> String {
+pub(crate) fn model_id(model: &PoseModel) -> String {
     let mut h = crc32fast::Hasher::new();
     let layout = &model.layout;
     for joint in layout.skeleton.joints() {
@@ -71,7 +71,7 @@ pub fn model_id(model: &PoseModel) -> String {
 /// The identifier of the embedded default model (see [`model_id`]), hashed once: every
 /// latent file opened checks it. Were the embedded model unreadable, it would match no file.
 #[must_use]
-pub fn embedded_id() -> String {
+pub(crate) fn embedded_id() -> String {
     static ID: OnceLock<String> = OnceLock::new();
     ID.get_or_init(|| PoseModel::embedded().map_or_else(|_| "unreadable".into(), model_id))
         .clone()

@@ -161,7 +161,7 @@ fn gaussians(seed: u64, n: usize) -> Vec<f32> {
 
 /// The latent curve parameters a generator gives for `keys`: the mean, or with `seed` a
 /// sample of the predicted Gaussian; and the generator's form.
-pub fn curve_params(
+pub(crate) fn curve_params(
     model: &PoseModel,
     kind: GeneratorKind,
     keys: GapKeys,
@@ -184,7 +184,7 @@ pub fn curve_params(
 
 /// Latent codes at normalised times `s` (each in `[0, 1]`) between the codes of `keys`: the
 /// generator's curve, or the straight line for `Method::Lerp`.
-pub fn latent_path(
+pub(crate) fn latent_path(
     model: &PoseModel,
     method: Method,
     keys: GapKeys,

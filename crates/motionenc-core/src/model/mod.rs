@@ -32,18 +32,21 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 pub use choose::{choose_method, span_times, Choice, Rate};
-pub use dense::{elu_in_place, Dense};
+pub(crate) use dense::elu_in_place;
+pub use dense::Dense;
 pub use eval::Scores;
 #[cfg(feature = "encode")]
 pub use eval::{EvalError, Protocol, Row, Table, Table1, Tally, MIN_GAP};
+pub(crate) use file::embedded_id;
 pub(crate) use file::id_of;
-pub use file::{embedded_id, model_id, ModelError, FORMAT, VERSION};
+pub use file::ModelError;
 pub use generator::{
     base_frequency, bernstein5, latent_tangent, GapKeys, GeneratorForm, GeneratorKind,
     UnknownGenerator,
 };
-pub use inbetween::{curve_params, inbetween, latent_path, InbetweenError, Method};
-pub use pose::{describe_skeleton, BodyLayout, LayoutError, GLOBAL_DIMS};
+pub use inbetween::{inbetween, InbetweenError, Method};
+pub(crate) use pose::GLOBAL_DIMS;
+pub use pose::{describe_skeleton, BodyLayout, LayoutError};
 
 /// A pose whose VAE reconstruction error (see [`PoseModel::reconstruction_error`]) is beyond
 /// this many cm is out of the model's depth: `inbetween` and latent `encode` say so, and

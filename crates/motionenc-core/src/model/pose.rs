@@ -42,7 +42,7 @@ use crate::skeleton::Skeleton;
 use crate::timeline::Timeline;
 
 /// Values per frame of the global part: root translation (3) and heading (1).
-pub const GLOBAL_DIMS: usize = 4;
+pub(crate) const GLOBAL_DIMS: usize = 4;
 
 /// Rotations closer than this to their first value over all clips (degrees) are static.
 const STATIC_ROTATION_DEG: f64 = 1e-3;

@@ -144,7 +144,7 @@ impl Sampler {
     }
 
     /// Opens files whose latent windows decode through `model` (the one that made them:
-    /// a file names its model, [`crate::model::model_id`], and any other is refused); other
+    /// a file names its model, `model::model_id`, and any other is refused); other
     /// files open as they do without it.
     ///
     /// ```no_run

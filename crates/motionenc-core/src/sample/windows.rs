@@ -147,7 +147,7 @@ impl Windows {
     }
 
     /// Like [`new`](Windows::new), latent codes decoded by `model`, which must be the one the
-    /// file names ([`crate::model::model_id`]).
+    /// file names (`model::model_id`).
     #[cfg(feature = "model")]
     pub(crate) fn with_model(
         file: &WindowFile,

@@ -13,7 +13,7 @@ use crate::fk;
 
 /// Per-joint budgets of one clip.
 #[derive(Clone, Debug)]
-pub struct Budgets {
+pub(crate) struct Budgets {
     lever: Vec<f64>,
     share: Vec<f64>,
 }

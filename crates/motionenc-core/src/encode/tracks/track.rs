@@ -37,7 +37,7 @@ struct Candidate {
 /// The spline fitters of every candidate shape for the frames of `clip` (shared by its
 /// tracks, which are all sampled at the same times).
 #[must_use]
-pub fn fitters(clip: &Clip) -> Vec<Fitter> {
+pub(crate) fn fitters(clip: &Clip) -> Vec<Fitter> {
     let times = clip.timeline().times();
     let frames = times.len();
     let (start, end) = clip.timeline().span();
@@ -119,11 +119,11 @@ struct Search {
 
 /// The search for a joint's rotation track.
 #[derive(Clone, Debug)]
-pub struct RotationSearch(Search);
+pub(crate) struct RotationSearch(Search);
 
 /// The search for a joint's translation track.
 #[derive(Clone, Debug)]
-pub struct TranslationSearch(Search);
+pub(crate) struct TranslationSearch(Search);
 
 impl RotationSearch {
     /// The search for the rotation of joint `j` of `clip`; `at` locates each frame's time,

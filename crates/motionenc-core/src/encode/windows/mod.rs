@@ -240,7 +240,7 @@ pub fn resample(
 }
 
 /// Encodes a clip in the latent space of `model` (identified in the file by
-/// [`crate::model::model_id`]): the curves run through `[global; latent]` per frame, where
+/// `model::model_id`): the curves run through `[global; latent]` per frame, where
 /// global is the root translation divided by the skeleton's size and the heading in radians.
 /// The report is measured on the clip decoded from the file's bytes, like [`encode`].
 pub fn encode_latent(
