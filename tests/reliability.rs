@@ -1133,10 +1133,10 @@ fn per_frame_track_file() -> Vec<u8> {
         channels: vec![Channel::Zrotation],
         end_site: Some(glam::DVec3::Y),
     };
-    let file = TrackFile {
-        skeleton: Skeleton::new(vec![hips]).unwrap(),
-        timeline: Timeline::uniform(0.0, 1.0 / 30.0, 4).unwrap(),
-        joints: vec![JointTracks {
+    let file = TrackFile::new(
+        Skeleton::new(vec![hips]).unwrap(),
+        Timeline::uniform(0.0, 1.0 / 30.0, 4).unwrap(),
+        vec![JointTracks {
             rotation: RotationTrack::Animated {
                 reference: [0, 0, 0],
                 full: false,
@@ -1149,7 +1149,8 @@ fn per_frame_track_file() -> Vec<u8> {
             },
             translation: TranslationTrack::Rest,
         }],
-    };
+    )
+    .unwrap();
     mcurve::to_bytes(&file).unwrap()
 }
 

@@ -30,13 +30,14 @@ pub(crate) const MAX_FRAMES: usize = 1 << 32;
 const RICE_ESCAPE: u32 = 24;
 
 /// A clip as error-bounded tracks. The skeleton's offsets are stored as f32
-/// (`stored_skeleton`).
+/// (`stored_skeleton`). Made by the encoder or read from a file, so always valid; its contents
+/// are read through accessors.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TrackFile {
-    pub skeleton: Skeleton,
-    pub timeline: Timeline,
+    pub(crate) skeleton: Skeleton,
+    pub(crate) timeline: Timeline,
     /// One entry per joint of the skeleton.
-    pub joints: Vec<JointTracks>,
+    pub(crate) joints: Vec<JointTracks>,
 }
 
 /// The two tracks of one joint.
@@ -229,6 +230,41 @@ fn skeleton_from_wire(bytes: &[u8]) -> Result<Skeleton, TrackError> {
 }
 
 impl TrackFile {
+    /// A track file of `joints` (one per joint of `skeleton`, in its order) over `timeline`,
+    /// checked as writing and reading check it: one entry per joint, control points of the
+    /// declared shape, valid steps and splines.
+    pub fn new(
+        skeleton: Skeleton,
+        timeline: Timeline,
+        joints: Vec<JointTracks>,
+    ) -> Result<TrackFile, TrackError> {
+        let file = TrackFile {
+            skeleton,
+            timeline,
+            joints,
+        };
+        file.validate()?;
+        Ok(file)
+    }
+
+    /// The skeleton the tracks animate, offsets as stored (f32).
+    #[must_use]
+    pub fn skeleton(&self) -> &Skeleton {
+        &self.skeleton
+    }
+
+    /// The timestamps of the clip that was encoded.
+    #[must_use]
+    pub fn timeline(&self) -> &Timeline {
+        &self.timeline
+    }
+
+    /// The two tracks of each joint, in the skeleton's order.
+    #[must_use]
+    pub fn joints(&self) -> &[JointTracks] {
+        &self.joints
+    }
+
     /// The wire form (tracks packed to bits).
     pub(crate) fn to_wire(&self) -> TrackWire {
         TrackWire {
@@ -292,7 +328,7 @@ impl TrackFile {
 
     /// Checks what the bits cannot express wrongly but a caller can: one entry per joint,
     /// control points of the declared shape, valid steps and splines.
-    pub fn validate(&self) -> Result<(), TrackError> {
+    pub(crate) fn validate(&self) -> Result<(), TrackError> {
         let frames = self.timeline.len();
         let joints = self.skeleton.joints();
         if self.joints.len() != joints.len() {

@@ -135,7 +135,7 @@ fn describe_tracks(file: &TrackFile, path: &Path, file_size: u64) -> CurveInfo {
         translations: Kinds::default(),
         control_values: 0,
     };
-    for joint in &file.joints {
+    for joint in file.joints() {
         let r = &joint.rotation;
         let t = &joint.translation;
         tracks
@@ -152,7 +152,7 @@ fn describe_tracks(file: &TrackFile, path: &Path, file_size: u64) -> CurveInfo {
         }
     }
     let body = Body::Tracks { tracks };
-    let (skeleton, timeline) = (&file.skeleton, &file.timeline);
+    let (skeleton, timeline) = (file.skeleton(), file.timeline());
     common(
         skeleton,
         timeline,
