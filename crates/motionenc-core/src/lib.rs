@@ -31,18 +31,18 @@
 //!
 //! | task | where | feature |
 //! |---|---|---|
-//! | decode any `.mcurve` file: a pose at any time, or a whole timeline | [`Sampler`] ([`sample`]): `open`, `from_bytes`, `with_model` | always (latent files: `model`) |
-//! | read a `.mcurve` file, from a path or bytes | [`mcurve::read`], [`mcurve::from_bytes`] | always |
-//! | the motion model: joints, timestamps, poses | [`Skeleton`], [`Timeline`], [`Clip`], [`rotation`], [`fk`] | always |
-//! | curves and their evaluation | [`curve`] | always |
-//! | encode a clip as `motionenc encode` does, with one report | `encode` | `encode` |
-//! | error-bounded tracks: a clip within an error bound | `encode::tracks` | `encode` |
-//! | the paper's fixed-shape windows, fitting | `encode::windows`, `fit` | `encode` |
-//! | BVH files | `formats::bvh` | `bvh` |
-//! | AMASS/SMPL `.npz` and `.npy` | `formats::npz`, `formats::npy`, `formats::smpl` | `npz` |
-//! | glTF 2.0 export | `formats::gltf` | `gltf` |
-//! | FBX files in (binary and ASCII, 6.1 to 7.7) | `formats::fbx` | `fbx` |
-//! | pose VAE, curve generators, in-betweening | `model` | `model` |
+//! | **an engine** | | |
+//! | open any `.mcurve` file, sample a pose at any time or a whole timeline | [`Sampler`] (`open`, `from_bytes`, `with_model`), [`LocalPose`] | always (latent files: `model`) |
+//! | what a file holds: tracks or windows | [`mcurve::read`], [`Mcurve`], [`TrackFile`], [`WindowFile`] | always |
+//! | the motion model: joints, timestamps, poses, curves | [`Skeleton`], [`Timeline`], [`Clip`], [`rotation`], [`fk`], [`curve`] | always |
+//! | **a tool**, in the order a clip passes | | |
+//! | read a clip: BVH, glTF, FBX, AMASS/SMPL `.npz` | `formats::read_clip`; `formats::{bvh, gltf, fbx, npz, smpl}` | `bvh`, `gltf`, `fbx`, `npz` |
+//! | encode it as `motionenc encode` does, with one report | `encode::encode` (`EncodeSpec`, `Report`) | `encode` |
+//! | the two encoders: error-bounded tracks, the paper's fixed-shape windows | `encode::tracks`, `encode::windows` (fitting: `fit`) | `encode` |
+//! | write the file | [`mcurve::to_bytes`] (the bodies: [`formats::tracks`], [`formats::windows`]) | always |
+//! | measure what an encoding cost | `metric` | `encode` |
+//! | pose VAE, curve generators, in-betweening, the paper's evaluation | `model` | `model` |
+//! | write a clip out: BVH, glTF (onto a character too), `.npz` | `formats::bvh`, `formats::gltf`, `formats::npz` | `bvh`, `gltf`, `npz` |
 //!
 //! ## Features
 //!
