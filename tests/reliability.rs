@@ -858,7 +858,7 @@ fn mcurve_claims_cost_no_memory() {
     let bytes = std::fs::read(&real).unwrap();
     let file = mcurve::from_bytes(&bytes).unwrap().into_windows().unwrap();
     // The version-2 payload of a windows file: tag 0 (Windows), then the record.
-    let windows_payload = |file: &mcurve::CurveFile| {
+    let windows_payload = |file: &motionenc_core::formats::windows::WindowFile| {
         let mut payload = vec![0];
         payload.extend(postcard::to_allocvec(file).unwrap());
         payload
@@ -1132,10 +1132,10 @@ fn per_frame_track_file() -> Vec<u8> {
         channels: vec![Channel::Zrotation],
         end_site: Some(glam::DVec3::Y),
     };
-    let file = TrackFile {
-        skeleton: Skeleton::new(vec![hips]).unwrap(),
-        timeline: Timeline::uniform(0.0, 1.0 / 30.0, 4).unwrap(),
-        joints: vec![JointTracks {
+    let file = TrackFile::new(
+        Skeleton::new(vec![hips]).unwrap(),
+        Timeline::uniform(0.0, 1.0 / 30.0, 4).unwrap(),
+        vec![JointTracks {
             rotation: RotationTrack::Animated {
                 reference: [0, 0, 0],
                 full: false,
@@ -1148,7 +1148,8 @@ fn per_frame_track_file() -> Vec<u8> {
             },
             translation: TranslationTrack::Rest,
         }],
-    };
+    )
+    .unwrap();
     mcurve::to_bytes(&file).unwrap()
 }
 

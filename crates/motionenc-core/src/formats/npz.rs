@@ -18,7 +18,7 @@
 //! ```
 //! use glam::DVec3;
 //! use motionenc_core::formats::npz::AmassMotion;
-//! use motionenc_core::smpl::SmplLayout;
+//! use motionenc_core::formats::smpl::SmplLayout;
 //! use motionenc_core::Timeline;
 //!
 //! // Two frames of a 22-joint body, the second with the left knee bent.
@@ -49,14 +49,14 @@ use zip::write::SimpleFileOptions;
 
 use crate::clip::{Clip, ClipError};
 use crate::formats::npy::{self, FloatArray, NpyError};
+use crate::formats::smpl::SmplLayout;
 use crate::rotation::{quat_from_axis_angle, quat_to_axis_angle};
 use crate::skeleton::Skeleton;
-use crate::smpl::SmplLayout;
 use crate::timeline::{Timeline, TimelineError};
 
 /// The largest array member accepted, decompressed (a day of SMPL-H at 120 fps is 8 GB; an
 /// hour at 60 fps, 270 MB): bounds what a small, highly compressed archive can expand to.
-pub const MAX_ARRAY_BYTES: u64 = 1 << 30;
+pub(crate) const MAX_ARRAY_BYTES: u64 = 1 << 30;
 
 /// What is wrong with an `.npz` file being read.
 #[derive(Debug, Error)]

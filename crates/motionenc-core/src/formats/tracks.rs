@@ -3,7 +3,7 @@
 //! rest value, a constant, or quantised control points of a curve through the frames.
 //!
 //! A [`TrackFile`] is what the bits say, losslessly: quantised integers, steps, curve shapes.
-//! [`crate::sample::Sampler`] turns it into poses at any time; `crate::compress` makes it.
+//! [`crate::sample::Sampler`] turns it into poses at any time; `crate::encode::tracks` makes it.
 //! The bit layout is specified in `docs/mcurve.md` (section "Tracks").
 //!
 //! Every animated track stores integers `n` whose values are `n * step` (f32), coded as
@@ -11,6 +11,8 @@
 //! parameter per channel. A rotation track stores the vector part of its rotation relative to
 //! a reference (`q = reference * (v, sqrt(1 - |v|^2))`), or all four components when the
 //! rotation strays more than a quarter turn from any one reference.
+
+mod rice;
 
 use bitstream_io::{BigEndian, BitRead, BitReader, BitWrite, BitWriter};
 use serde::{Deserialize, Serialize};
@@ -20,23 +22,25 @@ use crate::curve::bspline::Spline;
 use crate::skeleton::{Channel, Joint, Skeleton, SkeletonError};
 use crate::timeline::Timeline;
 use glam::DVec3;
+#[cfg(feature = "encode")]
+pub(crate) use rice::coded_bits;
+use rice::{best_rice_parameter, read_rice, residuals, unzigzag, write_rice};
 
 /// The most spline segments a track may declare per frame of its clip (a bound that keeps a
 /// corrupt file from declaring a huge allocation; the encoder uses at most one per frame).
-pub const MAX_SEGMENTS_PER_FRAME: usize = 4;
+pub(crate) const MAX_SEGMENTS_PER_FRAME: usize = 4;
 /// The most frames a track file may claim (a clip of 2^32 frames is over a year at 120 fps).
-pub const MAX_FRAMES: usize = 1 << 32;
-/// Rice quotients from this value on are escaped and stored in binary.
-const RICE_ESCAPE: u32 = 24;
+pub(crate) const MAX_FRAMES: usize = 1 << 32;
 
 /// A clip as error-bounded tracks. The skeleton's offsets are stored as f32
-/// ([`stored_skeleton`]).
+/// (`stored_skeleton`). Made by the encoder or read from a file, so always valid; its contents
+/// are read through accessors.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TrackFile {
-    pub skeleton: Skeleton,
-    pub timeline: Timeline,
+    pub(crate) skeleton: Skeleton,
+    pub(crate) timeline: Timeline,
     /// One entry per joint of the skeleton.
-    pub joints: Vec<JointTracks>,
+    pub(crate) joints: Vec<JointTracks>,
 }
 
 /// The two tracks of one joint.
@@ -94,9 +98,6 @@ pub struct Body {
 pub enum Basis {
     /// One control point per frame of the timeline, linear in between.
     Samples,
-    /// One control point per frame, a Catmull-Rom cubic in between (through every frame,
-    /// with continuous velocity: what resampling uses).
-    SmoothSamples,
     /// A uniform spline over `[first frame, last frame]`.
     Spline(Spline),
 }
@@ -106,7 +107,7 @@ impl Basis {
     #[must_use]
     pub fn controls(self, frames: usize) -> usize {
         match self {
-            Basis::Samples | Basis::SmoothSamples => frames,
+            Basis::Samples => frames,
             Basis::Spline(s) => s.controls(),
         }
     }
@@ -167,8 +168,9 @@ struct WireJoint {
 const MAX_SKELETON_BYTES: usize = 1 << 24;
 
 /// `skeleton` with its offsets rounded to f32, as a track file stores it.
+#[cfg_attr(not(feature = "encode"), allow(dead_code))]
 #[must_use]
-pub fn stored_skeleton(skeleton: &Skeleton) -> Skeleton {
+pub(crate) fn stored_skeleton(skeleton: &Skeleton) -> Skeleton {
     let round = |v: DVec3| v.as_vec3().as_dvec3();
     let joints = skeleton
         .joints()
@@ -231,6 +233,41 @@ fn skeleton_from_wire(bytes: &[u8]) -> Result<Skeleton, TrackError> {
 }
 
 impl TrackFile {
+    /// A track file of `joints` (one per joint of `skeleton`, in its order) over `timeline`,
+    /// checked as writing and reading check it: one entry per joint, control points of the
+    /// declared shape, valid steps and splines.
+    pub fn new(
+        skeleton: Skeleton,
+        timeline: Timeline,
+        joints: Vec<JointTracks>,
+    ) -> Result<TrackFile, TrackError> {
+        let file = TrackFile {
+            skeleton,
+            timeline,
+            joints,
+        };
+        file.validate()?;
+        Ok(file)
+    }
+
+    /// The skeleton the tracks animate, offsets as stored (f32).
+    #[must_use]
+    pub fn skeleton(&self) -> &Skeleton {
+        &self.skeleton
+    }
+
+    /// The timestamps of the clip that was encoded.
+    #[must_use]
+    pub fn timeline(&self) -> &Timeline {
+        &self.timeline
+    }
+
+    /// The two tracks of each joint, in the skeleton's order.
+    #[must_use]
+    pub fn joints(&self) -> &[JointTracks] {
+        &self.joints
+    }
+
     /// The wire form (tracks packed to bits).
     pub(crate) fn to_wire(&self) -> TrackWire {
         TrackWire {
@@ -294,7 +331,7 @@ impl TrackFile {
 
     /// Checks what the bits cannot express wrongly but a caller can: one entry per joint,
     /// control points of the declared shape, valid steps and splines.
-    pub fn validate(&self) -> Result<(), TrackError> {
+    pub(crate) fn validate(&self) -> Result<(), TrackError> {
         let frames = self.timeline.len();
         let joints = self.skeleton.joints();
         if self.joints.len() != joints.len() {
@@ -430,7 +467,6 @@ fn write_translation(w: &mut Writer, track: &TranslationTrack) {
 fn write_body(w: &mut Writer, body: &Body, channels: usize) {
     match body.basis {
         Basis::Samples => bits(w, 2, 0),
-        Basis::SmoothSamples => bits(w, 2, 3),
         Basis::Spline(s) => {
             bits(w, 2, if s.degree == 1 { 1 } else { 2 });
             bits(w, 24, u64::from(s.segments));
@@ -513,7 +549,7 @@ fn read_body(r: &mut Reader, total: u64, frames: usize, channels: usize) -> Resu
             }
             Basis::Spline(Spline { degree, segments })
         }
-        _ => Basis::SmoothSamples,
+        _ => return Err(ReadFail::Invalid("unknown basis 3".into())),
     };
     let step: u16 = r.read_var(16)?;
     let s = half::f16::from_bits(step);
@@ -559,124 +595,15 @@ fn read_body(r: &mut Reader, total: u64, frames: usize, channels: usize) -> Resu
     })
 }
 
-/// The zig-zagged prediction residuals of channel `c` of control-major `values`.
-pub(crate) fn residuals(values: &[i32], channels: usize, c: usize, order: u8) -> Vec<u64> {
-    let mut out = Vec::with_capacity(values.len() / channels);
-    let (mut a, mut b) = (0i64, 0i64);
-    for (i, v) in values.iter().skip(c).step_by(channels).enumerate() {
-        let v = i64::from(*v);
-        let prediction = if order == 2 && i >= 2 { 2 * a - b } else { a };
-        out.push(zigzag(v - prediction));
-        b = a;
-        a = v;
-    }
-    out
-}
-
-#[inline]
-fn zigzag(v: i64) -> u64 {
-    ((v << 1) ^ (v >> 63)) as u64
-}
-
-#[inline]
-fn unzigzag(u: u64) -> i64 {
-    ((u >> 1) as i64) ^ -((u & 1) as i64)
-}
-
-/// Bits of `u` as a Rice code with parameter `k` (escape included).
-#[inline]
-pub(crate) fn rice_bits(u: u64, k: u32) -> u64 {
-    let q = u >> k;
-    if q < u64::from(RICE_ESCAPE) {
-        q + 1 + u64::from(k)
-    } else {
-        u64::from(RICE_ESCAPE) + 1 + 6 + u64::from(64 - u.leading_zeros())
-    }
-}
-
-/// The Rice parameter that codes `residuals` in the fewest bits: the best of the three
-/// around `log2` of their mean (the optimum for geometric residuals), checked exactly.
-pub(crate) fn best_rice_parameter(residuals: &[u64]) -> u32 {
-    let mean = residuals.iter().map(|&u| u as f64).sum::<f64>() / residuals.len().max(1) as f64;
-    let guess = if mean < 1.0 {
-        0
-    } else {
-        mean.log2().floor() as u32
-    };
-    (guess.saturating_sub(1)..=(guess + 1).min(30))
-        .min_by_key(|&k| residuals.iter().map(|&u| rice_bits(u, k)).sum::<u64>())
-        .unwrap_or(0)
-}
-
-/// The bits [`write_body`] spends on channel `c` of control-major `values` with the first-
-/// and the second-order predictor (the same parameter choice as [`best_rice_parameter`]).
-#[cfg(feature = "encode")]
-pub(crate) fn coded_bits(values: &[i32], channels: usize, c: usize) -> (u64, u64) {
-    // The zig-zagged residuals of both predictors, side by side: one pass to find them and
-    // their sums, then branch-free passes over a contiguous array for the three parameters.
-    let mut residuals: Vec<[u64; 2]> = Vec::with_capacity(values.len() / channels.max(1) + 1);
-    let (mut a, mut b) = (0i64, 0i64);
-    let mut sums = [0u64; 2];
-    for (i, v) in values.iter().skip(c).step_by(channels).enumerate() {
-        let v = i64::from(*v);
-        let second = if i >= 2 { 2 * a - b } else { a };
-        let u = [zigzag(v - a), zigzag(v - second)];
-        sums[0] = sums[0].saturating_add(u[0]);
-        sums[1] = sums[1].saturating_add(u[1]);
-        residuals.push(u);
-        b = a;
-        a = v;
-    }
-    let n = residuals.len();
-    let k0 = sums.map(|sum| {
-        let mean = sum as f64 / n.max(1) as f64;
-        let guess = if mean < 1.0 {
-            0
-        } else {
-            mean.log2().floor() as u32
-        };
-        guess.saturating_sub(1).min(28)
-    });
-    let cost = |o: usize, k: u32| -> u64 { residuals.iter().map(|u| rice_bits(u[o], k)).sum() };
-    let best = |o: usize| 5 + (0..3).map(|i| cost(o, k0[o] + i)).min().unwrap_or(0);
-    (best(0), best(1))
-}
-
-fn write_rice(w: &mut Writer, u: u64, k: u32) {
-    let q = u >> k;
-    if q < u64::from(RICE_ESCAPE) {
-        w.write_unary::<0>(q as u32).expect("writing to memory");
-        if k > 0 {
-            bits(w, k, u & ((1u64 << k) - 1));
-        }
-    } else {
-        w.write_unary::<0>(RICE_ESCAPE).expect("writing to memory");
-        let len = 64 - u.leading_zeros();
-        bits(w, 6, u64::from(len - 1));
-        bits(w, len, u);
-    }
-}
-
-fn read_rice(r: &mut Reader, k: u32) -> Result<u64, ReadFail> {
-    let mut q = 0u32;
-    while q < RICE_ESCAPE && r.read_bit()? {
-        q += 1;
-    }
-    if q < RICE_ESCAPE {
-        let low: u64 = if k > 0 { r.read_var(k)? } else { 0 };
-        Ok((u64::from(q) << k) | low)
-    } else {
-        if r.read_bit()? {
-            return Err(ReadFail::Invalid("a Rice code runs past its escape".into()));
-        }
-        let len = r.read_var::<u32>(6)? + 1;
-        Ok(r.read_var(len)?)
-    }
-}
-
 #[cfg(test)]
 mod tests {
+    use glam::DVec3;
+
     use super::*;
+    use crate::formats::mcurve::tests::{framed, framed_as, hex, unhex};
+    use crate::formats::mcurve::{
+        from_bytes, take_all, to_bytes, Mcurve, McurveError, PayloadIn, HEADER_LEN,
+    };
 
     #[test]
     fn rice_codes_round_trip_with_escapes() {
@@ -726,5 +653,202 @@ mod tests {
             written >= counted && written < counted + 8,
             "{written} {counted}"
         );
+    }
+
+    /// A two-joint, three-frame track file with every kind of track: the hips' rotation
+    /// animated (vector part, samples), their translation a linear spline of one span, the
+    /// head's rotation constant, its translation at rest. Offsets are exact in f32, as the
+    /// file stores them.
+    fn tiny_tracks() -> TrackFile {
+        use Channel::*;
+        let hips = Joint {
+            name: "Hips".into(),
+            parent: None,
+            offset: DVec3::new(0.0, 90.0, 0.0),
+            channels: vec![
+                Xposition, Yposition, Zposition, Zrotation, Xrotation, Yrotation,
+            ],
+            end_site: None,
+        };
+        let head = Joint {
+            name: "Head".into(),
+            parent: Some(0),
+            offset: DVec3::new(0.0, 10.0, 0.0),
+            channels: vec![Zrotation, Xrotation, Yrotation],
+            end_site: Some(DVec3::new(0.0, 5.0, 0.0)),
+        };
+        TrackFile {
+            skeleton: Skeleton::new(vec![hips, head]).unwrap(),
+            timeline: Timeline::uniform(0.0, 0.5, 3).unwrap(),
+            joints: vec![
+                JointTracks {
+                    rotation: RotationTrack::Animated {
+                        reference: [0, 0, 16384],
+                        full: false,
+                        body: Body {
+                            basis: Basis::Samples,
+                            step: half::f16::from_f32(1.0 / 1024.0).to_bits(),
+                            order: 1,
+                            values: vec![0, 0, 0, 1, 0, -1, 2, 0, -3],
+                        },
+                    },
+                    translation: TranslationTrack::Animated(Body {
+                        basis: Basis::Spline(Spline {
+                            degree: 1,
+                            segments: 1,
+                        }),
+                        step: half::f16::from_f32(0.5).to_bits(),
+                        order: 2,
+                        values: vec![0, 180, 0, 10, 180, -20],
+                    }),
+                },
+                JointTracks {
+                    rotation: RotationTrack::Constant([0.0, 0.6, 0.0, 0.8]),
+                    translation: TranslationTrack::Rest,
+                },
+            ],
+        }
+    }
+
+    /// The version-2 payload of a track file: its skeleton (deflated), timeline and bits.
+    fn track_wire(bytes: &[u8]) -> TrackWire {
+        match take_all::<PayloadIn>(&bytes[HEADER_LEN..]).unwrap() {
+            PayloadIn::Tracks(wire) => wire,
+            PayloadIn::Windows(_) => panic!("windows, not tracks"),
+        }
+    }
+
+    #[test]
+    fn track_files_round_trip() {
+        let file = tiny_tracks();
+        let bytes = to_bytes(&file).unwrap();
+        let back = from_bytes(&bytes).unwrap();
+        assert_eq!(back.skeleton(), &file.skeleton);
+        assert_eq!(back.timeline(), &file.timeline);
+        assert_eq!(back, Mcurve::Tracks(file.clone()));
+        assert_eq!(to_bytes(&back).unwrap(), bytes);
+        assert_eq!(back.into_windows(), None);
+        // A version-1 file cannot hold tracks: the same payload under version 1 is refused.
+        assert!(from_bytes(&framed(&bytes[HEADER_LEN..])).is_err());
+    }
+
+    /// [`tiny_tracks`] as this crate writes it: hex bytes, `#` comments.
+    const TINY_TRACKS_HEX: &str = "
+        894d43555256450a 02000000 75000000 d172c5fa  # magic, version 2, length 117, CRC-32
+        01                                           # payload: Tracks
+        36                                           # skeleton: 54 bytes, deflated
+        2dc9b11100100c85e148c21c46419535             #   (TINY_TRACKS_SKELETON_HEX inflated)
+        dc51e8dc59c810062427aff88aff21cb
+        980bfe4e510338f4c4c0d26b7376c5ac
+        d2eb5676522f
+        00 0000000000000000 000000000000e03f 03      # timeline: Uniform, start 0, step 0.5, len 3
+        2a                                           # tracks: 42 bytes
+        8000000010000140001b0001748000009c00461a1f68 #   (TINY_TRACKS_BITS)
+        00187ba000000007e333334000000007e99999a0
+    ";
+
+    /// The skeleton of [`tiny_tracks`] before deflating: postcard, offsets in f32.
+    const TINY_TRACKS_SKELETON_HEX: &str = "
+        02                                           # 2 joints
+        04 48697073 00                               #   name \"Hips\", parent None
+        00000000 0000b442 00000000                   #   offset (0, 90, 0)
+        06 00 01 02 05 03 04                         #   6 channels: Xp Yp Zp Zr Xr Yr
+        00                                           #   end site None
+        04 48656164 01 00                            #   name \"Head\", parent Some(0)
+        00000000 00002041 00000000                   #   offset (0, 10, 0)
+        03 05 03 04                                  #   3 channels: Zr Xr Yr
+        01 00000000 0000a040 00000000                #   end site Some((0, 5, 0))
+    ";
+
+    /// The track bits of [`tiny_tracks`], most significant first, then zeros to a byte:
+    /// binary digits, `#` comments. Rice codes: `k` (5 bits), then per residual its quotient
+    /// in unary (ones ended by a zero) and its `k` low bits.
+    const TINY_TRACKS_BITS: &str = "
+        10                                           # Hips rotation: animated, vector part
+        0000000000000000 0000000000000000            #   reference x 0, y 0,
+        0100000000000000                             #   z 16384 (of 32767)
+        00 0001010000000000 0                        #   samples, step 0x1400 (2^-10), order 1
+        00000 0 110 110                              #   x: k 0, residuals 0 +1 +1 (zig-zag 0 2 2)
+        00000 0 0 0                                  #   y: k 0, 0 0 0
+        00000 0 10 1110                              #   z: k 0, 0 -1 -2 (zig-zag 0 1 3)
+        10                                           # Hips translation: animated
+        01 000000000000000000000001                  #   linear spline of 1 segment (2 controls)
+        0011100000000000 1                           #   step 0x3800 (0.5), order 2
+        00011 0 000 110 100                          #   x: k 3, 0 +10 (zig-zag 0 20)
+        00111 110 1101000 0 0000000                  #   y: k 7, +180 0 (zig-zag 360 0)
+        00011 0 000 11110 111                        #   z: k 3, 0 -20 (zig-zag 0 39)
+        01                                           # Head rotation: constant, f32 x y z w
+        00000000000000000000000000000000             #   0
+        00111111000110011001100110011010             #   0.6
+        00000000000000000000000000000000             #   0
+        00111111010011001100110011001101             #   0.8
+        00                                           # Head translation: rest
+        000                                          # to a byte
+    ";
+
+    /// Pins the track wire format: the file, its skeleton and its bits. Any change shows
+    /// here and must bump `FORMAT_VERSION` (and update section 9 of `docs/mcurve.md`).
+    #[test]
+    fn track_bytes_are_pinned() {
+        let bytes = to_bytes(&tiny_tracks()).unwrap();
+        assert_eq!(hex(&bytes), hex(&unhex(TINY_TRACKS_HEX)));
+        let wire = track_wire(&bytes);
+        let skeleton = miniz_oxide::inflate::decompress_to_vec(&wire.skeleton).unwrap();
+        assert_eq!(hex(&skeleton), hex(&unhex(TINY_TRACKS_SKELETON_HEX)));
+        let bits: String = wire.bits.iter().map(|b| format!("{b:08b}")).collect();
+        let expected: String = TINY_TRACKS_BITS
+            .lines()
+            .flat_map(|line| line.split('#').next())
+            .flat_map(str::split_whitespace)
+            .collect();
+        assert_eq!(bits, expected);
+        // The pinned bytes read back as the file.
+        let back = from_bytes(&unhex(TINY_TRACKS_HEX)).unwrap();
+        assert_eq!(back, Mcurve::Tracks(tiny_tracks()));
+    }
+
+    /// Every cut and every flipped byte of a track file is an error; past the checksum (its
+    /// length and CRC recomputed), every cut of the payload and every flipped bit of the
+    /// skeleton, timeline or tracks is an error or another valid file, never a panic.
+    #[test]
+    fn damaged_track_files_are_errors() {
+        let bytes = to_bytes(&tiny_tracks()).unwrap();
+        for len in 1..bytes.len() {
+            match from_bytes(&bytes[..len]) {
+                Err(McurveError::Truncated { got, .. }) => assert_eq!(got, len as u64),
+                other => panic!("{len} bytes: {other:?}"),
+            }
+        }
+        for i in HEADER_LEN..bytes.len() {
+            let mut bad = bytes.clone();
+            bad[i] ^= 0x10;
+            assert!(
+                matches!(from_bytes(&bad), Err(McurveError::Checksum { .. })),
+                "byte {i}"
+            );
+        }
+        let payload = &bytes[HEADER_LEN..];
+        for len in 0..payload.len() {
+            assert!(
+                from_bytes(&framed_as(2, &payload[..len])).is_err(),
+                "payload cut to {len} bytes"
+            );
+        }
+        let mut rejected = 0;
+        for i in 0..payload.len() {
+            for bit in 0..8 {
+                let mut bad = payload.to_vec();
+                bad[i] ^= 1 << bit;
+                match from_bytes(&framed_as(2, &bad)) {
+                    Err(_) => rejected += 1,
+                    Ok(file) => {
+                        let written = to_bytes(&file).unwrap();
+                        assert_eq!(from_bytes(&written).unwrap(), file, "byte {i} bit {bit}");
+                    }
+                }
+            }
+        }
+        // The kind tag, the deflated skeleton and the lengths leave little that still reads.
+        assert!(rejected > 8 * payload.len() / 2, "{rejected} rejected");
     }
 }

@@ -29,8 +29,9 @@ use thiserror::Error;
 
 use crate::clip::{Clip, ClipError};
 use crate::curve::{ParamsError, PiecewiseError};
-use crate::formats::mcurve::{self, CurveFile, Mcurve, McurveError, McurveFileError};
+use crate::formats::mcurve::{self, Mcurve, McurveError, McurveFileError};
 use crate::formats::tracks::TrackFile;
+use crate::formats::windows::WindowFile;
 use crate::skeleton::Skeleton;
 use crate::timeline::Timeline;
 
@@ -143,7 +144,7 @@ impl Sampler {
     }
 
     /// Opens files whose latent windows decode through `model` (the one that made them:
-    /// a file names its model, [`crate::model::model_id`], and any other is refused); other
+    /// a file names its model, `model::model_id`, and any other is refused); other
     /// files open as they do without it.
     ///
     /// ```no_run
@@ -176,7 +177,7 @@ impl Sampler {
     }
 
     /// A sampler of fixed-shape windows; latent ones must be of the embedded model.
-    pub(crate) fn of_windows(file: &CurveFile) -> Result<Sampler, SamplerError> {
+    pub(crate) fn of_windows(file: &WindowFile) -> Result<Sampler, SamplerError> {
         Ok(Sampler::windows(file, Windows::new(file)?))
     }
 
@@ -210,7 +211,7 @@ impl Sampler {
         }
     }
 
-    fn windows(file: &CurveFile, windows: Windows) -> Sampler {
+    fn windows(file: &WindowFile, windows: Windows) -> Sampler {
         Sampler {
             skeleton: file.layout.skeleton.clone(),
             timeline: file.timeline.clone(),
@@ -328,6 +329,31 @@ impl WithModel<'_> {
     }
 }
 
+/// Why a curve file cannot be decoded into a clip.
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum DecodeError {
+    #[error(transparent)]
+    Sample(#[from] SamplerError),
+    #[error("decoded poses: {0}")]
+    Clip(#[from] ClipError),
+}
+
+/// The clip the bytes of a `.mcurve` file hold at the times of `timeline`, latent codes
+/// through `model`.
+#[cfg(feature = "encode")]
+pub(crate) fn decode_bytes(
+    bytes: &[u8],
+    timeline: &Timeline,
+    model: Option<&crate::model::PoseModel>,
+) -> Result<Clip, DecodeError> {
+    let sampler = match model {
+        Some(model) => Sampler::with_model(model).from_bytes(bytes)?,
+        None => Sampler::from_bytes(bytes)?,
+    };
+    Ok(sampler.clip(timeline)?)
+}
+
 /// The poses of a timeline, frame by frame ([`Sampler::frames`]).
 #[derive(Debug)]
 pub struct Frames<'a>(FramesOf<'a>);
@@ -387,9 +413,12 @@ mod tests {
     fn frames_are_the_clips_poses() {
         let data = motionenc_testdata::workspace_root().join("examples/data");
         let clip = crate::formats::bvh::read(data.join("m21-walk.bvh")).unwrap();
-        let windows = crate::codec::encode(&clip, &crate::codec::EncodeOptions::default())
-            .unwrap()
-            .bytes;
+        let windows = crate::encode::windows::encode(
+            &clip,
+            &crate::encode::windows::EncodeOptions::default(),
+        )
+        .unwrap()
+        .bytes;
         let tracks = std::fs::read(data.join("m21-walk.mcurve")).unwrap();
         for (bytes, normalise) in [(tracks, true), (windows, false)] {
             let sampler = Sampler::from_bytes(&bytes).unwrap();

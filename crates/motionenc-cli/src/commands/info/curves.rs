@@ -4,8 +4,9 @@
 
 use std::path::Path;
 
-use motionenc_core::formats::mcurve::{self, CurveFile, Space, TimeInversion};
+use motionenc_core::formats::mcurve;
 use motionenc_core::formats::tracks::TrackFile;
+use motionenc_core::formats::windows::{Space, TimeInversion, WindowFile};
 use motionenc_core::{Skeleton, Timeline};
 use serde::Serialize;
 
@@ -100,7 +101,7 @@ pub fn run(path: &Path, json: bool) -> anyhow::Result<()> {
     print_stdout(&text)
 }
 
-fn describe(file: &CurveFile, path: &Path, file_size: u64) -> CurveInfo {
+fn describe(file: &WindowFile, path: &Path, file_size: u64) -> CurveInfo {
     let body = Body::Windows {
         precision: file.precision().name(),
         window_frames: file.fit.window_frames,
@@ -134,7 +135,7 @@ fn describe_tracks(file: &TrackFile, path: &Path, file_size: u64) -> CurveInfo {
         translations: Kinds::default(),
         control_values: 0,
     };
-    for joint in &file.joints {
+    for joint in file.joints() {
         let r = &joint.rotation;
         let t = &joint.translation;
         tracks
@@ -151,7 +152,7 @@ fn describe_tracks(file: &TrackFile, path: &Path, file_size: u64) -> CurveInfo {
         }
     }
     let body = Body::Tracks { tracks };
-    let (skeleton, timeline) = (&file.skeleton, &file.timeline);
+    let (skeleton, timeline) = (file.skeleton(), file.timeline());
     common(
         skeleton,
         timeline,

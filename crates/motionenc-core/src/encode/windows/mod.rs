@@ -1,4 +1,5 @@
-//! The codec: a [`Clip`] to a `.mcurve` [`CurveFile`] and back, at any times.
+//! Fixed-shape windows, the paper's encodings: a [`Clip`] to a `.mcurve` [`WindowFile`], sampled
+//! back at any times by the [`Sampler`].
 //!
 //! Two spaces: in joint space ([`encode`]) the curves run through the clip's own features and
 //! work for any skeleton; in latent space ([`encode_latent`]) they run through the pose VAE's
@@ -13,11 +14,11 @@
 //! renormalised).
 //!
 //! ```no_run
-//! use motionenc_core::codec::{self, EncodeOptions};
+//! use motionenc_core::encode::windows::{self, EncodeOptions};
 //! use motionenc_core::formats::bvh;
 //! use motionenc_core::Sampler;
 //! let clip = bvh::read("walk.bvh").unwrap();
-//! let encoded = codec::encode(&clip, &EncodeOptions::default()).unwrap();
+//! let encoded = windows::encode(&clip, &EncodeOptions::default()).unwrap();
 //! println!("{:.1}x, {:.2} cm", encoded.report.ratio, encoded.report.mean_joint_error_cm);
 //! let (start, _) = clip.timeline().span();
 //! let at_60 = motionenc_core::Timeline::at_rate(start, clip.timeline().duration(), 60.0).unwrap();
@@ -26,15 +27,14 @@
 
 use thiserror::Error;
 
-use crate::clip::{Clip, ClipError};
+use crate::clip::Clip;
 use crate::curve::{Curve, Encoding, Piecewise};
 use crate::features::FeatureLayout;
 use crate::fit::{fit_piecewise, FitError};
-use crate::formats::mcurve::{
-    self, CurveFile, FitSettings, McurveError, Precision, Space, TimeInversion,
-};
+use crate::formats::mcurve::{self, McurveError};
+use crate::formats::windows::{self, FitSettings, Precision, Space, TimeInversion, WindowFile};
 use crate::model::{PoseModel, SkeletonMismatch, GLOBAL_DIMS};
-use crate::sample::{with_inversion, Sampler, SamplerError};
+use crate::sample::{decode_bytes, with_inversion, DecodeError, Sampler};
 use crate::timeline::Timeline;
 
 pub mod report;
@@ -78,7 +78,7 @@ impl Default for EncodeOptions {
 /// An encoded clip: the file, its bytes, and what it cost.
 #[derive(Clone, Debug)]
 pub struct Encoded {
-    pub file: CurveFile,
+    pub file: WindowFile,
     pub bytes: Vec<u8>,
     pub report: WindowsReport,
 }
@@ -91,7 +91,7 @@ pub enum EncodeError {
     TooFewFrames(usize),
     #[error("nothing moves in the clip: no feature to fit")]
     Static,
-    #[error("windows of {0} frames: 2 to {max} allowed", max = mcurve::MAX_WINDOW_FRAMES)]
+    #[error("windows of {0} frames: 2 to {max} allowed", max = windows::MAX_WINDOW_FRAMES)]
     BadWindow(u32),
     #[error("fitting the curves: {0}")]
     Fit(#[from] FitError),
@@ -103,22 +103,12 @@ pub enum EncodeError {
     Skeleton(#[from] SkeletonMismatch),
 }
 
-/// Why a curve file cannot be decoded into a clip.
-#[derive(Debug, Error)]
-#[non_exhaustive]
-pub enum DecodeError {
-    #[error(transparent)]
-    Sample(#[from] SamplerError),
-    #[error("decoded poses: {0}")]
-    Clip(#[from] ClipError),
-}
-
 /// The features of `clip` and the curves fitted to them, in full precision.
 fn fit(clip: &Clip, options: &EncodeOptions) -> Result<(FeatureLayout, Piecewise), EncodeError> {
     if clip.frames() < 2 {
         return Err(EncodeError::TooFewFrames(clip.frames()));
     }
-    if !(2..=mcurve::MAX_WINDOW_FRAMES).contains(&options.window_frames) {
+    if !(2..=windows::MAX_WINDOW_FRAMES).contains(&options.window_frames) {
         return Err(EncodeError::BadWindow(options.window_frames));
     }
     let layout = FeatureLayout::for_clip(clip);
@@ -145,8 +135,8 @@ fn store(
     clip: &Clip,
     options: &EncodeOptions,
     curves: &Piecewise,
-) -> Result<(CurveFile, Vec<u8>), EncodeError> {
-    let mut file = CurveFile {
+) -> Result<(WindowFile, Vec<u8>), EncodeError> {
+    let mut file = WindowFile {
         space,
         layout,
         timeline: clip.timeline().clone(),
@@ -176,7 +166,7 @@ pub(crate) fn encode_windows(
     clip: &Clip,
     options: &EncodeOptions,
     model: Option<&PoseModel>,
-) -> Result<(CurveFile, Vec<u8>), EncodeError> {
+) -> Result<(WindowFile, Vec<u8>), EncodeError> {
     let Some(model) = model else {
         let (layout, curves) = fit(clip, options)?;
         return store(Space::Joint, layout, clip, options, &curves);
@@ -184,7 +174,7 @@ pub(crate) fn encode_windows(
     if clip.frames() < 2 {
         return Err(EncodeError::TooFewFrames(clip.frames()));
     }
-    if !(2..=mcurve::MAX_WINDOW_FRAMES).contains(&options.window_frames) {
+    if !(2..=windows::MAX_WINDOW_FRAMES).contains(&options.window_frames) {
         return Err(EncodeError::BadWindow(options.window_frames));
     }
     let layout = above_root(FeatureLayout::for_clip(clip), model.layout.root);
@@ -220,20 +210,6 @@ fn encode_and_measure(
     })
 }
 
-/// The clip the bytes of a `.mcurve` file hold at the times of `timeline`, latent codes
-/// through `model`.
-pub(crate) fn decode_bytes(
-    bytes: &[u8],
-    timeline: &Timeline,
-    model: Option<&PoseModel>,
-) -> Result<Clip, DecodeError> {
-    let sampler = match model {
-        Some(model) => Sampler::with_model(model).from_bytes(bytes)?,
-        None => Sampler::from_bytes(bytes)?,
-    };
-    Ok(sampler.clip(timeline)?)
-}
-
 /// The clip fitted with curves and sampled at the times of `timeline` (full precision, no
 /// file): resampling through the curves. A clip with one frame, or in which nothing moves,
 /// holds its pose (what any curve through it would give).
@@ -264,7 +240,7 @@ pub fn resample(
 }
 
 /// Encodes a clip in the latent space of `model` (identified in the file by
-/// [`crate::model::model_id`]): the curves run through `[global; latent]` per frame, where
+/// `model::model_id`): the curves run through `[global; latent]` per frame, where
 /// global is the root translation divided by the skeleton's size and the heading in radians.
 /// The report is measured on the clip decoded from the file's bytes, like [`encode`].
 pub fn encode_latent(
@@ -340,7 +316,7 @@ mod tests {
     use crate::units::cm_per_unit;
 
     /// The clip `file` holds at the times of `timeline`.
-    fn decode(file: &CurveFile, timeline: &Timeline) -> Result<Clip, DecodeError> {
+    fn decode(file: &WindowFile, timeline: &Timeline) -> Result<Clip, DecodeError> {
         Ok(Sampler::of_windows(file)?.clip(timeline)?)
     }
 
