@@ -81,6 +81,7 @@ use crate::timeline::TimelineError;
 mod binary;
 mod curve;
 mod evaluate;
+mod load;
 mod read;
 
 pub use read::FbxFile;
