@@ -29,7 +29,9 @@
 use super::inbetween::check_keys;
 use super::{inbetween, InbetweenError, Method, PoseModel, OUT_OF_DEPTH_CM};
 use crate::clip::Clip;
-use crate::fk::world_positions;
+use glam::DVec3;
+
+use crate::fk::{position_error, world_positions};
 use crate::rotation::rotation_angle_deg;
 use crate::timeline::Timeline;
 
@@ -193,15 +195,15 @@ fn rehearsal_keys(frames: usize, from: usize, to: usize) -> Vec<(usize, usize)> 
     keys
 }
 
-/// Errors of an in-between against the truth it replaced: the summed world-position distance
-/// and the summed squared local rotation angle (radians) over every frame and joint.
-fn errors(made: &Clip, truth: &Clip) -> (f64, f64) {
+/// Errors of an in-between against the truth it replaced, whose world positions are
+/// `truth_positions` (frame by frame): the summed world-position distance and the summed
+/// squared local rotation angle (radians) over every frame and joint.
+fn errors(made: &Clip, truth: &Clip, truth_positions: &[Vec<DVec3>]) -> (f64, f64) {
     let skeleton = truth.skeleton();
     let (mut position, mut angle) = (0.0, 0.0);
-    for f in 0..truth.frames() {
+    for (f, b) in truth_positions.iter().enumerate() {
         let a = world_positions(skeleton, made.rotations(f), made.translations(f));
-        let b = world_positions(skeleton, truth.rotations(f), truth.translations(f));
-        position += a.iter().zip(&b).map(|(p, q)| p.distance(*q)).sum::<f64>();
+        position += position_error(&a, b).0 * b.len() as f64;
         angle += made
             .rotations(f)
             .iter()
@@ -232,9 +234,12 @@ fn rehearse(
     for &(a, b) in &keys {
         let truth = clip.slice(a..b + 1);
         frames += truth.frames() * clip.skeleton().len();
+        let truth_positions: Vec<Vec<DVec3>> = (0..truth.frames())
+            .map(|f| world_positions(truth.skeleton(), truth.rotations(f), truth.translations(f)))
+            .collect();
         for (total, &method) in totals.iter_mut().zip(candidates) {
             let made = inbetween(model, clip, a, b, method, truth.timeline().clone(), None)?;
-            let (p, q) = errors(&made, &truth);
+            let (p, q) = errors(&made, &truth, &truth_positions);
             *total = (total.0 + p, total.1 + q);
         }
     }

@@ -186,8 +186,13 @@ impl Tally {
             for start in starts(clip, gap + 3, gap) {
                 let w = clip.slice(start..start + gap + 3);
                 let mut rows = generation(model, &w)?;
-                let (s, picked) = default_choice(model, clip, start + 1, start + 1 + gap)?;
-                rows.push(s);
+                // The default's in-between is its method's, already scored in `rows`.
+                let picked = choose_method(model, clip, start + 1, start + 1 + gap, None)?.method;
+                let k = Method::ALL
+                    .iter()
+                    .position(|&m| m == picked)
+                    .expect("a method");
+                rows.push(rows[k].clone());
                 merge_rows(&mut tally.generation[g], &rows);
                 *tally.picked[g].entry(method_name(picked)).or_default() += 1;
             }
@@ -365,31 +370,6 @@ fn starts(clip: &Clip, len: usize, step: usize) -> impl Iterator<Item = usize> {
 /// Windows of `len` frames of a clip starting every `step` frames.
 fn windows(clip: &Clip, len: usize, step: usize) -> impl Iterator<Item = Clip> + '_ {
     starts(clip, len, step).map(move |start| clip.slice(start..start + len))
-}
-
-/// The score of the default in-between from key `from` to key `to` of `clip`, and the method
-/// it picked: chosen as `motionenc inbetween` chooses, from the frames outside the keys' span.
-fn default_choice(
-    model: &PoseModel,
-    clip: &Clip,
-    from: usize,
-    to: usize,
-) -> Result<(Scores, Method), EvalError> {
-    let method = choose_method(model, clip, from, to, None)?.method;
-    let truth = clip.slice(from..to + 1);
-    let made = inbetween(
-        model,
-        clip,
-        from,
-        to,
-        method,
-        truth.timeline().clone(),
-        None,
-    )?;
-    let (_, body) = model.layout.split_clip(&made);
-    let mut s = Scores::default();
-    s.add_window(&model.layout, &truth, &body);
-    Ok((s, method))
 }
 
 /// Reconstruction scores of one window, a row per entry of [`RECONSTRUCTION`].
