@@ -68,16 +68,12 @@ pub fn read_clip(path: &Path) -> anyhow::Result<Clip> {
 
 /// Reads the clip at `path` with the input options of the command, printing its notes.
 pub fn read_clip_with(path: &Path, options: &InputArgs) -> anyhow::Result<Clip> {
-    let (clip, notes) = read_input(path, options)?;
-    for note in notes {
-        eprintln!("note: {}: {note}", path.display());
-    }
-    Ok(clip)
+    Ok(read_input(path, options)?.clip)
 }
 
-/// Reads the clip at `path` with the input options of the command, and what the reader
-/// noticed (which animation it took of several, what it left out), one line each.
-pub fn read_input(path: &Path, options: &InputArgs) -> anyhow::Result<(Clip, Vec<String>)> {
+/// Reads the clip at `path` with the input options of the command, printing what the reader
+/// noticed (which animation it took of several, what it left out) as `note:` lines.
+pub fn read_input(path: &Path, options: &InputArgs) -> anyhow::Result<formats::ReadClip> {
     check_file(path)?;
     if has_extension(path, "mcurve") {
         bail!(
@@ -96,16 +92,18 @@ pub fn read_input(path: &Path, options: &InputArgs) -> anyhow::Result<(Clip, Vec
         }
         Err(e) => return Err(e.into()),
     };
-    let mut notes = Vec::new();
     if let (Some(animation), None) = (&read.animation, &options.animation) {
-        if read.animations > 1 {
-            notes.push(format!(
-                "took animation {} (the first of {}); --animation NAME|INDEX picks another",
+        if read.animations.len() > 1 {
+            eprintln!(
+                "note: {}: took animation {} (the first of {}); --animation NAME|INDEX picks another",
+                path.display(),
                 animation.label(),
-                read.animations
-            ));
+                read.animations.len()
+            );
         }
     }
-    notes.extend(read.notes);
-    Ok((read.clip, notes))
+    for note in &read.notes {
+        eprintln!("note: {}: {note}", path.display());
+    }
+    Ok(read)
 }

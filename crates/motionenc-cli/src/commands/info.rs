@@ -4,12 +4,11 @@
 use std::path::PathBuf;
 
 use anyhow::Context;
-use motionenc_core::formats;
 use motionenc_core::{Clip, Timeline};
 use serde::Serialize;
 
 use crate::files::{extension, has_extension};
-use crate::input::{read_clip_with, InputArgs};
+use crate::input::{read_input, InputArgs};
 use crate::print::print_stdout;
 
 mod curves;
@@ -70,15 +69,16 @@ pub fn run(args: InfoArgs) -> anyhow::Result<()> {
     if has_extension(&args.file, "mcurve") {
         return curves::run(&args.file, args.json);
     }
-    let clip = read_clip_with(&args.file, &args.input)?;
+    let read = read_input(&args.file, &args.input)?;
+    let clip = read.clip;
     let file_size = std::fs::metadata(&args.file)
         .with_context(|| format!("{}: cannot read", args.file.display()))?
         .len();
     let mut info = describe(&clip, args.file.display().to_string(), file_size);
     if matches!(extension(&args.file).as_str(), "glb" | "gltf" | "fbx") {
-        let list = formats::list_animations(&args.file)?;
         info.animations = Some(
-            list.into_iter()
+            read.animations
+                .into_iter()
                 .map(|a| AnimationEntry {
                     index: a.index,
                     name: a.name,

@@ -29,8 +29,7 @@ pub use nodes::NodesError;
 pub(crate) use open::is_clip_file;
 #[cfg(any(feature = "bvh", feature = "npz", feature = "gltf", feature = "fbx"))]
 pub use open::{
-    list_animations, read_clip, read_every_clip, AnimationInfo, ReadClip, ReadError, ReadOptions,
-    CLIP_EXTENSIONS,
+    read_clip, read_every_clip, AnimationInfo, ReadClip, ReadError, ReadOptions, CLIP_EXTENSIONS,
 };
 
 use std::path::Path;

@@ -371,16 +371,36 @@ fn uniform(hierarchy: &Hierarchy, node: usize, scale: DVec3) -> Result<f64, Node
 }
 
 /// A skeleton's nodes animated over a timeline: the local transform of every joint in every
-/// frame, from the file.
-pub(crate) trait Motion {
+/// frame, from the file. [`to_clip`] reads it on several threads, each through frames in time
+/// order with a cursor of its own.
+pub(crate) trait Motion: Sync {
+    /// Where a reader is in the motion's curves between frames (`()` for a motion that finds
+    /// any frame alone).
+    type Cursor;
+
+    /// A cursor at the start of the motion.
+    fn cursor(&self) -> Self::Cursor;
+
     /// Joint `k`'s local transform (file convention) in frame `frame`.
-    fn local(&self, frame: usize, k: usize) -> Trs;
+    fn local(&self, cursor: &mut Self::Cursor, frame: usize, k: usize) -> Trs;
 
     /// The scale of [`Motion::local`] (for a motion that finds it faster alone).
-    fn scale(&self, frame: usize, k: usize) -> DVec3 {
-        self.local(frame, k).scale
+    fn scale(&self, cursor: &mut Self::Cursor, frame: usize, k: usize) -> DVec3 {
+        self.local(cursor, frame, k).scale
+    }
+
+    /// Joint `k`'s scale when the motion knows, without reading its frames, that it never
+    /// changes.
+    fn fixed_scale(&self, _k: usize) -> Option<DVec3> {
+        None
     }
 }
+
+/// Joint-frames that make it worth reading a motion on one more thread.
+const PER_THREAD: usize = 1 << 16;
+
+/// Frames [`to_clip`] reads joint by joint (their poses stay in cache meanwhile).
+const BLOCK_FRAMES: usize = 256;
 
 /// The clip of the nodes `joints` of `hierarchy` (parents first, as
 /// [`Hierarchy::skeleton_nodes`] gives them) moving as `motion` says at the times of
@@ -398,11 +418,16 @@ pub(crate) fn to_clip(
     let (n, frames) = (joints.len(), timeline.len());
     // Each joint's scale, which must stay the same (and uniform) over the clip.
     let mut scales = Vec::with_capacity(n);
+    let mut cursor = motion.cursor();
     for (k, &i) in joints.iter().enumerate() {
-        let first = uniform(hierarchy, i, motion.scale(0, k))?;
+        if let Some(scale) = motion.fixed_scale(k) {
+            scales.push(uniform(hierarchy, i, scale)?);
+            continue;
+        }
+        let first = uniform(hierarchy, i, motion.scale(&mut cursor, 0, k))?;
         let (mut lo, mut hi) = (first, first);
         for f in 1..frames {
-            let s = uniform(hierarchy, i, motion.scale(f, k))?;
+            let s = uniform(hierarchy, i, motion.scale(&mut cursor, f, k))?;
             lo = lo.min(s);
             hi = hi.max(s);
         }
@@ -417,16 +442,11 @@ pub(crate) fn to_clip(
     }
     let rest = RestFrames::new(hierarchy, joints, |k| scales[k])?;
 
-    let mut rotations = Vec::with_capacity(n * frames);
-    let mut translations = Vec::with_capacity(n * frames);
-    for f in 0..frames {
-        for k in 0..n {
-            let trs = motion.local(f, k);
-            let (q, t) = rest.to_clip(k, trs.rotation.normalize(), trs.translation);
-            rotations.push(q);
-            translations.push(t);
-        }
-    }
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |t| t.get())
+        .min(n * frames / PER_THREAD)
+        .max(1);
+    let (rotations, mut translations) = poses(motion, &rest, n, frames, threads);
     let names = hierarchy.joint_names(joints, notes);
     let offsets: Vec<DVec3> = joints
         .iter()
@@ -472,6 +492,52 @@ pub(crate) fn to_clip(
     )?;
     let clip = Clip::new(skeleton, timeline, rotations, translations)?;
     Ok((clip, rest))
+}
+
+/// Every joint's rotation and translation in the clip's convention, frame-major, read on
+/// `threads` threads: each fills a run of frames.
+fn poses(
+    motion: &impl Motion,
+    rest: &RestFrames,
+    n: usize,
+    frames: usize,
+    threads: usize,
+) -> (Vec<DQuat>, Vec<DVec3>) {
+    // Zeroed pages are only touched (and faulted in) by the thread that fills them.
+    let mut rotations: Vec<DQuat> = bytemuck::zeroed_vec(n * frames);
+    let mut translations: Vec<DVec3> = bytemuck::zeroed_vec(n * frames);
+    let run = frames.div_ceil(threads).max(1) * n;
+    // A block of frames at a time, joint by joint within it: each curve is read a stretch at a
+    // time, where reading every joint's curves frame by frame jumps between dozens of arrays.
+    let fill = |first: usize, rotations: &mut [DQuat], translations: &mut [DVec3]| {
+        let mut cursor = motion.cursor();
+        let block = BLOCK_FRAMES * n;
+        let blocks = rotations
+            .chunks_mut(block)
+            .zip(translations.chunks_mut(block));
+        for (b, (rotations, translations)) in blocks.enumerate() {
+            let start = first + b * BLOCK_FRAMES;
+            for k in 0..n {
+                for (i, f) in (start..start + rotations.len() / n).enumerate() {
+                    let trs = motion.local(&mut cursor, f, k);
+                    (rotations[i * n + k], translations[i * n + k]) =
+                        rest.to_clip(k, trs.rotation.normalize(), trs.translation);
+                }
+            }
+        }
+    };
+    let fill = &fill;
+    std::thread::scope(|s| {
+        let mut runs = rotations.chunks_mut(run).zip(translations.chunks_mut(run));
+        let here = runs.next();
+        for (r, (rotations, translations)) in runs.enumerate() {
+            s.spawn(move || fill((r + 1) * run / n, rotations, translations));
+        }
+        if let Some((rotations, translations)) = here {
+            fill(0, rotations, translations);
+        }
+    });
+    (rotations, translations)
 }
 
 /// The channels a joint from a node hierarchy gets, as BVH writes them (rotations in the order
@@ -537,7 +603,9 @@ mod tests {
     struct Swing(Vec<Trs>);
 
     impl Motion for Swing {
-        fn local(&self, frame: usize, k: usize) -> Trs {
+        type Cursor = ();
+        fn cursor(&self) {}
+        fn local(&self, _: &mut (), frame: usize, k: usize) -> Trs {
             let mut trs = self.0[k];
             trs.rotation = DQuat::from_rotation_y(0.2 * frame as f64) * trs.rotation;
             trs.translation += DVec3::new(0.0, 0.0, 0.1 * frame as f64) * (k == 0) as u8 as f64;
@@ -578,7 +646,7 @@ mod tests {
             let ours =
                 fk::world_positions(clip.skeleton(), clip.rotations(f), clip.translations(f));
             let theirs = file_world(&h, |i| match joints.iter().position(|&j| j == i) {
-                Some(k) => motion.local(f, k),
+                Some(k) => motion.local(&mut (), f, k),
                 None => h.nodes()[i].rest,
             });
             for (k, &i) in joints.iter().enumerate() {
@@ -591,11 +659,59 @@ mod tests {
             assert!(clip.rotations(0)[k].angle_between(DQuat::IDENTITY) < 1e-7);
         }
         // And the frames turn back exactly.
-        let trs = motion.local(2, 1);
+        let trs = motion.local(&mut (), 2, 1);
         let (q, t) = rest.to_clip(1, trs.rotation, trs.translation);
         let (q2, t2) = rest.to_file(1, q, t);
         assert!(q2.angle_between(trs.rotation) < 1e-12);
         assert!(t2.distance(trs.translation) < 1e-12);
+    }
+
+    /// A motion that each reader must walk forward in time, joint by joint.
+    struct Forward(Vec<Trs>);
+
+    impl Motion for Forward {
+        /// The last frame each joint was read at.
+        type Cursor = Vec<Option<usize>>;
+        fn cursor(&self) -> Vec<Option<usize>> {
+            vec![None; self.0.len()]
+        }
+        fn local(&self, cursor: &mut Vec<Option<usize>>, frame: usize, k: usize) -> Trs {
+            assert!(
+                cursor[k].is_none_or(|last| last < frame),
+                "joint {k} read back"
+            );
+            cursor[k] = Some(frame);
+            let mut trs = self.0[k];
+            trs.rotation = DQuat::from_rotation_x(0.01 * frame as f64 + k as f64) * trs.rotation;
+            trs.translation.y += 0.001 * frame as f64;
+            trs
+        }
+    }
+
+    #[test]
+    fn poses_read_on_several_threads_are_those_read_on_one() {
+        let h = rig();
+        let joints = [1, 2];
+        let rest = RestFrames::new(&h, &joints, |_| 1.0).unwrap();
+        let motion = Forward(vec![h.nodes()[1].rest, h.nodes()[2].rest]);
+        // Runs and blocks that do not divide the frames.
+        let frames = 2 * BLOCK_FRAMES + 37;
+        let one = poses(&motion, &rest, 2, frames, 1);
+        for threads in [2, 3, 7] {
+            assert_eq!(
+                poses(&motion, &rest, 2, frames, threads),
+                one,
+                "{threads} threads"
+            );
+        }
+        let trs = motion.local(&mut motion.cursor(), frames - 1, 1);
+        let last = rest.to_clip(1, trs.rotation.normalize(), trs.translation);
+        assert_eq!((one.0[2 * frames - 1], one.1[2 * frames - 1]), last);
+        // More threads than frames.
+        assert_eq!(
+            poses(&motion, &rest, 2, 2, 5),
+            poses(&motion, &rest, 2, 2, 1)
+        );
     }
 
     #[test]
@@ -603,7 +719,9 @@ mod tests {
         let h = rig();
         struct Grow;
         impl Motion for Grow {
-            fn local(&self, frame: usize, _: usize) -> Trs {
+            type Cursor = ();
+            fn cursor(&self) {}
+            fn local(&self, _: &mut (), frame: usize, _: usize) -> Trs {
                 Trs {
                     scale: DVec3::splat(1.0 + frame as f64),
                     ..Trs::default()
@@ -620,7 +738,9 @@ mod tests {
         flat.nodes[0].rest.scale = DVec3::new(1.0, 2.0, 1.0);
         struct Still;
         impl Motion for Still {
-            fn local(&self, _: usize, _: usize) -> Trs {
+            type Cursor = ();
+            fn cursor(&self) {}
+            fn local(&self, _: &mut (), _: usize, _: usize) -> Trs {
                 Trs::default()
             }
         }

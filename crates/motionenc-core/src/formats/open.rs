@@ -82,8 +82,8 @@ pub struct ReadClip {
     pub clip: Clip,
     /// Which animation of the file it is, for formats that hold several.
     pub animation: Option<AnimationInfo>,
-    /// How many animations the file has (0 for formats of one clip).
-    pub animations: usize,
+    /// The file's animations, for formats that hold several (none for BVH and `.npz`).
+    pub animations: Vec<AnimationInfo>,
     /// What the reader left out or changed, one line each.
     pub notes: Vec<String>,
 }
@@ -202,7 +202,8 @@ pub fn read_clip(path: impl AsRef<Path>, options: &ReadOptions) -> Result<ReadCl
                 Some(name) => Some(file.find_animation(name)?),
                 None => None,
             };
-            Ok(file.clip(index)?.into())
+            let animations = file.animations()?;
+            Ok(file.clip(index)?.with_animations(animations))
         }
         #[cfg(feature = "fbx")]
         Format::Fbx => Ok(fbx::read_clip(path, options.animation.as_deref())?),
@@ -225,7 +226,7 @@ fn one_clip(
     Ok(ReadClip {
         clip: read()?,
         animation: None,
-        animations: 0,
+        animations: Vec::new(),
         notes: Vec::new(),
     })
 }
@@ -241,31 +242,18 @@ pub fn read_every_clip(
         Format::Gltf => {
             let file = GltfFile::open(path)?;
             if file.animation_count() == 0 {
-                return Ok(vec![file.clip(None)?.into()]);
+                return Ok(vec![file.clip(None)?.with_animations(Vec::new())]);
             }
-            let clips: Result<Vec<_>, _> = (0..file.animation_count())
-                .map(|i| file.clip(Some(i)).map(ReadClip::from))
-                .collect();
+            let animations = file.animations()?;
+            let clips = (0..file.animation_count())
+                .map(|i| Ok(file.clip(Some(i))?.with_animations(animations.clone())))
+                .collect::<Result<Vec<_>, GltfReadError>>();
             Ok(clips?)
         }
         #[cfg(feature = "fbx")]
         Format::Fbx => Ok(fbx::read_every_clip(path)?),
         #[allow(unreachable_patterns)]
         _ => Ok(vec![read_clip(path, options)?]),
-    }
-}
-
-/// The animations of the file at `path`: those of a glTF or FBX file, none for a format of
-/// one clip.
-pub fn list_animations(path: impl AsRef<Path>) -> Result<Vec<AnimationInfo>, ReadError> {
-    let path = path.as_ref();
-    match format(path)? {
-        #[cfg(feature = "gltf")]
-        Format::Gltf => Ok(GltfFile::open(path)?.animations()?),
-        #[cfg(feature = "fbx")]
-        Format::Fbx => Ok(fbx::animations(path)?),
-        #[allow(unreachable_patterns)]
-        _ => Ok(Vec::new()),
     }
 }
 

@@ -166,9 +166,17 @@ impl<'a> Curve<'a> {
     }
 
     /// Its value at `t`, as ufbx's `evaluate_curve` computes it, with `cursor` the index of the
-    /// key at or before the previous time asked (faster when times grow between calls).
+    /// key at or before the previous time asked (faster when times grow between calls), and
+    /// `shared` the spot of `t` in the times of the curve asked before at `t`: a curve with the
+    /// same times takes it without looking, another puts its own there.
     #[inline]
-    pub fn at(self, cursor: &mut usize, t: f64, default: f64) -> f64 {
+    pub fn at(
+        self,
+        cursor: &mut usize,
+        t: f64,
+        default: f64,
+        shared: &mut Option<(&'a Arc<[f64]>, Spot)>,
+    ) -> f64 {
         let n = self.len();
         match n {
             0 => return default,
@@ -177,23 +185,23 @@ impl<'a> Curve<'a> {
         }
         if let Some(keys) = self.keys {
             // Extrapolated by their ends' values (the file is ufbx's otherwise), never cubic.
-            let times = &keys.times[..];
-            let time = |k: usize| times[k];
+            let spot = match *shared {
+                Some((times, spot)) if Arc::ptr_eq(times, &keys.times) => {
+                    *cursor = spot.key();
+                    spot
+                }
+                _ => {
+                    let spot = locate(n, |k| keys.times[k], cursor, t);
+                    *shared = Some((&keys.times, spot));
+                    spot
+                }
+            };
             let value = match (&keys.values, &keys.interpolation) {
                 (Values::F32(v), Interpolations::Same(i)) => {
-                    segment(n, time, |k| f64::from(v[k]), |_| *i, cursor, t)
+                    interpolate(spot, |k| f64::from(v[k]), |_| *i)
                 }
-                (Values::F64(v), Interpolations::Same(i)) => {
-                    segment(n, time, |k| v[k], |_| *i, cursor, t)
-                }
-                _ => segment(
-                    n,
-                    time,
-                    |k| self.value(k),
-                    |k| self.interpolation(k),
-                    cursor,
-                    t,
-                ),
+                (Values::F64(v), Interpolations::Same(i)) => interpolate(spot, |k| v[k], |_| *i),
+                _ => interpolate(spot, |k| self.value(k), |k| self.interpolation(k)),
             };
             return value.unwrap_or(default);
         }
@@ -207,50 +215,83 @@ impl<'a> Curve<'a> {
         if (t < first || t > last) && extrapolation.mode != ufbx::ExtrapolationMode::Constant {
             return ufbx::evaluate_curve(self.curve, t, default);
         }
-        segment(
-            n,
-            |k| keys[k].time,
-            |k| keys[k].value,
-            |k| keys[k].interpolation,
-            cursor,
-            t,
-        )
-        .unwrap_or_else(|| ufbx::evaluate_curve(self.curve, t, default))
+        let spot = locate(n, |k| keys[k].time, cursor, t);
+        interpolate(spot, |k| keys[k].value, |k| keys[k].interpolation)
+            .unwrap_or_else(|| ufbx::evaluate_curve(self.curve, t, default))
     }
 }
 
-/// The value at `t` of `n` keys (two or more) of `time`, `value` and `interpolation`: ufbx's
-/// `evaluate_curve` with its ends' values before the first key and after the last, and `None`
-/// in a cubic segment; with `cursor` as [`Curve::at`] has it.
+/// Where a time falls among a curve's keys.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) enum Spot {
+    /// On this key, or before the first or after the last (ufbx's values at the ends).
+    Key(usize),
+    /// This far (0 to 1) from this key to the next.
+    Between(usize, f64),
+}
+
+impl Spot {
+    /// The key at or before the time (the first, before it).
+    fn key(self) -> usize {
+        match self {
+            Spot::Key(i) | Spot::Between(i, _) => i,
+        }
+    }
+}
+
+/// The spot of `t` among `n` keys (two or more) at `time`, as ufbx's `evaluate_curve` finds it,
+/// with `cursor` as [`Curve::at`] has it. The keys' times never go back.
 #[inline(always)]
-fn segment(
-    n: usize,
-    time: impl Fn(usize) -> f64,
-    value: impl Fn(usize) -> f64,
-    interpolation: impl Fn(usize) -> ufbx::Interpolation,
-    cursor: &mut usize,
-    t: f64,
-) -> Option<f64> {
+fn locate(n: usize, time: impl Fn(usize) -> f64, cursor: &mut usize, t: f64) -> Spot {
     if t < time(0) {
-        return Some(value(0));
+        return Spot::Key(0);
     }
     let mut i = (*cursor).min(n - 1);
     if time(i) > t {
         i = 0;
     }
-    while i + 1 < n && time(i + 1) <= t {
+    // The next key as times grow frame by frame; a search when the cursor is further behind (a
+    // reader that starts in the middle). Either way the last key at or before `t`.
+    if i + 1 < n && time(i + 1) <= t {
         i += 1;
+        if i + 1 < n && time(i + 1) <= t {
+            // time(lo) <= t, and time(hi) > t unless hi is the end.
+            let (mut lo, mut hi) = (i + 1, n);
+            while hi - lo > 1 {
+                let mid = lo + (hi - lo) / 2;
+                if time(mid) <= t {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            i = lo;
+        }
     }
     *cursor = i;
     if i + 1 == n {
-        return Some(value(n - 1));
+        return Spot::Key(n - 1);
     }
     let (prev, next) = (time(i), time(i + 1));
     if prev == t {
-        return Some(value(i));
+        return Spot::Key(i);
     }
     let rcp_delta = 1.0 / (next - prev);
-    let u = (t - prev) * rcp_delta;
+    Spot::Between(i, (t - prev) * rcp_delta)
+}
+
+/// The value at `spot` of keys of `value` and `interpolation`, as ufbx's `evaluate_curve`
+/// computes it; `None` in a cubic segment.
+#[inline(always)]
+fn interpolate(
+    spot: Spot,
+    value: impl Fn(usize) -> f64,
+    interpolation: impl Fn(usize) -> ufbx::Interpolation,
+) -> Option<f64> {
+    let (i, u) = match spot {
+        Spot::Key(i) => return Some(value(i)),
+        Spot::Between(i, u) => (i, u),
+    };
     match interpolation(i) {
         ufbx::Interpolation::ConstantPrev => Some(value(i)),
         ufbx::Interpolation::ConstantNext => Some(value(i + 1)),

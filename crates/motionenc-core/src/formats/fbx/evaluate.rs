@@ -12,11 +12,11 @@
 //! takes that walk only when it agrees with ufbx at frames spread over the clip; any other
 //! node is evaluated by ufbx at every frame.
 
-use std::cell::RefCell;
-
 use glam::{DQuat, DVec3};
 
-use super::curve::{Curve, Curves};
+use std::sync::Arc;
+
+use super::curve::{Curve, Curves, Spot};
 use super::read::{trs, Constants};
 use crate::formats::nodes::{Motion, Trs};
 use crate::timeline::Timeline;
@@ -28,16 +28,21 @@ const CHECKS: usize = 32;
 /// difference (a last bit or two of the same arithmetic in another order).
 const AGREE: f64 = 1e-9;
 
-/// The joints' local transforms at every frame: a walked joint's evaluated when asked (in
-/// time order, as `nodes::to_clip` asks, a clip's frames are never held twice), any other's
-/// as ufbx gives them at every frame.
+/// The joints' local transforms at every frame: a walked joint's evaluated when asked (so a
+/// clip's frames are never held twice), any other's as ufbx gives them at every frame.
 pub(super) struct Evaluated<'a> {
     times: Vec<f64>,
     joints: Vec<Joint<'a>>,
 }
 
+// SAFETY: ufbx's types hold raw pointers, so none of them is `Sync`, but a loaded scene never
+// changes (`ufbx::SceneRoot` is declared `Sync` for that reason). An `Evaluated` only reads the
+// scene through shared references and calls ufbx's evaluation functions, which read it and
+// write nothing but their result; its own data is read-only once built.
+unsafe impl Sync for Evaluated<'_> {}
+
 enum Joint<'a> {
-    Walked(Box<Walk<'a>>, RefCell<[[usize; 3]; 3]>),
+    Walked(Box<Walk<'a>>),
     Frames(Vec<Trs>),
 }
 
@@ -62,10 +67,7 @@ impl<'a> Evaluated<'a> {
                 let walk = Walk::plan(stack, node, constants, curves)
                     .filter(|w| !curves.by_ufbx() || w.agrees(anim, node, &times));
                 match walk {
-                    Some(walk) => {
-                        let cursors = RefCell::new(walk.cursors());
-                        Joint::Walked(Box::new(walk), cursors)
-                    }
+                    Some(walk) => Joint::Walked(Box::new(walk)),
                     None => Joint::Frames(
                         times
                             .iter()
@@ -91,25 +93,45 @@ impl<'a> Evaluated<'a> {
 }
 
 impl Motion for Evaluated<'_> {
-    fn local(&self, frame: usize, k: usize) -> Trs {
+    /// Each joint's cursors in its walk's curves.
+    type Cursor = Vec<WalkCursors>;
+
+    fn cursor(&self) -> Vec<WalkCursors> {
+        vec![WalkCursors::default(); self.joints.len()]
+    }
+
+    fn local(&self, cursor: &mut Vec<WalkCursors>, frame: usize, k: usize) -> Trs {
         match &self.joints[k] {
-            Joint::Walked(walk, cursors) => walk.at(&mut cursors.borrow_mut(), self.times[frame]),
+            Joint::Walked(walk) => walk.at(&mut cursor[k], self.times[frame]),
             Joint::Frames(locals) => locals[frame],
         }
     }
 
-    fn scale(&self, frame: usize, k: usize) -> DVec3 {
+    fn scale(&self, cursor: &mut Vec<WalkCursors>, frame: usize, k: usize) -> DVec3 {
         match &self.joints[k] {
-            Joint::Walked(walk, cursors) => {
+            Joint::Walked(walk) => {
                 let [x, y, z] = walk
                     .scale
-                    .at(&mut cursors.borrow_mut()[2], self.times[frame]);
+                    .at(&mut cursor[k][2], self.times[frame], &mut None);
                 DVec3::new(x, y, z)
             }
             Joint::Frames(locals) => locals[frame].scale,
         }
     }
+
+    fn fixed_scale(&self, k: usize) -> Option<DVec3> {
+        match &self.joints[k] {
+            Joint::Walked(walk) if walk.scale.curves.iter().all(Option::is_none) => {
+                Some(DVec3::from_array(walk.scale.value))
+            }
+            _ => None,
+        }
+    }
 }
+
+/// Where a walk is in its curves: translation, rotation and scale, three components each (the
+/// key at or before the last time asked).
+pub(super) type WalkCursors = [[usize; 3]; 3];
 
 /// One `Lcl` property of a node: its value outside the animation, or the layer's value and
 /// curves (one per component, where there is one; none where a curve holds one value).
@@ -149,13 +171,18 @@ impl<'a> Property<'a> {
         }
     }
 
-    /// Its value at `t`, each curve's cursor at or before `t` (times only grow).
+    /// Its value at `t`, with each curve's cursor and `shared` as [`Curve::at`] has them.
     #[inline]
-    fn at(&self, cursors: &mut [usize; 3], t: f64) -> [f64; 3] {
+    fn at(
+        &self,
+        cursors: &mut [usize; 3],
+        t: f64,
+        shared: &mut Option<(&'a Arc<[f64]>, Spot)>,
+    ) -> [f64; 3] {
         let mut out = self.value;
         for ((value, curve), cursor) in out.iter_mut().zip(&self.curves).zip(cursors) {
             if let Some(curve) = curve {
-                *value = curve.at(cursor, t, *value);
+                *value = curve.at(cursor, t, *value, shared);
             }
         }
         out
@@ -264,17 +291,15 @@ impl<'a> Walk<'a> {
         })
     }
 
-    /// Fresh cursors: translation, rotation and scale, three components each.
-    fn cursors(&self) -> [[usize; 3]; 3] {
-        [[0; 3]; 3]
-    }
-
-    /// The node's local transform at `t` (times only grow between calls with `cursors`).
+    /// The node's local transform at `t` (fastest when times grow between calls with
+    /// `cursors`).
     #[inline]
-    fn at(&self, cursors: &mut [[usize; 3]; 3], t: f64) -> Trs {
-        let [tx, ty, tz] = self.translation.at(&mut cursors[0], t);
-        let [rx, ry, rz] = self.rotation.at(&mut cursors[1], t);
-        let [sx, sy, sz] = self.scale.at(&mut cursors[2], t);
+    fn at(&self, cursors: &mut WalkCursors, t: f64) -> Trs {
+        // Curves with the same times (Blender's) find `t` among them once.
+        let shared = &mut None;
+        let [tx, ty, tz] = self.translation.at(&mut cursors[0], t, shared);
+        let [rx, ry, rz] = self.rotation.at(&mut cursors[1], t, shared);
+        let [sx, sy, sz] = self.scale.at(&mut cursors[2], t, shared);
         let euler = quat(ufbx::euler_to_quat(
             ufbx::Vec3 {
                 x: rx,
@@ -293,7 +318,7 @@ impl<'a> Walk<'a> {
     /// Whether the walk gives what ufbx gives at [`CHECKS`] frames spread over `times`
     /// (first and last among them).
     fn agrees(&self, anim: &ufbx::Anim, node: &ufbx::Node, times: &[f64]) -> bool {
-        let mut cursors = self.cursors();
+        let mut cursors = WalkCursors::default();
         let last = times.len().saturating_sub(1);
         let checks = CHECKS.min(times.len());
         (0..checks).all(|c| {
@@ -350,7 +375,7 @@ pub(super) fn transform_at(
 ) -> Trs {
     if !curves.by_ufbx() && animated(stack, node) {
         if let Some(walk) = Walk::plan(stack, node, &Constants::none(), curves) {
-            return walk.at(&mut walk.cursors(), t);
+            return walk.at(&mut WalkCursors::default(), t);
         }
     }
     trs(&ufbx::evaluate_transform(&stack.anim, node, t))
@@ -382,7 +407,7 @@ mod tests {
             let walk =
                 Walk::plan(stack, node, &Constants::none(), &Curves(None)).expect("a walked bone");
             walks += 1;
-            let mut cursors = walk.cursors();
+            let mut cursors = WalkCursors::default();
             for &t in &timeline.times() {
                 let ours = walk.at(&mut cursors, t);
                 let theirs = trs(&ufbx::evaluate_transform(&stack.anim, node, t));
@@ -415,7 +440,7 @@ mod tests {
             .chain([lo, 0.5 * (lo + hi)])
             .collect();
         for &t in &times {
-            let ours = Curves(None).get(curve).at(&mut cursor, t, -7.0);
+            let ours = Curves(None).get(curve).at(&mut cursor, t, -7.0, &mut None);
             assert_eq!(ours, ufbx::evaluate_curve(curve, t, -7.0), "{t}");
         }
     }

@@ -75,7 +75,7 @@ use std::path::{Path, PathBuf};
 use thiserror::Error;
 
 use crate::formats::nodes::NodesError;
-use crate::formats::{AnimationInfo, ReadClip};
+use crate::formats::ReadClip;
 use crate::timeline::TimelineError;
 
 mod binary;
@@ -203,11 +203,6 @@ pub fn read_clip(path: &Path, animation: Option<&str>) -> Result<ReadClip, FbxEr
 /// one frame, for a file without animation).
 pub fn read_every_clip(path: &Path) -> Result<Vec<ReadClip>, FbxError> {
     FbxFile::open(path)?.clips().collect()
-}
-
-/// The animation stacks of the FBX file at `path`.
-pub fn animations(path: &Path) -> Result<Vec<AnimationInfo>, FbxError> {
-    Ok(FbxFile::open(path)?.animations())
 }
 
 #[cfg(test)]

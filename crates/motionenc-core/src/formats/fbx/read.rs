@@ -337,7 +337,7 @@ impl FbxFile {
         Ok(ReadClip {
             clip,
             animation: info,
-            animations: count,
+            animations: self.animations(),
             notes,
         })
     }

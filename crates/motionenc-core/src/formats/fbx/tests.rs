@@ -41,7 +41,8 @@ fn the_bundled_walk_moves_its_joints_where_its_bvh_does_times_100() {
     let bvh = bvh::read(bundled("m21-walk.bvh")).unwrap();
     let read = read_clip(&bundled("m21-walk.fbx"), None).unwrap();
     let clip = &read.clip;
-    assert_eq!(read.animations, 1);
+    assert_eq!(read.animations.len(), 1);
+    assert_eq!(read.animations[0].name.as_deref(), Some("Scene"));
     assert_eq!(
         read.animation.as_ref().and_then(|a| a.name.as_deref()),
         Some("Scene")
@@ -116,7 +117,7 @@ fn the_rest_pose_is_the_nodes_own_transforms() {
 #[test]
 fn animations_are_listed_and_found_by_name_or_index() {
     let path = bundled("m21-walk.fbx");
-    let list = animations(&path).unwrap();
+    let list = read_clip(&path, None).unwrap().animations;
     assert_eq!(list.len(), 1);
     assert_eq!(list[0].label(), "`Scene`");
     // Three curves for each of three properties of 22 nodes (the bones and `Armature`).
@@ -124,6 +125,7 @@ fn animations_are_listed_and_found_by_name_or_index() {
     let (begin, end) = list[0].span;
     assert!((begin - 1.0 / 59.9988).abs() < 1e-6 && (end - 162.0 / 59.9988).abs() < 1e-6);
     let file = FbxFile::open(&path).unwrap();
+    assert_eq!(file.animations(), list);
     assert_eq!(file.find_animation("Scene").unwrap(), 0);
     assert_eq!(file.find_animation("0").unwrap(), 0);
     let err = file.find_animation("run").unwrap_err();

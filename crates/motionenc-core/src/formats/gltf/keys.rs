@@ -264,7 +264,11 @@ pub(super) fn hermite(u: f64) -> [f64; 4] {
 }
 
 impl Motion for Sampled<'_> {
-    fn local(&self, frame: usize, k: usize) -> Trs {
+    type Cursor = ();
+
+    fn cursor(&self) {}
+
+    fn local(&self, _: &mut (), frame: usize, k: usize) -> Trs {
         let [t, r, s] = self.tracks[k];
         let rest = self.rest[k];
         Trs {
@@ -272,6 +276,10 @@ impl Motion for Sampled<'_> {
             rotation: r.map_or(rest.rotation, |r| self.eval_rotation(r, frame)),
             scale: s.map_or(rest.scale, |s| self.eval3(s, frame)),
         }
+    }
+
+    fn fixed_scale(&self, k: usize) -> Option<DVec3> {
+        self.tracks[k][2].is_none().then_some(self.rest[k].scale)
     }
 }
 

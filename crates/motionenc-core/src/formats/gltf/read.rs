@@ -34,13 +34,14 @@ pub struct GltfClip {
     pub(crate) frames: RestFrames,
 }
 
-impl From<GltfClip> for ReadClip {
-    fn from(read: GltfClip) -> ReadClip {
+impl GltfClip {
+    /// The clip as every reader gives one, with its file's `animations`.
+    pub(crate) fn with_animations(self, animations: Vec<AnimationInfo>) -> ReadClip {
         ReadClip {
-            clip: read.clip,
-            animation: read.animation,
-            animations: read.animations,
-            notes: read.notes,
+            clip: self.clip,
+            animation: self.animation,
+            animations,
+            notes: self.notes,
         }
     }
 }
