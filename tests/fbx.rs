@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 
 use glam::DVec3;
 use motionenc_core::formats::{self, bvh, ReadOptions};
-use motionenc_core::{fk, Clip};
+use motionenc_core::Clip;
 use motionenc_testdata as testdata;
 
 mod common;
@@ -89,7 +89,8 @@ fn three_positions(fbx: &Path, clip: &Clip) -> Vec<Vec<DVec3>> {
 /// matrices, scale and all, agree with three.js to 3e-8 units on these files; the clips differ
 /// from it by at most 4.5e-7 of their largest coordinate.)
 fn three_tolerance(clip: &Clip) -> f64 {
-    let largest = fk::clip_world_positions(clip)
+    let largest = clip
+        .world_positions()
         .iter()
         .map(|p| p.abs().max_element())
         .fold(0.0, f64::max);
@@ -109,8 +110,9 @@ fn every_blender_fbx_reads_where_three_js_plays_it_at_every_frame() {
         let tolerance = three_tolerance(&clip);
         let mut worst: (f64, usize, usize) = (0.0, 0, 0);
         for (f, theirs) in three.iter().enumerate() {
-            let ours =
-                fk::world_positions(clip.skeleton(), clip.rotations(f), clip.translations(f));
+            let ours = clip
+                .skeleton()
+                .world_positions(clip.rotations(f), clip.translations(f));
             for (k, (a, b)) in ours.iter().zip(theirs).enumerate() {
                 let d = a.distance(*b);
                 if d > worst.0 {
@@ -163,13 +165,12 @@ fn every_blender_fbx_reads_where_its_bvh_is_times_100_at_every_frame() {
             .collect();
         let mut worst: (f64, usize, usize) = (0.0, 0, 0);
         for f in 0..clip.frames() {
-            let ours =
-                fk::world_positions(clip.skeleton(), clip.rotations(f), clip.translations(f));
-            let theirs = fk::world_positions(
-                source.skeleton(),
-                source.rotations(f),
-                source.translations(f),
-            );
+            let ours = clip
+                .skeleton()
+                .world_positions(clip.rotations(f), clip.translations(f));
+            let theirs = source
+                .skeleton()
+                .world_positions(source.rotations(f), source.translations(f));
             for (k, a) in ours.iter().enumerate() {
                 let d = a.distance(theirs[order[k]] * 100.0);
                 if d > worst.0 {

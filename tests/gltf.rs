@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 use glam::DVec3;
 use motionenc_core::formats::bvh;
-use motionenc_core::{fk, Clip};
+use motionenc_core::Clip;
 use motionenc_testdata as testdata;
 use serde_json::Value;
 
@@ -111,18 +111,19 @@ fn every_export_passes_the_khronos_validator() {
 /// Checks that three.js's world positions of `glb` at `times` are `clip`'s FK at the same
 /// times (times `scale`), within 1e-3 of the figure's size; returns the largest error (m).
 fn check_three(glb: &Path, clip: &Clip, times: &[f64]) -> f64 {
-    let scale = motionenc_core::units::metres_per_unit(clip.skeleton());
-    let tolerance = 1e-3 * motionenc_core::units::figure_size(clip.skeleton()) * scale;
+    let scale = clip.skeleton().metres_per_unit();
+    let tolerance = 1e-3 * clip.skeleton().figure_size() * scale;
     let start = clip.timeline().time(0);
     let got = three_positions(glb, times, clip.skeleton());
     let mut worst: f64 = 0.0;
     for (t, positions) in times.iter().zip(&got) {
         let pose = clip.pose_at(start + t);
-        let want: Vec<DVec3> =
-            fk::world_positions(clip.skeleton(), &pose.rotations, &pose.translations)
-                .into_iter()
-                .map(|p| p * scale)
-                .collect();
+        let want: Vec<DVec3> = clip
+            .skeleton()
+            .world_positions(&pose.rotations, &pose.translations)
+            .into_iter()
+            .map(|p| p * scale)
+            .collect();
         for (j, (g, w)) in positions.iter().zip(&want).enumerate() {
             let d = g.distance(*w);
             worst = worst.max(d);

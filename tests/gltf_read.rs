@@ -9,7 +9,7 @@
 use std::path::{Path, PathBuf};
 
 use motionenc_core::formats::{bvh, read_clip, ReadOptions};
-use motionenc_core::{fk, Clip};
+use motionenc_core::Clip;
 use motionenc_testdata as testdata;
 use serde_json::Value;
 
@@ -29,7 +29,7 @@ fn worst_against_three(glb: &Path) -> f64 {
     let clip = read(glb);
     let times = clip.timeline().times();
     let theirs = three_positions(glb, &times, clip.skeleton());
-    let ours = fk::clip_world_positions(&clip);
+    let ours = clip.world_positions();
     let n = clip.skeleton().len();
     let mut worst: f64 = 0.0;
     for (f, frame) in theirs.iter().enumerate() {
@@ -64,10 +64,7 @@ fn blenders_gltf_reads_as_three_js_reads_it_and_as_its_bvh_moves() {
             "{}",
             dcc.name
         );
-        let (a, b) = (
-            fk::clip_world_positions(&ours),
-            fk::clip_world_positions(&source),
-        );
+        let (a, b) = (ours.world_positions(), source.world_positions());
         let (n, m) = (ours.skeleton().len(), source.skeleton().len());
         let mut from_bvh: f64 = 0.0;
         for (k, joint) in ours.skeleton().joints().iter().enumerate() {
@@ -101,7 +98,7 @@ fn gltfpack_output_reads_as_three_js_reads_it() {
             gltfpack(&dcc.glb, &packed, args);
             let worst = worst_against_three(&packed);
             // 0.01 cm, in the file's units (Blender wrote BVH units, centimetres or inches).
-            let cm = motionenc_core::units::cm_per_unit(read(&packed).skeleton());
+            let cm = read(&packed).skeleton().cm_per_unit();
             assert!(
                 worst * cm < 0.01,
                 "{} (gltfpack -{flag}): {worst} units from three.js",
@@ -205,7 +202,9 @@ fn decode_onto_a_character_keeps_its_mesh_and_three_js_plays_it() {
         sampled.sample_into(times[f] - times[0], &mut pose);
         let rotations: Vec<_> = pose.rotations.iter().map(|q| q.as_dquat()).collect();
         let translations: Vec<_> = pose.translations.iter().map(|t| t.as_dvec3()).collect();
-        let want = fk::world_positions(sampled.skeleton(), &rotations, &translations);
+        let want = sampled
+            .skeleton()
+            .world_positions(&rotations, &translations);
         for (k, p) in frame.iter().enumerate() {
             let j = sampled
                 .skeleton()
@@ -531,10 +530,7 @@ fn onto_a_character_scaled_to_metres_above_its_root_the_clip_plays_to_scale() {
         .unwrap()
         .clip(ours.timeline())
         .unwrap();
-    let (a, b) = (
-        fk::clip_world_positions(&ours),
-        fk::clip_world_positions(&clip),
-    );
+    let (a, b) = (ours.world_positions(), clip.world_positions());
     let worst = a
         .iter()
         .zip(&b)

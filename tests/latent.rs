@@ -99,7 +99,8 @@ fn inbetween_fills_the_span_at_any_rate_and_meets_both_poses() {
         // Every method passes through both keys, at every joint.
         for (f, key) in [(0, 10), (60, 40)] {
             let at = |c: &motionenc_core::Clip, f: usize| {
-                motionenc_core::fk::world_positions(c.skeleton(), c.rotations(f), c.translations(f))
+                c.skeleton()
+                    .world_positions(c.rotations(f), c.translations(f))
             };
             let (_, worst) = motionenc_core::fk::position_error(&at(&made, f), &at(&clip, key));
             assert!(
@@ -440,7 +441,8 @@ fn a_model_trained_on_a_folder_of_cmu_clips_serves_eval_inbetween_and_latents() 
     let (clip, made) = (bvh::read(&cmu).unwrap(), bvh::read(&made).unwrap());
     assert_eq!(made.skeleton().len(), 31);
     let at = |c: &motionenc_core::Clip, f: usize| {
-        motionenc_core::fk::world_positions(c.skeleton(), c.rotations(f), c.translations(f))
+        c.skeleton()
+            .world_positions(c.rotations(f), c.translations(f))
     };
     for (f, key) in [(0, 100), (made.frames() - 1, 160)] {
         let (_, worst) = motionenc_core::fk::position_error(&at(&made, f), &at(&clip, key));

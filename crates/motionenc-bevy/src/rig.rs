@@ -26,7 +26,7 @@ use bevy_asset::{AssetId, Assets, Handle};
 use bevy_ecs::prelude::*;
 use bevy_math::{DQuat, DVec3, Vec3};
 use bevy_transform::components::Transform;
-use motionenc_core::{units, Joint, Skeleton};
+use motionenc_core::{Joint, Skeleton};
 use tracing::warn;
 
 use crate::clip::{JointRotation, JointTranslation, McurveClip};
@@ -250,7 +250,7 @@ fn figure_ratio(clip: &Skeleton, matched: &[Option<usize>], nodes: &[Node]) -> f
                 end_site: None,
             });
         }
-        Skeleton::new(joints).map_or(0.0, |s| units::figure_size(&s))
+        Skeleton::new(joints).map_or(0.0, |s| s.figure_size())
     };
     let ours = figure(&|j| world[j]);
     let theirs = figure(&|j| matched[j].map_or(DVec3::ZERO, |k| nodes[k].position));

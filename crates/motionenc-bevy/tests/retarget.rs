@@ -11,8 +11,7 @@ use bevy_transform::components::{GlobalTransform, Transform};
 use common::*;
 use motionenc_core::formats::bvh;
 use motionenc_core::formats::gltf::{Export, ExportOptions, MeshKind};
-use motionenc_core::units::metres_per_unit;
-use motionenc_core::{fk, LocalPose, Sampler};
+use motionenc_core::{LocalPose, Sampler};
 
 /// Each joint's entity, by the clip's joint names (one character in the app).
 fn joint_entities(app: &mut bevy_app::App, sampler: &Sampler) -> Vec<Entity> {
@@ -94,7 +93,7 @@ fn play(
             pose.translations.iter().map(|p| p.as_dvec3()).collect();
         let mut orient = vec![glam::DQuat::IDENTITY; skeleton.len()];
         let mut pos = vec![glam::DVec3::ZERO; skeleton.len()];
-        fk::world_transforms(skeleton, &rotations, &translations, &mut orient, &mut pos);
+        skeleton.world_transforms(&rotations, &translations, &mut orient, &mut pos);
         for (j, &e) in entities.iter().enumerate() {
             let global = app.world().get::<GlobalTransform>(e).expect("propagated");
             let (_, rotation, translation) = global.to_scale_rotation_translation();
@@ -149,7 +148,7 @@ fn the_walk_plays_on_its_own_stick_figure_in_metres() {
     std::fs::create_dir_all(&dir).expect("temp dir");
     let path = dir.join("walk-sticks.glb");
     std::fs::write(&path, export.to_glb().expect("glb")).expect("write glb");
-    let metres = metres_per_unit(walk.skeleton());
+    let metres = walk.skeleton().metres_per_unit();
     let size = walk.skeleton().rest_extent() * metres;
     let (distance, angle, _, _) = play(&bytes, &path, 1.0 / 60.0, 150, metres);
     let _ = std::fs::remove_dir_all(&dir);

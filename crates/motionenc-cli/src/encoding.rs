@@ -3,7 +3,10 @@
 //! another family is refused.
 
 use motionenc_core::curve::Encoding;
-use motionenc_core::fit::DEFAULT_WINDOW;
+use motionenc_core::encode::windows::EncodeOptions;
+
+/// Frames per window unless told otherwise (the paper's setting).
+const DEFAULT_WINDOW: u32 = EncodeOptions::DEFAULT_WINDOW_FRAMES;
 
 /// The curve family, as named on the command line.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -43,7 +46,7 @@ impl ShapeArgs {
     /// Frames per window: `--window`, or the library's default.
     #[must_use]
     pub fn window(&self) -> u32 {
-        self.window.unwrap_or(DEFAULT_WINDOW as u32)
+        self.window.unwrap_or(DEFAULT_WINDOW)
     }
 
     /// The encoding of `family` these flags ask for, refusing settings of another family.
@@ -114,7 +117,7 @@ mod tests {
             Encoding::DEFAULT_BEZIER
         );
         assert_eq!(none.encoding(Family::Sine).unwrap(), Encoding::DEFAULT_SINE);
-        assert_eq!(none.window() as usize, DEFAULT_WINDOW);
+        assert_eq!(none.window(), DEFAULT_WINDOW);
         let curves = ShapeArgs {
             curves: Some(5),
             ..ShapeArgs::default()

@@ -8,8 +8,7 @@
 
 use ab_glyph::FontRef;
 use glam::{DQuat, DVec2, DVec3};
-use motionenc_core::units::metres_per_unit;
-use motionenc_core::{fk, Clip};
+use motionenc_core::Clip;
 use tiny_skia::{Color, LineCap, Paint, PathBuilder, Pixmap, Stroke, Transform};
 
 use crate::text::{self, Align};
@@ -62,7 +61,7 @@ impl Figure {
     /// metres by `scale` (metres per file unit) or the unit guessed from its skeleton.
     pub fn new(title: String, clip: &Clip, times: &[f64], scale: Option<f64>) -> Figure {
         let skeleton = clip.skeleton();
-        let scale = scale.unwrap_or_else(|| metres_per_unit(skeleton));
+        let scale = scale.unwrap_or_else(|| skeleton.metres_per_unit());
         let joints = skeleton.joints();
         let mut bones = Vec::new();
         let mut ends = Vec::new();
@@ -98,13 +97,7 @@ impl Figure {
         let mut pos = vec![DVec3::ZERO; joints.len()];
         for t in times {
             let pose = clip.pose_at(start + t);
-            fk::world_transforms(
-                skeleton,
-                &pose.rotations,
-                &pose.translations,
-                &mut orient,
-                &mut pos,
-            );
+            skeleton.world_transforms(&pose.rotations, &pose.translations, &mut orient, &mut pos);
             for &(root, child) in &placed {
                 pos[root] = pos[child];
             }

@@ -14,7 +14,7 @@ use std::time::Instant;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use motionenc_core::curve::Encoding;
-use motionenc_core::fit::{fit_piecewise, window_ranges};
+use motionenc_core::fit::{fit_piecewise, Ends};
 
 fn trajectory() -> (Vec<f64>, Vec<f64>, usize) {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/benches/data/bandai_pca32.npy");
@@ -26,7 +26,10 @@ fn trajectory() -> (Vec<f64>, Vec<f64>, usize) {
 
 fn bench(c: &mut Criterion) {
     let (times, z, dims) = trajectory();
-    let windows = window_ranges(times.len(), 30).len();
+    // The windows of 30 frames, as any fit (the cheapest here) cuts them.
+    let windows = fit_piecewise(Encoding::Lerp, &times, &z, dims, 30, Ends::Pinned)
+        .expect("fit")
+        .window_count();
     let one_core = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
         .build()
@@ -51,7 +54,10 @@ fn bench(c: &mut Criterion) {
                 one_core.install(|| {
                     let start = Instant::now();
                     for _ in 0..iters {
-                        black_box(fit_piecewise(encoding, &times, &z, dims, 30).expect("fit"));
+                        black_box(
+                            fit_piecewise(encoding, &times, &z, dims, 30, Ends::Pinned)
+                                .expect("fit"),
+                        );
                     }
                     start.elapsed()
                 })

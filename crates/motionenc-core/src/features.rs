@@ -17,7 +17,7 @@
 //! let layout = FeatureLayout::for_clip(&clip);
 //! let z = layout.encode_clip(&clip);                 // [frames * dims]
 //! let back = layout.decode_clip(&z, clip.timeline().clone()).unwrap();
-//! let (mean, _max) = fk::position_error(&fk::clip_world_positions(&clip), &fk::clip_world_positions(&back));
+//! let (mean, _max) = fk::position_error(&clip.world_positions(), &back.world_positions());
 //! assert!(mean < 1e-9);
 //! # }
 //! ```

@@ -1,5 +1,7 @@
 //! Forward kinematics: world positions (and orientations) of every joint from local
-//! rotations and translations, in one parents-first pass.
+//! rotations and translations, in one parents-first pass ([`Skeleton::world_positions`],
+//! [`Skeleton::world_transforms`], [`Clip::world_positions`]), and the distance between two
+//! such poses ([`position_error`]).
 //!
 //! `world[j] = world[parent] * (translation[j], rotation[j])`: a joint's translation is in its
 //! parent's frame, and its rotation turns its children.
@@ -11,7 +13,7 @@ use crate::skeleton::Skeleton;
 
 /// World orientation and position of every joint of one pose, written into `orient` and `pos`
 /// (each of the skeleton's length). No allocation.
-pub fn world_transforms(
+pub(crate) fn world_transforms(
     skeleton: &Skeleton,
     rotations: &[DQuat],
     translations: &[DVec3],
@@ -34,7 +36,7 @@ pub fn world_transforms(
 
 /// World positions of every joint of one pose.
 #[must_use]
-pub fn world_positions(
+pub(crate) fn world_positions(
     skeleton: &Skeleton,
     rotations: &[DQuat],
     translations: &[DVec3],
@@ -47,7 +49,7 @@ pub fn world_positions(
 
 /// World positions of every joint in every frame, frame-major.
 #[must_use]
-pub fn clip_world_positions(clip: &Clip) -> Vec<DVec3> {
+pub(crate) fn clip_world_positions(clip: &Clip) -> Vec<DVec3> {
     let skeleton = clip.skeleton();
     let n = skeleton.len();
     let mut orient = vec![DQuat::IDENTITY; n];
@@ -62,6 +64,34 @@ pub fn clip_world_positions(clip: &Clip) -> Vec<DVec3> {
         );
     }
     out
+}
+
+impl Skeleton {
+    /// World orientation and position of every joint of one pose, written into `orient` and
+    /// `pos` (each of the skeleton's length). No allocation.
+    pub fn world_transforms(
+        &self,
+        rotations: &[DQuat],
+        translations: &[DVec3],
+        orient: &mut [DQuat],
+        pos: &mut [DVec3],
+    ) {
+        world_transforms(self, rotations, translations, orient, pos);
+    }
+
+    /// World positions of every joint of one pose.
+    #[must_use]
+    pub fn world_positions(&self, rotations: &[DQuat], translations: &[DVec3]) -> Vec<DVec3> {
+        world_positions(self, rotations, translations)
+    }
+}
+
+impl Clip {
+    /// World positions of every joint in every frame, frame-major.
+    #[must_use]
+    pub fn world_positions(&self) -> Vec<DVec3> {
+        clip_world_positions(self)
+    }
 }
 
 /// Mean and maximum distance between corresponding joints of two equally long position lists.

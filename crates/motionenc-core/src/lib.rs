@@ -34,7 +34,7 @@
 //! | **an engine** | | |
 //! | open any `.mcurve` file, sample a pose at any time or a whole timeline | [`Sampler`] (`open`, `from_bytes`, `with_model`), [`LocalPose`] | always (latent files: `model`) |
 //! | what a file holds: tracks or windows | [`mcurve::read`], [`Mcurve`], [`TrackFile`], [`WindowFile`] | always |
-//! | the motion model: joints, timestamps, poses, curves | [`Skeleton`], [`Timeline`], [`Clip`], [`rotation`], [`fk`], [`curve`] | always |
+//! | the motion model: joints, timestamps, poses, curves | [`Skeleton`], [`Timeline`], [`Clip`], [`Axis`], [`fk`], [`curve`] | always |
 //! | **a tool**, in the order a clip passes | | |
 //! | read a clip: BVH, glTF, FBX, AMASS/SMPL `.npz` | `formats::read_clip`; `formats::{bvh, gltf, fbx, npz, smpl}` | `bvh`, `gltf`, `fbx`, `npz` |
 //! | encode it as `motionenc encode` does, with one report | `encode::encode` (`EncodeSpec`, `Report`) | `encode` |
@@ -67,17 +67,18 @@ pub mod irregular;
 pub mod metric;
 #[cfg(feature = "model")]
 pub mod model;
-pub mod rotation;
+mod rotation;
 pub mod sample;
 pub mod skeleton;
 pub mod takes;
 pub mod timeline;
-pub mod units;
+mod units;
 
 pub use clip::{Clip, Pose};
 pub use formats::mcurve::{self, Mcurve, McurveError, McurveFileError};
 pub use formats::tracks::TrackFile;
 pub use formats::windows::WindowFile;
+pub use rotation::Axis;
 pub use sample::{LocalPose, Sampler, SamplerError};
 pub use skeleton::{Channel, Joint, Skeleton};
 pub use timeline::Timeline;

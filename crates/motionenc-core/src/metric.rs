@@ -134,7 +134,7 @@ pub enum CompareError {
 
 /// `decoded` measured against `original` with shell vertices `shell_cm` from each joint, at
 /// `cm_per_unit` centimetres per file unit (guessed from the skeleton when `None`, see
-/// [`crate::units::cm_per_unit`]). The clips must share their skeleton's hierarchy. Frame for
+/// [`Skeleton::cm_per_unit`](crate::Skeleton::cm_per_unit)). The clips must share their skeleton's hierarchy. Frame for
 /// frame when both have as many; a clip with other frames (a file resampled by a tool such as
 /// gltfpack) is measured where the original has frames, from its own start, by slerp between
 /// its frames as a player interpolates it.

@@ -1,17 +1,10 @@
 //! Rotation conventions: Euler angles (all six Tait-Bryan orders, degrees), quaternions,
-//! the continuous 6D representation of Zhou et al. (2019) and axis-angle.
+//! the continuous 6D representation of Zhou et al. (2019) and axis-angle. Public: the
+//! coordinate [`Axis`] (a mirror plane's normal, a file's up axis).
 //!
 //! BVH lists rotation channels in the order they are applied to a joint's local frame:
 //! `Zrotation Xrotation Yrotation` means `R = Rz(a) * Rx(b) * Ry(c)`. [`EulerOrder`] names
-//! that order, and [`EulerOrder::to_quat`] composes exactly that product.
-//!
-//! ```
-//! use motionenc_core::rotation::{EulerOrder, rotation_angle_deg};
-//! let order = EulerOrder::ZXY;
-//! let q = order.to_quat([30.0, -20.0, 75.0]);
-//! let back = order.from_quat(q);
-//! assert!(rotation_angle_deg(q, order.to_quat(back)) < 1e-9);
-//! ```
+//! that order.
 
 use glam::{DMat3, DQuat, DVec3};
 use serde::{Deserialize, Serialize};
@@ -46,8 +39,14 @@ impl Axis {
 
 /// The order in which three Euler rotations are applied, first axis outermost:
 /// `XYZ` means `R = Rx(a) * Ry(b) * Rz(c)` (intrinsic rotations, as BVH lists them).
+// Euler angles are BVH's (feature `bvh`).
+#[cfg_attr(not(feature = "bvh"), allow(dead_code))]
+#[allow(
+    clippy::upper_case_acronyms,
+    reason = "the orders as BVH files and the literature name them"
+)]
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
-pub enum EulerOrder {
+pub(crate) enum EulerOrder {
     XYZ,
     XZY,
     YXZ,
@@ -56,6 +55,7 @@ pub enum EulerOrder {
     ZYX,
 }
 
+#[cfg_attr(not(feature = "bvh"), allow(dead_code))]
 impl EulerOrder {
     /// All six orders.
     pub const ALL: [EulerOrder; 6] = [
@@ -88,6 +88,7 @@ impl EulerOrder {
     }
 
     /// The rotation `R(a0) * R(a1) * R(a2)` for angles in degrees, one per axis in order.
+    #[cfg(test)]
     #[must_use]
     pub fn to_quat(self, degrees: [f64; 3]) -> DQuat {
         let [a, b, c] = self.axes();
@@ -96,7 +97,7 @@ impl EulerOrder {
 
     /// One Euler triple (degrees) of `q` in this order, the middle angle in [-90, 90].
     #[must_use]
-    pub fn from_quat(self, q: DQuat) -> [f64; 3] {
+    pub fn angles(self, q: DQuat) -> [f64; 3] {
         let m = DMat3::from_quat(q.normalize());
         let at = |row: usize, col: usize| m.col(col)[row];
         let [i, j, k] = self.axes().map(|a| a as usize);
@@ -121,8 +122,8 @@ impl EulerOrder {
     /// nearest in the sum of squared differences. Writing successive frames with it keeps
     /// the curves continuous (no 360-degree jumps).
     #[must_use]
-    pub fn from_quat_near(self, q: DQuat, previous: [f64; 3]) -> [f64; 3] {
-        let [a, b, c] = self.from_quat(q);
+    pub fn angles_near(self, q: DQuat, previous: [f64; 3]) -> [f64; 3] {
+        let [a, b, c] = self.angles(q);
         let candidates = [[a, b, c], [a + 180.0, 180.0 - b, c + 180.0]];
         let mut best = candidates[0];
         let mut best_cost = f64::INFINITY;
@@ -143,6 +144,7 @@ impl EulerOrder {
 }
 
 /// `angle` (degrees) shifted by whole turns to lie within 180 degrees of `reference`.
+#[cfg_attr(not(feature = "bvh"), allow(dead_code))]
 #[must_use]
 #[inline]
 pub(crate) fn unwrap_near(angle: f64, reference: f64) -> f64 {
@@ -152,7 +154,7 @@ pub(crate) fn unwrap_near(angle: f64, reference: f64) -> f64 {
 /// The angle in degrees of the rotation taking `a` to `b` (0 when they are the same rotation,
 /// whatever the quaternion signs).
 #[must_use]
-pub fn rotation_angle_deg(a: DQuat, b: DQuat) -> f64 {
+pub(crate) fn rotation_angle_deg(a: DQuat, b: DQuat) -> f64 {
     let a = a.normalize();
     let b = b.normalize();
     let b = if a.dot(b) < 0.0 { -b } else { b };
@@ -177,7 +179,7 @@ pub(crate) fn quat_to_6d(q: DQuat) -> [f64; 6] {
 /// cross product. Degenerate input (zero or parallel columns) falls back to the identity
 /// along the missing directions rather than producing NaN.
 #[must_use]
-pub fn quat_from_6d(v: [f64; 6]) -> DQuat {
+pub(crate) fn quat_from_6d(v: [f64; 6]) -> DQuat {
     let a = DVec3::new(v[0], v[1], v[2]);
     let b = DVec3::new(v[3], v[4], v[5]);
     let x = a.try_normalize().unwrap_or(DVec3::X);
@@ -221,6 +223,14 @@ pub(crate) fn make_sign_consistent(quats: &mut [DQuat]) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn euler_angles_come_back() {
+        let order = EulerOrder::ZXY;
+        let q = order.to_quat([30.0, -20.0, 75.0]);
+        let back = order.angles(q);
+        assert!(rotation_angle_deg(q, order.to_quat(back)) < 1e-9);
+    }
 
     fn matrix_product(order: EulerOrder, deg: [f64; 3]) -> DMat3 {
         let axes = order.axes();
@@ -267,7 +277,7 @@ mod tests {
         for order in EulerOrder::ALL {
             for deg in ANGLES {
                 let q = order.to_quat(deg);
-                let back = order.from_quat(q);
+                let back = order.angles(q);
                 assert!(rotation_angle_deg(q, order.to_quat(back)) < 1e-7);
             }
         }
@@ -292,7 +302,7 @@ mod tests {
         for step in 0..100 {
             let z = step as f64 * 7.0;
             let q = order.to_quat([z, 10.0, -5.0]);
-            let e = order.from_quat_near(q, prev);
+            let e = order.angles_near(q, prev);
             assert!((e[0] - z).abs() < 1e-6, "step {step}: {e:?}");
             prev = e;
         }

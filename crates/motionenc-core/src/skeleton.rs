@@ -8,7 +8,9 @@ use glam::DVec3;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use crate::rotation::{Axis, EulerOrder};
+use crate::rotation::Axis;
+#[cfg(test)]
+use crate::rotation::EulerOrder;
 
 /// One animated value of a joint, as BVH names them.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -102,8 +104,9 @@ impl Joint {
     }
 
     /// The Euler order of the joint's rotation channels, when it has all three.
+    #[cfg(test)]
     #[must_use]
-    pub fn euler_order(&self) -> Option<EulerOrder> {
+    pub(crate) fn euler_order(&self) -> Option<EulerOrder> {
         match self.rotation_axes()[..] {
             [a, b, c] => EulerOrder::from_axes([a, b, c]),
             _ => None,

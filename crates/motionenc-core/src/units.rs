@@ -1,6 +1,7 @@
 //! File units: BVH files do not say whether they are in centimetres, metres or inches, so
 //! errors in centimetres and glTF's metres need a guess from the skeleton's size, one guess
-//! for every part of the library.
+//! for every part of the library ([`Skeleton::metres_per_unit`], [`Skeleton::cm_per_unit`],
+//! [`Skeleton::figure_size`]).
 
 use glam::DVec3;
 
@@ -8,7 +9,7 @@ use crate::skeleton::Skeleton;
 
 /// Centimetres per file unit: [`metres_per_unit`] in centimetres.
 #[must_use]
-pub fn cm_per_unit(skeleton: &Skeleton) -> f64 {
+pub(crate) fn cm_per_unit(skeleton: &Skeleton) -> f64 {
     100.0 * metres_per_unit(skeleton)
 }
 
@@ -27,7 +28,7 @@ const FILE_UNITS_M: [f64; 5] = [1.0, 0.01, 0.001, 0.0254, 0.0254 / 0.45];
 /// from the first branching joint (the hips) down, end sites included: exporters often put the
 /// hips far from a static root, which says nothing about the unit.
 #[must_use]
-pub fn metres_per_unit(skeleton: &Skeleton) -> f64 {
+pub(crate) fn metres_per_unit(skeleton: &Skeleton) -> f64 {
     let size = figure_size(skeleton);
     if size <= 0.0 || !size.is_finite() {
         return 1.0;
@@ -53,7 +54,7 @@ pub(crate) fn rest_positions(skeleton: &Skeleton) -> Vec<DVec3> {
 /// pose of the first joint with two or more children (the hips) and everything below it (the
 /// whole skeleton if it never branches), end sites included. About the height of a person.
 #[must_use]
-pub fn figure_size(skeleton: &Skeleton) -> f64 {
+pub(crate) fn figure_size(skeleton: &Skeleton) -> f64 {
     let joints = skeleton.joints();
     let children = |j: usize| joints.iter().filter(|c| c.parent == Some(j)).count();
     let top = (0..joints.len()).find(|&j| children(j) >= 2).unwrap_or(0);
@@ -73,6 +74,32 @@ pub fn figure_size(skeleton: &Skeleton) -> f64 {
         }
     }
     (hi - lo).max_element().max(0.0)
+}
+
+impl Skeleton {
+    /// Metres per file unit, guessed from the size of the rest figure
+    /// ([`Skeleton::figure_size`]): of metres, centimetres, millimetres, inches and the CMU
+    /// database's unit (1/0.45 inch), the one that makes the figure closest to a person's
+    /// 1.7 m on a log scale. A figure in centimetres shorter than 107 cm (a child) reads as
+    /// inches, and needs an explicit scale.
+    #[must_use]
+    pub fn metres_per_unit(&self) -> f64 {
+        metres_per_unit(self)
+    }
+
+    /// Centimetres per file unit: [`Skeleton::metres_per_unit`] in centimetres.
+    #[must_use]
+    pub fn cm_per_unit(&self) -> f64 {
+        cm_per_unit(self)
+    }
+
+    /// The size of the figure in file units, about the height of a person: the largest side
+    /// of the bounding box of the rest pose from the first joint with two or more children
+    /// (the hips) down, end sites included.
+    #[must_use]
+    pub fn figure_size(&self) -> f64 {
+        figure_size(self)
+    }
 }
 
 // The tests run on real clips, read from BVH.

@@ -5,7 +5,6 @@
 use motionenc_core::encode::tracks::Bound;
 use motionenc_core::formats::bvh;
 use motionenc_core::metric::ShellReference;
-use motionenc_core::units::cm_per_unit;
 use motionenc_core::{mcurve, Mcurve, Sampler};
 
 #[test]
@@ -20,7 +19,7 @@ fn the_bundled_file_samples_the_walk_within_the_default_bound() {
     let sampler = Sampler::open(&path).unwrap();
     assert_eq!(sampler.skeleton().len(), original.skeleton().len());
     let decoded = sampler.clip(original.timeline()).unwrap();
-    let cm = cm_per_unit(original.skeleton());
+    let cm = original.skeleton().cm_per_unit();
     let errors = ShellReference::new(&original, Bound::DEFAULT_SHELL_CM / cm).measure(&decoded);
     let max_cm = errors.max_shell * cm;
     assert!(

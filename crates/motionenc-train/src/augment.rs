@@ -13,8 +13,7 @@
 //! (see `motionenc_core::model::BodyLayout`), so a turned clip gives the very same features.
 
 use glam::{DMat3, DQuat, DVec3};
-use motionenc_core::fk::world_transforms;
-use motionenc_core::rotation::Axis;
+use motionenc_core::Axis;
 use motionenc_core::{Clip, Skeleton};
 use thiserror::Error;
 
@@ -100,8 +99,7 @@ impl Mirror {
         let (mut orient, mut pos) = (vec![DQuat::IDENTITY; n], vec![DVec3::ZERO; n]);
         let mut sums = vec![DMat3::ZERO; n];
         for clip in clips {
-            world_transforms(
-                skeleton,
+            skeleton.world_transforms(
                 clip.rotations(0),
                 clip.translations(0),
                 &mut orient,
@@ -153,8 +151,7 @@ impl Mirror {
         let mut rotations = Vec::with_capacity(clip.frames() * n);
         let mut translations = Vec::with_capacity(clip.frames() * n);
         for f in 0..clip.frames() {
-            world_transforms(
-                skeleton,
+            skeleton.world_transforms(
                 clip.rotations(f),
                 clip.translations(f),
                 &mut orient,
@@ -218,7 +215,6 @@ fn partners(skeleton: &Skeleton) -> Result<Vec<usize>, MirrorError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use motionenc_core::fk::world_positions;
     use motionenc_core::formats::bvh;
     use motionenc_core::model::BodyLayout;
 
@@ -246,12 +242,12 @@ mod tests {
         let mirrored = mirror.apply(&clip);
         let m = reflection(DVec3::X);
         for f in [0, clip.frames() / 2, clip.frames() - 1] {
-            let a = world_positions(clip.skeleton(), clip.rotations(f), clip.translations(f));
-            let b = world_positions(
-                clip.skeleton(),
-                mirrored.rotations(f),
-                mirrored.translations(f),
-            );
+            let a = clip
+                .skeleton()
+                .world_positions(clip.rotations(f), clip.translations(f));
+            let b = clip
+                .skeleton()
+                .world_positions(mirrored.rotations(f), mirrored.translations(f));
             for (j, q) in b.iter().enumerate() {
                 let d = q.distance(m * a[mirror.partner[j]]);
                 assert!(d < 1e-6, "frame {f} joint {j}: {d}");

@@ -531,7 +531,6 @@ mod tests {
     use crate::nets::{matrix, to_vec};
     use burn::prelude::*;
     use burn::tensor::Distribution;
-    use motionenc_core::fk::world_positions;
     use motionenc_core::formats::bvh;
     use motionenc_core::model::PoseModel;
 
@@ -583,7 +582,7 @@ mod tests {
                 &mut rotations,
                 &mut translations,
             );
-            let world = world_positions(skeleton, &rotations, &translations);
+            let world = skeleton.world_positions(&rotations, &translations);
             let root = world[layout.root];
             let root_frame = {
                 let mut q = glam::DQuat::IDENTITY;

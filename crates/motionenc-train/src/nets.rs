@@ -385,7 +385,7 @@ mod tests {
     use super::*;
     use glam::{DQuat, DVec3};
     use motionenc_core::model::{BodyLayout, GapKeys, ModelInfo, PoseModel};
-    use motionenc_core::rotation::Axis;
+    use motionenc_core::Axis;
     use motionenc_core::{Joint, Skeleton};
 
     /// A chain skeleton whose every joint is a body joint: `6 * joints` features.

@@ -538,7 +538,7 @@ mod tests {
     use crate::fk::tensor_reference::TensorFk;
     use motionenc_core::formats::bvh;
     use motionenc_core::model::BodyLayout;
-    use motionenc_core::rotation::Axis;
+    use motionenc_core::Axis;
 
     fn tiny_dataset() -> Dataset {
         let path = motionenc_testdata::workspace_root()

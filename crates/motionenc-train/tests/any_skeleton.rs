@@ -94,7 +94,8 @@ fn a_tiny_model_of_the_cmu_skeleton_trains_reads_back_and_makes_in_betweens() {
     let made = inbetween(&model, &clip, from, to, Method::Bezier, times, None).unwrap();
     assert_eq!(made.frames(), to - from + 1);
     let at = |c: &motionenc_core::Clip, f: usize| {
-        motionenc_core::fk::world_positions(c.skeleton(), c.rotations(f), c.translations(f))
+        c.skeleton()
+            .world_positions(c.rotations(f), c.translations(f))
     };
     for (f, key) in [(0, from), (made.frames() - 1, to)] {
         let (_, worst) = motionenc_core::fk::position_error(&at(&made, f), &at(&clip, key));

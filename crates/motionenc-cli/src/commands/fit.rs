@@ -62,7 +62,7 @@ pub fn run(args: FitArgs) -> anyhow::Result<()> {
             let mut seconds = Vec::with_capacity(args.repeat);
             for _ in 0..args.repeat {
                 let start = Instant::now();
-                let curve = fit::fit_piecewise_with(encoding, &times, &z, dims, window, ends)?;
+                let curve = fit::fit_piecewise(encoding, &times, &z, dims, window, ends)?;
                 seconds.push(start.elapsed().as_secs_f64());
                 first.get_or_insert(curve);
             }
@@ -73,14 +73,14 @@ pub fn run(args: FitArgs) -> anyhow::Result<()> {
     let (curve, timing) =
         timed(Ends::Pinned).with_context(|| format!("cannot fit {}", args.traj.display()))?;
     let seconds = timing.fastest();
-    let windows = curve.windows().len();
-    let mse = fit::mean_window_mse(&curve, &times, &z, dims, window);
-    let mse_all = fit::mse(&curve, &times, &z, dims);
+    let windows = curve.window_count();
+    let mse = curve.mean_window_mse(&times, &z, dims, window);
+    let mse_all = curve.mse(&times, &z, dims);
     // Sines are pinned to their boundary samples for continuity; report what that costs.
     let free = if matches!(encoding, Encoding::Sine { .. }) {
         let (free, free_timing) = timed(Ends::Free)?;
         Some((
-            fit::mean_window_mse(&free, &times, &z, dims, window),
+            free.mean_window_mse(&times, &z, dims, window),
             windows as f64 / free_timing.fastest(),
             windows as f64 / free_timing.median(),
         ))

@@ -98,7 +98,8 @@ enum Curves {
 
 impl Drawn {
     fn windows(file: windows::WindowFile, path: &Path) -> anyhow::Result<Drawn> {
-        let curves = motionenc_core::sample::curves(&file)
+        let curves = file
+            .curves()
             .with_context(|| format!("{}: cannot rebuild the curves", path.display()))?;
         let boundaries = file
             .windows

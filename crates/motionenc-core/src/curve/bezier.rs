@@ -8,18 +8,6 @@
 //! enough but not needed; the fitter may use any that keep `T` monotone).
 //! That solution is found exactly (Newton with a bisection fallback, see [`TimeInverse`]); the
 //! paper's nearest-of-1000-samples lookup is kept as [`Inversion::Lookup`] for comparison.
-//!
-//! ```
-//! use motionenc_core::curve::{Bezier, Curve, Interval, TimeInverse};
-//!
-//! // A quadratic in one dim whose middle time control point sits at 30% of the window.
-//! let curve = Bezier::new(Interval::new(0.0, 2.0), 1, &[0.3], vec![0.0, 4.0, 1.0]).unwrap();
-//! let s = curve.parameter_at(0.7);
-//! assert!((curve.time_at(s) - 0.7).abs() < 1e-12);
-//! let mut out = [0.0];
-//! curve.sample_unchecked(2.0, &mut out);
-//! assert_eq!(out, [1.0]); // a Bezier curve ends at its last control point
-//! ```
 
 use super::{check_params, Curve, Interval, ParamsError};
 
@@ -28,7 +16,7 @@ pub(crate) const MAX_DEGREE: usize = 16;
 
 /// How [`Bezier`] finds the curve parameter `s` with `T(s) = t`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum Inversion {
+pub(crate) enum Inversion {
     /// Newton's method with a bisection fallback: `|T(s) - t|` to about 1e-13 of the window.
     #[default]
     Exact,
@@ -38,7 +26,7 @@ pub enum Inversion {
 
 /// The ability to map time to the curve parameter and back, for curves whose parameter is
 /// not time itself.
-pub trait TimeInverse {
+pub(crate) trait TimeInverse {
     /// The time channel `T(s)` at curve parameter `s in [0, 1]`.
     fn time_at(&self, s: f64) -> f64;
 
@@ -48,7 +36,7 @@ pub trait TimeInverse {
 
 /// A time-channel Bezier curve over one window; see the [module docs](self).
 #[derive(Clone, Debug, PartialEq)]
-pub struct Bezier {
+pub(crate) struct Bezier {
     dims: usize,
     domain: Interval,
     /// Absolute time control points `tau_0 = start <= ... <= tau_n = end`.
@@ -144,6 +132,7 @@ impl Bezier {
     }
 
     /// The absolute time control points `tau_0..=tau_n`.
+    #[cfg(test)]
     #[must_use]
     pub fn time_controls(&self) -> &[f64] {
         &self.times
@@ -153,12 +142,6 @@ impl Bezier {
     #[must_use]
     pub fn points(&self) -> &[f64] {
         &self.points
-    }
-
-    /// How sampling inverts the time channel.
-    #[must_use]
-    pub fn inversion(&self) -> Inversion {
-        self.inversion
     }
 
     /// The same curve, sampled with the given inversion (`Lookup(len)` with `len >= 2`).
@@ -397,6 +380,18 @@ pub(crate) fn invert_monotone(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The module's example.
+    #[test]
+    fn a_quadratic_inverts_its_time_channel() {
+        // A quadratic in one dim whose middle time control point sits at 30% of the window.
+        let curve = Bezier::new(Interval::new(0.0, 2.0), 1, &[0.3], vec![0.0, 4.0, 1.0]).unwrap();
+        let s = curve.parameter_at(0.7);
+        assert!((curve.time_at(s) - 0.7).abs() < 1e-12);
+        let mut out = [0.0];
+        curve.sample_unchecked(2.0, &mut out);
+        assert_eq!(out, [1.0]); // a Bezier curve ends at its last control point
+    }
 
     fn skewed() -> Bezier {
         // Degree 5, time control points bunched at the start, then a plateau.

@@ -7,19 +7,6 @@
 //! (degree 3). The basis weights are non-negative and sum to one, which is what lets the
 //! encoder bound the effect of rounding the control points: no sample moves further than the
 //! largest rounding of its control points.
-//!
-//! ```
-//! use motionenc_core::curve::bspline::{fit, Spline};
-//!
-//! // A straight line is reproduced exactly by a cubic spline fitted to its samples.
-//! let times: Vec<f64> = (0..20).map(|i| i as f64 / 19.0).collect();
-//! let values: Vec<f64> = times.iter().map(|t| 2.0 * t + 1.0).collect();
-//! let spline = Spline { degree: 3, segments: 4 };
-//! let controls = fit(spline, 0.0, 1.0, &times, &values, 1).unwrap();
-//! let (first, weights) = spline.weights(0.5 * 4.0); // t = 0.5 is 2 of the 4 spans
-//! let y: f64 = (0..4).map(|k| weights[k] * controls[first + k]).sum();
-//! assert!((y - 2.0).abs() < 1e-9);
-//! ```
 
 /// The shape of a uniform spline: its degree (1 or 3) and number of equal spans.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -83,7 +70,7 @@ where
 /// Why a spline cannot be fitted.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
-pub enum SplineFitError {
+pub(crate) enum SplineFitError {
     #[error("a spline of degree {0} is not supported (1 or 3)")]
     Degree(u32),
     #[error("{values} values for {times} times of {dims} dims")]
@@ -94,21 +81,6 @@ pub enum SplineFitError {
     },
     #[error("the least-squares system is singular")]
     Singular,
-}
-
-/// The control points (control-major, `dims` values each) of the `spline` over
-/// `[start, end]` closest in least squares to `values` (frame-major, `dims` per time) at
-/// `times`. A small penalty on the second differences of the control points keeps spans
-/// without samples defined.
-pub fn fit(
-    spline: Spline,
-    start: f64,
-    end: f64,
-    times: &[f64],
-    values: &[f64],
-    dims: usize,
-) -> Result<Vec<f64>, SplineFitError> {
-    Fitter::new(spline, start, end, times)?.fit(values, dims)
 }
 
 /// Least-squares fits of one spline shape at one set of times: the normal matrix is factored
@@ -180,7 +152,7 @@ impl Fitter {
     }
 
     /// The control points closest to `values` (frame-major, `dims` per time).
-    pub fn fit(&self, values: &[f64], dims: usize) -> Result<Vec<f64>, SplineFitError> {
+    pub(crate) fn fit(&self, values: &[f64], dims: usize) -> Result<Vec<f64>, SplineFitError> {
         if values.len() != self.terms.len() * dims {
             return Err(SplineFitError::Shape {
                 values: values.len(),
@@ -284,6 +256,33 @@ impl Banded {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The control points of `spline` over `[start, end]` closest in least squares to
+    /// `values` at `times`.
+    fn fit(
+        spline: Spline,
+        start: f64,
+        end: f64,
+        times: &[f64],
+        values: &[f64],
+        dims: usize,
+    ) -> Result<Vec<f64>, SplineFitError> {
+        Fitter::new(spline, start, end, times)?.fit(values, dims)
+    }
+
+    #[test]
+    fn a_line_is_reproduced() {
+        let times: Vec<f64> = (0..20).map(|i| f64::from(i) / 19.0).collect();
+        let values: Vec<f64> = times.iter().map(|t| 2.0 * t + 1.0).collect();
+        let spline = Spline {
+            degree: 3,
+            segments: 4,
+        };
+        let controls = fit(spline, 0.0, 1.0, &times, &values, 1).unwrap();
+        let (first, weights) = spline.weights(0.5 * 4.0); // t = 0.5 is 2 of the 4 spans
+        let y: f64 = (0..4).map(|k| weights[k] * controls[first + k]).sum();
+        assert!((y - 2.0).abs() < 1e-9);
+    }
 
     #[test]
     fn weights_sum_to_one_and_are_never_negative() {

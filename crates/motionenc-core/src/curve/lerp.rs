@@ -1,20 +1,11 @@
 //! The straight line between a window's first and last samples: the paper's baseline, and
 //! the curve every other family must beat.
-//!
-//! ```
-//! use motionenc_core::curve::{Curve, Interval, Lerp};
-//!
-//! let line = Lerp::new(Interval::new(1.0, 3.0), vec![0.0, 10.0], vec![2.0, 30.0]).unwrap();
-//! let mut out = [0.0; 2];
-//! line.sample_unchecked(2.0, &mut out);
-//! assert_eq!(out, [1.0, 20.0]);
-//! ```
 
 use super::{check_params, Curve, Interval, ParamsError};
 
 /// `F(t) = (1 - u) start + u end` with `u = (t - t0) / (t1 - t0)`.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Lerp {
+pub(crate) struct Lerp {
     domain: Interval,
     start: Vec<f64>,
     end: Vec<f64>,
@@ -74,6 +65,15 @@ impl Curve for Lerp {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The module's example.
+    #[test]
+    fn a_line_between_two_samples() {
+        let line = Lerp::new(Interval::new(1.0, 3.0), vec![0.0, 10.0], vec![2.0, 30.0]).unwrap();
+        let mut out = [0.0; 2];
+        line.sample_unchecked(2.0, &mut out);
+        assert_eq!(out, [1.0, 20.0]);
+    }
 
     #[test]
     fn passes_through_its_endpoints() {

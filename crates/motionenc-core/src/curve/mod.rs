@@ -1,42 +1,46 @@
 //! Continuous-time curves `F(t)` through per-frame vectors: the representation of motion.
 //!
 //! The base trait is small, in the manner of kurbo's `ParamCurve` and Bevy's `Curve`: a domain
-//! and sampling into a caller's buffer (no allocation per sample). Further abilities are traits
-//! of their own, implemented only where a curve really has them.
+//! and sampling into a caller's buffer (no allocation per sample).
 //!
-//! The window curves are [`Bezier`] (with a time channel, inverted exactly through
-//! [`TimeInverse`]), [`Sine`] (global and local sines with shared frequencies) and [`Lerp`];
-//! [`Piecewise`] joins windows that share their boundary samples into one curve over a whole
-//! clip. Every window curve is stored as its [`Encoding`], its dims, its domain and a flat
-//! parameter slice ([`WindowCurve::params`], [`WindowCurve::from_params`]); the fitters that
-//! make them are in `fit` (feature `encode`).
+//! The paper's window curves are time-channel Bezier curves (inverted exactly when sampled),
+//! sums of global and local sines with shared frequencies, and straight lines; which one, with
+//! its settings, is an [`Encoding`]. A [`Piecewise`] curve joins windows that share their
+//! boundary samples into one curve over a whole clip: what `fit::fit_piecewise` makes (feature
+//! `encode`) and what a window file's curves are (`WindowFile::curves`).
 //!
 //! ```
-//! use motionenc_core::curve::{Curve, Encoding, Interval, WindowCurve};
+//! use motionenc_core::curve::{Encoding, Interval};
 //!
-//! // A straight line from (0, 1) at t = 0 to (2, 3) at t = 1, rebuilt from its parameters.
-//! let domain = Interval { start: 0.0, end: 1.0 };
-//! let line = WindowCurve::from_params(Encoding::Lerp, 2, domain, &[0.0, 1.0, 2.0, 3.0]).unwrap();
-//! let mut out = [0.0; 2];
-//! assert!(line.sample(0.5, &mut out));
-//! assert_eq!(out, [1.0, 2.0]);
-//! assert!(!line.sample(1.5, &mut out));
+//! // A Bezier window of 4 free control points over 3 dims: 4 time fractions, then the 6
+//! // points' values.
+//! assert_eq!(Encoding::DEFAULT_BEZIER.param_count(3), 4 + 6 * 3);
+//! assert_eq!(Encoding::DEFAULT_SINE.label(), "sine-3");
+//! assert!(Interval::new(0.0, 1.0).contains(0.5));
 //! ```
 
 use serde::{Deserialize, Serialize};
 
-pub mod bezier;
-pub mod bspline;
-pub mod lerp;
-pub mod piecewise;
-pub mod sine;
+// Building curves from parameters and fitting them is the encoder's (feature `encode`); a
+// reader only samples them.
+#[cfg_attr(not(feature = "encode"), allow(dead_code))]
+pub(crate) mod bezier;
+#[cfg_attr(not(feature = "encode"), allow(dead_code))]
+pub(crate) mod bspline;
+#[cfg_attr(not(feature = "encode"), allow(dead_code))]
+pub(crate) mod lerp;
+#[cfg_attr(not(feature = "encode"), allow(dead_code))]
+pub(crate) mod piecewise;
+#[cfg_attr(not(feature = "encode"), allow(dead_code))]
+pub(crate) mod sine;
 
-pub use bezier::{Bezier, Inversion, TimeInverse};
-pub use lerp::Lerp;
+pub(crate) use bezier::{Bezier, Inversion};
+pub(crate) use lerp::Lerp;
+pub(crate) use piecewise::WindowCurve;
 #[cfg(feature = "model")]
 pub(crate) use piecewise::MAX_ROWS;
-pub use piecewise::{Piecewise, PiecewiseError, WindowCurve};
-pub use sine::Sine;
+pub use piecewise::{Piecewise, PiecewiseError};
+pub(crate) use sine::Sine;
 
 /// A closed time interval `[start, end]` in seconds.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -124,8 +128,8 @@ impl Encoding {
         local_curves: 0,
     };
 
-    /// Number of parameters of one window curve of `dims` dims (the length of
-    /// [`WindowCurve::params`]).
+    /// Number of parameters of one window curve of `dims` dims, in the layout of
+    /// `docs/mcurve.md` ("Parameters of one window").
     #[must_use]
     pub fn param_count(&self, dims: usize) -> usize {
         match *self {

@@ -5,18 +5,6 @@
 //! both pass through the shared sample: sampling is defined, and continuous, on the whole
 //! domain. [`WindowCurve`] is the closed set of window families, so a curve file can store
 //! each window as its [`Encoding`] and a flat parameter slice.
-//!
-//! ```
-//! use motionenc_core::curve::{Curve, Encoding, Interval, Piecewise, WindowCurve};
-//!
-//! let a = WindowCurve::from_params(Encoding::Lerp, 1, Interval::new(0.0, 1.0), &[0.0, 1.0]).unwrap();
-//! let b = WindowCurve::from_params(Encoding::Lerp, 1, Interval::new(1.0, 3.0), &[1.0, 0.0]).unwrap();
-//! let clip = Piecewise::new(vec![a, b]).unwrap();
-//! let mut out = [0.0];
-//! clip.sample_unchecked(2.0, &mut out);
-//! assert_eq!(out, [0.5]);
-//! assert_eq!(clip.domain(), Interval::new(0.0, 3.0));
-//! ```
 
 use super::bezier::{bernstein, TimeInverse, MAX_DEGREE};
 use super::sine::MAX_CURVES;
@@ -33,7 +21,7 @@ pub(crate) const MAX_ROWS: usize = if 1 + 2 * MAX_CURVES > MAX_DEGREE + 1 {
 
 /// One window's curve: one of the families of [`Encoding`].
 #[derive(Clone, Debug, PartialEq)]
-pub enum WindowCurve {
+pub(crate) enum WindowCurve {
     Bezier(Bezier),
     Sine(Sine),
     Lerp(Lerp),
@@ -41,6 +29,7 @@ pub enum WindowCurve {
 
 impl WindowCurve {
     /// The encoding (family and settings) of this curve.
+    #[cfg(test)]
     #[must_use]
     pub fn encoding(&self) -> Encoding {
         match self {
@@ -199,7 +188,7 @@ pub enum PiecewiseError {
     },
 }
 
-/// Window curves end to end over a clip's whole domain; see the [module docs](self).
+/// Window curves end to end over a clip's whole domain; see the [module docs](crate::curve).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Piecewise {
     windows: Vec<WindowCurve>,
@@ -209,7 +198,7 @@ pub struct Piecewise {
 
 impl Piecewise {
     /// Joins windows that follow each other without gaps (each starts where the previous ends).
-    pub fn new(windows: Vec<WindowCurve>) -> Result<Self, PiecewiseError> {
+    pub(crate) fn new(windows: Vec<WindowCurve>) -> Result<Self, PiecewiseError> {
         let first = windows.first().ok_or(PiecewiseError::Empty)?;
         let dims = first.dims();
         let mut previous_end = first.domain().start;
@@ -237,13 +226,19 @@ impl Piecewise {
 
     /// The windows in time order.
     #[must_use]
-    pub fn windows(&self) -> &[WindowCurve] {
+    pub(crate) fn windows(&self) -> &[WindowCurve] {
         &self.windows
+    }
+
+    /// The number of windows.
+    #[must_use]
+    pub fn window_count(&self) -> usize {
+        self.windows.len()
     }
 
     /// The windows, taken back.
     #[must_use]
-    pub fn into_windows(self) -> Vec<WindowCurve> {
+    pub(crate) fn into_windows(self) -> Vec<WindowCurve> {
         self.windows
     }
 
@@ -251,7 +246,7 @@ impl Piecewise {
     /// give the same value); times outside the domain map to the first or last window.
     #[must_use]
     #[inline]
-    pub fn window_index(&self, t: f64) -> usize {
+    pub(crate) fn window_index(&self, t: f64) -> usize {
         self.starts.partition_point(|&s| s <= t).saturating_sub(1)
     }
 }
@@ -277,6 +272,20 @@ impl Curve for Piecewise {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The module's example.
+    #[test]
+    fn two_lines_join() {
+        let a = WindowCurve::from_params(Encoding::Lerp, 1, Interval::new(0.0, 1.0), &[0.0, 1.0])
+            .unwrap();
+        let b = WindowCurve::from_params(Encoding::Lerp, 1, Interval::new(1.0, 3.0), &[1.0, 0.0])
+            .unwrap();
+        let clip = Piecewise::new(vec![a, b]).unwrap();
+        let mut out = [0.0];
+        clip.sample_unchecked(2.0, &mut out);
+        assert_eq!(out, [0.5]);
+        assert_eq!(clip.domain(), Interval::new(0.0, 3.0));
+    }
 
     fn lerp(start: f64, end: f64, a: f64, b: f64) -> WindowCurve {
         WindowCurve::from_params(Encoding::Lerp, 1, Interval::new(start, end), &[a, b]).unwrap()

@@ -14,16 +14,6 @@
 //! `x = tau / length`, centred at the fixed `x_j = (j + 1) / (L + 1)` with radius
 //! `r = 1 / (L + 1)`, so neighbouring bumps overlap by half and each local sine acts only on
 //! a part of the window (the paper's 6-curve variant is 3 global + 3 local).
-//!
-//! ```
-//! use motionenc_core::curve::{Curve, Interval, Sine};
-//!
-//! // One dim: 1 + 2 sin(3 tau + 0.5), one global curve, no local ones.
-//! let curve = Sine::from_params(1, 0, 1, Interval::new(0.0, 1.0), &[3.0, 1.0, 2.0, 0.5]).unwrap();
-//! let mut out = [0.0];
-//! curve.sample_unchecked(0.25, &mut out);
-//! assert!((out[0] - (1.0 + 2.0 * (0.75f64 + 0.5).sin())).abs() < 1e-12);
-//! ```
 
 use std::f64::consts::PI;
 
@@ -34,7 +24,7 @@ pub(crate) const MAX_CURVES: usize = 32;
 
 /// A sum of global and local sines with shared frequencies; see the [module docs](self).
 #[derive(Clone, Debug, PartialEq)]
-pub struct Sine {
+pub(crate) struct Sine {
     dims: usize,
     domain: Interval,
     global: usize,
@@ -165,6 +155,7 @@ impl Sine {
     }
 
     /// Number of global sines.
+    #[cfg(test)]
     #[must_use]
     pub fn global_curves(&self) -> usize {
         self.global
@@ -180,12 +171,6 @@ impl Sine {
     #[must_use]
     pub fn frequencies(&self) -> &[f64] {
         &self.freqs
-    }
-
-    /// The constant term of each dim.
-    #[must_use]
-    pub fn constant(&self) -> &[f64] {
-        &self.constant
     }
 
     /// The curve as weighted rows (see
@@ -294,6 +279,17 @@ pub(crate) fn local_weight(j: usize, local: usize, x: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The module's example.
+    #[test]
+    fn one_global_sine() {
+        // One dim: 1 + 2 sin(3 tau + 0.5), one global curve, no local ones.
+        let curve =
+            Sine::from_params(1, 0, 1, Interval::new(0.0, 1.0), &[3.0, 1.0, 2.0, 0.5]).unwrap();
+        let mut out = [0.0];
+        curve.sample_unchecked(0.25, &mut out);
+        assert!((out[0] - (1.0 + 2.0 * (0.75f64 + 0.5).sin())).abs() < 1e-12);
+    }
 
     #[test]
     fn params_round_trip_and_sampling_matches_the_formula() {

@@ -22,13 +22,14 @@
 //!
 //! ```
 //! use motionenc_core::curve::{Curve, Encoding};
-//! use motionenc_core::fit::fit_piecewise;
+//! use motionenc_core::fit::{fit_piecewise, Ends};
 //!
 //! // 100 frames at 30 fps of a 2-dim trajectory.
 //! let times: Vec<f64> = (0..100).map(|i| i as f64 / 30.0).collect();
 //! let z: Vec<f64> = times.iter().flat_map(|t| [(3.0 * t).sin(), (5.0 * t).cos()]).collect();
-//! let curve = fit_piecewise(Encoding::DEFAULT_SINE, &times, &z, 2, 30).unwrap();
-//! assert_eq!(curve.windows().len(), 4); // 0..=29, 29..=58, 58..=87, 87..=99
+//! let curve = fit_piecewise(Encoding::DEFAULT_SINE, &times, &z, 2, 30, Ends::Pinned).unwrap();
+//! assert_eq!(curve.window_count(), 4); // 0..=29, 29..=58, 58..=87, 87..=99
+//! assert!(curve.mse(&times, &z, 2) < 1e-12);
 //! let mut out = [0.0; 2];
 //! curve.sample_unchecked(1.0, &mut out);
 //! assert!((out[0] - 3f64.sin()).abs() < 1e-6 && (out[1] - 5f64.cos()).abs() < 1e-6);
@@ -52,7 +53,7 @@ use crate::curve::{
 };
 
 /// Frames per window unless told otherwise (the paper's setting).
-pub const DEFAULT_WINDOW: usize = 30;
+pub(crate) const DEFAULT_WINDOW: usize = 30;
 
 /// Whether a window's curve must pass through its first and last samples.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -147,20 +148,10 @@ pub(crate) fn fit_window_with(
 /// Fits a trajectory (`z`: `times.len()` frames of `dims` values, row-major) window by
 /// window into a continuous piecewise curve; windows have `window` frames and share their
 /// boundary frame; the last may be shorter. Long inputs are fitted in parallel (rayon); the
-/// result does not depend on the number of threads.
+/// result does not depend on the number of threads. [`Ends::Pinned`] makes the curve
+/// continuous; [`Ends::Free`] gives the best fit of every window, at the price of jumps at the
+/// boundaries for sines.
 pub fn fit_piecewise(
-    encoding: Encoding,
-    times: &[f64],
-    z: &[f64],
-    dims: usize,
-    window: usize,
-) -> Result<Piecewise, FitError> {
-    fit_piecewise_with(encoding, times, z, dims, window, Ends::Pinned)
-}
-
-/// [`fit_piecewise`] with the given treatment of window ends ([`Ends::Free`] gives the best
-/// fit of every window, at the price of jumps at the boundaries for sines).
-pub fn fit_piecewise_with(
     encoding: Encoding,
     times: &[f64],
     z: &[f64],
@@ -194,7 +185,7 @@ pub fn fit_piecewise_with(
 /// The frame ranges of the windows of a clip of `frames` frames: `window` frames each,
 /// neighbours sharing their boundary frame, the last one possibly shorter (at least 2).
 #[must_use]
-pub fn window_ranges(frames: usize, window: usize) -> Vec<Range<usize>> {
+pub(crate) fn window_ranges(frames: usize, window: usize) -> Vec<Range<usize>> {
     let step = window.max(2) - 1;
     (0..frames.saturating_sub(1))
         .step_by(step)
@@ -204,7 +195,7 @@ pub fn window_ranges(frames: usize, window: usize) -> Vec<Range<usize>> {
 
 /// Mean squared error of `curve` at the samples (`z`: `times.len()` frames of `dims`).
 #[must_use]
-pub fn mse(curve: &impl Curve, times: &[f64], z: &[f64], dims: usize) -> f64 {
+pub(crate) fn mse(curve: &impl Curve, times: &[f64], z: &[f64], dims: usize) -> f64 {
     let mut out = vec![0.0; dims];
     let mut sum = 0.0;
     for (t, row) in times.iter().zip(z.chunks_exact(dims)) {
@@ -218,23 +209,26 @@ pub fn mse(curve: &impl Curve, times: &[f64], z: &[f64], dims: usize) -> f64 {
     sum / z.len().max(1) as f64
 }
 
-/// Mean over windows of each window's MSE at its own samples (the Python reference's
-/// figure; boundary frames count in both windows that share them).
-#[must_use]
-pub fn mean_window_mse(
-    curve: &Piecewise,
-    times: &[f64],
-    z: &[f64],
-    dims: usize,
-    window: usize,
-) -> f64 {
-    let ranges = window_ranges(times.len(), window);
-    let total: f64 = ranges
-        .iter()
-        .zip(curve.windows())
-        .map(|(r, w)| mse(w, &times[r.clone()], &z[r.start * dims..r.end * dims], dims))
-        .sum();
-    total / ranges.len().max(1) as f64
+impl Piecewise {
+    /// Mean squared error of the curve at the samples (`z`: `times.len()` frames of `dims`).
+    #[must_use]
+    pub fn mse(&self, times: &[f64], z: &[f64], dims: usize) -> f64 {
+        mse(self, times, z, dims)
+    }
+
+    /// Mean over windows of each window's MSE at its own samples, for a curve fitted with
+    /// windows of `window` frames (the Python reference's figure; boundary frames count in
+    /// both windows that share them).
+    #[must_use]
+    pub fn mean_window_mse(&self, times: &[f64], z: &[f64], dims: usize, window: usize) -> f64 {
+        let ranges = window_ranges(times.len(), window);
+        let total: f64 = ranges
+            .iter()
+            .zip(self.windows())
+            .map(|(r, w)| mse(w, &times[r.clone()], &z[r.start * dims..r.end * dims], dims))
+            .sum();
+        total / ranges.len().max(1) as f64
+    }
 }
 
 /// Checks a trajectory: shape, finite values, strictly increasing finite times.
@@ -347,7 +341,8 @@ fn fit_checked(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::curve::{Bezier, Sine, TimeInverse};
+    use crate::curve::bezier::TimeInverse;
+    use crate::curve::{Bezier, Sine};
 
     fn frames(n: usize, fps: f64) -> Vec<f64> {
         (0..n).map(|i| i as f64 / fps).collect()
@@ -440,7 +435,7 @@ mod tests {
             Encoding::DEFAULT_BEZIER,
             Encoding::Lerp,
         ] {
-            let curve = fit_piecewise(encoding, &times, &z, dims, 30).unwrap();
+            let curve = fit_piecewise(encoding, &times, &z, dims, 30, Ends::Pinned).unwrap();
             assert_eq!(curve.windows().len(), 3, "0..30, 29..59, 58..70");
             assert_eq!(
                 curve.windows()[2].domain(),
@@ -453,7 +448,7 @@ mod tests {
                     assert!((out[d] - z[frame * dims + d]).abs() < 1e-9, "{encoding:?}");
                 }
             }
-            let error = mean_window_mse(&curve, &times, &z, dims, 30);
+            let error = curve.mean_window_mse(&times, &z, dims, 30);
             let limit = if encoding == Encoding::Lerp {
                 1.0
             } else {
@@ -524,7 +519,9 @@ mod tests {
                 .num_threads(threads)
                 .build()
                 .unwrap()
-                .install(|| fit_piecewise(Encoding::DEFAULT_SINE, &times, &z, 2, 30).unwrap())
+                .install(|| {
+                    fit_piecewise(Encoding::DEFAULT_SINE, &times, &z, 2, 30, Ends::Pinned).unwrap()
+                })
         };
         let one = fit_on(1);
         assert!(one.windows().len() >= 8, "long enough to run in parallel");
@@ -542,11 +539,18 @@ mod tests {
     fn rejects_bad_input() {
         let t = [0.0, 1.0, 1.0];
         assert!(matches!(
-            fit_piecewise(Encoding::Lerp, &t, &[0.0; 3], 1, 30),
+            fit_piecewise(Encoding::Lerp, &t, &[0.0; 3], 1, 30, Ends::Pinned),
             Err(FitError::NotIncreasing { index: 2, .. })
         ));
         assert!(matches!(
-            fit_piecewise(Encoding::Lerp, &[0.0, 1.0], &[0.0, f64::NAN], 1, 30),
+            fit_piecewise(
+                Encoding::Lerp,
+                &[0.0, 1.0],
+                &[0.0, f64::NAN],
+                1,
+                30,
+                Ends::Pinned
+            ),
             Err(FitError::NotFinite {
                 frame: 1,
                 dim: 0,
@@ -554,11 +558,11 @@ mod tests {
             })
         ));
         assert!(matches!(
-            fit_piecewise(Encoding::Lerp, &[0.0, 1.0], &[0.0; 3], 2, 30),
+            fit_piecewise(Encoding::Lerp, &[0.0, 1.0], &[0.0; 3], 2, 30, Ends::Pinned),
             Err(FitError::Shape { .. })
         ));
         assert!(matches!(
-            fit_piecewise(Encoding::Lerp, &[0.0], &[0.0], 1, 30),
+            fit_piecewise(Encoding::Lerp, &[0.0], &[0.0], 1, 30, Ends::Pinned),
             Err(FitError::TooFewFrames { .. })
         ));
     }

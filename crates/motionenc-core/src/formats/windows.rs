@@ -57,9 +57,8 @@ pub struct FitSettings {
     pub inversion: TimeInversion,
 }
 
-/// How a time-channel Bezier curve is inverted when sampled: the file's own copy of
-/// [`curve::Inversion`](crate::curve::Inversion), so the wire format does not follow
-/// changes to the curve types.
+/// How a time-channel Bezier curve is inverted when sampled: the file's own copy of the
+/// curve's setting, so the wire format does not follow changes to the curve types.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub enum TimeInversion {
     /// Newton's method with a bisection fallback (exact).
@@ -206,7 +205,7 @@ impl WindowFile {
     }
 
     /// Appends the next window: its domain and its curve's parameters (as
-    /// [`WindowCurve::params`](crate::curve::WindowCurve::params) gives them), stored rounded
+    /// `docs/mcurve.md` lays them out, [`Encoding::param_count`] of them), stored rounded
     /// to `precision`, without the first sample when the previous window ends with it (Lerp
     /// and Bezier windows after the first).
     pub fn push_window(
@@ -227,8 +226,7 @@ impl WindowFile {
         Ok(())
     }
 
-    /// The curve parameters of window `k` (the layout of
-    /// [`WindowCurve::params`](crate::curve::WindowCurve::params)), its shared first sample
+    /// The curve parameters of window `k` (the layout of `docs/mcurve.md`), its shared first sample
     /// restored from the previous window.
     ///
     /// # Panics

@@ -126,8 +126,8 @@ pub struct DecodeScratch {
     h2: Vec<f32>,
 }
 
-/// The rows of a latent curve `z(t) = sum_j w_j(t) c_j` (see
-/// [`WindowCurve::rows`](crate::curve::WindowCurve::rows)) through the decoder's parts that
+/// The rows of a latent curve `z(t) = sum_j w_j(t) c_j` (a window curve's weights times its
+/// rows) through the decoder's parts that
 /// are linear in the code, computed once per curve: the first layer's product `c_j W_dec1`
 /// and the linear path's `c_j B`. A pose on the curve then costs the weighted sums of these
 /// rows and the decoder's later layers ([`PoseModel::decode_rows_into`]), not the first

@@ -11,7 +11,7 @@
 //! smooth).
 //!
 //! ```
-//! # use motionenc_core::{Clip, Joint, Skeleton, Timeline, Channel, model::BodyLayout, rotation::Axis, fk};
+//! # use motionenc_core::{Clip, Joint, Skeleton, Timeline, Channel, model::BodyLayout, Axis, fk};
 //! # use glam::{DQuat, DVec3};
 //! # let ch = vec![Channel::Xposition, Channel::Yposition, Channel::Zposition,
 //! #              Channel::Zrotation, Channel::Xrotation, Channel::Yrotation];
@@ -26,7 +26,7 @@
 //! let layout = BodyLayout::for_clips(&[&clip], Axis::Y).unwrap();
 //! let (global, body) = layout.split_clip(&clip);
 //! let back = layout.compose_clip(&global, &body, clip.skeleton(), clip.timeline().clone()).unwrap();
-//! let (mean, _) = fk::position_error(&fk::clip_world_positions(&clip), &fk::clip_world_positions(&back));
+//! let (mean, _) = fk::position_error(&clip.world_positions(), &back.world_positions());
 //! assert!(mean < 1e-9);
 //! ```
 

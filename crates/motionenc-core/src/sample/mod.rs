@@ -37,7 +37,6 @@ use crate::timeline::Timeline;
 
 #[cfg(feature = "encode")]
 pub(crate) use tracks::{reference_rotation, At, Controls, RotationCurve, TranslationCurve};
-pub use windows::curves;
 #[cfg(feature = "encode")]
 pub(crate) use windows::with_inversion;
 

@@ -18,8 +18,15 @@ use crate::formats::windows::{Space, TimeInversion, WindowFile};
 use crate::model::{DecodeScratch, DecoderRows, PoseModel, GLOBAL_DIMS};
 use crate::timeline::Timeline;
 
-/// The file's curves, rebuilt window by window and set to sample as the file says.
-pub fn curves(file: &WindowFile) -> Result<Piecewise, SamplerError> {
+impl WindowFile {
+    /// The file's curves, rebuilt window by window and set to sample as the file says.
+    pub fn curves(&self) -> Result<Piecewise, SamplerError> {
+        curves(self)
+    }
+}
+
+/// [`WindowFile::curves`].
+pub(crate) fn curves(file: &WindowFile) -> Result<Piecewise, SamplerError> {
     let windows = (0..file.windows.len())
         .map(|window| {
             let domain = file.windows[window].domain;

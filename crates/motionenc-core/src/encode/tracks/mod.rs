@@ -46,7 +46,7 @@ pub struct Bound {
     /// Distance of the virtual vertices from each joint, in centimetres.
     pub shell_cm: f64,
     /// Centimetres per file unit; `None` guesses it from the skeleton's size
-    /// ([`cm_per_unit`]).
+    /// ([`Skeleton::cm_per_unit`](crate::Skeleton::cm_per_unit)).
     pub cm_per_unit: Option<f64>,
 }
 
@@ -62,7 +62,7 @@ impl Bound {
 
 impl Bound {
     /// Centimetres per unit of `skeleton`'s clips: the bound's own, or guessed from the
-    /// skeleton's size ([`cm_per_unit`]).
+    /// skeleton's size ([`Skeleton::cm_per_unit`](crate::Skeleton::cm_per_unit)).
     #[must_use]
     pub fn cm_per_unit_of(&self, skeleton: &crate::skeleton::Skeleton) -> f64 {
         self.cm_per_unit.unwrap_or_else(|| cm_per_unit(skeleton))

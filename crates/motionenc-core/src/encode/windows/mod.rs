@@ -30,7 +30,7 @@ use thiserror::Error;
 use crate::clip::Clip;
 use crate::curve::{Curve, Encoding, Piecewise};
 use crate::features::FeatureLayout;
-use crate::fit::{fit_piecewise, FitError};
+use crate::fit::{fit_piecewise, Ends, FitError};
 use crate::formats::mcurve::{self, McurveError};
 use crate::formats::windows::{self, FitSettings, Precision, Space, TimeInversion, WindowFile};
 use crate::model::{PoseModel, SkeletonMismatch, GLOBAL_DIMS};
@@ -57,7 +57,7 @@ pub struct EncodeOptions {
 impl EncodeOptions {
     /// The default encoding (see `Default`).
     pub const DEFAULT_ENCODING: Encoding = Encoding::DEFAULT_BEZIER;
-    /// The paper's window, as the fitter has it ([`crate::fit::DEFAULT_WINDOW`]).
+    /// The paper's window, 30 frames (the fitter's default too).
     pub const DEFAULT_WINDOW_FRAMES: u32 = crate::fit::DEFAULT_WINDOW as u32;
 }
 
@@ -123,6 +123,7 @@ fn fit(clip: &Clip, options: &EncodeOptions) -> Result<(FeatureLayout, Piecewise
         &z,
         layout.dims(),
         options.window_frames as usize,
+        Ends::Pinned,
     )?;
     Ok((layout, curves))
 }
@@ -155,7 +156,7 @@ fn store(
 }
 
 /// Encodes a clip and measures the result (on the clip decoded from the file's bytes, in
-/// centimetres by [`crate::units::cm_per_unit`]).
+/// centimetres by [`Skeleton::cm_per_unit`](crate::Skeleton::cm_per_unit)).
 pub fn encode(clip: &Clip, options: &EncodeOptions) -> Result<Encoded, EncodeError> {
     encode_and_measure(clip, options, None)
 }
@@ -185,6 +186,7 @@ pub(crate) fn encode_windows(
         &z,
         dims,
         options.window_frames as usize,
+        Ends::Pinned,
     )?;
     let space = Space::Latent {
         model: crate::model::id_of(model),

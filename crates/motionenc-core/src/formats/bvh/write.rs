@@ -170,9 +170,9 @@ impl AngleLayout {
                 let angle = (2.0 * along.atan2(q.w)).to_degrees();
                 [unwrap_near(angle, previous[0]), 0.0, 0.0]
             }
-            AngleLayout::Euler(order, 3) => order.from_quat_near(q, previous),
+            AngleLayout::Euler(order, 3) => order.angles_near(q, previous),
             AngleLayout::Euler(order, _) => {
-                let [a, b, _] = order.from_quat_near(q, [previous[0], previous[1], 0.0]);
+                let [a, b, _] = order.angles_near(q, [previous[0], previous[1], 0.0]);
                 [a, b, 0.0]
             }
         }

@@ -35,7 +35,7 @@
 //! 0 is the clip's first frame. The document is built with `gltf-json`'s types and written as
 //! `.glb` ([`Export::to_glb`]) or `.gltf` + external `.bin` ([`Export::to_gltf`]).
 //!
-//! Units: glTF is in metres. [`metres_per_unit`](crate::units::metres_per_unit) guesses the file's unit from the height of
+//! Units: glTF is in metres. [`Skeleton::metres_per_unit`](crate::Skeleton::metres_per_unit) guesses the file's unit from the height of
 //! the rest skeleton, as every other part of the library does; pass [`ExportOptions::scale`]
 //! to override it.
 //!

@@ -52,7 +52,8 @@ pub enum MeshKind {
 /// How to export a clip.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ExportOptions {
-    /// Metres per file unit; `None` guesses it with [`metres_per_unit`].
+    /// Metres per file unit; `None` guesses it with
+    /// [`Skeleton::metres_per_unit`](crate::Skeleton::metres_per_unit).
     pub scale: Option<f64>,
     /// Geometry to add.
     pub mesh: MeshKind,

@@ -26,7 +26,7 @@ use thiserror::Error;
 use super::Scores;
 use crate::clip::Clip;
 use crate::curve::{Curve, Encoding};
-use crate::fit::{fit_piecewise, FitError};
+use crate::fit::{fit_piecewise, Ends, FitError};
 use crate::model::{choose_method, inbetween, InbetweenError, Method, PoseModel, SkeletonMismatch};
 
 /// The generation row of the method `motionenc inbetween` picks by default, after
@@ -436,7 +436,7 @@ fn fit_and_sample(
 ) -> Result<Vec<f32>, FitError> {
     let n = times.len();
     let z64: Vec<f64> = z.iter().map(|&v| f64::from(v)).collect();
-    let curve = fit_piecewise(encoding, times, &z64, l, n)?;
+    let curve = fit_piecewise(encoding, times, &z64, l, n, Ends::Pinned)?;
     let mut out = Vec::with_capacity(n * l);
     let mut row = vec![0.0; l];
     for &t in times {
