@@ -234,7 +234,7 @@ fn every_command_reads_the_same_times_files() {
         assert!(result.0, "{args:?}: {}", result.2);
     }
     assert_eq!(info_json(&curves)["frames"].as_u64(), Some(frames as u64));
-    let encoded_times = motionenc_core::formats::mcurve::read(&curves).unwrap();
+    let encoded_times = motionenc_core::Mcurve::read(&curves).unwrap();
     for (got, want) in encoded_times.timeline().times().iter().zip(&times) {
         assert!((got - want).abs() < 1e-9, "{got} vs {want}");
     }

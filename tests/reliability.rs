@@ -825,13 +825,13 @@ fn deep_nesting_costs_memory_in_proportion_to_the_file() {
     assert!(is_complete_bvh(&std::fs::read(&out).unwrap()));
 }
 
-/// `.mcurve` bytes without the checks of `mcurve::to_bytes` (which refuses what these tests
+/// `.mcurve` bytes without the checks of `Mcurve::to_bytes` (which refuses what these tests
 /// need to write): header with a correct length and checksum, then `payload` (a version-2
 /// payload: the kind tag, then the record).
 fn mcurve_bytes(payload: &[u8]) -> Vec<u8> {
-    use motionenc_core::formats::mcurve::{FORMAT_VERSION, MAGIC};
-    let mut bytes = MAGIC.to_vec();
-    bytes.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+    use motionenc_core::Mcurve;
+    let mut bytes = Mcurve::MAGIC.to_vec();
+    bytes.extend_from_slice(&Mcurve::FORMAT_VERSION.to_le_bytes());
     bytes.extend_from_slice(&u32::try_from(payload.len()).unwrap().to_le_bytes());
     bytes.extend_from_slice(&crc32fast::hash(payload).to_le_bytes());
     bytes.extend_from_slice(payload);
@@ -840,7 +840,7 @@ fn mcurve_bytes(payload: &[u8]) -> Vec<u8> {
 
 #[test]
 fn mcurve_claims_cost_no_memory() {
-    use motionenc_core::formats::mcurve;
+    use motionenc_core::Mcurve;
     use motionenc_core::Timeline;
     let dir = tempfile::tempdir().unwrap();
     let clip = dir.path().join("clip.bvh");
@@ -856,7 +856,7 @@ fn mcurve_claims_cost_no_memory() {
     ]);
     assert!(outcome.ok(), "{outcome:?}");
     let bytes = std::fs::read(&real).unwrap();
-    let file = mcurve::from_bytes(&bytes).unwrap().into_windows().unwrap();
+    let file = Mcurve::from_bytes(&bytes).unwrap().into_windows().unwrap();
     // The version-2 payload of a windows file: tag 0 (Windows), then the record.
     let windows_payload = |file: &motionenc_core::formats::windows::WindowFile| {
         let mut payload = vec![0];
@@ -976,16 +976,14 @@ fn small_track_file(dir: &Path) -> (PathBuf, Vec<u8>) {
 /// What reading `bytes` gives, a panic turned into `Err` with its message; an accepted file
 /// must also write back to bytes that read the same, and decode without panicking (at its own
 /// frames, or 2 s of them at 16 fps for a long one).
-fn read_without_panic(
-    bytes: &[u8],
-) -> Result<Result<(), motionenc_core::formats::mcurve::McurveError>, String> {
-    use motionenc_core::formats::mcurve;
+fn read_without_panic(bytes: &[u8]) -> Result<Result<(), motionenc_core::McurveError>, String> {
+    use motionenc_core::Mcurve;
     use motionenc_core::Timeline;
     std::panic::catch_unwind(|| {
-        let file = mcurve::from_bytes(bytes)?;
-        if let Ok(written) = mcurve::to_bytes(&file) {
-            let again = mcurve::from_bytes(&written).expect("a written file reads back");
-            assert_eq!(mcurve::to_bytes(&again).ok(), Some(written));
+        let file = Mcurve::from_bytes(bytes)?;
+        if let Ok(written) = file.to_bytes() {
+            let again = Mcurve::from_bytes(&written).expect("a written file reads back");
+            assert_eq!(again.to_bytes().ok(), Some(written));
         }
         let timeline = if file.timeline().len() <= 64 {
             file.timeline().clone()
@@ -1009,19 +1007,19 @@ fn read_without_panic(
 
 #[test]
 fn every_cut_and_every_flipped_byte_of_a_real_track_file_is_an_error() {
-    use motionenc_core::formats::mcurve::{self, Mcurve, McurveError, FORMAT_VERSION, HEADER_LEN};
+    use motionenc_core::{Mcurve, McurveError};
     let dir = tempfile::tempdir().unwrap();
     let (curves, bytes) = small_track_file(dir.path());
     assert!(
-        matches!(mcurve::from_bytes(&bytes), Ok(Mcurve::Tracks(_))),
+        matches!(Mcurve::from_bytes(&bytes), Ok(Mcurve::Tracks(_))),
         "the default encoding writes tracks"
     );
-    assert_eq!(bytes[8..12], FORMAT_VERSION.to_le_bytes());
+    assert_eq!(bytes[8..12], Mcurve::FORMAT_VERSION.to_le_bytes());
     eprintln!("{}: {} bytes", curves.display(), bytes.len());
 
     // As stored: the header and the checksum catch every cut and every flipped byte.
     for len in 0..bytes.len() {
-        match mcurve::from_bytes(&bytes[..len]) {
+        match Mcurve::from_bytes(&bytes[..len]) {
             Err(McurveError::Empty) => assert_eq!(len, 0),
             Err(McurveError::Truncated { got, .. }) => assert_eq!(got, len as u64),
             other => panic!("{len} bytes: {other:?}"),
@@ -1031,7 +1029,7 @@ fn every_cut_and_every_flipped_byte_of_a_real_track_file_is_an_error() {
         for mask in [0x01, 0x10, 0xff] {
             let mut bad = bytes.clone();
             bad[i] ^= mask;
-            let e = mcurve::from_bytes(&bad).unwrap_err();
+            let e = Mcurve::from_bytes(&bad).unwrap_err();
             let fitting = match i {
                 0..8 => matches!(e, McurveError::NotMcurve { .. }),
                 8..12 => matches!(e, McurveError::UnsupportedVersion { .. }),
@@ -1048,7 +1046,7 @@ fn every_cut_and_every_flipped_byte_of_a_real_track_file_is_an_error() {
     // Past the checksum (length and CRC-32 recomputed, as the fuzz target does): every cut of
     // the payload is an error, and every flipped bit an error or a file that reads, writes
     // and decodes, never a panic.
-    let payload = &bytes[HEADER_LEN..];
+    let payload = &bytes[Mcurve::HEADER_LEN..];
     for len in 0..payload.len() {
         let outcome = read_without_panic(&mcurve_bytes(&payload[..len]));
         assert!(
@@ -1098,10 +1096,10 @@ fn every_cut_and_every_flipped_byte_of_a_real_track_file_is_an_error() {
 /// A track file whose timeline claims `frames` frames: the payload of `bytes` (a real track
 /// file) with its timeline replaced.
 fn track_file_claiming(bytes: &[u8], frames: usize) -> Vec<u8> {
-    use motionenc_core::formats::mcurve::HEADER_LEN;
+    use motionenc_core::Mcurve;
     use motionenc_core::Timeline;
     // Payload: tag 1 (Tracks), the deflated skeleton (bytes), the timeline, the bits.
-    let payload = &bytes[HEADER_LEN..];
+    let payload = &bytes[Mcurve::HEADER_LEN..];
     assert_eq!(payload[0], 1, "a track file");
     let (skeleton, rest): (Vec<u8>, &[u8]) = postcard::take_from_bytes(&payload[1..]).unwrap();
     let (timeline, bits): (Timeline, &[u8]) = postcard::take_from_bytes(rest).unwrap();
@@ -1120,7 +1118,6 @@ fn track_file_claiming(bytes: &[u8], frames: usize) -> Vec<u8> {
 /// A one-joint track file whose rotation is stored as one sample per frame: the shape whose
 /// size follows the timeline.
 fn per_frame_track_file() -> Vec<u8> {
-    use motionenc_core::formats::mcurve;
     use motionenc_core::formats::tracks::{
         Basis, Body, JointTracks, RotationTrack, TrackFile, TranslationTrack,
     };
@@ -1150,7 +1147,7 @@ fn per_frame_track_file() -> Vec<u8> {
         }],
     )
     .unwrap();
-    mcurve::to_bytes(&file).unwrap()
+    file.to_bytes().unwrap()
 }
 
 #[test]

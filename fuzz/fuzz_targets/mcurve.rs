@@ -3,7 +3,7 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use motionenc_core::formats::mcurve;
+use motionenc_core::Mcurve;
 use motionenc_core::timeline::Timeline;
 use motionenc_core::Sampler;
 
@@ -13,7 +13,7 @@ const HEADER_LEN: usize = 20;
 fuzz_target!(|data: &[u8]| {
     // As given, for the header checks; then with the length and checksum made to match, so
     // mutated payloads reach the decoder instead of stopping at the CRC.
-    let _ = mcurve::from_bytes(data);
+    let _ = Mcurve::from_bytes(data);
     if data.len() < HEADER_LEN {
         return;
     }
@@ -21,13 +21,13 @@ fuzz_target!(|data: &[u8]| {
     let payload = &data[HEADER_LEN..];
     fixed[12..16].copy_from_slice(&(payload.len() as u32).to_le_bytes());
     fixed[16..20].copy_from_slice(&crc32fast::hash(payload).to_le_bytes());
-    let Ok(file) = mcurve::from_bytes(&fixed) else {
+    let Ok(file) = Mcurve::from_bytes(&fixed) else {
         return;
     };
     // Compared as bytes: parameters may be NaN, which `==` on the file would not match.
-    if let Ok(bytes) = mcurve::to_bytes(&file) {
-        let again = mcurve::from_bytes(&bytes).expect("written file reads back");
-        assert_eq!(mcurve::to_bytes(&again).ok(), Some(bytes));
+    if let Ok(bytes) = file.to_bytes() {
+        let again = Mcurve::from_bytes(&bytes).expect("written file reads back");
+        assert_eq!(again.to_bytes().ok(), Some(bytes));
     }
     let (start, end) = file.timeline().span();
     if let Ok(times) = Timeline::at_rate(start, (end - start).min(2.0), 16.0) {

@@ -6,7 +6,8 @@
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use motionenc_core::encode::windows::{self, EncodeOptions};
-use motionenc_core::formats::{bvh, mcurve};
+use motionenc_core::formats::bvh;
+use motionenc_core::Mcurve;
 use motionenc_core::{Sampler, Timeline};
 
 fn clip() -> motionenc_core::Clip {
@@ -27,7 +28,7 @@ fn bench(c: &mut Criterion) {
     });
     let encoded = windows::encode(&clip, &options).expect("encodes");
     group.bench_function("read .mcurve", |b| {
-        b.iter(|| mcurve::from_bytes(&encoded.bytes).expect("reads"));
+        b.iter(|| Mcurve::from_bytes(&encoded.bytes).expect("reads"));
     });
     let (start, _) = clip.timeline().span();
     let at_120 = Timeline::at_rate(start, clip.timeline().duration(), 120.0).expect("a rate");

@@ -33,13 +33,13 @@
 //! |---|---|---|
 //! | **an engine** | | |
 //! | open any `.mcurve` file, sample a pose at any time or a whole timeline | [`Sampler`] (`open`, `from_bytes`, `with_model`), [`LocalPose`] | always (latent files: `model`) |
-//! | what a file holds: tracks or windows | [`mcurve::read`], [`Mcurve`], [`TrackFile`], [`WindowFile`] | always |
+//! | what a file holds: tracks or windows | [`Mcurve::read`], [`Mcurve`], [`TrackFile`], [`WindowFile`] | always |
 //! | the motion model: joints, timestamps, poses, curves | [`Skeleton`], [`Timeline`], [`Clip`], [`Axis`], [`fk`], [`curve`] | always |
 //! | **a tool**, in the order a clip passes | | |
 //! | read a clip: BVH, glTF, FBX, AMASS/SMPL `.npz` | `formats::read_clip`; `formats::{bvh, gltf, fbx, npz, smpl}` | `bvh`, `gltf`, `fbx`, `npz` |
 //! | encode it as `motionenc encode` does, with one report | `encode::encode` (`EncodeSpec`, `Report`) | `encode` |
 //! | the two encoders: error-bounded tracks, the paper's fixed-shape windows | `encode::tracks`, `encode::windows` (fitting: `fit`) | `encode` |
-//! | write the file | [`mcurve::to_bytes`] (the bodies: [`formats::tracks`], [`formats::windows`]) | always |
+//! | write the file | [`Mcurve::to_bytes`], [`TrackFile::to_bytes`], [`WindowFile::to_bytes`] (the bodies: [`formats::tracks`], [`formats::windows`]) | always |
 //! | measure what an encoding cost | `metric` | `encode` |
 //! | pose VAE, curve generators, in-betweening, the paper's evaluation | `model` | `model` |
 //! | write a clip out: BVH, glTF (onto a character too), `.npz` | `formats::bvh`, `formats::gltf`, `formats::npz` | `bvh`, `gltf`, `npz` |
@@ -75,7 +75,7 @@ pub mod timeline;
 mod units;
 
 pub use clip::{Clip, Pose};
-pub use formats::mcurve::{self, Mcurve, McurveError, McurveFileError};
+pub use formats::mcurve::{Mcurve, McurveError, McurveFileError};
 pub use formats::tracks::TrackFile;
 pub use formats::windows::WindowFile;
 pub use rotation::Axis;

@@ -5,7 +5,7 @@
 use motionenc_core::encode::tracks::Bound;
 use motionenc_core::formats::bvh;
 use motionenc_core::metric::ShellReference;
-use motionenc_core::{mcurve, Mcurve, Sampler};
+use motionenc_core::{Mcurve, Sampler};
 
 #[test]
 fn the_bundled_file_samples_the_walk_within_the_default_bound() {
@@ -13,7 +13,7 @@ fn the_bundled_file_samples_the_walk_within_the_default_bound() {
     let original = bvh::read(data.join("m21-walk.bvh")).unwrap();
     let path = data.join("m21-walk.mcurve");
     assert!(
-        matches!(mcurve::read(&path).unwrap(), Mcurve::Tracks(_)),
+        matches!(Mcurve::read(&path).unwrap(), Mcurve::Tracks(_)),
         "m21-walk.mcurve holds windows, not error-bounded tracks"
     );
     let sampler = Sampler::open(&path).unwrap();

@@ -6,8 +6,9 @@
 use std::path::PathBuf;
 
 use motionenc_core::formats::npz::AmassMotion;
-use motionenc_core::formats::{bvh, mcurve, npy};
+use motionenc_core::formats::{bvh, npy};
 use motionenc_core::timeline::Timeline;
+use motionenc_core::Mcurve;
 
 /// Every file of the corpus and regression folders of `target`.
 fn inputs(target: &str) -> Vec<PathBuf> {
@@ -66,7 +67,7 @@ fn npz_corpus_never_panics() {
 fn mcurve_corpus_never_panics() {
     replay("mcurve", |data| {
         // As the fuzz target does: as given, then with the header's length and CRC repaired.
-        let _ = mcurve::from_bytes(data);
+        let _ = Mcurve::from_bytes(data);
         if data.len() < 20 {
             return;
         }
@@ -74,10 +75,10 @@ fn mcurve_corpus_never_panics() {
         let payload = &data[20..];
         fixed[12..16].copy_from_slice(&(payload.len() as u32).to_le_bytes());
         fixed[16..20].copy_from_slice(&crc32fast::hash(payload).to_le_bytes());
-        if let Ok(file) = mcurve::from_bytes(&fixed) {
-            if let Ok(bytes) = mcurve::to_bytes(&file) {
-                let again = mcurve::from_bytes(&bytes).expect("a written file reads back");
-                assert_eq!(mcurve::to_bytes(&again).ok(), Some(bytes));
+        if let Ok(file) = Mcurve::from_bytes(&fixed) {
+            if let Ok(bytes) = file.to_bytes() {
+                let again = Mcurve::from_bytes(&bytes).expect("a written file reads back");
+                assert_eq!(again.to_bytes().ok(), Some(bytes));
             }
             let (start, end) = file.timeline().span();
             if let Ok(times) = Timeline::at_rate(start, (end - start).min(2.0), 16.0) {

@@ -6,7 +6,7 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
-use motionenc_core::{mcurve, LocalPose, Mcurve, Sampler};
+use motionenc_core::{LocalPose, Mcurve, Sampler};
 
 /// The system allocator, counting the allocations and reallocations of each thread (so the
 /// test harness's own threads do not count).
@@ -67,7 +67,7 @@ fn allocations_of_sampling(sampler: &Sampler) -> (usize, f32) {
 fn sampling_allocates_nothing_after_the_first_pose() {
     let path = motionenc_testdata::workspace_root().join("examples/data/m21-walk.mcurve");
     assert!(
-        matches!(mcurve::read(&path).unwrap(), Mcurve::Tracks(_)),
+        matches!(Mcurve::read(&path).unwrap(), Mcurve::Tracks(_)),
         "m21-walk.mcurve holds windows, not tracks"
     );
     let (allocated, moved) = allocations_of_sampling(&Sampler::open(&path).unwrap());

@@ -9,7 +9,8 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context};
 use motionenc_core::curve::Curve;
 use motionenc_core::features::FeatureLayout;
-use motionenc_core::formats::{mcurve, windows};
+use motionenc_core::formats::windows;
+use motionenc_core::Mcurve;
 use motionenc_core::{Sampler, Timeline};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -167,9 +168,9 @@ pub fn run(args: PlotArgs) -> anyhow::Result<()> {
             args.output.display()
         ),
     };
-    let drawn = match mcurve::read(&args.input)? {
-        mcurve::Mcurve::Windows(file) => Drawn::windows(file, &args.input)?,
-        mcurve::Mcurve::Tracks(_) => Drawn::tracks(&args.input)?,
+    let drawn = match Mcurve::read(&args.input)? {
+        Mcurve::Windows(file) => Drawn::windows(file, &args.input)?,
+        Mcurve::Tracks(_) => Drawn::tracks(&args.input)?,
     };
     let dims = drawn.dims;
     if args.dims.is_empty() || args.dims.len() > MAX_DIMS {

@@ -1,39 +1,5 @@
-//! The `.mcurve` container: a clip stored as the curves fitted to it, with everything needed
-//! to sample poses back at any time. The byte layout is specified in `docs/mcurve.md`.
-//!
-//! A file is a fixed 20-byte header (magic, format version, payload length, CRC-32 of the
-//! payload) followed by its body encoded with postcard, whose wire format is stable and
-//! documented: error-bounded tracks ([`TrackFile`], `formats::tracks`) or fixed-shape windows
-//! ([`WindowFile`], `formats::windows`). Reading checks everything before anything is trusted:
-//! a claimed length is compared with the bytes really present before any allocation, the
-//! checksum before decoding, and the decoded model (skeleton, layout, timeline, windows,
-//! finite parameters) before it is returned. Writing is deterministic: the same file gives the same bytes.
-//!
-//! ```
-//! use motionenc_core::curve::{Encoding, Interval};
-//! use motionenc_core::formats::mcurve;
-//! use motionenc_core::formats::windows::{WindowFile, FitSettings, Precision, Space, TimeInversion};
-//! use motionenc_core::features::{FeatureLayout, StaticPose};
-//! use motionenc_core::{Joint, Skeleton, Timeline};
-//! use glam::{DQuat, DVec3};
-//!
-//! let root = Joint { name: "Hips".into(), parent: None, offset: DVec3::ZERO,
-//!                    channels: vec![], end_site: Some(DVec3::Y) };
-//! let skeleton = Skeleton::new(vec![root]).unwrap();
-//! let layout = FeatureLayout {
-//!     skeleton, rotation_joints: vec![], translation_joints: vec![], scale: 1.0,
-//!     static_pose: StaticPose { rotations: vec![DQuat::IDENTITY], translations: vec![DVec3::ZERO] },
-//! };
-//! let timeline = Timeline::uniform(0.0, 0.5, 3).unwrap();
-//! let mut file = WindowFile {
-//!     space: Space::Joint, layout, timeline, encoding: Encoding::Lerp,
-//!     fit: FitSettings { window_frames: 30, inversion: TimeInversion::Exact }, windows: vec![],
-//! };
-//! file.push_window(Interval { start: 0.0, end: 1.0 }, &[], Precision::F32).unwrap();
-//! let bytes = mcurve::to_bytes(&file).unwrap();
-//! assert_eq!(mcurve::from_bytes(&bytes).unwrap().into_windows(), Some(file));
-//! assert!(mcurve::from_bytes(&bytes[..bytes.len() - 1]).is_err());
-//! ```
+//! The `.mcurve` container (header, checksum, the kind of body); its bodies are
+//! `formats::tracks` and `formats::windows`, the byte layout `docs/mcurve.md`.
 
 use std::path::{Path, PathBuf};
 
@@ -46,18 +12,54 @@ use crate::formats::windows::WindowFile;
 use crate::skeleton::{Skeleton, SkeletonError};
 use crate::timeline::{Timeline, TimelineError};
 
-/// The first 8 bytes of every `.mcurve` file. The high first byte and the line feed catch
-/// files mangled by text-mode transfers (as PNG's signature does).
-pub const MAGIC: [u8; 8] = *b"\x89MCURVE\n";
-/// The format version this crate writes.
-pub const FORMAT_VERSION: u32 = 2;
+/// [`Mcurve::MAGIC`].
+pub(crate) const MAGIC: [u8; 8] = *b"\x89MCURVE\n";
+/// [`Mcurve::FORMAT_VERSION`].
+pub(crate) const FORMAT_VERSION: u32 = 2;
 /// The format versions this crate reads: 1 (fixed-shape windows only) and 2.
 pub(crate) const READ_VERSIONS: [u32; 2] = [1, 2];
-/// Bytes before the payload: magic, version, payload length, CRC-32.
-pub const HEADER_LEN: usize = 20;
+/// [`Mcurve::HEADER_LEN`].
+pub(crate) const HEADER_LEN: usize = 20;
 
-/// What a `.mcurve` file holds: fixed-shape windows (the paper's encodings) or error-bounded
-/// tracks (`encode --max-error`).
+/// A `.mcurve` file: a clip stored as the curves fitted to it, with everything needed
+/// to sample poses back at any time. The byte layout is specified in `docs/mcurve.md`.
+///
+/// A file is a fixed 20-byte header (magic, format version, payload length, CRC-32 of the
+/// payload) followed by its body encoded with postcard, whose wire format is stable and
+/// documented: error-bounded tracks ([`TrackFile`], `formats::tracks`) or fixed-shape windows
+/// ([`WindowFile`], `formats::windows`). Reading checks everything before anything is trusted:
+/// a claimed length is compared with the bytes really present before any allocation, the
+/// checksum before decoding, and the decoded model (skeleton, layout, timeline, windows,
+/// finite parameters) before it is returned. Writing is deterministic: the same file gives the same bytes.
+///
+/// ```
+/// use motionenc_core::curve::{Encoding, Interval};
+/// use motionenc_core::Mcurve;
+/// use motionenc_core::formats::windows::{WindowFile, FitSettings, Precision, Space, TimeInversion};
+/// use motionenc_core::features::{FeatureLayout, StaticPose};
+/// use motionenc_core::{Joint, Skeleton, Timeline};
+/// use glam::{DQuat, DVec3};
+///
+/// let root = Joint { name: "Hips".into(), parent: None, offset: DVec3::ZERO,
+///                    channels: vec![], end_site: Some(DVec3::Y) };
+/// let skeleton = Skeleton::new(vec![root]).unwrap();
+/// let layout = FeatureLayout {
+///     skeleton, rotation_joints: vec![], translation_joints: vec![], scale: 1.0,
+///     static_pose: StaticPose { rotations: vec![DQuat::IDENTITY], translations: vec![DVec3::ZERO] },
+/// };
+/// let timeline = Timeline::uniform(0.0, 0.5, 3).unwrap();
+/// let mut file = WindowFile {
+///     space: Space::Joint, layout, timeline, encoding: Encoding::Lerp,
+///     fit: FitSettings { window_frames: 30, inversion: TimeInversion::Exact }, windows: vec![],
+/// };
+/// file.push_window(Interval { start: 0.0, end: 1.0 }, &[], Precision::F32).unwrap();
+/// let bytes = file.to_bytes().unwrap();
+/// assert_eq!(Mcurve::from_bytes(&bytes).unwrap().into_windows(), Some(file));
+/// assert!(Mcurve::from_bytes(&bytes[..bytes.len() - 1]).is_err());
+/// ```
+///
+/// What a file holds: fixed-shape windows (the paper's encodings) or error-bounded tracks
+/// (what `motionenc encode` writes).
 #[derive(Clone, Debug, PartialEq)]
 pub enum Mcurve {
     Windows(WindowFile),
@@ -66,7 +68,7 @@ pub enum Mcurve {
 
 /// A borrowed [`Mcurve`], what [`to_bytes`] writes.
 #[derive(Clone, Copy, Debug)]
-pub enum McurveRef<'a> {
+pub(crate) enum McurveRef<'a> {
     Windows(&'a WindowFile),
     Tracks(&'a TrackFile),
 }
@@ -93,6 +95,29 @@ impl<'a> From<&'a Mcurve> for McurveRef<'a> {
 }
 
 impl Mcurve {
+    /// The first 8 bytes of every `.mcurve` file. The high first byte and the line feed catch
+    /// files mangled by text-mode transfers (as PNG's signature does).
+    pub const MAGIC: [u8; 8] = MAGIC;
+    /// The format version this crate writes (it reads versions 1 and 2).
+    pub const FORMAT_VERSION: u32 = FORMAT_VERSION;
+    /// Bytes before the payload: magic, version, payload length, CRC-32.
+    pub const HEADER_LEN: usize = HEADER_LEN;
+
+    /// Reads and validates a `.mcurve` file.
+    pub fn read(path: impl AsRef<Path>) -> Result<Mcurve, McurveFileError> {
+        read(path.as_ref())
+    }
+
+    /// Parses and validates a file's bytes (format version 1 or 2).
+    pub fn from_bytes(bytes: &[u8]) -> Result<Mcurve, McurveError> {
+        from_bytes(bytes)
+    }
+
+    /// The file's bytes (format version 2), validated first. Writing is deterministic.
+    pub fn to_bytes(&self) -> Result<Vec<u8>, McurveError> {
+        to_bytes(self)
+    }
+
     /// The skeleton the file animates.
     #[must_use]
     pub fn skeleton(&self) -> &Skeleton {
@@ -118,6 +143,20 @@ impl Mcurve {
             Mcurve::Windows(w) => Some(w),
             Mcurve::Tracks(_) => None,
         }
+    }
+}
+
+impl TrackFile {
+    /// The `.mcurve` file's bytes (format version 2), validated first.
+    pub fn to_bytes(&self) -> Result<Vec<u8>, McurveError> {
+        to_bytes(self)
+    }
+}
+
+impl WindowFile {
+    /// The `.mcurve` file's bytes (format version 2), validated first.
+    pub fn to_bytes(&self) -> Result<Vec<u8>, McurveError> {
+        to_bytes(self)
     }
 }
 
@@ -198,7 +237,7 @@ fn describe_start(start: &[u8]) -> String {
 }
 
 /// The file's bytes (format version 2): header then postcard payload. Validates first.
-pub fn to_bytes<'a>(file: impl Into<McurveRef<'a>>) -> Result<Vec<u8>, McurveError> {
+pub(crate) fn to_bytes<'a>(file: impl Into<McurveRef<'a>>) -> Result<Vec<u8>, McurveError> {
     let payload = match file.into() {
         McurveRef::Windows(w) => {
             w.validate()?;
@@ -229,7 +268,7 @@ fn le_u32(bytes: &[u8], at: usize) -> u32 {
 }
 
 /// Parses and validates a file's bytes (format version 1 or 2).
-pub fn from_bytes(bytes: &[u8]) -> Result<Mcurve, McurveError> {
+pub(crate) fn from_bytes(bytes: &[u8]) -> Result<Mcurve, McurveError> {
     if bytes.is_empty() {
         return Err(McurveError::Empty);
     }
@@ -306,7 +345,7 @@ pub(crate) fn validate_timeline(timeline: &Timeline) -> Result<Timeline, McurveE
 }
 
 /// Reads and validates a `.mcurve` file.
-pub fn read(path: &Path) -> Result<Mcurve, McurveFileError> {
+pub(crate) fn read(path: &Path) -> Result<Mcurve, McurveFileError> {
     let io = |source| McurveFileError::Io {
         path: path.to_owned(),
         source,

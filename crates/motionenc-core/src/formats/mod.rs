@@ -6,7 +6,7 @@ pub mod bvh;
 pub mod fbx;
 #[cfg(feature = "gltf")]
 pub mod gltf;
-pub mod mcurve;
+pub(crate) mod mcurve;
 #[cfg(any(feature = "gltf", feature = "fbx"))]
 // Writing onto a file's own nodes is glTF's only.
 #[cfg_attr(not(feature = "gltf"), allow(dead_code))]

@@ -1,7 +1,7 @@
 //! The windows body of a `.mcurve` file: fixed-shape windows of curves (the paper's
 //! encodings), each window's parameters stored in f32 or f16, neighbours sharing their
 //! boundary sample. The container around it (header, checksum, the kind of body) is
-//! [`mcurve`](super::mcurve); the wire order is specified in `docs/mcurve.md`.
+//! [`Mcurve`](crate::Mcurve); the wire order is specified in `docs/mcurve.md`.
 
 use std::ops::Range;
 

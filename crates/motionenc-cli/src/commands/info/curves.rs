@@ -4,9 +4,9 @@
 
 use std::path::Path;
 
-use motionenc_core::formats::mcurve;
 use motionenc_core::formats::tracks::TrackFile;
 use motionenc_core::formats::windows::{Space, TimeInversion, WindowFile};
+use motionenc_core::Mcurve;
 use motionenc_core::{Skeleton, Timeline};
 use serde::Serialize;
 
@@ -83,11 +83,11 @@ impl Kinds {
 }
 
 pub fn run(path: &Path, json: bool) -> anyhow::Result<()> {
-    let file = mcurve::read(path)?;
+    let file = Mcurve::read(path)?;
     let file_size = std::fs::metadata(path)?.len();
     let mut info = match &file {
-        mcurve::Mcurve::Windows(windows) => describe(windows, path, file_size),
-        mcurve::Mcurve::Tracks(tracks) => describe_tracks(tracks, path, file_size),
+        Mcurve::Windows(windows) => describe(windows, path, file_size),
+        Mcurve::Tracks(tracks) => describe_tracks(tracks, path, file_size),
     };
     // The version the file was written in (it read, so its header is whole).
     let mut header = [0u8; 12];
@@ -178,7 +178,7 @@ fn common(
     CurveInfo {
         file: path.display().to_string(),
         file_size,
-        format_version: mcurve::FORMAT_VERSION,
+        format_version: Mcurve::FORMAT_VERSION,
         space,
         encoding,
         frames: timeline.len(),
