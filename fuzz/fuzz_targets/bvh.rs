@@ -8,6 +8,6 @@ use motionenc_core::formats::bvh;
 fuzz_target!(|data: &[u8]| {
     if let Ok(clip) = bvh::parse(data, None) {
         let text = bvh::write(&clip);
-        let _ = bvh::parse_str(&text, None);
+        let _ = bvh::parse(&text, None);
     }
 });

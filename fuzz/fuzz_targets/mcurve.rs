@@ -4,7 +4,7 @@
 
 use libfuzzer_sys::fuzz_target;
 use motionenc_core::Mcurve;
-use motionenc_core::timeline::Timeline;
+use motionenc_core::Timeline;
 use motionenc_core::Sampler;
 
 /// Bytes of the header before the payload: magic, version, payload length, CRC-32.

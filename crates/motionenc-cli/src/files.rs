@@ -3,7 +3,18 @@
 use std::path::Path;
 
 use anyhow::bail;
-pub use motionenc_core::formats::{extension, has_extension};
+
+/// The lower-case extension of `path` ("" when it has none), which says what format a file
+/// is.
+pub fn extension(path: &Path) -> String {
+    let ext = path.extension().and_then(|e| e.to_str());
+    ext.unwrap_or("").to_ascii_lowercase()
+}
+
+/// Whether `path` ends in `.{ext}` (`ext` in lower case; the file's in any case).
+pub fn has_extension(path: &Path, ext: &str) -> bool {
+    extension(path) == ext
+}
 
 /// Checks that `path` names a file that can be opened, with the plain words a user expects
 /// (`no such file`, `is a directory`) rather than an operating system error code.

@@ -46,7 +46,10 @@ fn read(c: &mut Criterion<CpuTime>) {
             b.iter(|| bvh::read(&bvh_path).expect("BVH reads"))
         });
         group.bench_function(format!("{name}/fbx"), |b| {
-            b.iter(|| fbx::read_clip(&fbx_path, None).expect("FBX reads"))
+            b.iter(|| {
+                let file = fbx::FbxFile::open(&fbx_path).expect("FBX loads");
+                file.clip(None).expect("FBX reads")
+            })
         });
         group.bench_function(format!("{name}/fbx_by_ufbx"), |b| {
             b.iter(|| {

@@ -13,7 +13,7 @@
 //! let text = "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n \
 //!     JOINT Knee\n {\n  OFFSET 0 -40 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n  End Site\n  {\n   OFFSET 0 -40 0\n  }\n }\n}\n\
 //!     MOTION\nFrames: 3\nFrame Time: 0.0333333\n0 90 0 0 0 0 10 0 0\n1 90 0 5 0 0 20 0 0\n2 91 0 10 0 0 30 0 0\n";
-//! let clip = bvh::parse_str(text, None).unwrap();
+//! let clip = bvh::parse(text, None).unwrap();
 //! let layout = FeatureLayout::for_clip(&clip);
 //! let z = layout.encode_clip(&clip);                 // [frames * dims]
 //! let back = layout.decode_clip(&z, clip.timeline().clone()).unwrap();

@@ -27,7 +27,7 @@ use thiserror::Error;
 use crate::clip::{Clip, ClipError};
 use crate::fk::{clip_world_positions, position_error};
 use crate::formats::windows::WindowFile;
-use crate::sample::DecodeError;
+use crate::sample::SamplerError;
 use crate::timeline::{Timeline, TimelineError};
 
 /// What is wrong with a times file.
@@ -198,7 +198,7 @@ pub fn keep_frames(clip: &Clip, kept: &[usize]) -> Result<Clip, DropFramesError>
 pub fn error_at_original_frames(
     file: &WindowFile,
     original: &Clip,
-) -> Result<(f64, f64), DecodeError> {
+) -> Result<(f64, f64), SamplerError> {
     let decoded = crate::sample::Sampler::of_windows(file)?.clip(original.timeline())?;
     let (mean, max) = position_error(
         &clip_world_positions(original),

@@ -52,7 +52,7 @@
 //! `file -> Clip -> curves -> .mcurve -> samples -> Clip -> file`; the repository's README
 //! follows it through the modules.
 
-pub mod clip;
+mod clip;
 pub mod curve;
 #[cfg(feature = "encode")]
 pub mod encode;
@@ -68,17 +68,19 @@ pub mod metric;
 #[cfg(feature = "model")]
 pub mod model;
 mod rotation;
-pub mod sample;
-pub mod skeleton;
+mod sample;
+mod skeleton;
 pub mod takes;
-pub mod timeline;
+mod timeline;
 mod units;
 
-pub use clip::{Clip, Pose};
+pub use clip::{Clip, ClipError, Pose};
 pub use formats::mcurve::{Mcurve, McurveError, McurveFileError};
 pub use formats::tracks::TrackFile;
 pub use formats::windows::WindowFile;
 pub use rotation::Axis;
-pub use sample::{LocalPose, Sampler, SamplerError};
-pub use skeleton::{Channel, Joint, Skeleton};
-pub use timeline::Timeline;
+#[cfg(feature = "model")]
+pub use sample::WithModel;
+pub use sample::{Frames, LocalPose, Sampler, SamplerError};
+pub use skeleton::{Channel, Joint, Skeleton, SkeletonError};
+pub use timeline::{Timeline, TimelineError};

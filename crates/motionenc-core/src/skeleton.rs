@@ -135,6 +135,20 @@ pub struct Skeleton {
 }
 
 impl Skeleton {
+    /// A short, readable description for error messages: the joint count and the first
+    /// joint names.
+    #[must_use]
+    pub fn describe(&self) -> String {
+        let names: Vec<&str> = self
+            .joints
+            .iter()
+            .take(4)
+            .map(|j| j.name.as_str())
+            .collect();
+        let more = if self.len() > 4 { ", ..." } else { "" };
+        format!("{} joints: {}{more}", self.len(), names.join(", "))
+    }
+
     /// Checks the joints (unique names, parents before children, no repeated channel).
     pub fn new(joints: Vec<Joint>) -> Result<Skeleton, SkeletonError> {
         if joints.is_empty() {

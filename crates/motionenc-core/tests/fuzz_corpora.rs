@@ -7,8 +7,8 @@ use std::path::PathBuf;
 
 use motionenc_core::formats::npz::AmassMotion;
 use motionenc_core::formats::{bvh, npy};
-use motionenc_core::timeline::Timeline;
 use motionenc_core::Mcurve;
+use motionenc_core::Timeline;
 
 /// Every file of the corpus and regression folders of `target`.
 fn inputs(target: &str) -> Vec<PathBuf> {
@@ -41,7 +41,7 @@ fn replay(target: &str, read: fn(&[u8])) {
 fn bvh_corpus_never_panics() {
     replay("bvh", |data| {
         if let Ok(clip) = bvh::parse(data, None) {
-            let _ = bvh::parse_str(&bvh::write(&clip), None);
+            let _ = bvh::parse(bvh::write(&clip), None);
         }
     });
 }

@@ -318,8 +318,8 @@ impl Dataset {
                     if !layout.matches(clip.skeleton()) {
                         return Err(DataError::Layout(LayoutError::MixedSkeletons {
                             index: 0,
-                            expected: motionenc_core::model::describe_skeleton(&layout.skeleton),
-                            found: motionenc_core::model::describe_skeleton(clip.skeleton()),
+                            expected: layout.skeleton.describe(),
+                            found: clip.skeleton().describe(),
                         }));
                     }
                     let (_, body) = layout.split_clip(&clip);

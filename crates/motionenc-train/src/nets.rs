@@ -10,9 +10,7 @@ use burn::nn::{Linear, LinearConfig};
 use burn::prelude::*;
 use burn::tensor::activation::relu;
 use burn::tensor::Distribution;
-use motionenc_core::model::{
-    base_frequency, bernstein5, Dense, Generator, GeneratorForm, GeneratorKind, Vae,
-};
+use motionenc_core::model::{Dense, Generator, GeneratorForm, GeneratorKind, Vae};
 
 /// Reads a tensor's values (f32) back to the host.
 pub fn to_vec<const D: usize>(t: Tensor<D>) -> Vec<f32> {
@@ -349,7 +347,10 @@ pub fn eval_curves(
             let delta: Tensor<3> = (z1.clone() - z0.clone()).unsqueeze_dim(1);
             let inner = z0.clone().unsqueeze_dim::<3>(1) + delta * u + offsets;
             let points = Tensor::cat(vec![z0.unsqueeze_dim(1), inner, z1.unsqueeze_dim(1)], 1);
-            let basis: Vec<f32> = s.iter().flat_map(|&t| bernstein5(t)).collect();
+            let basis: Vec<f32> = s
+                .iter()
+                .flat_map(|&t| GeneratorKind::bernstein5(t))
+                .collect();
             let basis = matrix(basis, frames, 6, &device)
                 .unsqueeze_dim::<3>(0)
                 .expand([batch, frames, 6]);
@@ -367,7 +368,7 @@ pub fn eval_curves(
                 .narrow(1, latent + 2 * n * latent, n * latent)
                 .reshape([batch, 1, n, latent]);
             let base: Vec<f32> = (0..n)
-                .flat_map(|k| std::iter::repeat_n(base_frequency(k), latent))
+                .flat_map(|k| std::iter::repeat_n(GeneratorKind::base_frequency(k), latent))
                 .collect();
             let base = vector(base, &device).reshape([1, n * latent]);
             let freq = (w + base).reshape([batch, 1, n, latent]);

@@ -10,8 +10,8 @@ use glam::{DQuat, DVec3};
 use motionenc_core::formats::bvh;
 use motionenc_core::formats::gltf::ExportOptions;
 use motionenc_core::formats::npz::AmassMotion;
-use motionenc_core::sample::{Sampler, SamplerError};
 use motionenc_core::Timeline;
+use motionenc_core::{Sampler, SamplerError};
 
 use crate::files::has_extension;
 use crate::gltf_out::{animation_name, is_gltf, write_gltf};

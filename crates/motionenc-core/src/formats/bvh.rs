@@ -16,10 +16,10 @@
 //! ```
 //! use motionenc_core::formats::bvh;
 //! let text = "HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0 0\n  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n  End Site\n  {\n    OFFSET 0 10 0\n  }\n}\nMOTION\nFrames: 2\nFrame Time: 0.0333333\n0 90 0 10 20 30\n1 90 0 12 20 30\n";
-//! let clip = bvh::parse_str(text, None).unwrap();
+//! let clip = bvh::parse(text, None).unwrap();
 //! assert_eq!(clip.frames(), 2);
 //! assert_eq!(clip.timeline().step(), Some(0.0333333));
-//! let again = bvh::parse_str(&bvh::write(&clip), None).unwrap();
+//! let again = bvh::parse(&bvh::write(&clip), None).unwrap();
 //! assert_eq!(again.skeleton(), clip.skeleton());
 //! ```
 
@@ -34,7 +34,9 @@ use crate::skeleton::SkeletonError;
 mod read;
 mod write;
 
-pub use read::{parse, parse_str, read};
+#[cfg(test)]
+use read::parse_str;
+pub use read::{parse, read};
 pub use write::{write, write_frames_to, write_to};
 
 /// What is wrong with a BVH file.

@@ -33,22 +33,18 @@ pub use open::{
     CLIP_EXTENSIONS,
 };
 
+#[cfg(any(feature = "bvh", feature = "npz", feature = "gltf", feature = "fbx"))]
 use std::path::Path;
 
 /// The lower-case extension of `path` ("" when it has none), which says what format a file
 /// is.
+#[cfg(any(feature = "bvh", feature = "npz", feature = "gltf", feature = "fbx"))]
 #[must_use]
-pub fn extension(path: &Path) -> String {
+pub(crate) fn extension(path: &Path) -> String {
     path.extension()
         .and_then(|e| e.to_str())
         .unwrap_or("")
         .to_ascii_lowercase()
-}
-
-/// Whether `path` ends in `.{ext}` (`ext` in lower case; the file's in any case).
-#[must_use]
-pub fn has_extension(path: &Path, ext: &str) -> bool {
-    extension(path) == ext
 }
 
 /// Writes a reader's error as every message of a file names it: `FILE:LINE: what`, without

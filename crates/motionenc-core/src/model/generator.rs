@@ -89,19 +89,19 @@ pub struct GapKeys<'a> {
     pub tangents: [&'a [f32]; 2],
 }
 
-/// A key's latent tangent (see [`GapKeys::tangents`]): the change from the code `earlier` to
-/// the code `later`, `step` seconds apart, times the gap's `seconds`.
-#[must_use]
-pub fn latent_tangent(earlier: &[f32], later: &[f32], step: f64, seconds: f64) -> Vec<f32> {
-    let scale = (seconds / step) as f32;
-    earlier
-        .iter()
-        .zip(later)
-        .map(|(a, b)| (b - a) * scale)
-        .collect()
-}
-
 impl GapKeys<'_> {
+    /// A key's latent tangent (see [`GapKeys::tangents`]): the change from the code `earlier`
+    /// to the code `later`, `step` seconds apart, times the gap's `seconds`.
+    #[must_use]
+    pub fn tangent(earlier: &[f32], later: &[f32], step: f64, seconds: f64) -> Vec<f32> {
+        let scale = (seconds / step) as f32;
+        earlier
+            .iter()
+            .zip(later)
+            .map(|(a, b)| (b - a) * scale)
+            .collect()
+    }
+
     /// Appends the generator input of `form` for these keys to `out`.
     pub fn push_input(&self, form: GeneratorForm, out: &mut Vec<f32>) {
         out.extend_from_slice(self.codes[0]);
@@ -178,7 +178,7 @@ impl GeneratorKind {
         let l = out.len();
         match self {
             GeneratorKind::Bezier4 => {
-                let basis = bernstein5(s);
+                let basis = GeneratorKind::bernstein5(s);
                 for d in 0..l {
                     let mut v = basis[0] * z0[d] + basis[5] * z1[d];
                     for k in 0..4 {
@@ -202,7 +202,7 @@ impl GeneratorKind {
                     let mut v = z0[d] + (z1[d] - z0[d]) * u + c[d];
                     for k in 0..n {
                         let i = k * l + d;
-                        let freq = base_frequency(k) + w[i];
+                        let freq = GeneratorKind::base_frequency(k) + w[i];
                         v += a[i] * (freq * s + phi[i]).sin();
                     }
                     out[d] = v;
@@ -212,19 +212,23 @@ impl GeneratorKind {
     }
 }
 
-/// The frequency (radians per window) sine `k` starts from: `k + 1` half turns.
-#[must_use]
-#[inline]
-pub fn base_frequency(k: usize) -> f32 {
-    PI * (k + 1) as f32
-}
+impl GeneratorKind {
+    /// The frequency (radians per window) sine `k` of a sine generator starts from: `k + 1`
+    /// half turns.
+    #[must_use]
+    #[inline]
+    pub fn base_frequency(k: usize) -> f32 {
+        PI * (k + 1) as f32
+    }
 
-/// The six Bernstein polynomials of degree 5 at `s`.
-#[must_use]
-#[inline]
-pub fn bernstein5(s: f32) -> [f32; 6] {
-    const BINOMIAL: [f32; 6] = [1.0, 5.0, 10.0, 10.0, 5.0, 1.0];
-    std::array::from_fn(|k| BINOMIAL[k] * s.powi(k as i32) * (1.0 - s).powi(5 - k as i32))
+    /// The six Bernstein polynomials of degree 5 at `s`: the basis of the Bezier generator's
+    /// curves.
+    #[must_use]
+    #[inline]
+    pub fn bernstein5(s: f32) -> [f32; 6] {
+        const BINOMIAL: [f32; 6] = [1.0, 5.0, 10.0, 10.0, 5.0, 1.0];
+        std::array::from_fn(|k| BINOMIAL[k] * s.powi(k as i32) * (1.0 - s).powi(5 - k as i32))
+    }
 }
 
 impl fmt::Display for GeneratorKind {
@@ -256,11 +260,11 @@ mod tests {
     #[test]
     fn bernstein_basis_sums_to_one_and_interpolates_the_ends() {
         for s in [0.0, 0.3, 0.77, 1.0] {
-            let b = bernstein5(s);
+            let b = GeneratorKind::bernstein5(s);
             assert!((b.iter().sum::<f32>() - 1.0).abs() < 1e-6);
         }
-        assert_eq!(bernstein5(0.0)[0], 1.0);
-        assert_eq!(bernstein5(1.0)[5], 1.0);
+        assert_eq!(GeneratorKind::bernstein5(0.0)[0], 1.0);
+        assert_eq!(GeneratorKind::bernstein5(1.0)[5], 1.0);
     }
 
     #[test]

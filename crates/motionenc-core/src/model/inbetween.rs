@@ -32,9 +32,7 @@ use glam::{DQuat, DVec3};
 use rand::{RngExt, SeedableRng};
 use thiserror::Error;
 
-use super::{
-    latent_tangent, GapKeys, GeneratorForm, GeneratorKind, PoseModel, SkeletonMismatch, GLOBAL_DIMS,
-};
+use super::{GapKeys, GeneratorForm, GeneratorKind, PoseModel, SkeletonMismatch, GLOBAL_DIMS};
 use crate::clip::{Clip, ClipError, Pose};
 use crate::rotation::quat_to_axis_angle;
 use crate::timeline::Timeline;
@@ -275,7 +273,7 @@ pub fn inbetween(
             return vec![0.0; l];
         }
         let step = clip.timeline().time(b) - clip.timeline().time(a);
-        latent_tangent(code(a), code(b), step, t1 - t0)
+        GapKeys::tangent(code(a), code(b), step, t1 - t0)
     };
     let (m0, m1) = (tangent(first, from), tangent(to, last));
     let keys = GapKeys {

@@ -40,13 +40,10 @@ pub use eval::{EvalError, Protocol, Row, Table, Table1, Tally, MIN_GAP};
 pub(crate) use file::embedded_id;
 pub(crate) use file::id_of;
 pub use file::ModelError;
-pub use generator::{
-    base_frequency, bernstein5, latent_tangent, GapKeys, GeneratorForm, GeneratorKind,
-    UnknownGenerator,
-};
+pub use generator::{GapKeys, GeneratorForm, GeneratorKind, UnknownGenerator};
 pub use inbetween::{inbetween, InbetweenError, Method};
 pub(crate) use pose::GLOBAL_DIMS;
-pub use pose::{describe_skeleton, BodyLayout, LayoutError};
+pub use pose::{BodyLayout, LayoutError};
 
 /// A pose whose VAE reconstruction error (see [`PoseModel::reconstruction_error`]) is beyond
 /// this many cm is out of the model's depth: `inbetween` and latent `encode` say so, and
@@ -214,8 +211,8 @@ impl PoseModel {
             Ok(())
         } else {
             Err(SkeletonMismatch {
-                clip: describe_skeleton(skeleton),
-                model: describe_skeleton(&self.layout.skeleton),
+                clip: skeleton.describe(),
+                model: self.layout.skeleton.describe(),
             })
         }
     }

@@ -76,20 +76,6 @@ pub struct BodyLayout {
     pub rest_rotations: Vec<DQuat>,
 }
 
-/// A short, readable description of a skeleton for error messages: joint count and the
-/// first joint names.
-#[must_use]
-pub fn describe_skeleton(skeleton: &Skeleton) -> String {
-    let names: Vec<&str> = skeleton
-        .joints()
-        .iter()
-        .take(4)
-        .map(|j| j.name.as_str())
-        .collect();
-    let more = if skeleton.len() > 4 { ", ..." } else { "" };
-    format!("{} joints: {}{more}", skeleton.len(), names.join(", "))
-}
-
 impl BodyLayout {
     /// The layout of clips that share one skeleton: the root is the first of the joints whose
     /// translation moves in the most clips, the body joints every later joint whose rotation
@@ -101,8 +87,8 @@ impl BodyLayout {
             if !clip.skeleton().same_topology(&skeleton) {
                 return Err(LayoutError::MixedSkeletons {
                     index,
-                    expected: describe_skeleton(&skeleton),
-                    found: describe_skeleton(clip.skeleton()),
+                    expected: skeleton.describe(),
+                    found: clip.skeleton().describe(),
                 });
             }
         }

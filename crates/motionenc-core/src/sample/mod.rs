@@ -110,6 +110,9 @@ pub enum SamplerError {
          `model` feature"
     )]
     NeedsModel,
+    /// The poses sampled do not make a clip (decoding a whole timeline).
+    #[error("decoded poses: {0}")]
+    Clip(#[from] ClipError),
 }
 
 /// Samples a `.mcurve` file at any time.
@@ -328,16 +331,6 @@ impl WithModel<'_> {
     }
 }
 
-/// Why a curve file cannot be decoded into a clip.
-#[derive(Debug, Error)]
-#[non_exhaustive]
-pub enum DecodeError {
-    #[error(transparent)]
-    Sample(#[from] SamplerError),
-    #[error("decoded poses: {0}")]
-    Clip(#[from] ClipError),
-}
-
 /// The clip the bytes of a `.mcurve` file hold at the times of `timeline`, latent codes
 /// through `model`.
 #[cfg(feature = "encode")]
@@ -345,7 +338,7 @@ pub(crate) fn decode_bytes(
     bytes: &[u8],
     timeline: &Timeline,
     model: Option<&crate::model::PoseModel>,
-) -> Result<Clip, DecodeError> {
+) -> Result<Clip, SamplerError> {
     let sampler = match model {
         Some(model) => Sampler::with_model(model).from_bytes(bytes)?,
         None => Sampler::from_bytes(bytes)?,

@@ -2,7 +2,7 @@
 //! are cut from, the windows with their straight lines' errors, and their batches.
 
 use burn::prelude::*;
-use motionenc_core::model::{latent_tangent, GapKeys, GeneratorForm};
+use motionenc_core::model::{GapKeys, GeneratorForm};
 
 use super::normalised_frames;
 use crate::data::ClipFeatures;
@@ -179,7 +179,7 @@ impl WindowSource<'_> {
             let gap = time(last) - time(start);
             // The latent velocity at a key times the gap, from the frame beside it.
             let tangent =
-                |a: usize, b: usize| latent_tangent(code(a), code(b), time(b) - time(a), gap);
+                |a: usize, b: usize| GapKeys::tangent(code(a), code(b), time(b) - time(a), gap);
             let (m0, m1) = (tangent(before, start), tangent(last, last + 1));
             let keys = GapKeys {
                 codes: [code(start), code(last)],

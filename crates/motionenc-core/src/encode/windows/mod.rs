@@ -34,7 +34,7 @@ use crate::fit::{fit_piecewise, Ends, FitError};
 use crate::formats::mcurve::{self, McurveError};
 use crate::formats::windows::{self, FitSettings, Precision, Space, TimeInversion, WindowFile};
 use crate::model::{PoseModel, SkeletonMismatch, GLOBAL_DIMS};
-use crate::sample::{decode_bytes, with_inversion, DecodeError, Sampler};
+use crate::sample::{decode_bytes, with_inversion, Sampler, SamplerError};
 use crate::timeline::Timeline;
 
 pub mod report;
@@ -98,7 +98,7 @@ pub enum EncodeError {
     #[error(transparent)]
     File(#[from] McurveError),
     #[error(transparent)]
-    Decode(#[from] DecodeError),
+    Decode(#[from] SamplerError),
     #[error(transparent)]
     Skeleton(#[from] SkeletonMismatch),
 }
@@ -235,10 +235,10 @@ pub fn resample(
                 .map(|w| with_inversion(w, inversion))
                 .collect(),
         )
-        .map_err(|e| DecodeError::Sample(e.into()))?,
+        .map_err(SamplerError::from)?,
     };
     let sampler = Sampler::of_curves(layout, curves, clip.timeline().clone());
-    Ok(sampler.clip(timeline).map_err(DecodeError::from)?)
+    Ok(sampler.clip(timeline).map_err(SamplerError::from)?)
 }
 
 /// Encodes a clip in the latent space of `model` (identified in the file by
@@ -318,7 +318,7 @@ mod tests {
     use crate::units::cm_per_unit;
 
     /// The clip `file` holds at the times of `timeline`.
-    fn decode(file: &WindowFile, timeline: &Timeline) -> Result<Clip, DecodeError> {
+    fn decode(file: &WindowFile, timeline: &Timeline) -> Result<Clip, SamplerError> {
         Ok(Sampler::of_windows(file)?.clip(timeline)?)
     }
 

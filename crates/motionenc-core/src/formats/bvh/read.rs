@@ -24,8 +24,9 @@ pub fn read(path: impl AsRef<Path>) -> Result<Clip, BvhError> {
     parse(&bytes, Some(path))
 }
 
-/// Parses BVH bytes; `path` only labels errors.
-pub fn parse(bytes: &[u8], path: Option<&Path>) -> Result<Clip, BvhError> {
+/// Parses BVH bytes or text; `path` only labels errors.
+pub fn parse(bytes: impl AsRef<[u8]>, path: Option<&Path>) -> Result<Clip, BvhError> {
+    let bytes = bytes.as_ref();
     if let Some(kind) = sniff::kind(bytes).filter(|&kind| kind != sniff::BVH) {
         return Err(BvhError {
             path: path.map(Path::to_path_buf),
@@ -45,7 +46,7 @@ pub fn parse(bytes: &[u8], path: Option<&Path>) -> Result<Clip, BvhError> {
 }
 
 /// Parses BVH text; `path` only labels errors.
-pub fn parse_str(text: &str, path: Option<&Path>) -> Result<Clip, BvhError> {
+pub(crate) fn parse_str(text: &str, path: Option<&Path>) -> Result<Clip, BvhError> {
     Parser::new(text).clip().map_err(|(line, kind)| BvhError {
         path: path.map(Path::to_path_buf),
         line,

@@ -193,7 +193,7 @@ impl From<FbxErrorKind> for FbxError {
 /// Animation stack `animation` (its name, or its index when no stack has that name; `None`:
 /// the first) of the FBX file at `path`, as a clip. A file without animation reads as its
 /// rest pose, one frame, with a note.
-pub fn read_clip(path: &Path, animation: Option<&str>) -> Result<ReadClip, FbxError> {
+pub(crate) fn read_clip(path: &Path, animation: Option<&str>) -> Result<ReadClip, FbxError> {
     let file = FbxFile::open(path)?;
     let index = animation.map(|a| file.find_animation(a)).transpose()?;
     file.clip(index)
@@ -201,12 +201,12 @@ pub fn read_clip(path: &Path, animation: Option<&str>) -> Result<ReadClip, FbxEr
 
 /// Every animation stack of the FBX file at `path` as a clip, in file order (its rest pose,
 /// one frame, for a file without animation).
-pub fn read_every_clip(path: &Path) -> Result<Vec<ReadClip>, FbxError> {
+pub(crate) fn read_every_clip(path: &Path) -> Result<Vec<ReadClip>, FbxError> {
     FbxFile::open(path)?.clips().collect()
 }
 
 /// The animation stacks of the FBX file at `path`.
-pub fn animations(path: &Path) -> Result<Vec<AnimationInfo>, FbxError> {
+pub(crate) fn animations(path: &Path) -> Result<Vec<AnimationInfo>, FbxError> {
     Ok(FbxFile::open(path)?.animations())
 }
 
