@@ -1116,12 +1116,12 @@ fn track_file_claiming(bytes: &[u8], frames: usize) -> Vec<u8> {
 }
 
 /// A one-joint track file whose rotation is stored as one sample per frame: the shape whose
-/// size follows the timeline.
+/// size follows the timeline. The encoder stores a zigzag of four frames so (no spline of
+/// fewer control points keeps its bound, and the frames' own values are the cheaper basis).
 fn per_frame_track_file() -> Vec<u8> {
-    use motionenc_core::formats::tracks::{
-        Basis, Body, JointTracks, RotationTrack, TrackFile, TranslationTrack,
-    };
-    use motionenc_core::{Channel, Joint, Skeleton, Timeline};
+    use motionenc_core::encode::{encode, EncodeSpec};
+    use motionenc_core::formats::tracks::TrackKind;
+    use motionenc_core::{Channel, Clip, Joint, Mcurve, Skeleton, Timeline};
     let hips = Joint {
         name: "Hips".into(),
         parent: None,
@@ -1129,25 +1129,29 @@ fn per_frame_track_file() -> Vec<u8> {
         channels: vec![Channel::Zrotation],
         end_site: Some(glam::DVec3::Y),
     };
-    let file = TrackFile::new(
+    let zigzag = [0.0f64, 40.0, 0.0, 40.0]
+        .map(|deg| glam::DQuat::from_rotation_z(deg.to_radians()))
+        .to_vec();
+    let clip = Clip::new(
         Skeleton::new(vec![hips]).unwrap(),
         Timeline::uniform(0.0, 1.0 / 30.0, 4).unwrap(),
-        vec![JointTracks {
-            rotation: RotationTrack::Animated {
-                reference: [0, 0, 0],
-                full: false,
-                body: Body {
-                    basis: Basis::Samples,
-                    step: 0x1400, // 2^-10 in binary16
-                    order: 1,
-                    values: vec![0, 0, 0, 0, 0, 10, 0, 0, 20, 0, 0, 30],
-                },
-            },
-            translation: TranslationTrack::Rest,
-        }],
+        zigzag,
+        vec![glam::DVec3::ZERO; 4],
     )
     .unwrap();
-    file.to_bytes().unwrap()
+    let bytes = encode(&clip, &EncodeSpec::default()).unwrap().bytes;
+    let Ok(Mcurve::Tracks(file)) = Mcurve::from_bytes(&bytes) else {
+        panic!("the default encoding writes tracks");
+    };
+    let kinds: Vec<_> = file.track_kinds().collect();
+    // Four frames of three rotation channels, one control point per frame: a timeline that
+    // claims more frames claims more control points than the bits hold (a spline's would not).
+    assert_eq!(
+        kinds,
+        [[TrackKind::Animated { control_values: 12 }, TrackKind::Rest]]
+    );
+    assert!(Mcurve::from_bytes(&track_file_claiming(&bytes, 100)).is_err());
+    bytes
 }
 
 #[test]

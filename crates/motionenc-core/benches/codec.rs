@@ -24,9 +24,9 @@ fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("codec");
     group.throughput(Throughput::Elements(clip.frames() as u64));
     group.bench_function("encode bezier-4", |b| {
-        b.iter(|| windows::encode(&clip, &options).expect("encodes"));
+        b.iter(|| windows::encode(&clip, &options, None).expect("encodes"));
     });
-    let encoded = windows::encode(&clip, &options).expect("encodes");
+    let encoded = windows::encode(&clip, &options, None).expect("encodes");
     group.bench_function("read .mcurve", |b| {
         b.iter(|| Mcurve::from_bytes(&encoded.bytes).expect("reads"));
     });

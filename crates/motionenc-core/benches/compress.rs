@@ -42,8 +42,9 @@ fn bench(c: &mut Criterion) {
         });
         group.bench_function("encode fixed bezier-4 (before)", |b| {
             b.iter(|| {
-                single
-                    .install(|| windows::encode(&clip, &EncodeOptions::default()).expect("encodes"))
+                single.install(|| {
+                    windows::encode(&clip, &EncodeOptions::default(), None).expect("encodes")
+                })
             });
         });
         group.finish();

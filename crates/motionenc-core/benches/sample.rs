@@ -73,12 +73,12 @@ fn bench(c: &mut Criterion) {
         let sampler = Sampler::from_bytes(&tracks.bytes).expect("opens");
         bench_sampler(&mut group, "tracks at 1 cm", &sampler);
         if name == "bandai walk" {
-            let windows = windows::encode(&clip, &EncodeOptions::default()).expect("encodes");
+            let windows = windows::encode(&clip, &EncodeOptions::default(), None).expect("encodes");
             let sampler = Sampler::from_bytes(&windows.bytes).expect("opens");
             bench_sampler(&mut group, "joint windows, bezier-4", &sampler);
             let model = PoseModel::embedded().expect("the embedded model");
             let latent =
-                windows::encode_latent(&clip, &EncodeOptions::default(), model).expect("encodes");
+                windows::encode(&clip, &EncodeOptions::default(), Some(model)).expect("encodes");
             let sampler = Sampler::from_bytes(&latent.bytes).expect("opens");
             bench_sampler(
                 &mut group,

@@ -1,33 +1,12 @@
 //! Irregularly sampled input: clips whose frames were captured at their own timestamps
 //! (given in a times file, one per line) and clips thinned at random to study how the curve
 //! fits cope with uneven sampling.
-//!
-//! ```
-//! use motionenc_core::irregular::{drop_frames, parse_times};
-//!
-//! let times = parse_times("0\n0.04\n0.07\n0.12\n", "walk.times").unwrap();
-//! assert_eq!(times, [0.0, 0.04, 0.07, 0.12]);
-//! let err = parse_times("0\n0.04\n0.04\n", "walk.times").unwrap_err();
-//! assert_eq!(
-//!     err.to_string(),
-//!     "walk.times:3: timestamp 0.04 is not after the previous one (0.04); times must increase strictly"
-//! );
-//! // Dropping 30% of the 100 interior frames keeps the first and last frames, and the same
-//! // seed drops the same ones.
-//! let kept = drop_frames(102, 0.3, 7).unwrap();
-//! assert_eq!(kept.len(), 72);
-//! assert_eq!((kept[0], kept[71]), (0, 101));
-//! assert_eq!(kept, drop_frames(102, 0.3, 7).unwrap());
-//! ```
 
 use std::path::Path;
 
 use thiserror::Error;
 
 use crate::clip::{Clip, ClipError};
-use crate::fk::{clip_world_positions, position_error};
-use crate::formats::windows::WindowFile;
-use crate::sample::SamplerError;
 use crate::timeline::{Timeline, TimelineError};
 
 /// What is wrong with a times file.
@@ -71,7 +50,7 @@ pub enum TimesError {
 }
 
 /// Parses one timestamp (seconds) per line; blank lines and `#` comments are skipped.
-pub fn parse_times(text: &str, file: &str) -> Result<Vec<f64>, TimesError> {
+pub(crate) fn parse_times(text: &str, file: &str) -> Result<Vec<f64>, TimesError> {
     let mut times: Vec<f64> = Vec::new();
     for (i, raw) in text.lines().enumerate() {
         let line = i + 1;
@@ -111,7 +90,8 @@ pub fn parse_times(text: &str, file: &str) -> Result<Vec<f64>, TimesError> {
     Ok(times)
 }
 
-/// Reads a times file (see [`parse_times`]).
+/// Reads a times file: one timestamp (seconds) per line, strictly increasing; blank lines
+/// and `#` comments are skipped. Errors name the file and the line.
 pub fn read_times(path: &Path) -> Result<Vec<f64>, TimesError> {
     let file = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|source| TimesError::Unreadable {
@@ -158,7 +138,11 @@ pub enum DropFramesError {
 /// The frames (sorted indices into `frames`) that remain after dropping `fraction` of them
 /// at random, always keeping the first and the last so the clip's span is unchanged.
 /// `round(fraction * (frames - 2))` interior frames go; the same `seed` drops the same ones.
-pub fn drop_frames(frames: usize, fraction: f64, seed: u64) -> Result<Vec<usize>, DropFramesError> {
+pub(crate) fn drop_frames(
+    frames: usize,
+    fraction: f64,
+    seed: u64,
+) -> Result<Vec<usize>, DropFramesError> {
     if !(0.0..1.0).contains(&fraction) {
         return Err(DropFramesError::BadFraction(fraction));
     }
@@ -176,7 +160,7 @@ pub fn drop_frames(frames: usize, fraction: f64, seed: u64) -> Result<Vec<usize>
 }
 
 /// The frames `kept` of `clip` (sorted indices), at their original timestamps.
-pub fn keep_frames(clip: &Clip, kept: &[usize]) -> Result<Clip, DropFramesError> {
+pub(crate) fn keep_frames(clip: &Clip, kept: &[usize]) -> Result<Clip, DropFramesError> {
     let joints = clip.skeleton().len();
     let mut rotations = Vec::with_capacity(kept.len() * joints);
     let mut translations = Vec::with_capacity(kept.len() * joints);
@@ -193,24 +177,27 @@ pub fn keep_frames(clip: &Clip, kept: &[usize]) -> Result<Clip, DropFramesError>
     )?)
 }
 
-/// Mean and maximum joint position error in centimetres of `file` decoded at every frame time
-/// of `original` (the clip before frames were dropped), against `original`.
-pub fn error_at_original_frames(
-    file: &WindowFile,
-    original: &Clip,
-) -> Result<(f64, f64), SamplerError> {
-    let decoded = crate::sample::Sampler::of_windows(file)?.clip(original.timeline())?;
-    let (mean, max) = position_error(
-        &clip_world_positions(original),
-        &clip_world_positions(&decoded),
-    );
-    let cm = crate::units::cm_per_unit(original.skeleton());
-    Ok((mean * cm, max * cm))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Times files and dropped frames, as the module docs promise.
+    #[test]
+    fn times_parse_and_frames_drop_as_documented() {
+        let times = parse_times("0\n0.04\n0.07\n0.12\n", "walk.times").unwrap();
+        assert_eq!(times, [0.0, 0.04, 0.07, 0.12]);
+        let err = parse_times("0\n0.04\n0.04\n", "walk.times").unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "walk.times:3: timestamp 0.04 is not after the previous one (0.04); times must increase strictly"
+        );
+        // Dropping 30% of the 100 interior frames keeps the first and last frames, and the same
+        // seed drops the same ones.
+        let kept = drop_frames(102, 0.3, 7).unwrap();
+        assert_eq!(kept.len(), 72);
+        assert_eq!((kept[0], kept[71]), (0, 101));
+        assert_eq!(kept, drop_frames(102, 0.3, 7).unwrap());
+    }
 
     #[test]
     fn times_files_name_the_bad_line() {

@@ -9,10 +9,9 @@
 //!
 //! ```
 //! use std::path::Path;
-//! use motionenc_core::takes::{is_validation, take_number};
+//! use motionenc_core::takes::is_validation;
 //!
 //! let clip = Path::new("data/dataset-2_walk_normal_010.bvh");
-//! assert_eq!(take_number(clip), Some(10));
 //! assert!(is_validation(clip));
 //! assert!(!is_validation(Path::new("dataset-2_walk_normal_011.bvh")));
 //! ```
@@ -48,7 +47,7 @@ fn clip_extensions() -> String {
 
 /// The take number at the end of a file stem (`dataset-2_walk_normal_010` -> 10).
 #[must_use]
-pub fn take_number(path: &Path) -> Option<u32> {
+pub(crate) fn take_number(path: &Path) -> Option<u32> {
     let stem = path.file_stem()?.to_str()?;
     let digits = stem.len() - stem.trim_end_matches(|c: char| c.is_ascii_digit()).len();
     stem[stem.len() - digits..].parse().ok()

@@ -47,9 +47,9 @@ fn fifty_bandai_clips_store_in_float16() {
                 encoding,
                 ..EncodeOptions::default()
             };
-            let full = windows::encode(&clip, &options).unwrap();
+            let full = windows::encode(&clip, &options, None).unwrap();
             options.precision = Precision::F16;
-            let half = windows::encode(&clip, &options)
+            let half = windows::encode(&clip, &options, None)
                 .unwrap_or_else(|e| panic!("{}: {encoding:?} in f16: {e}", path.display()));
             f32_error += full.report.mean_joint_error_cm / count;
             f16_error += half.report.mean_joint_error_cm / count;

@@ -86,9 +86,9 @@ fn window_files_sample_without_allocating_in_joint_and_latent_space() {
         .join("examples/data/bandai-raise-up-both-hands_active_033.bvh");
     let clip = bvh::read(&path).unwrap();
     let options = EncodeOptions::default();
-    let joint = windows::encode(&clip, &options).unwrap();
+    let joint = windows::encode(&clip, &options, None).unwrap();
     let model = PoseModel::embedded().unwrap();
-    let latent = windows::encode_latent(&clip, &options, model).unwrap();
+    let latent = windows::encode(&clip, &options, Some(model)).unwrap();
     for (space, encoded) in [("joint", joint), ("latent", latent)] {
         let sampler = Sampler::from_bytes(&encoded.bytes).unwrap();
         let (allocated, moved) = allocations_of_sampling(&sampler);

@@ -2,9 +2,9 @@
 //! and decoded at all the original timestamps stays close to the walk encoded from every frame.
 
 use motionenc_core::curve::Encoding;
-use motionenc_core::encode::windows::{self, EncodeOptions};
+use motionenc_core::encode::windows::EncodeOptions;
+use motionenc_core::encode::{encode, DropFrames, EncodeSpec, WindowsSpec};
 use motionenc_core::formats::bvh;
-use motionenc_core::irregular::{drop_frames, error_at_original_frames, keep_frames};
 use motionenc_testdata::{bandai_dir, skip_unless};
 
 /// How much larger the mean joint error may get when 30% of the frames are missing, with the
@@ -21,10 +21,7 @@ fn dropping_30_percent_of_frames_costs_little() {
         return;
     };
     let clip = bvh::read(dir.join("dataset-2_walk_normal_001.bvh")).unwrap();
-    let kept = drop_frames(clip.frames(), 0.3, 42).unwrap();
-    let thin = keep_frames(&clip, &kept).unwrap();
     let dropped_frames = (0.3 * (clip.frames() - 2) as f64).round() as usize;
-    assert_eq!(thin.frames(), clip.frames() - dropped_frames);
     eprintln!("| encoding | all frames | 30% dropped | factor | 30% dropped, 21-frame windows |");
     for (name, encoding) in [
         ("bezier-4", Encoding::DEFAULT_BEZIER),
@@ -41,18 +38,34 @@ fn dropping_30_percent_of_frames_costs_little() {
             encoding,
             ..EncodeOptions::default()
         };
-        let error = |clip_to_encode, options: &EncodeOptions| {
-            let encoded = windows::encode(clip_to_encode, options).unwrap();
-            error_at_original_frames(&encoded.file, &clip).unwrap()
+        // Fixed-shape windows of the clip, or of the clip without 30% of its frames (seed 42),
+        // measured at every frame of the whole clip.
+        let error = |options: EncodeOptions, drop: bool| {
+            let spec = EncodeSpec {
+                windows: Some(WindowsSpec {
+                    options,
+                    model: None,
+                    enforce_bound: false,
+                }),
+                drop_frames: drop.then(|| DropFrames::new(0.3, 42).unwrap()),
+                ..EncodeSpec::default()
+            };
+            let report = encode(&clip, &spec).unwrap().report;
+            assert!(report.fallback.is_none(), "{name}: stored as tracks");
+            assert_eq!(report.dropped_frames, drop.then_some(dropped_frames));
+            (
+                report.errors.mean_joint_error_cm,
+                report.errors.max_joint_error_cm,
+            )
         };
-        let (full_mean, full_max) = error(&clip, &options);
-        let (drop_mean, drop_max) = error(&thin, &options);
+        let (full_mean, full_max) = error(options, false);
+        let (drop_mean, drop_max) = error(options, true);
         // For the table: windows of the same duration as the full clip's (30% fewer frames).
         let same_duration = EncodeOptions {
             window_frames: 21,
             ..options
         };
-        let (short_mean, short_max) = error(&thin, &same_duration);
+        let (short_mean, short_max) = error(same_duration, true);
         let factor = drop_mean / full_mean;
         eprintln!(
             "| {name} | {full_mean:.2} / {full_max:.1} | {drop_mean:.2} / {drop_max:.1} | {factor:.2} | {short_mean:.2} / {short_max:.1} |"

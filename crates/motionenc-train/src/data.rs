@@ -24,7 +24,7 @@ use std::path::{Path, PathBuf};
 use motionenc_core::formats::{read_clip, ReadError, ReadOptions};
 use motionenc_core::model::{BodyLayout, LayoutError};
 use motionenc_core::takes::TakesError;
-pub use motionenc_core::takes::{clip_files, is_validation, take_number};
+pub use motionenc_core::takes::{clip_files, is_validation};
 use motionenc_core::Axis;
 use motionenc_core::{Clip, Timeline};
 use rayon::prelude::*;

@@ -222,7 +222,7 @@ pub fn run(args: PlotArgs) -> anyhow::Result<()> {
             // The latent codes of the source, through the embedded model (the one `encode`
             // uses by default).
             let model = crate::model::load(None)?;
-            motionenc_core::encode::windows::latent_trajectory(clip, &model, &drawn.layout)?.0
+            model.latent_trajectory(clip, &drawn.layout)?.0
         } else {
             drawn.layout.encode_clip(clip)
         };

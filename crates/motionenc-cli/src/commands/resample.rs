@@ -7,7 +7,6 @@
 use std::path::PathBuf;
 
 use anyhow::{bail, Context};
-use motionenc_core::encode::tracks;
 use motionenc_core::formats::bvh;
 use motionenc_core::formats::gltf::ExportOptions;
 use motionenc_core::Timeline;
@@ -90,8 +89,7 @@ fn resample_file(
         Target::Times(times) => Timeline::variable(times.clone())?,
     };
     let resampled = match method {
-        Method::Curve => tracks::resample(&clip, &timeline)
-            .with_context(|| format!("{}: cannot fit curves", job.input.display()))?,
+        Method::Curve => clip.resample_smooth(timeline),
         Method::Slerp => clip.resample_slerp(timeline),
     };
     if is_gltf(&job.output) {

@@ -237,6 +237,7 @@ impl Piecewise {
     }
 
     /// The windows, taken back.
+    #[cfg(test)]
     #[must_use]
     pub(crate) fn into_windows(self) -> Vec<WindowCurve> {
         self.windows

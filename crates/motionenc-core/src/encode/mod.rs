@@ -39,7 +39,7 @@ use crate::irregular::{self, DropFramesError};
 use crate::metric::{ErrorsCm, ShellReference};
 use crate::model::{PoseModel, SkeletonMismatch, OUT_OF_DEPTH_CM};
 use tracks::{Bound, CompressError, TracksReport};
-use windows::{report::WindowsReport, EncodeOptions};
+use windows::{EncodeOptions, WindowsReport};
 
 /// What to encode a clip as. The default is what `motionenc encode` does without flags:
 /// error-bounded tracks within [`Bound::default`].
@@ -65,8 +65,9 @@ pub struct WindowsSpec<'m> {
     pub enforce_bound: bool,
 }
 
-/// A seeded share of a clip's frames to leave out before encoding (the first and last are
-/// kept; see [`irregular::drop_frames`]).
+/// A seeded share of a clip's frames to leave out before encoding: the first and last are
+/// kept, `round(fraction * (frames - 2))` interior frames go, and the same seed drops the
+/// same ones.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DropFrames {
     fraction: f64,

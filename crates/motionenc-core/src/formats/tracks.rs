@@ -43,16 +43,35 @@ pub struct TrackFile {
     pub(crate) joints: Vec<JointTracks>,
 }
 
+/// How one track of a [`TrackFile`] (a joint's rotation or translation) is stored.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TrackKind {
+    /// The rest value: the identity rotation, the joint's rest offset.
+    Rest,
+    /// One value for the whole clip.
+    Constant,
+    /// A curve of `control_values` quantised values (control points times channels).
+    Animated { control_values: usize },
+}
+
+impl TrackKind {
+    fn animated(body: &Body) -> TrackKind {
+        TrackKind::Animated {
+            control_values: body.values.len(),
+        }
+    }
+}
+
 /// The two tracks of one joint.
 #[derive(Clone, Debug, PartialEq)]
-pub struct JointTracks {
+pub(crate) struct JointTracks {
     pub rotation: RotationTrack,
     pub translation: TranslationTrack,
 }
 
 /// A joint's local rotation over the clip.
 #[derive(Clone, Debug, PartialEq)]
-pub enum RotationTrack {
+pub(crate) enum RotationTrack {
     /// The identity.
     Rest,
     /// One rotation for the whole clip, `[x, y, z, w]`.
@@ -69,7 +88,7 @@ pub enum RotationTrack {
 
 /// A joint's local translation over the clip.
 #[derive(Clone, Debug, PartialEq)]
-pub enum TranslationTrack {
+pub(crate) enum TranslationTrack {
     /// The joint's rest offset.
     Rest,
     /// One translation for the whole clip.
@@ -80,7 +99,7 @@ pub enum TranslationTrack {
 
 /// The quantised control points of one animated track.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Body {
+pub(crate) struct Body {
     /// What the control points are: the frames' own values, interpolated linearly between
     /// frames, or the control points of a uniform spline over the clip's span.
     pub basis: Basis,
@@ -95,7 +114,7 @@ pub struct Body {
 
 /// The curve an animated track's control points define.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Basis {
+pub(crate) enum Basis {
     /// One control point per frame of the timeline, linear in between.
     Samples,
     /// A uniform spline over `[first frame, last frame]`.
@@ -233,23 +252,6 @@ fn skeleton_from_wire(bytes: &[u8]) -> Result<Skeleton, TrackError> {
 }
 
 impl TrackFile {
-    /// A track file of `joints` (one per joint of `skeleton`, in its order) over `timeline`,
-    /// checked as writing and reading check it: one entry per joint, control points of the
-    /// declared shape, valid steps and splines.
-    pub fn new(
-        skeleton: Skeleton,
-        timeline: Timeline,
-        joints: Vec<JointTracks>,
-    ) -> Result<TrackFile, TrackError> {
-        let file = TrackFile {
-            skeleton,
-            timeline,
-            joints,
-        };
-        file.validate()?;
-        Ok(file)
-    }
-
     /// The skeleton the tracks animate, offsets as stored (f32).
     #[must_use]
     pub fn skeleton(&self) -> &Skeleton {
@@ -262,10 +264,21 @@ impl TrackFile {
         &self.timeline
     }
 
-    /// The two tracks of each joint, in the skeleton's order.
-    #[must_use]
-    pub fn joints(&self) -> &[JointTracks] {
-        &self.joints
+    /// How each joint's rotation and translation are stored, in the skeleton's order.
+    pub fn track_kinds(&self) -> impl Iterator<Item = [TrackKind; 2]> + '_ {
+        self.joints.iter().map(|joint| {
+            let rotation = match &joint.rotation {
+                RotationTrack::Rest => TrackKind::Rest,
+                RotationTrack::Constant(_) => TrackKind::Constant,
+                RotationTrack::Animated { body, .. } => TrackKind::animated(body),
+            };
+            let translation = match &joint.translation {
+                TranslationTrack::Rest => TrackKind::Rest,
+                TranslationTrack::Constant(_) => TrackKind::Constant,
+                TranslationTrack::Animated(body) => TrackKind::animated(body),
+            };
+            [rotation, translation]
+        })
     }
 
     /// The wire form (tracks packed to bits).

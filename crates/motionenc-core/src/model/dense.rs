@@ -145,7 +145,7 @@ impl Dense {
     }
 
     /// `out = x W`, without the bias: the layer's linear part, for rows whose weighted sum is
-    /// taken later (see [`DecoderRows`](super::DecoderRows)).
+    /// taken later (a latent curve's rows through the decoder's first layer).
     ///
     /// # Panics
     /// If `x` does not hold `rows * inputs` values.

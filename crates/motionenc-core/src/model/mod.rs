@@ -130,7 +130,7 @@ pub struct DecodeScratch {
 /// rows and the decoder's later layers ([`PoseModel::decode_rows_into`]), not the first
 /// layer and the linear path again.
 #[derive(Clone, Debug, PartialEq)]
-pub struct DecoderRows {
+pub(crate) struct DecoderRows {
     rows: usize,
     /// `rows * hidden`.
     first: Vec<f32>,
@@ -383,7 +383,7 @@ impl PoseModel {
 
     /// The [`DecoderRows`] of a latent curve's coefficient rows `codes` (`rows * latent`).
     #[must_use]
-    pub fn decoder_rows(&self, codes: &[f32], rows: usize) -> DecoderRows {
+    pub(crate) fn decoder_rows(&self, codes: &[f32], rows: usize) -> DecoderRows {
         let (mut first, mut linear) = (Vec::new(), Vec::new());
         self.vae.dec1.multiply(codes, rows, &mut first);
         if let Some(path) = &self.vae.dec_linear {
@@ -403,7 +403,7 @@ impl PoseModel {
     ///
     /// # Panics
     /// If `weights` does not hold one value per row.
-    pub fn decode_rows_into(
+    pub(crate) fn decode_rows_into(
         &self,
         rows: &DecoderRows,
         weights: &[f32],

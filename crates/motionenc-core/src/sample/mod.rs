@@ -37,7 +37,7 @@ use crate::timeline::Timeline;
 
 #[cfg(feature = "encode")]
 pub(crate) use tracks::{reference_rotation, At, Controls, RotationCurve, TranslationCurve};
-#[cfg(feature = "encode")]
+#[cfg(all(test, feature = "encode"))]
 pub(crate) use windows::with_inversion;
 
 use tracks::Tracks;
@@ -200,7 +200,7 @@ impl Sampler {
 
     /// A sampler of joint-space `curves` of `layout` fitted at the times of `timeline` (no
     /// file: full precision).
-    #[cfg(feature = "encode")]
+    #[cfg(all(test, feature = "encode"))]
     pub(crate) fn of_curves(
         layout: crate::features::FeatureLayout,
         curves: crate::curve::Piecewise,
@@ -408,6 +408,7 @@ mod tests {
         let windows = crate::encode::windows::encode(
             &clip,
             &crate::encode::windows::EncodeOptions::default(),
+            None,
         )
         .unwrap()
         .bytes;

@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use motionenc_core::formats::tracks::TrackFile;
+use motionenc_core::formats::tracks::{TrackFile, TrackKind};
 use motionenc_core::formats::windows::{Space, TimeInversion, WindowFile};
 use motionenc_core::Mcurve;
 use motionenc_core::{Skeleton, Timeline};
@@ -73,11 +73,11 @@ struct Kinds {
 }
 
 impl Kinds {
-    fn count(&mut self, rest: bool, constant: bool) {
-        match (rest, constant) {
-            (true, _) => self.rest += 1,
-            (false, true) => self.constant += 1,
-            (false, false) => self.animated += 1,
+    fn count(&mut self, kind: TrackKind) {
+        match kind {
+            TrackKind::Rest => self.rest += 1,
+            TrackKind::Constant => self.constant += 1,
+            TrackKind::Animated { .. } => self.animated += 1,
         }
     }
 }
@@ -129,26 +129,18 @@ fn describe(file: &WindowFile, path: &Path, file_size: u64) -> CurveInfo {
 }
 
 fn describe_tracks(file: &TrackFile, path: &Path, file_size: u64) -> CurveInfo {
-    use motionenc_core::formats::tracks::{RotationTrack as R, TranslationTrack as T};
     let mut tracks = Tracks {
         rotations: Kinds::default(),
         translations: Kinds::default(),
         control_values: 0,
     };
-    for joint in file.joints() {
-        let r = &joint.rotation;
-        let t = &joint.translation;
-        tracks
-            .rotations
-            .count(matches!(r, R::Rest), matches!(r, R::Constant(_)));
-        tracks
-            .translations
-            .count(matches!(t, T::Rest), matches!(t, T::Constant(_)));
-        if let R::Animated { body, .. } = r {
-            tracks.control_values += body.values.len();
-        }
-        if let T::Animated(body) = t {
-            tracks.control_values += body.values.len();
+    for [r, t] in file.track_kinds() {
+        tracks.rotations.count(r);
+        tracks.translations.count(t);
+        for kind in [r, t] {
+            if let TrackKind::Animated { control_values } = kind {
+                tracks.control_values += control_values;
+            }
         }
     }
     let body = Body::Tracks { tracks };

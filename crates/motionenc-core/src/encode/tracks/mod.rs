@@ -255,13 +255,6 @@ pub fn encode(clip: &Clip, bound: &Bound) -> Result<Encoded, CompressError> {
     })
 }
 
-/// `clip` at the times of `timeline` through Catmull-Rom cubics between its frames
-/// ([`Clip::resample_smooth`]): through every frame exactly, with continuous velocity, in
-/// time and memory that follow the output.
-pub fn resample(clip: &Clip, timeline: &crate::timeline::Timeline) -> Result<Clip, CompressError> {
-    Ok(clip.resample_smooth(timeline.clone()))
-}
-
 impl<'a> Encoder<'a> {
     fn new(clip: &'a Clip, shell: f64) -> Encoder<'a> {
         let timeline = clip.timeline();
@@ -415,7 +408,7 @@ mod tests {
             .unwrap();
             let frames = 4 * (kept.len() - 1) + 1;
             let target = truth.slice(0..frames);
-            let curve = resample(&cut, target.timeline()).unwrap();
+            let curve = cut.resample_smooth(target.timeline().clone());
             let slerp = cut.resample_slerp(target.timeline().clone());
             let truth_at = clip_world_positions(&target);
             let (curve_mean, curve_max) = position_error(&truth_at, &clip_world_positions(&curve));

@@ -1,14 +1,14 @@
 //! Fixed-shape windows, the paper's encodings: a [`Clip`] to a `.mcurve` [`WindowFile`], sampled
 //! back at any times by the [`Sampler`].
 //!
-//! Two spaces: in joint space ([`encode`]) the curves run through the clip's own features and
-//! work for any skeleton; in latent space ([`encode_latent`]) they run through the pose VAE's
+//! Two spaces ([`encode`]): in joint space the curves run through the clip's own features and
+//! work for any skeleton; in the latent space of a pose model they run through the pose VAE's
 //! per-frame codes plus four joint-space channels for the global part (root translation,
 //! divided by the skeleton's size, and heading), as in the paper.
 //!
 //! Encoding turns the clip into per-frame features ([`FeatureLayout`]), fits them window by
 //! window ([`fit_piecewise`]), rounds the parameters to the file's precision and then measures
-//! the clip decoded from the file's own bytes against the original ([`report`]), so the
+//! the clip decoded from the file's own bytes against the original ([`WindowsReport`]), so the
 //! reported error is exactly what a reader of the file gets. Decoding is the
 //! [`Sampler`]'s: it samples the curves at any timeline and rebuilds poses (6D rotations
 //! renormalised).
@@ -18,7 +18,7 @@
 //! use motionenc_core::formats::bvh;
 //! use motionenc_core::Sampler;
 //! let clip = bvh::read("walk.bvh").unwrap();
-//! let encoded = windows::encode(&clip, &EncodeOptions::default()).unwrap();
+//! let encoded = windows::encode(&clip, &EncodeOptions::default(), None).unwrap();
 //! println!("{:.1}x, {:.2} cm", encoded.report.ratio, encoded.report.mean_joint_error_cm);
 //! let (start, _) = clip.timeline().span();
 //! let at_60 = motionenc_core::Timeline::at_rate(start, clip.timeline().duration(), 60.0).unwrap();
@@ -34,12 +34,15 @@ use crate::fit::{fit_piecewise, Ends, FitError};
 use crate::formats::mcurve::{self, McurveError};
 use crate::formats::windows::{self, FitSettings, Precision, Space, TimeInversion, WindowFile};
 use crate::model::{PoseModel, SkeletonMismatch, GLOBAL_DIMS};
-use crate::sample::{decode_bytes, with_inversion, Sampler, SamplerError};
-use crate::timeline::Timeline;
+use crate::sample::{decode_bytes, SamplerError};
+#[cfg(doc)]
+use crate::Sampler;
 
-pub mod report;
+pub(crate) mod report;
 
-use report::{measure, WindowsReport};
+pub use report::WindowsReport;
+
+use report::measure;
 
 /// How to encode a clip.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -155,10 +158,27 @@ fn store(
     Ok((file, bytes))
 }
 
-/// Encodes a clip and measures the result (on the clip decoded from the file's bytes, in
-/// centimetres by [`Skeleton::cm_per_unit`](crate::Skeleton::cm_per_unit)).
-pub fn encode(clip: &Clip, options: &EncodeOptions) -> Result<Encoded, EncodeError> {
-    encode_and_measure(clip, options, None)
+/// Encodes a clip, in joint space or in the latent space of `model`, and measures the result
+/// (on the clip decoded from the file's bytes, in centimetres by
+/// [`Skeleton::cm_per_unit`](crate::Skeleton::cm_per_unit)).
+///
+/// In latent space the curves run through `[global; latent]` per frame, where global is the
+/// root translation divided by the skeleton's size and the heading in radians; the file names
+/// the model by its identifier.
+pub fn encode(
+    clip: &Clip,
+    options: &EncodeOptions,
+    model: Option<&PoseModel>,
+) -> Result<Encoded, EncodeError> {
+    let (file, bytes) = encode_windows(clip, options, model)?;
+    let decoded = decode_bytes(&bytes, clip.timeline(), model)?;
+    let cm = crate::units::cm_per_unit(clip.skeleton());
+    let report = measure(clip, &decoded, &file, bytes.len(), cm);
+    Ok(Encoded {
+        file,
+        bytes,
+        report,
+    })
 }
 
 /// The windows file of `clip` and its bytes, without measuring them: in joint space, or in
@@ -195,64 +215,6 @@ pub(crate) fn encode_windows(
     store(space, layout, clip, options, &curves)
 }
 
-/// [`encode_windows`], measured on the clip decoded from the file's bytes.
-fn encode_and_measure(
-    clip: &Clip,
-    options: &EncodeOptions,
-    model: Option<&PoseModel>,
-) -> Result<Encoded, EncodeError> {
-    let (file, bytes) = encode_windows(clip, options, model)?;
-    let decoded = decode_bytes(&bytes, clip.timeline(), model)?;
-    let cm = crate::units::cm_per_unit(clip.skeleton());
-    let report = measure(clip, &decoded, &file, bytes.len(), cm);
-    Ok(Encoded {
-        file,
-        bytes,
-        report,
-    })
-}
-
-/// The clip fitted with curves and sampled at the times of `timeline` (full precision, no
-/// file): resampling through the curves. A clip with one frame, or in which nothing moves,
-/// holds its pose (what any curve through it would give).
-pub fn resample(
-    clip: &Clip,
-    options: &EncodeOptions,
-    timeline: &Timeline,
-) -> Result<Clip, EncodeError> {
-    let (layout, curves) = match fit(clip, options) {
-        Err(EncodeError::TooFewFrames(_) | EncodeError::Static) => {
-            return Ok(clip.resample_slerp(timeline.clone()));
-        }
-        fitted => fitted?,
-    };
-    let curves = match options.inversion {
-        TimeInversion::Exact => curves,
-        inversion => Piecewise::new(
-            curves
-                .into_windows()
-                .into_iter()
-                .map(|w| with_inversion(w, inversion))
-                .collect(),
-        )
-        .map_err(SamplerError::from)?,
-    };
-    let sampler = Sampler::of_curves(layout, curves, clip.timeline().clone());
-    Ok(sampler.clip(timeline).map_err(SamplerError::from)?)
-}
-
-/// Encodes a clip in the latent space of `model` (identified in the file by
-/// `model::model_id`): the curves run through `[global; latent]` per frame, where
-/// global is the root translation divided by the skeleton's size and the heading in radians.
-/// The report is measured on the clip decoded from the file's bytes, like [`encode`].
-pub fn encode_latent(
-    clip: &Clip,
-    options: &EncodeOptions,
-    model: &PoseModel,
-) -> Result<Encoded, EncodeError> {
-    encode_and_measure(clip, options, Some(model))
-}
-
 /// `layout` restricted to the joints above the model's `root` (a `Root` node that carries the
 /// travel in some files): the model rebuilds the root and below, these joints ride along in
 /// joint space so that latent files carry every channel the clip moves.
@@ -269,10 +231,21 @@ fn above_root(mut layout: FeatureLayout, root: usize) -> FeatureLayout {
     layout
 }
 
-/// The per-frame vectors latent curves run through, frame-major, and their width:
-/// `[tx, ty, tz] / scale`, the heading in radians, the latent code, then the joint-space
-/// features of `layout` (the joints above the model's root that move).
-pub fn latent_trajectory(
+impl PoseModel {
+    /// The per-frame vectors latent windows' curves run through, frame-major, and their
+    /// width: `[tx, ty, tz] / scale`, the heading in radians, the latent code, then the
+    /// joint-space features of `layout` (the joints above the model's root that move).
+    pub fn latent_trajectory(
+        &self,
+        clip: &Clip,
+        layout: &FeatureLayout,
+    ) -> Result<(Vec<f64>, usize), SkeletonMismatch> {
+        latent_trajectory(clip, self, layout)
+    }
+}
+
+/// [`PoseModel::latent_trajectory`].
+pub(crate) fn latent_trajectory(
     clip: &Clip,
     model: &PoseModel,
     layout: &FeatureLayout,
@@ -312,6 +285,38 @@ mod tests {
     use motionenc_testdata::{bandai_sample, fixture_bvhs, skip_unless};
 
     use super::*;
+    use crate::sample::{with_inversion, Sampler};
+    use crate::timeline::Timeline;
+
+    /// The clip fitted with curves and sampled at the times of `timeline` (full precision, no
+    /// file): resampling through the curves. A clip with one frame, or in which nothing moves,
+    /// holds its pose (what any curve through it would give).
+    fn resample(
+        clip: &Clip,
+        options: &EncodeOptions,
+        timeline: &Timeline,
+    ) -> Result<Clip, EncodeError> {
+        let (layout, curves) = match fit(clip, options) {
+            Err(EncodeError::TooFewFrames(_) | EncodeError::Static) => {
+                return Ok(clip.resample_slerp(timeline.clone()));
+            }
+            fitted => fitted?,
+        };
+        let curves = match options.inversion {
+            TimeInversion::Exact => curves,
+            inversion => Piecewise::new(
+                curves
+                    .into_windows()
+                    .into_iter()
+                    .map(|w| with_inversion(w, inversion))
+                    .collect(),
+            )
+            .map_err(SamplerError::from)?,
+        };
+        let sampler = Sampler::of_curves(layout, curves, clip.timeline().clone());
+        Ok(sampler.clip(timeline).map_err(SamplerError::from)?)
+    }
+
     use crate::fk;
     use crate::formats::bvh;
     use crate::rotation::rotation_angle_deg;
@@ -362,7 +367,7 @@ mod tests {
             clips.extend(fixtures);
         }
         for (name, clip) in &clips {
-            let encoded = encode(clip, &EncodeOptions::default()).unwrap();
+            let encoded = encode(clip, &EncodeOptions::default(), None).unwrap();
             let r = &encoded.report;
             assert!(r.mean_joint_error_cm < 1.0, "{name}: {r:?}");
             assert!(r.max_joint_error_cm < 12.0, "{name}: {r:?}");
@@ -416,12 +421,12 @@ mod tests {
                     ..EncodeOptions::default()
                 },
             ] {
-                let a = encode(&clip, &options).unwrap().bytes;
+                let a = encode(&clip, &options, None).unwrap().bytes;
                 let single = rayon::ThreadPoolBuilder::new()
                     .num_threads(1)
                     .build()
                     .unwrap();
-                let b = single.install(|| encode(&clip, &options).unwrap().bytes);
+                let b = single.install(|| encode(&clip, &options, None).unwrap().bytes);
                 assert_eq!(a, b, "{}", path.display());
             }
         }
@@ -432,12 +437,14 @@ mod tests {
         let Some(clip) = fixture("walk.bvh") else {
             return;
         };
-        let full = encode(&clip, &EncodeOptions::default()).unwrap().report;
+        let full = encode(&clip, &EncodeOptions::default(), None)
+            .unwrap()
+            .report;
         let half = EncodeOptions {
             precision: Precision::F16,
             ..EncodeOptions::default()
         };
-        let half = encode(&clip, &half).unwrap().report;
+        let half = encode(&clip, &half, None).unwrap().report;
         assert_eq!(half.precision, "f16");
         assert!(
             half.ratio > 1.7 * full.ratio,
@@ -453,7 +460,7 @@ mod tests {
         let Some(clip) = fixture("walk.bvh") else {
             return;
         };
-        let encoded = encode(&clip, &EncodeOptions::default()).unwrap();
+        let encoded = encode(&clip, &EncodeOptions::default(), None).unwrap();
         let original = decode(&encoded.file, clip.timeline()).unwrap();
         let (start, end) = clip.timeline().span();
         // Between frames, at the ends, and beyond them (held).
@@ -493,8 +500,10 @@ mod tests {
             inversion: TimeInversion::Lookup { samples: 1000 },
             ..EncodeOptions::default()
         };
-        let exact = encode(&clip, &EncodeOptions::default()).unwrap().report;
-        let encoded = encode(&clip, &lookup).unwrap();
+        let exact = encode(&clip, &EncodeOptions::default(), None)
+            .unwrap()
+            .report;
+        let encoded = encode(&clip, &lookup, None).unwrap();
         let file = mcurve::from_bytes(&encoded.bytes)
             .unwrap()
             .into_windows()
@@ -515,7 +524,7 @@ mod tests {
         };
         let one = clip.slice(0..1);
         assert!(matches!(
-            encode(&one, &EncodeOptions::default()),
+            encode(&one, &EncodeOptions::default(), None),
             Err(EncodeError::TooFewFrames(1))
         ));
         let pose = clip.pose(0);
@@ -527,7 +536,7 @@ mod tests {
         )
         .unwrap();
         assert!(matches!(
-            encode(&still, &EncodeOptions::default()),
+            encode(&still, &EncodeOptions::default(), None),
             Err(EncodeError::Static)
         ));
         let short = EncodeOptions {
@@ -535,10 +544,10 @@ mod tests {
             ..EncodeOptions::default()
         };
         assert!(matches!(
-            encode(&clip, &short),
+            encode(&clip, &short, None),
             Err(EncodeError::BadWindow(1))
         ));
-        let mut file = encode(&clip, &EncodeOptions::default()).unwrap().file;
+        let mut file = encode(&clip, &EncodeOptions::default(), None).unwrap().file;
         file.space = Space::Latent {
             model: "vae-1".into(),
             dims: 32,

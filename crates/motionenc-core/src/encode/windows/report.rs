@@ -91,7 +91,7 @@ mod tests {
     fn measures_a_known_offset_in_centimetres() {
         let path = workspace_root().join("examples/data/m21-walk.bvh");
         let clip = bvh::read(&path).unwrap();
-        let file = encode(&clip, &EncodeOptions::default()).unwrap().file;
+        let file = encode(&clip, &EncodeOptions::default(), None).unwrap().file;
         let mut translations = clip.all_translations().to_vec();
         // Joint 0 is the root (parents come first); each frame starts with it.
         for pose in translations.chunks_exact_mut(clip.skeleton().len()) {
