@@ -79,10 +79,11 @@ fn blenders_gltf_reads_as_three_js_reads_it_and_as_its_bvh_moves() {
             dcc.name
         );
         // Rotations come back in the BVH's own convention, so the clips compare as clips.
-        let shell = motionenc_core::metric::ShellReference::new(&source, 3.0).measure(&ours);
+        // (At one centimetre per unit, the shell error of 3 units in units.)
+        let shell = motionenc_core::metric::compare(&source, &ours, 3.0, Some(1.0)).unwrap();
         eprintln!(
             "{}: {worst:.1e} units from three.js, {from_bvh:.1e} from the BVH, shell error {:.1e}",
-            dcc.name, shell.max_shell
+            dcc.name, shell.errors.max_shell_error_cm
         );
     }
 }

@@ -476,7 +476,10 @@ fn a_model_trained_on_a_folder_of_cmu_clips_serves_eval_inbetween_and_latents() 
     // measures that on the clip's own skeleton, says so and keeps the bound in joint space.
     let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let error = report["model_error_cm"].as_f64().unwrap();
-    assert!(error > motionenc_core::model::OUT_OF_DEPTH_CM, "{report}");
+    assert!(
+        error > motionenc_core::model::PoseModel::OUT_OF_DEPTH_CM,
+        "{report}"
+    );
     assert!(report["fallback"]
         .as_str()
         .unwrap()
@@ -633,7 +636,10 @@ fn latent_encode_keeps_poses_out_of_the_models_depth_in_joint_space() {
     let curves = dir.path().join("bent.mcurve");
     let (report, err) = encode_json(&bent, &curves, "latent");
     let error = report["model_error_cm"].as_f64().unwrap();
-    assert!(error > motionenc_core::model::OUT_OF_DEPTH_CM, "{report}");
+    assert!(
+        error > motionenc_core::model::PoseModel::OUT_OF_DEPTH_CM,
+        "{report}"
+    );
     assert!(
         report["fallback"]
             .as_str()

@@ -1,11 +1,12 @@
 //! The gap flags (`eval --gap`, `train --gaps`): frames between two key poses, checked one way
 //! for both.
 
-use motionenc_core::model::MIN_GAP;
+use motionenc_core::model::Protocol;
 
-/// An error naming `flag` for the first gap under the library's [`MIN_GAP`] (a gap needs a
-/// frame between its keys to generate).
+/// An error naming `flag` for the first gap under the library's [`Protocol::MIN_GAP`] (a gap
+/// needs a frame between its keys to generate).
 pub fn check(flag: &str, gaps: &[usize]) -> anyhow::Result<()> {
+    const MIN_GAP: usize = Protocol::MIN_GAP;
     match gaps.iter().find(|&&g| g < MIN_GAP) {
         Some(g) => anyhow::bail!("{flag} {g}: need at least {MIN_GAP} frames between the keys"),
         None => Ok(()),

@@ -20,6 +20,7 @@ mod print;
 mod report;
 mod text;
 mod times;
+mod totals;
 
 /// Human motion as continuous-time curves: compress, resample, in-between and export
 /// motion-capture clips.

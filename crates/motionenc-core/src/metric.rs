@@ -8,7 +8,7 @@
 //! joints, which a joint-position error misses.
 //!
 //! ```
-//! use motionenc_core::metric::ShellReference;
+//! use motionenc_core::metric::compare;
 //! use motionenc_core::{Channel, Clip, Joint, Skeleton, Timeline};
 //! use glam::{DQuat, DVec3};
 //!
@@ -17,10 +17,9 @@
 //! let skeleton = Skeleton::new(vec![joint]).unwrap();
 //! let clip = |angle: f64| Clip::new(skeleton.clone(), Timeline::uniform(0.0, 1.0, 1).unwrap(),
 //!                                   vec![DQuat::from_rotation_z(angle)], vec![DVec3::ZERO]).unwrap();
-//! let reference = ShellReference::new(&clip(0.0), 3.0);
-//! // A turn of 0.01 rad moves the vertex 3 units from the joint by about 0.03.
-//! let error = reference.measure(&clip(0.01));
-//! assert!((error.max_shell - 0.03).abs() < 1e-4);
+//! // A turn of 0.01 rad moves the vertex 3 units (here cm) from the joint by about 0.03.
+//! let error = compare(&clip(0.0), &clip(0.01), 3.0, Some(1.0)).unwrap().errors;
+//! assert!((error.max_shell_error_cm - 0.03).abs() < 1e-4);
 //! ```
 
 use glam::{DQuat, DVec3};
@@ -67,7 +66,7 @@ pub(crate) fn joint_errors(original: &Clip, decoded: &Clip) -> JointErrors {
 /// The original clip's joints and shell vertices, computed once and compared with any number
 /// of decodings.
 #[derive(Clone, Debug)]
-pub struct ShellReference {
+pub(crate) struct ShellReference {
     joints: usize,
     shell: f64,
     /// Per frame and joint: the joint, its X vertex, its Y vertex.
@@ -76,7 +75,7 @@ pub struct ShellReference {
 
 /// The errors of one decoding, in file units.
 #[derive(Clone, Debug, PartialEq)]
-pub struct ShellErrors {
+pub(crate) struct ShellErrors {
     /// The largest shell-vertex (or joint) distance over frames and joints.
     pub max_shell: f64,
     /// The same per joint.

@@ -4,7 +4,7 @@
 
 use motionenc_core::encode::tracks::Bound;
 use motionenc_core::formats::bvh;
-use motionenc_core::metric::ShellReference;
+use motionenc_core::metric::compare;
 use motionenc_core::{Mcurve, Sampler};
 
 #[test]
@@ -20,8 +20,10 @@ fn the_bundled_file_samples_the_walk_within_the_default_bound() {
     assert_eq!(sampler.skeleton().len(), original.skeleton().len());
     let decoded = sampler.clip(original.timeline()).unwrap();
     let cm = original.skeleton().cm_per_unit();
-    let errors = ShellReference::new(&original, Bound::DEFAULT_SHELL_CM / cm).measure(&decoded);
-    let max_cm = errors.max_shell * cm;
+    let errors = compare(&original, &decoded, Bound::DEFAULT_SHELL_CM, Some(cm))
+        .unwrap()
+        .errors;
+    let max_cm = errors.max_shell_error_cm;
     assert!(
         max_cm <= Bound::DEFAULT_MAX_ERROR_CM,
         "largest shell error {max_cm} cm"

@@ -4,7 +4,7 @@
 //! an in-between that meets its keys.
 
 use motionenc_core::formats::bvh;
-use motionenc_core::model::{inbetween, span_times, GeneratorKind, Method, PoseModel, Rate};
+use motionenc_core::model::{inbetween, GeneratorKind, Method, PoseModel, Rate};
 use motionenc_train::data::{Dataset, Selection, Windowing};
 use motionenc_train::train::{train_generator, train_vae, TrainConfig};
 use motionenc_train::{assemble, training_record, TrainReport};
@@ -90,7 +90,7 @@ fn a_tiny_model_of_the_cmu_skeleton_trains_reads_back_and_makes_in_betweens() {
 
     let clip = bvh::read(&cmu).unwrap();
     let (from, to) = (100, 160);
-    let times = span_times(&clip, from, to, Rate::Clip).unwrap();
+    let times = Rate::Clip.times(&clip, from, to).unwrap();
     let made = inbetween(&model, &clip, from, to, Method::Bezier, times, None).unwrap();
     assert_eq!(made.frames(), to - from + 1);
     let at = |c: &motionenc_core::Clip, f: usize| {

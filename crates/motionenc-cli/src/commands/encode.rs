@@ -17,7 +17,7 @@ use std::sync::Mutex;
 use anyhow::Context;
 use motionenc_core::encode::tracks::Bound;
 use motionenc_core::encode::windows::EncodeOptions;
-use motionenc_core::encode::{DropFrames, EncodeError, EncodeSpec, Report, Totals, WindowsSpec};
+use motionenc_core::encode::{DropFrames, EncodeError, EncodeSpec, Report, WindowsSpec};
 use motionenc_core::formats::windows::Precision;
 use motionenc_core::formats::{self, AnimationInfo, ReadOptions};
 use motionenc_core::irregular;
@@ -28,6 +28,7 @@ use crate::encoding::{Family, ShapeArgs};
 use crate::input::{read_clip_with, InputArgs};
 use crate::output::{self, Job};
 use crate::print::print_stdout;
+use crate::totals::Totals;
 use motionenc_core::formats::CLIP_EXTENSIONS;
 
 /// The paper's fixed-shape encodings: every window of the same curve family and size.

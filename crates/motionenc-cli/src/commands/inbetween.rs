@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use motionenc_core::formats::bvh;
-use motionenc_core::model::{choose_method, inbetween, span_times, InbetweenError, Method, Rate};
+use motionenc_core::model::{inbetween, InbetweenError, Method, Rate};
 
 /// Arguments of `motionenc inbetween`.
 #[derive(clap::Args)]
@@ -54,7 +54,7 @@ pub fn run(args: InbetweenArgs) -> anyhow::Result<()> {
         (None, Some(fps)) => Rate::Fps(fps),
         (None, None) => Rate::Clip,
     };
-    let times = span_times(&clip, args.from, args.to, rate).map_err(|e| match e {
+    let times = rate.times(&clip, args.from, args.to).map_err(|e| match e {
         InbetweenError::BadFrames { from, to, frames } => anyhow::anyhow!(
             "--from {from} --to {to}: need two increasing frames of the clip's {frames}"
         ),
@@ -64,7 +64,7 @@ pub fn run(args: InbetweenArgs) -> anyhow::Result<()> {
     })?;
     let model = crate::model::load(args.model.as_deref())?;
     let name = args.input.display().to_string();
-    let choice = choose_method(&model, &clip, args.from, args.to, args.method)?;
+    let choice = Method::choose(&model, &clip, args.from, args.to, args.method)?;
     if let Some(note) = choice.note {
         eprintln!("note: {name}: {note}");
     }

@@ -10,7 +10,7 @@
 
 /// The shape of a uniform spline: its degree (1 or 3) and number of equal spans.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Spline {
+pub(crate) struct Spline {
     pub degree: u32,
     pub segments: u32,
 }

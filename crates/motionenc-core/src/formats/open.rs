@@ -202,7 +202,7 @@ pub fn read_clip(path: impl AsRef<Path>, options: &ReadOptions) -> Result<ReadCl
                 Some(name) => Some(file.find_animation(name)?),
                 None => None,
             };
-            Ok(file.clip(index)?.into())
+            Ok(file.clip(index)?)
         }
         #[cfg(feature = "fbx")]
         Format::Fbx => Ok(fbx::read_clip(path, options.animation.as_deref())?),
@@ -241,10 +241,10 @@ pub fn read_every_clip(
         Format::Gltf => {
             let file = GltfFile::open(path)?;
             if file.animation_count() == 0 {
-                return Ok(vec![file.clip(None)?.into()]);
+                return Ok(vec![file.clip(None)?]);
             }
             let clips: Result<Vec<_>, _> = (0..file.animation_count())
-                .map(|i| file.clip(Some(i)).map(ReadClip::from))
+                .map(|i| file.clip(Some(i)))
                 .collect();
             Ok(clips?)
         }

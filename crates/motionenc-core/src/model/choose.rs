@@ -64,19 +64,8 @@ fn uses_velocities(method: Method) -> bool {
     method == Method::Hermite || method.generator().is_some()
 }
 
-/// The method for the keys `from` and `to` of `clip`, `requested` or the default.
-///
-/// By default, when both keys have a frame beside them and the clip has stretches of the same
-/// gap outside the span: the candidate closest on those stretches (the Bezier generator, when
-/// the clip is of the model's skeleton and its keys within the model's depth; the joint
-/// Hermite; joint SLERP). Otherwise the rule: the Bezier generator when both keys are within
-/// the model's depth and the gap is at least the model's window; else a joint-space method,
-/// the Hermite for gaps under the window when both keys have a frame beside them (on held-out
-/// styles it beat SLERP and every generator at a gap of 10 frames, and overshoots at 30 and
-/// 60; `MODEL.md`), SLERP else. An explicit method is kept, with a note when the measurements
-/// say it loses. A key without a frame beside it (the clip's first or last frame) has its
-/// velocity taken as zero, which is noted too.
-pub fn choose_method(
+/// [`Method::choose`].
+pub(crate) fn choose_method(
     model: &PoseModel,
     clip: &Clip,
     from: usize,
@@ -280,6 +269,38 @@ fn rehearse(
     }))
 }
 
+impl Method {
+    /// The method for the keys `from` and `to` of `clip`, `requested` or the default.
+    ///
+    /// By default, when both keys have a frame beside them and the clip has stretches of the same
+    /// gap outside the span: the candidate closest on those stretches (the Bezier generator, when
+    /// the clip is of the model's skeleton and its keys within the model's depth; the joint
+    /// Hermite; joint SLERP). Otherwise the rule: the Bezier generator when both keys are within
+    /// the model's depth and the gap is at least the model's window; else a joint-space method,
+    /// the Hermite for gaps under the window when both keys have a frame beside them (on held-out
+    /// styles it beat SLERP and every generator at a gap of 10 frames, and overshoots at 30 and
+    /// 60; `MODEL.md`), SLERP else. An explicit method is kept, with a note when the measurements
+    /// say it loses. A key without a frame beside it (the clip's first or last frame) has its
+    /// velocity taken as zero, which is noted too.
+    pub fn choose(
+        model: &PoseModel,
+        clip: &Clip,
+        from: usize,
+        to: usize,
+        requested: Option<Method>,
+    ) -> Result<Choice, InbetweenError> {
+        choose_method(model, clip, from, to, requested)
+    }
+}
+
+impl Rate {
+    /// The times an in-betweening between frames `from` and `to` of `clip` is sampled at at
+    /// this rate: the span from key to key divided evenly, both keys included.
+    pub fn times(self, clip: &Clip, from: usize, to: usize) -> Result<Timeline, InbetweenError> {
+        span_times(clip, from, to, self)
+    }
+}
+
 /// How many frames an in-betweening makes over its span.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Rate {
@@ -293,7 +314,7 @@ pub enum Rate {
 
 /// The times an in-betweening between frames `from` and `to` of `clip` is sampled at: the
 /// span from key to key divided evenly, both keys included.
-pub fn span_times(
+pub(crate) fn span_times(
     clip: &Clip,
     from: usize,
     to: usize,

@@ -41,7 +41,7 @@ use crate::rotation::{quat_from_6d, rotation_angle_deg};
 #[cfg(feature = "encode")]
 mod protocol;
 #[cfg(feature = "encode")]
-pub use protocol::{EvalError, Protocol, Row, Table, Table1, Tally, MIN_GAP};
+pub use protocol::{EvalError, Protocol, Row, Table, Table1, Tally};
 
 /// Running sums of the scores over windows.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]

@@ -31,12 +31,13 @@ use crate::timeline::Timeline;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-pub use choose::{choose_method, span_times, Choice, Rate};
+pub(crate) use choose::choose_method;
+pub use choose::{Choice, Rate};
 pub(crate) use dense::elu_in_place;
 pub use dense::Dense;
 pub use eval::Scores;
 #[cfg(feature = "encode")]
-pub use eval::{EvalError, Protocol, Row, Table, Table1, Tally, MIN_GAP};
+pub use eval::{EvalError, Protocol, Row, Table, Table1, Tally};
 pub(crate) use file::embedded_id;
 pub(crate) use file::id_of;
 pub use file::ModelError;
@@ -45,11 +46,8 @@ pub use inbetween::{inbetween, InbetweenError, Method};
 pub(crate) use pose::GLOBAL_DIMS;
 pub use pose::{BodyLayout, LayoutError};
 
-/// A pose whose VAE reconstruction error (see [`PoseModel::reconstruction_error`]) is beyond
-/// this many cm is out of the model's depth: `inbetween` and latent `encode` say so, and
-/// `encode` keeps such a clip in joint space. Poses of the training data's validation takes
-/// stay well below it.
-pub const OUT_OF_DEPTH_CM: f64 = 2.0;
+/// [`PoseModel::OUT_OF_DEPTH_CM`].
+pub(crate) const OUT_OF_DEPTH_CM: f64 = 2.0;
 
 /// A clip whose skeleton is not the one a model was trained on.
 #[derive(Debug, Clone, PartialEq, Eq, Error)]
@@ -167,6 +165,12 @@ fn hidden_pass(l1: &Dense, l2: &Dense, x: &[f32], rows: usize) -> Vec<f32> {
 }
 
 impl PoseModel {
+    /// A pose whose VAE reconstruction error (see [`PoseModel::reconstruction_error`]) is beyond
+    /// this many cm is out of the model's depth: `inbetween` and latent `encode` say so, and
+    /// `encode` keeps such a clip in joint space. Poses of the training data's validation takes
+    /// stay well below it.
+    pub const OUT_OF_DEPTH_CM: f64 = OUT_OF_DEPTH_CM;
+
     /// Assembles a model; `None` when the parts' sizes disagree with each other.
     #[must_use]
     pub fn new(
@@ -279,7 +283,7 @@ impl PoseModel {
 
     /// The mean over the poses of `clip` of their [`reconstruction_error`](Self::reconstruction_error)
     /// (cm): how far the clip is from what the model can represent. Beyond
-    /// [`OUT_OF_DEPTH_CM`] it is out of the model's depth, and latent curves through the
+    /// [`PoseModel::OUT_OF_DEPTH_CM`] it is out of the model's depth, and latent curves through the
     /// model would carry the VAE's error on top of the curves'.
     pub fn depth_error_cm(&self, clip: &Clip) -> Result<f64, SkeletonMismatch> {
         let errors = self.reconstruction_error(clip)?;

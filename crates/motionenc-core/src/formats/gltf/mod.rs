@@ -80,7 +80,7 @@ mod read;
 mod write;
 
 pub use onto::{write_onto, OntoError};
-pub use read::{GltfClip, GltfFile, GltfReadError, GltfReadErrorKind};
+pub use read::{GltfFile, GltfReadError, GltfReadErrorKind};
 pub use write::{Export, ExportOptions, GltfError, MeshKind};
 
 #[cfg(test)]

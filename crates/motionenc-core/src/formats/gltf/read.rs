@@ -21,7 +21,7 @@ use crate::formats::{sniff, AnimationInfo, ReadClip};
 
 /// A clip read from a glTF file, with what the reader noticed on the way.
 #[derive(Clone, Debug)]
-pub struct GltfClip {
+pub(crate) struct GltfClip {
     /// The motion.
     pub clip: Clip,
     /// The animation it is (`None` for a file without animations, read as its rest pose).
@@ -191,8 +191,10 @@ impl GltfFile {
 
     /// Animation `index` (default: the first) as a clip. A file without animations reads as
     /// its rest pose, one frame, with a note.
-    pub fn clip(&self, index: Option<usize>) -> Result<GltfClip, GltfReadError> {
-        self.read(index).map_err(|k| self.located(k))
+    pub fn clip(&self, index: Option<usize>) -> Result<ReadClip, GltfReadError> {
+        self.read(index)
+            .map(ReadClip::from)
+            .map_err(|k| self.located(k))
     }
 
     fn read(&self, index: Option<usize>) -> Result<GltfClip, Kind> {

@@ -33,8 +33,8 @@ use crate::model::{choose_method, inbetween, InbetweenError, Method, PoseModel, 
 /// [`Method::ALL`]'s rows.
 const DEFAULT_ROW: &str = "default";
 
-/// The fewest frames from key to key: a gap needs a frame between its keys to generate.
-pub const MIN_GAP: usize = 2;
+/// [`Protocol::MIN_GAP`].
+pub(crate) const MIN_GAP: usize = 2;
 
 /// The reconstruction rows, in order: the VAE alone, then each curve through its codes.
 const RECONSTRUCTION: [(&str, Option<Encoding>); 4] = [
@@ -109,6 +109,9 @@ pub struct Protocol {
 }
 
 impl Protocol {
+    /// The fewest frames from key to key: a gap needs a frame between its keys to generate.
+    pub const MIN_GAP: usize = MIN_GAP;
+
     /// Reconstruction windows of `window` frames (by default the model's generator window)
     /// and a generation table per gap.
     pub fn new(

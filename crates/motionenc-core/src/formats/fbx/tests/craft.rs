@@ -8,7 +8,7 @@ use std::fmt::Write as _;
 
 /// One property of a record.
 #[derive(Clone, Debug, PartialEq)]
-pub enum Value {
+pub(crate) enum Value {
     I16(i16),
     Bool(u8),
     I32(i32),
@@ -26,7 +26,7 @@ pub enum Value {
 
 /// A record: its name, properties and nested records.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Record {
+pub(crate) struct Record {
     pub name: String,
     pub values: Vec<Value>,
     pub children: Vec<Record>,
@@ -44,7 +44,7 @@ impl Record {
 
 /// A binary FBX file as records.
 #[derive(Clone, Debug)]
-pub struct Document {
+pub(crate) struct Document {
     pub version: u32,
     pub records: Vec<Record>,
     footer: Vec<u8>,
