@@ -1,7 +1,7 @@
 //! Which in-between method runs, and at which times: what `motionenc inbetween` does by
 //! default, for any caller that wants the same.
 //!
-//! [`choose_method`] keeps an explicit method (warning when the measurements say it loses).
+//! [`Method::choose`] keeps an explicit method (warning when the measurements say it loses).
 //! Otherwise it rehearses: it makes the same gap's in-between with each candidate (the
 //! generator, when the keys are within the model's depth; the joint Hermite; joint SLERP) on
 //! stretches of the clip's own motion outside the span being replaced, and takes the one that
@@ -9,19 +9,19 @@
 //! gap is the best evidence of what the motion in it is like. Where the clip has no such
 //! stretch, or a key has no frame beside it, a fixed rule measured on held-out clips decides:
 //! the generator for gaps of a window or more, a joint-space method else. Either way it says
-//! in one line which method and why. [`span_times`] divides the span into whole frames.
+//! in one line which method and why. [`Rate::times`] divides the span into whole frames.
 //!
 //! ```
-//! use motionenc_core::model::{choose_method, span_times, Method, PoseModel, Rate};
+//! use motionenc_core::model::{Method, PoseModel, Rate};
 //! use motionenc_core::formats::bvh;
 //!
 //! let clip = bvh::read("../../examples/data/bandai-raise-up-both-hands_active_033.bvh")?;
 //! let model = PoseModel::embedded()?;
-//! let choice = choose_method(model, &clip, 10, 20, None)?;
+//! let choice = Method::choose(model, &clip, 10, 20, None)?;
 //! // The Hermite came closest on the clip's own stretches of a 10-frame gap, and it says so.
 //! assert_eq!(choice.method, Method::Hermite);
 //! println!("{}", choice.note.unwrap_or_default());
-//! let times = span_times(&clip, 10, 20, Rate::Frames(21))?;
+//! let times = Rate::Frames(21).times(&clip, 10, 20)?;
 //! assert_eq!(times.len(), 21);
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
@@ -64,98 +64,112 @@ fn uses_velocities(method: Method) -> bool {
     method == Method::Hermite || method.generator().is_some()
 }
 
-/// [`Method::choose`].
-pub(crate) fn choose_method(
-    model: &PoseModel,
-    clip: &Clip,
-    from: usize,
-    to: usize,
-    requested: Option<Method>,
-) -> Result<Choice, InbetweenError> {
-    check_keys(clip, from, to)?;
-    let (gap, window) = (to - from, model.info.window);
-    let beside = from > 0 && to + 1 < clip.frames();
-    let joint_space = if gap < window && beside {
-        Method::Hermite
-    } else {
-        Method::Slerp
-    };
-    let (key, side) = if from == 0 {
-        (from, "before")
-    } else {
-        (to, "after")
-    };
-    let still =
-        || format!("the key at frame {key} has no frame {side} it: its velocity is taken as zero");
-    let velocity_note = |m: Method| (!beside && uses_velocities(m)).then(still);
-    let fits = model.check_skeleton(clip.skeleton()).is_ok();
-    // How far the keys are from what the model reproduces, where it can say.
-    let depth = if fits && !matches!(requested, Some(Method::Slerp | Method::Hermite)) {
-        let mut worst: f64 = 0.0;
-        for f in [from, to] {
-            worst = worst.max(model.depth_error_cm(&clip.slice(f..f + 1))?);
+impl Method {
+    /// The method for the keys `from` and `to` of `clip`, `requested` or the default.
+    ///
+    /// By default, when both keys have a frame beside them and the clip has stretches of the same
+    /// gap outside the span: the candidate closest on those stretches (the Bezier generator, when
+    /// the clip is of the model's skeleton and its keys within the model's depth; the joint
+    /// Hermite; joint SLERP). Otherwise the rule: the Bezier generator when both keys are within
+    /// the model's depth and the gap is at least the model's window; else a joint-space method,
+    /// the Hermite for gaps under the window when both keys have a frame beside them (on held-out
+    /// styles it beat SLERP and every generator at a gap of 10 frames, and overshoots at 30 and
+    /// 60; `MODEL.md`), SLERP else. An explicit method is kept, with a note when the measurements
+    /// say it loses. A key without a frame beside it (the clip's first or last frame) has its
+    /// velocity taken as zero, which is noted too.
+    pub fn choose(
+        model: &PoseModel,
+        clip: &Clip,
+        from: usize,
+        to: usize,
+        requested: Option<Method>,
+    ) -> Result<Choice, InbetweenError> {
+        check_keys(clip, from, to)?;
+        let (gap, window) = (to - from, model.info.window);
+        let beside = from > 0 && to + 1 < clip.frames();
+        let joint_space = if gap < window && beside {
+            Method::Hermite
+        } else {
+            Method::Slerp
+        };
+        let (key, side) = if from == 0 {
+            (from, "before")
+        } else {
+            (to, "after")
+        };
+        let still = || {
+            format!("the key at frame {key} has no frame {side} it: its velocity is taken as zero")
+        };
+        let velocity_note = |m: Method| (!beside && uses_velocities(m)).then(still);
+        let fits = model.check_skeleton(clip.skeleton()).is_ok();
+        // How far the keys are from what the model reproduces, where it can say.
+        let depth = if fits && !matches!(requested, Some(Method::Slerp | Method::Hermite)) {
+            let mut worst: f64 = 0.0;
+            for f in [from, to] {
+                worst = worst.max(model.depth_error_cm(&clip.slice(f..f + 1))?);
+            }
+            Some(worst)
+        } else {
+            None
+        };
+        let out_of_depth = depth.filter(|&worst| worst > OUT_OF_DEPTH_CM);
+        let trained = GENERATOR
+            .generator()
+            .is_some_and(|k| model.generator(k).is_some());
+        if requested.is_none() && beside {
+            let generator = fits && out_of_depth.is_none() && trained;
+            let candidates: Vec<Method> = [GENERATOR, Method::Hermite, Method::Slerp]
+                .into_iter()
+                .filter(|&m| m != GENERATOR || generator)
+                .collect();
+            if let Some(choice) = rehearse(model, clip, from, to, &candidates)? {
+                return Ok(choice);
+            }
         }
-        Some(worst)
-    } else {
-        None
-    };
-    let out_of_depth = depth.filter(|&worst| worst > OUT_OF_DEPTH_CM);
-    let trained = GENERATOR
-        .generator()
-        .is_some_and(|k| model.generator(k).is_some());
-    if requested.is_none() && beside {
-        let generator = fits && out_of_depth.is_none() && trained;
-        let candidates: Vec<Method> = [GENERATOR, Method::Hermite, Method::Slerp]
-            .into_iter()
-            .filter(|&m| m != GENERATOR || generator)
-            .collect();
-        if let Some(choice) = rehearse(model, clip, from, to, &candidates)? {
-            return Ok(choice);
-        }
-    }
-    let why = if matches!(requested, Some(Method::Slerp | Method::Hermite)) {
-        None
-    } else if !fits {
-        // An explicit model method then fails with the mismatch.
-        requested
-            .is_none()
-            .then(|| "the clip's skeleton is not the model's".to_string())
-    } else if requested.is_none() && !trained {
-        Some("the model has no generator of that kind".to_string())
-    } else if let Some(worst) = out_of_depth {
-        Some(format!(
-            "the key poses are up to {worst:.2} cm from what the model reproduces (beyond {OUT_OF_DEPTH_CM} cm, docs/model.md)"
-        ))
-    } else if gap < window && beside {
-        Some(format!(
-            "at a gap of {gap} frames (under {window}) the joint Hermite measured closer to the true joint positions than the generators on motion unlike the training data (MODEL.md)"
-        ))
-    } else if gap < window {
-        Some(format!(
-            "at a gap of {gap} frames (under {window}) the generators are measured only with a frame beside each key, and the key at frame {key} has none {side} it (MODEL.md)"
-        ))
-    } else {
-        None
-    };
-    let (method, note) = match (requested, why) {
-        (Some(m), None) => (m, velocity_note(m)),
-        (None, None) => (GENERATOR, velocity_note(GENERATOR)),
-        (None, Some(why)) => {
-            let name = if joint_space == Method::Hermite {
-                "joint Hermite"
-            } else {
-                "joint SLERP"
-            };
-            (joint_space, Some(format!("{name}, not {GENERATOR}: {why}")))
-        }
-        (Some(m), Some(why)) => (
-            m,
+        let why = if matches!(requested, Some(Method::Slerp | Method::Hermite)) {
+            None
+        } else if !fits {
+            // An explicit model method then fails with the mismatch.
+            requested
+                .is_none()
+                .then(|| "the clip's skeleton is not the model's".to_string())
+        } else if requested.is_none() && !trained {
+            Some("the model has no generator of that kind".to_string())
+        } else if let Some(worst) = out_of_depth {
             Some(format!(
-                "{m}, as asked, though {why}; --method {joint_space} needs no model"
-            )),
-        ),
-    };
-    Ok(Choice { method, note })
+                "the key poses are up to {worst:.2} cm from what the model reproduces (beyond {OUT_OF_DEPTH_CM} cm, docs/model.md)"
+            ))
+        } else if gap < window && beside {
+            Some(format!(
+                "at a gap of {gap} frames (under {window}) the joint Hermite measured closer to the true joint positions than the generators on motion unlike the training data (MODEL.md)"
+            ))
+        } else if gap < window {
+            Some(format!(
+                "at a gap of {gap} frames (under {window}) the generators are measured only with a frame beside each key, and the key at frame {key} has none {side} it (MODEL.md)"
+            ))
+        } else {
+            None
+        };
+        let (method, note) = match (requested, why) {
+            (Some(m), None) => (m, velocity_note(m)),
+            (None, None) => (GENERATOR, velocity_note(GENERATOR)),
+            (None, Some(why)) => {
+                let name = if joint_space == Method::Hermite {
+                    "joint Hermite"
+                } else {
+                    "joint SLERP"
+                };
+                (joint_space, Some(format!("{name}, not {GENERATOR}: {why}")))
+            }
+            (Some(m), Some(why)) => (
+                m,
+                Some(format!(
+                    "{m}, as asked, though {why}; --method {joint_space} needs no model"
+                )),
+            ),
+        };
+        Ok(Choice { method, note })
+    }
 }
 
 /// The key pairs `(a, a + gap)` of stretches of a clip of `frames` frames that have a frame
@@ -269,30 +283,6 @@ fn rehearse(
     }))
 }
 
-impl Method {
-    /// The method for the keys `from` and `to` of `clip`, `requested` or the default.
-    ///
-    /// By default, when both keys have a frame beside them and the clip has stretches of the same
-    /// gap outside the span: the candidate closest on those stretches (the Bezier generator, when
-    /// the clip is of the model's skeleton and its keys within the model's depth; the joint
-    /// Hermite; joint SLERP). Otherwise the rule: the Bezier generator when both keys are within
-    /// the model's depth and the gap is at least the model's window; else a joint-space method,
-    /// the Hermite for gaps under the window when both keys have a frame beside them (on held-out
-    /// styles it beat SLERP and every generator at a gap of 10 frames, and overshoots at 30 and
-    /// 60; `MODEL.md`), SLERP else. An explicit method is kept, with a note when the measurements
-    /// say it loses. A key without a frame beside it (the clip's first or last frame) has its
-    /// velocity taken as zero, which is noted too.
-    pub fn choose(
-        model: &PoseModel,
-        clip: &Clip,
-        from: usize,
-        to: usize,
-        requested: Option<Method>,
-    ) -> Result<Choice, InbetweenError> {
-        choose_method(model, clip, from, to, requested)
-    }
-}
-
 impl Rate {
     /// The times an in-betweening between frames `from` and `to` of `clip` is sampled at at
     /// this rate: the span from key to key divided evenly, both keys included.
@@ -370,7 +360,7 @@ mod tests {
     fn the_default_follows_the_gap_the_neighbours_and_the_skeleton() {
         let model = PoseModel::embedded().unwrap();
         let bandai = clip("bandai-raise-up-both-hands_active_033.bvh");
-        let choose = |from, to, m| choose_method(model, &bandai, from, to, m).unwrap();
+        let choose = |from, to, m| Method::choose(model, &bandai, from, to, m).unwrap();
         assert_eq!(
             choose(10, 40, None),
             Choice {
@@ -410,21 +400,21 @@ mod tests {
             .starts_with("bezier, as asked, though at a gap of 10"));
         assert_eq!(choose(10, 40, Some(Method::Slerp)).note, None);
         assert!(matches!(
-            choose_method(model, &bandai, 40, 10, None),
+            Method::choose(model, &bandai, 40, 10, None),
             Err(InbetweenError::BadFrames { .. })
         ));
 
         // Another skeleton: the joint-space methods rehearsed where there is room, the rule
         // where there is none (a 162-frame clip has no 60-frame stretch beside frames 50-110).
         let walk = clip("m21-walk.bvh");
-        let other = choose_method(model, &walk, 10, 40, None).unwrap();
+        let other = Method::choose(model, &walk, 10, 40, None).unwrap();
         assert_eq!(other.method, Method::Hermite);
         let note = other.note.unwrap();
         assert!(
             note.contains("against slerp") && !note.contains("bezier"),
             "{note}"
         );
-        let other = choose_method(model, &walk, 50, 110, None).unwrap();
+        let other = Method::choose(model, &walk, 50, 110, None).unwrap();
         assert_eq!(other.method, Method::Slerp);
         assert_eq!(
             other.note.as_deref(),

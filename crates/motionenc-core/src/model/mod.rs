@@ -31,7 +31,6 @@ use crate::timeline::Timeline;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-pub(crate) use choose::choose_method;
 pub use choose::{Choice, Rate};
 pub(crate) use dense::elu_in_place;
 pub use dense::Dense;

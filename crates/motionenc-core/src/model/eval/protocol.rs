@@ -11,7 +11,7 @@
 //!   for the keys' velocities): latent LERP, the Bezier, sine-3 and sine-6 generators (their
 //!   mean curves), joint-space SLERP and the joint-space Hermite, each exactly as
 //!   [`crate::model::inbetween`] makes it, and the method `motionenc inbetween` picks by
-//!   default ([`crate::model::choose_method`], given the whole clip but the frames between
+//!   default ([`Method::choose`], given the whole clip but the frames between
 //!   the keys: it rehearses on the clip's other frames). Neighbouring spans share a key, as a
 //!   chain of in-betweens would.
 //!
@@ -27,7 +27,7 @@ use super::Scores;
 use crate::clip::Clip;
 use crate::curve::{Curve, Encoding};
 use crate::fit::{fit_piecewise, Ends, FitError};
-use crate::model::{choose_method, inbetween, InbetweenError, Method, PoseModel, SkeletonMismatch};
+use crate::model::{inbetween, InbetweenError, Method, PoseModel, SkeletonMismatch};
 
 /// The generation row of the method `motionenc inbetween` picks by default, after
 /// [`Method::ALL`]'s rows.
@@ -190,7 +190,7 @@ impl Tally {
                 let w = clip.slice(start..start + gap + 3);
                 let mut rows = generation(model, &w)?;
                 // The default's in-between is its method's, already scored in `rows`.
-                let picked = choose_method(model, clip, start + 1, start + 1 + gap, None)?.method;
+                let picked = Method::choose(model, clip, start + 1, start + 1 + gap, None)?.method;
                 let k = Method::ALL
                     .iter()
                     .position(|&m| m == picked)
