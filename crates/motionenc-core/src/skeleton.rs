@@ -8,7 +8,9 @@ use glam::DVec3;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use crate::rotation::{Axis, EulerOrder};
+use crate::rotation::Axis;
+#[cfg(test)]
+use crate::rotation::EulerOrder;
 
 /// One animated value of a joint, as BVH names them.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -102,8 +104,9 @@ impl Joint {
     }
 
     /// The Euler order of the joint's rotation channels, when it has all three.
+    #[cfg(test)]
     #[must_use]
-    pub fn euler_order(&self) -> Option<EulerOrder> {
+    pub(crate) fn euler_order(&self) -> Option<EulerOrder> {
         match self.rotation_axes()[..] {
             [a, b, c] => EulerOrder::from_axes([a, b, c]),
             _ => None,
@@ -132,6 +135,20 @@ pub struct Skeleton {
 }
 
 impl Skeleton {
+    /// A short, readable description for error messages: the joint count and the first
+    /// joint names.
+    #[must_use]
+    pub fn describe(&self) -> String {
+        let names: Vec<&str> = self
+            .joints
+            .iter()
+            .take(4)
+            .map(|j| j.name.as_str())
+            .collect();
+        let more = if self.len() > 4 { ", ..." } else { "" };
+        format!("{} joints: {}{more}", self.len(), names.join(", "))
+    }
+
     /// Checks the joints (unique names, parents before children, no repeated channel).
     pub fn new(joints: Vec<Joint>) -> Result<Skeleton, SkeletonError> {
         if joints.is_empty() {

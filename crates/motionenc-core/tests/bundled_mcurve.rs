@@ -4,9 +4,8 @@
 
 use motionenc_core::encode::tracks::Bound;
 use motionenc_core::formats::bvh;
-use motionenc_core::metric::ShellReference;
-use motionenc_core::units::cm_per_unit;
-use motionenc_core::{mcurve, Mcurve, Sampler};
+use motionenc_core::metric::compare;
+use motionenc_core::{Mcurve, Sampler};
 
 #[test]
 fn the_bundled_file_samples_the_walk_within_the_default_bound() {
@@ -14,15 +13,17 @@ fn the_bundled_file_samples_the_walk_within_the_default_bound() {
     let original = bvh::read(data.join("m21-walk.bvh")).unwrap();
     let path = data.join("m21-walk.mcurve");
     assert!(
-        matches!(mcurve::read(&path).unwrap(), Mcurve::Tracks(_)),
+        matches!(Mcurve::read(&path).unwrap(), Mcurve::Tracks(_)),
         "m21-walk.mcurve holds windows, not error-bounded tracks"
     );
     let sampler = Sampler::open(&path).unwrap();
     assert_eq!(sampler.skeleton().len(), original.skeleton().len());
     let decoded = sampler.clip(original.timeline()).unwrap();
-    let cm = cm_per_unit(original.skeleton());
-    let errors = ShellReference::new(&original, Bound::DEFAULT_SHELL_CM / cm).measure(&decoded);
-    let max_cm = errors.max_shell * cm;
+    let cm = original.skeleton().cm_per_unit();
+    let errors = compare(&original, &decoded, Bound::DEFAULT_SHELL_CM, Some(cm))
+        .unwrap()
+        .errors;
+    let max_cm = errors.max_shell_error_cm;
     assert!(
         max_cm <= Bound::DEFAULT_MAX_ERROR_CM,
         "largest shell error {max_cm} cm"

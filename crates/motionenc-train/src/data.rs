@@ -23,9 +23,9 @@ use std::path::{Path, PathBuf};
 
 use motionenc_core::formats::{read_clip, ReadError, ReadOptions};
 use motionenc_core::model::{BodyLayout, LayoutError};
-use motionenc_core::rotation::Axis;
 use motionenc_core::takes::TakesError;
-pub use motionenc_core::takes::{clip_files, is_validation, take_number};
+pub use motionenc_core::takes::{clip_files, is_validation};
+use motionenc_core::Axis;
 use motionenc_core::{Clip, Timeline};
 use rayon::prelude::*;
 use thiserror::Error;
@@ -318,8 +318,8 @@ impl Dataset {
                     if !layout.matches(clip.skeleton()) {
                         return Err(DataError::Layout(LayoutError::MixedSkeletons {
                             index: 0,
-                            expected: motionenc_core::model::describe_skeleton(&layout.skeleton),
-                            found: motionenc_core::model::describe_skeleton(clip.skeleton()),
+                            expected: layout.skeleton.describe(),
+                            found: clip.skeleton().describe(),
                         }));
                     }
                     let (_, body) = layout.split_clip(&clip);

@@ -9,7 +9,8 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context};
 use motionenc_core::curve::Curve;
 use motionenc_core::features::FeatureLayout;
-use motionenc_core::formats::{mcurve, windows};
+use motionenc_core::formats::windows;
+use motionenc_core::Mcurve;
 use motionenc_core::{Sampler, Timeline};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -98,7 +99,8 @@ enum Curves {
 
 impl Drawn {
     fn windows(file: windows::WindowFile, path: &Path) -> anyhow::Result<Drawn> {
-        let curves = motionenc_core::sample::curves(&file)
+        let curves = file
+            .curves()
             .with_context(|| format!("{}: cannot rebuild the curves", path.display()))?;
         let boundaries = file
             .windows
@@ -166,9 +168,9 @@ pub fn run(args: PlotArgs) -> anyhow::Result<()> {
             args.output.display()
         ),
     };
-    let drawn = match mcurve::read(&args.input)? {
-        mcurve::Mcurve::Windows(file) => Drawn::windows(file, &args.input)?,
-        mcurve::Mcurve::Tracks(_) => Drawn::tracks(&args.input)?,
+    let drawn = match Mcurve::read(&args.input)? {
+        Mcurve::Windows(file) => Drawn::windows(file, &args.input)?,
+        Mcurve::Tracks(_) => Drawn::tracks(&args.input)?,
     };
     let dims = drawn.dims;
     if args.dims.is_empty() || args.dims.len() > MAX_DIMS {
@@ -220,7 +222,7 @@ pub fn run(args: PlotArgs) -> anyhow::Result<()> {
             // The latent codes of the source, through the embedded model (the one `encode`
             // uses by default).
             let model = crate::model::load(None)?;
-            motionenc_core::encode::windows::latent_trajectory(clip, &model, &drawn.layout)?.0
+            model.latent_trajectory(clip, &drawn.layout)?.0
         } else {
             drawn.layout.encode_clip(clip)
         };

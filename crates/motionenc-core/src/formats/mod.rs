@@ -6,7 +6,7 @@ pub mod bvh;
 pub mod fbx;
 #[cfg(feature = "gltf")]
 pub mod gltf;
-pub mod mcurve;
+pub(crate) mod mcurve;
 #[cfg(any(feature = "gltf", feature = "fbx"))]
 // Writing onto a file's own nodes is glTF's only.
 #[cfg_attr(not(feature = "gltf"), allow(dead_code))]
@@ -32,22 +32,18 @@ pub use open::{
     read_clip, read_every_clip, AnimationInfo, ReadClip, ReadError, ReadOptions, CLIP_EXTENSIONS,
 };
 
+#[cfg(any(feature = "bvh", feature = "npz", feature = "gltf", feature = "fbx"))]
 use std::path::Path;
 
 /// The lower-case extension of `path` ("" when it has none), which says what format a file
 /// is.
+#[cfg(any(feature = "bvh", feature = "npz", feature = "gltf", feature = "fbx"))]
 #[must_use]
-pub fn extension(path: &Path) -> String {
+pub(crate) fn extension(path: &Path) -> String {
     path.extension()
         .and_then(|e| e.to_str())
         .unwrap_or("")
         .to_ascii_lowercase()
-}
-
-/// Whether `path` ends in `.{ext}` (`ext` in lower case; the file's in any case).
-#[must_use]
-pub fn has_extension(path: &Path, ext: &str) -> bool {
-    extension(path) == ext
 }
 
 /// Writes a reader's error as every message of a file names it: `FILE:LINE: what`, without

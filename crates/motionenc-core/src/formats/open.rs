@@ -202,8 +202,7 @@ pub fn read_clip(path: impl AsRef<Path>, options: &ReadOptions) -> Result<ReadCl
                 Some(name) => Some(file.find_animation(name)?),
                 None => None,
             };
-            let animations = file.animations()?;
-            Ok(file.clip(index)?.with_animations(animations))
+            Ok(file.clip(index)?)
         }
         #[cfg(feature = "fbx")]
         Format::Fbx => Ok(fbx::read_clip(path, options.animation.as_deref())?),
@@ -242,12 +241,12 @@ pub fn read_every_clip(
         Format::Gltf => {
             let file = GltfFile::open(path)?;
             if file.animation_count() == 0 {
-                return Ok(vec![file.clip(None)?.with_animations(Vec::new())]);
+                return Ok(vec![file.clip(None)?]);
             }
             let animations = file.animations()?;
             let clips = (0..file.animation_count())
-                .map(|i| Ok(file.clip(Some(i))?.with_animations(animations.clone())))
-                .collect::<Result<Vec<_>, GltfReadError>>();
+                .map(|i| file.clip_among(Some(i), animations.clone()))
+                .collect::<Result<Vec<_>, _>>();
             Ok(clips?)
         }
         #[cfg(feature = "fbx")]

@@ -31,28 +31,22 @@ use crate::timeline::Timeline;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-pub use choose::{choose_method, span_times, Choice, Rate};
+pub use choose::{Choice, Rate};
 pub(crate) use dense::elu_in_place;
 pub use dense::Dense;
 pub use eval::Scores;
 #[cfg(feature = "encode")]
-pub use eval::{EvalError, Protocol, Row, Table, Table1, Tally, MIN_GAP};
+pub use eval::{EvalError, Protocol, Row, Table, Table1, Tally};
 pub(crate) use file::embedded_id;
 pub(crate) use file::id_of;
 pub use file::ModelError;
-pub use generator::{
-    base_frequency, bernstein5, latent_tangent, GapKeys, GeneratorForm, GeneratorKind,
-    UnknownGenerator,
-};
+pub use generator::{GapKeys, GeneratorForm, GeneratorKind, UnknownGenerator};
 pub use inbetween::{inbetween, InbetweenError, Method};
 pub(crate) use pose::GLOBAL_DIMS;
-pub use pose::{describe_skeleton, BodyLayout, LayoutError};
+pub use pose::{BodyLayout, LayoutError};
 
-/// A pose whose VAE reconstruction error (see [`PoseModel::reconstruction_error`]) is beyond
-/// this many cm is out of the model's depth: `inbetween` and latent `encode` say so, and
-/// `encode` keeps such a clip in joint space. Poses of the training data's validation takes
-/// stay well below it.
-pub const OUT_OF_DEPTH_CM: f64 = 2.0;
+/// [`PoseModel::OUT_OF_DEPTH_CM`].
+pub(crate) const OUT_OF_DEPTH_CM: f64 = 2.0;
 
 /// A clip whose skeleton is not the one a model was trained on.
 #[derive(Debug, Clone, PartialEq, Eq, Error)]
@@ -126,14 +120,14 @@ pub struct DecodeScratch {
     h2: Vec<f32>,
 }
 
-/// The rows of a latent curve `z(t) = sum_j w_j(t) c_j` (see
-/// [`WindowCurve::rows`](crate::curve::WindowCurve::rows)) through the decoder's parts that
+/// The rows of a latent curve `z(t) = sum_j w_j(t) c_j` (a window curve's weights times its
+/// rows) through the decoder's parts that
 /// are linear in the code, computed once per curve: the first layer's product `c_j W_dec1`
 /// and the linear path's `c_j B`. A pose on the curve then costs the weighted sums of these
 /// rows and the decoder's later layers ([`PoseModel::decode_rows_into`]), not the first
 /// layer and the linear path again.
 #[derive(Clone, Debug, PartialEq)]
-pub struct DecoderRows {
+pub(crate) struct DecoderRows {
     rows: usize,
     /// `rows * hidden`.
     first: Vec<f32>,
@@ -170,6 +164,12 @@ fn hidden_pass(l1: &Dense, l2: &Dense, x: &[f32], rows: usize) -> Vec<f32> {
 }
 
 impl PoseModel {
+    /// A pose whose VAE reconstruction error (see [`PoseModel::reconstruction_error`]) is beyond
+    /// this many cm is out of the model's depth: `inbetween` and latent `encode` say so, and
+    /// `encode` keeps such a clip in joint space. Poses of the training data's validation takes
+    /// stay well below it.
+    pub const OUT_OF_DEPTH_CM: f64 = OUT_OF_DEPTH_CM;
+
     /// Assembles a model; `None` when the parts' sizes disagree with each other.
     #[must_use]
     pub fn new(
@@ -214,8 +214,8 @@ impl PoseModel {
             Ok(())
         } else {
             Err(SkeletonMismatch {
-                clip: describe_skeleton(skeleton),
-                model: describe_skeleton(&self.layout.skeleton),
+                clip: skeleton.describe(),
+                model: self.layout.skeleton.describe(),
             })
         }
     }
@@ -282,7 +282,7 @@ impl PoseModel {
 
     /// The mean over the poses of `clip` of their [`reconstruction_error`](Self::reconstruction_error)
     /// (cm): how far the clip is from what the model can represent. Beyond
-    /// [`OUT_OF_DEPTH_CM`] it is out of the model's depth, and latent curves through the
+    /// [`PoseModel::OUT_OF_DEPTH_CM`] it is out of the model's depth, and latent curves through the
     /// model would carry the VAE's error on top of the curves'.
     pub fn depth_error_cm(&self, clip: &Clip) -> Result<f64, SkeletonMismatch> {
         let errors = self.reconstruction_error(clip)?;
@@ -386,7 +386,7 @@ impl PoseModel {
 
     /// The [`DecoderRows`] of a latent curve's coefficient rows `codes` (`rows * latent`).
     #[must_use]
-    pub fn decoder_rows(&self, codes: &[f32], rows: usize) -> DecoderRows {
+    pub(crate) fn decoder_rows(&self, codes: &[f32], rows: usize) -> DecoderRows {
         let (mut first, mut linear) = (Vec::new(), Vec::new());
         self.vae.dec1.multiply(codes, rows, &mut first);
         if let Some(path) = &self.vae.dec_linear {
@@ -406,7 +406,7 @@ impl PoseModel {
     ///
     /// # Panics
     /// If `weights` does not hold one value per row.
-    pub fn decode_rows_into(
+    pub(crate) fn decode_rows_into(
         &self,
         rows: &DecoderRows,
         weights: &[f32],

@@ -11,7 +11,7 @@
 //! smooth).
 //!
 //! ```
-//! # use motionenc_core::{Clip, Joint, Skeleton, Timeline, Channel, model::BodyLayout, rotation::Axis, fk};
+//! # use motionenc_core::{Clip, Joint, Skeleton, Timeline, Channel, model::BodyLayout, Axis, fk};
 //! # use glam::{DQuat, DVec3};
 //! # let ch = vec![Channel::Xposition, Channel::Yposition, Channel::Zposition,
 //! #              Channel::Zrotation, Channel::Xrotation, Channel::Yrotation];
@@ -26,7 +26,7 @@
 //! let layout = BodyLayout::for_clips(&[&clip], Axis::Y).unwrap();
 //! let (global, body) = layout.split_clip(&clip);
 //! let back = layout.compose_clip(&global, &body, clip.skeleton(), clip.timeline().clone()).unwrap();
-//! let (mean, _) = fk::position_error(&fk::clip_world_positions(&clip), &fk::clip_world_positions(&back));
+//! let (mean, _) = fk::position_error(&clip.world_positions(), &back.world_positions());
 //! assert!(mean < 1e-9);
 //! ```
 
@@ -76,20 +76,6 @@ pub struct BodyLayout {
     pub rest_rotations: Vec<DQuat>,
 }
 
-/// A short, readable description of a skeleton for error messages: joint count and the
-/// first joint names.
-#[must_use]
-pub fn describe_skeleton(skeleton: &Skeleton) -> String {
-    let names: Vec<&str> = skeleton
-        .joints()
-        .iter()
-        .take(4)
-        .map(|j| j.name.as_str())
-        .collect();
-    let more = if skeleton.len() > 4 { ", ..." } else { "" };
-    format!("{} joints: {}{more}", skeleton.len(), names.join(", "))
-}
-
 impl BodyLayout {
     /// The layout of clips that share one skeleton: the root is the first of the joints whose
     /// translation moves in the most clips, the body joints every later joint whose rotation
@@ -101,8 +87,8 @@ impl BodyLayout {
             if !clip.skeleton().same_topology(&skeleton) {
                 return Err(LayoutError::MixedSkeletons {
                     index,
-                    expected: describe_skeleton(&skeleton),
-                    found: describe_skeleton(clip.skeleton()),
+                    expected: skeleton.describe(),
+                    found: clip.skeleton().describe(),
                 });
             }
         }

@@ -37,8 +37,7 @@ use crate::timeline::Timeline;
 
 #[cfg(feature = "encode")]
 pub(crate) use tracks::{reference_rotation, At, Controls, RotationCurve, TranslationCurve};
-pub use windows::curves;
-#[cfg(feature = "encode")]
+#[cfg(all(test, feature = "encode"))]
 pub(crate) use windows::with_inversion;
 
 use tracks::Tracks;
@@ -111,6 +110,9 @@ pub enum SamplerError {
          `model` feature"
     )]
     NeedsModel,
+    /// The poses sampled do not make a clip (decoding a whole timeline).
+    #[error("decoded poses: {0}")]
+    Clip(#[from] ClipError),
 }
 
 /// Samples a `.mcurve` file at any time.
@@ -198,7 +200,7 @@ impl Sampler {
 
     /// A sampler of joint-space `curves` of `layout` fitted at the times of `timeline` (no
     /// file: full precision).
-    #[cfg(feature = "encode")]
+    #[cfg(all(test, feature = "encode"))]
     pub(crate) fn of_curves(
         layout: crate::features::FeatureLayout,
         curves: crate::curve::Piecewise,
@@ -329,16 +331,6 @@ impl WithModel<'_> {
     }
 }
 
-/// Why a curve file cannot be decoded into a clip.
-#[derive(Debug, Error)]
-#[non_exhaustive]
-pub enum DecodeError {
-    #[error(transparent)]
-    Sample(#[from] SamplerError),
-    #[error("decoded poses: {0}")]
-    Clip(#[from] ClipError),
-}
-
 /// The clip the bytes of a `.mcurve` file hold at the times of `timeline`, latent codes
 /// through `model`.
 #[cfg(feature = "encode")]
@@ -346,7 +338,7 @@ pub(crate) fn decode_bytes(
     bytes: &[u8],
     timeline: &Timeline,
     model: Option<&crate::model::PoseModel>,
-) -> Result<Clip, DecodeError> {
+) -> Result<Clip, SamplerError> {
     let sampler = match model {
         Some(model) => Sampler::with_model(model).from_bytes(bytes)?,
         None => Sampler::from_bytes(bytes)?,
@@ -416,6 +408,7 @@ mod tests {
         let windows = crate::encode::windows::encode(
             &clip,
             &crate::encode::windows::EncodeOptions::default(),
+            None,
         )
         .unwrap()
         .bytes;

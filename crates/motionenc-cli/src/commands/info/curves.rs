@@ -4,9 +4,9 @@
 
 use std::path::Path;
 
-use motionenc_core::formats::mcurve;
-use motionenc_core::formats::tracks::TrackFile;
+use motionenc_core::formats::tracks::{TrackFile, TrackKind};
 use motionenc_core::formats::windows::{Space, TimeInversion, WindowFile};
+use motionenc_core::Mcurve;
 use motionenc_core::{Skeleton, Timeline};
 use serde::Serialize;
 
@@ -73,21 +73,21 @@ struct Kinds {
 }
 
 impl Kinds {
-    fn count(&mut self, rest: bool, constant: bool) {
-        match (rest, constant) {
-            (true, _) => self.rest += 1,
-            (false, true) => self.constant += 1,
-            (false, false) => self.animated += 1,
+    fn count(&mut self, kind: TrackKind) {
+        match kind {
+            TrackKind::Rest => self.rest += 1,
+            TrackKind::Constant => self.constant += 1,
+            TrackKind::Animated { .. } => self.animated += 1,
         }
     }
 }
 
 pub fn run(path: &Path, json: bool) -> anyhow::Result<()> {
-    let file = mcurve::read(path)?;
+    let file = Mcurve::read(path)?;
     let file_size = std::fs::metadata(path)?.len();
     let mut info = match &file {
-        mcurve::Mcurve::Windows(windows) => describe(windows, path, file_size),
-        mcurve::Mcurve::Tracks(tracks) => describe_tracks(tracks, path, file_size),
+        Mcurve::Windows(windows) => describe(windows, path, file_size),
+        Mcurve::Tracks(tracks) => describe_tracks(tracks, path, file_size),
     };
     // The version the file was written in (it read, so its header is whole).
     let mut header = [0u8; 12];
@@ -129,26 +129,18 @@ fn describe(file: &WindowFile, path: &Path, file_size: u64) -> CurveInfo {
 }
 
 fn describe_tracks(file: &TrackFile, path: &Path, file_size: u64) -> CurveInfo {
-    use motionenc_core::formats::tracks::{RotationTrack as R, TranslationTrack as T};
     let mut tracks = Tracks {
         rotations: Kinds::default(),
         translations: Kinds::default(),
         control_values: 0,
     };
-    for joint in file.joints() {
-        let r = &joint.rotation;
-        let t = &joint.translation;
-        tracks
-            .rotations
-            .count(matches!(r, R::Rest), matches!(r, R::Constant(_)));
-        tracks
-            .translations
-            .count(matches!(t, T::Rest), matches!(t, T::Constant(_)));
-        if let R::Animated { body, .. } = r {
-            tracks.control_values += body.values.len();
-        }
-        if let T::Animated(body) = t {
-            tracks.control_values += body.values.len();
+    for [r, t] in file.track_kinds() {
+        tracks.rotations.count(r);
+        tracks.translations.count(t);
+        for kind in [r, t] {
+            if let TrackKind::Animated { control_values } = kind {
+                tracks.control_values += control_values;
+            }
         }
     }
     let body = Body::Tracks { tracks };
@@ -178,7 +170,7 @@ fn common(
     CurveInfo {
         file: path.display().to_string(),
         file_size,
-        format_version: mcurve::FORMAT_VERSION,
+        format_version: Mcurve::FORMAT_VERSION,
         space,
         encoding,
         frames: timeline.len(),

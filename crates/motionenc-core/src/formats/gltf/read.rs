@@ -21,13 +21,11 @@ use crate::formats::{sniff, AnimationInfo, ReadClip};
 
 /// A clip read from a glTF file, with what the reader noticed on the way.
 #[derive(Clone, Debug)]
-pub struct GltfClip {
+pub(crate) struct GltfClip {
     /// The motion.
     pub clip: Clip,
     /// The animation it is (`None` for a file without animations, read as its rest pose).
     pub animation: Option<AnimationInfo>,
-    /// How many animations the file has.
-    pub animations: usize,
     /// What was left out or changed, one line each (ignored channels, renamed joints).
     pub notes: Vec<String>,
     /// How the clip's joints turn into the file's nodes.
@@ -192,8 +190,19 @@ impl GltfFile {
 
     /// Animation `index` (default: the first) as a clip. A file without animations reads as
     /// its rest pose, one frame, with a note.
-    pub fn clip(&self, index: Option<usize>) -> Result<GltfClip, GltfReadError> {
-        self.read(index).map_err(|k| self.located(k))
+    pub fn clip(&self, index: Option<usize>) -> Result<ReadClip, GltfReadError> {
+        self.clip_among(index, self.animations()?)
+    }
+
+    /// [`GltfFile::clip`], with the file's `animations` listed already.
+    pub(crate) fn clip_among(
+        &self,
+        index: Option<usize>,
+        animations: Vec<AnimationInfo>,
+    ) -> Result<ReadClip, GltfReadError> {
+        self.read(index)
+            .map(|read| read.with_animations(animations))
+            .map_err(|k| self.located(k))
     }
 
     fn read(&self, index: Option<usize>) -> Result<GltfClip, Kind> {
@@ -244,7 +253,6 @@ impl GltfFile {
         Ok(GltfClip {
             clip,
             animation: info,
-            animations: self.root.animations.len(),
             notes,
             frames,
         })
@@ -281,7 +289,6 @@ impl GltfFile {
             Ok(GltfClip {
                 clip,
                 animation: None,
-                animations: self.root.animations.len(),
                 notes: Vec::new(),
                 frames,
             })

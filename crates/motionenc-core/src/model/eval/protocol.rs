@@ -11,7 +11,7 @@
 //!   for the keys' velocities): latent LERP, the Bezier, sine-3 and sine-6 generators (their
 //!   mean curves), joint-space SLERP and the joint-space Hermite, each exactly as
 //!   [`crate::model::inbetween`] makes it, and the method `motionenc inbetween` picks by
-//!   default ([`crate::model::choose_method`], given the whole clip but the frames between
+//!   default ([`Method::choose`], given the whole clip but the frames between
 //!   the keys: it rehearses on the clip's other frames). Neighbouring spans share a key, as a
 //!   chain of in-betweens would.
 //!
@@ -26,15 +26,15 @@ use thiserror::Error;
 use super::Scores;
 use crate::clip::Clip;
 use crate::curve::{Curve, Encoding};
-use crate::fit::{fit_piecewise, FitError};
-use crate::model::{choose_method, inbetween, InbetweenError, Method, PoseModel, SkeletonMismatch};
+use crate::fit::{fit_piecewise, Ends, FitError};
+use crate::model::{inbetween, InbetweenError, Method, PoseModel, SkeletonMismatch};
 
 /// The generation row of the method `motionenc inbetween` picks by default, after
 /// [`Method::ALL`]'s rows.
 const DEFAULT_ROW: &str = "default";
 
-/// The fewest frames from key to key: a gap needs a frame between its keys to generate.
-pub const MIN_GAP: usize = 2;
+/// [`Protocol::MIN_GAP`].
+pub(crate) const MIN_GAP: usize = 2;
 
 /// The reconstruction rows, in order: the VAE alone, then each curve through its codes.
 const RECONSTRUCTION: [(&str, Option<Encoding>); 4] = [
@@ -109,6 +109,9 @@ pub struct Protocol {
 }
 
 impl Protocol {
+    /// The fewest frames from key to key: a gap needs a frame between its keys to generate.
+    pub const MIN_GAP: usize = MIN_GAP;
+
     /// Reconstruction windows of `window` frames (by default the model's generator window)
     /// and a generation table per gap.
     pub fn new(
@@ -187,7 +190,7 @@ impl Tally {
                 let w = clip.slice(start..start + gap + 3);
                 let mut rows = generation(model, &w)?;
                 // The default's in-between is its method's, already scored in `rows`.
-                let picked = choose_method(model, clip, start + 1, start + 1 + gap, None)?.method;
+                let picked = Method::choose(model, clip, start + 1, start + 1 + gap, None)?.method;
                 let k = Method::ALL
                     .iter()
                     .position(|&m| m == picked)
@@ -436,7 +439,7 @@ fn fit_and_sample(
 ) -> Result<Vec<f32>, FitError> {
     let n = times.len();
     let z64: Vec<f64> = z.iter().map(|&v| f64::from(v)).collect();
-    let curve = fit_piecewise(encoding, times, &z64, l, n)?;
+    let curve = fit_piecewise(encoding, times, &z64, l, n, Ends::Pinned)?;
     let mut out = Vec::with_capacity(n * l);
     let mut row = vec![0.0; l];
     for &t in times {
