@@ -36,10 +36,10 @@ pub(crate) mod sine;
 
 pub(crate) use bezier::{Bezier, Inversion};
 pub(crate) use lerp::Lerp;
+pub use piecewise::Piecewise;
 pub(crate) use piecewise::WindowCurve;
 #[cfg(feature = "model")]
 pub(crate) use piecewise::MAX_ROWS;
-pub use piecewise::{Piecewise, PiecewiseError};
 pub(crate) use sine::Sine;
 
 /// A closed time interval `[start, end]` in seconds.
@@ -170,7 +170,8 @@ impl Encoding {
     }
 }
 
-/// Why a window curve cannot be built from the given values.
+/// Why a window curve cannot be built from the given values, or windows cannot be joined
+/// into a [`Piecewise`] curve.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum ParamsError {
@@ -202,6 +203,23 @@ pub enum ParamsError {
         what: &'static str,
         got: usize,
         max: usize,
+    },
+    /// A piecewise curve was given no windows.
+    #[error("a piecewise curve needs at least one window")]
+    Empty,
+    /// The windows of a piecewise curve differ in their dims.
+    #[error("window {index} has {got} dims, window 0 has {expected}")]
+    DimsMismatch {
+        index: usize,
+        expected: usize,
+        got: usize,
+    },
+    /// A window of a piecewise curve does not start where the previous one ends.
+    #[error("window {index} starts at {start} but the previous window ends at {previous_end}")]
+    NotContiguous {
+        index: usize,
+        start: f64,
+        previous_end: f64,
     },
 }
 

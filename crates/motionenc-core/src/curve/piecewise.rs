@@ -168,26 +168,6 @@ impl From<Lerp> for WindowCurve {
     }
 }
 
-/// Why windows cannot be joined into a [`Piecewise`] curve.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[non_exhaustive]
-pub enum PiecewiseError {
-    #[error("a piecewise curve needs at least one window")]
-    Empty,
-    #[error("window {index} has {got} dims, window 0 has {expected}")]
-    DimsMismatch {
-        index: usize,
-        expected: usize,
-        got: usize,
-    },
-    #[error("window {index} starts at {start} but the previous window ends at {previous_end}")]
-    NotContiguous {
-        index: usize,
-        start: f64,
-        previous_end: f64,
-    },
-}
-
 /// Window curves end to end over a clip's whole domain; see the [module docs](crate::curve).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Piecewise {
@@ -198,13 +178,13 @@ pub struct Piecewise {
 
 impl Piecewise {
     /// Joins windows that follow each other without gaps (each starts where the previous ends).
-    pub(crate) fn new(windows: Vec<WindowCurve>) -> Result<Self, PiecewiseError> {
-        let first = windows.first().ok_or(PiecewiseError::Empty)?;
+    pub(crate) fn new(windows: Vec<WindowCurve>) -> Result<Self, ParamsError> {
+        let first = windows.first().ok_or(ParamsError::Empty)?;
         let dims = first.dims();
         let mut previous_end = first.domain().start;
         for (index, w) in windows.iter().enumerate() {
             if w.dims() != dims {
-                return Err(PiecewiseError::DimsMismatch {
+                return Err(ParamsError::DimsMismatch {
                     index,
                     expected: dims,
                     got: w.dims(),
@@ -212,7 +192,7 @@ impl Piecewise {
             }
             let domain = w.domain();
             if domain.start != previous_end {
-                return Err(PiecewiseError::NotContiguous {
+                return Err(ParamsError::NotContiguous {
                     index,
                     start: domain.start,
                     previous_end,
@@ -347,9 +327,9 @@ mod tests {
         assert_eq!(clip.window_index(9.0), 1);
         assert!(matches!(
             Piecewise::new(vec![lerp(0.0, 1.0, 0.0, 1.0), lerp(1.5, 2.0, 0.0, 1.0)]),
-            Err(PiecewiseError::NotContiguous { index: 1, .. })
+            Err(ParamsError::NotContiguous { index: 1, .. })
         ));
-        assert_eq!(Piecewise::new(vec![]), Err(PiecewiseError::Empty));
+        assert_eq!(Piecewise::new(vec![]), Err(ParamsError::Empty));
     }
 
     #[test]

@@ -48,9 +48,7 @@ use std::ops::Range;
 
 use rayon::prelude::*;
 
-use crate::curve::{
-    Curve, Encoding, Interval, Lerp, ParamsError, Piecewise, PiecewiseError, WindowCurve,
-};
+use crate::curve::{Curve, Encoding, Interval, Lerp, ParamsError, Piecewise, WindowCurve};
 
 /// Frames per window unless told otherwise (the paper's setting).
 pub(crate) const DEFAULT_WINDOW: usize = 30;
@@ -97,7 +95,7 @@ pub enum FitError {
     #[error(transparent)]
     Params(#[from] ParamsError),
     #[error("the fitted windows do not join: {0}")]
-    Windows(#[from] PiecewiseError),
+    Windows(#[source] ParamsError),
     /// The optimiser broke one of its own invariants (never expected).
     #[error("optimiser failed: {0}")]
     Solver(#[from] argmin::core::Error),
@@ -179,7 +177,7 @@ pub fn fit_piecewise(
     } else {
         ranges.iter().map(fit_one).collect::<Result<_, _>>()?
     };
-    Ok(Piecewise::new(windows)?)
+    Piecewise::new(windows).map_err(FitError::Windows)
 }
 
 /// The frame ranges of the windows of a clip of `frames` frames: `window` frames each,

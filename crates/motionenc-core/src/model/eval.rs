@@ -39,9 +39,7 @@ use crate::fk::world_positions;
 use crate::rotation::{quat_from_6d, rotation_angle_deg};
 
 #[cfg(feature = "encode")]
-mod protocol;
-#[cfg(feature = "encode")]
-pub use protocol::{EvalError, Protocol, Row, Table, Table1, Tally};
+pub(super) mod protocol;
 
 /// Running sums of the scores over windows.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]

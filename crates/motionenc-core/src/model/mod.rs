@@ -34,9 +34,9 @@ use thiserror::Error;
 pub use choose::{Choice, Rate};
 pub(crate) use dense::elu_in_place;
 pub use dense::Dense;
-pub use eval::Scores;
 #[cfg(feature = "encode")]
-pub use eval::{EvalError, Protocol, Row, Table, Table1, Tally};
+pub use eval::protocol::{EvalError, Protocol, Row, Table, Table1, Tally};
+pub use eval::Scores;
 pub(crate) use file::embedded_id;
 pub(crate) use file::id_of;
 pub use file::ModelError;

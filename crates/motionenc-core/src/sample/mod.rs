@@ -28,7 +28,7 @@ use glam::{DQuat, DVec3, Quat, Vec3};
 use thiserror::Error;
 
 use crate::clip::{Clip, ClipError};
-use crate::curve::{ParamsError, PiecewiseError};
+use crate::curve::ParamsError;
 use crate::formats::mcurve::{self, Mcurve, McurveError, McurveFileError};
 use crate::formats::tracks::TrackFile;
 use crate::formats::windows::WindowFile;
@@ -95,7 +95,7 @@ pub enum SamplerError {
         source: ParamsError,
     },
     #[error(transparent)]
-    Piecewise(#[from] PiecewiseError),
+    Piecewise(ParamsError),
     #[error("the curves are latent codes of model `{model}`, not of the embedded one")]
     Latent { model: String },
     #[error("the curves are latent codes of model `{file}`, but the model given is `{given}`")]

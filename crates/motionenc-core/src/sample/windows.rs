@@ -36,7 +36,7 @@ pub(crate) fn curves(file: &WindowFile) -> Result<Piecewise, SamplerError> {
                 .map_err(|source| SamplerError::Window { window, source })
         })
         .collect::<Result<Vec<_>, _>>()?;
-    Ok(Piecewise::new(windows)?)
+    Piecewise::new(windows).map_err(SamplerError::Piecewise)
 }
 
 /// `window` set to sample by `inversion` when it is a Bezier curve.

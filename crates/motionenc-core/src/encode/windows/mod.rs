@@ -311,7 +311,7 @@ mod tests {
                     .map(|w| with_inversion(w, inversion))
                     .collect(),
             )
-            .map_err(SamplerError::from)?,
+            .map_err(SamplerError::Piecewise)?,
         };
         let sampler = Sampler::of_curves(layout, curves, clip.timeline().clone());
         Ok(sampler.clip(timeline).map_err(SamplerError::from)?)

@@ -79,8 +79,9 @@ mod onto;
 mod read;
 mod write;
 
+pub use error::{GltfReadError, GltfReadErrorKind};
 pub use onto::{write_onto, OntoError};
-pub use read::{GltfFile, GltfReadError, GltfReadErrorKind};
+pub use read::GltfFile;
 pub use write::{Export, ExportOptions, GltfError, MeshKind};
 
 #[cfg(test)]

@@ -15,8 +15,9 @@ use std::path::{Path, PathBuf};
 use serde_json::{json, Value};
 use thiserror::Error;
 
+use super::error::GltfReadError;
 use super::glb;
-use super::read::{GltfFile, GltfReadError};
+use super::read::GltfFile;
 use super::write::{Export, GltfError};
 use crate::clip::Clip;
 use crate::skeleton::{Joint, Skeleton};

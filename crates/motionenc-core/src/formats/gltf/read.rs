@@ -11,8 +11,8 @@ use json::validation::{Checked, Validate};
 
 use super::accessor::Views;
 use super::buffers::{decode_views, load_buffers};
+use super::error::GltfReadError;
 use super::error::GltfReadErrorKind as Kind;
-pub use super::error::{GltfReadError, GltfReadErrorKind};
 use super::glb;
 use super::keys::{key_times, Interp, Path3, Sampled, Track, Tracks};
 use crate::clip::Clip;
