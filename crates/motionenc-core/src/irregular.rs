@@ -126,7 +126,7 @@ pub fn with_times(clip: &Clip, times: Vec<f64>, file: &str) -> Result<Clip, Time
 /// What stops frames from being dropped.
 #[derive(Debug, Clone, PartialEq, Error)]
 #[non_exhaustive]
-pub enum DropFramesError {
+pub(crate) enum DropFramesError {
     #[error("the fraction of frames to drop must be in [0, 1), got {0}")]
     BadFraction(f64),
     #[error(transparent)]

@@ -35,7 +35,7 @@ use serde::{Serialize, Serializer};
 use thiserror::Error;
 
 use crate::clip::Clip;
-use crate::irregular::{self, DropFramesError};
+use crate::irregular;
 use crate::metric::{ErrorsCm, ShellReference};
 use crate::model::{PoseModel, SkeletonMismatch, OUT_OF_DEPTH_CM};
 use tracks::{Bound, CompressError, TracksReport};
@@ -77,8 +77,9 @@ pub struct DropFrames {
 impl DropFrames {
     /// Drops `fraction` of the frames, chosen by `seed`; refuses a fraction outside [0, 1)
     /// before any clip is read.
-    pub fn new(fraction: f64, seed: u64) -> Result<DropFrames, DropFramesError> {
-        irregular::drop_frames(3, fraction, seed)?;
+    pub fn new(fraction: f64, seed: u64) -> Result<DropFrames, EncodeError> {
+        irregular::drop_frames(3, fraction, seed)
+            .map_err(|_| EncodeError::DropFraction(fraction))?;
         Ok(DropFrames { fraction, seed })
     }
 }
@@ -181,8 +182,9 @@ pub enum EncodeError {
     Tracks(#[from] CompressError),
     #[error(transparent)]
     Windows(#[from] windows::EncodeError),
-    #[error(transparent)]
-    DropFrames(#[from] DropFramesError),
+    /// A share of frames to drop outside [0, 1) ([`DropFrames::new`]).
+    #[error("the fraction of frames to drop must be in [0, 1), got {0}")]
+    DropFraction(f64),
     /// The clip is not on the model's skeleton.
     #[error(transparent)]
     Skeleton(#[from] SkeletonMismatch),
@@ -218,12 +220,12 @@ pub fn encode(clip: &Clip, spec: &EncodeSpec<'_>) -> Result<Encoded, EncodeError
     let (encoded, dropped_frames) = match spec.drop_frames {
         None => (Cow::Borrowed(clip), None),
         Some(DropFrames { fraction, seed }) => {
-            let kept = irregular::drop_frames(clip.frames(), fraction, seed)?;
+            // DropFrames::new checked the fraction, and a clip's frames in order make a clip.
+            let kept = irregular::drop_frames(clip.frames(), fraction, seed)
+                .expect("a fraction in [0, 1)");
             let dropped = clip.frames() - kept.len();
-            (
-                Cow::Owned(irregular::keep_frames(clip, &kept)?),
-                Some(dropped),
-            )
+            let thin = irregular::keep_frames(clip, &kept).expect("frames of a clip, in order");
+            (Cow::Owned(thin), Some(dropped))
         }
     };
 
