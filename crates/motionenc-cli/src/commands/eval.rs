@@ -6,7 +6,8 @@
 //! rows, how each is made): reconstruction windows of `--window` frames, generation spans for
 //! each `--gap`. This reads the clips, runs them in parallel and prints the tables.
 //!
-//! Scores are those of `motionenc_core::model::Scores`, with the true global part everywhere:
+//! Scores are those of the library's protocol (`motionenc_core::model::Protocol`), with the
+//! true global part everywhere:
 //! the paper's joint-angle MSE (rad², summed over a window's frames and body joints, mean over
 //! windows, so it grows with the window), MPJPE (cm) and the mean rotation error (degrees).
 //! A clip shorter than a table's windows is reported as skipped for that table.

@@ -14,21 +14,6 @@
 //!   predicted and true world positions (forward kinematics), in file units (cm for Bandai);
 //!   also its maximum, the worst joint of the worst frame.
 //! - **Mean rotation error**: the mean geodesic angle in degrees over frames and body joints.
-//!
-//! ```
-//! use motionenc_core::model::{Scores, PoseModel};
-//! # use motionenc_core::{Clip, Timeline};
-//! let model = PoseModel::embedded().unwrap();
-//! # let skeleton = model.layout.skeleton.clone();
-//! # let n = skeleton.len();
-//! # let rotations = vec![glam::DQuat::IDENTITY; 3 * n];
-//! # let translations: Vec<glam::DVec3> = (0..3 * n).map(|i| skeleton.joints()[i % n].offset).collect();
-//! # let clip = Clip::new(skeleton, Timeline::uniform(0.0, 1.0, 3).unwrap(), rotations, translations).unwrap();
-//! let (_, body) = model.layout.split_clip(&clip);
-//! let mut scores = Scores::default();
-//! scores.add_window(&model.layout, &clip, &body);
-//! assert_eq!(scores.angle_mse_per_sequence(), 0.0);
-//! ```
 
 use glam::{DQuat, DVec3};
 use serde::Serialize;
@@ -41,9 +26,10 @@ use crate::rotation::{quat_from_6d, rotation_angle_deg};
 #[cfg(feature = "encode")]
 pub(super) mod protocol;
 
-/// Running sums of the scores over windows.
+/// Running sums of the scores over windows (the protocol's, feature `encode`).
+#[cfg_attr(not(feature = "encode"), allow(dead_code))]
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
-pub struct Scores {
+pub(crate) struct Scores {
     sequences: usize,
     frames: usize,
     angle_sq_sum: f64,
@@ -54,6 +40,7 @@ pub struct Scores {
     rotations: usize,
 }
 
+#[cfg_attr(not(feature = "encode"), allow(dead_code))]
 impl Scores {
     /// Adds one window: the true clip (its every frame) and the predicted body features.
     ///
@@ -101,12 +88,6 @@ impl Scores {
         self.sequences
     }
 
-    /// Frames scored.
-    #[must_use]
-    pub fn frames(&self) -> usize {
-        self.frames
-    }
-
     /// Mean over windows of the summed squared joint angle error (radians squared).
     #[must_use]
     pub fn angle_mse_per_sequence(&self) -> f64 {
@@ -141,5 +122,35 @@ impl Scores {
         self.positions += other.positions;
         self.rotation_sum += other.rotation_sum;
         self.rotations += other.rotations;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A clip scored against its own body features scores nothing.
+    #[test]
+    fn the_truth_scores_zero() {
+        use crate::model::PoseModel;
+        use crate::timeline::Timeline;
+        let model = PoseModel::embedded().unwrap();
+        let skeleton = model.layout.skeleton.clone();
+        let n = skeleton.len();
+        let rotations = vec![glam::DQuat::IDENTITY; 3 * n];
+        let translations: Vec<glam::DVec3> = (0..3 * n)
+            .map(|i| skeleton.joints()[i % n].offset)
+            .collect();
+        let clip = Clip::new(
+            skeleton,
+            Timeline::uniform(0.0, 1.0, 3).unwrap(),
+            rotations,
+            translations,
+        )
+        .unwrap();
+        let (_, body) = model.layout.split_clip(&clip);
+        let mut scores = Scores::default();
+        scores.add_window(&model.layout, &clip, &body);
+        assert_eq!(scores.angle_mse_per_sequence(), 0.0);
     }
 }

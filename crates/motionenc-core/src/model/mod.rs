@@ -36,7 +36,6 @@ pub(crate) use dense::elu_in_place;
 pub use dense::Dense;
 #[cfg(feature = "encode")]
 pub use eval::protocol::{EvalError, Protocol, Row, Table, Table1, Tally};
-pub use eval::Scores;
 pub(crate) use file::embedded_id;
 pub(crate) use file::id_of;
 pub use file::ModelError;
