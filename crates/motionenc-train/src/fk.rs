@@ -96,7 +96,7 @@ struct GramSchmidt {
     y: [f32; 3],
 }
 
-/// The rotation (row, column) of a 6D vector, as `motionenc_core::rotation::quat_from_6d`: the
+/// The rotation (row, column) of a 6D vector, as core's `rotation::quat_from_6d` (private): the
 /// first three values normalised are the first column, the last three made orthogonal to it
 /// and normalised the second, their cross product the third. Norms have 1e-12 added under
 /// the root, so a zero vector gives zeros rather than NaN.
@@ -499,7 +499,7 @@ pub mod tensor_reference {
     }
 
     /// Rotation matrices `[N, 3, 3]` (row, column) of 6D vectors `[N, 6]`, by Gram-Schmidt as
-    /// `motionenc_core::rotation::quat_from_6d`: the first three values normalised are the
+    /// core's `rotation::quat_from_6d`: the first three values normalised are the
     /// first column, the last three made orthogonal to it and normalised the second, their cross
     /// product the third.
     fn rotation_from_6d(v: Tensor<2>) -> Tensor<3> {
