@@ -219,12 +219,12 @@ fn bad_curve_files_fail_cleanly() {
     let middle = flipped.len() / 2;
     flipped[middle] ^= 0x01;
     let mut newer = bytes.clone();
-    newer[8] = 3;
+    newer[8] = 4;
     let png = b"\x89PNG\r\n\x1a\n\0\0\0\rIHDR\0\0\0\x01\0\0\0\x01\x08\x02\0\0\0".to_vec();
     let cases: [(&str, Vec<u8>, &str); 6] = [
         ("truncated", bytes[..bytes.len() / 3].to_vec(), "truncated"),
         ("flipped", flipped, "checksum"),
-        ("newer", newer, "version 3"),
+        ("newer", newer, "version 4"),
         ("bvh", std::fs::read(&files[0]).unwrap(), "BVH"),
         ("png", png, "PNG"),
         ("empty", Vec::new(), "empty"),

@@ -399,10 +399,11 @@ fn line(file: &FileReport) -> String {
         .map(|a| format!(" animation {a}"))
         .unwrap_or_default();
     format!(
-        "{}{animation} -> {}: {what}, {} bytes, ratio {:.2}, max shell error {:.4} cm, joint error mean {:.4} cm max {:.4} cm\n",
+        "{}{animation} -> {}: {what}, {} bytes ({} without the skeleton), ratio {:.2}, max shell error {:.4} cm, joint error mean {:.4} cm max {:.4} cm\n",
         file.input,
         file.output,
         r.encoded_bytes,
+        r.encoded_bytes.saturating_sub(r.skeleton_bytes),
         r.ratio,
         r.errors.max_shell_error_cm,
         r.errors.mean_joint_error_cm,

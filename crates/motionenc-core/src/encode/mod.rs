@@ -111,6 +111,8 @@ pub struct Report {
     pub joints: usize,
     /// Size of the `.mcurve` file.
     pub encoded_bytes: usize,
+    /// Bytes of the file that hold the skeleton ([`crate::Mcurve::skeleton_bytes`]).
+    pub skeleton_bytes: usize,
     /// Size of the motion as float32 channels: `4 * channels * frames`.
     pub raw_bytes: usize,
     /// `raw_bytes / encoded_bytes`.
@@ -207,6 +209,7 @@ impl EncodeError {
 /// Fixed-shape windows kept: their bytes, their report, their errors on the frames encoded.
 struct KeptWindows {
     bytes: Vec<u8>,
+    skeleton_bytes: usize,
     report: WindowsReport,
     errors: ErrorsCm,
 }
@@ -264,6 +267,7 @@ pub fn encode(clip: &Clip, spec: &EncodeSpec<'_>) -> Result<Encoded, EncodeError
                 beyond_bound = missed.then_some(error_cm);
                 windows = Some(KeptWindows {
                     bytes,
+                    skeleton_bytes: file.skeleton_bytes(),
                     report,
                     errors,
                 });
@@ -272,7 +276,7 @@ pub fn encode(clip: &Clip, spec: &EncodeSpec<'_>) -> Result<Encoded, EncodeError
     }
     let enforced = spec.windows.is_none_or(|w| w.enforce_bound);
 
-    let (bytes, errors, bounded, fixed) = match windows {
+    let (bytes, skeleton_bytes, errors, bounded, fixed) = match windows {
         Some(w) => {
             let errors = match dropped_frames {
                 None => w.errors,
@@ -283,7 +287,7 @@ pub fn encode(clip: &Clip, spec: &EncodeSpec<'_>) -> Result<Encoded, EncodeError
                     ShellReference::new(clip, shell).measure(&all).in_cm(cm)
                 }
             };
-            (w.bytes, errors, None, Some(w.report))
+            (w.bytes, w.skeleton_bytes, errors, None, Some(w.report))
         }
         None => {
             let tracks = tracks::encode(&encoded, bound)?;
@@ -296,7 +300,14 @@ pub fn encode(clip: &Clip, spec: &EncodeSpec<'_>) -> Result<Encoded, EncodeError
                     ShellReference::new(clip, shell).measure(&all).in_cm(cm)
                 }
             };
-            (tracks.bytes, errors, Some(tracks.report), None)
+            let skeleton_bytes = tracks.file.skeleton_bytes();
+            (
+                tracks.bytes,
+                skeleton_bytes,
+                errors,
+                Some(tracks.report),
+                None,
+            )
         }
     };
     let raw_bytes = 4 * clip.skeleton().channel_count() * clip.frames();
@@ -307,6 +318,7 @@ pub fn encode(clip: &Clip, spec: &EncodeSpec<'_>) -> Result<Encoded, EncodeError
         frames: clip.frames(),
         joints: clip.skeleton().len(),
         encoded_bytes: bytes.len(),
+        skeleton_bytes,
         raw_bytes,
         ratio: raw_bytes as f64 / bytes.len() as f64,
         errors,

@@ -15,9 +15,10 @@ use crate::timeline::{Timeline, TimelineError};
 /// [`Mcurve::MAGIC`].
 pub(crate) const MAGIC: [u8; 8] = *b"\x89MCURVE\n";
 /// [`Mcurve::FORMAT_VERSION`].
-pub(crate) const FORMAT_VERSION: u32 = 2;
-/// The format versions this crate reads: 1 (fixed-shape windows only) and 2.
-pub(crate) const READ_VERSIONS: [u32; 2] = [1, 2];
+pub(crate) const FORMAT_VERSION: u32 = 3;
+/// The format versions this crate reads: 1 (fixed-shape windows only), 2 and 3 (which stores
+/// constant rotations in fixed point).
+pub(crate) const READ_VERSIONS: [u32; 3] = [1, 2, 3];
 /// [`Mcurve::HEADER_LEN`].
 pub(crate) const HEADER_LEN: usize = 20;
 
@@ -98,7 +99,7 @@ impl Mcurve {
     /// The first 8 bytes of every `.mcurve` file. The high first byte and the line feed catch
     /// files mangled by text-mode transfers (as PNG's signature does).
     pub const MAGIC: [u8; 8] = MAGIC;
-    /// The format version this crate writes (it reads versions 1 and 2).
+    /// The format version this crate writes (it reads versions 1 to 3).
     pub const FORMAT_VERSION: u32 = FORMAT_VERSION;
     /// Bytes before the payload: magic, version, payload length, CRC-32.
     pub const HEADER_LEN: usize = HEADER_LEN;
@@ -108,12 +109,12 @@ impl Mcurve {
         read(path.as_ref())
     }
 
-    /// Parses and validates a file's bytes (format version 1 or 2).
+    /// Parses and validates a file's bytes (format version 1, 2 or 3).
     pub fn from_bytes(bytes: &[u8]) -> Result<Mcurve, McurveError> {
         from_bytes(bytes)
     }
 
-    /// The file's bytes (format version 2), validated first. Writing is deterministic.
+    /// The file's bytes (the newest format version), validated first. Writing is deterministic.
     pub fn to_bytes(&self) -> Result<Vec<u8>, McurveError> {
         to_bytes(self)
     }
@@ -136,6 +137,16 @@ impl Mcurve {
         }
     }
 
+    /// Bytes of the file that hold the skeleton (joint names, parents, offsets, channels):
+    /// what a format that keeps the skeleton elsewhere does not store, for a fair comparison.
+    #[must_use]
+    pub fn skeleton_bytes(&self) -> usize {
+        match self {
+            Mcurve::Windows(w) => w.skeleton_bytes(),
+            Mcurve::Tracks(t) => t.skeleton_bytes(),
+        }
+    }
+
     /// The fixed-shape windows, if the file holds them.
     #[must_use]
     pub fn into_windows(self) -> Option<WindowFile> {
@@ -147,20 +158,20 @@ impl Mcurve {
 }
 
 impl TrackFile {
-    /// The `.mcurve` file's bytes (format version 2), validated first.
+    /// The `.mcurve` file's bytes (the newest format version), validated first.
     pub fn to_bytes(&self) -> Result<Vec<u8>, McurveError> {
         to_bytes(self)
     }
 }
 
 impl WindowFile {
-    /// The `.mcurve` file's bytes (format version 2), validated first.
+    /// The `.mcurve` file's bytes (the newest format version), validated first.
     pub fn to_bytes(&self) -> Result<Vec<u8>, McurveError> {
         to_bytes(self)
     }
 }
 
-/// The version-2 payload: which kind of file, then its record.
+/// The payload of versions 2 and 3: which kind of file, then its record.
 #[derive(Serialize)]
 enum PayloadOut<'a> {
     Windows(&'a WindowFile),
@@ -181,7 +192,7 @@ pub enum McurveError {
     Empty,
     #[error("not a .mcurve file: {}", describe_start(.start))]
     NotMcurve { start: Vec<u8> },
-    #[error("unsupported .mcurve format version {found} (this build reads versions 1 and 2)")]
+    #[error("unsupported .mcurve format version {found} (this build reads versions 1 to 3)")]
     UnsupportedVersion { found: u32 },
     #[error("truncated .mcurve file: {got} bytes, expected {expected}")]
     Truncated { expected: u64, got: u64 },
@@ -236,7 +247,7 @@ fn describe_start(start: &[u8]) -> String {
     }
 }
 
-/// The file's bytes (format version 2): header then postcard payload. Validates first.
+/// The file's bytes (the newest format version): header then postcard payload. Validates first.
 pub(crate) fn to_bytes<'a>(file: impl Into<McurveRef<'a>>) -> Result<Vec<u8>, McurveError> {
     let payload = match file.into() {
         McurveRef::Windows(w) => {
@@ -267,7 +278,7 @@ fn le_u32(bytes: &[u8], at: usize) -> u32 {
     u32::from_le_bytes(word)
 }
 
-/// Parses and validates a file's bytes (format version 1 or 2).
+/// Parses and validates a file's bytes (format version 1, 2 or 3).
 pub(crate) fn from_bytes(bytes: &[u8]) -> Result<Mcurve, McurveError> {
     if bytes.is_empty() {
         return Err(McurveError::Empty);
@@ -318,7 +329,7 @@ pub(crate) fn from_bytes(bytes: &[u8]) -> Result<Mcurve, McurveError> {
         }
         PayloadIn::Tracks(wire) => {
             validate_timeline(&wire.timeline)?;
-            Ok(Mcurve::Tracks(TrackFile::from_wire(wire)?))
+            Ok(Mcurve::Tracks(TrackFile::from_wire(wire, version)?))
         }
     }
 }
@@ -416,9 +427,9 @@ pub(crate) mod tests {
         };
     }
 
-    /// The example file of `docs/mcurve.md` as this crate writes it (version 2).
+    /// The example file of `docs/mcurve.md` as this crate writes it (version 3).
     const TINY_F16_HEX: &str = concat!(
-        "894d43555256450a 02000000 ba000000 cf32fc21  # magic, version 2, length 186, CRC-32
+        "894d43555256450a 03000000 ba000000 cf32fc21  # magic, version 3, length 186, CRC-32
          00                                           # payload: Windows",
         tiny_f16_record!()
     );
@@ -463,9 +474,10 @@ pub(crate) mod tests {
         let file = from_bytes(&v1).unwrap().into_windows().unwrap();
         assert_eq!(file, tiny(Precision::F16));
         assert_eq!(file.window_params(0), LERP);
-        // Writing it again gives the version-2 bytes.
+        // Writing it again gives the newest version's bytes.
         assert_eq!(hex(&to_bytes(&file).unwrap()), hex(&unhex(TINY_F16_HEX)));
-        // A version-1 payload is a bare record: the version-2 tag in a version-1 file is not.
+        // A version-1 payload is a bare record: the later versions' tag in a version-1 file is
+        // not.
         let v2 = unhex(TINY_F16_HEX);
         assert!(from_bytes(&framed(&v2[HEADER_LEN..])).is_err());
         // Nor is a bare record in a version-2 file.
@@ -524,7 +536,7 @@ pub(crate) mod tests {
     #[test]
     fn rejects_other_versions() {
         let mut bytes = to_bytes(&tiny(Precision::F32)).unwrap();
-        for version in [0, 3, u32::MAX] {
+        for version in [0, 4, u32::MAX] {
             bytes[8..12].copy_from_slice(&version.to_le_bytes());
             let e = from_bytes(&bytes).unwrap_err();
             assert!(

@@ -1,4 +1,4 @@
-//! The error-bounded track file (the body of a `.mcurve` file of version 2 made by
+//! The error-bounded track file (the body of a `.mcurve` file of version 2 or 3 made by
 //! `encode --max-error`): one rotation and one translation track per joint, each either the
 //! rest value, a constant, or quantised control points of a curve through the frames.
 //!
@@ -74,8 +74,12 @@ pub(crate) struct JointTracks {
 pub(crate) enum RotationTrack {
     /// The identity.
     Rest,
-    /// One rotation for the whole clip, `[x, y, z, w]`.
+    /// One rotation for the whole clip, `[x, y, z, w]` in binary32: what version 2 stores, and
+    /// version 3 where no fixed-point precision keeps the bound.
     Constant([f32; 4]),
+    /// One rotation for the whole clip, its `x, y, z` (with `w >= 0`) as fractions of
+    /// `2^(bits - 1) - 1` ([`fixed_rotation`]): a constant in as few bits as the bound allows.
+    FixedConstant { bits: u8, xyz: [i32; 3] },
     /// A curve of the vector part relative to `reference` (3 channels, `w` restored), or of
     /// the whole relative quaternion (4 channels, normalised after sampling).
     Animated {
@@ -183,6 +187,29 @@ struct WireJoint {
     end_site: Option<[f32; 3]>,
 }
 
+/// The bits per component a [`RotationTrack::FixedConstant`] may use.
+pub(crate) const FIXED_CONSTANT_BITS: std::ops::RangeInclusive<u8> = 4..=24;
+
+/// The unit rotation `normalise(x, y, z, sqrt(max(0, 1 - |v|^2)))` of
+/// `v = xyz / (2^(bits - 1) - 1)`: a fixed-point rotation with `w >= 0` (the references of
+/// animated tracks are these at 16 bits).
+#[must_use]
+pub(crate) fn fixed_rotation(bits: u8, xyz: [i32; 3]) -> glam::Quat {
+    let scale = ((1i32 << (bits - 1)) - 1) as f32;
+    let v = glam::Vec3::new(xyz[0] as f32, xyz[1] as f32, xyz[2] as f32) / scale;
+    let w = (1.0 - v.length_squared()).max(0.0).sqrt();
+    glam::Quat::from_xyzw(v.x, v.y, v.z, w).normalize()
+}
+
+/// The fixed-point `x, y, z` of `bits` bits nearest the unit rotation `q` (taken with `w >= 0`).
+#[cfg(feature = "encode")]
+#[must_use]
+pub(crate) fn to_fixed(q: glam::DQuat, bits: u8) -> [i32; 3] {
+    let q = if q.w < 0.0 { -q } else { q };
+    let scale = f64::from((1i32 << (bits - 1)) - 1);
+    [q.x, q.y, q.z].map(|c| (c * scale).round().clamp(-scale, scale) as i32)
+}
+
 /// The most bytes a deflated skeleton may inflate to.
 const MAX_SKELETON_BYTES: usize = 1 << 24;
 
@@ -269,7 +296,9 @@ impl TrackFile {
         self.joints.iter().map(|joint| {
             let rotation = match &joint.rotation {
                 RotationTrack::Rest => TrackKind::Rest,
-                RotationTrack::Constant(_) => TrackKind::Constant,
+                RotationTrack::Constant(_) | RotationTrack::FixedConstant { .. } => {
+                    TrackKind::Constant
+                }
                 RotationTrack::Animated { body, .. } => TrackKind::animated(body),
             };
             let translation = match &joint.translation {
@@ -302,9 +331,9 @@ impl TrackFile {
         w.into_writer()
     }
 
-    /// The file a wire form holds, checked (the skeleton and timeline are checked by the
-    /// caller).
-    pub(crate) fn from_wire(wire: TrackWire) -> Result<TrackFile, TrackError> {
+    /// The file a wire form of format `version` (2 or 3) holds, checked (the skeleton and
+    /// timeline are checked by the caller).
+    pub(crate) fn from_wire(wire: TrackWire, version: u32) -> Result<TrackFile, TrackError> {
         let skeleton = skeleton_from_wire(&wire.skeleton)?;
         let frames = wire.timeline.len();
         if frames > MAX_FRAMES {
@@ -319,8 +348,8 @@ impl TrackFile {
                 name: joint.name.clone(),
                 what,
             };
-            let rotation =
-                read_rotation(&mut r, total, frames).map_err(|e| e.into_error(&invalid))?;
+            let rotation = read_rotation(&mut r, total, frames, version)
+                .map_err(|e| e.into_error(&invalid))?;
             let translation =
                 read_translation(&mut r, total, frames).map_err(|e| e.into_error(&invalid))?;
             joints.push(JointTracks {
@@ -364,6 +393,14 @@ impl TrackFile {
                 name: joint.name.clone(),
                 what,
             };
+            if let RotationTrack::FixedConstant { bits, xyz } = tracks.rotation {
+                let largest = (1i64 << bits.clamp(1, 32).saturating_sub(1)) - 1;
+                if !FIXED_CONSTANT_BITS.contains(&bits)
+                    || xyz.iter().any(|&c| i64::from(c).abs() > largest)
+                {
+                    return Err(invalid(format!("constant {xyz:?} in {bits} bits")));
+                }
+            }
             let bodies = [
                 match &tracks.rotation {
                     RotationTrack::Animated { full, body, .. } => {
@@ -403,11 +440,23 @@ impl TrackFile {
         Ok(())
     }
 
+    /// Bytes of the file that hold the skeleton (deflated, with its length).
+    #[must_use]
+    pub(crate) fn skeleton_bytes(&self) -> usize {
+        let deflated = skeleton_to_wire(&self.skeleton).len();
+        deflated + varint_len(deflated)
+    }
+
     /// Size of the packed tracks in bytes.
     #[must_use]
     pub fn track_bytes(&self) -> usize {
         self.pack_tracks().len()
     }
+}
+
+/// Bytes of postcard's varint of `n`.
+pub(crate) fn varint_len(n: usize) -> usize {
+    (usize::BITS - (n | 1).leading_zeros()).div_ceil(7) as usize
 }
 
 /// A reading failure before it is tied to a joint.
@@ -443,8 +492,17 @@ fn write_rotation(w: &mut Writer, track: &RotationTrack) {
         RotationTrack::Rest => bits(w, 2, 0),
         RotationTrack::Constant(q) => {
             bits(w, 2, 1);
+            bits(w, 5, 0);
             for v in q {
                 bits(w, 32, u64::from(v.to_bits()));
+            }
+        }
+        &RotationTrack::FixedConstant { bits: b, xyz } => {
+            bits(w, 2, 1);
+            bits(w, 5, u64::from(b));
+            let mask = (1u64 << b) - 1;
+            for c in xyz {
+                bits(w, u32::from(b), c as u64 & mask);
             }
         }
         RotationTrack::Animated {
@@ -497,10 +555,35 @@ fn write_body(w: &mut Writer, body: &Body, channels: usize) {
     }
 }
 
-fn read_rotation(r: &mut Reader, total: u64, frames: usize) -> Result<RotationTrack, ReadFail> {
+fn read_rotation(
+    r: &mut Reader,
+    total: u64,
+    frames: usize,
+    version: u32,
+) -> Result<RotationTrack, ReadFail> {
     Ok(match r.read_var::<u8>(2)? {
         0 => RotationTrack::Rest,
         1 => {
+            // Version 3 says first how many bits each component takes (0: binary32).
+            let b: u8 = if version >= 3 { r.read_var(5)? } else { 0 };
+            if b != 0 {
+                if !FIXED_CONSTANT_BITS.contains(&b) {
+                    return Err(ReadFail::Invalid(format!("constant rotation in {b} bits")));
+                }
+                let mut xyz = [0i32; 3];
+                for c in &mut xyz {
+                    let u: u32 = r.read_var(u32::from(b))?;
+                    // Sign-extended from `b` bits.
+                    *c = ((u << (32 - u32::from(b))) as i32) >> (32 - u32::from(b));
+                }
+                let largest = (1i32 << (b - 1)) - 1;
+                if xyz.iter().any(|c| c.abs() > largest) {
+                    return Err(ReadFail::Invalid(format!(
+                        "constant rotation {xyz:?} in {b} bits"
+                    )));
+                }
+                return Ok(RotationTrack::FixedConstant { bits: b, xyz });
+            }
             let mut q = [0.0f32; 4];
             for v in &mut q {
                 *v = f32::from_bits(r.read_var(32)?);
@@ -673,6 +756,14 @@ mod tests {
     /// head's rotation constant, its translation at rest. Offsets are exact in f32, as the
     /// file stores them.
     fn tiny_tracks() -> TrackFile {
+        tiny_tracks_with(RotationTrack::FixedConstant {
+            bits: 12,
+            xyz: [0, 1228, 0],
+        })
+    }
+
+    /// [`tiny_tracks`] with the head's rotation `head_rotation`.
+    fn tiny_tracks_with(head_rotation: RotationTrack) -> TrackFile {
         use Channel::*;
         let hips = Joint {
             name: "Hips".into(),
@@ -716,14 +807,14 @@ mod tests {
                     }),
                 },
                 JointTracks {
-                    rotation: RotationTrack::Constant([0.0, 0.6, 0.0, 0.8]),
+                    rotation: head_rotation,
                     translation: TranslationTrack::Rest,
                 },
             ],
         }
     }
 
-    /// The version-2 payload of a track file: its skeleton (deflated), timeline and bits.
+    /// The payload of a track file: its skeleton (deflated), timeline and bits.
     fn track_wire(bytes: &[u8]) -> TrackWire {
         match take_all::<PayloadIn>(&bytes[HEADER_LEN..]).unwrap() {
             PayloadIn::Tracks(wire) => wire,
@@ -745,9 +836,10 @@ mod tests {
         assert!(from_bytes(&framed(&bytes[HEADER_LEN..])).is_err());
     }
 
-    /// [`tiny_tracks`] as this crate writes it: hex bytes, `#` comments.
-    const TINY_TRACKS_HEX: &str = "
-        894d43555256450a 02000000 75000000 d172c5fa  # magic, version 2, length 117, CRC-32
+    /// The payload of [`tiny_tracks`] up to its track bits: the kind, skeleton and timeline.
+    macro_rules! tiny_tracks_head {
+        () => {
+            "
         01                                           # payload: Tracks
         36                                           # skeleton: 54 bytes, deflated
         2dc9b11100100c85e148c21c46419535             #   (TINY_TRACKS_SKELETON_HEX inflated)
@@ -755,10 +847,28 @@ mod tests {
         980bfe4e510338f4c4c0d26b7376c5ac
         d2eb5676522f
         00 0000000000000000 000000000000e03f 03      # timeline: Uniform, start 0, step 0.5, len 3
-        2a                                           # tracks: 42 bytes
-        8000000010000140001b0001748000009c00461a1f68 #   (TINY_TRACKS_BITS)
-        00187ba000000007e333334000000007e99999a0
-    ";
+            "
+        };
+    }
+
+    /// [`tiny_tracks`] as this crate writes it: hex bytes, `#` comments.
+    const TINY_TRACKS_HEX: &str = concat!(
+        "894d43555256450a 03000000 6a000000 98c44c67  # magic, version 3, length 106, CRC-32",
+        tiny_tracks_head!(),
+        "1f                                           # tracks: 31 bytes
+         8000000010000140001b0001748000009c00461a1f68 #   (TINY_TRACKS_BITS)
+         00187bac0004cc0000"
+    );
+
+    /// [`tiny_tracks`] with an f32 constant as version 2 wrote it (its constants take no
+    /// precision field): still read.
+    const TINY_TRACKS_V2_HEX: &str = concat!(
+        "894d43555256450a 02000000 75000000 d172c5fa  # magic, version 2, length 117, CRC-32",
+        tiny_tracks_head!(),
+        "2a                                           # tracks: 42 bytes
+         8000000010000140001b0001748000009c00461a1f68 #   (the bits of version 2)
+         00187ba000000007e333334000000007e99999a0"
+    );
 
     /// The skeleton of [`tiny_tracks`] before deflating: postcard, offsets in f32.
     const TINY_TRACKS_SKELETON_HEX: &str = "
@@ -790,13 +900,10 @@ mod tests {
         00011 0 000 110 100                          #   x: k 3, 0 +10 (zig-zag 0 20)
         00111 110 1101000 0 0000000                  #   y: k 7, +180 0 (zig-zag 360 0)
         00011 0 000 11110 111                        #   z: k 3, 0 -20 (zig-zag 0 39)
-        01                                           # Head rotation: constant, f32 x y z w
-        00000000000000000000000000000000             #   0
-        00111111000110011001100110011010             #   0.6
-        00000000000000000000000000000000             #   0
-        00111111010011001100110011001101             #   0.8
+        01 01100                                     # Head rotation: constant in 12 bits a value
+        000000000000 010011001100 000000000000       #   x 0, y 1228, z 0 (of 2047; w restored)
         00                                           # Head translation: rest
-        000                                          # to a byte
+        00                                           # to a byte
     ";
 
     /// Pins the track wire format: the file, its skeleton and its bits. Any change shows
@@ -818,6 +925,47 @@ mod tests {
         // The pinned bytes read back as the file.
         let back = from_bytes(&unhex(TINY_TRACKS_HEX)).unwrap();
         assert_eq!(back, Mcurve::Tracks(tiny_tracks()));
+    }
+
+    /// Version-2 track files (constants in f32 with no precision field) still read, and are
+    /// written again as version 3 with the f32 constant kept.
+    #[test]
+    fn version_2_track_files_still_read() {
+        let v2 = tiny_tracks_with(RotationTrack::Constant([0.0, 0.6, 0.0, 0.8]));
+        let back = from_bytes(&unhex(TINY_TRACKS_V2_HEX)).unwrap();
+        assert_eq!(back, Mcurve::Tracks(v2.clone()));
+        let again = from_bytes(&to_bytes(&v2).unwrap()).unwrap();
+        assert_eq!(again, Mcurve::Tracks(v2));
+        // The same payload read as version 3 takes the f32's first bits for a precision.
+        let payload = &unhex(TINY_TRACKS_V2_HEX)[HEADER_LEN..];
+        assert_ne!(from_bytes(&framed_as(3, payload)).ok(), Some(back));
+    }
+
+    /// A fixed-point constant decodes to the unit rotation nearest its integers, and the
+    /// encoder's rounding finds the integers of a rotation back.
+    #[test]
+    #[cfg(feature = "encode")]
+    fn fixed_constants_round_trip() {
+        let q = glam::DQuat::from_euler(glam::EulerRot::ZXY, 0.3, -1.2, 2.5);
+        for bits in FIXED_CONSTANT_BITS {
+            let xyz = to_fixed(q, bits);
+            let back = fixed_rotation(bits, xyz).as_dquat();
+            // Twice the sine of half the angle between them (as the encoder measures).
+            let error = 2.0 * (q.conjugate() * back).xyz().length();
+            // Half a step per component; restoring `w` multiplies it by up to `1 / w`.
+            let step = 1.0 / f64::from((1 << (bits - 1)) - 1);
+            assert!(error < 2.0 * step / q.w.abs(), "{bits} bits: {error}");
+            assert_eq!(to_fixed(back, bits), xyz, "{bits} bits");
+        }
+        // The animated tracks' references are the same fixed point at 16 bits, to the bit as
+        // version 2 decoded them.
+        let stored = [1200i16, -300, 16000];
+        let v = glam::Vec3::new(1200.0, -300.0, 16000.0) / 32767.0;
+        let w = (1.0 - v.length_squared()).max(0.0).sqrt();
+        assert_eq!(
+            glam::Quat::from_xyzw(v.x, v.y, v.z, w).normalize(),
+            fixed_rotation(16, stored.map(i32::from))
+        );
     }
 
     /// Every cut and every flipped byte of a track file is an error; past the checksum (its
@@ -843,7 +991,7 @@ mod tests {
         let payload = &bytes[HEADER_LEN..];
         for len in 0..payload.len() {
             assert!(
-                from_bytes(&framed_as(2, &payload[..len])).is_err(),
+                from_bytes(&framed_as(3, &payload[..len])).is_err(),
                 "payload cut to {len} bytes"
             );
         }
@@ -852,7 +1000,7 @@ mod tests {
             for bit in 0..8 {
                 let mut bad = payload.to_vec();
                 bad[i] ^= 1 << bit;
-                match from_bytes(&framed_as(2, &bad)) {
+                match from_bytes(&framed_as(3, &bad)) {
                     Err(_) => rejected += 1,
                     Ok(file) => {
                         let written = to_bytes(&file).unwrap();

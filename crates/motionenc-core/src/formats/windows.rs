@@ -259,6 +259,12 @@ impl WindowFile {
         &self.layout.skeleton
     }
 
+    /// Bytes of the file that hold the skeleton (postcard, in the layout).
+    #[must_use]
+    pub(crate) fn skeleton_bytes(&self) -> usize {
+        postcard::to_allocvec(self.skeleton()).map_or(0, |b| b.len())
+    }
+
     /// Checks what the type system cannot: a valid skeleton and layout, a valid timeline
     /// covered exactly by contiguous windows of the declared length, one precision, finite
     /// parameters. Both writing and reading run it.

@@ -6,7 +6,9 @@ use glam::{DVec3, Mat4, Quat, Vec3, Vec4};
 
 use super::LocalPose;
 use crate::curve::bspline::{cubic_weights, Spline};
-use crate::formats::tracks::{Basis, Body, RotationTrack, TrackFile, TranslationTrack};
+use crate::formats::tracks::{
+    fixed_rotation, Basis, Body, RotationTrack, TrackFile, TranslationTrack,
+};
 use crate::timeline::Timeline;
 
 /// A [`TrackFile`] ready to sample.
@@ -219,13 +221,7 @@ pub(crate) enum TranslationCurve {
 /// The reference rotation stored as `x, y, z` times 32767 with `w >= 0`.
 #[must_use]
 pub(crate) fn reference_rotation(stored: [i16; 3]) -> Quat {
-    let v = Vec3::new(
-        f32::from(stored[0]),
-        f32::from(stored[1]),
-        f32::from(stored[2]),
-    ) / 32767.0;
-    let w = (1.0 - v.length_squared()).max(0.0).sqrt();
-    Quat::from_xyzw(v.x, v.y, v.z, w).normalize()
+    fixed_rotation(16, stored.map(i32::from))
 }
 
 impl RotationCurve {
@@ -233,6 +229,9 @@ impl RotationCurve {
         match track {
             RotationTrack::Rest => RotationCurve::Fixed(Quat::IDENTITY),
             RotationTrack::Constant(q) => RotationCurve::Fixed(Quat::from_array(*q).normalize()),
+            &RotationTrack::FixedConstant { bits, xyz } => {
+                RotationCurve::Fixed(fixed_rotation(bits, xyz))
+            }
             RotationTrack::Animated {
                 reference,
                 full,

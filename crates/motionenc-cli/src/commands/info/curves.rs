@@ -19,6 +19,8 @@ struct CurveInfo {
     file: String,
     file_size: u64,
     format_version: u32,
+    /// Bytes of the file that hold the skeleton (names, parents, offsets, channels).
+    skeleton_bytes: usize,
     /// `joint`, or `latent:<model>`.
     space: String,
     /// The windows' curve (`bezier-4`, `sine-6`, ...), or `bounded` for tracks.
@@ -93,6 +95,7 @@ pub fn run(path: &Path, json: bool) -> anyhow::Result<()> {
     let mut header = [0u8; 12];
     std::io::Read::read_exact(&mut std::fs::File::open(path)?, &mut header)?;
     info.format_version = u32::from_le_bytes([header[8], header[9], header[10], header[11]]);
+    info.skeleton_bytes = file.skeleton_bytes();
     let text = if json {
         serde_json::to_string(&info)? + "\n"
     } else {
@@ -171,6 +174,7 @@ fn common(
         file: path.display().to_string(),
         file_size,
         format_version: Mcurve::FORMAT_VERSION,
+        skeleton_bytes: 0,
         space,
         encoding,
         frames: timeline.len(),
@@ -191,8 +195,11 @@ fn text(info: &CurveInfo) -> String {
     };
     let head = format!(
         "file:       {}\n\
-         size:       {} bytes (.mcurve version {})\n",
-        info.file, info.file_size, info.format_version,
+         size:       {} bytes (.mcurve version {}; {} without the skeleton)\n",
+        info.file,
+        info.file_size,
+        info.format_version,
+        info.file_size.saturating_sub(info.skeleton_bytes as u64),
     );
     let body = match &info.body {
         Body::Tracks { tracks } => {

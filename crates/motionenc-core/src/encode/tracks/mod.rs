@@ -336,7 +336,7 @@ impl<'a> Encoder<'a> {
         for j in &file.joints {
             match j.rotation {
                 R::Rest => rest += 1,
-                R::Constant(_) => constant += 1,
+                R::Constant(_) | R::FixedConstant { .. } => constant += 1,
                 R::Animated { .. } => animated += 1,
             }
             match j.translation {

@@ -15,7 +15,10 @@ use glam::{DQuat, DVec3, Quat};
 
 use crate::clip::Clip;
 use crate::curve::bspline::{Fitter, Spline};
-use crate::formats::tracks::{coded_bits, Basis, Body, RotationTrack, TranslationTrack};
+use crate::formats::tracks::{
+    coded_bits, fixed_rotation, to_fixed, Basis, Body, RotationTrack, TranslationTrack,
+    FIXED_CONSTANT_BITS,
+};
 use crate::sample::{reference_rotation, At, Controls, RotationCurve, TranslationCurve};
 
 /// Knot spacings tried for cubic and for linear splines, in frames.
@@ -85,6 +88,8 @@ enum Kind {
         stored_reference: [i16; 3],
         reference: Quat,
         full: bool,
+        /// The mean rotation (`w >= 0`) and it in f32.
+        mean: DQuat,
         constant: [f32; 4],
     },
     /// Errors are distances.
@@ -180,6 +185,7 @@ impl RotationSearch {
             stored_reference,
             reference,
             full,
+            mean,
             constant,
         };
         RotationSearch(Search::new(kind, at, channels, values, 1.0, fitters))
@@ -199,7 +205,10 @@ impl RotationSearch {
         };
         match self.0.best(tolerance) {
             Choice::Rest => RotationTrack::Rest,
-            Choice::Constant => RotationTrack::Constant(constant),
+            Choice::Constant => match self.0.fixed_constant(CONSTANT_SHARE * tolerance) {
+                Some((bits, xyz)) => RotationTrack::FixedConstant { bits, xyz },
+                None => RotationTrack::Constant(constant),
+            },
             Choice::Animated(body) => RotationTrack::Animated {
                 reference: stored_reference,
                 full,
@@ -252,6 +261,11 @@ impl TranslationSearch {
         }
     }
 }
+
+/// The share of a rotation track's tolerance a fixed-point constant may take: two more bits a
+/// component cost little, and a constant that used all of its tolerance would leave the clip's
+/// other tracks to pay for it where the closed loop tightens the bound.
+const CONSTANT_SHARE: f64 = 0.25;
 
 /// What a search chose.
 enum Choice {
@@ -359,6 +373,20 @@ impl Search {
                 original.iter().map(|o| o.distance(t)).fold(0.0, f64::max)
             }
         }
+    }
+
+    /// The fewest bits a fixed-point constant rotation takes to stay within `tolerance` of
+    /// every frame, and its integers (`None`: no precision does, so the f32 constant stays).
+    fn fixed_constant(&self, tolerance: f64) -> Option<(u8, [i32; 3])> {
+        let Kind::Rotation { original, mean, .. } = &self.kind else {
+            return None;
+        };
+        FIXED_CONSTANT_BITS.into_iter().find_map(|bits| {
+            let xyz = to_fixed(*mean, bits);
+            let q = fixed_rotation(bits, xyz).as_dquat();
+            let meets = original.iter().all(|o| rotation_error(*o, q) <= tolerance);
+            meets.then_some((bits, xyz))
+        })
     }
 
     /// The error of candidate `i`'s unquantised curve in the space of its channels (the
