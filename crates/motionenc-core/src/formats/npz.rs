@@ -58,10 +58,12 @@ use crate::timeline::{Timeline, TimelineError};
 /// hour at 60 fps, 270 MB): bounds what a small, highly compressed archive can expand to.
 pub(crate) const MAX_ARRAY_BYTES: u64 = 1 << 30;
 
-/// What is wrong with an `.npz` file being read.
+/// What went wrong with an `.npz`: reading the archive (errors name the file and the array),
+/// making its motion a clip, a rest skeleton for it, or writing one. One type, as no caller
+/// handles these apart.
 #[derive(Debug, Error)]
 #[non_exhaustive]
-pub enum ReadNpzError {
+pub enum NpzError {
     #[error("{file}: {source}")]
     Io {
         file: String,
@@ -104,32 +106,30 @@ pub enum ReadNpzError {
     BadFrameRate { file: String, rate: f64 },
     #[error("{file}: array `times`: {source}")]
     BadTimes { file: String, source: TimelineError },
+    /// The motion of `file` could not become a clip (the error of [`AmassMotion::to_clip`]).
     #[error("{file}: {source}")]
-    Motion { file: String, source: SmplClipError },
-}
-
-/// What stops SMPL motion from becoming a clip.
-#[derive(Debug, Error)]
-#[non_exhaustive]
-pub enum SmplClipError {
+    Motion { file: String, source: Box<NpzError> },
     #[error("the rest skeleton ({got} joints) does not have the tree of the {expected} SMPL joints of `poses`")]
     WrongSkeleton { expected: usize, got: usize },
     #[error(transparent)]
     Clip(#[from] ClipError),
-}
-
-/// What stops a clip from being written as an `.npz`.
-#[derive(Debug, Error)]
-#[non_exhaustive]
-pub enum WriteNpzError {
+    /// A user's rest skeleton lacks an SMPL joint ([`SmplLayout::skeleton_from`]).
+    #[error("the rest skeleton has no joint `{0}` (an SMPL skeleton names its joints pelvis, left_hip, ..., as the SMPL model does)")]
+    MissingJoint(String),
+    #[error("in the rest skeleton, joint `{joint}` hangs below `{got}`, but SMPL puts it below `{expected}`")]
+    WrongParent {
+        joint: String,
+        expected: String,
+        got: String,
+    },
     #[error("only SMPL skeletons (22, 24 or 52 joints named pelvis, left_hip, ...) can be written as .npz; this one has {joints} joints starting with `{first}`")]
     NotSmpl { joints: usize, first: String },
     #[error("could not write the archive: {0}")]
     Zip(#[from] ZipError),
     #[error("could not write the archive: {0}")]
-    Io(#[from] std::io::Error),
+    Write(#[from] std::io::Error),
     #[error("could not encode an array: {0}")]
-    Array(#[from] NpyError),
+    Encode(#[from] NpyError),
 }
 
 /// The arrays of an AMASS `.npz`, decoded.
@@ -156,9 +156,9 @@ struct Archive<'a> {
 impl Archive<'_> {
     /// The raw `.npy` bytes of `array`, if the archive has it, read with memory growing with
     /// the data really present (never preallocated from a size the archive claims).
-    fn member(&mut self, array: &'static str) -> Result<Option<Vec<u8>>, ReadNpzError> {
+    fn member(&mut self, array: &'static str) -> Result<Option<Vec<u8>>, NpzError> {
         let file = self.file;
-        let not_zip = |source: ZipError| ReadNpzError::NotZip {
+        let not_zip = |source: ZipError| NpzError::NotZip {
             file: file.to_string(),
             source,
         };
@@ -171,13 +171,13 @@ impl Archive<'_> {
         (&mut entry)
             .take(MAX_ARRAY_BYTES + 1)
             .read_to_end(&mut bytes)
-            .map_err(|source| ReadNpzError::ArrayUnreadable {
+            .map_err(|source| NpzError::ArrayUnreadable {
                 file: file.to_string(),
                 array,
                 source,
             })?;
         if bytes.len() as u64 > MAX_ARRAY_BYTES {
-            return Err(ReadNpzError::TooLarge {
+            return Err(NpzError::TooLarge {
                 file: file.to_string(),
                 array,
             });
@@ -185,8 +185,8 @@ impl Archive<'_> {
         Ok(Some(bytes))
     }
 
-    fn array_error(&self, array: &'static str, source: NpyError) -> ReadNpzError {
-        ReadNpzError::Array {
+    fn array_error(&self, array: &'static str, source: NpyError) -> NpzError {
+        NpzError::Array {
             file: self.file.to_string(),
             array,
             source,
@@ -194,7 +194,7 @@ impl Archive<'_> {
     }
 
     /// The numeric array `array`, if present.
-    fn floats(&mut self, array: &'static str) -> Result<Option<FloatArray>, ReadNpzError> {
+    fn floats(&mut self, array: &'static str) -> Result<Option<FloatArray>, NpzError> {
         match self.member(array)? {
             None => Ok(None),
             Some(bytes) => npy::read_floats(&bytes)
@@ -203,19 +203,19 @@ impl Archive<'_> {
         }
     }
 
-    fn required(&mut self, array: &'static str) -> Result<FloatArray, ReadNpzError> {
+    fn required(&mut self, array: &'static str) -> Result<FloatArray, NpzError> {
         self.floats(array)?.ok_or_else(|| self.missing(array))
     }
 
-    fn missing(&self, array: &'static str) -> ReadNpzError {
-        ReadNpzError::MissingArray {
+    fn missing(&self, array: &'static str) -> NpzError {
+        NpzError::MissingArray {
             file: self.file.to_string(),
             array,
         }
     }
 
-    fn wrong_shape(&self, array: &'static str, got: &[usize], expected: String) -> ReadNpzError {
-        ReadNpzError::WrongShape {
+    fn wrong_shape(&self, array: &'static str, got: &[usize], expected: String) -> NpzError {
+        NpzError::WrongShape {
             file: self.file.to_string(),
             array,
             got: got.to_vec(),
@@ -229,9 +229,9 @@ impl Archive<'_> {
         array: &'static str,
         values: &FloatArray,
         width: usize,
-    ) -> Result<Vec<DVec3>, ReadNpzError> {
+    ) -> Result<Vec<DVec3>, NpzError> {
         if let Some(i) = values.data.iter().position(|v| !v.is_finite()) {
-            return Err(ReadNpzError::NotFinite {
+            return Err(NpzError::NotFinite {
                 file: self.file.to_string(),
                 array,
                 frame: i / width,
@@ -247,9 +247,9 @@ impl Archive<'_> {
 
 impl AmassMotion {
     /// Reads an `.npz` file.
-    pub fn read(path: &Path) -> Result<AmassMotion, ReadNpzError> {
+    pub fn read(path: &Path) -> Result<AmassMotion, NpzError> {
         let file = path.display().to_string();
-        let bytes = std::fs::read(path).map_err(|source| ReadNpzError::Io {
+        let bytes = std::fs::read(path).map_err(|source| NpzError::Io {
             file: file.clone(),
             source,
         })?;
@@ -257,12 +257,11 @@ impl AmassMotion {
     }
 
     /// Decodes the bytes of an `.npz` file; `file` names it in errors.
-    pub fn parse(bytes: &[u8], file: &str) -> Result<AmassMotion, ReadNpzError> {
-        let zip =
-            zip::ZipArchive::new(Cursor::new(bytes)).map_err(|source| ReadNpzError::NotZip {
-                file: file.to_string(),
-                source,
-            })?;
+    pub fn parse(bytes: &[u8], file: &str) -> Result<AmassMotion, NpzError> {
+        let zip = zip::ZipArchive::new(Cursor::new(bytes)).map_err(|source| NpzError::NotZip {
+            file: file.to_string(),
+            source,
+        })?;
         let mut archive = Archive { zip, file };
 
         let poses = archive.required("poses")?;
@@ -294,7 +293,7 @@ impl AmassMotion {
             _ => return Err(archive.wrong_shape(rate_name, &rate.shape, "a scalar".into())),
         };
         if !(rate.is_finite() && rate > 0.0) {
-            return Err(ReadNpzError::BadFrameRate {
+            return Err(NpzError::BadFrameRate {
                 file: file.to_string(),
                 rate,
             });
@@ -307,7 +306,7 @@ impl AmassMotion {
             Some(times) => Timeline::variable(times.data),
             None => Timeline::uniform(0.0, 1.0 / rate, frames),
         }
-        .map_err(|source| ReadNpzError::BadTimes {
+        .map_err(|source| NpzError::BadTimes {
             file: file.to_string(),
             source,
         })?;
@@ -337,11 +336,11 @@ impl AmassMotion {
 
     /// The motion as a clip on `rest` (a skeleton of this layout's tree, e.g. from
     /// [`SmplLayout::skeleton_from`]) or on the built-in neutral skeleton.
-    pub fn to_clip(&self, rest: Option<&Skeleton>) -> Result<Clip, SmplClipError> {
+    pub fn to_clip(&self, rest: Option<&Skeleton>) -> Result<Clip, NpzError> {
         let built_in = self.layout.rest_skeleton();
         let skeleton = match rest {
             Some(rest) if !rest.same_topology(&built_in) => {
-                return Err(SmplClipError::WrongSkeleton {
+                return Err(NpzError::WrongSkeleton {
                     expected: built_in.len(),
                     got: rest.len(),
                 })
@@ -374,9 +373,9 @@ impl AmassMotion {
 
     /// The motion of a clip on an SMPL skeleton (as read from an `.npz`, or decoded from a
     /// curve file of one). A variable-rate clip keeps its timestamps in `times`.
-    pub fn from_clip(clip: &Clip) -> Result<AmassMotion, WriteNpzError> {
+    pub fn from_clip(clip: &Clip) -> Result<AmassMotion, NpzError> {
         let skeleton = clip.skeleton();
-        let layout = SmplLayout::of_skeleton(skeleton).ok_or_else(|| WriteNpzError::NotSmpl {
+        let layout = SmplLayout::of_skeleton(skeleton).ok_or_else(|| NpzError::NotSmpl {
             joints: skeleton.len(),
             first: skeleton.joints()[0].name.clone(),
         })?;
@@ -398,7 +397,7 @@ impl AmassMotion {
     }
 
     /// The archive's bytes, uncompressed members like `numpy.savez` writes; float64 arrays.
-    pub fn to_bytes(&self) -> Result<Vec<u8>, WriteNpzError> {
+    pub fn to_bytes(&self) -> Result<Vec<u8>, NpzError> {
         let frames = self.frames();
         let flat = |v: &[DVec3]| -> Vec<f64> { v.iter().flat_map(|p| p.to_array()).collect() };
         let rate = self
@@ -438,16 +437,6 @@ impl AmassMotion {
 /// The accepted shapes of `poses`, for errors.
 fn pose_shapes() -> String {
     "[frames, 156] (SMPL-H), [frames, 72] (SMPL) or [frames, 66] (body joints), frames > 0".into()
-}
-
-/// Reads an `.npz` file as a clip, on `rest` (already in SMPL order, see
-/// [`SmplLayout::skeleton_from`]) or the built-in skeleton.
-pub fn read_clip(path: &Path, rest: Option<&Skeleton>) -> Result<Clip, ReadNpzError> {
-    let motion = AmassMotion::read(path)?;
-    motion.to_clip(rest).map_err(|source| ReadNpzError::Motion {
-        file: path.display().to_string(),
-        source,
-    })
 }
 
 #[cfg(test)]
@@ -522,7 +511,7 @@ mod tests {
         }
     }
 
-    fn parse(bytes: &[u8]) -> Result<AmassMotion, ReadNpzError> {
+    fn parse(bytes: &[u8]) -> Result<AmassMotion, NpzError> {
         AmassMotion::parse(bytes, "test.npz")
     }
 
@@ -624,7 +613,7 @@ mod tests {
             .unwrap_err();
         assert!(matches!(
             err,
-            SmplClipError::WrongSkeleton {
+            NpzError::WrongSkeleton {
                 expected: 52,
                 got: 22
             }

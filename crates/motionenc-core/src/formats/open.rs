@@ -22,10 +22,7 @@ use crate::formats::fbx::{self, FbxError};
 #[cfg(feature = "gltf")]
 use crate::formats::gltf::{GltfFile, GltfReadError};
 #[cfg(feature = "npz")]
-use crate::formats::npz::{self, ReadNpzError};
-#[cfg(all(feature = "npz", feature = "bvh"))]
-use crate::formats::smpl::SmplSkeletonError;
-
+use crate::formats::npz::{self, NpzError};
 /// The extensions of the clip files this build reads, in lower case.
 pub const CLIP_EXTENSIONS: &[&str] = &[
     #[cfg(feature = "bvh")]
@@ -98,7 +95,7 @@ pub enum ReadError {
     Bvh(Box<BvhError>),
     #[cfg(feature = "npz")]
     #[error("{0}")]
-    Npz(Box<ReadNpzError>),
+    Npz(Box<NpzError>),
     #[cfg(feature = "gltf")]
     #[error("{0}")]
     Gltf(Box<GltfReadError>),
@@ -110,7 +107,7 @@ pub enum ReadError {
     SmplSkeleton {
         path: PathBuf,
         skeleton: PathBuf,
-        source: SmplSkeletonError,
+        source: Box<NpzError>,
     },
     #[error("{}: a rest skeleton applies to .npz (SMPL) clips only", path.display())]
     SkeletonNotNpz { path: PathBuf },
@@ -133,7 +130,7 @@ macro_rules! boxed_from {
 
 boxed_from! {
     "bvh", Bvh, BvhError;
-    "npz", Npz, ReadNpzError;
+    "npz", Npz, NpzError;
     "gltf", Gltf, GltfReadError;
     "fbx", Fbx, FbxError;
 }
@@ -270,7 +267,7 @@ fn read_npz(path: &Path, skeleton: Option<&Path>) -> Result<Clip, ReadError> {
                 .map_err(|source| ReadError::SmplSkeleton {
                     path: path.to_path_buf(),
                     skeleton: file.to_path_buf(),
-                    source,
+                    source: Box::new(source),
                 })?;
             Some(smpl)
         }
@@ -281,9 +278,9 @@ fn read_npz(path: &Path, skeleton: Option<&Path>) -> Result<Clip, ReadError> {
         None
     };
     motion.to_clip(rest.as_ref()).map_err(|source| {
-        ReadError::from(ReadNpzError::Motion {
+        ReadError::from(NpzError::Motion {
             file: path.display().to_string(),
-            source,
+            source: Box::new(source),
         })
     })
 }

@@ -32,8 +32,8 @@
 //! ```
 
 use glam::DVec3;
-use thiserror::Error;
 
+use crate::formats::npz::NpzError;
 use crate::skeleton::{Channel, Joint, Skeleton};
 
 /// Which SMPL-family joint set a pose array holds, told by its width (3 numbers per joint).
@@ -128,20 +128,6 @@ const LEFT_FINGERS: [(&str, [[f64; 3]; 3]); 5] = [
     ),
 ];
 
-/// What is wrong with a user-supplied rest skeleton.
-#[derive(Debug, Clone, PartialEq, Error)]
-#[non_exhaustive]
-pub enum SmplSkeletonError {
-    #[error("the rest skeleton has no joint `{0}` (an SMPL skeleton names its joints pelvis, left_hip, ..., as the SMPL model does)")]
-    MissingJoint(String),
-    #[error("in the rest skeleton, joint `{joint}` hangs below `{got}`, but SMPL puts it below `{expected}`")]
-    WrongParent {
-        joint: String,
-        expected: String,
-        got: String,
-    },
-}
-
 impl SmplLayout {
     /// The layout of a pose array with `width` numbers per frame (66, 72 or 156).
     #[must_use]
@@ -230,7 +216,7 @@ impl SmplLayout {
     /// pose (e.g. read from a BVH file) whose joints carry SMPL names; joints `rest` has
     /// beyond these are ignored. Offsets are taken as they are, so `rest` should be in metres
     /// like AMASS translations.
-    pub fn skeleton_from(self, rest: &Skeleton) -> Result<Skeleton, SmplSkeletonError> {
+    pub fn skeleton_from(self, rest: &Skeleton) -> Result<Skeleton, NpzError> {
         let built_in = self.rest_skeleton();
         let mut joints = Vec::with_capacity(built_in.len());
         for joint in built_in.joints() {
@@ -238,12 +224,12 @@ impl SmplLayout {
             let theirs = rest
                 .find(name)
                 .map(|i| &rest.joints()[i])
-                .ok_or_else(|| SmplSkeletonError::MissingJoint(name.to_string()))?;
+                .ok_or_else(|| NpzError::MissingJoint(name.to_string()))?;
             let expected = joint.parent.map(|p| built_in.joints()[p].name.as_str());
             let got = theirs.parent.map(|p| rest.joints()[p].name.as_str());
             // The root may sit below a static node in the user's file.
             if expected.is_some() && expected != got {
-                return Err(SmplSkeletonError::WrongParent {
+                return Err(NpzError::WrongParent {
                     joint: name.to_string(),
                     expected: expected.unwrap_or_default().to_string(),
                     got: got.unwrap_or("nothing (it is a root)").to_string(),
@@ -402,7 +388,7 @@ mod tests {
         let err = SmplLayout::Body
             .skeleton_from(&Skeleton::new(renamed).unwrap())
             .unwrap_err();
-        assert_eq!(err, SmplSkeletonError::MissingJoint("left_ankle".into()));
+        assert!(matches!(err, NpzError::MissingJoint(j) if j == "left_ankle"));
         // A joint under the wrong parent is named.
         let mut moved = built_in.joints().to_vec();
         moved[15].parent = Some(9);
@@ -414,9 +400,9 @@ mod tests {
             "{err}"
         );
         // The SMPL hands are needed for the 24-joint layout.
-        assert_eq!(
+        assert!(matches!(
             SmplLayout::Smpl.skeleton_from(&built_in),
-            Err(SmplSkeletonError::MissingJoint("left_hand".into()))
-        );
+            Err(NpzError::MissingJoint(j)) if j == "left_hand"
+        ));
     }
 }
