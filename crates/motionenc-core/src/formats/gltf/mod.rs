@@ -80,7 +80,7 @@ mod read;
 mod write;
 
 pub use error::{GltfReadError, GltfReadErrorKind};
-pub use onto::{write_onto, OntoError};
+pub use onto::write_onto;
 pub use read::GltfFile;
 pub use write::{Export, ExportOptions, GltfError, MeshKind};
 

@@ -10,10 +10,9 @@
 //! from the character's rest offset as the clip's moves from its own, so a character of other
 //! proportions keeps its own bones.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use serde_json::{json, Value};
-use thiserror::Error;
 
 use super::error::GltfReadError;
 use super::glb;
@@ -27,51 +26,9 @@ use crate::units::figure_size;
 /// it, the clip's rotations would not pose the character as they posed the clip's skeleton.
 const MAX_REST_ANGLE_DEG: f64 = 5.0;
 
-/// Why a clip could not be written onto a character.
-#[derive(Debug, Error)]
-#[non_exhaustive]
-pub enum OntoError {
-    #[error("{0}")]
-    Read(#[from] GltfReadError),
-    #[error("{}: the character has no joint `{joint}`, which the clip animates", path.display())]
-    MissingJoint { path: PathBuf, joint: String },
-    #[error(
-        "{}: a different skeleton: joint `{joint}` hangs from `{theirs}` in the character, \
-         from `{ours}` in the clip",
-        path.display()
-    )]
-    Parent {
-        path: PathBuf,
-        joint: String,
-        ours: String,
-        theirs: String,
-    },
-    #[error(
-        "{}: a different skeleton or rest pose: the bone to `{joint}` points {angle:.1} degrees \
-         away from the clip's",
-        path.display()
-    )]
-    RestPose {
-        path: PathBuf,
-        joint: String,
-        angle: f64,
-    },
-    #[error(
-        "{}: its buffer is in another file; write the character as a .glb first",
-        path.display()
-    )]
-    NotSelfContained { path: PathBuf },
-    #[error("{}: {0}", path.display())]
-    Export {
-        path: PathBuf,
-        #[source]
-        source: GltfError,
-    },
-}
-
 /// The `.glb` bytes of the character at `path` animated by `clip` (its animations replaced
 /// by one called `name`).
-pub fn write_onto(clip: &Clip, path: &Path, name: &str) -> Result<Vec<u8>, OntoError> {
+pub fn write_onto(clip: &Clip, path: &Path, name: &str) -> Result<Vec<u8>, GltfError> {
     let read_error = |e: std::io::Error| GltfReadError {
         path: Some(path.to_path_buf()),
         line: 0,
@@ -82,9 +39,9 @@ pub fn write_onto(clip: &Clip, path: &Path, name: &str) -> Result<Vec<u8>, OntoE
     let rig = character.rig()?;
     let posed = pose(clip, &rig.clip, &rig.frames, path)?;
     let nodes: Vec<usize> = (0..rig.frames.len()).map(|k| rig.frames.node(k)).collect();
-    let export = |source| OntoError::Export {
+    let export = |source| GltfError::Onto {
         path: path.to_path_buf(),
-        source,
+        source: Box::new(source),
     };
     let animation = Export::animation_for(&posed, &nodes, name).map_err(export)?;
     merge(&bytes, path, &animation).map_err(|e| match e {
@@ -95,7 +52,7 @@ pub fn write_onto(clip: &Clip, path: &Path, name: &str) -> Result<Vec<u8>, OntoE
 
 enum Merge {
     Export(GltfError),
-    Onto(OntoError),
+    Onto(GltfError),
 }
 
 /// The clip as the character's nodes move: one joint per joint of the character, in the
@@ -105,7 +62,7 @@ fn pose(
     character: &Clip,
     frames: &crate::formats::nodes::RestFrames,
     path: &Path,
-) -> Result<Clip, OntoError> {
+) -> Result<Clip, GltfError> {
     let ours = clip.skeleton();
     let theirs = character.skeleton();
     // The character's joint of each of the clip's joints.
@@ -113,7 +70,7 @@ fn pose(
     for (j, joint) in ours.joints().iter().enumerate() {
         let k = theirs
             .find(&joint.name)
-            .ok_or_else(|| OntoError::MissingJoint {
+            .ok_or_else(|| GltfError::MissingJoint {
                 path: path.to_path_buf(),
                 joint: joint.name.clone(),
             })?;
@@ -125,7 +82,7 @@ fn pose(
             name(theirs, theirs.joints()[k].parent),
         );
         if a != b {
-            return Err(OntoError::Parent {
+            return Err(GltfError::Parent {
                 path: path.to_path_buf(),
                 joint: joint.name.clone(),
                 ours: a,
@@ -142,7 +99,7 @@ fn pose(
         if joint.parent.is_some() && a.length() * scale > long && b.length() > long {
             let angle = a.angle_between(b).to_degrees();
             if angle > MAX_REST_ANGLE_DEG {
-                return Err(OntoError::RestPose {
+                return Err(GltfError::RestPose {
                     path: path.to_path_buf(),
                     joint: joint.name.clone(),
                     angle,
@@ -218,7 +175,7 @@ fn merge(bytes: &[u8], path: &Path, animation: &Export) -> Result<Vec<u8>, Merge
         None => doc["buffers"] = json!([{ "byteLength": 0 }]),
         Some(b) if b.is_empty() => b.push(json!({ "byteLength": 0 })),
         Some(b) if b[0].get("uri").is_some() => {
-            return Err(Merge::Onto(OntoError::NotSelfContained {
+            return Err(Merge::Onto(GltfError::NotSelfContained {
                 path: path.to_path_buf(),
             }))
         }

@@ -2,6 +2,7 @@
 
 use std::borrow::Cow;
 use std::collections::BTreeMap;
+use std::path::PathBuf;
 
 use glam::{Mat4, Vec3};
 use gltf_json as json;
@@ -12,12 +13,15 @@ use json::validation::{Checked::Valid, USize64};
 use json::Index;
 use thiserror::Error;
 
+use super::error::GltfReadError;
+#[cfg(doc)]
+use super::write_onto;
 use crate::clip::Clip;
 use crate::rotation::make_sign_consistent;
 use crate::skeleton::Skeleton;
 use crate::units::{figure_size, metres_per_unit, rest_positions};
 
-/// Why a clip could not be exported.
+/// Why a clip could not be exported, on its own or onto a character ([`write_onto`]).
 #[derive(Debug, Error)]
 #[non_exhaustive]
 pub enum GltfError {
@@ -37,6 +41,44 @@ pub enum GltfError {
     Json(#[from] json::Error),
     #[error("writing the .glb: {0}")]
     Glb(#[source] gltf::Error),
+
+    /// The character could not be read.
+    #[error("{0}")]
+    Read(#[from] GltfReadError),
+    #[error("{}: the character has no joint `{joint}`, which the clip animates", path.display())]
+    MissingJoint { path: PathBuf, joint: String },
+    #[error(
+        "{}: a different skeleton: joint `{joint}` hangs from `{theirs}` in the character, \
+         from `{ours}` in the clip",
+        path.display()
+    )]
+    Parent {
+        path: PathBuf,
+        joint: String,
+        ours: String,
+        theirs: String,
+    },
+    #[error(
+        "{}: a different skeleton or rest pose: the bone to `{joint}` points {angle:.1} degrees \
+         away from the clip's",
+        path.display()
+    )]
+    RestPose {
+        path: PathBuf,
+        joint: String,
+        angle: f64,
+    },
+    #[error(
+        "{}: its buffer is in another file; write the character as a .glb first",
+        path.display()
+    )]
+    NotSelfContained { path: PathBuf },
+    /// Writing onto the character at `path` failed as an export would.
+    #[error("{}: {source}", path.display())]
+    Onto {
+        path: PathBuf,
+        source: Box<GltfError>,
+    },
 }
 
 /// What geometry, besides the animated joint nodes, the file gets.
