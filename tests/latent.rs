@@ -564,7 +564,7 @@ fn contorted(dir: &Path) -> PathBuf {
     )
     .unwrap();
     let path = dir.join("contorted.bvh");
-    std::fs::write(&path, bvh::write(&bent)).unwrap();
+    bvh::write(&bent, std::fs::File::create(&path).unwrap()).unwrap();
     path
 }
 

@@ -7,7 +7,8 @@ use motionenc_core::formats::bvh;
 
 fuzz_target!(|data: &[u8]| {
     if let Ok(clip) = bvh::parse(data, None) {
-        let text = bvh::write(&clip);
+        let mut text = Vec::new();
+        bvh::write(&clip, &mut text).expect("writes to memory");
         let _ = bvh::parse(&text, None);
     }
 });

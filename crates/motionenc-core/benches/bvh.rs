@@ -53,9 +53,14 @@ fn write(c: &mut Criterion<CpuTime>) {
     let mut group = c.benchmark_group("bvh_write");
     for (name, path) in files() {
         let clip = bvh::read(&path).expect("parses");
-        let bytes = bvh::write(&clip).len();
+        let text = |clip: &_| {
+            let mut out = Vec::new();
+            bvh::write(clip, &mut out).expect("writes to memory");
+            out
+        };
+        let bytes = text(&clip).len();
         group.throughput(Throughput::Bytes(bytes as u64));
-        group.bench_function(name, |b| b.iter(|| bvh::write(std::hint::black_box(&clip))));
+        group.bench_function(name, |b| b.iter(|| text(std::hint::black_box(&clip))));
     }
     group.finish();
 }

@@ -41,7 +41,9 @@ fn replay(target: &str, read: fn(&[u8])) {
 fn bvh_corpus_never_panics() {
     replay("bvh", |data| {
         if let Ok(clip) = bvh::parse(data, None) {
-            let _ = bvh::parse(bvh::write(&clip), None);
+            let mut text = Vec::new();
+            bvh::write(&clip, &mut text).expect("writes to memory");
+            let _ = bvh::parse(text, None);
         }
     });
 }

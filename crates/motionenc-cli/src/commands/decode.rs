@@ -110,12 +110,7 @@ pub fn run(args: DecodeArgs) -> anyhow::Result<()> {
             let mut frames = sampler.frames(&timeline).map_err(|e| cannot(e.into()))?;
             return output::write_file(&job.output, inputs, |w| {
                 let frame = |f: usize, r: &mut [DQuat], t: &mut [DVec3]| frames.fill(f, r, t);
-                Ok(bvh::write_frames_to(
-                    sampler.skeleton(),
-                    &timeline,
-                    frame,
-                    w,
-                )?)
+                Ok(bvh::write_frames(sampler.skeleton(), &timeline, frame, w)?)
             });
         }
         let clip = sampler.clip(&timeline).map_err(|e| cannot(e.into()))?;

@@ -79,6 +79,6 @@ pub fn run(args: InbetweenArgs) -> anyhow::Result<()> {
     )
     .with_context(|| name.clone())?;
     crate::output::write_file(&args.output, std::slice::from_ref(&args.input), |w| {
-        Ok(bvh::write_to(&out, w)?)
+        Ok(bvh::write(&out, w)?)
     })
 }

@@ -101,5 +101,5 @@ fn resample_file(
         };
         return write_gltf(&resampled, &job.output, inputs, onto, &options);
     }
-    output::write_file(&job.output, inputs, |w| Ok(bvh::write_to(&resampled, w)?))
+    output::write_file(&job.output, inputs, |w| Ok(bvh::write(&resampled, w)?))
 }

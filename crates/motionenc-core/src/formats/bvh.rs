@@ -19,7 +19,9 @@
 //! let clip = bvh::parse(text, None).unwrap();
 //! assert_eq!(clip.frames(), 2);
 //! assert_eq!(clip.timeline().step(), Some(0.0333333));
-//! let again = bvh::parse(&bvh::write(&clip), None).unwrap();
+//! let mut written = Vec::new();
+//! bvh::write(&clip, &mut written).unwrap();
+//! let again = bvh::parse(&written, None).unwrap();
 //! assert_eq!(again.skeleton(), clip.skeleton());
 //! ```
 
@@ -37,7 +39,7 @@ mod write;
 #[cfg(test)]
 use read::parse_str;
 pub use read::{parse, read};
-pub use write::{write, write_frames_to, write_to};
+pub use write::{write, write_frames};
 
 /// What is wrong with a BVH file.
 #[derive(Debug, Error)]

@@ -51,11 +51,18 @@ fn wrapped(d: f64) -> f64 {
     d - 360.0 * (d / 360.0).round()
 }
 
+/// The BVH text [`write()`] makes of `clip`.
+fn text_of(clip: &Clip) -> String {
+    let mut out = Vec::new();
+    write(clip, &mut out).unwrap();
+    String::from_utf8(out).unwrap()
+}
+
 /// Writes `clip`, parses it back and checks that everything survived: skeleton (offsets,
 /// channel layouts, End Sites) and Frame Time exactly, rotations to 1e-4 degrees,
 /// translations to 1e-4 file units.
 fn assert_round_trip(clip: &Clip, what: &str) -> String {
-    let text = write(clip);
+    let text = text_of(clip);
     let back = parse_str(&text, None).unwrap_or_else(|e| panic!("{what}: {e}"));
     assert_eq!(back.skeleton(), clip.skeleton(), "{what}");
     assert_eq!(back.timeline(), clip.timeline(), "{what}");
@@ -679,7 +686,7 @@ fn nesting_100000_levels_deep() {
         tip.distance(expect) < 1e-6 * depth as f64,
         "{tip} vs {expect}"
     );
-    let written = write(&clip);
+    let written = text_of(&clip);
     let back = parse_str(&written, None).unwrap();
     assert_eq!(back.skeleton(), clip.skeleton());
     // Unclosed, it is an error, not a stack overflow.

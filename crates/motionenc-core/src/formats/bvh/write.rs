@@ -12,28 +12,12 @@ use crate::timeline::Timeline;
 /// writes in size linear in its joints.
 const MAX_INDENT: usize = 32;
 
-/// The BVH text of `clip`: its skeleton with every joint's channel layout and End Site, and
-/// one motion row per frame. A variable timeline is written with its nominal (median) frame
-/// time, since BVH has only a frame rate.
-#[must_use]
-pub fn write(clip: &Clip) -> String {
-    let mut out = String::with_capacity(clip.frames() * clip.skeleton().channel_count() * 11);
-    write_hierarchy(clip.skeleton(), &mut out);
-    let source = |f: usize, r: &mut [DQuat], t: &mut [DVec3]| {
-        r.copy_from_slice(clip.rotations(f));
-        t.copy_from_slice(clip.translations(f));
-    };
-    let Ok(()) = write_motion(clip.skeleton(), clip.timeline(), source, |text| {
-        out.push_str(text);
-        Ok::<(), std::convert::Infallible>(())
-    });
-    out
-}
-
-/// Writes [`write()`]'s text to `w` as it is made, a few rows at a time, so writing a long clip
-/// needs no memory beyond the clip itself.
-pub fn write_to(clip: &Clip, w: impl std::io::Write) -> std::io::Result<()> {
-    write_frames_to(
+/// Writes `clip` as BVH text to `w` as it is made, a few rows at a time (no memory beyond
+/// the clip itself): its skeleton with every joint's channel layout and End Site, and one
+/// motion row per frame. A variable timeline is written with its nominal (median) frame time,
+/// since BVH has only a frame rate. Into a `Vec<u8>` it makes the text in memory.
+pub fn write(clip: &Clip, w: impl std::io::Write) -> std::io::Result<()> {
+    write_frames(
         clip.skeleton(),
         clip.timeline(),
         |f, rotations, translations| {
@@ -44,10 +28,11 @@ pub fn write_to(clip: &Clip, w: impl std::io::Write) -> std::io::Result<()> {
     )
 }
 
-/// Writes a clip of `skeleton` at the times of `timeline` whose frames `frame(f, rotations,
-/// translations)` fills in one at a time, as they are written: memory follows the writer's
-/// buffer, not the clip's length.
-pub fn write_frames_to(
+/// Writes, as [`write()`] does, a clip of `skeleton` at the times of `timeline` whose frames
+/// `frame(f, rotations, translations)` fills in one at a time as they are written (e.g. from a
+/// [`Sampler`](crate::Sampler)'s frames): memory follows the writer's buffer, not the clip's
+/// length.
+pub fn write_frames(
     skeleton: &Skeleton,
     timeline: &Timeline,
     frame: impl FnMut(usize, &mut [DQuat], &mut [DVec3]),
