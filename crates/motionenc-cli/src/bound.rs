@@ -1,7 +1,7 @@
 //! The error bound's flags (`--max-error`, `--shell`, `--unit-cm`), which `encode` and
 //! `compare` share: the library checks the numbers, this names the flag a bad one came from.
 
-use motionenc_core::encode::tracks::{Bound, CompressError};
+use motionenc_core::encode::{Bound, CompressError};
 
 /// Checks `bound` before any clip is read; a bad number is reported with its flag.
 pub fn check(bound: &Bound) -> anyhow::Result<()> {

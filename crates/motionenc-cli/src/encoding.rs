@@ -3,7 +3,7 @@
 //! another family is refused.
 
 use motionenc_core::curve::Encoding;
-use motionenc_core::encode::windows::EncodeOptions;
+use motionenc_core::encode::EncodeOptions;
 
 /// Frames per window unless told otherwise (the paper's setting).
 const DEFAULT_WINDOW: u32 = EncodeOptions::DEFAULT_WINDOW_FRAMES;

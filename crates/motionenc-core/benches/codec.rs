@@ -5,7 +5,7 @@
 //! `cargo bench -p motionenc-core --bench codec`
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use motionenc_core::encode::windows::{self, EncodeOptions};
+use motionenc_core::encode::{encode, EncodeOptions, EncodeSpec};
 use motionenc_core::formats::bvh;
 use motionenc_core::Mcurve;
 use motionenc_core::{Sampler, Timeline};
@@ -20,13 +20,13 @@ fn clip() -> motionenc_core::Clip {
 
 fn bench(c: &mut Criterion) {
     let clip = clip();
-    let options = EncodeOptions::default();
+    let spec = EncodeSpec::windows(EncodeOptions::default(), None);
     let mut group = c.benchmark_group("codec");
     group.throughput(Throughput::Elements(clip.frames() as u64));
     group.bench_function("encode bezier-4", |b| {
-        b.iter(|| windows::encode(&clip, &options, None).expect("encodes"));
+        b.iter(|| encode(&clip, &spec).expect("encodes"));
     });
-    let encoded = windows::encode(&clip, &options, None).expect("encodes");
+    let encoded = encode(&clip, &spec).expect("encodes");
     group.bench_function("read .mcurve", |b| {
         b.iter(|| Mcurve::from_bytes(&encoded.bytes).expect("reads"));
     });

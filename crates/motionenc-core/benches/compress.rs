@@ -7,8 +7,7 @@
 //! `cargo bench -p motionenc-core --bench compress`
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use motionenc_core::encode::tracks::{self, Bound};
-use motionenc_core::encode::windows::{self, EncodeOptions};
+use motionenc_core::encode::{encode, EncodeOptions, EncodeSpec};
 use motionenc_core::formats::bvh;
 
 fn bundled(name: &str) -> motionenc_core::Clip {
@@ -36,14 +35,13 @@ fn bench(c: &mut Criterion) {
         group.throughput(Throughput::Elements(clip.frames() as u64));
         group.sample_size(20);
         group.bench_function("encode --max-error 1", |b| {
-            b.iter(|| {
-                single.install(|| tracks::encode(&clip, &Bound::default()).expect("encodes"))
-            });
+            b.iter(|| single.install(|| encode(&clip, &EncodeSpec::default()).expect("encodes")));
         });
         group.bench_function("encode fixed bezier-4 (before)", |b| {
             b.iter(|| {
                 single.install(|| {
-                    windows::encode(&clip, &EncodeOptions::default(), None).expect("encodes")
+                    let spec = EncodeSpec::windows(EncodeOptions::default(), None);
+                    encode(&clip, &spec).expect("encodes")
                 })
             });
         });

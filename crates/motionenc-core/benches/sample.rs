@@ -14,8 +14,7 @@
 use std::path::PathBuf;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use motionenc_core::encode::tracks::{self, Bound};
-use motionenc_core::encode::windows::{self, EncodeOptions};
+use motionenc_core::encode::{encode, EncodeOptions, EncodeSpec};
 use motionenc_core::formats::bvh;
 use motionenc_core::model::PoseModel;
 use motionenc_core::{Clip, LocalPose, Sampler};
@@ -69,16 +68,18 @@ fn bench(c: &mut Criterion) {
         let mut group = c.benchmark_group(format!("sample_into {name} ({joints} joints)"));
         group.throughput(Throughput::Elements(1));
         group.sample_size(100);
-        let tracks = tracks::encode(&clip, &Bound::default()).expect("encodes");
+        let tracks = encode(&clip, &EncodeSpec::default()).expect("encodes");
         let sampler = Sampler::from_bytes(&tracks.bytes).expect("opens");
         bench_sampler(&mut group, "tracks at 1 cm", &sampler);
         if name == "bandai walk" {
-            let windows = windows::encode(&clip, &EncodeOptions::default(), None).expect("encodes");
+            let spec = EncodeSpec::windows(EncodeOptions::default(), None);
+            let windows = encode(&clip, &spec).expect("encodes");
             let sampler = Sampler::from_bytes(&windows.bytes).expect("opens");
             bench_sampler(&mut group, "joint windows, bezier-4", &sampler);
             let model = PoseModel::embedded().expect("the embedded model");
-            let latent =
-                windows::encode(&clip, &EncodeOptions::default(), Some(model)).expect("encodes");
+            let spec = EncodeSpec::windows(EncodeOptions::default(), Some(model));
+            let latent = encode(&clip, &spec).expect("encodes");
+            assert!(latent.report.fallback.is_none(), "stored as latent windows");
             let sampler = Sampler::from_bytes(&latent.bytes).expect("opens");
             bench_sampler(
                 &mut group,

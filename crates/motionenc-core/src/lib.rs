@@ -38,7 +38,7 @@
 //! | **a tool**, in the order a clip passes | | |
 //! | read a clip: BVH, glTF, FBX, AMASS/SMPL `.npz` | `formats::read_clip`; `formats::{bvh, gltf, fbx, npz, smpl}` | `bvh`, `gltf`, `fbx`, `npz` |
 //! | encode it as `motionenc encode` does, with one report | `encode::encode` (`EncodeSpec`, `Report`) | `encode` |
-//! | the two encoders: error-bounded tracks, the paper's fixed-shape windows | `encode::tracks`, `encode::windows` (fitting: `fit`) | `encode` |
+//! | the two encodings: error-bounded tracks, the paper's fixed-shape windows | `encode::Bound`, `encode::EncodeSpec::windows` (`EncodeOptions`; fitting: `fit`) | `encode` |
 //! | write the file | [`Mcurve::to_bytes`], [`TrackFile::to_bytes`], [`WindowFile::to_bytes`] (the bodies: [`formats::tracks`], [`formats::windows`]) | always |
 //! | measure what an encoding cost | `metric` | `encode` |
 //! | pose VAE, curve generators, in-betweening, the paper's evaluation | `model` | `model` |

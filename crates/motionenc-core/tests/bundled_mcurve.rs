@@ -2,7 +2,7 @@
 //! `examples/sample_pose.rs` open, is `m21-walk.bvh` encoded at the default bound: it must
 //! still read with this version of the format and sample every frame of the walk within it.
 
-use motionenc_core::encode::tracks::Bound;
+use motionenc_core::encode::Bound;
 use motionenc_core::formats::bvh;
 use motionenc_core::metric::compare;
 use motionenc_core::{Mcurve, Sampler};

@@ -5,7 +5,7 @@
 //! huge cancelling amplitudes that did not fit in float16).
 
 use motionenc_core::curve::Encoding;
-use motionenc_core::encode::windows::{self, EncodeOptions};
+use motionenc_core::encode::{encode, EncodeOptions, EncodeSpec, WindowsReport};
 use motionenc_core::formats::bvh;
 use motionenc_core::formats::windows::Precision;
 use motionenc_testdata::{bandai_dir, skip_unless};
@@ -47,12 +47,15 @@ fn fifty_bandai_clips_store_in_float16() {
                 encoding,
                 ..EncodeOptions::default()
             };
-            let full = windows::encode(&clip, &options, None).unwrap();
+            let full = encode(&clip, &EncodeSpec::windows(options, None)).unwrap();
             options.precision = Precision::F16;
-            let half = windows::encode(&clip, &options, None)
+            let half = encode(&clip, &EncodeSpec::windows(options, None))
                 .unwrap_or_else(|e| panic!("{}: {encoding:?} in f16: {e}", path.display()));
-            f32_error += full.report.mean_joint_error_cm / count;
-            f16_error += half.report.mean_joint_error_cm / count;
+            let error = |report: &Option<WindowsReport>| {
+                report.as_ref().expect("windows kept").mean_joint_error_cm / count
+            };
+            f32_error += error(&full.report.fixed);
+            f16_error += error(&half.report.fixed);
         }
         eprintln!(
             "{encoding:?}: mean joint error {f32_error:.3} cm (f32), {f16_error:.3} cm (f16)"

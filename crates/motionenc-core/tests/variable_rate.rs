@@ -2,7 +2,7 @@
 //! and decoded at all the original timestamps stays close to the walk encoded from every frame.
 
 use motionenc_core::curve::Encoding;
-use motionenc_core::encode::windows::EncodeOptions;
+use motionenc_core::encode::EncodeOptions;
 use motionenc_core::encode::{encode, DropFrames, EncodeSpec, WindowsSpec};
 use motionenc_core::formats::bvh;
 use motionenc_testdata::{bandai_dir, skip_unless};

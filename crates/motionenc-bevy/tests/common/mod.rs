@@ -17,7 +17,7 @@ use bevy_math::{Quat, Vec3, Vec4};
 use bevy_transform::components::Transform;
 use bevy_transform::TransformPlugin;
 use motionenc_bevy::{McurveClip, McurveNodes, McurvePlugin};
-use motionenc_core::encode::tracks::{self, Bound};
+use motionenc_core::encode::{self, EncodeSpec};
 use motionenc_core::formats::bvh;
 use motionenc_core::{Clip, Skeleton};
 
@@ -45,7 +45,7 @@ pub fn bundled(name: &str) -> PathBuf {
 
 /// The clip of a BVH file encoded at the default bound, as its file's bytes.
 pub fn encode(clip: &Clip) -> Vec<u8> {
-    tracks::encode(clip, &Bound::default())
+    encode::encode(clip, &EncodeSpec::default())
         .expect("encode")
         .bytes
 }

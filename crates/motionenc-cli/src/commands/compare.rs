@@ -5,7 +5,7 @@
 
 use std::path::PathBuf;
 
-use motionenc_core::encode::tracks::Bound;
+use motionenc_core::encode::Bound;
 use motionenc_core::metric::{self, CompareError};
 
 use crate::input::read_clip;

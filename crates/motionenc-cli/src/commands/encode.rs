@@ -15,8 +15,8 @@ use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
 use anyhow::Context;
-use motionenc_core::encode::tracks::Bound;
-use motionenc_core::encode::windows::EncodeOptions;
+use motionenc_core::encode::Bound;
+use motionenc_core::encode::EncodeOptions;
 use motionenc_core::encode::{DropFrames, EncodeError, EncodeSpec, Report, WindowsSpec};
 use motionenc_core::formats::windows::Precision;
 use motionenc_core::formats::{self, AnimationInfo, ReadOptions};

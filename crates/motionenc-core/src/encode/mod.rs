@@ -2,8 +2,8 @@
 //! an [`EncodeSpec`] asks, and says what it cost in one [`Report`].
 //!
 //! The spec's [`Bound`] is the promise. By default a clip becomes error-bounded tracks
-//! ([`tracks`]) whose every frame and joint decodes within it. A spec may ask for the
-//! paper's fixed-shape windows instead ([`WindowsSpec`], [`windows`]), in joint space or
+//! whose every frame and joint decodes within it. A spec may ask for the
+//! paper's fixed-shape windows instead ([`WindowsSpec`], [`EncodeSpec::windows`]), in joint space or
 //! in the latent space of a pose model; then the encoder decides, in this order:
 //! - a clip out of the model's depth (its poses further on average than
 //!   [`PoseModel::OUT_OF_DEPTH_CM`] from what the model reproduces) is stored as tracks: latent curves
@@ -25,8 +25,8 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
-pub mod tracks;
-pub mod windows;
+pub(crate) mod tracks;
+pub(crate) mod windows;
 
 use std::borrow::Cow;
 use std::fmt;
@@ -38,8 +38,8 @@ use crate::clip::Clip;
 use crate::irregular;
 use crate::metric::{ErrorsCm, ShellReference};
 use crate::model::{PoseModel, SkeletonMismatch, OUT_OF_DEPTH_CM};
-use tracks::{Bound, CompressError, TracksReport};
-use windows::{EncodeOptions, WindowsReport};
+pub use tracks::{Bound, CompressError, TracksReport};
+pub use windows::{report::WindowsReport, EncodeOptions, WindowsError};
 
 /// What to encode a clip as. The default is what `motionenc encode` does without flags:
 /// error-bounded tracks within [`Bound::default`].
@@ -51,6 +51,23 @@ pub struct EncodeSpec<'m> {
     pub windows: Option<WindowsSpec<'m>>,
     /// Encode only some of the frames (to study irregular sampling), measuring against all.
     pub drop_frames: Option<DropFrames>,
+}
+
+impl<'m> EncodeSpec<'m> {
+    /// The paper's fixed-shape windows as `options` asks, in the latent space of `model` or in
+    /// joint space, kept whatever their error (the report says it): the encoder of the paper,
+    /// for studying it. A clip out of `model`'s depth is still stored as tracks.
+    #[must_use]
+    pub fn windows(options: EncodeOptions, model: Option<&'m PoseModel>) -> EncodeSpec<'m> {
+        EncodeSpec {
+            windows: Some(WindowsSpec {
+                options,
+                model,
+                enforce_bound: false,
+            }),
+            ..EncodeSpec::default()
+        }
+    }
 }
 
 /// Fixed-shape windows: every window of the same curve family and size.
@@ -181,7 +198,7 @@ pub enum EncodeError {
     #[error(transparent)]
     Tracks(#[from] CompressError),
     #[error(transparent)]
-    Windows(#[from] windows::EncodeError),
+    Windows(#[from] WindowsError),
     /// A share of frames to drop outside [0, 1) ([`DropFrames::new`]).
     #[error("the fraction of frames to drop must be in [0, 1), got {0}")]
     DropFraction(f64),
@@ -196,9 +213,7 @@ impl EncodeError {
     #[must_use]
     pub fn skeleton_mismatch(&self) -> Option<&SkeletonMismatch> {
         match self {
-            EncodeError::Skeleton(e) | EncodeError::Windows(windows::EncodeError::Skeleton(e)) => {
-                Some(e)
-            }
+            EncodeError::Skeleton(e) | EncodeError::Windows(WindowsError::Skeleton(e)) => Some(e),
             _ => None,
         }
     }
@@ -247,7 +262,7 @@ pub fn encode(clip: &Clip, spec: &EncodeSpec<'_>) -> Result<Encoded, EncodeError
         if fallback.is_none() {
             let (file, bytes) = windows::encode_windows(&encoded, &spec.options, spec.model)?;
             let decoded = crate::sample::decode_bytes(&bytes, encoded.timeline(), spec.model)
-                .map_err(windows::EncodeError::from)?;
+                .map_err(WindowsError::from)?;
             let errors = ShellReference::new(&encoded, shell)
                 .measure(&decoded)
                 .in_cm(cm);
@@ -279,7 +294,7 @@ pub fn encode(clip: &Clip, spec: &EncodeSpec<'_>) -> Result<Encoded, EncodeError
                 Some(_) => {
                     let model = spec.windows.and_then(|s| s.model);
                     let all = crate::sample::decode_bytes(&w.bytes, clip.timeline(), model)
-                        .map_err(windows::EncodeError::from)?;
+                        .map_err(WindowsError::from)?;
                     ShellReference::new(clip, shell).measure(&all).in_cm(cm)
                 }
             };

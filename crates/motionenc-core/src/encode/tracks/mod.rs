@@ -15,10 +15,10 @@
 //! breaks the promise.
 //!
 //! ```no_run
-//! use motionenc_core::encode::tracks::{self, Bound};
+//! use motionenc_core::encode::{encode, EncodeSpec};
 //! use motionenc_core::formats::bvh;
 //! let clip = bvh::read("walk.bvh").unwrap();
-//! let encoded = tracks::encode(&clip, &Bound::default()).unwrap();
+//! let encoded = encode(&clip, &EncodeSpec::default()).unwrap();
 //! assert!(encoded.report.errors.max_shell_error_cm <= 1.0);
 //! ```
 
@@ -119,7 +119,7 @@ pub enum CompressError {
 
 /// An encoded clip: the file, its bytes, what it cost.
 #[derive(Clone, Debug)]
-pub struct Encoded {
+pub(crate) struct Encoded {
     pub file: TrackFile,
     pub bytes: Vec<u8>,
     pub report: TracksReport,
@@ -186,7 +186,7 @@ const INSIDE: f64 = 1.02;
 const MAX_SCALE: f64 = 64.0;
 
 /// Encodes `clip` within `bound`; see the module docs.
-pub fn encode(clip: &Clip, bound: &Bound) -> Result<Encoded, CompressError> {
+pub(crate) fn encode(clip: &Clip, bound: &Bound) -> Result<Encoded, CompressError> {
     bound.validate()?;
     let cm = bound.cm_per_unit_of(clip.skeleton());
     if !(cm.is_finite() && cm > 0.0) {

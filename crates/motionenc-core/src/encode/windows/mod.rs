@@ -1,7 +1,7 @@
 //! Fixed-shape windows, the paper's encodings: a [`Clip`] to a `.mcurve` [`WindowFile`], sampled
 //! back at any times by the [`Sampler`].
 //!
-//! Two spaces ([`encode`]): in joint space the curves run through the clip's own features and
+//! Two spaces ([`encode_windows`]): in joint space the curves run through the clip's own features and
 //! work for any skeleton; in the latent space of a pose model they run through the pose VAE's
 //! per-frame codes plus four joint-space channels for the global part (root translation,
 //! divided by the skeleton's size, and heading), as in the paper.
@@ -14,12 +14,13 @@
 //! renormalised).
 //!
 //! ```no_run
-//! use motionenc_core::encode::windows::{self, EncodeOptions};
+//! use motionenc_core::encode::{encode, EncodeOptions, EncodeSpec};
 //! use motionenc_core::formats::bvh;
 //! use motionenc_core::Sampler;
 //! let clip = bvh::read("walk.bvh").unwrap();
-//! let encoded = windows::encode(&clip, &EncodeOptions::default(), None).unwrap();
-//! println!("{:.1}x, {:.2} cm", encoded.report.ratio, encoded.report.mean_joint_error_cm);
+//! let encoded = encode(&clip, &EncodeSpec::windows(EncodeOptions::default(), None)).unwrap();
+//! let report = encoded.report.fixed.unwrap();
+//! println!("{:.1}x, {:.2} cm", report.ratio, report.mean_joint_error_cm);
 //! let (start, _) = clip.timeline().span();
 //! let at_60 = motionenc_core::Timeline::at_rate(start, clip.timeline().duration(), 60.0).unwrap();
 //! let back = Sampler::from_bytes(&encoded.bytes).unwrap().clip(&at_60).unwrap();
@@ -34,14 +35,18 @@ use crate::fit::{fit_piecewise, Ends, FitError};
 use crate::formats::mcurve::{self, McurveError};
 use crate::formats::windows::{self, FitSettings, Precision, Space, TimeInversion, WindowFile};
 use crate::model::{PoseModel, SkeletonMismatch, GLOBAL_DIMS};
-use crate::sample::{decode_bytes, SamplerError};
+#[cfg(test)]
+use crate::sample::decode_bytes;
+use crate::sample::SamplerError;
 #[cfg(doc)]
 use crate::Sampler;
 
 pub(crate) mod report;
 
-pub use report::WindowsReport;
+#[cfg(test)]
+use report::WindowsReport;
 
+#[cfg(test)]
 use report::measure;
 
 /// How to encode a clip.
@@ -78,9 +83,10 @@ impl Default for EncodeOptions {
     }
 }
 
-/// An encoded clip: the file, its bytes, and what it cost.
+/// An encoded clip: the file, its bytes, and what it cost (the crate's tests look at all three).
+#[cfg(test)]
 #[derive(Clone, Debug)]
-pub struct Encoded {
+pub(crate) struct Encoded {
     pub file: WindowFile,
     pub bytes: Vec<u8>,
     pub report: WindowsReport,
@@ -89,7 +95,7 @@ pub struct Encoded {
 /// Why a clip cannot be encoded.
 #[derive(Debug, Error)]
 #[non_exhaustive]
-pub enum EncodeError {
+pub enum WindowsError {
     #[error("a clip of {0} frame cannot be fitted with curves: at least 2 frames needed")]
     TooFewFrames(usize),
     #[error("nothing moves in the clip: no feature to fit")]
@@ -107,16 +113,16 @@ pub enum EncodeError {
 }
 
 /// The features of `clip` and the curves fitted to them, in full precision.
-fn fit(clip: &Clip, options: &EncodeOptions) -> Result<(FeatureLayout, Piecewise), EncodeError> {
+fn fit(clip: &Clip, options: &EncodeOptions) -> Result<(FeatureLayout, Piecewise), WindowsError> {
     if clip.frames() < 2 {
-        return Err(EncodeError::TooFewFrames(clip.frames()));
+        return Err(WindowsError::TooFewFrames(clip.frames()));
     }
     if !(2..=windows::MAX_WINDOW_FRAMES).contains(&options.window_frames) {
-        return Err(EncodeError::BadWindow(options.window_frames));
+        return Err(WindowsError::BadWindow(options.window_frames));
     }
     let layout = FeatureLayout::for_clip(clip);
     if layout.dims() == 0 {
-        return Err(EncodeError::Static);
+        return Err(WindowsError::Static);
     }
     let z = layout.encode_clip(clip);
     let times = clip.timeline().times();
@@ -139,7 +145,7 @@ fn store(
     clip: &Clip,
     options: &EncodeOptions,
     curves: &Piecewise,
-) -> Result<(WindowFile, Vec<u8>), EncodeError> {
+) -> Result<(WindowFile, Vec<u8>), WindowsError> {
     let mut file = WindowFile {
         space,
         layout,
@@ -164,12 +170,14 @@ fn store(
 ///
 /// In latent space the curves run through `[global; latent]` per frame, where global is the
 /// root translation divided by the skeleton's size and the heading in radians; the file names
-/// the model by its identifier.
-pub fn encode(
+/// the model by its identifier. The crate's tests' encoder: others go through
+/// [`crate::encode::encode`].
+#[cfg(test)]
+pub(crate) fn encode(
     clip: &Clip,
     options: &EncodeOptions,
     model: Option<&PoseModel>,
-) -> Result<Encoded, EncodeError> {
+) -> Result<Encoded, WindowsError> {
     let (file, bytes) = encode_windows(clip, options, model)?;
     let decoded = decode_bytes(&bytes, clip.timeline(), model)?;
     let cm = crate::units::cm_per_unit(clip.skeleton());
@@ -187,16 +195,16 @@ pub(crate) fn encode_windows(
     clip: &Clip,
     options: &EncodeOptions,
     model: Option<&PoseModel>,
-) -> Result<(WindowFile, Vec<u8>), EncodeError> {
+) -> Result<(WindowFile, Vec<u8>), WindowsError> {
     let Some(model) = model else {
         let (layout, curves) = fit(clip, options)?;
         return store(Space::Joint, layout, clip, options, &curves);
     };
     if clip.frames() < 2 {
-        return Err(EncodeError::TooFewFrames(clip.frames()));
+        return Err(WindowsError::TooFewFrames(clip.frames()));
     }
     if !(2..=windows::MAX_WINDOW_FRAMES).contains(&options.window_frames) {
-        return Err(EncodeError::BadWindow(options.window_frames));
+        return Err(WindowsError::BadWindow(options.window_frames));
     }
     let layout = above_root(FeatureLayout::for_clip(clip), model.layout.root);
     let (z, dims) = latent_trajectory(clip, model, &layout)?;
@@ -295,9 +303,9 @@ mod tests {
         clip: &Clip,
         options: &EncodeOptions,
         timeline: &Timeline,
-    ) -> Result<Clip, EncodeError> {
+    ) -> Result<Clip, WindowsError> {
         let (layout, curves) = match fit(clip, options) {
-            Err(EncodeError::TooFewFrames(_) | EncodeError::Static) => {
+            Err(WindowsError::TooFewFrames(_) | WindowsError::Static) => {
                 return Ok(clip.resample_slerp(timeline.clone()));
             }
             fitted => fitted?,
@@ -525,7 +533,7 @@ mod tests {
         let one = clip.slice(0..1);
         assert!(matches!(
             encode(&one, &EncodeOptions::default(), None),
-            Err(EncodeError::TooFewFrames(1))
+            Err(WindowsError::TooFewFrames(1))
         ));
         let pose = clip.pose(0);
         let still = Clip::new(
@@ -537,7 +545,7 @@ mod tests {
         .unwrap();
         assert!(matches!(
             encode(&still, &EncodeOptions::default(), None),
-            Err(EncodeError::Static)
+            Err(WindowsError::Static)
         ));
         let short = EncodeOptions {
             window_frames: 1,
@@ -545,7 +553,7 @@ mod tests {
         };
         assert!(matches!(
             encode(&clip, &short, None),
-            Err(EncodeError::BadWindow(1))
+            Err(WindowsError::BadWindow(1))
         ));
         let mut file = encode(&clip, &EncodeOptions::default(), None).unwrap().file;
         file.space = Space::Latent {
