@@ -8,7 +8,7 @@ use std::time::Instant;
 use anyhow::{bail, Context};
 use motionenc_core::curve::{Curve, Encoding, Piecewise};
 use motionenc_core::fit::{self, Ends};
-use motionenc_core::formats::{npy, sniff};
+use motionenc_core::formats::npy;
 
 use crate::encoding::{Family, ShapeArgs};
 
@@ -135,14 +135,6 @@ pub fn run(args: FitArgs) -> anyhow::Result<()> {
 fn read_array(path: &Path) -> anyhow::Result<npy::FloatArray> {
     crate::files::check_file(path)?;
     let bytes = std::fs::read(path).with_context(|| format!("{}: cannot read", path.display()))?;
-    if !bytes.starts_with(b"\x93NUMPY") {
-        if let Some(kind) = sniff::kind(&bytes) {
-            bail!(
-                "{}: not a NumPy array (.npy): this is {kind}",
-                path.display()
-            );
-        }
-    }
     npy::read_floats(&bytes).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
 }
 

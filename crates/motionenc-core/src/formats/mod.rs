@@ -19,7 +19,7 @@ pub mod npz;
 mod open;
 #[cfg(feature = "npz")]
 pub mod smpl;
-pub mod sniff;
+pub(crate) mod sniff;
 pub mod tracks;
 pub mod windows;
 

@@ -34,6 +34,9 @@ use thiserror::Error;
 pub enum NpyError {
     #[error("not a NumPy array: {0}")]
     Malformed(String),
+    /// The bytes are a file of another kind (a BVH, an image), named.
+    #[error("not a NumPy array (.npy): this is {0}")]
+    OtherKind(&'static str),
     #[error("the header is nested {0} levels deep, more than any NumPy dtype")]
     TooDeep(usize),
     #[error("dtype `{got}` where {expected} was expected")]
@@ -61,6 +64,11 @@ const MAX_HEADER_DEPTH: usize = 16;
 /// The checked header of `bytes` and its dtype string.
 fn checked_header(bytes: &[u8]) -> Result<(Header, String), NpyError> {
     const MAGIC: &[u8] = b"\x93NUMPY";
+    if !bytes.starts_with(MAGIC) {
+        if let Some(kind) = crate::formats::sniff::kind(bytes) {
+            return Err(NpyError::OtherKind(kind));
+        }
+    }
     if bytes.len() < 10 || !bytes.starts_with(MAGIC) {
         return Err(NpyError::Malformed(
             "it does not start with the NPY magic".into(),

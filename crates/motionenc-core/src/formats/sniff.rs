@@ -1,13 +1,7 @@
 //! What kind of file some bytes are, from their first bytes: so that a reader given a file of
 //! another kind (a PNG named `.bvh`, a BVH named `.mcurve`) can say what it was given instead
-//! of reporting the first byte it could not parse.
-//!
-//! ```
-//! use motionenc_core::formats::sniff;
-//! assert_eq!(sniff::kind(b"\x89PNG\r\n\x1a\n\0\0\0\rIHDR"), Some("a PNG image"));
-//! assert_eq!(sniff::kind(b"HIERARCHY\nROOT Hips"), Some("a BVH file"));
-//! assert_eq!(sniff::kind(b"hello"), None);
-//! ```
+//! of reporting the first byte it could not parse. Every reader's errors say it (e.g.
+//! [`NpyError::OtherKind`](crate::formats::npy::NpyError::OtherKind)).
 
 /// What [`kind`] calls a BVH file (readers of BVH compare with it).
 pub(crate) const BVH: &str = "a BVH file";
@@ -42,7 +36,7 @@ const SIGNATURES: &[(&[u8], &str)] = &[
 /// module knows; `None` for anything else (including plain text that may be a damaged file
 /// of the expected kind).
 #[must_use]
-pub fn kind(start: &[u8]) -> Option<&'static str> {
+pub(crate) fn kind(start: &[u8]) -> Option<&'static str> {
     if let Some(&(_, kind)) = SIGNATURES.iter().find(|(sig, _)| start.starts_with(sig)) {
         return Some(kind);
     }
