@@ -9,8 +9,7 @@ use safetensors::{Dtype, SafeTensors};
 use thiserror::Error;
 
 use super::{
-    BodyLayout, Dense, Generator, GeneratorForm, GeneratorKind, ModelInfo, PoseModel,
-    UnknownGenerator, Vae,
+    BodyLayout, Dense, Generator, GeneratorForm, GeneratorKind, ModelInfo, PoseModel, Vae,
 };
 
 /// The value of the `format` metadata entry of a model file.
@@ -102,6 +101,9 @@ pub enum ModelError {
     Version { found: String },
     #[error("metadata `{key}`: {message}")]
     Metadata { key: &'static str, message: String },
+    /// A generator name that is none of `bezier4`, `sine3`, `sine6`.
+    #[error("unknown generator `{0}` (expected bezier4, sine3 or sine6)")]
+    UnknownGenerator(String),
     #[error("tensor `{name}` is missing")]
     MissingTensor { name: String },
     #[error(
@@ -268,7 +270,7 @@ impl PoseModel {
             .filter(|s| !s.is_empty())
             .map(str::parse)
             .collect::<Result<_, _>>()
-            .map_err(|e: UnknownGenerator| ModelError::Metadata {
+            .map_err(|e: ModelError| ModelError::Metadata {
                 key: "generators",
                 message: e.to_string(),
             })?;

@@ -29,6 +29,8 @@ use std::f32::consts::PI;
 use std::fmt;
 use std::str::FromStr;
 
+use super::ModelError;
+
 /// What a generator is given, and what its curves are drawn about.
 ///
 /// A model file tells them apart by the generator's first layer: `2L` inputs for
@@ -237,19 +239,15 @@ impl fmt::Display for GeneratorKind {
     }
 }
 
-/// A generator name that is none of `bezier4`, `sine3`, `sine6`.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("unknown generator `{0}` (expected bezier4, sine3 or sine6)")]
-pub struct UnknownGenerator(pub String);
-
 impl FromStr for GeneratorKind {
-    type Err = UnknownGenerator;
+    /// [`ModelError::UnknownGenerator`], the same as a model file naming it.
+    type Err = ModelError;
 
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         GeneratorKind::ALL
             .into_iter()
             .find(|k| k.name() == s)
-            .ok_or_else(|| UnknownGenerator(s.to_string()))
+            .ok_or_else(|| ModelError::UnknownGenerator(s.to_string()))
     }
 }
 
@@ -298,7 +296,10 @@ mod tests {
         let wave = 2.0 * (PI / 4.0).sin();
         assert!((at(GeneratorForm::Keys, 0.25) - (1.0 + wave)).abs() < 1e-6);
         assert!((at(GeneratorForm::KeysAndGap, 0.25) - (0.5 + wave)).abs() < 1e-6);
-        assert_eq!("sine6".parse::<GeneratorKind>(), Ok(GeneratorKind::Sine6));
+        assert_eq!(
+            "sine6".parse::<GeneratorKind>().ok(),
+            Some(GeneratorKind::Sine6)
+        );
         assert!("sine4".parse::<GeneratorKind>().is_err());
     }
 

@@ -39,7 +39,7 @@ pub use eval::protocol::{EvalError, Protocol, Row, Table, Table1, Tally};
 pub(crate) use file::embedded_id;
 pub(crate) use file::id_of;
 pub use file::ModelError;
-pub use generator::{GapKeys, GeneratorForm, GeneratorKind, UnknownGenerator};
+pub use generator::{GapKeys, GeneratorForm, GeneratorKind};
 pub use inbetween::{inbetween, InbetweenError, Method};
 pub(crate) use pose::GLOBAL_DIMS;
 pub use pose::{BodyLayout, LayoutError};
