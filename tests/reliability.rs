@@ -858,7 +858,7 @@ fn mcurve_claims_cost_no_memory() {
     let bytes = std::fs::read(&real).unwrap();
     let file = Mcurve::from_bytes(&bytes).unwrap().into_windows().unwrap();
     // The version-2 payload of a windows file: tag 0 (Windows), then the record.
-    let windows_payload = |file: &motionenc_core::formats::windows::WindowFile| {
+    let windows_payload = |file: &motionenc_core::WindowFile| {
         let mut payload = vec![0];
         payload.extend(postcard::to_allocvec(file).unwrap());
         payload
@@ -1120,7 +1120,7 @@ fn track_file_claiming(bytes: &[u8], frames: usize) -> Vec<u8> {
 /// fewer control points keeps its bound, and the frames' own values are the cheaper basis).
 fn per_frame_track_file() -> Vec<u8> {
     use motionenc_core::encode::{encode, EncodeSpec};
-    use motionenc_core::formats::tracks::TrackKind;
+    use motionenc_core::TrackKind;
     use motionenc_core::{Channel, Clip, Joint, Mcurve, Skeleton, Timeline};
     let hips = Joint {
         name: "Hips".into(),

@@ -39,7 +39,7 @@
 //! | read a clip: BVH, glTF, FBX, AMASS/SMPL `.npz` | `formats::read_clip`; `formats::{bvh, gltf, fbx, npz, smpl}` | `bvh`, `gltf`, `fbx`, `npz` |
 //! | encode it as `motionenc encode` does, with one report | `encode::encode` (`EncodeSpec`, `Report`) | `encode` |
 //! | the two encodings: error-bounded tracks, the paper's fixed-shape windows | `encode::Bound`, `encode::EncodeSpec::windows` (`EncodeOptions`; fitting: `fit`) | `encode` |
-//! | write the file | [`Mcurve::to_bytes`], [`TrackFile::to_bytes`], [`WindowFile::to_bytes`] (the bodies: [`formats::tracks`], [`formats::windows`]) | always |
+//! | write the file | [`Mcurve::to_bytes`], [`TrackFile::to_bytes`], [`WindowFile::to_bytes`] (the bodies' wire order: `docs/mcurve.md`) | always |
 //! | measure what an encoding cost | `metric` | `encode` |
 //! | pose VAE, curve generators, in-betweening, the paper's evaluation | `model` | `model` |
 //! | write a clip out: BVH, glTF (onto a character too), `.npz` | `formats::bvh`, `formats::gltf`, `formats::npz` | `bvh`, `gltf`, `npz` |
@@ -76,8 +76,8 @@ mod units;
 
 pub use clip::{Clip, ClipError, Pose};
 pub use formats::mcurve::{Mcurve, McurveError, McurveFileError};
-pub use formats::tracks::TrackFile;
-pub use formats::windows::WindowFile;
+pub use formats::tracks::{TrackError, TrackFile, TrackKind};
+pub use formats::windows::{FitSettings, Precision, Space, TimeInversion, Window, WindowFile};
 pub use rotation::Axis;
 #[cfg(feature = "model")]
 pub use sample::WithModel;

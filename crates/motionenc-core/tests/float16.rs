@@ -7,7 +7,7 @@
 use motionenc_core::curve::Encoding;
 use motionenc_core::encode::{encode, EncodeOptions, EncodeSpec, WindowsReport};
 use motionenc_core::formats::bvh;
-use motionenc_core::formats::windows::Precision;
+use motionenc_core::Precision;
 use motionenc_testdata::{bandai_dir, skip_unless};
 
 #[test]

@@ -18,10 +18,10 @@ use anyhow::Context;
 use motionenc_core::encode::Bound;
 use motionenc_core::encode::EncodeOptions;
 use motionenc_core::encode::{DropFrames, EncodeError, EncodeSpec, Report, WindowsSpec};
-use motionenc_core::formats::windows::Precision;
 use motionenc_core::formats::{self, AnimationInfo, ReadOptions};
 use motionenc_core::irregular;
 use motionenc_core::Clip;
+use motionenc_core::Precision;
 use serde::Serialize;
 
 use crate::encoding::{Family, ShapeArgs};

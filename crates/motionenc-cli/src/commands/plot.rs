@@ -9,9 +9,9 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context};
 use motionenc_core::curve::Curve;
 use motionenc_core::features::FeatureLayout;
-use motionenc_core::formats::windows;
 use motionenc_core::Mcurve;
 use motionenc_core::{Sampler, Timeline};
+use motionenc_core::{Space, WindowFile};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -98,7 +98,7 @@ enum Curves {
 }
 
 impl Drawn {
-    fn windows(file: windows::WindowFile, path: &Path) -> anyhow::Result<Drawn> {
+    fn windows(file: WindowFile, path: &Path) -> anyhow::Result<Drawn> {
         let curves = file
             .curves()
             .with_context(|| format!("{}: cannot rebuild the curves", path.display()))?;
@@ -109,7 +109,7 @@ impl Drawn {
             .chain(file.windows.last().map(|w| w.domain.end))
             .collect();
         Ok(Drawn {
-            latent: matches!(file.space, windows::Space::Latent { .. }),
+            latent: matches!(file.space, Space::Latent { .. }),
             dims: file.dims(),
             frames: file.timeline.len(),
             span: file.timeline.span(),

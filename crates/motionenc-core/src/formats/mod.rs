@@ -20,8 +20,8 @@ mod open;
 #[cfg(feature = "npz")]
 pub mod smpl;
 pub(crate) mod sniff;
-pub mod tracks;
-pub mod windows;
+pub(crate) mod tracks;
+pub(crate) mod windows;
 
 #[cfg(any(feature = "gltf", feature = "fbx"))]
 pub use nodes::NodesError;

@@ -4,10 +4,9 @@
 
 use std::path::Path;
 
-use motionenc_core::formats::tracks::{TrackFile, TrackKind};
-use motionenc_core::formats::windows::{Space, TimeInversion, WindowFile};
 use motionenc_core::Mcurve;
 use motionenc_core::{Skeleton, Timeline};
+use motionenc_core::{Space, TimeInversion, TrackFile, TrackKind, WindowFile};
 use serde::Serialize;
 
 use crate::print::print_stdout;
