@@ -35,7 +35,7 @@ pub(crate) const HEADER_LEN: usize = 20;
 /// ```
 /// use motionenc_core::curve::{Encoding, Interval};
 /// use motionenc_core::Mcurve;
-/// use motionenc_core::formats::windows::{WindowFile, FitSettings, Precision, Space, TimeInversion};
+/// use motionenc_core::{WindowFile, FitSettings, Precision, Space, TimeInversion};
 /// use motionenc_core::features::{FeatureLayout, StaticPose};
 /// use motionenc_core::{Joint, Skeleton, Timeline};
 /// use glam::{DQuat, DVec3};
