@@ -19,9 +19,9 @@ pub mod npz;
 mod open;
 #[cfg(feature = "npz")]
 pub mod smpl;
-pub mod sniff;
-pub mod tracks;
-pub mod windows;
+pub(crate) mod sniff;
+pub(crate) mod tracks;
+pub(crate) mod windows;
 
 #[cfg(any(feature = "gltf", feature = "fbx"))]
 pub use nodes::NodesError;
