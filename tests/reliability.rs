@@ -1029,9 +1029,17 @@ fn every_cut_and_every_flipped_byte_of_a_real_track_file_is_an_error() {
         for mask in [0x01, 0x10, 0xff] {
             let mut bad = bytes.clone();
             bad[i] ^= mask;
-            let e = Mcurve::from_bytes(&bad).unwrap_err();
+            // A flipped version may name an older version this crate reads: the payload is
+            // then read by that version's rules (the checksum covers only the payload).
+            let version = u32::from_le_bytes([bad[8], bad[9], bad[10], bad[11]]);
+            let readable = (1..=Mcurve::FORMAT_VERSION).contains(&version);
+            let Err(e) = Mcurve::from_bytes(&bad) else {
+                assert!(readable, "byte {i} ^ {mask:#04x} reads");
+                continue;
+            };
             let fitting = match i {
                 0..8 => matches!(e, McurveError::NotMcurve { .. }),
+                8..12 if readable => true,
                 8..12 => matches!(e, McurveError::UnsupportedVersion { .. }),
                 12..16 => matches!(
                     e,

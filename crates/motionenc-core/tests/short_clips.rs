@@ -9,8 +9,7 @@
 //! 2.1.0's `acl_compressor -acl=cutN.acl.sjson -stats=stats.sjson` (its `compressed_size`:
 //! without metadata, compression level automatic, shell distance 3 cm).
 
-use motionenc_core::encode::tracks::Bound;
-use motionenc_core::encode::{encode, EncodeSpec};
+use motionenc_core::encode::{encode, Bound, EncodeSpec};
 use motionenc_core::formats::bvh;
 
 /// `(frames, threshold cm, ACL 2.1's compressed bytes)`.
