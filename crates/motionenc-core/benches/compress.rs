@@ -2,12 +2,12 @@
 //! frames per second, to compare with ACL 2.1's figures in `../shared/anchors/README.md`
 //! (sampling its files: the `sample` bench). The clips: a 285-frame Bandai walk like ACL's (22 joints,
 //! 30 fps; from `../shared`, the bundled Bandai clip without it) and the bundled CMU 131_01
-//! (31 joints, 120 fps).
+//! (31 joints, 120 fps), at ACL's threshold in file units as `tools/acl_benchmark.py` encodes it.
 //!
 //! `cargo bench -p motionenc-core --bench compress`
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use motionenc_core::encode::{encode, EncodeOptions, EncodeSpec};
+use motionenc_core::encode::{encode, Bound, EncodeOptions, EncodeSpec};
 use motionenc_core::formats::bvh;
 
 fn bundled(name: &str) -> motionenc_core::Clip {
@@ -34,8 +34,16 @@ fn bench(c: &mut Criterion) {
         let mut group = c.benchmark_group(format!("compress {name} ({joints} joints)"));
         group.throughput(Throughput::Elements(clip.frames() as u64));
         group.sample_size(20);
+        // ACL's threshold is in file units: CMU is encoded as ACL measured it (`--unit-cm 1`).
+        let spec = EncodeSpec {
+            bound: Bound {
+                cm_per_unit: (name == "cmu").then_some(1.0),
+                ..Bound::default()
+            },
+            ..EncodeSpec::default()
+        };
         group.bench_function("encode --max-error 1", |b| {
-            b.iter(|| single.install(|| encode(&clip, &EncodeSpec::default()).expect("encodes")));
+            b.iter(|| single.install(|| encode(&clip, &spec).expect("encodes")));
         });
         group.bench_function("encode fixed bezier-4 (before)", |b| {
             b.iter(|| {
