@@ -52,6 +52,9 @@
 //! `file -> Clip -> curves -> .mcurve -> samples -> Clip -> file`; the repository's README
 //! follows it through the modules.
 
+// A `pub` item no path outside the crate reaches is `pub(crate)`, so `pub` means public API.
+#![warn(unreachable_pub)]
+
 mod clip;
 pub mod curve;
 #[cfg(feature = "encode")]

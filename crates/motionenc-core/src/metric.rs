@@ -88,7 +88,7 @@ pub(crate) struct ShellErrors {
 impl ShellErrors {
     /// The errors in centimetres, at `cm` centimetres per file unit.
     #[must_use]
-    pub fn in_cm(&self, cm: f64) -> ErrorsCm {
+    pub(crate) fn in_cm(&self, cm: f64) -> ErrorsCm {
         ErrorsCm {
             max_shell_error_cm: self.max_shell * cm,
             mean_joint_error_cm: self.mean_joint * cm,
@@ -199,7 +199,7 @@ fn shell_points(
 impl ShellReference {
     /// The reference of `original` with vertices at `shell` file units from each joint.
     #[must_use]
-    pub fn new(original: &Clip, shell: f64) -> ShellReference {
+    pub(crate) fn new(original: &Clip, shell: f64) -> ShellReference {
         let joints = original.skeleton().len();
         let mut orient = vec![DQuat::IDENTITY; joints];
         let mut pos = vec![DVec3::ZERO; joints];
@@ -219,7 +219,7 @@ impl ShellReference {
     /// # Panics
     /// If `decoded` has another number of joints or frames.
     #[must_use]
-    pub fn measure(&self, decoded: &Clip) -> ShellErrors {
+    pub(crate) fn measure(&self, decoded: &Clip) -> ShellErrors {
         let joints = self.joints;
         assert_eq!(decoded.skeleton().len(), joints);
         assert_eq!(decoded.frames() * joints, self.points.len());

@@ -58,7 +58,7 @@ pub(crate) enum EulerOrder {
 #[cfg_attr(not(feature = "bvh"), allow(dead_code))]
 impl EulerOrder {
     /// All six orders.
-    pub const ALL: [EulerOrder; 6] = [
+    pub(crate) const ALL: [EulerOrder; 6] = [
         EulerOrder::XYZ,
         EulerOrder::XZY,
         EulerOrder::YXZ,
@@ -69,7 +69,7 @@ impl EulerOrder {
 
     /// The three axes in application order.
     #[must_use]
-    pub fn axes(self) -> [Axis; 3] {
+    pub(crate) fn axes(self) -> [Axis; 3] {
         use Axis::*;
         match self {
             EulerOrder::XYZ => [X, Y, Z],
@@ -83,21 +83,21 @@ impl EulerOrder {
 
     /// The order whose axes are `axes`, if they are a permutation of X, Y, Z.
     #[must_use]
-    pub fn from_axes(axes: [Axis; 3]) -> Option<EulerOrder> {
+    pub(crate) fn from_axes(axes: [Axis; 3]) -> Option<EulerOrder> {
         EulerOrder::ALL.into_iter().find(|o| o.axes() == axes)
     }
 
     /// The rotation `R(a0) * R(a1) * R(a2)` for angles in degrees, one per axis in order.
     #[cfg(test)]
     #[must_use]
-    pub fn to_quat(self, degrees: [f64; 3]) -> DQuat {
+    pub(crate) fn to_quat(self, degrees: [f64; 3]) -> DQuat {
         let [a, b, c] = self.axes();
         a.rotation(degrees[0]) * b.rotation(degrees[1]) * c.rotation(degrees[2])
     }
 
     /// One Euler triple (degrees) of `q` in this order, the middle angle in [-90, 90].
     #[must_use]
-    pub fn angles(self, q: DQuat) -> [f64; 3] {
+    pub(crate) fn angles(self, q: DQuat) -> [f64; 3] {
         let m = DMat3::from_quat(q.normalize());
         let at = |row: usize, col: usize| m.col(col)[row];
         let [i, j, k] = self.axes().map(|a| a as usize);
@@ -122,7 +122,7 @@ impl EulerOrder {
     /// nearest in the sum of squared differences. Writing successive frames with it keeps
     /// the curves continuous (no 360-degree jumps).
     #[must_use]
-    pub fn angles_near(self, q: DQuat, previous: [f64; 3]) -> [f64; 3] {
+    pub(crate) fn angles_near(self, q: DQuat, previous: [f64; 3]) -> [f64; 3] {
         let [a, b, c] = self.angles(q);
         let candidates = [[a, b, c], [a + 180.0, 180.0 - b, c + 180.0]];
         let mut best = candidates[0];

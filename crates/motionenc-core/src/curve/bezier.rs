@@ -52,7 +52,7 @@ impl Bezier {
     /// A curve over `domain` with `dims` data dims. `free_times` are the interior time control
     /// points as fractions of the window (they must keep `T` monotone), `points` all `n + 1`
     /// data control points, point-major, where `n = free_times.len() + 1`.
-    pub fn new(
+    pub(crate) fn new(
         domain: Interval,
         dims: usize,
         free_times: &[f64],
@@ -65,14 +65,14 @@ impl Bezier {
 
     /// Number of parameters of a curve with `control_points` free control points.
     #[must_use]
-    pub fn param_count(control_points: usize, dims: usize) -> usize {
+    pub(crate) fn param_count(control_points: usize, dims: usize) -> usize {
         control_points + (control_points + 2) * dims
     }
 
     /// Rebuilds a curve from [`params`](Bezier::params): the `control_points` interior time
     /// control points as fractions of the window, then all `control_points + 2` data control
     /// points (point-major, the endpoints included).
-    pub fn from_params(
+    pub(crate) fn from_params(
         control_points: usize,
         dims: usize,
         domain: Interval,
@@ -115,7 +115,7 @@ impl Bezier {
     /// The interior time control points as fractions of the window, then all data control
     /// points; see [`from_params`](Bezier::from_params).
     #[must_use]
-    pub fn params(&self) -> Vec<f64> {
+    pub(crate) fn params(&self) -> Vec<f64> {
         let n = self.degree();
         let mut params: Vec<f64> = self.times[1..n]
             .iter()
@@ -127,26 +127,26 @@ impl Bezier {
 
     /// The degree `n` (one less than the number of control points).
     #[must_use]
-    pub fn degree(&self) -> usize {
+    pub(crate) fn degree(&self) -> usize {
         self.times.len() - 1
     }
 
     /// The absolute time control points `tau_0..=tau_n`.
     #[cfg(test)]
     #[must_use]
-    pub fn time_controls(&self) -> &[f64] {
+    pub(crate) fn time_controls(&self) -> &[f64] {
         &self.times
     }
 
     /// The data control points, point-major.
     #[must_use]
-    pub fn points(&self) -> &[f64] {
+    pub(crate) fn points(&self) -> &[f64] {
         &self.points
     }
 
     /// The same curve, sampled with the given inversion (`Lookup(len)` with `len >= 2`).
     #[must_use]
-    pub fn with_inversion(mut self, inversion: Inversion) -> Self {
+    pub(crate) fn with_inversion(mut self, inversion: Inversion) -> Self {
         self.inversion = inversion;
         self.lookup = match inversion {
             Inversion::Exact => Vec::new(),
@@ -162,7 +162,7 @@ impl Bezier {
 
     /// Writes the data channels `B(s)` at curve parameter `s` into `out`.
     #[inline]
-    pub fn point_at(&self, s: f64, out: &mut [f64]) {
+    pub(crate) fn point_at(&self, s: f64, out: &mut [f64]) {
         let n = self.degree();
         let mut basis = [0.0; MAX_DEGREE + 1];
         bernstein(n, s, &mut basis[..=n]);

@@ -19,7 +19,7 @@ impl Spline {
     /// Number of control points.
     #[must_use]
     #[inline]
-    pub fn controls(self) -> usize {
+    pub(crate) fn controls(self) -> usize {
         (self.segments + self.degree) as usize
     }
 
@@ -28,7 +28,7 @@ impl Spline {
     /// are zero).
     #[must_use]
     #[inline]
-    pub fn weights(self, u: f64) -> (usize, [f64; 4]) {
+    pub(crate) fn weights(self, u: f64) -> (usize, [f64; 4]) {
         let last = f64::from(self.segments - 1);
         let span = u.clamp(0.0, last).floor();
         let f = (u - span).clamp(0.0, 1.0);
@@ -95,7 +95,7 @@ pub(crate) struct Fitter {
 
 impl Fitter {
     /// The fitter of `spline` over `[start, end]` at `times`.
-    pub fn new(
+    pub(crate) fn new(
         spline: Spline,
         start: f64,
         end: f64,
@@ -147,7 +147,7 @@ impl Fitter {
     /// The spline this fitter fits.
     #[cfg_attr(not(feature = "encode"), allow(dead_code))]
     #[must_use]
-    pub fn spline(&self) -> Spline {
+    pub(crate) fn spline(&self) -> Spline {
         self.spline
     }
 

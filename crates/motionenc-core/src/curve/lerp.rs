@@ -13,7 +13,11 @@ pub(crate) struct Lerp {
 
 impl Lerp {
     /// The line from `start` at `domain.start` to `end` at `domain.end`.
-    pub fn new(domain: Interval, start: Vec<f64>, end: Vec<f64>) -> Result<Self, ParamsError> {
+    pub(crate) fn new(
+        domain: Interval,
+        start: Vec<f64>,
+        end: Vec<f64>,
+    ) -> Result<Self, ParamsError> {
         let mut params = start;
         params.extend_from_slice(&end);
         Self::from_params(params.len() / 2, domain, &params)
@@ -21,12 +25,16 @@ impl Lerp {
 
     /// Number of parameters for `dims` dims: the two endpoint samples.
     #[must_use]
-    pub fn param_count(dims: usize) -> usize {
+    pub(crate) fn param_count(dims: usize) -> usize {
         2 * dims
     }
 
     /// Rebuilds a line from [`params`](Lerp::params): the start sample then the end sample.
-    pub fn from_params(dims: usize, domain: Interval, params: &[f64]) -> Result<Self, ParamsError> {
+    pub(crate) fn from_params(
+        dims: usize,
+        domain: Interval,
+        params: &[f64],
+    ) -> Result<Self, ParamsError> {
         check_params("lerp", dims, domain, Self::param_count(dims), params)?;
         Ok(Self {
             domain,
@@ -37,7 +45,7 @@ impl Lerp {
 
     /// The start sample then the end sample.
     #[must_use]
-    pub fn params(&self) -> Vec<f64> {
+    pub(crate) fn params(&self) -> Vec<f64> {
         let mut params = self.start.clone();
         params.extend_from_slice(&self.end);
         params

@@ -31,7 +31,7 @@ impl WindowCurve {
     /// The encoding (family and settings) of this curve.
     #[cfg(test)]
     #[must_use]
-    pub fn encoding(&self) -> Encoding {
+    pub(crate) fn encoding(&self) -> Encoding {
         match self {
             WindowCurve::Bezier(b) => Encoding::Bezier {
                 control_points: b.degree() - 1,
@@ -48,7 +48,7 @@ impl WindowCurve {
     /// ([`Bezier::params`], [`Sine::params`], [`Lerp::params`]); its length is
     /// [`Encoding::param_count`].
     #[must_use]
-    pub fn params(&self) -> Vec<f64> {
+    pub(crate) fn params(&self) -> Vec<f64> {
         match self {
             WindowCurve::Bezier(b) => b.params(),
             WindowCurve::Sine(s) => s.params(),
@@ -64,7 +64,7 @@ impl WindowCurve {
     /// to the rows once (a decoder's first layer) is then applied to the curve at any time
     /// for the cost of the weights.
     #[must_use]
-    pub fn rows(&self) -> Vec<f64> {
+    pub(crate) fn rows(&self) -> Vec<f64> {
         match self {
             WindowCurve::Bezier(b) => b.points().to_vec(),
             WindowCurve::Sine(s) => s.rows(),
@@ -74,7 +74,7 @@ impl WindowCurve {
 
     /// Number of [`rows`](WindowCurve::rows), at most `MAX_ROWS`.
     #[must_use]
-    pub fn row_count(&self) -> usize {
+    pub(crate) fn row_count(&self) -> usize {
         match self {
             WindowCurve::Bezier(b) => b.degree() + 1,
             WindowCurve::Sine(s) => 1 + 2 * s.frequencies().len(),
@@ -85,7 +85,7 @@ impl WindowCurve {
     /// Writes the weights of the [`rows`](WindowCurve::rows) at `t` (in the domain) into
     /// `out` (of [`row_count`](WindowCurve::row_count) values).
     #[inline]
-    pub fn weights_at(&self, t: f64, out: &mut [f64]) {
+    pub(crate) fn weights_at(&self, t: f64, out: &mut [f64]) {
         match self {
             WindowCurve::Bezier(b) => bernstein(b.degree(), b.parameter_at(t), out),
             WindowCurve::Sine(s) => s.weights_at(t, out),
@@ -98,7 +98,7 @@ impl WindowCurve {
     }
 
     /// Rebuilds a window curve from what [`params`](WindowCurve::params) gave.
-    pub fn from_params(
+    pub(crate) fn from_params(
         encoding: Encoding,
         dims: usize,
         domain: Interval,

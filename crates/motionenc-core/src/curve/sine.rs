@@ -40,13 +40,13 @@ pub(crate) struct Sine {
 impl Sine {
     /// Number of parameters with `curves` sines (global plus local) in `dims` dims.
     #[must_use]
-    pub fn param_count(curves: usize, dims: usize) -> usize {
+    pub(crate) fn param_count(curves: usize, dims: usize) -> usize {
         curves + dims + 2 * curves * dims
     }
 
     /// Rebuilds a curve from [`params`](Sine::params): the frequencies (global first), the
     /// `dims` constants, then amplitudes and phases, each curve-major (`[k * dims + i]`).
-    pub fn from_params(
+    pub(crate) fn from_params(
         global: usize,
         local: usize,
         dims: usize,
@@ -86,7 +86,7 @@ impl Sine {
 
     /// A curve from its linear coefficients: `alpha` multiplies `sin(w tau)` and `beta`
     /// `cos(w tau)`, both curve-major. Used by the fitter, which solves for exactly these.
-    pub fn from_coefficients(
+    pub(crate) fn from_coefficients(
         domain: Interval,
         global: usize,
         freqs: Vec<f64>,
@@ -146,7 +146,7 @@ impl Sine {
 
     /// Frequencies, constants, amplitudes and phases; see [`from_params`](Sine::from_params).
     #[must_use]
-    pub fn params(&self) -> Vec<f64> {
+    pub(crate) fn params(&self) -> Vec<f64> {
         let mut params = self.freqs.clone();
         params.extend_from_slice(&self.constant);
         params.extend(self.alpha.iter().zip(&self.beta).map(|(a, b)| a.hypot(*b)));
@@ -157,19 +157,19 @@ impl Sine {
     /// Number of global sines.
     #[cfg(test)]
     #[must_use]
-    pub fn global_curves(&self) -> usize {
+    pub(crate) fn global_curves(&self) -> usize {
         self.global
     }
 
     /// Number of local sines.
     #[must_use]
-    pub fn local_curves(&self) -> usize {
+    pub(crate) fn local_curves(&self) -> usize {
         self.freqs.len() - self.global
     }
 
     /// The frequencies in rad/s, global ones first.
     #[must_use]
-    pub fn frequencies(&self) -> &[f64] {
+    pub(crate) fn frequencies(&self) -> &[f64] {
         &self.freqs
     }
 
@@ -177,7 +177,7 @@ impl Sine {
     /// [`WindowCurve::rows`](super::WindowCurve::rows)): the constants, then for each sine
     /// the coefficients of its `sin(w_k tau)` and of its `cos(w_k tau)`.
     #[must_use]
-    pub fn rows(&self) -> Vec<f64> {
+    pub(crate) fn rows(&self) -> Vec<f64> {
         let mut rows = self.constant.clone();
         for (a, b) in self
             .alpha
@@ -193,7 +193,7 @@ impl Sine {
     /// The weights of [`rows`](Sine::rows) at `t` (in the domain) into `out` (`1 + 2 K`
     /// values for `K` sines).
     #[inline]
-    pub fn weights_at(&self, t: f64, out: &mut [f64]) {
+    pub(crate) fn weights_at(&self, t: f64, out: &mut [f64]) {
         let tau = t - self.domain.start;
         let x = tau / self.domain.length();
         out[0] = 1.0;

@@ -36,7 +36,7 @@ pub(crate) struct Theta {
 }
 
 impl Theta {
-    pub fn new(values: &[f64]) -> Self {
+    pub(super) fn new(values: &[f64]) -> Self {
         let mut theta = Self {
             len: values.len(),
             values: [0.0; MAX_NONLINEAR],
@@ -45,7 +45,7 @@ impl Theta {
         theta
     }
 
-    pub fn as_slice(&self) -> &[f64] {
+    pub(super) fn as_slice(&self) -> &[f64] {
         &self.values[..self.len]
     }
 }
@@ -109,7 +109,7 @@ impl Default for LevenbergMarquardt {
 impl LevenbergMarquardt {
     /// The solver with bounds on the parameters (the start is moved inside them).
     #[must_use]
-    pub fn with_bounds(mut self, lower: &[f64], upper: &[f64]) -> Self {
+    pub(super) fn with_bounds(mut self, lower: &[f64], upper: &[f64]) -> Self {
         self.lower[..lower.len()].copy_from_slice(lower);
         self.upper[..upper.len()].copy_from_slice(upper);
         self
@@ -117,7 +117,7 @@ impl LevenbergMarquardt {
 
     /// Minimises `problem` from `start` in at most `max_iters` trial steps; returns the best
     /// parameters and their cost, with `problem` left holding the solve at those parameters.
-    pub fn minimise<P: Separable>(
+    pub(super) fn minimise<P: Separable>(
         self,
         problem: P,
         start: &[f64],

@@ -57,7 +57,14 @@ impl Linear {
     /// (`rows x dims`, row-major), and returns half the minimal objective
     /// `(|A c - Y|^2 + ridge^2 |c|^2) / 2`. With `pinned`, the first and last rows are fitted
     /// exactly (needs `cols >= 2` and two distinct boundary rows).
-    pub fn solve(&mut self, a: &[f64], y: &[f64], rows: usize, dims: usize, pinned: bool) -> f64 {
+    pub(super) fn solve(
+        &mut self,
+        a: &[f64],
+        y: &[f64],
+        rows: usize,
+        dims: usize,
+        pinned: bool,
+    ) -> f64 {
         self.factor(a, rows, dims, pinned);
         let (free, cols, height) = (self.free, self.cols, rows + self.free);
         self.proj.clear();
@@ -85,7 +92,7 @@ impl Linear {
     /// Factors the design alone: the constraint reflectors when pinned, and the QR of the
     /// ridge-augmented (reduced) design. [`solve`](Linear::solve) and
     /// [`operator`](Linear::operator) start from it.
-    pub fn factor(&mut self, a: &[f64], rows: usize, dims: usize, pinned: bool) {
+    pub(super) fn factor(&mut self, a: &[f64], rows: usize, dims: usize, pinned: bool) {
         let cols = a.len() / rows;
         self.rows = rows;
         self.dims = dims;
@@ -119,7 +126,7 @@ impl Linear {
     /// After [`factor`](Linear::factor): the linear map from data to coefficients, `c = C Y`
     /// for any right-hand sides `Y` (`C` is `cols x rows`, row-major). It lets an objective
     /// work from the data's Gram matrix `Y Y^T` alone, whatever the number of dims.
-    pub fn operator(&mut self) -> &[f64] {
+    pub(super) fn operator(&mut self) -> &[f64] {
         let (rows, cols, free) = (self.rows, self.cols, self.free);
         let height = rows + free;
         let offset = if self.pinned { 2 } else { 0 };
@@ -178,44 +185,44 @@ impl Linear {
     /// Pinned only: `y1 = R_e^-T [y_0; y_last]` as weights of the boundary samples:
     /// `y1_0 = w0 y_0` and `y1_1 = w1 y_0 + w2 y_last`, returned as `[w0, w1, w2]`.
     #[must_use]
-    pub fn boundary_weights(&self) -> [f64; 3] {
+    pub(super) fn boundary_weights(&self) -> [f64; 3] {
         let re = self.re;
         [1.0 / re[0], -re[1] / (re[0] * re[3]), 1.0 / re[3]]
     }
 
     /// The operator of the last [`operator`](Linear::operator) call.
     #[must_use]
-    pub fn operator_values(&self) -> &[f64] {
+    pub(super) fn operator_values(&self) -> &[f64] {
         &self.op
     }
 
     /// The upper-triangular factor `R` of the last factorisation (`free x free`, row-major).
     #[must_use]
-    pub fn triangle(&self) -> &[f64] {
+    pub(super) fn triangle(&self) -> &[f64] {
         &self.r
     }
 
     /// The ridge weight of the last factorisation.
     #[must_use]
-    pub fn ridge(&self) -> f64 {
+    pub(super) fn ridge(&self) -> f64 {
         self.ridge
     }
 
     /// Pinned only: `R_e`, the triangle of the constraint rows (`[r00, r01, 0, r11]`).
     #[must_use]
-    pub fn constraint_triangle(&self) -> [f64; 4] {
+    pub(super) fn constraint_triangle(&self) -> [f64; 4] {
         self.re
     }
 
     /// Whether the last factorisation pins the boundary rows.
     #[must_use]
-    pub fn is_pinned(&self) -> bool {
+    pub(super) fn is_pinned(&self) -> bool {
         self.pinned
     }
 
     /// The coefficients `c` of the last solve, `cols x dims`, row-major.
     #[must_use]
-    pub fn coefficients(&self) -> &[f64] {
+    pub(super) fn coefficients(&self) -> &[f64] {
         &self.coef
     }
 
@@ -223,7 +230,7 @@ impl Linear {
     /// `v - Q Q^T v`, the projection Kaufman's Gauss-Newton approximation uses. When pinned,
     /// the change of the constrained part is removed first (`v - A E^+ v_boundary`), so that
     /// the result is the Jacobian column of the constrained residual.
-    pub fn project_out(&self, v: &mut [f64]) {
+    pub(super) fn project_out(&self, v: &mut [f64]) {
         if self.pinned {
             let rows = self.rows;
             let w0 = v[0] / self.re[0];
@@ -240,21 +247,21 @@ impl Linear {
 
     /// Column `j` of `Q` at the samples (its first `rows` entries, without the ridge rows).
     #[must_use]
-    pub fn q_column(&self, j: usize) -> &[f64] {
+    pub(super) fn q_column(&self, j: usize) -> &[f64] {
         let height = self.rows + self.free;
         &self.q[j * height..j * height + self.rows]
     }
 
     /// Number of columns of `Q`.
     #[must_use]
-    pub fn free_columns(&self) -> usize {
+    pub(super) fn free_columns(&self) -> usize {
         self.free
     }
 
     /// Pinned only: column `h` (0 or 1) of `A H`, the sample-space directions of the two
     /// constraints.
     #[must_use]
-    pub fn constraint_column(&self, h: usize) -> &[f64] {
+    pub(super) fn constraint_column(&self, h: usize) -> &[f64] {
         &self.ah[h * self.rows..(h + 1) * self.rows]
     }
 

@@ -108,7 +108,7 @@ pub(crate) struct Hierarchy {
 
 impl Hierarchy {
     /// Checks the nodes' children lists and finds each node's parent.
-    pub fn new(nodes: Vec<Node>) -> Result<Hierarchy, NodesError> {
+    pub(super) fn new(nodes: Vec<Node>) -> Result<Hierarchy, NodesError> {
         let n = nodes.len();
         let mut parents: Vec<Option<usize>> = vec![None; n];
         for (p, node) in nodes.iter().enumerate() {
@@ -148,29 +148,29 @@ impl Hierarchy {
     }
 
     /// Number of nodes.
-    pub fn len(&self) -> usize {
+    pub(super) fn len(&self) -> usize {
         self.nodes.len()
     }
 
     /// The nodes, in file order.
-    pub fn nodes(&self) -> &[Node] {
+    pub(super) fn nodes(&self) -> &[Node] {
         &self.nodes
     }
 
     /// The parent of node `i`.
-    pub fn parent(&self, i: usize) -> Option<usize> {
+    pub(super) fn parent(&self, i: usize) -> Option<usize> {
         self.parents[i]
     }
 
     /// How errors and notes name node `i`: its name and index.
-    pub fn label(&self, i: usize) -> String {
+    pub(super) fn label(&self, i: usize) -> String {
         label(&self.nodes, i)
     }
 
     /// The nodes a skeleton is made of: those marked in `seeds` (a skin's joints, or the
     /// animated nodes) and every node on the way from one of them up to the next, in
     /// depth-first order (parents first, children in file order).
-    pub fn skeleton_nodes(&self, seeds: &[bool]) -> Vec<usize> {
+    pub(super) fn skeleton_nodes(&self, seeds: &[bool]) -> Vec<usize> {
         let mut keep = seeds.to_vec();
         for s in (0..self.len()).filter(|&s| seeds[s]) {
             let mut path = Vec::new();
@@ -202,7 +202,7 @@ impl Hierarchy {
 
     /// The joint names of `joints`: each node's own name, made unique (a repeated or missing
     /// name gets the node's index), with a note for each one changed.
-    pub fn joint_names(&self, joints: &[usize], notes: &mut Vec<String>) -> Vec<String> {
+    pub(super) fn joint_names(&self, joints: &[usize], notes: &mut Vec<String>) -> Vec<String> {
         let mut names: Vec<String> = Vec::with_capacity(joints.len());
         let mut renamed = Vec::new();
         for &i in joints {
@@ -296,7 +296,7 @@ impl RestFrames {
 
     /// Joint `k`'s local transform in the clip's convention, from the file's.
     #[inline]
-    pub fn to_clip(&self, k: usize, rotation: DQuat, translation: DVec3) -> (DQuat, DVec3) {
+    pub(crate) fn to_clip(&self, k: usize, rotation: DQuat, translation: DVec3) -> (DQuat, DVec3) {
         (
             self.parent_frame[k] * rotation * self.frame[k].conjugate(),
             self.base[k] + self.parent_frame[k] * (self.parent_scale[k] * translation),
@@ -306,7 +306,7 @@ impl RestFrames {
     /// Joint `k`'s local transform in the file's convention, from the clip's: the inverse of
     /// [`RestFrames::to_clip`].
     #[inline]
-    pub fn to_file(&self, k: usize, rotation: DQuat, translation: DVec3) -> (DQuat, DVec3) {
+    pub(crate) fn to_file(&self, k: usize, rotation: DQuat, translation: DVec3) -> (DQuat, DVec3) {
         let inverse = self.parent_frame[k].conjugate();
         (
             inverse * rotation * self.frame[k],
@@ -315,17 +315,17 @@ impl RestFrames {
     }
 
     /// The node index of joint `k`.
-    pub fn node(&self, k: usize) -> usize {
+    pub(crate) fn node(&self, k: usize) -> usize {
         self.joints[k]
     }
 
     /// The joint index of joint `k`'s parent.
-    pub fn parent(&self, k: usize) -> Option<usize> {
+    pub(crate) fn parent(&self, k: usize) -> Option<usize> {
         self.parents[k]
     }
 
     /// Number of joints.
-    pub fn len(&self) -> usize {
+    pub(crate) fn len(&self) -> usize {
         self.joints.len()
     }
 }

@@ -128,7 +128,7 @@ pub(crate) enum Basis {
 impl Basis {
     /// Control points of this basis for a clip of `frames` frames.
     #[must_use]
-    pub fn controls(self, frames: usize) -> usize {
+    pub(crate) fn controls(self, frames: usize) -> usize {
         match self {
             Basis::Samples => frames,
             Basis::Spline(s) => s.controls(),
@@ -139,7 +139,7 @@ impl Basis {
 impl Body {
     /// The step as an f32.
     #[must_use]
-    pub fn step(&self) -> f32 {
+    pub(crate) fn step(&self) -> f32 {
         half::f16::from_bits(self.step).to_f32()
     }
 }

@@ -226,7 +226,7 @@ mod simd {
 
     /// `y += x W` for one row `x` (`W` is `[x.len(), y.len()]` row-major, given as f32 and as
     /// padded f16 with the same values): from the f16 copy where the CPU converts f16 itself.
-    pub fn accumulate_row(x: &[f32], weight: &[f32], half: &[f16], y: &mut [f32]) {
+    pub(super) fn accumulate_row(x: &[f32], weight: &[f32], half: &[f16], y: &mut [f32]) {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2")
             && std::arch::is_x86_feature_detected!("fma")
@@ -328,7 +328,7 @@ mod simd {
     }
 
     /// ELU (alpha 1) in place.
-    pub fn elu(values: &mut [f32]) {
+    pub(super) fn elu(values: &mut [f32]) {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
         {

@@ -46,7 +46,7 @@ impl Scores {
     ///
     /// # Panics
     /// If `body` does not hold `window.frames() * layout.body_dims()` values.
-    pub fn add_window(&mut self, layout: &BodyLayout, window: &Clip, body: &[f64]) {
+    pub(super) fn add_window(&mut self, layout: &BodyLayout, window: &Clip, body: &[f64]) {
         let d = layout.body_dims();
         assert_eq!(body.len(), window.frames() * d, "predicted feature count");
         let (global, truth) = layout.split_clip(window);
@@ -84,36 +84,36 @@ impl Scores {
 
     /// Windows scored.
     #[must_use]
-    pub fn sequences(&self) -> usize {
+    pub(super) fn sequences(&self) -> usize {
         self.sequences
     }
 
     /// Mean over windows of the summed squared joint angle error (radians squared).
     #[must_use]
-    pub fn angle_mse_per_sequence(&self) -> f64 {
+    pub(super) fn angle_mse_per_sequence(&self) -> f64 {
         self.angle_sq_sum / self.sequences.max(1) as f64
     }
 
     /// Mean joint position error (file units).
     #[must_use]
-    pub fn mean_position_error(&self) -> f64 {
+    pub(super) fn mean_position_error(&self) -> f64 {
         self.position_sum / self.positions.max(1) as f64
     }
 
     /// Largest joint position error of any frame (file units).
     #[must_use]
-    pub fn max_position_error(&self) -> f64 {
+    pub(super) fn max_position_error(&self) -> f64 {
         self.position_max
     }
 
     /// Mean joint rotation error (degrees).
     #[must_use]
-    pub fn mean_rotation_error_deg(&self) -> f64 {
+    pub(super) fn mean_rotation_error_deg(&self) -> f64 {
         self.rotation_sum / self.rotations.max(1) as f64
     }
 
     /// Adds another set of sums into this one.
-    pub fn merge(&mut self, other: &Scores) {
+    pub(super) fn merge(&mut self, other: &Scores) {
         self.sequences += other.sequences;
         self.frames += other.frames;
         self.angle_sq_sum += other.angle_sq_sum;

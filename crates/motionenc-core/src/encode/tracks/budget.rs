@@ -21,7 +21,7 @@ pub(crate) struct Budgets {
 impl Budgets {
     /// The budgets of `clip` with shell vertices at `shell` file units.
     #[must_use]
-    pub fn new(clip: &Clip, shell: f64) -> Budgets {
+    pub(crate) fn new(clip: &Clip, shell: f64) -> Budgets {
         let joints = clip.skeleton().joints();
         let n = joints.len();
         let positions = fk::clip_world_positions(clip);
@@ -57,13 +57,13 @@ impl Budgets {
 
     /// The lever arm of joint `j`'s rotation, in file units.
     #[must_use]
-    pub fn lever(&self, j: usize) -> f64 {
+    pub(crate) fn lever(&self, j: usize) -> f64 {
         self.lever[j]
     }
 
     /// The fraction of the bound each track of joint `j` may spend.
     #[must_use]
-    pub fn share(&self, j: usize) -> f64 {
+    pub(crate) fn share(&self, j: usize) -> f64 {
         self.share[j]
     }
 }

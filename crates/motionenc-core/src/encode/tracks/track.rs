@@ -134,7 +134,7 @@ impl RotationSearch {
     /// The search for the rotation of joint `j` of `clip`; `at` locates each frame's time,
     /// `fitters` fit the spline candidates at the frames' times.
     #[must_use]
-    pub fn new(
+    pub(crate) fn new(
         clip: &Clip,
         j: usize,
         at: Arc<Vec<At>>,
@@ -192,7 +192,7 @@ impl RotationSearch {
     }
 
     /// The cheapest track within `angle` radians at every frame (0: nearly lossless).
-    pub fn best(&mut self, angle: f64) -> RotationTrack {
+    pub(crate) fn best(&mut self, angle: f64) -> RotationTrack {
         let tolerance = (angle.min(std::f64::consts::PI) / 2.0).sin();
         let Kind::Rotation {
             stored_reference,
@@ -221,7 +221,7 @@ impl RotationSearch {
 impl TranslationSearch {
     /// The search for the translation of joint `j` of `clip`.
     #[must_use]
-    pub fn new(
+    pub(crate) fn new(
         clip: &Clip,
         j: usize,
         at: Arc<Vec<At>>,
@@ -250,7 +250,7 @@ impl TranslationSearch {
     }
 
     /// The cheapest track within `distance` file units at every frame (0: nearly lossless).
-    pub fn best(&mut self, distance: f64) -> TranslationTrack {
+    pub(crate) fn best(&mut self, distance: f64) -> TranslationTrack {
         let Kind::Translation { constant, .. } = self.0.kind else {
             unreachable!()
         };

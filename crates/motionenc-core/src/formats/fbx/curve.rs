@@ -32,7 +32,7 @@ impl Values {
 
     /// The least and greatest of the first `n` values (0 for none), as ufbx computes them: in
     /// its order of comparisons, which decides where a value is NaN.
-    pub fn range(&self, n: usize) -> (f64, f64) {
+    pub(super) fn range(&self, n: usize) -> (f64, f64) {
         if n == 0 {
             return (0.0, 0.0);
         }
@@ -56,13 +56,13 @@ pub(super) struct Curves(pub Option<Vec<Keys>>);
 
 impl Curves {
     /// Whether ufbx loaded the keys.
-    pub fn by_ufbx(&self) -> bool {
+    pub(super) fn by_ufbx(&self) -> bool {
         self.0.is_none()
     }
 
     /// The view of `curve`.
     #[inline]
-    pub fn get<'a>(&'a self, curve: &'a ufbx::AnimCurve) -> Curve<'a> {
+    pub(super) fn get<'a>(&'a self, curve: &'a ufbx::AnimCurve) -> Curve<'a> {
         let keys = self
             .0
             .as_ref()
@@ -79,12 +79,12 @@ pub(super) struct Curve<'a> {
 }
 
 impl<'a> Curve<'a> {
-    pub fn element(self) -> &'a ufbx::AnimCurve {
+    pub(super) fn element(self) -> &'a ufbx::AnimCurve {
         self.curve
     }
 
     #[inline]
-    pub fn len(self) -> usize {
+    pub(super) fn len(self) -> usize {
         match self.keys {
             Some(k) => k.times.len(),
             None => self.curve.keyframes.len(),
@@ -92,7 +92,7 @@ impl<'a> Curve<'a> {
     }
 
     #[inline]
-    pub fn time(self, i: usize) -> f64 {
+    pub(super) fn time(self, i: usize) -> f64 {
         match self.keys {
             Some(k) => k.times[i],
             None => self.curve.keyframes[i].time,
@@ -100,7 +100,7 @@ impl<'a> Curve<'a> {
     }
 
     #[inline]
-    pub fn value(self, i: usize) -> f64 {
+    pub(super) fn value(self, i: usize) -> f64 {
         match self.keys {
             Some(k) => k.values.get(i),
             None => self.curve.keyframes[i].value,
@@ -108,7 +108,7 @@ impl<'a> Curve<'a> {
     }
 
     #[inline]
-    pub fn interpolation(self, i: usize) -> ufbx::Interpolation {
+    pub(super) fn interpolation(self, i: usize) -> ufbx::Interpolation {
         match self.keys {
             Some(k) => match &k.interpolation {
                 Interpolations::Same(one) => *one,
@@ -119,12 +119,12 @@ impl<'a> Curve<'a> {
     }
 
     /// Its times when `binary` read them (shared with the curves that have the same).
-    pub fn shared_times(self) -> Option<&'a Arc<[f64]>> {
+    pub(super) fn shared_times(self) -> Option<&'a Arc<[f64]>> {
         self.keys.map(|k| &k.times)
     }
 
     /// Whether every key holds the first one's value (compared as numbers) and none is cubic.
-    pub fn one_value(self) -> bool {
+    pub(super) fn one_value(self) -> bool {
         let n = self.len();
         match self.keys.map(|k| &k.values) {
             Some(Values::Same(_)) => true,
@@ -139,7 +139,7 @@ impl<'a> Curve<'a> {
     }
 
     /// The first key whose value is not finite.
-    pub fn not_finite(self) -> Option<usize> {
+    pub(super) fn not_finite(self) -> Option<usize> {
         match self.keys.map(|k| &k.values) {
             Some(Values::Same(v)) => (self.len() > 0 && !v.is_finite()).then_some(0),
             Some(Values::F32(v)) => v.iter().position(|x| !x.is_finite()),
@@ -148,7 +148,7 @@ impl<'a> Curve<'a> {
     }
 
     /// The least and greatest of its values.
-    pub fn range(self) -> (f64, f64) {
+    pub(super) fn range(self) -> (f64, f64) {
         match self.keys {
             Some(k) => k.values.range(k.times.len()),
             None => (self.curve.min_value, self.curve.max_value),
@@ -156,7 +156,7 @@ impl<'a> Curve<'a> {
     }
 
     /// Whether it has a cubic segment whose tangents leave the keys' values.
-    pub fn bends(self) -> bool {
+    pub(super) fn bends(self) -> bool {
         // Keys of `binary` are never cubic.
         self.keys.is_none()
             && self.curve.keyframes.iter().any(|k| {
@@ -170,7 +170,7 @@ impl<'a> Curve<'a> {
     /// `shared` the spot of `t` in the times of the curve asked before at `t`: a curve with the
     /// same times takes it without looking, another puts its own there.
     #[inline]
-    pub fn at(
+    pub(super) fn at(
         self,
         cursor: &mut usize,
         t: f64,

@@ -48,7 +48,7 @@ enum Joint<'a> {
 
 impl<'a> Evaluated<'a> {
     /// The local transforms of the nodes `joints` over `stack` at the times of `timeline`.
-    pub fn new(
+    pub(super) fn new(
         stack: &'a ufbx::AnimStack,
         nodes: &[&'a ufbx::Node],
         joints: &[usize],
@@ -81,7 +81,7 @@ impl<'a> Evaluated<'a> {
     }
 
     /// The transforms `locals` of the joints, given at every frame, frame-major.
-    pub fn given(joints: usize, locals: Vec<Trs>) -> Evaluated<'a> {
+    pub(super) fn given(joints: usize, locals: Vec<Trs>) -> Evaluated<'a> {
         let frames = locals.len() / joints.max(1);
         Evaluated {
             times: vec![0.0; frames],

@@ -666,12 +666,12 @@ pub(super) struct Constants(Vec<Option<f64>>);
 
 impl Constants {
     /// None known.
-    pub fn none() -> Constants {
+    pub(super) fn none() -> Constants {
         Constants(Vec::new())
     }
 
     /// The one value of `curve`, if it has one.
-    pub fn get(&self, curve: &ufbx::AnimCurve) -> Option<f64> {
+    pub(super) fn get(&self, curve: &ufbx::AnimCurve) -> Option<f64> {
         self.0
             .get(curve.element.typed_id as usize)
             .copied()

@@ -28,19 +28,19 @@ pub(super) struct Floats {
 
 impl Floats {
     /// Number of elements.
-    pub fn len(&self) -> usize {
+    pub(super) fn len(&self) -> usize {
         self.data.len() / self.width
     }
 
     /// Element `i`.
-    pub fn get(&self, i: usize) -> &[f32] {
+    pub(super) fn get(&self, i: usize) -> &[f32] {
         &self.data[i * self.width..(i + 1) * self.width]
     }
 }
 
 impl Views<'_> {
     /// The bytes of buffer view `index`.
-    pub fn view(&self, index: usize) -> Result<&[u8], Kind> {
+    pub(super) fn view(&self, index: usize) -> Result<&[u8], Kind> {
         if let Some(bytes) = self.decoded.get(&index) {
             return Ok(bytes);
         }
@@ -70,7 +70,12 @@ impl Views<'_> {
     /// converted as glTF says (normalized ones to [0, 1] or [-1, 1]). An accessor with no
     /// buffer view (zeros but for its sparse elements) may have at most `zeros` elements, so
     /// that a count in the JSON alone cannot make the reader allocate.
-    pub fn floats(&self, index: usize, types: &[Type], zeros: usize) -> Result<Floats, Kind> {
+    pub(super) fn floats(
+        &self,
+        index: usize,
+        types: &[Type],
+        zeros: usize,
+    ) -> Result<Floats, Kind> {
         let accessor = &self.root.accessors[index];
         let (Checked::Valid(component), Checked::Valid(type_)) =
             (&accessor.component_type, &accessor.type_)

@@ -84,7 +84,7 @@ pub(super) fn compressed(
 impl Compressed {
     /// Decodes `source` (the extension's `byteLength` bytes of its buffer) into the view's
     /// `count * byteStride` bytes.
-    pub fn decode(&self, source: &[u8]) -> Result<Vec<u8>, String> {
+    pub(super) fn decode(&self, source: &[u8]) -> Result<Vec<u8>, String> {
         let (count, stride) = (self.count, self.stride);
         let size = count
             .checked_mul(stride)

@@ -34,7 +34,7 @@ pub(crate) struct Record {
 
 impl Record {
     /// The first nested record called `name`.
-    pub fn child_mut(&mut self, name: &str) -> &mut Record {
+    pub(super) fn child_mut(&mut self, name: &str) -> &mut Record {
         self.children
             .iter_mut()
             .find(|c| c.name == name)
@@ -146,7 +146,7 @@ impl Reader<'_> {
 
 impl Document {
     /// The records of a binary FBX file.
-    pub fn parse(bytes: &[u8]) -> Document {
+    pub(super) fn parse(bytes: &[u8]) -> Document {
         assert!(bytes.starts_with(b"Kaydara FBX Binary  \0"));
         let version = u32::from_le_bytes(bytes[23..27].try_into().unwrap());
         let mut r = Reader {
@@ -166,7 +166,7 @@ impl Document {
     }
 
     /// The top-level record called `name`.
-    pub fn record_mut(&mut self, name: &str) -> &mut Record {
+    pub(super) fn record_mut(&mut self, name: &str) -> &mut Record {
         self.records
             .iter_mut()
             .find(|c| c.name == name)
@@ -174,7 +174,7 @@ impl Document {
     }
 
     /// Binary FBX again (arrays raw).
-    pub fn to_binary(&self) -> Vec<u8> {
+    pub(super) fn to_binary(&self) -> Vec<u8> {
         let wide = self.version >= 7500;
         let mut out = b"Kaydara FBX Binary  \0\x1a\0".to_vec();
         out.extend(self.version.to_le_bytes());
@@ -187,7 +187,7 @@ impl Document {
     }
 
     /// The same records as FBX text, as the SDK writes ASCII files.
-    pub fn to_ascii(&self) -> String {
+    pub(super) fn to_ascii(&self) -> String {
         let (major, minor) = (self.version / 1000, self.version / 100 % 10);
         let mut out =
             format!("; FBX {major}.{minor}.0 project file\n; written by motionenc's tests\n\n");
