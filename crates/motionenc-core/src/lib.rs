@@ -78,7 +78,7 @@ mod timeline;
 mod units;
 
 pub use clip::{Clip, ClipError, Pose};
-pub use formats::mcurve::{Mcurve, McurveError, McurveFileError};
+pub use formats::mcurve::{Mcurve, McurveError};
 pub use formats::tracks::{TrackError, TrackFile, TrackKind};
 pub use formats::windows::{FitSettings, Precision, Space, TimeInversion, Window, WindowFile};
 pub use rotation::Axis;

@@ -105,7 +105,7 @@ impl Mcurve {
     pub const HEADER_LEN: usize = HEADER_LEN;
 
     /// Reads and validates a `.mcurve` file.
-    pub fn read(path: impl AsRef<Path>) -> Result<Mcurve, McurveFileError> {
+    pub fn read(path: impl AsRef<Path>) -> Result<Mcurve, McurveError> {
         read(path.as_ref())
     }
 
@@ -223,19 +223,18 @@ pub enum McurveError {
     TooLarge(u64),
     #[error("invalid .mcurve tracks: {0}")]
     Tracks(#[from] TrackError),
-}
-
-/// A read or write error with the file it concerns.
-#[derive(Debug, Error)]
-#[non_exhaustive]
-pub enum McurveFileError {
+    /// The file cannot be read.
     #[error("{}: {source}", path.display())]
     Io {
         path: PathBuf,
         source: std::io::Error,
     },
+    /// One of the errors above, with the file it is about (from [`Mcurve::read`]).
     #[error("{}: {source}", path.display())]
-    Format { path: PathBuf, source: McurveError },
+    InFile {
+        path: PathBuf,
+        source: Box<McurveError>,
+    },
 }
 
 /// Names what a non-`.mcurve` file looks like, for the error message.
@@ -356,14 +355,14 @@ pub(crate) fn validate_timeline(timeline: &Timeline) -> Result<Timeline, McurveE
 }
 
 /// Reads and validates a `.mcurve` file.
-pub(crate) fn read(path: &Path) -> Result<Mcurve, McurveFileError> {
-    let io = |source| McurveFileError::Io {
+pub(crate) fn read(path: &Path) -> Result<Mcurve, McurveError> {
+    let io = |source| McurveError::Io {
         path: path.to_owned(),
         source,
     };
-    let format = |source| McurveFileError::Format {
+    let format = |source| McurveError::InFile {
         path: path.to_owned(),
-        source,
+        source: Box::new(source),
     };
     // Never read more than a header can declare, whatever the file's size.
     let size = std::fs::metadata(path).map_err(io)?.len();
@@ -581,6 +580,6 @@ pub(crate) mod tests {
         let e = read(&path).unwrap_err();
         assert!(e.to_string().contains("x.mcurve: empty file"), "{e}");
         let missing = read(&dir.path().join("missing.mcurve")).unwrap_err();
-        assert!(matches!(missing, McurveFileError::Io { .. }));
+        assert!(matches!(missing, McurveError::Io { .. }));
     }
 }

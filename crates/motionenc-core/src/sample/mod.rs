@@ -29,7 +29,7 @@ use thiserror::Error;
 
 use crate::clip::{Clip, ClipError};
 use crate::curve::ParamsError;
-use crate::formats::mcurve::{self, Mcurve, McurveError, McurveFileError};
+use crate::formats::mcurve::{self, Mcurve, McurveError};
 use crate::formats::tracks::TrackFile;
 use crate::formats::windows::WindowFile;
 use crate::skeleton::Skeleton;
@@ -84,8 +84,9 @@ struct Scratch {
 #[derive(Debug, Error)]
 #[non_exhaustive]
 pub enum SamplerError {
+    /// The file cannot be read, or its bytes are not a `.mcurve` file (the message names it).
     #[error(transparent)]
-    File(#[from] McurveFileError),
+    File(McurveError),
     #[error(transparent)]
     Format(#[from] McurveError),
     #[error("window {window}: {source}")]
@@ -137,7 +138,7 @@ impl Sampler {
     /// Reads and opens a `.mcurve` file of any kind: tracks, windows, or latent windows of the
     /// embedded model (a file of another model opens through `Sampler::with_model`, feature `model`).
     pub fn open(path: impl AsRef<Path>) -> Result<Sampler, SamplerError> {
-        Sampler::of_file(&mcurve::read(path.as_ref())?)
+        Sampler::of_file(&mcurve::read(path.as_ref()).map_err(SamplerError::File)?)
     }
 
     /// Opens the bytes of a `.mcurve` file, as [`open`](Sampler::open) does.
@@ -322,7 +323,10 @@ pub struct WithModel<'m> {
 impl WithModel<'_> {
     /// Reads and opens a `.mcurve` file of any kind, latent windows through the model.
     pub fn open(self, path: impl AsRef<Path>) -> Result<Sampler, SamplerError> {
-        Sampler::of_file_with(&mcurve::read(path.as_ref())?, self.model)
+        Sampler::of_file_with(
+            &mcurve::read(path.as_ref()).map_err(SamplerError::File)?,
+            self.model,
+        )
     }
 
     /// Opens the bytes of a `.mcurve` file, latent windows through the model.
