@@ -104,7 +104,12 @@ fn rejects_bad_input_with_one_error_line() {
     let lying = dir.path().join("lying.npy");
     // A header claiming 10^9 values over 80 bytes of data: the padding gives up the spaces
     // the longer shape takes, so the header length stays valid.
-    let bytes = motionenc_core::formats::npy::float_bytes(&[5, 2], &[0.0; 10]).unwrap();
+    let bytes = motionenc_core::formats::npy::FloatArray {
+        shape: vec![5, 2],
+        data: vec![0.0; 10],
+    }
+    .to_bytes()
+    .unwrap();
     let (head, data) = bytes.split_at(bytes.len() - 80);
     let head = String::from_utf8_lossy(&head[10..])
         .replace("(5, 2)", "(500000000, 2)")

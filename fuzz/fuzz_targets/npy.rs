@@ -6,6 +6,6 @@ use libfuzzer_sys::fuzz_target;
 use motionenc_core::formats::npy;
 
 fuzz_target!(|data: &[u8]| {
-    let _ = npy::read_floats(data);
+    let _ = npy::FloatArray::from_bytes(data);
     let _ = npy::read_text(data);
 });

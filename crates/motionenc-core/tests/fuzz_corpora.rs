@@ -51,7 +51,7 @@ fn bvh_corpus_never_panics() {
 #[test]
 fn npy_corpus_never_panics() {
     replay("npy", |data| {
-        let _ = npy::read_floats(data);
+        let _ = npy::FloatArray::from_bytes(data);
         let _ = npy::read_text(data);
     });
 }

@@ -135,7 +135,7 @@ pub fn run(args: FitArgs) -> anyhow::Result<()> {
 fn read_array(path: &Path) -> anyhow::Result<npy::FloatArray> {
     crate::files::check_file(path)?;
     let bytes = std::fs::read(path).with_context(|| format!("{}: cannot read", path.display()))?;
-    npy::read_floats(&bytes).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
+    npy::FloatArray::from_bytes(&bytes).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
 }
 
 /// Reads a `[frames, dims]` numeric array as row-major f64 values and its dims.

@@ -30,7 +30,11 @@ pub fn run(args: LatentsArgs) -> anyhow::Result<()> {
         .encode_clip(&clip)
         .with_context(|| format!("{}", args.input.display()))?;
     let values: Vec<f64> = z.into_iter().map(f64::from).collect();
-    let bytes = npy::float_bytes(&[clip.frames(), model.info.latent], &values)?;
+    let bytes = npy::FloatArray {
+        shape: vec![clip.frames(), model.info.latent],
+        data: values,
+    }
+    .to_bytes()?;
     write_file(&args.output, std::slice::from_ref(&args.input), |w| {
         Ok(w.write_all(&bytes)?)
     })

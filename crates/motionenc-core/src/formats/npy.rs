@@ -9,17 +9,17 @@
 //! `String`.
 //!
 //! ```
-//! use motionenc_core::formats::npy;
+//! use motionenc_core::formats::npy::FloatArray;
 //!
-//! let bytes = npy::float_bytes(&[2, 3], &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0]).unwrap();
-//! let array = npy::read_floats(&bytes).unwrap();
+//! let two_rows = FloatArray { shape: vec![2, 3], data: vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0] };
+//! let array = FloatArray::from_bytes(&two_rows.to_bytes().unwrap()).unwrap();
 //! assert_eq!(array.shape, [2, 3]);
 //! assert_eq!(array.data[4], 5.0);
 //!
 //! // A header claiming more rows than the data holds is refused before anything is allocated.
-//! let one_row = npy::float_bytes(&[1, 3], &[0.0; 3]).unwrap();
+//! let one_row = FloatArray { shape: vec![1, 3], data: vec![0.0; 3] }.to_bytes().unwrap();
 //! let lying = String::from_utf8_lossy(&one_row).replace("(1, 3)", "(9, 3)");
-//! assert!(npy::read_floats(lying.as_bytes()).is_err());
+//! assert!(FloatArray::from_bytes(lying.as_bytes()).is_err());
 //! ```
 
 use ndarray::{ArrayD, IxDyn};
@@ -55,6 +55,19 @@ pub enum NpyError {
 pub struct FloatArray {
     pub shape: Vec<usize>,
     pub data: Vec<f64>,
+}
+
+impl FloatArray {
+    /// Reads a numeric array (float32/64, int8..32, uint8..32) from `.npy` bytes as `f64`.
+    pub fn from_bytes(bytes: &[u8]) -> Result<Self, NpyError> {
+        read_floats(bytes)
+    }
+
+    /// The array as `.npy` bytes (`<f8`, C order), the way `numpy.save` writes it; an error
+    /// when `shape` does not hold `data`'s length.
+    pub fn to_bytes(&self) -> Result<Vec<u8>, NpyError> {
+        float_bytes(&self.shape, &self.data)
+    }
 }
 
 /// Deepest bracket nesting accepted in a header: a plain dtype needs 2 (a dict holding the
@@ -171,8 +184,8 @@ fn read_as<T: ReadableElement + Copy + Into<f64>>(
     })
 }
 
-/// Reads a numeric array (float32/64, int8..32, uint8..32) as `f64`.
-pub fn read_floats(bytes: &[u8]) -> Result<FloatArray, NpyError> {
+/// [`FloatArray::from_bytes`].
+pub(crate) fn read_floats(bytes: &[u8]) -> Result<FloatArray, NpyError> {
     let (header, dtype) = checked_header(bytes)?;
     let shape = header.shape;
     match &dtype[1..] {
@@ -234,8 +247,8 @@ pub fn read_text(bytes: &[u8]) -> Result<String, NpyError> {
     Ok(text.trim_end_matches('\0').to_string())
 }
 
-/// An `f64` array as `.npy` bytes (`<f8`, C order), the way `numpy.save` writes it.
-pub fn float_bytes(shape: &[usize], data: &[f64]) -> Result<Vec<u8>, NpyError> {
+/// [`FloatArray::to_bytes`], from borrowed parts.
+pub(crate) fn float_bytes(shape: &[usize], data: &[f64]) -> Result<Vec<u8>, NpyError> {
     let array = ArrayD::from_shape_vec(IxDyn(shape), data.to_vec())
         .map_err(|e| NpyError::Malformed(e.to_string()))?;
     let mut out = Vec::new();
