@@ -52,6 +52,9 @@
 //! `file -> Clip -> curves -> .mcurve -> samples -> Clip -> file`; the repository's README
 //! follows it through the modules.
 
+// A `pub` item no path outside the crate reaches is `pub(crate)`, so `pub` means public API.
+#![warn(unreachable_pub)]
+
 mod clip;
 pub mod curve;
 #[cfg(feature = "encode")]
@@ -75,7 +78,7 @@ mod timeline;
 mod units;
 
 pub use clip::{Clip, ClipError, Pose};
-pub use formats::mcurve::{Mcurve, McurveError, McurveFileError};
+pub use formats::mcurve::{Mcurve, McurveError};
 pub use formats::tracks::{TrackError, TrackFile, TrackKind};
 pub use formats::windows::{FitSettings, Precision, Space, TimeInversion, Window, WindowFile};
 pub use rotation::Axis;
