@@ -201,6 +201,14 @@ pub(crate) fn fixed_rotation(bits: u8, xyz: [i32; 3]) -> glam::Quat {
     glam::Quat::from_xyzw(v.x, v.y, v.z, w).normalize()
 }
 
+/// Whether `bits` is a precision a fixed-point constant may have and `xyz` fits in it.
+fn fixed_fits(bits: u8, xyz: [i32; 3]) -> bool {
+    FIXED_CONSTANT_BITS.contains(&bits) && {
+        let largest = (1i64 << (bits - 1)) - 1;
+        xyz.iter().all(|&c| i64::from(c).abs() <= largest)
+    }
+}
+
 /// The fixed-point `x, y, z` of `bits` bits nearest the unit rotation `q` (taken with `w >= 0`).
 #[cfg(feature = "encode")]
 #[must_use]
@@ -394,11 +402,8 @@ impl TrackFile {
                 what,
             };
             if let RotationTrack::FixedConstant { bits, xyz } = tracks.rotation {
-                let largest = (1i64 << bits.clamp(1, 32).saturating_sub(1)) - 1;
-                if !FIXED_CONSTANT_BITS.contains(&bits)
-                    || xyz.iter().any(|&c| i64::from(c).abs() > largest)
-                {
-                    return Err(invalid(format!("constant {xyz:?} in {bits} bits")));
+                if !fixed_fits(bits, xyz) {
+                    return Err(invalid(format!("constant rotation {xyz:?} in {bits} bits")));
                 }
             }
             let bodies = [
@@ -576,8 +581,7 @@ fn read_rotation(
                     // Sign-extended from `b` bits.
                     *c = ((u << (32 - u32::from(b))) as i32) >> (32 - u32::from(b));
                 }
-                let largest = (1i32 << (b - 1)) - 1;
-                if xyz.iter().any(|c| c.abs() > largest) {
+                if !fixed_fits(b, xyz) {
                     return Err(ReadFail::Invalid(format!(
                         "constant rotation {xyz:?} in {b} bits"
                     )));

@@ -88,9 +88,8 @@ enum Kind {
         stored_reference: [i16; 3],
         reference: Quat,
         full: bool,
-        /// The mean rotation (`w >= 0`) and it in f32.
+        /// The mean rotation (`w >= 0`): the constant, in f32 or in fixed point.
         mean: DQuat,
-        constant: [f32; 4],
     },
     /// Errors are distances.
     Translation {
@@ -159,7 +158,7 @@ impl RotationSearch {
             original[0]
         };
         let mean = if mean.w < 0.0 { -mean } else { mean };
-        let stored_reference = [mean.x, mean.y, mean.z].map(|c| (c * 32767.0).round() as i16);
+        let stored_reference = to_fixed(mean, 16).map(|c| c as i16);
         let reference = reference_rotation(stored_reference);
         let conj = reference.as_dquat().conjugate();
         let mut relative: Vec<DQuat> = original.iter().map(|q| conj * *q).collect();
@@ -179,14 +178,12 @@ impl RotationSearch {
                 v.into_iter().take(channels)
             })
             .collect();
-        let constant = mean.as_quat().to_array();
         let kind = Kind::Rotation {
             original,
             stored_reference,
             reference,
             full,
             mean,
-            constant,
         };
         RotationSearch(Search::new(kind, at, channels, values, 1.0, fitters))
     }
@@ -197,7 +194,7 @@ impl RotationSearch {
         let Kind::Rotation {
             stored_reference,
             full,
-            constant,
+            mean,
             ..
         } = self.0.kind
         else {
@@ -207,7 +204,7 @@ impl RotationSearch {
             Choice::Rest => RotationTrack::Rest,
             Choice::Constant => match self.0.fixed_constant(CONSTANT_SHARE * tolerance) {
                 Some((bits, xyz)) => RotationTrack::FixedConstant { bits, xyz },
-                None => RotationTrack::Constant(constant),
+                None => RotationTrack::Constant(mean.as_quat().to_array()),
             },
             Choice::Animated(body) => RotationTrack::Animated {
                 reference: stored_reference,
@@ -347,13 +344,11 @@ impl Search {
     /// The error of the rest value (`rest`) or the constant.
     fn fixed_error(&self, rest: bool) -> f64 {
         match &self.kind {
-            Kind::Rotation {
-                original, constant, ..
-            } => {
+            Kind::Rotation { original, mean, .. } => {
                 let q = if rest {
                     DQuat::IDENTITY
                 } else {
-                    Quat::from_array(*constant).normalize().as_dquat()
+                    mean.as_quat().normalize().as_dquat()
                 };
                 original
                     .iter()
