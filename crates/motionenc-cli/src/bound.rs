@@ -1,15 +1,15 @@
 //! The error bound's flags (`--max-error`, `--shell`, `--unit-cm`), which `encode` and
 //! `compare` share: the library checks the numbers, this names the flag a bad one came from.
 
-use motionenc_core::encode::{Bound, CompressError};
+use motionenc_core::encode::{Bound, EncodeError};
 
 /// Checks `bound` before any clip is read; a bad number is reported with its flag.
 pub fn check(bound: &Bound) -> anyhow::Result<()> {
     bound.validate().map_err(|e| {
         let flag = match e {
-            CompressError::BadBound(_) => "--max-error",
-            CompressError::BadShell(_) => "--shell",
-            CompressError::BadUnit(_) => "--unit-cm",
+            EncodeError::BadBound(_) => "--max-error",
+            EncodeError::BadShell(_) => "--shell",
+            EncodeError::BadUnit(_) => "--unit-cm",
             _ => return e.into(),
         };
         anyhow::Error::new(e).context(flag)

@@ -34,11 +34,12 @@ use std::fmt;
 use serde::{Serialize, Serializer};
 use thiserror::Error;
 
-use crate::clip::Clip;
+use crate::clip::{Clip, ClipError};
+use crate::formats::mcurve::McurveError;
 use crate::irregular;
 use crate::metric::{ErrorsCm, ShellReference};
 use crate::model::{PoseModel, SkeletonMismatch, OUT_OF_DEPTH_CM};
-pub use tracks::{Bound, CompressError, TracksReport};
+pub use tracks::{Bound, TracksReport};
 pub use windows::{report::WindowsReport, EncodeOptions, WindowsError};
 
 /// What to encode a clip as. The default is what `motionenc encode` does without flags:
@@ -196,9 +197,28 @@ impl Serialize for Fallback {
 #[derive(Debug, Error)]
 #[non_exhaustive]
 pub enum EncodeError {
-    /// A bad bound, or tracks that cannot keep it.
+    /// A [`Bound`] number out of range ([`Bound::validate`]).
+    #[error(
+        "the error bound must be a number of centimetres from {min}, got {0}",
+        min = Bound::MIN_MAX_ERROR_CM
+    )]
+    BadBound(f64),
+    #[error("the shell distance must be a positive number of centimetres, got {0}")]
+    BadShell(f64),
+    #[error("the centimetres per file unit must be a positive number, got {0}")]
+    BadUnit(f64),
+    /// Tracks that cannot keep the bound.
+    #[error(
+        "cannot meet {bound} cm: even the frames stored losslessly decode {got:.6} cm away \
+         (f32 precision of this clip's values)"
+    )]
+    Unreachable { bound: f64, got: f64 },
+    /// The tracks' file could not be written or read back.
     #[error(transparent)]
-    Tracks(#[from] CompressError),
+    File(#[from] McurveError),
+    #[error("decoding the encoded tracks: {0}")]
+    Decode(#[from] ClipError),
+    /// The fixed-shape windows, apart: a caller may answer them with other window settings.
     #[error(transparent)]
     Windows(#[from] WindowsError),
     /// A share of frames to drop outside [0, 1) ([`DropFrames::new`]).
@@ -311,7 +331,7 @@ pub fn encode(clip: &Clip, spec: &EncodeSpec<'_>) -> Result<Encoded, EncodeError
                 Some(_) => {
                     let all = crate::sample::Sampler::of_tracks(&tracks.file)
                         .clip(clip.timeline())
-                        .map_err(CompressError::Decode)?;
+                        .map_err(EncodeError::Decode)?;
                     ShellReference::new(clip, shell).measure(&all).in_cm(cm)
                 }
             };

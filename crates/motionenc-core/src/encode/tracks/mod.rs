@@ -26,15 +26,15 @@ pub(crate) mod budget;
 pub(crate) mod track;
 
 use serde::Serialize;
-use thiserror::Error;
 
 use crate::clip::Clip;
-use crate::formats::mcurve::{self, Mcurve, McurveError};
+use crate::formats::mcurve::{self, Mcurve};
 use crate::formats::tracks::{JointTracks, TrackFile};
 use crate::metric::{ErrorsCm, ShellErrors, ShellReference};
 use crate::sample::{At, Sampler};
 use crate::units::cm_per_unit;
 
+use super::EncodeError;
 use budget::Budgets;
 use track::{RotationSearch, TranslationSearch};
 
@@ -69,15 +69,15 @@ impl Bound {
     }
 
     /// Checks the numbers before any clip is read.
-    pub fn validate(&self) -> Result<(), CompressError> {
+    pub fn validate(&self) -> Result<(), EncodeError> {
         if !(self.max_error_cm.is_finite() && self.max_error_cm >= Bound::MIN_MAX_ERROR_CM) {
-            return Err(CompressError::BadBound(self.max_error_cm));
+            return Err(EncodeError::BadBound(self.max_error_cm));
         }
         if !(self.shell_cm.is_finite() && self.shell_cm > 0.0) {
-            return Err(CompressError::BadShell(self.shell_cm));
+            return Err(EncodeError::BadShell(self.shell_cm));
         }
         match self.cm_per_unit {
-            Some(cm) if !(cm.is_finite() && cm > 0.0) => Err(CompressError::BadUnit(cm)),
+            Some(cm) if !(cm.is_finite() && cm > 0.0) => Err(EncodeError::BadUnit(cm)),
             _ => Ok(()),
         }
     }
@@ -91,30 +91,6 @@ impl Default for Bound {
             cm_per_unit: None,
         }
     }
-}
-
-/// Why a clip cannot be encoded within its bound.
-#[derive(Debug, Error)]
-#[non_exhaustive]
-pub enum CompressError {
-    #[error(
-        "the error bound must be a number of centimetres from {min}, got {0}",
-        min = Bound::MIN_MAX_ERROR_CM
-    )]
-    BadBound(f64),
-    #[error("the shell distance must be a positive number of centimetres, got {0}")]
-    BadShell(f64),
-    #[error("the centimetres per file unit must be a positive number, got {0}")]
-    BadUnit(f64),
-    #[error(
-        "cannot meet {bound} cm: even the frames stored losslessly decode {got:.6} cm away \
-         (f32 precision of this clip's values)"
-    )]
-    Unreachable { bound: f64, got: f64 },
-    #[error(transparent)]
-    File(#[from] McurveError),
-    #[error("decoding the encoded tracks: {0}")]
-    Decode(#[from] crate::clip::ClipError),
 }
 
 /// An encoded clip: the file, its bytes, what it cost.
@@ -186,11 +162,11 @@ const INSIDE: f64 = 1.02;
 const MAX_SCALE: f64 = 64.0;
 
 /// Encodes `clip` within `bound`; see the module docs.
-pub(crate) fn encode(clip: &Clip, bound: &Bound) -> Result<Encoded, CompressError> {
+pub(crate) fn encode(clip: &Clip, bound: &Bound) -> Result<Encoded, EncodeError> {
     bound.validate()?;
     let cm = bound.cm_per_unit_of(clip.skeleton());
     if !(cm.is_finite() && cm > 0.0) {
-        return Err(CompressError::BadUnit(cm));
+        return Err(EncodeError::BadUnit(cm));
     }
     let max_error = bound.max_error_cm / cm;
     let shell = bound.shell_cm / cm;
@@ -239,7 +215,7 @@ pub(crate) fn encode(clip: &Clip, bound: &Bound) -> Result<Encoded, CompressErro
             let (file, _, _) = encoder.try_scale(0.0)?;
             let written = encoder.write(&file)?;
             if written.2.max_shell > max_error {
-                return Err(CompressError::Unreachable {
+                return Err(EncodeError::Unreachable {
                     bound: bound.max_error_cm,
                     got: written.2.max_shell * cm,
                 });
@@ -282,7 +258,7 @@ impl<'a> Encoder<'a> {
 
     /// The file with every budget computed for a total of `error` file units (0: the frames
     /// nearly losslessly), its bytes, and its measured errors.
-    fn try_scale(&mut self, error: f64) -> Result<(TrackFile, usize, ShellErrors), CompressError> {
+    fn try_scale(&mut self, error: f64) -> Result<(TrackFile, usize, ShellErrors), EncodeError> {
         let budgets = &self.budgets;
         let joints = self
             .rotations
@@ -310,7 +286,7 @@ impl<'a> Encoder<'a> {
 
     /// The bytes of `file`, and the errors of what they decode to (the file as a reader
     /// gets it: the promise is checked on this).
-    fn write(&self, file: &TrackFile) -> Result<(TrackFile, Vec<u8>, ShellErrors), CompressError> {
+    fn write(&self, file: &TrackFile) -> Result<(TrackFile, Vec<u8>, ShellErrors), EncodeError> {
         let bytes = mcurve::to_bytes(file)?;
         let Mcurve::Tracks(read) = mcurve::from_bytes(&bytes)? else {
             unreachable!("a track file reads back as one");
