@@ -7,6 +7,7 @@
 //! would double every bone of a file like Bandai-Namco's).
 
 use glam::{DQuat, DVec3};
+use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::skeleton::Skeleton;
@@ -33,7 +34,7 @@ pub enum ClipError {
 }
 
 /// One pose: every joint's local rotation and translation.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Pose {
     pub rotations: Vec<DQuat>,
     pub translations: Vec<DVec3>,

@@ -48,14 +48,7 @@ pub struct FeatureLayout {
     /// File units per feature unit of translation.
     pub scale: f64,
     /// The pose of the joints that are not features (entries of feature joints are ignored).
-    pub static_pose: StaticPose,
-}
-
-/// Rotations and translations of the joints that do not move.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct StaticPose {
-    pub rotations: Vec<DQuat>,
-    pub translations: Vec<DVec3>,
+    pub static_pose: Pose,
 }
 
 impl FeatureLayout {
@@ -87,10 +80,7 @@ impl FeatureLayout {
             rotation_joints,
             translation_joints,
             scale,
-            static_pose: StaticPose {
-                rotations: first.rotations,
-                translations: first.translations,
-            },
+            static_pose: first,
         }
     }
 
@@ -117,10 +107,7 @@ impl FeatureLayout {
     /// Rebuilds a pose from its features.
     #[must_use]
     pub fn decode_pose(&self, features: &[f64]) -> Pose {
-        let mut pose = Pose {
-            rotations: self.static_pose.rotations.clone(),
-            translations: self.static_pose.translations.clone(),
-        };
+        let mut pose = self.static_pose.clone();
         self.decode_features_into(features, &mut pose.rotations, &mut pose.translations);
         pose
     }

@@ -79,7 +79,7 @@ mod units;
 
 pub use clip::{Clip, ClipError, Pose};
 pub use formats::mcurve::{Mcurve, McurveError};
-pub use formats::tracks::{TrackError, TrackFile, TrackKind};
+pub use formats::tracks::{TrackFile, TrackKind};
 pub use formats::windows::{FitSettings, Precision, Space, TimeInversion, Window, WindowFile};
 pub use rotation::Axis;
 #[cfg(feature = "model")]

@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::formats::sniff;
-use crate::formats::tracks::{TrackError, TrackFile, TrackWire};
+use crate::formats::tracks::{TrackFile, TrackWire, MAX_FRAMES};
 use crate::formats::windows::WindowFile;
 use crate::skeleton::{Skeleton, SkeletonError};
 use crate::timeline::{Timeline, TimelineError};
@@ -37,8 +37,8 @@ pub(crate) const HEADER_LEN: usize = 20;
 /// use motionenc_core::curve::{Encoding, Interval};
 /// use motionenc_core::Mcurve;
 /// use motionenc_core::{WindowFile, FitSettings, Precision, Space, TimeInversion};
-/// use motionenc_core::features::{FeatureLayout, StaticPose};
-/// use motionenc_core::{Joint, Skeleton, Timeline};
+/// use motionenc_core::features::FeatureLayout;
+/// use motionenc_core::{Joint, Pose, Skeleton, Timeline};
 /// use glam::{DQuat, DVec3};
 ///
 /// let root = Joint { name: "Hips".into(), parent: None, offset: DVec3::ZERO,
@@ -46,7 +46,7 @@ pub(crate) const HEADER_LEN: usize = 20;
 /// let skeleton = Skeleton::new(vec![root]).unwrap();
 /// let layout = FeatureLayout {
 ///     skeleton, rotation_joints: vec![], translation_joints: vec![], scale: 1.0,
-///     static_pose: StaticPose { rotations: vec![DQuat::IDENTITY], translations: vec![DVec3::ZERO] },
+///     static_pose: Pose { rotations: vec![DQuat::IDENTITY], translations: vec![DVec3::ZERO] },
 /// };
 /// let timeline = Timeline::uniform(0.0, 0.5, 3).unwrap();
 /// let mut file = WindowFile {
@@ -221,8 +221,24 @@ pub enum McurveError {
     },
     #[error("{0} bytes is too large for a .mcurve file")]
     TooLarge(u64),
-    #[error("invalid .mcurve tracks: {0}")]
-    Tracks(#[from] TrackError),
+    #[error("invalid .mcurve tracks: the track bits end early")]
+    TracksTruncated,
+    #[error("invalid .mcurve tracks: joint {joint} (`{name}`): {what}")]
+    InvalidTrack {
+        joint: usize,
+        name: String,
+        what: String,
+    },
+    #[error("invalid .mcurve tracks: {0} bytes after the last track")]
+    TracksTrailing(usize),
+    #[error("invalid .mcurve tracks: skeleton: {0}")]
+    TracksSkeleton(String),
+    #[error("invalid .mcurve tracks: skeleton: {0}")]
+    TracksSkeletonPayload(#[source] postcard::Error),
+    #[error("invalid .mcurve tracks: skeleton: {0}")]
+    TracksSkeletonInvalid(#[source] SkeletonError),
+    #[error("invalid .mcurve tracks: the timeline claims {0} frames (at most {MAX_FRAMES})")]
+    TooManyFrames(usize),
     /// The file cannot be read.
     #[error("{}: {source}", path.display())]
     Io {

@@ -16,10 +16,10 @@ mod rice;
 
 use bitstream_io::{BigEndian, BitRead, BitReader, BitWrite, BitWriter};
 use serde::{Deserialize, Serialize};
-use thiserror::Error;
 
 use crate::curve::bspline::Spline;
-use crate::skeleton::{Channel, Joint, Skeleton, SkeletonError};
+use crate::formats::mcurve::McurveError;
+use crate::skeleton::{Channel, Joint, Skeleton};
 use crate::timeline::Timeline;
 use glam::DVec3;
 #[cfg(feature = "encode")]
@@ -144,30 +144,6 @@ impl Body {
     }
 }
 
-/// What is wrong with a track file's bits.
-#[derive(Debug, Error)]
-#[non_exhaustive]
-pub enum TrackError {
-    #[error("the track bits end early")]
-    Truncated,
-    #[error("joint {joint} (`{name}`): {what}")]
-    Invalid {
-        joint: usize,
-        name: String,
-        what: String,
-    },
-    #[error("{0} bytes after the last track")]
-    Trailing(usize),
-    #[error("skeleton: {0}")]
-    Skeleton(String),
-    #[error("skeleton: {0}")]
-    SkeletonPayload(#[source] postcard::Error),
-    #[error("skeleton: {0}")]
-    SkeletonInvalid(#[from] SkeletonError),
-    #[error("the timeline claims {0} frames (at most {MAX_FRAMES})")]
-    TooManyFrames(usize),
-}
-
 /// The wire form: the skeleton (f32 offsets, deflated), the timeline, the tracks as one
 /// bit string.
 #[derive(Serialize, Deserialize)]
@@ -254,12 +230,12 @@ fn skeleton_to_wire(skeleton: &Skeleton) -> Vec<u8> {
     miniz_oxide::deflate::compress_to_vec(&plain, 10)
 }
 
-fn skeleton_from_wire(bytes: &[u8]) -> Result<Skeleton, TrackError> {
-    let bad = |what: String| TrackError::Skeleton(what);
+fn skeleton_from_wire(bytes: &[u8]) -> Result<Skeleton, McurveError> {
+    let bad = |what: String| McurveError::TracksSkeleton(what);
     let plain = miniz_oxide::inflate::decompress_to_vec_with_limit(bytes, MAX_SKELETON_BYTES)
         .map_err(|e| bad(format!("cannot inflate: {:?}", e.status)))?;
     let (joints, rest): (Vec<WireJoint>, &[u8]) =
-        postcard::take_from_bytes(&plain).map_err(TrackError::SkeletonPayload)?;
+        postcard::take_from_bytes(&plain).map_err(McurveError::TracksSkeletonPayload)?;
     if !rest.is_empty() {
         return Err(bad(format!("{} bytes after the joints", rest.len())));
     }
@@ -283,7 +259,7 @@ fn skeleton_from_wire(bytes: &[u8]) -> Result<Skeleton, TrackError> {
             })
         })
         .collect::<Result<Vec<_>, _>>()?;
-    Ok(Skeleton::new(joints)?)
+    Skeleton::new(joints).map_err(McurveError::TracksSkeletonInvalid)
 }
 
 impl TrackFile {
@@ -341,17 +317,17 @@ impl TrackFile {
 
     /// The file a wire form of format `version` (2 or 3) holds, checked (the skeleton and
     /// timeline are checked by the caller).
-    pub(crate) fn from_wire(wire: TrackWire, version: u32) -> Result<TrackFile, TrackError> {
+    pub(crate) fn from_wire(wire: TrackWire, version: u32) -> Result<TrackFile, McurveError> {
         let skeleton = skeleton_from_wire(&wire.skeleton)?;
         let frames = wire.timeline.len();
         if frames > MAX_FRAMES {
-            return Err(TrackError::TooManyFrames(frames));
+            return Err(McurveError::TooManyFrames(frames));
         }
         let total = wire.bits.len() as u64 * 8;
         let mut r = BitReader::endian(std::io::Cursor::new(&wire.bits[..]), BigEndian);
         let mut joints = Vec::with_capacity(skeleton.len());
         for (j, joint) in skeleton.joints().iter().enumerate() {
-            let invalid = |what: String| TrackError::Invalid {
+            let invalid = |what: String| McurveError::InvalidTrack {
                 joint: j,
                 name: joint.name.clone(),
                 what,
@@ -370,7 +346,7 @@ impl TrackFile {
             .position_in_bits()
             .map_or(wire.bits.len(), |b| (b / 8) as usize);
         if used < wire.bits.len() {
-            return Err(TrackError::Trailing(wire.bits.len() - used));
+            return Err(McurveError::TracksTrailing(wire.bits.len() - used));
         }
         Ok(TrackFile {
             skeleton,
@@ -381,11 +357,11 @@ impl TrackFile {
 
     /// Checks what the bits cannot express wrongly but a caller can: one entry per joint,
     /// control points of the declared shape, valid steps and splines.
-    pub(crate) fn validate(&self) -> Result<(), TrackError> {
+    pub(crate) fn validate(&self) -> Result<(), McurveError> {
         let frames = self.timeline.len();
         let joints = self.skeleton.joints();
         if self.joints.len() != joints.len() {
-            return Err(TrackError::Invalid {
+            return Err(McurveError::InvalidTrack {
                 joint: self.joints.len().min(joints.len()),
                 name: String::new(),
                 what: format!(
@@ -396,7 +372,7 @@ impl TrackFile {
             });
         }
         for (j, (tracks, joint)) in self.joints.iter().zip(joints).enumerate() {
-            let invalid = |what: String| TrackError::Invalid {
+            let invalid = |what: String| McurveError::InvalidTrack {
                 joint: j,
                 name: joint.name.clone(),
                 what,
@@ -471,9 +447,9 @@ enum ReadFail {
 }
 
 impl ReadFail {
-    fn into_error(self, invalid: &dyn Fn(String) -> TrackError) -> TrackError {
+    fn into_error(self, invalid: &dyn Fn(String) -> McurveError) -> McurveError {
         match self {
-            ReadFail::Truncated => TrackError::Truncated,
+            ReadFail::Truncated => McurveError::TracksTruncated,
             ReadFail::Invalid(what) => invalid(what),
         }
     }

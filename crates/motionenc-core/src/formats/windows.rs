@@ -377,7 +377,7 @@ pub(crate) mod tests {
     use glam::{DQuat, DVec3};
 
     use super::*;
-    use crate::features::StaticPose;
+    use crate::clip::Pose;
     use crate::formats::mcurve::tests::framed;
     use crate::formats::mcurve::{from_bytes, to_bytes};
     use crate::skeleton::{Channel, Joint};
@@ -403,7 +403,7 @@ pub(crate) mod tests {
                 rotation_joints: vec![],
                 translation_joints: vec![0],
                 scale: 100.0,
-                static_pose: StaticPose {
+                static_pose: Pose {
                     rotations: vec![DQuat::IDENTITY],
                     translations: vec![DVec3::new(0.0, 90.0, 0.0)],
                 },
