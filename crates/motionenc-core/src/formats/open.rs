@@ -20,7 +20,7 @@ use crate::formats::bvh::{self, BvhError};
 #[cfg(feature = "fbx")]
 use crate::formats::fbx::{self, FbxError};
 #[cfg(feature = "gltf")]
-use crate::formats::gltf::{GltfFile, GltfReadError};
+use crate::formats::gltf::{GltfError, GltfFile};
 #[cfg(feature = "npz")]
 use crate::formats::npz::{self, NpzError};
 /// The extensions of the clip files this build reads, in lower case.
@@ -98,7 +98,7 @@ pub enum ReadError {
     Npz(Box<NpzError>),
     #[cfg(feature = "gltf")]
     #[error("{0}")]
-    Gltf(Box<GltfReadError>),
+    Gltf(Box<GltfError>),
     #[cfg(feature = "fbx")]
     #[error("{0}")]
     Fbx(Box<FbxError>),
@@ -131,7 +131,7 @@ macro_rules! boxed_from {
 boxed_from! {
     "bvh", Bvh, BvhError;
     "npz", Npz, NpzError;
-    "gltf", Gltf, GltfReadError;
+    "gltf", Gltf, GltfError;
     "fbx", Fbx, FbxError;
 }
 

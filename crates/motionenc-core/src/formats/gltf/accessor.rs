@@ -9,7 +9,7 @@ use gltf_json as json;
 use json::accessor::{ComponentType, Type};
 use json::validation::Checked;
 
-use super::error::GltfReadErrorKind as Kind;
+use super::error::GltfErrorKind as Kind;
 
 /// The bytes behind a file's buffer views: each buffer's data (`None` when it has none, such
 /// as a meshopt fallback buffer) and the views decoded from meshopt compression.

@@ -8,7 +8,7 @@ use std::path::Path;
 use base64::Engine as _;
 use gltf_json as json;
 
-use super::error::GltfReadErrorKind as Kind;
+use super::error::GltfErrorKind as Kind;
 use super::meshopt;
 
 /// Which buffer views the animations read: their accessors' views and sparse views.

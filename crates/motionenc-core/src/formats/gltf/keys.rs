@@ -8,7 +8,7 @@ use glam::{DQuat, DVec3};
 use json::accessor::Type;
 
 use super::accessor::{Floats, Views};
-use super::error::GltfReadErrorKind as Kind;
+use super::error::GltfErrorKind as Kind;
 use crate::formats::nodes::{Hierarchy, Motion, Trs};
 use crate::timeline::{Timeline, TimelineError};
 use gltf_json as json;

@@ -14,7 +14,7 @@
 //! `nodes`), so world positions are the file's and a BVH clip that went through an exporter
 //! reads back with its own rotations. Uniform scale is folded into the translations; animated
 //! or non-uniform scale is an error naming the node, morph-target weights are ignored with a
-//! note. Every problem is a [`GltfReadError`] naming the file and where in it.
+//! note. Every problem is a [`GltfError`] naming the file and where in it.
 //!
 //! ```
 //! use motionenc_core::formats::gltf::GltfFile;
@@ -79,10 +79,10 @@ mod onto;
 mod read;
 mod write;
 
-pub use error::{GltfReadError, GltfReadErrorKind};
+pub use error::{GltfError, GltfErrorKind};
 pub use onto::write_onto;
 pub use read::GltfFile;
-pub use write::{Export, ExportOptions, GltfError, MeshKind};
+pub use write::{Export, ExportOptions, MeshKind};
 
 #[cfg(test)]
 mod tests;

@@ -14,10 +14,10 @@ use std::path::Path;
 
 use serde_json::{json, Value};
 
-use super::error::GltfReadError;
+use super::error::{GltfError, GltfErrorKind as Kind};
 use super::glb;
 use super::read::GltfFile;
-use super::write::{Export, GltfError};
+use super::write::Export;
 use crate::clip::Clip;
 use crate::skeleton::{Joint, Skeleton};
 use crate::units::figure_size;
@@ -29,20 +29,13 @@ const MAX_REST_ANGLE_DEG: f64 = 5.0;
 /// The `.glb` bytes of the character at `path` animated by `clip` (its animations replaced
 /// by one called `name`).
 pub fn write_onto(clip: &Clip, path: &Path, name: &str) -> Result<Vec<u8>, GltfError> {
-    let read_error = |e: std::io::Error| GltfReadError {
-        path: Some(path.to_path_buf()),
-        line: 0,
-        kind: super::GltfReadErrorKind::Io(e),
-    };
+    let read_error = |e| GltfError::at(path, Kind::Io(e));
     let bytes = std::fs::read(path).map_err(read_error)?;
     let character = GltfFile::at(&bytes, path)?;
     let rig = character.rig()?;
     let posed = pose(clip, &rig.clip, &rig.frames, path)?;
     let nodes: Vec<usize> = (0..rig.frames.len()).map(|k| rig.frames.node(k)).collect();
-    let export = |source| GltfError::Onto {
-        path: path.to_path_buf(),
-        source: Box::new(source),
-    };
+    let export = |source| GltfError::at(path, Kind::Onto(Box::new(source)));
     let animation = Export::animation_for(&posed, &nodes, name).map_err(export)?;
     merge(&bytes, path, &animation).map_err(|e| match e {
         Merge::Export(source) => export(source),
@@ -68,12 +61,10 @@ fn pose(
     // The character's joint of each of the clip's joints.
     let mut matched = vec![None; theirs.len()];
     for (j, joint) in ours.joints().iter().enumerate() {
-        let k = theirs
-            .find(&joint.name)
-            .ok_or_else(|| GltfError::MissingJoint {
-                path: path.to_path_buf(),
-                joint: joint.name.clone(),
-            })?;
+        let k = theirs.find(&joint.name).ok_or_else(|| {
+            let joint = joint.name.clone();
+            GltfError::at(path, Kind::MissingJoint { joint })
+        })?;
         let name = |s: &Skeleton, p: Option<usize>| {
             p.map_or_else(|| String::from("nothing"), |p| s.joints()[p].name.clone())
         };
@@ -82,12 +73,13 @@ fn pose(
             name(theirs, theirs.joints()[k].parent),
         );
         if a != b {
-            return Err(GltfError::Parent {
-                path: path.to_path_buf(),
-                joint: joint.name.clone(),
+            let joint = joint.name.clone();
+            let parent = Kind::Parent {
+                joint,
                 ours: a,
                 theirs: b,
-            });
+            };
+            return Err(GltfError::at(path, parent));
         }
         matched[k] = Some(j);
     }
@@ -99,11 +91,8 @@ fn pose(
         if joint.parent.is_some() && a.length() * scale > long && b.length() > long {
             let angle = a.angle_between(b).to_degrees();
             if angle > MAX_REST_ANGLE_DEG {
-                return Err(GltfError::RestPose {
-                    path: path.to_path_buf(),
-                    joint: joint.name.clone(),
-                    angle,
-                });
+                let joint = joint.name.clone();
+                return Err(GltfError::at(path, Kind::RestPose { joint, angle }));
             }
         }
     }
@@ -175,9 +164,7 @@ fn merge(bytes: &[u8], path: &Path, animation: &Export) -> Result<Vec<u8>, Merge
         None => doc["buffers"] = json!([{ "byteLength": 0 }]),
         Some(b) if b.is_empty() => b.push(json!({ "byteLength": 0 })),
         Some(b) if b[0].get("uri").is_some() => {
-            return Err(Merge::Onto(GltfError::NotSelfContained {
-                path: path.to_path_buf(),
-            }))
+            return Err(Merge::Onto(GltfError::at(path, Kind::NotSelfContained)))
         }
         Some(_) => {}
     }
@@ -213,7 +200,7 @@ fn merge(bytes: &[u8], path: &Path, animation: &Export) -> Result<Vec<u8>, Merge
 
     let json = serde_json::to_vec(&doc).expect("JSON");
     let total = 12 + 8 + json.len().next_multiple_of(4) + 8 + bin.len();
-    let length = u32::try_from(total).map_err(|_| Merge::Export(GltfError::TooLarge(total)))?;
+    let length = u32::try_from(total).map_err(|_| Merge::Export(Kind::TooLarge(total).into()))?;
     let glb = gltf::binary::Glb {
         header: gltf::binary::Header {
             magic: *b"glTF",
@@ -223,7 +210,7 @@ fn merge(bytes: &[u8], path: &Path, animation: &Export) -> Result<Vec<u8>, Merge
         json: std::borrow::Cow::Owned(json),
         bin: Some(std::borrow::Cow::Owned(bin)),
     };
-    glb.to_vec().map_err(|e| Merge::Export(GltfError::Glb(e)))
+    glb.to_vec().map_err(|e| Merge::Export(Kind::Glb(e).into()))
 }
 
 fn push(doc: &mut Value, key: &str, item: Value) {

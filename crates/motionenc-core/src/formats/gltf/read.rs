@@ -11,8 +11,8 @@ use json::validation::{Checked, Validate};
 
 use super::accessor::Views;
 use super::buffers::{decode_views, load_buffers};
-use super::error::GltfReadError;
-use super::error::GltfReadErrorKind as Kind;
+use super::error::GltfError;
+use super::error::GltfErrorKind as Kind;
 use super::glb;
 use super::keys::{key_times, Interp, Path3, Sampled, Track, Tracks};
 use crate::clip::Clip;
@@ -57,9 +57,9 @@ pub struct GltfFile {
 
 impl GltfFile {
     /// Reads the `.glb` or `.gltf` file at `path` (external buffers relative to its folder).
-    pub fn open(path: impl AsRef<Path>) -> Result<GltfFile, GltfReadError> {
+    pub fn open(path: impl AsRef<Path>) -> Result<GltfFile, GltfError> {
         let path = path.as_ref();
-        let at = |e: GltfReadError| GltfReadError {
+        let at = |e: GltfError| GltfError {
             path: Some(path.to_path_buf()),
             ..e
         };
@@ -68,8 +68,8 @@ impl GltfFile {
     }
 
     /// Reads a glTF file from its bytes, read from `path` (which errors name).
-    pub(crate) fn at(bytes: &[u8], path: &Path) -> Result<GltfFile, GltfReadError> {
-        let mut file = GltfFile::parse(bytes, path.parent()).map_err(|e| GltfReadError {
+    pub(crate) fn at(bytes: &[u8], path: &Path) -> Result<GltfFile, GltfError> {
+        let mut file = GltfFile::parse(bytes, path.parent()).map_err(|e| GltfError {
             path: Some(path.to_path_buf()),
             ..e
         })?;
@@ -79,11 +79,11 @@ impl GltfFile {
 
     /// Reads a glTF file from its bytes; external buffers are read relative to `folder`
     /// (none without one).
-    pub fn from_slice(bytes: &[u8], folder: Option<&Path>) -> Result<GltfFile, GltfReadError> {
+    pub fn from_slice(bytes: &[u8], folder: Option<&Path>) -> Result<GltfFile, GltfError> {
         GltfFile::parse(bytes, folder)
     }
 
-    fn parse(bytes: &[u8], folder: Option<&Path>) -> Result<GltfFile, GltfReadError> {
+    fn parse(bytes: &[u8], folder: Option<&Path>) -> Result<GltfFile, GltfError> {
         let (json_bytes, bin) = if bytes.starts_with(b"glTF") {
             let glb = glb::split(bytes).map_err(Kind::Container)?;
             (glb.json, glb.bin)
@@ -116,8 +116,8 @@ impl GltfFile {
         }
     }
 
-    fn located(&self, kind: Kind) -> GltfReadError {
-        GltfReadError {
+    fn located(&self, kind: Kind) -> GltfError {
+        GltfError {
             path: self.path.clone(),
             ..kind.into()
         }
@@ -130,7 +130,7 @@ impl GltfFile {
     }
 
     /// The file's animations, in order.
-    pub fn animations(&self) -> Result<Vec<AnimationInfo>, GltfReadError> {
+    pub fn animations(&self) -> Result<Vec<AnimationInfo>, GltfError> {
         let views = self.views();
         let mut times: HashMap<usize, Vec<f64>> = HashMap::new();
         let mut out = Vec::with_capacity(self.root.animations.len());
@@ -163,7 +163,7 @@ impl GltfFile {
 
     /// The index of the animation called `name`, or numbered `name` when no animation has
     /// that name.
-    pub fn find_animation(&self, name: &str) -> Result<usize, GltfReadError> {
+    pub fn find_animation(&self, name: &str) -> Result<usize, GltfError> {
         let animations = &self.root.animations;
         animations
             .iter()
@@ -190,7 +190,7 @@ impl GltfFile {
 
     /// Animation `index` (default: the first) as a clip. A file without animations reads as
     /// its rest pose, one frame, with a note.
-    pub fn clip(&self, index: Option<usize>) -> Result<ReadClip, GltfReadError> {
+    pub fn clip(&self, index: Option<usize>) -> Result<ReadClip, GltfError> {
         self.clip_among(index, self.animations()?)
     }
 
@@ -199,7 +199,7 @@ impl GltfFile {
         &self,
         index: Option<usize>,
         animations: Vec<AnimationInfo>,
-    ) -> Result<ReadClip, GltfReadError> {
+    ) -> Result<ReadClip, GltfError> {
         self.read(index)
             .map(|read| read.with_animations(animations))
             .map_err(|k| self.located(k))
@@ -261,7 +261,7 @@ impl GltfFile {
     /// The file's skeleton in its rest pose, one frame, with how its joints turn into the
     /// file's nodes: what writing a clip onto the file needs. Its joints are those any of its
     /// animations would give.
-    pub(crate) fn rig(&self) -> Result<GltfClip, GltfReadError> {
+    pub(crate) fn rig(&self) -> Result<GltfClip, GltfError> {
         let mut tracks = Tracks::default();
         for animation in &self.root.animations {
             for channel in &animation.channels {

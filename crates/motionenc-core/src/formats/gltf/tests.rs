@@ -6,7 +6,7 @@ use base64::Engine as _;
 use glam::{DQuat, DVec3};
 use serde_json::{json, Value};
 
-use super::{GltfFile, GltfReadErrorKind};
+use super::{GltfErrorKind, GltfFile};
 use crate::formats::NodesError;
 
 /// A glTF document under construction: its JSON and the bytes of its one buffer.
@@ -93,7 +93,7 @@ impl Doc {
         serde_json::to_vec(&json).unwrap()
     }
 
-    fn open(&self) -> Result<GltfFile, super::GltfReadError> {
+    fn open(&self) -> Result<GltfFile, super::GltfError> {
         GltfFile::from_slice(&self.gltf(), None)
     }
 }
@@ -251,7 +251,7 @@ fn a_file_without_animation_is_its_rest_pose_and_one_without_a_skeleton_is_an_er
     assert_eq!(read.clip.skeleton().len(), 2);
     assert!(read.notes[0].contains("no animation"), "{:?}", read.notes);
     let bare = Doc::new().open().unwrap().clip(None).unwrap_err();
-    assert!(matches!(bare.kind, GltfReadErrorKind::NoSkeleton));
+    assert!(matches!(bare.kind, GltfErrorKind::NoSkeleton));
 }
 
 #[test]
@@ -278,7 +278,7 @@ fn morph_weights_are_ignored_with_a_note_and_animated_scale_is_named() {
     );
     let err = file.clip(Some(1)).unwrap_err();
     assert!(
-        matches!(err.kind, GltfReadErrorKind::Nodes(NodesError::AnimatedScale { ref node, .. }) if node == "2 (`knee`)"),
+        matches!(err.kind, GltfErrorKind::Nodes(NodesError::AnimatedScale { ref node, .. }) if node == "2 (`knee`)"),
         "{err}"
     );
 }

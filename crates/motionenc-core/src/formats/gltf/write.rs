@@ -2,7 +2,6 @@
 
 use std::borrow::Cow;
 use std::collections::BTreeMap;
-use std::path::PathBuf;
 
 use glam::{Mat4, Vec3};
 use gltf_json as json;
@@ -11,75 +10,12 @@ use json::animation::{Interpolation, Property};
 use json::buffer::Target;
 use json::validation::{Checked::Valid, USize64};
 use json::Index;
-use thiserror::Error;
 
-use super::error::GltfReadError;
-#[cfg(doc)]
-use super::write_onto;
+use super::error::{GltfError, GltfErrorKind as Kind};
 use crate::clip::Clip;
 use crate::rotation::make_sign_consistent;
 use crate::skeleton::Skeleton;
 use crate::units::{figure_size, metres_per_unit, rest_positions};
-
-/// Why a clip could not be exported, on its own or onto a character ([`write_onto`]).
-#[derive(Debug, Error)]
-#[non_exhaustive]
-pub enum GltfError {
-    #[error("scale must be a positive finite number, got {0}")]
-    BadScale(f64),
-    #[error(
-        "frames {frame} and {} ({time} s) fall on the same 32-bit float time in glTF; \
-         resample the clip to a lower frame rate",
-        frame + 1
-    )]
-    TimesCollapse { frame: usize, time: f64 },
-    #[error("a skinned mesh needs one root joint, the skeleton has {0}")]
-    SkinNeedsOneRoot(usize),
-    #[error("the export is {0} bytes, more than the 4 GiB a .glb can hold")]
-    TooLarge(usize),
-    #[error("writing the glTF JSON: {0}")]
-    Json(#[from] json::Error),
-    #[error("writing the .glb: {0}")]
-    Glb(#[source] gltf::Error),
-
-    /// The character could not be read.
-    #[error("{0}")]
-    Read(#[from] GltfReadError),
-    #[error("{}: the character has no joint `{joint}`, which the clip animates", path.display())]
-    MissingJoint { path: PathBuf, joint: String },
-    #[error(
-        "{}: a different skeleton: joint `{joint}` hangs from `{theirs}` in the character, \
-         from `{ours}` in the clip",
-        path.display()
-    )]
-    Parent {
-        path: PathBuf,
-        joint: String,
-        ours: String,
-        theirs: String,
-    },
-    #[error(
-        "{}: a different skeleton or rest pose: the bone to `{joint}` points {angle:.1} degrees \
-         away from the clip's",
-        path.display()
-    )]
-    RestPose {
-        path: PathBuf,
-        joint: String,
-        angle: f64,
-    },
-    #[error(
-        "{}: its buffer is in another file; write the character as a .glb first",
-        path.display()
-    )]
-    NotSelfContained { path: PathBuf },
-    /// Writing onto the character at `path` failed as an export would.
-    #[error("{}: {source}", path.display())]
-    Onto {
-        path: PathBuf,
-        source: Box<GltfError>,
-    },
-}
 
 /// What geometry, besides the animated joint nodes, the file gets.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -127,7 +63,7 @@ impl Export {
             .scale
             .unwrap_or_else(|| metres_per_unit(clip.skeleton()));
         if !(scale.is_finite() && scale > 0.0) {
-            return Err(GltfError::BadScale(scale));
+            return Err(Kind::BadScale(scale).into());
         }
         let mut builder = Builder::new();
         let nodes = builder.nodes(clip.skeleton(), scale);
@@ -142,7 +78,7 @@ impl Export {
             .collect();
         if options.mesh == MeshKind::Sticks {
             if scene_nodes.len() != 1 {
-                return Err(GltfError::SkinNeedsOneRoot(scene_nodes.len()));
+                return Err(Kind::SkinNeedsOneRoot(scene_nodes.len()).into());
             }
             scene_nodes.push(builder.sticks(clip.skeleton(), scale, &nodes));
         }
@@ -187,9 +123,9 @@ impl Export {
 
     /// The whole file as binary glTF (`.glb`).
     pub fn to_glb(&self) -> Result<Vec<u8>, GltfError> {
-        let json = self.root.to_vec()?;
+        let json = self.root.to_vec().map_err(Kind::WriteJson)?;
         let total = 12 + 8 + json.len().next_multiple_of(4) + 8 + self.bin.len();
-        let length = u32::try_from(total).map_err(|_| GltfError::TooLarge(total))?;
+        let length = u32::try_from(total).map_err(|_| Kind::TooLarge(total))?;
         let glb = gltf::binary::Glb {
             header: gltf::binary::Header {
                 magic: *b"glTF",
@@ -199,7 +135,7 @@ impl Export {
             json: Cow::Owned(json),
             bin: Some(Cow::Borrowed(&self.bin)),
         };
-        glb.to_vec().map_err(GltfError::Glb)
+        glb.to_vec().map_err(|e| Kind::Glb(e).into())
     }
 
     /// The JSON of a `.gltf` whose buffer is the external file at `bin_uri` (a relative URI,
@@ -208,7 +144,7 @@ impl Export {
         let mut root = self.root.clone();
         let encoded = percent_encoding::utf8_percent_encode(bin_uri, URI_RESERVED).to_string();
         root.buffers[0].uri = Some(encoded);
-        Ok(root.to_vec_pretty()?)
+        Ok(root.to_vec_pretty().map_err(Kind::WriteJson)?)
     }
 }
 
@@ -361,10 +297,11 @@ impl Builder {
             .map(|i| (timeline.time(i) - start) as f32)
             .collect();
         if let Some(frame) = times.windows(2).position(|w| w[1] <= w[0]) {
-            return Err(GltfError::TimesCollapse {
+            return Err(Kind::TimesCollapse {
                 frame,
                 time: timeline.time(frame + 1),
-            });
+            }
+            .into());
         }
         let input = self.accessor(Data::F32(&times), Type::Scalar, None, true);
 
@@ -1007,7 +944,7 @@ mod tests {
                 ..ExportOptions::default()
             },
         );
-        assert!(matches!(bad, Err(GltfError::BadScale(_))));
+        assert!(matches!(bad.map_err(|e| e.kind), Err(Kind::BadScale(_))));
     }
 
     #[test]
@@ -1024,7 +961,7 @@ mod tests {
         .unwrap();
         let err = Export::new(&clip, &ExportOptions::default()).unwrap_err();
         assert!(
-            matches!(err, GltfError::TimesCollapse { frame: 1, .. }),
+            matches!(err.kind, Kind::TimesCollapse { frame: 1, .. }),
             "{err}"
         );
     }
