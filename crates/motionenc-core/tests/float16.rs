@@ -5,7 +5,7 @@
 //! huge cancelling amplitudes that did not fit in float16).
 
 use motionenc_core::curve::Encoding;
-use motionenc_core::encode::{encode, EncodeOptions, EncodeSpec, WindowsReport};
+use motionenc_core::encode::{encode, EncodeOptions, EncodeSpec, Report};
 use motionenc_core::formats::bvh;
 use motionenc_core::Precision;
 use motionenc_testdata::{bandai_dir, skip_unless};
@@ -51,11 +51,12 @@ fn fifty_bandai_clips_store_in_float16() {
             options.precision = Precision::F16;
             let half = encode(&clip, &EncodeSpec::windows(options, None))
                 .unwrap_or_else(|e| panic!("{}: {encoding:?} in f16: {e}", path.display()));
-            let error = |report: &Option<WindowsReport>| {
-                report.as_ref().expect("windows kept").mean_joint_error_cm / count
+            let error = |report: &Report| {
+                assert!(report.windows_encoding().is_some(), "windows kept");
+                report.errors.mean_joint_error_cm / count
             };
-            f32_error += error(&full.report.fixed);
-            f16_error += error(&half.report.fixed);
+            f32_error += error(&full.report);
+            f16_error += error(&half.report);
         }
         eprintln!(
             "{encoding:?}: mean joint error {f32_error:.3} cm (f32), {f16_error:.3} cm (f16)"

@@ -258,12 +258,11 @@ fn encode_to(
         anyhow::Error::new(e).context(format!("{}: cannot encode{hint}", input.display()))
     })?;
     let report = encoded.report;
-    if let (Some(error_cm), Some(fixed)) = (encoded.beyond_bound, &report.fixed) {
+    if let (Some(error_cm), Some(encoding)) = (encoded.beyond_bound, report.windows_encoding()) {
         let max = spec.bound.max_error_cm;
         eprintln!(
-            "note: {}: {} is {error_cm:.3} cm from the input (shell error), beyond {max} cm; --max-error {max} would store error-bounded tracks instead",
+            "note: {}: {encoding} is {error_cm:.3} cm from the input (shell error), beyond {max} cm; --max-error {max} would store error-bounded tracks instead",
             input.display(),
-            fixed.encoding,
         );
     }
     if let Some(fallback) = &report.fallback {
@@ -388,11 +387,7 @@ fn input_clip(job: &Job, args: &EncodeArgs, times: Option<&[f64]>) -> anyhow::Re
 /// The text line of one encoded file.
 fn line(file: &FileReport) -> String {
     let r = &file.report;
-    let what = match (&r.fixed, &r.max_error_bound_cm) {
-        (Some(w), _) => format!("{} ({}), {} windows", w.encoding, w.precision, w.windows),
-        (None, Some(b)) => format!("error-bounded tracks within {b} cm"),
-        (None, None) => "error-bounded tracks".into(),
-    };
+    let what = r.stored();
     let animation = file
         .animation
         .as_ref()

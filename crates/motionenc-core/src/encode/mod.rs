@@ -39,8 +39,10 @@ use crate::formats::mcurve::McurveError;
 use crate::irregular;
 use crate::metric::{ErrorsCm, ShellReference};
 use crate::model::{PoseModel, SkeletonMismatch, OUT_OF_DEPTH_CM};
-pub use tracks::{Bound, TracksReport};
-pub use windows::{report::WindowsReport, EncodeOptions, WindowsError};
+pub use tracks::Bound;
+use tracks::TracksReport;
+use windows::report::WindowsReport;
+pub use windows::{EncodeOptions, WindowsError};
 
 /// What to encode a clip as. The default is what `motionenc encode` does without flags:
 /// error-bounded tracks within [`Bound::default`].
@@ -140,12 +142,32 @@ pub struct Report {
     /// The bound the file keeps: set when tracks were stored or the bound was enforced.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub max_error_bound_cm: Option<f64>,
-    /// The tracks encoder's report (measured on the frames encoded).
+    /// The tracks encoder's section (measured on the frames encoded): for the serialised
+    /// report, whose readers study the encoder; [`Report::stored`] says what it chose.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub bounded: Option<TracksReport>,
-    /// The fixed-shape encoder's report (measured on the frames encoded).
+    pub(crate) bounded: Option<TracksReport>,
+    /// The fixed-shape encoder's section (measured on the frames encoded), likewise.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub fixed: Option<WindowsReport>,
+    pub(crate) fixed: Option<WindowsReport>,
+}
+
+impl Report {
+    /// What the file stores, as `motionenc encode` says it: `bezier-4 (f32), 6 windows`, or
+    /// `error-bounded tracks within 1 cm`.
+    #[must_use]
+    pub fn stored(&self) -> String {
+        match (&self.fixed, &self.max_error_bound_cm) {
+            (Some(w), _) => format!("{} ({}), {} windows", w.encoding, w.precision, w.windows),
+            (None, Some(b)) => format!("error-bounded tracks within {b} cm"),
+            (None, None) => "error-bounded tracks".into(),
+        }
+    }
+
+    /// The encoding of the fixed-shape windows stored (`bezier-4`), if windows were.
+    #[must_use]
+    pub fn windows_encoding(&self) -> Option<&str> {
+        self.fixed.as_ref().map(|w| w.encoding.as_str())
+    }
 }
 
 /// Why tracks were stored where fixed-shape windows were asked for.

@@ -105,30 +105,30 @@ pub(crate) struct Encoded {
 /// file's bytes, against the clip it was given, and how the tracks are stored (the
 /// `bounded` section of [`crate::encode::Report`]).
 #[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct TracksReport {
+pub(crate) struct TracksReport {
     /// `bounded` (this encoder).
-    pub encoding: &'static str,
-    pub frames: usize,
-    pub joints: usize,
+    pub(crate) encoding: &'static str,
+    pub(crate) frames: usize,
+    pub(crate) joints: usize,
     /// Animated channels of the skeleton.
-    pub channels: usize,
+    pub(crate) channels: usize,
     /// Size of the `.mcurve` file.
-    pub encoded_bytes: usize,
+    pub(crate) encoded_bytes: usize,
     /// Size of the motion as float32 channels: `4 * channels * frames`.
-    pub raw_bytes: usize,
+    pub(crate) raw_bytes: usize,
     /// `raw_bytes / encoded_bytes`.
-    pub ratio: f64,
-    pub max_error_bound_cm: f64,
-    pub shell_cm: f64,
-    pub cm_per_unit: f64,
+    pub(crate) ratio: f64,
+    pub(crate) max_error_bound_cm: f64,
+    pub(crate) shell_cm: f64,
+    pub(crate) cm_per_unit: f64,
     #[serde(flatten)]
-    pub errors: ErrorsCm,
+    pub(crate) errors: ErrorsCm,
     /// Tracks stored as rest value, constant, or curve.
-    pub rest_tracks: usize,
-    pub constant_tracks: usize,
-    pub animated_tracks: usize,
+    pub(crate) rest_tracks: usize,
+    pub(crate) constant_tracks: usize,
+    pub(crate) animated_tracks: usize,
     /// The factor the per-track budgets were scaled by (see the module docs).
-    pub budget_scale: f64,
+    pub(crate) budget_scale: f64,
 }
 
 /// The encoder of one clip: what does not depend on the budgets, computed once.

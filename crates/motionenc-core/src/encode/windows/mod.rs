@@ -19,8 +19,8 @@
 //! use motionenc_core::Sampler;
 //! let clip = bvh::read("walk.bvh").unwrap();
 //! let encoded = encode(&clip, &EncodeSpec::windows(EncodeOptions::default(), None)).unwrap();
-//! let report = encoded.report.fixed.unwrap();
-//! println!("{:.1}x, {:.2} cm", report.ratio, report.mean_joint_error_cm);
+//! let report = &encoded.report;
+//! println!("{}: {:.1}x, {:.2} cm", report.stored(), report.ratio, report.errors.mean_joint_error_cm);
 //! let (start, _) = clip.timeline().span();
 //! let at_60 = motionenc_core::Timeline::at_rate(start, clip.timeline().duration(), 60.0).unwrap();
 //! let back = Sampler::from_bytes(&encoded.bytes).unwrap().clip(&at_60).unwrap();

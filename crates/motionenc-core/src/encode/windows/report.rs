@@ -11,34 +11,34 @@ use crate::metric;
 /// Size and accuracy of a fixed-shape encoding, measured on the clip decoded from the file's
 /// bytes.
 #[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct WindowsReport {
+pub(crate) struct WindowsReport {
     /// Encoding label, e.g. `bezier-4`, `sine-3+3`, `lerp`.
-    pub encoding: String,
+    pub(crate) encoding: String,
     /// `f32` or `f16`.
-    pub precision: &'static str,
-    pub window_frames: u32,
-    pub frames: usize,
-    pub joints: usize,
-    pub windows: usize,
+    pub(crate) precision: &'static str,
+    pub(crate) window_frames: u32,
+    pub(crate) frames: usize,
+    pub(crate) joints: usize,
+    pub(crate) windows: usize,
     /// Values per feature vector.
-    pub dims: usize,
+    pub(crate) dims: usize,
     /// Animated channels of the skeleton.
-    pub channels: usize,
+    pub(crate) channels: usize,
     /// Size of the `.mcurve` file.
-    pub encoded_bytes: usize,
+    pub(crate) encoded_bytes: usize,
     /// Size of the motion as float32 channels: `4 * channels * frames`.
-    pub raw_bytes: usize,
+    pub(crate) raw_bytes: usize,
     /// `raw_bytes / encoded_bytes`.
-    pub ratio: f64,
+    pub(crate) ratio: f64,
     /// Centimetres per file unit used for the errors.
-    pub cm_per_unit: f64,
+    pub(crate) cm_per_unit: f64,
     /// Mean and maximum world-position error over all joints (root included) and frames.
-    pub mean_joint_error_cm: f64,
-    pub max_joint_error_cm: f64,
+    pub(crate) mean_joint_error_cm: f64,
+    pub(crate) max_joint_error_cm: f64,
     /// Mean and maximum angle between original and decoded local joint rotations over all
     /// joints and frames.
-    pub mean_rotation_error_deg: f64,
-    pub max_rotation_error_deg: f64,
+    pub(crate) mean_rotation_error_deg: f64,
+    pub(crate) max_rotation_error_deg: f64,
 }
 
 /// Size and error of `decoded` against `original`; the errors are
