@@ -889,7 +889,7 @@ fn mcurve_claims_cost_no_memory() {
     };
     let long_timeline = mcurve_bytes(&windows_payload(&long_timeline));
     let mut long_windows = file.clone();
-    long_windows.fit.window_frames = u32::MAX;
+    long_windows.window_frames = u32::MAX;
     let long_windows = mcurve_bytes(&windows_payload(&long_windows));
 
     let cases = [

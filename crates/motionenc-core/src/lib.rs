@@ -80,7 +80,7 @@ mod units;
 pub use clip::{Clip, ClipError, Pose};
 pub use formats::mcurve::{Mcurve, McurveError};
 pub use formats::tracks::{TrackFile, TrackKind};
-pub use formats::windows::{FitSettings, Precision, Space, TimeInversion, Window, WindowFile};
+pub use formats::windows::{Precision, Space, TimeInversion, Window, WindowFile};
 pub use rotation::Axis;
 #[cfg(feature = "model")]
 pub use sample::WithModel;

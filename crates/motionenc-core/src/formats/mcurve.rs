@@ -36,7 +36,7 @@ pub(crate) const HEADER_LEN: usize = 20;
 /// ```
 /// use motionenc_core::curve::{Encoding, Interval};
 /// use motionenc_core::Mcurve;
-/// use motionenc_core::{WindowFile, FitSettings, Precision, Space, TimeInversion};
+/// use motionenc_core::{WindowFile, Precision, Space, TimeInversion};
 /// use motionenc_core::features::FeatureLayout;
 /// use motionenc_core::{Joint, Pose, Skeleton, Timeline};
 /// use glam::{DQuat, DVec3};
@@ -51,7 +51,7 @@ pub(crate) const HEADER_LEN: usize = 20;
 /// let timeline = Timeline::uniform(0.0, 0.5, 3).unwrap();
 /// let mut file = WindowFile {
 ///     space: Space::Joint, layout, timeline, encoding: Encoding::Lerp,
-///     fit: FitSettings { window_frames: 30, inversion: TimeInversion::Exact }, windows: vec![],
+///     window_frames: 30, inversion: TimeInversion::Exact, windows: vec![],
 /// };
 /// file.push_window(Interval { start: 0.0, end: 1.0 }, &[], Precision::F32).unwrap();
 /// let bytes = file.to_bytes().unwrap();

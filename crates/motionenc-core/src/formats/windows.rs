@@ -30,8 +30,10 @@ pub struct WindowFile {
     pub timeline: Timeline,
     /// The curve family of every window.
     pub encoding: Encoding,
-    /// How the windows were cut.
-    pub fit: FitSettings,
+    /// Frames per window, including the boundary frame shared with the next window.
+    pub window_frames: u32,
+    /// How Bezier windows map time to their curve parameter (ignored by other encodings).
+    pub inversion: TimeInversion,
     /// The curves, in time order, each starting where the previous one ends; add them with
     /// [`push_window`](WindowFile::push_window), read them with
     /// [`window_params`](WindowFile::window_params).
@@ -46,15 +48,6 @@ pub enum Space {
     /// `dims`-dimensional latent codes of the pose model identified by `model` (reserved for
     /// the latent codec; the layout still gives the skeleton and the static pose).
     Latent { model: String, dims: u32 },
-}
-
-/// Settings the curves were fitted with and are sampled with.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub struct FitSettings {
-    /// Frames per window, including the boundary frame shared with the next window.
-    pub window_frames: u32,
-    /// How Bezier windows map time to their curve parameter (ignored by other encodings).
-    pub inversion: TimeInversion,
 }
 
 /// How a time-channel Bezier curve is inverted when sampled: the file's own copy of the
@@ -285,7 +278,7 @@ impl WindowFile {
             }
             _ => {}
         }
-        let w = self.fit.window_frames;
+        let w = self.window_frames;
         if !(2..=MAX_WINDOW_FRAMES).contains(&w) {
             return invalid(format!(
                 "window of {w} frames (2 to {MAX_WINDOW_FRAMES} allowed)"
@@ -410,10 +403,8 @@ pub(crate) mod tests {
             },
             timeline: Timeline::uniform(0.0, 0.5, 3).unwrap(),
             encoding: Encoding::Lerp,
-            fit: FitSettings {
-                window_frames: 3,
-                inversion: TimeInversion::Exact,
-            },
+            window_frames: 3,
+            inversion: TimeInversion::Exact,
             windows: vec![Window::new(0, UNIT, &LERP, precision).unwrap()],
         }
     }
@@ -520,8 +511,8 @@ pub(crate) mod tests {
         type Spoil = fn(&mut WindowFile);
         let cases: [(&str, Spoil); 7] = [
             ("parameters", |f| f.encoding = Encoding::DEFAULT_SINE),
-            ("window", |f| f.fit.window_frames = 2),
-            ("window", |f| f.fit.window_frames = MAX_WINDOW_FRAMES + 1),
+            ("window", |f| f.window_frames = 2),
+            ("window", |f| f.window_frames = MAX_WINDOW_FRAMES + 1),
             ("covers", |f| f.windows[0].domain.end = 0.9),
             ("timeline", |f| {
                 f.timeline = Timeline::Uniform {

@@ -32,7 +32,7 @@ pub(crate) fn curves(file: &WindowFile) -> Result<Piecewise, SamplerError> {
             let domain = file.windows[window].domain;
             let params = file.window_params(window);
             WindowCurve::from_params(file.encoding, file.dims(), domain, &params)
-                .map(|curve| with_inversion(curve, file.fit.inversion))
+                .map(|curve| with_inversion(curve, file.inversion))
                 .map_err(|source| SamplerError::Window { window, source })
         })
         .collect::<Result<Vec<_>, _>>()?;

@@ -106,10 +106,10 @@ pub fn run(path: &Path, json: bool) -> anyhow::Result<()> {
 fn describe(file: &WindowFile, path: &Path, file_size: u64) -> CurveInfo {
     let body = Body::Windows {
         precision: file.precision().name(),
-        window_frames: file.fit.window_frames,
+        window_frames: file.window_frames,
         windows: file.windows.len(),
         dims: file.dims(),
-        inversion: match file.fit.inversion {
+        inversion: match file.inversion {
             TimeInversion::Exact => "exact".into(),
             TimeInversion::Lookup { samples } => format!("lookup:{samples}"),
         },

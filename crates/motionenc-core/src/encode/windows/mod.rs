@@ -33,7 +33,7 @@ use crate::curve::{Curve, Encoding, Piecewise};
 use crate::features::FeatureLayout;
 use crate::fit::{fit_piecewise, Ends, FitError};
 use crate::formats::mcurve::{self, McurveError};
-use crate::formats::windows::{self, FitSettings, Precision, Space, TimeInversion, WindowFile};
+use crate::formats::windows::{self, Precision, Space, TimeInversion, WindowFile};
 use crate::model::{PoseModel, SkeletonMismatch, GLOBAL_DIMS};
 #[cfg(test)]
 use crate::sample::decode_bytes;
@@ -151,10 +151,8 @@ fn store(
         layout,
         timeline: clip.timeline().clone(),
         encoding: options.encoding,
-        fit: FitSettings {
-            window_frames: options.window_frames,
-            inversion: options.inversion,
-        },
+        window_frames: options.window_frames,
+        inversion: options.inversion,
         windows: Vec::with_capacity(curves.windows().len()),
     };
     for window in curves.windows() {
@@ -516,7 +514,7 @@ mod tests {
             .unwrap()
             .into_windows()
             .unwrap();
-        assert_eq!(file.fit.inversion, TimeInversion::Lookup { samples: 1000 });
+        assert_eq!(file.inversion, TimeInversion::Lookup { samples: 1000 });
         let r = encoded.report;
         assert!(
             r.mean_joint_error_cm < exact.mean_joint_error_cm + 0.05,

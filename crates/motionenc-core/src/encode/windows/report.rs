@@ -58,7 +58,7 @@ pub(crate) fn measure(
     WindowsReport {
         encoding: file.encoding.label(),
         precision: file.precision().name(),
-        window_frames: file.fit.window_frames,
+        window_frames: file.window_frames,
         frames: original.frames(),
         joints: skeleton.len(),
         windows: file.windows.len(),
