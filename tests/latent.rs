@@ -348,7 +348,7 @@ fn a_tiny_training_run_gives_a_model_the_commands_use() {
     );
     let first = motionenc_core::model::PoseModel::load(&model).unwrap();
     let second = motionenc_core::model::PoseModel::load(&again).unwrap();
-    assert_eq!(first.vae, second.vae);
+    assert_eq!(first.layers(), second.layers());
 }
 
 /// The last number of the stderr line that starts with `prefix`.

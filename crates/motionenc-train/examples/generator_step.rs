@@ -47,7 +47,7 @@ fn main() {
     device.seed(42);
     let (latent, dims, frames) = (model.info.latent, model.layout.body_dims(), gap + 1);
     let fk = Kinematics::new(&model.layout, model.mean(), model.std());
-    let decoder = VaeNet::from_core(&model.vae, &device).no_grad();
+    let decoder = VaeNet::from_model(model, &device).no_grad();
     let net = GeneratorNet::new(kind, latent, hidden, &device);
     let optim = AdamConfig::new()
         .with_epsilon(1e-5)

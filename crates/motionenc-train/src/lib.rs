@@ -64,16 +64,42 @@ pub fn assemble(
         window: data.windowing.window,
         training,
     };
-    let generators = generators.iter().map(|(k, g)| (*k, g.to_core())).collect();
-    PoseModel::new(
-        data.layout.clone(),
-        info,
-        mean,
-        std,
-        vae.to_core(),
-        generators,
-    )
-    .expect("networks built from the dataset's sizes")
+    let layers = vae
+        .to_core()
+        .into_iter()
+        .chain(generators.iter().flat_map(|(k, g)| g.to_core(*k)))
+        .collect();
+    PoseModel::new(data.layout.clone(), info, mean, std, layers)
+        .expect("networks built from the dataset's sizes")
+}
+
+/// `base` with `generators` trained anew: each replaces the base's generator of its kind
+/// (coming after those kept), and the training record is `training`.
+#[must_use]
+pub fn with_generators(
+    base: &PoseModel,
+    generators: &[(GeneratorKind, GeneratorNet)],
+    training: serde_json::Map<String, serde_json::Value>,
+) -> PoseModel {
+    let retrained = |name: &str| {
+        generators
+            .iter()
+            .any(|(k, _)| name.starts_with(&format!("generator.{k}.")))
+    };
+    let layers = base
+        .layers()
+        .into_iter()
+        .filter(|(name, _)| !retrained(name))
+        .map(|(name, l)| (name, l.clone()))
+        .chain(generators.iter().flat_map(|(k, g)| g.to_core(*k)))
+        .collect();
+    let info = ModelInfo {
+        training,
+        ..base.info.clone()
+    };
+    let (mean, std) = (base.mean().to_vec(), base.std().to_vec());
+    PoseModel::new(base.layout.clone(), info, mean, std, layers)
+        .expect("generators built from the base model's sizes")
 }
 
 /// The training record stored in the model file.

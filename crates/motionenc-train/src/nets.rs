@@ -1,5 +1,6 @@
 //! The networks in burn: the pose VAE and the curve generators, with their losses, and their
-//! conversion to the framework-free layers of `motionenc_core::model`.
+//! conversion to the framework-free layers of `motionenc_core::model`, named as in the model
+//! file (`docs/model.md`).
 //!
 //! Both are the same shape as their core counterparts (two ELU hidden layers, then a mean and
 //! a log-variance head), so exporting is copying each `Linear`'s weight (`[inputs, outputs]`)
@@ -10,7 +11,7 @@ use burn::nn::{Linear, LinearConfig};
 use burn::prelude::*;
 use burn::tensor::activation::relu;
 use burn::tensor::Distribution;
-use motionenc_core::model::{Dense, Generator, GeneratorForm, GeneratorKind, Vae};
+use motionenc_core::model::{Dense, GeneratorForm, GeneratorKind, PoseModel};
 
 /// Reads a tensor's values (f32) back to the host.
 pub fn to_vec<const D: usize>(t: Tensor<D>) -> Vec<f32> {
@@ -86,7 +87,7 @@ fn with_bias(mut l: Linear, value: f64) -> Linear {
 }
 
 /// The pose VAE: `x -> 2 x (Linear, ELU) -> (mu, logvar)`, `z -> 2 x (Linear, ELU) -> x`,
-/// with linear paths beside both networks when built from principal axes (see core's `Vae`).
+/// with linear paths beside both networks when built from principal axes (see `docs/model.md`).
 #[derive(Module, Debug)]
 pub struct VaeNet {
     pub enc1: Linear,
@@ -233,34 +234,65 @@ impl VaeNet {
 
     /// A VAE with the weights of a core model's.
     #[must_use]
-    pub fn from_core(vae: &Vae, device: &Device) -> VaeNet {
+    pub fn from_model(model: &PoseModel, device: &Device) -> VaeNet {
+        let layers = model.layers();
+        VaeNet::from_named(
+            |name| layers.iter().find(|(n, _)| n == name).map(|(_, l)| *l),
+            device,
+        )
+    }
+
+    /// A VAE with the weights of core layers by their names in the model file (as
+    /// [`to_core`](Self::to_core) gives them).
+    #[must_use]
+    pub fn from_core(layers: &[(String, Dense)], device: &Device) -> VaeNet {
+        VaeNet::from_named(
+            |name| layers.iter().find(|(n, _)| n == name).map(|(_, l)| l),
+            device,
+        )
+    }
+
+    fn from_named<'a>(layer: impl Fn(&str) -> Option<&'a Dense>, device: &Device) -> VaeNet {
+        let layer = |name: &str| layer(&format!("vae.{name}")).map(|l| linear(l, device));
+        let expect = |name: &str| layer(name).expect("every model has the VAE's layers");
         VaeNet {
-            enc1: linear(&vae.enc1, device),
-            enc2: linear(&vae.enc2, device),
-            mu: linear(&vae.mu, device),
-            logvar: linear(&vae.logvar, device),
-            dec1: linear(&vae.dec1, device),
-            dec2: linear(&vae.dec2, device),
-            out: linear(&vae.out, device),
-            enc_linear: vae.enc_linear.as_ref().map(|l| linear(l, device)),
-            dec_linear: vae.dec_linear.as_ref().map(|l| linear(l, device)),
+            enc1: expect("enc1"),
+            enc2: expect("enc2"),
+            mu: expect("mu"),
+            logvar: expect("logvar"),
+            dec1: expect("dec1"),
+            dec2: expect("dec2"),
+            out: expect("out"),
+            enc_linear: layer("enc_linear"),
+            dec_linear: layer("dec_linear"),
         }
     }
 
-    /// The VAE as core layers.
+    /// The VAE as core layers, by their names in the model file.
     #[must_use]
-    pub fn to_core(&self) -> Vae {
-        Vae {
-            enc1: dense(&self.enc1),
-            enc2: dense(&self.enc2),
-            mu: dense(&self.mu),
-            logvar: dense(&self.logvar),
-            dec1: dense(&self.dec1),
-            dec2: dense(&self.dec2),
-            out: dense(&self.out),
-            enc_linear: self.enc_linear.as_ref().map(dense),
-            dec_linear: self.dec_linear.as_ref().map(dense),
-        }
+    pub fn to_core(&self) -> Vec<(String, Dense)> {
+        let required = [
+            ("enc1", &self.enc1),
+            ("enc2", &self.enc2),
+            ("mu", &self.mu),
+            ("logvar", &self.logvar),
+            ("dec1", &self.dec1),
+            ("dec2", &self.dec2),
+            ("out", &self.out),
+        ];
+        let optional = [
+            ("enc_linear", &self.enc_linear),
+            ("dec_linear", &self.dec_linear),
+        ];
+        required
+            .into_iter()
+            .chain(
+                optional
+                    .into_iter()
+                    .filter_map(|(n, l)| l.as_ref().map(|l| (n, l))),
+            )
+            .map(|(n, l)| (format!("vae.{n}"), dense(l)))
+            .collect()
     }
 }
 
@@ -305,15 +337,18 @@ impl GeneratorNet {
         (self.mean.forward(h.clone()), self.logvar.forward(h))
     }
 
-    /// The generator as core layers.
+    /// The generator of `kind` curves as core layers, by their names in the model file.
     #[must_use]
-    pub fn to_core(&self) -> Generator {
-        Generator {
-            l1: dense(&self.l1),
-            l2: dense(&self.l2),
-            mean: dense(&self.mean),
-            logvar: dense(&self.logvar),
-        }
+    pub fn to_core(&self, kind: GeneratorKind) -> Vec<(String, Dense)> {
+        [
+            ("l1", &self.l1),
+            ("l2", &self.l2),
+            ("mean", &self.mean),
+            ("logvar", &self.logvar),
+        ]
+        .into_iter()
+        .map(|(n, l)| (format!("generator.{kind}.{n}"), dense(l)))
+        .collect()
     }
 }
 
@@ -385,7 +420,7 @@ pub fn eval_curves(
 mod tests {
     use super::*;
     use glam::{DQuat, DVec3};
-    use motionenc_core::model::{BodyLayout, GapKeys, ModelInfo, PoseModel};
+    use motionenc_core::model::{BodyLayout, GapKeys, ModelInfo};
     use motionenc_core::Axis;
     use motionenc_core::{Joint, Skeleton};
 
@@ -436,7 +471,6 @@ mod tests {
         // Weights as core holds them (f16 values), so both sides compute with the same ones.
         let round = |l: &Linear| linear(&dense(l), &device);
         let vae = VaeNet::new(dims, hidden, latent, Some(&axes), &device);
-        let vae = VaeNet::from_core(&vae.to_core(), &device);
         let generators: Vec<(GeneratorKind, GeneratorNet)> = GeneratorKind::ALL
             .into_iter()
             .map(|k| {
@@ -459,15 +493,13 @@ mod tests {
             window: 30,
             training: Default::default(),
         };
-        let core = PoseModel::new(
-            layout(joints),
-            info,
-            mean.clone(),
-            std.clone(),
-            vae.to_core(),
-            generators.iter().map(|(k, g)| (*k, g.to_core())).collect(),
-        )
-        .unwrap();
+        let layers = vae
+            .to_core()
+            .into_iter()
+            .chain(generators.iter().flat_map(|(k, g)| g.to_core(*k)))
+            .collect();
+        let core = PoseModel::new(layout(joints), info, mean.clone(), std.clone(), layers).unwrap();
+        let vae = VaeNet::from_model(&core, &device);
         // The file round trip is exact.
         let core = PoseModel::from_bytes(&core.to_bytes().unwrap()).unwrap();
 

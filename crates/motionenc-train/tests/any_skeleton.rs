@@ -86,7 +86,7 @@ fn a_tiny_model_of_the_cmu_skeleton_trains_reads_back_and_makes_in_betweens() {
     let path = data.path().join("cmu.safetensors");
     std::fs::write(&path, built.to_bytes().unwrap()).unwrap();
     let model = PoseModel::load(&path).unwrap();
-    assert!(model.generator(kind).is_some());
+    assert!(model.has_generator(kind));
 
     let clip = bvh::read(&cmu).unwrap();
     let (from, to) = (100, 160);

@@ -9,7 +9,7 @@ use motionenc_core::model::{GeneratorKind, PoseModel};
 use motionenc_train::data::{Dataset, Selection, Windowing};
 use motionenc_train::nets::{GeneratorNet, VaeNet};
 use motionenc_train::train::{train_generator, train_vae, TrainConfig};
-use motionenc_train::{assemble, training_record, TrainReport};
+use motionenc_train::{assemble, training_record, with_generators, TrainReport};
 
 /// What to train.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -190,7 +190,7 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
             config.kl_weight = base.info.kl_weight;
             let data =
                 Dataset::load_with_layout(&args.data, base.layout.clone(), windowing, &selection)?;
-            let vae = VaeNet::from_core(&base.vae, &motionenc_train::backend::device()?);
+            let vae = VaeNet::from_model(&base, &motionenc_train::backend::device()?);
             let kinds = args
                 .generators
                 .iter()
@@ -221,13 +221,7 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
                 );
                 generators.push((kind, g));
             }
-            let mut model = base.clone();
-            for (kind, g) in &generators {
-                model.generators.retain(|(k, _)| k != kind);
-                model.generators.push((*kind, g.to_core()));
-            }
-            model.info.training = training;
-            write(&model, &args.output)
+            write(&with_generators(&base, &generators, training), &args.output)
         }
     }
 }

@@ -135,8 +135,11 @@ impl PoseModel {
         PoseModel::from_bytes(&bytes)
     }
 
-    /// Every layer with its tensor-name prefix, in file order.
-    fn layers(&self) -> Vec<(String, &Dense)> {
+    /// Every layer with its name in the file, its tensors' prefix (`vae.enc1`, ...,
+    /// `generator.bezier4.l1`, ...; `docs/model.md`), in file order: what [`PoseModel::new`]
+    /// takes, and what a trainer starts from.
+    #[must_use]
+    pub fn layers(&self) -> Vec<(String, &Dense)> {
         let v = &self.vae;
         let mut out: Vec<(String, &Dense)> = [
             ("enc1", &v.enc1),

@@ -25,6 +25,8 @@ mod generator;
 mod inbetween;
 mod pose;
 
+use std::collections::HashMap;
+
 use crate::clip::{Clip, ClipError};
 use crate::skeleton::Skeleton;
 use crate::timeline::Timeline;
@@ -79,35 +81,35 @@ pub struct ModelInfo {
 /// training starts) leave over. A linear map extrapolates to poses unlike the training ones
 /// where the networks alone saturate.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Vae {
-    pub enc1: Dense,
-    pub enc2: Dense,
-    pub mu: Dense,
-    pub logvar: Dense,
-    pub dec1: Dense,
-    pub dec2: Dense,
-    pub out: Dense,
+pub(crate) struct Vae {
+    pub(crate) enc1: Dense,
+    pub(crate) enc2: Dense,
+    pub(crate) mu: Dense,
+    pub(crate) logvar: Dense,
+    pub(crate) dec1: Dense,
+    pub(crate) dec2: Dense,
+    pub(crate) out: Dense,
     /// Features -> latent, added to the posterior mean.
-    pub enc_linear: Option<Dense>,
+    pub(crate) enc_linear: Option<Dense>,
     /// Latent -> features, added to the decoded features.
-    pub dec_linear: Option<Dense>,
+    pub(crate) dec_linear: Option<Dense>,
 }
 
 /// A generator: `(z_0, z_M)`, and the gap and the keys' tangents by its form, -> mean and
 /// log-variance of the curve parameters.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Generator {
-    pub l1: Dense,
-    pub l2: Dense,
-    pub mean: Dense,
-    pub logvar: Dense,
+pub(crate) struct Generator {
+    pub(crate) l1: Dense,
+    pub(crate) l2: Dense,
+    pub(crate) mean: Dense,
+    pub(crate) logvar: Dense,
 }
 
 impl Generator {
     /// What this generator takes, by its first layer's width, in a latent of `latent`
     /// dimensions (`None` if that fits no form).
     #[must_use]
-    pub fn form(&self, latent: usize) -> Option<GeneratorForm> {
+    pub(crate) fn form(&self, latent: usize) -> Option<GeneratorForm> {
         GeneratorForm::of_inputs(self.l1.inputs(), latent)
     }
 }
@@ -150,8 +152,8 @@ pub struct PoseModel {
     pub info: ModelInfo,
     mean: Vec<f32>,
     std: Vec<f32>,
-    pub vae: Vae,
-    pub generators: Vec<(GeneratorKind, Generator)>,
+    pub(crate) vae: Vae,
+    pub(crate) generators: Vec<(GeneratorKind, Generator)>,
 }
 
 /// Runs `x -> elu(l1) -> elu(l2)` for `rows` rows, returning the hidden activations.
@@ -169,9 +171,67 @@ impl PoseModel {
     /// stay well below it.
     pub const OUT_OF_DEPTH_CM: f64 = OUT_OF_DEPTH_CM;
 
-    /// Assembles a model; `None` when the parts' sizes disagree with each other.
+    /// Assembles a model from its layers by their names in the file (`vae.enc1`, ...,
+    /// `generator.bezier4.l1`, ...; `docs/model.md`), the generators in the order their layers
+    /// come: what a trainer exports. `None` when a layer is missing or unknown, or the parts'
+    /// sizes disagree with each other.
     #[must_use]
     pub fn new(
+        layout: BodyLayout,
+        info: ModelInfo,
+        mean: Vec<f32>,
+        std: Vec<f32>,
+        layers: Vec<(String, Dense)>,
+    ) -> Option<PoseModel> {
+        let mut kinds: Vec<GeneratorKind> = Vec::new();
+        for (name, _) in &layers {
+            let kind = name
+                .strip_prefix("generator.")
+                .and_then(|n| n.split('.').next());
+            if let Some(kind) = kind.map(str::parse).transpose().ok()? {
+                if !kinds.contains(&kind) {
+                    kinds.push(kind);
+                }
+            }
+        }
+        let mut layers: HashMap<String, Dense> = layers.into_iter().collect();
+        let mut take = |name: String| layers.remove(&name);
+        let vae = Vae {
+            enc1: take("vae.enc1".into())?,
+            enc2: take("vae.enc2".into())?,
+            mu: take("vae.mu".into())?,
+            logvar: take("vae.logvar".into())?,
+            dec1: take("vae.dec1".into())?,
+            dec2: take("vae.dec2".into())?,
+            out: take("vae.out".into())?,
+            enc_linear: take("vae.enc_linear".into()),
+            dec_linear: take("vae.dec_linear".into()),
+        };
+        let generators = kinds
+            .into_iter()
+            .map(|kind| {
+                let mut layer = |n: &str| take(format!("generator.{kind}.{n}"));
+                let (l1, l2, mean, logvar) =
+                    (layer("l1")?, layer("l2")?, layer("mean")?, layer("logvar")?);
+                Some((
+                    kind,
+                    Generator {
+                        l1,
+                        l2,
+                        mean,
+                        logvar,
+                    },
+                ))
+            })
+            .collect::<Option<Vec<_>>>()?;
+        if !layers.is_empty() {
+            return None;
+        }
+        PoseModel::assemble(layout, info, mean, std, vae, generators)
+    }
+
+    /// The model of these parts; `None` when their sizes disagree with each other.
+    fn assemble(
         layout: BodyLayout,
         info: ModelInfo,
         mean: Vec<f32>,
@@ -300,9 +360,15 @@ impl PoseModel {
         &self.std
     }
 
+    /// Whether the model has a generator of a curve family.
+    #[must_use]
+    pub fn has_generator(&self, kind: GeneratorKind) -> bool {
+        self.generator(kind).is_some()
+    }
+
     /// The generator of a curve family, if the model has one.
     #[must_use]
-    pub fn generator(&self, kind: GeneratorKind) -> Option<&Generator> {
+    pub(crate) fn generator(&self, kind: GeneratorKind) -> Option<&Generator> {
         self.generators
             .iter()
             .find(|(k, _)| *k == kind)
