@@ -4,7 +4,8 @@
 //! holds them out; `--all` takes every clip, and clip files given by name are always taken)
 //! is scored by the library's protocol (`motionenc_core::model::Protocol`: which windows, which
 //! rows, how each is made): reconstruction windows of `--window` frames, generation spans for
-//! each `--gap`. This reads the clips, runs them in parallel and prints the tables.
+//! each `--gap`. The library reads the clips (through the binary's reader) and scores them in
+//! parallel; this prints the tables.
 //!
 //! Scores are those of the library's protocol (`motionenc_core::model::Protocol`), with the
 //! true global part everywhere:
@@ -14,10 +15,8 @@
 
 use std::path::PathBuf;
 
-use anyhow::Context;
-use motionenc_core::model::{EvalError, Protocol, Table, Table1, Tally};
+use motionenc_core::model::{EvalError, Protocol, Table, Table1};
 use motionenc_core::takes::{clip_files, is_validation};
-use rayon::prelude::*;
 
 /// Arguments of `motionenc eval`.
 #[derive(clap::Args)]
@@ -83,20 +82,8 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
         EvalError::BadWindow(w) => anyhow::anyhow!("--window {w}: need at least 2 frames"),
         e => e.into(),
     })?;
-    let per_clip = files
-        .par_iter()
-        .map(|path| {
-            let name = path.display().to_string();
-            let clip = crate::input::read_clip(path).with_context(|| name.clone())?;
-            Tally::of_clip(&model, &protocol, &clip, &name).with_context(|| name.clone())
-        })
-        .collect::<anyhow::Result<Vec<_>>>()?;
-    let mut tally = Tally::new(&protocol);
-    for t in per_clip {
-        tally.merge(t);
-    }
-    let tables = tally
-        .tables(&model, &protocol, files.len())
+    let tables = protocol
+        .evaluate(&model, &files, crate::input::read_clip)
         .map_err(|e| match e {
             EvalError::TooShort {
                 clips,

@@ -37,7 +37,7 @@ pub use choose::{Choice, Rate};
 pub(crate) use dense::elu_in_place;
 pub use dense::Dense;
 #[cfg(feature = "encode")]
-pub use eval::protocol::{EvalError, Protocol, Row, Table, Table1, Tally};
+pub use eval::protocol::{EvalError, Protocol, Row, Table, Table1};
 pub(crate) use file::embedded_id;
 pub(crate) use file::id_of;
 pub use file::ModelError;

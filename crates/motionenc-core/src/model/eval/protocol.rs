@@ -19,7 +19,9 @@
 //! table's windows is listed as skipped for that table.
 
 use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
 
+use rayon::prelude::*;
 use serde::Serialize;
 use thiserror::Error;
 
@@ -87,6 +89,12 @@ pub enum EvalError {
     Fit(#[from] FitError),
     #[error(transparent)]
     Inbetween(#[from] InbetweenError),
+    /// A clip could not be read or scored (`source` says why).
+    #[error("{name}")]
+    Clip {
+        name: String,
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
     /// No clip is as long as any table's windows (`longest`: the longest windows).
     #[error(
         "every clip is shorter than its windows ({clips} clips; reconstruction needs {window} \
@@ -129,6 +137,35 @@ impl Protocol {
         Ok(Protocol { window, gaps })
     }
 
+    /// The tables of the clips at `paths`, each read by `read` and scored on its own, in
+    /// parallel (no two clips need be held at once).
+    pub fn evaluate<E>(
+        &self,
+        model: &PoseModel,
+        paths: &[PathBuf],
+        read: impl Fn(&Path) -> Result<Clip, E> + Sync,
+    ) -> Result<Table1, EvalError>
+    where
+        E: Into<Box<dyn std::error::Error + Send + Sync>>,
+    {
+        let per_clip = paths
+            .par_iter()
+            .map(|path| {
+                let name = path.display().to_string();
+                let tally = match read(path) {
+                    Ok(clip) => Tally::of_clip(model, self, &clip, &name).map_err(Into::into),
+                    Err(e) => Err(e.into()),
+                };
+                tally.map_err(|source| EvalError::Clip { name, source })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let mut tally = Tally::new(self);
+        for t in per_clip {
+            tally.merge(t);
+        }
+        tally.tables(model, self, paths.len())
+    }
+
     /// The longest windows of any table.
     fn longest(&self) -> usize {
         self.gaps
@@ -144,7 +181,7 @@ impl Protocol {
 /// generation rows (in [`Method::ALL`]'s order, then the default's), with the clips too short
 /// for each table and how often the default picked each method.
 #[derive(Clone, Debug, Default)]
-pub struct Tally {
+pub(crate) struct Tally {
     recon: Vec<Scores>,
     recon_skipped: Vec<String>,
     generation: Vec<Vec<Scores>>,
@@ -155,7 +192,7 @@ pub struct Tally {
 impl Tally {
     /// Nothing scored yet.
     #[must_use]
-    pub fn new(protocol: &Protocol) -> Tally {
+    pub(crate) fn new(protocol: &Protocol) -> Tally {
         let gaps = protocol.gaps.len();
         Tally {
             recon: vec![Scores::default(); RECONSTRUCTION.len()],
@@ -167,7 +204,7 @@ impl Tally {
     }
 
     /// The scores of one clip, called `name` where it is listed as skipped.
-    pub fn of_clip(
+    pub(crate) fn of_clip(
         model: &PoseModel,
         protocol: &Protocol,
         clip: &Clip,
@@ -204,7 +241,7 @@ impl Tally {
     }
 
     /// Adds the scores of other clips into these.
-    pub fn merge(&mut self, other: Tally) {
+    pub(crate) fn merge(&mut self, other: Tally) {
         merge_rows(&mut self.recon, &other.recon);
         self.recon_skipped.extend(other.recon_skipped);
         for (a, b) in self.generation.iter_mut().zip(&other.generation) {
@@ -226,7 +263,7 @@ impl Tally {
 
     /// The tables of `clips` clips, errors in centimetres by the model's skeleton; an error
     /// when no window of any table was scored.
-    pub fn tables(
+    pub(crate) fn tables(
         &self,
         model: &PoseModel,
         protocol: &Protocol,
@@ -503,11 +540,23 @@ mod tests {
         let model = PoseModel::embedded().unwrap();
         let path = motionenc_testdata::workspace_root()
             .join("examples/data/bandai-raise-up-both-hands_active_033.bvh");
-        let clip = crate::formats::bvh::read(path).unwrap();
+        let clip = crate::formats::bvh::read(&path).unwrap();
         let p = Protocol::new(model, None, vec![10, 30, 60]).unwrap();
         let mut all = Tally::new(&p);
         all.merge(Tally::of_clip(model, &p, &clip, "clip").unwrap());
         let t = all.tables(model, &p, 1).unwrap();
+        // `evaluate` reads and scores each clip the same way, and names a clip it cannot read.
+        let read = |p: &Path| crate::formats::bvh::read(p);
+        let mut by_path = t.clone();
+        by_path.generation[2].skipped_clips = vec![path.display().to_string()];
+        let evaluated = p.evaluate(model, std::slice::from_ref(&path), read);
+        assert_eq!(evaluated.unwrap(), by_path);
+        let missing = PathBuf::from("no/such.bvh");
+        let err = p.evaluate(model, &[missing], read).unwrap_err();
+        assert!(
+            matches!(&err, EvalError::Clip { name, .. } if name == "no/such.bvh"),
+            "{err}"
+        );
         assert_eq!(t.reconstruction.sequences, 1);
         assert_eq!(t.reconstruction.rows.len(), 4);
         let sequences: Vec<usize> = t.generation.iter().map(|g| g.sequences).collect();
