@@ -348,7 +348,16 @@ fn a_tiny_training_run_gives_a_model_the_commands_use() {
     );
     let first = motionenc_core::model::PoseModel::load(&model).unwrap();
     let second = motionenc_core::model::PoseModel::load(&again).unwrap();
-    assert_eq!(first.layers(), second.layers());
+    // The first file has generators trained onto it since; the VAEs are the same.
+    let vae = |m: &motionenc_core::model::PoseModel| {
+        let mut layers = m.layers();
+        layers.retain(|(name, _)| name.starts_with("vae."));
+        layers
+            .into_iter()
+            .map(|(n, l)| (n, l.clone()))
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(vae(&first), vae(&second));
 }
 
 /// The last number of the stderr line that starts with `prefix`.
