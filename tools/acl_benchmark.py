@@ -70,10 +70,18 @@ def live_acl_rows(acl, clips, thresholds, skip):
                 text = f.read()
             frames = int(text.split("Frames:", 1)[1].split()[0])
             channels = sum(int(line.split()[1]) for line in text.splitlines() if line.strip().startswith("CHANNELS"))
+            # Converted once; each threshold only rewrites the settings line bvh2acl wrote.
+            clip_file = os.path.join(tmp, "clip.acl.sjson")
+            subprocess.run([sys.executable, os.path.join(SHARED, "tools", "bvh2acl.py"), "--precision", "1",
+                            bvh, clip_file], check=True, capture_output=True)
+            with open(clip_file) as f:
+                raw_clip = f.read()
+            setting = "error_threshold = 1.0"
+            if setting not in raw_clip:
+                sys.exit(f"{clip_file}: no `{setting}` line from bvh2acl")
             for threshold in thresholds:
-                clip_file = os.path.join(tmp, "clip.acl.sjson")
-                subprocess.run([sys.executable, os.path.join(SHARED, "tools", "bvh2acl.py"), "--precision",
-                                str(threshold), bvh, clip_file], check=True, capture_output=True)
+                with open(clip_file, "w") as f:
+                    f.write(raw_clip.replace(setting, f"error_threshold = {float(threshold)!r}", 1))
                 stats_file = os.path.join(tmp, "stats.sjson")
                 subprocess.run([acl, f"-acl={clip_file}", f"-stats={stats_file}"], check=True, capture_output=True)
                 stats = open(stats_file).read()
