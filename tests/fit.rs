@@ -96,11 +96,7 @@ fn rejects_bad_input_with_one_error_line() {
     z[[3, 1]] = f32::NAN;
     write_npy(&nan, &z).unwrap();
     let text = dir.path().join("text.npy");
-    std::fs::write(
-        &text,
-        motionenc_core::formats::npy::text_bytes("walk").unwrap(),
-    )
-    .unwrap();
+    std::fs::write(&text, text_npy("walk")).unwrap();
     let lying = dir.path().join("lying.npy");
     // A header claiming 10^9 values over 80 bytes of data: the padding gives up the spaces
     // the longer shape takes, so the header length stays valid.
@@ -174,4 +170,22 @@ fn rejects_bad_input_with_one_error_line() {
         assert_eq!(stderr.lines().count(), 1, "{stderr}");
         assert!(stderr.contains(expected), "{expected:?} not in {stderr}");
     }
+}
+
+/// A string scalar as `.npy` bytes (`<U{n}`), as `numpy.save("walk.npy", np.array("walk"))`
+/// writes it: the magic, version 1.0, a header padded to 64 bytes, then UTF-32 characters.
+fn text_npy(text: &str) -> Vec<u8> {
+    let mut header = format!(
+        "{{'descr': '<U{}', 'fortran_order': False, 'shape': (), }}",
+        text.len()
+    );
+    while (10 + header.len() + 1) % 64 != 0 {
+        header.push(' ');
+    }
+    header.push('\n');
+    let mut bytes = b"\x93NUMPY\x01\x00".to_vec();
+    bytes.extend((header.len() as u16).to_le_bytes());
+    bytes.extend(header.as_bytes());
+    bytes.extend(text.chars().flat_map(|c| (c as u32).to_le_bytes()));
+    bytes
 }

@@ -102,7 +102,7 @@ fn inbetween_fills_the_span_at_any_rate_and_meets_both_poses() {
                 c.skeleton()
                     .world_positions(c.rotations(f), c.translations(f))
             };
-            let (_, worst) = motionenc_core::fk::position_error(&at(&made, f), &at(&clip, key));
+            let worst = farthest(&at(&made, f), &at(&clip, key));
             assert!(
                 worst < 0.01,
                 "{method}: frame {f} is {worst} cm off its key"
@@ -454,7 +454,7 @@ fn a_model_trained_on_a_folder_of_cmu_clips_serves_eval_inbetween_and_latents() 
             .world_positions(c.rotations(f), c.translations(f))
     };
     for (f, key) in [(0, 100), (made.frames() - 1, 160)] {
-        let (_, worst) = motionenc_core::fk::position_error(&at(&made, f), &at(&clip, key));
+        let worst = farthest(&at(&made, f), &at(&clip, key));
         assert!(worst < 0.01, "frame {f} is {worst} off its key");
     }
 
@@ -665,4 +665,12 @@ fn latent_encode_keeps_poses_out_of_the_models_depth_in_joint_space() {
     let (report, _) = encode_json(&example(BANDAI), &curves, "latent");
     assert!(report["fallback"].is_null(), "{report}");
     assert!(report["model_error_cm"].as_f64().unwrap() < 1.5, "{report}");
+}
+
+/// The largest distance between corresponding joints of two position lists.
+fn farthest(a: &[glam::DVec3], b: &[glam::DVec3]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(p, q)| p.distance(*q))
+        .fold(0.0, f64::max)
 }

@@ -3,10 +3,10 @@
 //! another family is refused.
 
 use motionenc_core::curve::Encoding;
-use motionenc_core::encode::EncodeOptions;
+use motionenc_core::encode::WindowsSpec;
 
 /// Frames per window unless told otherwise (the paper's setting).
-const DEFAULT_WINDOW: u32 = EncodeOptions::DEFAULT_WINDOW_FRAMES;
+const DEFAULT_WINDOW: u32 = WindowsSpec::DEFAULT_WINDOW_FRAMES;
 
 /// The curve family, as named on the command line.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]

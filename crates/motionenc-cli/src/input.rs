@@ -26,10 +26,12 @@ pub struct InputArgs {
 }
 
 impl InputArgs {
-    fn options(&self) -> ReadOptions {
+    /// The library's options for these arguments, with the frames at the times of `times`.
+    fn options(&self, times: Option<&Path>) -> ReadOptions {
         ReadOptions {
             animation: self.animation.clone(),
             skeleton: self.skeleton.clone(),
+            times: times.map(Path::to_path_buf),
         }
     }
 }
@@ -74,6 +76,15 @@ pub fn read_clip_with(path: &Path, options: &InputArgs) -> anyhow::Result<Clip> 
 /// Reads the clip at `path` with the input options of the command, printing what the reader
 /// noticed (which animation it took of several, what it left out) as `note:` lines.
 pub fn read_input(path: &Path, options: &InputArgs) -> anyhow::Result<formats::ReadClip> {
+    read_input_at(path, options, None)
+}
+
+/// [`read_input`], with the frames at the times of the times file `times` when given.
+pub fn read_input_at(
+    path: &Path,
+    options: &InputArgs,
+    times: Option<&Path>,
+) -> anyhow::Result<formats::ReadClip> {
     check_file(path)?;
     if has_extension(path, "mcurve") {
         bail!(
@@ -81,7 +92,7 @@ pub fn read_input(path: &Path, options: &InputArgs) -> anyhow::Result<formats::R
             path.display()
         );
     }
-    let read = match formats::read_clip(path, &options.options()) {
+    let read = match formats::read_clip(path, &options.options(times)) {
         Ok(read) => read,
         // The library speaks of a rest skeleton; the user passed a flag.
         Err(formats::ReadError::SkeletonNotNpz { .. }) => {

@@ -3,7 +3,7 @@
 use std::fmt;
 
 use motionenc_core::encode::EncodeError;
-use motionenc_core::model::{EvalError, InbetweenError, SkeletonMismatch};
+use motionenc_core::model::{EvalError, InbetweenError, ModelError};
 
 /// Prints an error as one `error:` line (the causes joined with `: `), unless it only says
 /// that a batch's failures were already reported one by one.
@@ -45,11 +45,16 @@ pub fn error_line(e: &anyhow::Error) -> String {
 /// Whether an error is the model's refusal of a clip's skeleton, which the CLI answers with
 /// the flags that get past it (the library's error names no flag).
 fn is_skeleton_mismatch(e: &(dyn std::error::Error + 'static)) -> bool {
-    e.is::<SkeletonMismatch>()
-        || e.downcast_ref::<EncodeError>()
-            .is_some_and(|e| e.skeleton_mismatch().is_some())
-        || matches!(e.downcast_ref(), Some(InbetweenError::Skeleton(_)))
-        || matches!(e.downcast_ref(), Some(EvalError::Skeleton(_)))
+    // The library's errors wrap the model's transparently, so each wrapper is looked into.
+    let model = e.downcast_ref::<ModelError>().or_else(|| {
+        match (e.downcast_ref(), e.downcast_ref(), e.downcast_ref()) {
+            (Some(EncodeError::Model(m)), _, _)
+            | (_, Some(InbetweenError::Model(m)), _)
+            | (_, _, Some(EvalError::Model(m))) => Some(m),
+            _ => None,
+        }
+    });
+    matches!(model, Some(ModelError::SkeletonMismatch { .. }))
 }
 
 /// The error of a batch in which some files failed; they were already reported one by one,

@@ -3,7 +3,7 @@
 use std::path::Path;
 
 use anyhow::bail;
-use motionenc_core::{irregular, Timeline};
+use motionenc_core::Timeline;
 
 /// Output clips larger than this many joint-frames are refused rather than allocated.
 const MAX_JOINT_FRAMES: f64 = (1u64 << 28) as f64;
@@ -37,7 +37,7 @@ pub fn at_rate(timeline: &Timeline, joints: usize, fps: f64) -> anyhow::Result<T
 /// increasing; blank lines and `#` comments skipped), naming a missing file as every input does.
 pub fn read_times(path: &Path) -> anyhow::Result<Vec<f64>> {
     crate::files::check_file(path)?;
-    Ok(irregular::read_times(path)?)
+    Ok(Timeline::read(path)?.times())
 }
 
 /// Whether consecutive timestamps are equally spaced (to a part in a million).

@@ -5,7 +5,7 @@
 //! `cargo bench -p motionenc-core --bench codec`
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use motionenc_core::encode::{encode, EncodeOptions, EncodeSpec};
+use motionenc_core::encode::{encode, EncodeSpec, WindowsSpec};
 use motionenc_core::formats::bvh;
 use motionenc_core::Mcurve;
 use motionenc_core::{Sampler, Timeline};
@@ -20,7 +20,7 @@ fn clip() -> motionenc_core::Clip {
 
 fn bench(c: &mut Criterion) {
     let clip = clip();
-    let spec = EncodeSpec::windows(EncodeOptions::default(), None);
+    let spec = EncodeSpec::windows(WindowsSpec::default());
     let mut group = c.benchmark_group("codec");
     group.throughput(Throughput::Elements(clip.frames() as u64));
     group.bench_function("encode bezier-4", |b| {

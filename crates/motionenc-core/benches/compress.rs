@@ -7,7 +7,7 @@
 //! `cargo bench -p motionenc-core --bench compress`
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use motionenc_core::encode::{encode, Bound, EncodeOptions, EncodeSpec};
+use motionenc_core::encode::{encode, Bound, EncodeSpec, WindowsSpec};
 use motionenc_core::formats::bvh;
 
 fn bundled(name: &str) -> motionenc_core::Clip {
@@ -48,7 +48,7 @@ fn bench(c: &mut Criterion) {
         group.bench_function("encode fixed bezier-4 (before)", |b| {
             b.iter(|| {
                 single.install(|| {
-                    let spec = EncodeSpec::windows(EncodeOptions::default(), None);
+                    let spec = EncodeSpec::windows(WindowsSpec::default());
                     encode(&clip, &spec).expect("encodes")
                 })
             });

@@ -14,7 +14,7 @@
 use std::path::PathBuf;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use motionenc_core::encode::{encode, EncodeOptions, EncodeSpec};
+use motionenc_core::encode::{encode, EncodeSpec, WindowsSpec};
 use motionenc_core::formats::bvh;
 use motionenc_core::model::PoseModel;
 use motionenc_core::{Clip, LocalPose, Sampler};
@@ -72,12 +72,15 @@ fn bench(c: &mut Criterion) {
         let sampler = Sampler::from_bytes(&tracks.bytes).expect("opens");
         bench_sampler(&mut group, "tracks at 1 cm", &sampler);
         if name == "bandai walk" {
-            let spec = EncodeSpec::windows(EncodeOptions::default(), None);
+            let spec = EncodeSpec::windows(WindowsSpec::default());
             let windows = encode(&clip, &spec).expect("encodes");
             let sampler = Sampler::from_bytes(&windows.bytes).expect("opens");
             bench_sampler(&mut group, "joint windows, bezier-4", &sampler);
             let model = PoseModel::embedded().expect("the embedded model");
-            let spec = EncodeSpec::windows(EncodeOptions::default(), Some(model));
+            let spec = EncodeSpec::windows(WindowsSpec {
+                model: Some(model),
+                ..WindowsSpec::default()
+            });
             let latent = encode(&clip, &spec).expect("encodes");
             assert!(latent.report.fallback.is_none(), "stored as latent windows");
             let sampler = Sampler::from_bytes(&latent.bytes).expect("opens");

@@ -9,7 +9,7 @@
 //!
 //! ```
 //! # #[cfg(feature = "bvh")] { // the example reads its clip from BVH text
-//! # use motionenc_core::{features::FeatureLayout, formats::bvh, fk};
+//! # use motionenc_core::{features::FeatureLayout, formats::bvh};
 //! let text = "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n \
 //!     JOINT Knee\n {\n  OFFSET 0 -40 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n  End Site\n  {\n   OFFSET 0 -40 0\n  }\n }\n}\n\
 //!     MOTION\nFrames: 3\nFrame Time: 0.0333333\n0 90 0 0 0 0 10 0 0\n1 90 0 5 0 0 20 0 0\n2 91 0 10 0 0 30 0 0\n";
@@ -17,8 +17,9 @@
 //! let layout = FeatureLayout::for_clip(&clip);
 //! let z = layout.encode_clip(&clip);                 // [frames * dims]
 //! let back = layout.decode_clip(&z, clip.timeline().clone()).unwrap();
-//! let (mean, _max) = fk::position_error(&clip.world_positions(), &back.world_positions());
-//! assert!(mean < 1e-9);
+//! let (a, b) = (clip.world_positions(), back.world_positions());
+//! let worst = a.iter().zip(&b).map(|(p, q)| p.distance(*q)).fold(0.0, f64::max);
+//! assert!(worst < 1e-9);
 //! # }
 //! ```
 

@@ -96,7 +96,8 @@ impl Clip {
 
 /// Mean and maximum distance between corresponding joints of two equally long position lists.
 #[must_use]
-pub fn position_error(a: &[DVec3], b: &[DVec3]) -> (f64, f64) {
+#[cfg_attr(not(feature = "model"), allow(dead_code))] // the model and the metric use it
+pub(crate) fn position_error(a: &[DVec3], b: &[DVec3]) -> (f64, f64) {
     assert_eq!(a.len(), b.len());
     let mut sum = 0.0;
     let mut max: f64 = 0.0;

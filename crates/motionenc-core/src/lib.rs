@@ -34,11 +34,11 @@
 //! | **an engine** | | |
 //! | open any `.mcurve` file, sample a pose at any time or a whole timeline | [`Sampler`] (`open`, `from_bytes`, `with_model`), [`LocalPose`] | always (latent files: `model`) |
 //! | what a file holds: tracks or windows | [`Mcurve::read`], [`Mcurve`], [`TrackFile`], [`WindowFile`] | always |
-//! | the motion model: joints, timestamps, poses, curves | [`Skeleton`], [`Timeline`], [`Clip`], [`Axis`], [`fk`], [`curve`] | always |
+//! | the motion model: joints, timestamps, poses, curves | [`Skeleton`] (forward kinematics: `world_positions`), [`Timeline`], [`Clip`], [`Axis`], [`curve`] | always |
 //! | **a tool**, in the order a clip passes | | |
-//! | read a clip: BVH, glTF, FBX, AMASS/SMPL `.npz` | `formats::read_clip`; `formats::{bvh, gltf, fbx, npz, smpl}` | `bvh`, `gltf`, `fbx`, `npz` |
+//! | read a clip: BVH, glTF, FBX, AMASS/SMPL `.npz`, at its own timestamps or a times file's | `formats::read_clip` (`ReadOptions`), `formats::clip_files`; `formats::{bvh, gltf, fbx, npz, smpl}` | `bvh`, `gltf`, `fbx`, `npz` |
 //! | encode it as `motionenc encode` does, with one report | `encode::encode` (`EncodeSpec`, `Report`) | `encode` |
-//! | the two encodings: error-bounded tracks, the paper's fixed-shape windows | `encode::Bound`, `encode::EncodeSpec::windows` (`EncodeOptions`; fitting: `fit`) | `encode` |
+//! | the two encodings: error-bounded tracks, the paper's fixed-shape windows | `encode::Bound`, `encode::EncodeSpec::windows` (`encode::WindowsSpec`; fitting: `fit`) | `encode` |
 //! | write the file | [`Mcurve::to_bytes`], [`TrackFile::to_bytes`], [`WindowFile::to_bytes`] (the bodies' wire order: `docs/mcurve.md`) | always |
 //! | measure what an encoding cost | `metric` | `encode` |
 //! | pose VAE, curve generators, in-betweening, the paper's evaluation | `model` | `model` |
@@ -62,10 +62,10 @@ pub mod encode;
 pub mod features;
 #[cfg(feature = "encode")]
 pub mod fit;
-pub mod fk;
+mod fk;
 pub mod formats;
 #[cfg(feature = "encode")]
-pub mod irregular;
+mod irregular;
 #[cfg(feature = "encode")]
 pub mod metric;
 #[cfg(feature = "model")]
@@ -73,7 +73,6 @@ pub mod model;
 mod rotation;
 mod sample;
 mod skeleton;
-pub mod takes;
 mod timeline;
 mod units;
 

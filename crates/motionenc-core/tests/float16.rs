@@ -5,7 +5,7 @@
 //! huge cancelling amplitudes that did not fit in float16).
 
 use motionenc_core::curve::Encoding;
-use motionenc_core::encode::{encode, EncodeOptions, EncodeSpec, Report};
+use motionenc_core::encode::{encode, EncodeSpec, Report, WindowsSpec};
 use motionenc_core::formats::bvh;
 use motionenc_core::Precision;
 use motionenc_testdata::{bandai_dir, skip_unless};
@@ -43,13 +43,13 @@ fn fifty_bandai_clips_store_in_float16() {
         let (mut f32_error, mut f16_error) = (0.0, 0.0);
         for path in &sample {
             let clip = bvh::read(path).unwrap();
-            let mut options = EncodeOptions {
+            let mut options = WindowsSpec {
                 encoding,
-                ..EncodeOptions::default()
+                ..WindowsSpec::default()
             };
-            let full = encode(&clip, &EncodeSpec::windows(options, None)).unwrap();
+            let full = encode(&clip, &EncodeSpec::windows(options)).unwrap();
             options.precision = Precision::F16;
-            let half = encode(&clip, &EncodeSpec::windows(options, None))
+            let half = encode(&clip, &EncodeSpec::windows(options))
                 .unwrap_or_else(|e| panic!("{}: {encoding:?} in f16: {e}", path.display()));
             let error = |report: &Report| {
                 assert!(report.windows_encoding().is_some(), "windows kept");

@@ -52,7 +52,6 @@ fn bvh_corpus_never_panics() {
 fn npy_corpus_never_panics() {
     replay("npy", |data| {
         let _ = npy::FloatArray::from_bytes(data);
-        let _ = npy::read_text(data);
     });
 }
 

@@ -78,17 +78,24 @@ fn sampling_allocates_nothing_after_the_first_pose() {
 #[cfg(all(feature = "encode", feature = "bvh"))]
 #[test]
 fn window_files_sample_without_allocating_in_joint_and_latent_space() {
-    use motionenc_core::encode::{encode, EncodeOptions, EncodeSpec};
+    use motionenc_core::encode::{encode, EncodeSpec, WindowsSpec};
     use motionenc_core::formats::bvh;
     use motionenc_core::model::PoseModel;
 
     let path = motionenc_testdata::workspace_root()
         .join("examples/data/bandai-raise-up-both-hands_active_033.bvh");
     let clip = bvh::read(&path).unwrap();
-    let options = EncodeOptions::default();
-    let joint = encode(&clip, &EncodeSpec::windows(options, None)).unwrap();
+    let options = WindowsSpec::default();
+    let joint = encode(&clip, &EncodeSpec::windows(options)).unwrap();
     let model = PoseModel::embedded().unwrap();
-    let latent = encode(&clip, &EncodeSpec::windows(options, Some(model))).unwrap();
+    let latent = encode(
+        &clip,
+        &EncodeSpec::windows(WindowsSpec {
+            model: Some(model),
+            ..options
+        }),
+    )
+    .unwrap();
     assert!(latent.report.fallback.is_none(), "stored as latent windows");
     for (space, encoded) in [("joint", joint), ("latent", latent)] {
         let sampler = Sampler::from_bytes(&encoded.bytes).unwrap();

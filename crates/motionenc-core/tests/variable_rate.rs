@@ -2,7 +2,6 @@
 //! and decoded at all the original timestamps stays close to the walk encoded from every frame.
 
 use motionenc_core::curve::Encoding;
-use motionenc_core::encode::EncodeOptions;
 use motionenc_core::encode::{encode, DropFrames, EncodeSpec, WindowsSpec};
 use motionenc_core::formats::bvh;
 use motionenc_testdata::{bandai_dir, skip_unless};
@@ -34,19 +33,15 @@ fn dropping_30_percent_of_frames_costs_little() {
             },
         ),
     ] {
-        let options = EncodeOptions {
+        let options = WindowsSpec {
             encoding,
-            ..EncodeOptions::default()
+            ..WindowsSpec::default()
         };
         // Fixed-shape windows of the clip, or of the clip without 30% of its frames (seed 42),
         // measured at every frame of the whole clip.
-        let error = |options: EncodeOptions, drop: bool| {
+        let error = |options: WindowsSpec, drop: bool| {
             let spec = EncodeSpec {
-                windows: Some(WindowsSpec {
-                    options,
-                    model: None,
-                    enforce_bound: false,
-                }),
+                windows: Some(options),
                 drop_frames: drop.then(|| DropFrames::new(0.3, 42).unwrap()),
                 ..EncodeSpec::default()
             };
@@ -61,7 +56,7 @@ fn dropping_30_percent_of_frames_costs_little() {
         let (full_mean, full_max) = error(options, false);
         let (drop_mean, drop_max) = error(options, true);
         // For the table: windows of the same duration as the full clip's (30% fewer frames).
-        let same_duration = EncodeOptions {
+        let same_duration = WindowsSpec {
             window_frames: 21,
             ..options
         };

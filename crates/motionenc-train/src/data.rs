@@ -2,7 +2,7 @@
 //! validation part, and cut into the windows the generators learn from.
 //!
 //! The split is by take, the one `motionenc eval` scores on too
-//! ([`motionenc_core::takes`]): no frame of a validation take is ever seen in training.
+//! ([`Protocol::is_validation`]): no frame of a validation take is ever seen in training.
 //! Whole styles can be held out besides ([`Selection::valid_styles`]): the dataset-1 subset
 //! has one or two takes per motion and style, so it is split by style, and its held-out
 //! clips are motion styles never seen.
@@ -21,10 +21,10 @@
 
 use std::path::{Path, PathBuf};
 
+use motionenc_core::formats::clip_files;
 use motionenc_core::formats::{read_clip, ReadError, ReadOptions};
-use motionenc_core::model::{BodyLayout, LayoutError};
-use motionenc_core::takes::TakesError;
-pub use motionenc_core::takes::{clip_files, is_validation};
+use motionenc_core::model::Protocol;
+use motionenc_core::model::{BodyLayout, ModelError};
 use motionenc_core::Axis;
 use motionenc_core::{Clip, Timeline};
 use rayon::prelude::*;
@@ -34,11 +34,9 @@ use thiserror::Error;
 #[derive(Debug, Error)]
 pub enum DataError {
     #[error(transparent)]
-    Takes(#[from] TakesError),
-    #[error(transparent)]
     Read(#[from] ReadError),
     #[error(transparent)]
-    Layout(#[from] LayoutError),
+    Layout(#[from] ModelError),
     #[error(
         "no validation clips (no take number divisible by 10, no held-out style) among {0} \
          clips: give a folder of validation clips (`--valid DIR`) or a fraction of the clips \
@@ -316,7 +314,7 @@ impl Dataset {
                 .into_par_iter()
                 .map(|(path, clip)| {
                     if !layout.matches(clip.skeleton()) {
-                        return Err(DataError::Layout(LayoutError::MixedSkeletons {
+                        return Err(DataError::Layout(ModelError::MixedSkeletons {
                             index: 0,
                             expected: layout.skeleton.describe(),
                             found: clip.skeleton().describe(),
@@ -413,7 +411,7 @@ pub fn style(path: &Path) -> Option<&str> {
 /// Whether a clip is held out of training: a validation take, or one of `styles`.
 #[must_use]
 pub fn is_held_out(path: &Path, styles: &[String]) -> bool {
-    is_validation(path) || style(path).is_some_and(|s| styles.iter().any(|v| v == s))
+    Protocol::is_validation(path) || style(path).is_some_and(|s| styles.iter().any(|v| v == s))
 }
 
 /// Which of `paths` are held out for validation when a folder is split by a fraction of its

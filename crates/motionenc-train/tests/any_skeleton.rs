@@ -98,8 +98,16 @@ fn a_tiny_model_of_the_cmu_skeleton_trains_reads_back_and_makes_in_betweens() {
             .world_positions(c.rotations(f), c.translations(f))
     };
     for (f, key) in [(0, from), (made.frames() - 1, to)] {
-        let (_, worst) = motionenc_core::fk::position_error(&at(&made, f), &at(&clip, key));
+        let worst = farthest(&at(&made, f), &at(&clip, key));
         assert!(worst < 0.01, "frame {f} is {worst} off its key");
     }
     assert!(at(&made, 30).iter().all(|p| p.is_finite()));
+}
+
+/// The largest distance between corresponding joints of two position lists.
+fn farthest(a: &[glam::DVec3], b: &[glam::DVec3]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(p, q)| p.distance(*q))
+        .fold(0.0, f64::max)
 }

@@ -16,16 +16,14 @@ use std::sync::Mutex;
 
 use anyhow::Context;
 use motionenc_core::encode::Bound;
-use motionenc_core::encode::EncodeOptions;
 use motionenc_core::encode::{DropFrames, EncodeError, EncodeSpec, Report, WindowsSpec};
 use motionenc_core::formats::{self, AnimationInfo, ReadOptions};
-use motionenc_core::irregular;
 use motionenc_core::Clip;
 use motionenc_core::Precision;
 use serde::Serialize;
 
 use crate::encoding::{Family, ShapeArgs};
-use crate::input::{read_clip_with, InputArgs};
+use crate::input::{read_input_at, InputArgs};
 use crate::output::{self, Job};
 use crate::print::print_stdout;
 use crate::totals::Totals;
@@ -48,15 +46,16 @@ impl CurveArgs {
         self.encoding.is_some() || self.shape.given()
     }
 
-    /// The options these arguments ask for, refusing settings of another family.
-    pub fn options(&self, precision: Precision) -> anyhow::Result<EncodeOptions> {
-        Ok(EncodeOptions {
+    /// The windows these arguments ask for (in joint space, kept whatever their error),
+    /// refusing settings of another family.
+    pub fn windows(&self, precision: Precision) -> anyhow::Result<WindowsSpec<'static>> {
+        Ok(WindowsSpec {
             encoding: self
                 .shape
                 .encoding(self.encoding.unwrap_or(Family::Bezier))?,
             window_frames: self.shape.window(),
             precision,
-            ..EncodeOptions::default()
+            ..WindowsSpec::default()
         })
     }
 }
@@ -152,8 +151,8 @@ pub fn run(args: EncodeArgs) -> anyhow::Result<()> {
         Precision::F32
     };
     let fixed = args.curves.given() || args.f16 || args.space.is_some();
-    let options = if fixed {
-        Some(args.curves.options(precision)?)
+    let windows = if fixed {
+        Some(args.curves.windows(precision)?)
     } else {
         None
     };
@@ -179,18 +178,17 @@ pub fn run(args: EncodeArgs) -> anyhow::Result<()> {
         .context("--drop-frames")?;
     let spec = EncodeSpec {
         bound,
-        windows: options.map(|options| WindowsSpec {
-            options,
+        windows: windows.map(|windows| WindowsSpec {
             model: model.as_deref(),
             enforce_bound: args.max_error.is_some(),
+            ..windows
         }),
         drop_frames,
     };
-    let times = args
-        .times
-        .as_deref()
-        .map(crate::times::read_times)
-        .transpose()?;
+    // A bad times file is refused before any clip is read.
+    if let Some(times) = &args.times {
+        crate::times::read_times(times)?;
+    }
     let every = args.input.animation.as_deref() == Some(EVERY_ANIMATION);
     if every {
         check_every_animation(&args)?;
@@ -201,7 +199,7 @@ pub fn run(args: EncodeArgs) -> anyhow::Result<()> {
         let reports = if every {
             encode_every_animation(job, &args, &spec, inputs, plan.batch)?
         } else {
-            let clip = input_clip(job, &args, times.as_deref())?;
+            let clip = read_input_at(&job.input, &args.input, args.times.as_deref())?.clip;
             vec![encode_to(
                 &clip,
                 &spec,
@@ -250,7 +248,7 @@ fn encode_to(
     f16: bool,
 ) -> anyhow::Result<FileReport> {
     let encoded = motionenc_core::encode::encode(clip, spec).map_err(|e| {
-        let hint = if f16 && matches!(e, EncodeError::Windows(_)) {
+        let hint = if f16 && matches!(e, EncodeError::Fit(_)) {
             " (try without --f16)"
         } else {
             ""
@@ -302,8 +300,8 @@ fn encode_every_animation(
     batch: bool,
 ) -> anyhow::Result<Vec<FileReport>> {
     let options = ReadOptions {
-        animation: None,
         skeleton: args.input.skeleton.clone(),
+        ..ReadOptions::default()
     };
     crate::files::check_file(&job.input)?;
     let clips = formats::read_every_clip(&job.input, &options)?;
@@ -369,19 +367,6 @@ fn file_stems<'a>(
             stem
         })
         .collect()
-}
-
-/// The clip of `job`, at the times of `--times` when given.
-fn input_clip(job: &Job, args: &EncodeArgs, times: Option<&[f64]>) -> anyhow::Result<Clip> {
-    let clip = read_clip_with(&job.input, &args.input)?;
-    match (times, &args.times) {
-        (Some(times), Some(file)) => Ok(irregular::with_times(
-            &clip,
-            times.to_vec(),
-            &file.display().to_string(),
-        )?),
-        _ => Ok(clip),
-    }
 }
 
 /// The text line of one encoded file.

@@ -16,7 +16,6 @@
 use std::path::PathBuf;
 
 use motionenc_core::model::{EvalError, Protocol, Table, Table1};
-use motionenc_core::takes::{clip_files, is_validation};
 
 /// Arguments of `motionenc eval`.
 #[derive(clap::Args)]
@@ -47,33 +46,15 @@ pub struct EvalArgs {
     pub markdown: bool,
 }
 
-/// The clips to score: the validation takes of each folder (every clip with `all`), and
-/// every file named, sorted.
-fn clips_to_score(data: &[PathBuf], all: bool) -> anyhow::Result<Vec<PathBuf>> {
-    let (mut files, mut in_folders) = (Vec::new(), 0);
-    for path in data {
-        if !path.is_dir() {
-            anyhow::ensure!(path.is_file(), "{}: no such file or folder", path.display());
-            files.push(path.clone());
-            continue;
-        }
-        let clips = clip_files(std::slice::from_ref(path))?;
-        in_folders += clips.len();
-        files.extend(clips.into_iter().filter(|p| all || is_validation(p)));
-    }
-    if files.is_empty() && in_folders > 0 {
-        anyhow::bail!(
-            "none of the {in_folders} clips in the folders given is a validation take (take number divisible by 10); --all scores every clip"
-        );
-    }
-    files.sort();
-    Ok(files)
-}
-
 /// Runs `motionenc eval`.
 pub fn run(args: EvalArgs) -> anyhow::Result<()> {
     let model = crate::model::load(args.model.as_deref())?;
-    let mut files = clips_to_score(&args.data, args.all)?;
+    let mut files = Protocol::clips_to_score(&args.data, args.all).map_err(|e| match e {
+        EvalError::NoValidationTakes(clips) => anyhow::anyhow!(
+            "none of the {clips} clips in the folders given is a validation take (take number divisible by 10); --all scores every clip"
+        ),
+        e => e.into(),
+    })?;
     if let Some(n) = args.limit {
         files.truncate(n);
     }

@@ -35,14 +35,16 @@ use serde::{Serialize, Serializer};
 use thiserror::Error;
 
 use crate::clip::{Clip, ClipError};
+use crate::curve::Encoding;
+use crate::fit::FitError;
 use crate::formats::mcurve::McurveError;
+use crate::formats::windows::{Precision, TimeInversion};
 use crate::irregular;
 use crate::metric::{ErrorsCm, ShellReference};
-use crate::model::{PoseModel, SkeletonMismatch, OUT_OF_DEPTH_CM};
-pub use tracks::Bound;
+use crate::model::{ModelError, PoseModel, OUT_OF_DEPTH_CM};
+use crate::sample::SamplerError;
 use tracks::TracksReport;
 use windows::report::WindowsReport;
-pub use windows::{EncodeOptions, WindowsError};
 
 /// What to encode a clip as. The default is what `motionenc encode` does without flags:
 /// error-bounded tracks within [`Bound::default`].
@@ -57,32 +59,116 @@ pub struct EncodeSpec<'m> {
 }
 
 impl<'m> EncodeSpec<'m> {
-    /// The paper's fixed-shape windows as `options` asks, in the latent space of `model` or in
-    /// joint space, kept whatever their error (the report says it): the encoder of the paper,
-    /// for studying it. A clip out of `model`'s depth is still stored as tracks.
+    /// The paper's fixed-shape windows as `windows` asks (by default kept whatever their
+    /// error, which the report says): the encoder of the paper, for studying it. A clip out of
+    /// the model's depth is still stored as tracks.
     #[must_use]
-    pub fn windows(options: EncodeOptions, model: Option<&'m PoseModel>) -> EncodeSpec<'m> {
+    pub fn windows(windows: WindowsSpec<'m>) -> EncodeSpec<'m> {
         EncodeSpec {
-            windows: Some(WindowsSpec {
-                options,
-                model,
-                enforce_bound: false,
-            }),
+            windows: Some(windows),
             ..EncodeSpec::default()
         }
     }
 }
 
-/// Fixed-shape windows: every window of the same curve family and size.
+/// The promise an encoding keeps.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Bound {
+    /// The largest shell error allowed anywhere, in centimetres.
+    pub max_error_cm: f64,
+    /// Distance of the virtual vertices from each joint, in centimetres.
+    pub shell_cm: f64,
+    /// Centimetres per file unit; `None` guesses it from the skeleton's size
+    /// ([`Skeleton::cm_per_unit`](crate::Skeleton::cm_per_unit)).
+    pub cm_per_unit: Option<f64>,
+}
+
+impl Bound {
+    /// The default bound, 1 cm.
+    pub const DEFAULT_MAX_ERROR_CM: f64 = 1.0;
+    /// ACL's default shell distance, 3 cm.
+    pub const DEFAULT_SHELL_CM: f64 = 3.0;
+    /// The smallest bound accepted: below it the f32 samples of a file cannot be trusted to
+    /// hold it on a body-sized skeleton.
+    pub const MIN_MAX_ERROR_CM: f64 = 1e-4;
+}
+
+impl Bound {
+    /// Centimetres per unit of `skeleton`'s clips: the bound's own, or guessed from the
+    /// skeleton's size ([`Skeleton::cm_per_unit`](crate::Skeleton::cm_per_unit)).
+    #[must_use]
+    pub fn cm_per_unit_of(&self, skeleton: &crate::skeleton::Skeleton) -> f64 {
+        self.cm_per_unit
+            .unwrap_or_else(|| crate::units::cm_per_unit(skeleton))
+    }
+
+    /// Checks the numbers before any clip is read.
+    pub fn validate(&self) -> Result<(), EncodeError> {
+        if !(self.max_error_cm.is_finite() && self.max_error_cm >= Bound::MIN_MAX_ERROR_CM) {
+            return Err(EncodeError::BadBound(self.max_error_cm));
+        }
+        if !(self.shell_cm.is_finite() && self.shell_cm > 0.0) {
+            return Err(EncodeError::BadShell(self.shell_cm));
+        }
+        match self.cm_per_unit {
+            Some(cm) if !(cm.is_finite() && cm > 0.0) => Err(EncodeError::BadUnit(cm)),
+            _ => Ok(()),
+        }
+    }
+}
+
+impl Default for Bound {
+    fn default() -> Self {
+        Bound {
+            max_error_cm: Self::DEFAULT_MAX_ERROR_CM,
+            shell_cm: Self::DEFAULT_SHELL_CM,
+            cm_per_unit: None,
+        }
+    }
+}
+
+/// Fixed-shape windows: every window of the same curve family and size, in the latent space
+/// of a pose model or in joint space.
 #[derive(Clone, Copy, Debug)]
 pub struct WindowsSpec<'m> {
-    pub options: EncodeOptions,
+    /// The curve family of every window.
+    pub encoding: Encoding,
+    /// Frames per window, the boundary frame shared with the next window included.
+    pub window_frames: u32,
+    /// Storage precision of the parameters.
+    pub precision: Precision,
+    /// How Bezier windows are sampled.
+    pub inversion: TimeInversion,
     /// The pose model whose latent codes the curves run through; joint space without one.
     pub model: Option<&'m PoseModel>,
     /// Whether windows that miss the bound are replaced by tracks (the caller asked for the
     /// bound) or kept (the caller asked for the shape; [`Encoded::beyond_bound`] says how far
     /// they are).
     pub enforce_bound: bool,
+}
+
+impl WindowsSpec<'_> {
+    /// The default encoding (see `Default`).
+    pub const DEFAULT_ENCODING: Encoding = Encoding::DEFAULT_BEZIER;
+    /// The paper's window, 30 frames (the fitter's default too).
+    pub const DEFAULT_WINDOW_FRAMES: u32 = crate::fit::DEFAULT_WINDOW as u32;
+}
+
+impl Default for WindowsSpec<'_> {
+    /// Bezier with 4 free control points, 30-frame windows, f32 parameters, exact inversion,
+    /// in joint space, kept whatever their error. Bezier-4 rather than sine-3: on the Bandai
+    /// clips of `tests/float16.rs` it has the lower mean joint error at a higher ratio, and
+    /// keeps its accuracy in f16 where sines lose some.
+    fn default() -> Self {
+        WindowsSpec {
+            encoding: Self::DEFAULT_ENCODING,
+            window_frames: Self::DEFAULT_WINDOW_FRAMES,
+            precision: Precision::F32,
+            inversion: TimeInversion::Exact,
+            model: None,
+            enforce_bound: false,
+        }
+    }
 }
 
 /// A seeded share of a clip's frames to leave out before encoding: the first and last are
@@ -240,27 +326,24 @@ pub enum EncodeError {
     File(#[from] McurveError),
     #[error("decoding the encoded tracks: {0}")]
     Decode(#[from] ClipError),
-    /// The fixed-shape windows, apart: a caller may answer them with other window settings.
+    #[error("a clip of {0} frame cannot be fitted with curves: at least 2 frames needed")]
+    TooFewFrames(usize),
+    #[error("nothing moves in the clip: no feature to fit")]
+    Static,
+    #[error("windows of {0} frames: 2 to {max} allowed", max = crate::formats::windows::MAX_WINDOW_FRAMES)]
+    BadWindow(u32),
+    /// The windows' curves could not be fitted (an f16 window's parameters out of range, say).
+    #[error("fitting the curves: {0}")]
+    Fit(#[from] FitError),
+    /// The windows could not be sampled back.
     #[error(transparent)]
-    Windows(#[from] WindowsError),
+    Sample(#[from] SamplerError),
     /// A share of frames to drop outside [0, 1) ([`DropFrames::new`]).
     #[error("the fraction of frames to drop must be in [0, 1), got {0}")]
     DropFraction(f64),
-    /// The clip is not on the model's skeleton.
+    /// The model refuses the clip ([`ModelError::SkeletonMismatch`]: not its skeleton).
     #[error(transparent)]
-    Skeleton(#[from] SkeletonMismatch),
-}
-
-impl EncodeError {
-    /// The skeleton mismatch behind this error, if that is what it is (the model's refusal
-    /// of the clip, which a caller may answer with joint space or another model).
-    #[must_use]
-    pub fn skeleton_mismatch(&self) -> Option<&SkeletonMismatch> {
-        match self {
-            EncodeError::Skeleton(e) | EncodeError::Windows(WindowsError::Skeleton(e)) => Some(e),
-            _ => None,
-        }
-    }
+    Model(#[from] ModelError),
 }
 
 /// Fixed-shape windows kept: their bytes, their report, their errors on the frames encoded.
@@ -305,9 +388,9 @@ pub fn encode(clip: &Clip, spec: &EncodeSpec<'_>) -> Result<Encoded, EncodeError
             }
         }
         if fallback.is_none() {
-            let (file, bytes) = windows::encode_windows(&encoded, &spec.options, spec.model)?;
+            let (file, bytes) = windows::encode_windows(&encoded, spec)?;
             let decoded = crate::sample::decode_bytes(&bytes, encoded.timeline(), spec.model)
-                .map_err(WindowsError::from)?;
+                .map_err(EncodeError::from)?;
             let errors = ShellReference::new(&encoded, shell)
                 .measure(&decoded)
                 .in_cm(cm);
@@ -340,7 +423,7 @@ pub fn encode(clip: &Clip, spec: &EncodeSpec<'_>) -> Result<Encoded, EncodeError
                 Some(_) => {
                     let model = spec.windows.and_then(|s| s.model);
                     let all = crate::sample::decode_bytes(&w.bytes, clip.timeline(), model)
-                        .map_err(WindowsError::from)?;
+                        .map_err(EncodeError::from)?;
                     ShellReference::new(clip, shell).measure(&all).in_cm(cm)
                 }
             };
@@ -428,9 +511,8 @@ mod tests {
         let clip = walk();
         let windows = |enforce_bound| EncodeSpec {
             windows: Some(WindowsSpec {
-                options: EncodeOptions::default(),
-                model: None,
                 enforce_bound,
+                ..WindowsSpec::default()
             }),
             ..EncodeSpec::default()
         };
@@ -470,11 +552,7 @@ mod tests {
                 max_error_cm: 100.0,
                 ..Bound::default()
             },
-            windows: Some(WindowsSpec {
-                options: EncodeOptions::default(),
-                model: None,
-                enforce_bound: false,
-            }),
+            windows: Some(WindowsSpec::default()),
             ..EncodeSpec::default()
         };
         let guessed = encode(&clip, &spec(None)).unwrap().report;

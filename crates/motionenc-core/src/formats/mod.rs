@@ -20,17 +20,21 @@ mod open;
 #[cfg(feature = "npz")]
 pub mod smpl;
 pub(crate) mod sniff;
+#[cfg(any(feature = "bvh", feature = "npz", feature = "gltf", feature = "fbx"))]
+mod times;
 pub(crate) mod tracks;
 pub(crate) mod windows;
 
 #[cfg(any(feature = "gltf", feature = "fbx"))]
 pub use nodes::NodesError;
 #[cfg(any(feature = "bvh", feature = "npz", feature = "gltf", feature = "fbx"))]
-pub(crate) use open::is_clip_file;
-#[cfg(any(feature = "bvh", feature = "npz", feature = "gltf", feature = "fbx"))]
 pub use open::{
-    read_clip, read_every_clip, AnimationInfo, ReadClip, ReadError, ReadOptions, CLIP_EXTENSIONS,
+    clip_files, read_clip, read_every_clip, AnimationInfo, ReadClip, ReadError, ReadOptions,
+    CLIP_EXTENSIONS,
 };
+
+#[cfg(any(feature = "bvh", feature = "npz", feature = "gltf", feature = "fbx"))]
+pub use times::TimesError;
 
 #[cfg(any(feature = "bvh", feature = "npz", feature = "gltf", feature = "fbx"))]
 use std::path::Path;

@@ -215,7 +215,7 @@ pub(crate) fn read_floats(bytes: &[u8]) -> Result<FloatArray, NpyError> {
 
 /// Reads a string scalar (or one-element array): NumPy `U` (UTF-32) or `S` (bytes, read as
 /// UTF-8), trailing NULs removed.
-pub fn read_text(bytes: &[u8]) -> Result<String, NpyError> {
+pub(crate) fn read_text(bytes: &[u8]) -> Result<String, NpyError> {
     let (header, dtype) = checked_header(bytes)?;
     let elements: usize = header.shape.iter().product();
     let wrong = || NpyError::WrongDtype {
@@ -259,7 +259,7 @@ pub(crate) fn float_bytes(shape: &[usize], data: &[f64]) -> Result<Vec<u8>, NpyE
 }
 
 /// A string scalar as `.npy` bytes (`<U{n}`), as `numpy.save(np.array("male"))` writes it.
-pub fn text_bytes(text: &str) -> Result<Vec<u8>, NpyError> {
+pub(crate) fn text_bytes(text: &str) -> Result<Vec<u8>, NpyError> {
     let chars = text.chars().count().max(1);
     let header = Header {
         type_descriptor: Value::String(format!("<U{chars}")),

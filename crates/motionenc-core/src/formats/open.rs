@@ -14,6 +14,7 @@ use std::path::{Path, PathBuf};
 
 use thiserror::Error;
 
+use super::times::{at_times_of, TimesError};
 use crate::clip::Clip;
 #[cfg(feature = "bvh")]
 use crate::formats::bvh::{self, BvhError};
@@ -23,6 +24,8 @@ use crate::formats::fbx::{self, FbxError};
 use crate::formats::gltf::{GltfError, GltfFile};
 #[cfg(feature = "npz")]
 use crate::formats::npz::{self, NpzError};
+#[cfg(doc)]
+use crate::Timeline;
 /// The extensions of the clip files this build reads, in lower case.
 pub const CLIP_EXTENSIONS: &[&str] = &[
     #[cfg(feature = "bvh")]
@@ -46,6 +49,9 @@ pub struct ReadOptions {
     /// The rest skeleton of an `.npz` (SMPL) clip: a BVH file whose joints carry SMPL's names
     /// (pelvis, left_hip, ...). `None` uses the built-in neutral body.
     pub skeleton: Option<PathBuf>,
+    /// The true capture times of the frames: a times file (see [`Timeline::read`]) with one
+    /// timestamp per frame. `None` keeps the file's own timeline.
+    pub times: Option<PathBuf>,
 }
 
 /// One animation of a file that holds several (glTF, FBX).
@@ -115,6 +121,16 @@ pub enum ReadError {
     OneClip { path: PathBuf, animation: String },
     #[error("{}: unsupported clip format (expected a file ending in .{})", path.display(), CLIP_EXTENSIONS.join(", ."))]
     Unsupported { path: PathBuf },
+    /// A folder of clips could not be listed.
+    #[error("{}: {source}", dir.display())]
+    Folder {
+        dir: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("no clip files (.{}) in {}", CLIP_EXTENSIONS.join(", ."), dir.display())]
+    NoClips { dir: PathBuf },
+    #[error(transparent)]
+    Times(#[from] TimesError),
 }
 
 macro_rules! boxed_from {
@@ -168,13 +184,22 @@ fn format(path: &Path) -> Result<Format, ReadError> {
 
 /// Whether this build reads clips from files like `path` (by its extension).
 #[must_use]
-pub(crate) fn is_clip_file(path: &Path) -> bool {
+fn is_clip_file(path: &Path) -> bool {
     format(path).is_ok()
 }
 
-/// Reads the clip at `path` (the animation `options` names, for glTF and FBX).
+/// Reads the clip at `path` (the animation `options` names, for glTF and FBX, at the times of
+/// its times file).
 pub fn read_clip(path: impl AsRef<Path>, options: &ReadOptions) -> Result<ReadClip, ReadError> {
-    let path = path.as_ref();
+    let mut read = read_file(path.as_ref(), options)?;
+    if let Some(times) = &options.times {
+        read.clip = at_times_of(read.clip, times)?;
+    }
+    Ok(read)
+}
+
+/// [`read_clip`] on the file's own timeline.
+fn read_file(path: &Path, options: &ReadOptions) -> Result<ReadClip, ReadError> {
     let format = format(path)?;
     #[cfg(feature = "npz")]
     let npz = format == Format::Npz;
@@ -227,12 +252,52 @@ fn one_clip(
     })
 }
 
-/// Every animation of the file at `path` as a clip (one for a BVH or `.npz` file).
+/// The clip files (those [`CLIP_EXTENSIONS`] name) of each folder of `dirs`, sorted; a folder
+/// without one is an error, since a dataset that silently lost a folder trains on less.
+pub fn clip_files(dirs: &[PathBuf]) -> Result<Vec<PathBuf>, ReadError> {
+    let mut files = Vec::new();
+    for dir in dirs {
+        let entries = std::fs::read_dir(dir).map_err(|source| ReadError::Folder {
+            dir: dir.clone(),
+            source,
+        })?;
+        let before = files.len();
+        files.extend(
+            entries
+                .flatten()
+                .map(|entry| entry.path())
+                .filter(|path| is_clip_file(path)),
+        );
+        if files.len() == before {
+            return Err(ReadError::NoClips { dir: dir.clone() });
+        }
+    }
+    files.sort();
+    Ok(files)
+}
+
+/// Every animation of the file at `path` as a clip (one for a BVH or `.npz` file), each at
+/// the times of `options`' times file.
 pub fn read_every_clip(
     path: impl AsRef<Path>,
     options: &ReadOptions,
 ) -> Result<Vec<ReadClip>, ReadError> {
     let path = path.as_ref();
+    let clips = every_clip(path, options)?;
+    let Some(times) = &options.times else {
+        return Ok(clips);
+    };
+    clips
+        .into_iter()
+        .map(|mut read| {
+            read.clip = at_times_of(read.clip, times)?;
+            Ok(read)
+        })
+        .collect()
+}
+
+/// [`read_every_clip`] on the file's own timelines.
+fn every_clip(path: &Path, options: &ReadOptions) -> Result<Vec<ReadClip>, ReadError> {
     match format(path)? {
         #[cfg(feature = "gltf")]
         Format::Gltf => {
@@ -249,7 +314,7 @@ pub fn read_every_clip(
         #[cfg(feature = "fbx")]
         Format::Fbx => Ok(fbx::read_every_clip(path)?),
         #[allow(unreachable_patterns)]
-        _ => Ok(vec![read_clip(path, options)?]),
+        _ => Ok(vec![read_file(path, options)?]),
     }
 }
 
@@ -283,4 +348,27 @@ fn read_npz(path: &Path, skeleton: Option<&Path>) -> Result<Clip, ReadError> {
             source: Box::new(source),
         })
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    #[cfg(feature = "bvh")]
+    fn folders_list_their_clip_files_sorted_and_an_empty_one_is_an_error() {
+        let dir = tempfile::tempdir().unwrap();
+        for name in ["b_002.BVH", "a_010.bvh", "c_001.glb", "notes.txt"] {
+            std::fs::write(dir.path().join(name), "").unwrap();
+        }
+        let files = clip_files(&[dir.path().to_path_buf()]).unwrap();
+        let names: Vec<_> = files.iter().map(|p| p.file_name().unwrap()).collect();
+        assert_eq!(names, ["a_010.bvh", "b_002.BVH", "c_001.glb"]);
+        let empty = tempfile::tempdir().unwrap();
+        let err = clip_files(&[empty.path().to_path_buf()]).unwrap_err();
+        assert!(
+            err.to_string().starts_with("no clip files (.bvh, "),
+            "{err}"
+        );
+    }
 }

@@ -85,8 +85,9 @@ pub(crate) fn id_of(model: &PoseModel) -> String {
     }
 }
 
-/// What is wrong with a model file.
+/// Why a model cannot be read, built from clips, or applied to a clip.
 #[derive(Debug, Error)]
+#[non_exhaustive]
 pub enum ModelError {
     #[error("{path}: {source}")]
     Io {
@@ -114,6 +115,19 @@ pub enum ModelError {
         dtype: Dtype,
         shape: Vec<usize>,
         expected: Vec<usize>,
+    },
+    /// A clip whose skeleton is not the one the model was trained on.
+    #[error("the clip's skeleton ({clip}) is not the model's ({model})")]
+    SkeletonMismatch { clip: String, model: String },
+    /// A body layout asked of no clips ([`BodyLayout::for_clips`](super::BodyLayout::for_clips)).
+    #[error("no clips to build a body layout from")]
+    NoClips,
+    /// A body layout asked of clips of different skeletons.
+    #[error("clip {index} has skeleton `{found}`, the others `{expected}`")]
+    MixedSkeletons {
+        index: usize,
+        expected: String,
+        found: String,
     },
 }
 

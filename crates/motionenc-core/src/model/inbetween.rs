@@ -32,7 +32,7 @@ use glam::{DQuat, DVec3};
 use rand::{RngExt, SeedableRng};
 use thiserror::Error;
 
-use super::{GapKeys, GeneratorForm, GeneratorKind, PoseModel, SkeletonMismatch, GLOBAL_DIMS};
+use super::{GapKeys, GeneratorForm, GeneratorKind, ModelError, PoseModel, GLOBAL_DIMS};
 use crate::clip::{Clip, ClipError, Pose};
 use crate::rotation::quat_to_axis_angle;
 use crate::timeline::Timeline;
@@ -120,7 +120,7 @@ pub enum InbetweenError {
         frames: usize,
     },
     #[error(transparent)]
-    Skeleton(#[from] SkeletonMismatch),
+    Model(#[from] ModelError),
     #[error("the model has no {0} generator")]
     NoGenerator(GeneratorKind),
     #[error("{0} frames over the span: need at least 2")]

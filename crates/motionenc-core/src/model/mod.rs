@@ -31,7 +31,6 @@ use crate::clip::{Clip, ClipError};
 use crate::skeleton::Skeleton;
 use crate::timeline::Timeline;
 use serde::{Deserialize, Serialize};
-use thiserror::Error;
 
 pub use choose::{Choice, Rate};
 pub(crate) use dense::elu_in_place;
@@ -43,19 +42,11 @@ pub(crate) use file::id_of;
 pub use file::ModelError;
 pub use generator::{GapKeys, GeneratorForm, GeneratorKind};
 pub use inbetween::{inbetween, InbetweenError, Method};
+pub use pose::BodyLayout;
 pub(crate) use pose::GLOBAL_DIMS;
-pub use pose::{BodyLayout, LayoutError};
 
 /// [`PoseModel::OUT_OF_DEPTH_CM`].
 pub(crate) const OUT_OF_DEPTH_CM: f64 = 2.0;
-
-/// A clip whose skeleton is not the one a model was trained on.
-#[derive(Debug, Clone, PartialEq, Eq, Error)]
-#[error("the clip's skeleton ({clip}) is not the model's ({model})")]
-pub struct SkeletonMismatch {
-    pub clip: String,
-    pub model: String,
-}
 
 /// Sizes and training settings of a model, stored as JSON in the `info` metadata entry.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -268,11 +259,11 @@ impl PoseModel {
     }
 
     /// Checks that a clip's skeleton has the names and parents the model was trained on.
-    pub fn check_skeleton(&self, skeleton: &Skeleton) -> Result<(), SkeletonMismatch> {
+    pub fn check_skeleton(&self, skeleton: &Skeleton) -> Result<(), ModelError> {
         if self.layout.matches(skeleton) {
             Ok(())
         } else {
-            Err(SkeletonMismatch {
+            Err(ModelError::SkeletonMismatch {
                 clip: skeleton.describe(),
                 model: self.layout.skeleton.describe(),
             })
@@ -281,7 +272,7 @@ impl PoseModel {
 
     /// Latent codes (posterior means) of every frame of a clip, frame-major, with its global
     /// features (`frames * GLOBAL_DIMS`, see [`BodyLayout::split_clip`]).
-    pub fn encode_clip(&self, clip: &Clip) -> Result<(Vec<f64>, Vec<f32>), SkeletonMismatch> {
+    pub fn encode_clip(&self, clip: &Clip) -> Result<(Vec<f64>, Vec<f32>), ModelError> {
         self.check_skeleton(clip.skeleton())?;
         let (global, body) = self.layout.split_clip(clip);
         let body: Vec<f32> = body.into_iter().map(|v| v as f32).collect();
@@ -311,7 +302,7 @@ impl PoseModel {
     /// in cm of its joints from those of the pose decoded from its own code. Both poses are
     /// built from the clip's global part and the joints the model leaves out at rest, so
     /// only what the VAE gets wrong counts.
-    pub fn reconstruction_error(&self, clip: &Clip) -> Result<Vec<f64>, SkeletonMismatch> {
+    pub fn reconstruction_error(&self, clip: &Clip) -> Result<Vec<f64>, ModelError> {
         let (global, z) = self.encode_clip(clip)?;
         let (_, truth) = self.layout.split_clip(clip);
         let decoded = self.decode(&z, clip.frames());
@@ -343,7 +334,7 @@ impl PoseModel {
     /// (cm): how far the clip is from what the model can represent. Beyond
     /// [`PoseModel::OUT_OF_DEPTH_CM`] it is out of the model's depth, and latent curves through the
     /// model would carry the VAE's error on top of the curves'.
-    pub fn depth_error_cm(&self, clip: &Clip) -> Result<f64, SkeletonMismatch> {
+    pub fn depth_error_cm(&self, clip: &Clip) -> Result<f64, ModelError> {
         let errors = self.reconstruction_error(clip)?;
         Ok(errors.iter().sum::<f64>() / errors.len().max(1) as f64)
     }

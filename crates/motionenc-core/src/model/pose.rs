@@ -11,7 +11,7 @@
 //! smooth).
 //!
 //! ```
-//! # use motionenc_core::{Clip, Joint, Skeleton, Timeline, Channel, model::BodyLayout, Axis, fk};
+//! # use motionenc_core::{Clip, Joint, Skeleton, Timeline, Channel, model::BodyLayout, Axis};
 //! # use glam::{DQuat, DVec3};
 //! # let ch = vec![Channel::Xposition, Channel::Yposition, Channel::Zposition,
 //! #              Channel::Zrotation, Channel::Xrotation, Channel::Yrotation];
@@ -26,16 +26,17 @@
 //! let layout = BodyLayout::for_clips(&[&clip], Axis::Y).unwrap();
 //! let (global, body) = layout.split_clip(&clip);
 //! let back = layout.compose_clip(&global, &body, clip.skeleton(), clip.timeline().clone()).unwrap();
-//! let (mean, _) = fk::position_error(&clip.world_positions(), &back.world_positions());
-//! assert!(mean < 1e-9);
+//! let (a, b) = (clip.world_positions(), back.world_positions());
+//! let worst = a.iter().zip(&b).map(|(p, q)| p.distance(*q)).fold(0.0, f64::max);
+//! assert!(worst < 1e-9);
 //! ```
 
 use std::f64::consts::TAU;
 
 use glam::{DQuat, DVec3};
 use serde::{Deserialize, Serialize};
-use thiserror::Error;
 
+use super::ModelError;
 use crate::clip::{Clip, ClipError};
 use crate::rotation::{quat_from_6d, quat_to_6d, rotation_angle_deg, Axis};
 use crate::skeleton::Skeleton;
@@ -46,19 +47,6 @@ pub(crate) const GLOBAL_DIMS: usize = 4;
 
 /// Rotations closer than this to their first value over all clips (degrees) are static.
 const STATIC_ROTATION_DEG: f64 = 1e-3;
-
-/// Why no body layout can be made.
-#[derive(Debug, Clone, PartialEq, Error)]
-pub enum LayoutError {
-    #[error("no clips to build a body layout from")]
-    NoClips,
-    #[error("clip {index} has skeleton `{found}`, the others `{expected}`")]
-    MixedSkeletons {
-        index: usize,
-        expected: String,
-        found: String,
-    },
-}
 
 /// Which joints make up the body features, and the rest of the pose that is not learnt.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -80,12 +68,12 @@ impl BodyLayout {
     /// The layout of clips that share one skeleton: the root is the first of the joints whose
     /// translation moves in the most clips, the body joints every later joint whose rotation
     /// moves.
-    pub fn for_clips(clips: &[&Clip], up: Axis) -> Result<BodyLayout, LayoutError> {
-        let first = clips.first().ok_or(LayoutError::NoClips)?;
+    pub fn for_clips(clips: &[&Clip], up: Axis) -> Result<BodyLayout, ModelError> {
+        let first = clips.first().ok_or(ModelError::NoClips)?;
         let skeleton = first.skeleton().clone();
         for (index, clip) in clips.iter().enumerate() {
             if !clip.skeleton().same_topology(&skeleton) {
-                return Err(LayoutError::MixedSkeletons {
+                return Err(ModelError::MixedSkeletons {
                     index,
                     expected: skeleton.describe(),
                     found: clip.skeleton().describe(),

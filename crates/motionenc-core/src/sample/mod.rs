@@ -409,13 +409,9 @@ mod tests {
     fn frames_are_the_clips_poses() {
         let data = motionenc_testdata::workspace_root().join("examples/data");
         let clip = crate::formats::bvh::read(data.join("m21-walk.bvh")).unwrap();
-        let windows = crate::encode::windows::encode(
-            &clip,
-            &crate::encode::windows::EncodeOptions::default(),
-            None,
-        )
-        .unwrap()
-        .bytes;
+        let windows = crate::encode::windows::encode(&clip, &crate::encode::WindowsSpec::default())
+            .unwrap()
+            .bytes;
         let tracks = std::fs::read(data.join("m21-walk.mcurve")).unwrap();
         for (bytes, normalise) in [(tracks, true), (windows, false)] {
             let sampler = Sampler::from_bytes(&bytes).unwrap();

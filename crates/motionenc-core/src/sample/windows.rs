@@ -350,7 +350,8 @@ impl Windows {
 #[cfg(all(test, feature = "encode", feature = "bvh"))]
 mod tests {
     use crate::clip::Clip;
-    use crate::encode::windows::{self, EncodeOptions, Encoded};
+    use crate::encode::windows::{self, Encoded};
+    use crate::encode::WindowsSpec;
     use crate::formats::bvh;
     use crate::formats::mcurve;
     use crate::formats::windows::Space;
@@ -396,7 +397,7 @@ mod tests {
     #[test]
     fn joint_windows_sample_as_the_encoder_measured() {
         let clip = bandai();
-        let encoded = windows::encode(&clip, &EncodeOptions::default(), None).unwrap();
+        let encoded = windows::encode(&clip, &WindowsSpec::default()).unwrap();
         assert!(encoded.report.max_joint_error_cm > 0.01);
         // f32 rounding only.
         assert_samples_match_the_report(&encoded, &clip, 1e-3, 1e-4);
@@ -406,7 +407,14 @@ mod tests {
     fn latent_windows_sample_through_the_decoder_one_pose_at_a_time() {
         let clip = bandai();
         let embedded = PoseModel::embedded().unwrap();
-        let encoded = windows::encode(&clip, &EncodeOptions::default(), Some(embedded)).unwrap();
+        let encoded = windows::encode(
+            &clip,
+            &WindowsSpec {
+                model: Some(embedded),
+                ..WindowsSpec::default()
+            },
+        )
+        .unwrap();
         assert!(matches!(encoded.file.space, Space::Latent { .. }));
         // One row against a batch: the products sum in another order.
         assert_samples_match_the_report(&encoded, &clip, 0.05, 0.01);

@@ -32,66 +32,10 @@ use crate::formats::mcurve::{self, Mcurve};
 use crate::formats::tracks::{JointTracks, TrackFile};
 use crate::metric::{ErrorsCm, ShellErrors, ShellReference};
 use crate::sample::{At, Sampler};
-use crate::units::cm_per_unit;
 
-use super::EncodeError;
+use super::{Bound, EncodeError};
 use budget::Budgets;
 use track::{RotationSearch, TranslationSearch};
-
-/// The promise an encoding keeps.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Bound {
-    /// The largest shell error allowed anywhere, in centimetres.
-    pub max_error_cm: f64,
-    /// Distance of the virtual vertices from each joint, in centimetres.
-    pub shell_cm: f64,
-    /// Centimetres per file unit; `None` guesses it from the skeleton's size
-    /// ([`Skeleton::cm_per_unit`](crate::Skeleton::cm_per_unit)).
-    pub cm_per_unit: Option<f64>,
-}
-
-impl Bound {
-    /// The default bound, 1 cm.
-    pub const DEFAULT_MAX_ERROR_CM: f64 = 1.0;
-    /// ACL's default shell distance, 3 cm.
-    pub const DEFAULT_SHELL_CM: f64 = 3.0;
-    /// The smallest bound accepted: below it the f32 samples of a file cannot be trusted to
-    /// hold it on a body-sized skeleton.
-    pub const MIN_MAX_ERROR_CM: f64 = 1e-4;
-}
-
-impl Bound {
-    /// Centimetres per unit of `skeleton`'s clips: the bound's own, or guessed from the
-    /// skeleton's size ([`Skeleton::cm_per_unit`](crate::Skeleton::cm_per_unit)).
-    #[must_use]
-    pub fn cm_per_unit_of(&self, skeleton: &crate::skeleton::Skeleton) -> f64 {
-        self.cm_per_unit.unwrap_or_else(|| cm_per_unit(skeleton))
-    }
-
-    /// Checks the numbers before any clip is read.
-    pub fn validate(&self) -> Result<(), EncodeError> {
-        if !(self.max_error_cm.is_finite() && self.max_error_cm >= Bound::MIN_MAX_ERROR_CM) {
-            return Err(EncodeError::BadBound(self.max_error_cm));
-        }
-        if !(self.shell_cm.is_finite() && self.shell_cm > 0.0) {
-            return Err(EncodeError::BadShell(self.shell_cm));
-        }
-        match self.cm_per_unit {
-            Some(cm) if !(cm.is_finite() && cm > 0.0) => Err(EncodeError::BadUnit(cm)),
-            _ => Ok(()),
-        }
-    }
-}
-
-impl Default for Bound {
-    fn default() -> Self {
-        Bound {
-            max_error_cm: Self::DEFAULT_MAX_ERROR_CM,
-            shell_cm: Self::DEFAULT_SHELL_CM,
-            cm_per_unit: None,
-        }
-    }
-}
 
 /// An encoded clip: the file, its bytes, what it cost.
 #[derive(Clone, Debug)]

@@ -14,11 +14,11 @@
 //! renormalised).
 //!
 //! ```no_run
-//! use motionenc_core::encode::{encode, EncodeOptions, EncodeSpec};
+//! use motionenc_core::encode::{encode, EncodeSpec, WindowsSpec};
 //! use motionenc_core::formats::bvh;
 //! use motionenc_core::Sampler;
 //! let clip = bvh::read("walk.bvh").unwrap();
-//! let encoded = encode(&clip, &EncodeSpec::windows(EncodeOptions::default(), None)).unwrap();
+//! let encoded = encode(&clip, &EncodeSpec::windows(WindowsSpec::default())).unwrap();
 //! let report = &encoded.report;
 //! println!("{}: {:.1}x, {:.2} cm", report.stored(), report.ratio, report.errors.mean_joint_error_cm);
 //! let (start, _) = clip.timeline().span();
@@ -26,18 +26,16 @@
 //! let back = Sampler::from_bytes(&encoded.bytes).unwrap().clip(&at_60).unwrap();
 //! ```
 
-use thiserror::Error;
-
 use crate::clip::Clip;
-use crate::curve::{Curve, Encoding, Piecewise};
+use crate::curve::{Curve, Piecewise};
+use crate::encode::{EncodeError, WindowsSpec};
 use crate::features::FeatureLayout;
-use crate::fit::{fit_piecewise, Ends, FitError};
-use crate::formats::mcurve::{self, McurveError};
-use crate::formats::windows::{self, Precision, Space, TimeInversion, WindowFile};
-use crate::model::{PoseModel, SkeletonMismatch, GLOBAL_DIMS};
+use crate::fit::{fit_piecewise, Ends};
+use crate::formats::mcurve;
+use crate::formats::windows::{self, Space, WindowFile};
+use crate::model::{ModelError, PoseModel, GLOBAL_DIMS};
 #[cfg(test)]
 use crate::sample::decode_bytes;
-use crate::sample::SamplerError;
 #[cfg(doc)]
 use crate::Sampler;
 
@@ -49,40 +47,6 @@ use report::WindowsReport;
 #[cfg(test)]
 use report::measure;
 
-/// How to encode a clip.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct EncodeOptions {
-    /// The curve family of every window.
-    pub encoding: Encoding,
-    /// Frames per window, the boundary frame shared with the next window included.
-    pub window_frames: u32,
-    /// Storage precision of the parameters.
-    pub precision: Precision,
-    /// How Bezier windows are sampled.
-    pub inversion: TimeInversion,
-}
-
-impl EncodeOptions {
-    /// The default encoding (see `Default`).
-    pub const DEFAULT_ENCODING: Encoding = Encoding::DEFAULT_BEZIER;
-    /// The paper's window, 30 frames (the fitter's default too).
-    pub const DEFAULT_WINDOW_FRAMES: u32 = crate::fit::DEFAULT_WINDOW as u32;
-}
-
-impl Default for EncodeOptions {
-    /// Bezier with 4 free control points, 30-frame windows, f32 parameters, exact inversion.
-    /// Bezier-4 rather than sine-3: on the Bandai clips of `tests/float16.rs` it has the lower
-    /// mean joint error at a higher ratio, and keeps its accuracy in f16 where sines lose some.
-    fn default() -> Self {
-        EncodeOptions {
-            encoding: Self::DEFAULT_ENCODING,
-            window_frames: Self::DEFAULT_WINDOW_FRAMES,
-            precision: Precision::F32,
-            inversion: TimeInversion::Exact,
-        }
-    }
-}
-
 /// An encoded clip: the file, its bytes, and what it cost (the crate's tests look at all three).
 #[cfg(test)]
 #[derive(Clone, Debug)]
@@ -92,37 +56,17 @@ pub(crate) struct Encoded {
     pub report: WindowsReport,
 }
 
-/// Why a clip cannot be encoded.
-#[derive(Debug, Error)]
-#[non_exhaustive]
-pub enum WindowsError {
-    #[error("a clip of {0} frame cannot be fitted with curves: at least 2 frames needed")]
-    TooFewFrames(usize),
-    #[error("nothing moves in the clip: no feature to fit")]
-    Static,
-    #[error("windows of {0} frames: 2 to {max} allowed", max = windows::MAX_WINDOW_FRAMES)]
-    BadWindow(u32),
-    #[error("fitting the curves: {0}")]
-    Fit(#[from] FitError),
-    #[error(transparent)]
-    File(#[from] McurveError),
-    #[error(transparent)]
-    Decode(#[from] SamplerError),
-    #[error(transparent)]
-    Skeleton(#[from] SkeletonMismatch),
-}
-
 /// The features of `clip` and the curves fitted to them, in full precision.
-fn fit(clip: &Clip, options: &EncodeOptions) -> Result<(FeatureLayout, Piecewise), WindowsError> {
+fn fit(clip: &Clip, options: &WindowsSpec<'_>) -> Result<(FeatureLayout, Piecewise), EncodeError> {
     if clip.frames() < 2 {
-        return Err(WindowsError::TooFewFrames(clip.frames()));
+        return Err(EncodeError::TooFewFrames(clip.frames()));
     }
     if !(2..=windows::MAX_WINDOW_FRAMES).contains(&options.window_frames) {
-        return Err(WindowsError::BadWindow(options.window_frames));
+        return Err(EncodeError::BadWindow(options.window_frames));
     }
     let layout = FeatureLayout::for_clip(clip);
     if layout.dims() == 0 {
-        return Err(WindowsError::Static);
+        return Err(EncodeError::Static);
     }
     let z = layout.encode_clip(clip);
     let times = clip.timeline().times();
@@ -143,9 +87,9 @@ fn store(
     space: Space,
     layout: FeatureLayout,
     clip: &Clip,
-    options: &EncodeOptions,
+    options: &WindowsSpec<'_>,
     curves: &Piecewise,
-) -> Result<(WindowFile, Vec<u8>), WindowsError> {
+) -> Result<(WindowFile, Vec<u8>), EncodeError> {
     let mut file = WindowFile {
         space,
         layout,
@@ -171,13 +115,9 @@ fn store(
 /// the model by its identifier. The crate's tests' encoder: others go through
 /// [`crate::encode::encode`].
 #[cfg(test)]
-pub(crate) fn encode(
-    clip: &Clip,
-    options: &EncodeOptions,
-    model: Option<&PoseModel>,
-) -> Result<Encoded, WindowsError> {
-    let (file, bytes) = encode_windows(clip, options, model)?;
-    let decoded = decode_bytes(&bytes, clip.timeline(), model)?;
+pub(crate) fn encode(clip: &Clip, options: &WindowsSpec<'_>) -> Result<Encoded, EncodeError> {
+    let (file, bytes) = encode_windows(clip, options)?;
+    let decoded = decode_bytes(&bytes, clip.timeline(), options.model)?;
     let cm = crate::units::cm_per_unit(clip.skeleton());
     let report = measure(clip, &decoded, &file, bytes.len(), cm);
     Ok(Encoded {
@@ -191,18 +131,17 @@ pub(crate) fn encode(
 /// the latent space of `model` (see [`encode_latent`]).
 pub(crate) fn encode_windows(
     clip: &Clip,
-    options: &EncodeOptions,
-    model: Option<&PoseModel>,
-) -> Result<(WindowFile, Vec<u8>), WindowsError> {
-    let Some(model) = model else {
+    options: &WindowsSpec<'_>,
+) -> Result<(WindowFile, Vec<u8>), EncodeError> {
+    let Some(model) = options.model else {
         let (layout, curves) = fit(clip, options)?;
         return store(Space::Joint, layout, clip, options, &curves);
     };
     if clip.frames() < 2 {
-        return Err(WindowsError::TooFewFrames(clip.frames()));
+        return Err(EncodeError::TooFewFrames(clip.frames()));
     }
     if !(2..=windows::MAX_WINDOW_FRAMES).contains(&options.window_frames) {
-        return Err(WindowsError::BadWindow(options.window_frames));
+        return Err(EncodeError::BadWindow(options.window_frames));
     }
     let layout = above_root(FeatureLayout::for_clip(clip), model.layout.root);
     let (z, dims) = latent_trajectory(clip, model, &layout)?;
@@ -245,7 +184,7 @@ impl PoseModel {
         &self,
         clip: &Clip,
         layout: &FeatureLayout,
-    ) -> Result<(Vec<f64>, usize), SkeletonMismatch> {
+    ) -> Result<(Vec<f64>, usize), ModelError> {
         latent_trajectory(clip, self, layout)
     }
 }
@@ -255,7 +194,7 @@ pub(crate) fn latent_trajectory(
     clip: &Clip,
     model: &PoseModel,
     layout: &FeatureLayout,
-) -> Result<(Vec<f64>, usize), SkeletonMismatch> {
+) -> Result<(Vec<f64>, usize), ModelError> {
     let scale = layout.scale;
     let (global, latent) = model.encode_clip(clip)?;
     let l = latent.len() / clip.frames().max(1);
@@ -291,7 +230,9 @@ mod tests {
     use motionenc_testdata::{bandai_sample, fixture_bvhs, skip_unless};
 
     use super::*;
-    use crate::sample::{with_inversion, Sampler};
+    use crate::curve::Encoding;
+    use crate::formats::windows::{Precision, TimeInversion};
+    use crate::sample::{with_inversion, Sampler, SamplerError};
     use crate::timeline::Timeline;
 
     /// The clip fitted with curves and sampled at the times of `timeline` (full precision, no
@@ -299,11 +240,11 @@ mod tests {
     /// holds its pose (what any curve through it would give).
     fn resample(
         clip: &Clip,
-        options: &EncodeOptions,
+        options: &WindowsSpec<'_>,
         timeline: &Timeline,
-    ) -> Result<Clip, WindowsError> {
+    ) -> Result<Clip, EncodeError> {
         let (layout, curves) = match fit(clip, options) {
-            Err(WindowsError::TooFewFrames(_) | WindowsError::Static) => {
+            Err(EncodeError::TooFewFrames(_) | EncodeError::Static) => {
                 return Ok(clip.resample_slerp(timeline.clone()));
             }
             fitted => fitted?,
@@ -373,7 +314,7 @@ mod tests {
             clips.extend(fixtures);
         }
         for (name, clip) in &clips {
-            let encoded = encode(clip, &EncodeOptions::default(), None).unwrap();
+            let encoded = encode(clip, &WindowsSpec::default()).unwrap();
             let r = &encoded.report;
             assert!(r.mean_joint_error_cm < 1.0, "{name}: {r:?}");
             assert!(r.max_joint_error_cm < 12.0, "{name}: {r:?}");
@@ -401,7 +342,7 @@ mod tests {
 
             // Through the curves at 60 fps, close to slerp between the frames.
             let timeline = at_rate(clip, 60.0);
-            let resampled = resample(clip, &EncodeOptions::default(), &timeline).unwrap();
+            let resampled = resample(clip, &WindowsSpec::default(), &timeline).unwrap();
             assert_eq!(resampled.frames(), timeline.len());
             let slerped = clip.resample_slerp(timeline);
             let (mean, _) = fk::position_error(
@@ -420,19 +361,19 @@ mod tests {
         for path in files {
             let clip = bvh::read(&path).unwrap();
             for options in [
-                EncodeOptions::default(),
-                EncodeOptions {
+                WindowsSpec::default(),
+                WindowsSpec {
                     encoding: Encoding::DEFAULT_SINE,
                     precision: Precision::F16,
-                    ..EncodeOptions::default()
+                    ..WindowsSpec::default()
                 },
             ] {
-                let a = encode(&clip, &options, None).unwrap().bytes;
+                let a = encode(&clip, &options).unwrap().bytes;
                 let single = rayon::ThreadPoolBuilder::new()
                     .num_threads(1)
                     .build()
                     .unwrap();
-                let b = single.install(|| encode(&clip, &options, None).unwrap().bytes);
+                let b = single.install(|| encode(&clip, &options).unwrap().bytes);
                 assert_eq!(a, b, "{}", path.display());
             }
         }
@@ -443,14 +384,12 @@ mod tests {
         let Some(clip) = fixture("walk.bvh") else {
             return;
         };
-        let full = encode(&clip, &EncodeOptions::default(), None)
-            .unwrap()
-            .report;
-        let half = EncodeOptions {
+        let full = encode(&clip, &WindowsSpec::default()).unwrap().report;
+        let half = WindowsSpec {
             precision: Precision::F16,
-            ..EncodeOptions::default()
+            ..WindowsSpec::default()
         };
-        let half = encode(&clip, &half, None).unwrap().report;
+        let half = encode(&clip, &half).unwrap().report;
         assert_eq!(half.precision, "f16");
         assert!(
             half.ratio > 1.7 * full.ratio,
@@ -466,7 +405,7 @@ mod tests {
         let Some(clip) = fixture("walk.bvh") else {
             return;
         };
-        let encoded = encode(&clip, &EncodeOptions::default(), None).unwrap();
+        let encoded = encode(&clip, &WindowsSpec::default()).unwrap();
         let original = decode(&encoded.file, clip.timeline()).unwrap();
         let (start, end) = clip.timeline().span();
         // Between frames, at the ends, and beyond them (held).
@@ -502,14 +441,12 @@ mod tests {
         let Some(clip) = fixture("walk.bvh") else {
             return;
         };
-        let lookup = EncodeOptions {
+        let lookup = WindowsSpec {
             inversion: TimeInversion::Lookup { samples: 1000 },
-            ..EncodeOptions::default()
+            ..WindowsSpec::default()
         };
-        let exact = encode(&clip, &EncodeOptions::default(), None)
-            .unwrap()
-            .report;
-        let encoded = encode(&clip, &lookup, None).unwrap();
+        let exact = encode(&clip, &WindowsSpec::default()).unwrap().report;
+        let encoded = encode(&clip, &lookup).unwrap();
         let file = mcurve::from_bytes(&encoded.bytes)
             .unwrap()
             .into_windows()
@@ -530,8 +467,8 @@ mod tests {
         };
         let one = clip.slice(0..1);
         assert!(matches!(
-            encode(&one, &EncodeOptions::default(), None),
-            Err(WindowsError::TooFewFrames(1))
+            encode(&one, &WindowsSpec::default()),
+            Err(EncodeError::TooFewFrames(1))
         ));
         let pose = clip.pose(0);
         let still = Clip::new(
@@ -542,18 +479,18 @@ mod tests {
         )
         .unwrap();
         assert!(matches!(
-            encode(&still, &EncodeOptions::default(), None),
-            Err(WindowsError::Static)
+            encode(&still, &WindowsSpec::default()),
+            Err(EncodeError::Static)
         ));
-        let short = EncodeOptions {
+        let short = WindowsSpec {
             window_frames: 1,
-            ..EncodeOptions::default()
+            ..WindowsSpec::default()
         };
         assert!(matches!(
-            encode(&clip, &short, None),
-            Err(WindowsError::BadWindow(1))
+            encode(&clip, &short),
+            Err(EncodeError::BadWindow(1))
         ));
-        let mut file = encode(&clip, &EncodeOptions::default(), None).unwrap().file;
+        let mut file = encode(&clip, &WindowsSpec::default()).unwrap().file;
         file.space = Space::Latent {
             model: "vae-1".into(),
             dims: 32,

@@ -81,7 +81,8 @@ mod tests {
     use motionenc_testdata::workspace_root;
 
     use super::*;
-    use crate::encode::windows::{encode, EncodeOptions};
+    use crate::encode::windows::encode;
+    use crate::encode::WindowsSpec;
     use crate::formats::bvh;
 
     /// A clip whose root is moved one file unit along x in every frame is off by exactly one
@@ -91,7 +92,7 @@ mod tests {
     fn measures_a_known_offset_in_centimetres() {
         let path = workspace_root().join("examples/data/m21-walk.bvh");
         let clip = bvh::read(&path).unwrap();
-        let file = encode(&clip, &EncodeOptions::default(), None).unwrap().file;
+        let file = encode(&clip, &WindowsSpec::default()).unwrap().file;
         let mut translations = clip.all_translations().to_vec();
         // Joint 0 is the root (parents come first); each frame starts with it.
         for pose in translations.chunks_exact_mut(clip.skeleton().len()) {

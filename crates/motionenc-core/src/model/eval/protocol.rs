@@ -29,7 +29,14 @@ use super::Scores;
 use crate::clip::Clip;
 use crate::curve::{Curve, Encoding};
 use crate::fit::{fit_piecewise, Ends, FitError};
-use crate::model::{inbetween, InbetweenError, Method, PoseModel, SkeletonMismatch};
+use crate::model::{inbetween, InbetweenError, Method, ModelError, PoseModel};
+
+/// The take number a file stem ends in (`walk_010` -> 10).
+fn take_number(path: &Path) -> Option<u32> {
+    let stem = path.file_stem()?.to_str()?;
+    let digits = stem.len() - stem.trim_end_matches(|c: char| c.is_ascii_digit()).len();
+    stem[stem.len() - digits..].parse().ok()
+}
 
 /// The generation row of the method `motionenc inbetween` picks by default, after
 /// [`Method::ALL`]'s rows.
@@ -84,7 +91,7 @@ pub enum EvalError {
     #[error("a gap of {0} frames: need at least {MIN_GAP} frames between the keys")]
     BadGap(usize),
     #[error(transparent)]
-    Skeleton(#[from] SkeletonMismatch),
+    Model(#[from] ModelError),
     #[error("fitting the latent codes: {0}")]
     Fit(#[from] FitError),
     #[error(transparent)]
@@ -95,6 +102,18 @@ pub enum EvalError {
         name: String,
         source: Box<dyn std::error::Error + Send + Sync>,
     },
+    /// A path given is neither a file nor a folder.
+    #[error("{}: no such file or folder", .0.display())]
+    NotFound(PathBuf),
+    #[cfg(any(feature = "bvh", feature = "npz", feature = "gltf", feature = "fbx"))]
+    #[error(transparent)]
+    Read(#[from] crate::formats::ReadError),
+    /// The folders given hold `clips` clips, none of them a validation take.
+    #[error(
+        "none of the {0} clips in the folders given is a validation take (take number divisible \
+         by 10); every clip can be scored instead"
+    )]
+    NoValidationTakes(usize),
     /// No clip is as long as any table's windows (`longest`: the longest windows).
     #[error(
         "every clip is shorter than its windows ({clips} clips; reconstruction needs {window} \
@@ -119,6 +138,42 @@ pub struct Protocol {
 impl Protocol {
     /// The fewest frames from key to key: a gap needs a frame between its keys to generate.
     pub const MIN_GAP: usize = MIN_GAP;
+
+    /// Whether the clip at `path` is a validation take: one whose file stem ends in a take
+    /// number divisible by 10 (`dataset-2_walk_normal_010`). Training holds these out, and
+    /// they are what `eval` scores by default.
+    #[must_use]
+    pub fn is_validation(path: &Path) -> bool {
+        take_number(path).is_some_and(|n| n % 10 == 0)
+    }
+
+    #[cfg(any(feature = "bvh", feature = "npz", feature = "gltf", feature = "fbx"))]
+    /// The clips to score, sorted: every file of `data` named, and each folder's validation
+    /// takes (every clip of it with `all`).
+    pub fn clips_to_score(data: &[PathBuf], all: bool) -> Result<Vec<PathBuf>, EvalError> {
+        let (mut files, mut in_folders) = (Vec::new(), 0);
+        for path in data {
+            if !path.is_dir() {
+                if !path.is_file() {
+                    return Err(EvalError::NotFound(path.clone()));
+                }
+                files.push(path.clone());
+                continue;
+            }
+            let clips = crate::formats::clip_files(std::slice::from_ref(path))?;
+            in_folders += clips.len();
+            files.extend(
+                clips
+                    .into_iter()
+                    .filter(|p| all || Protocol::is_validation(p)),
+            );
+        }
+        if files.is_empty() && in_folders > 0 {
+            return Err(EvalError::NoValidationTakes(in_folders));
+        }
+        files.sort();
+        Ok(files)
+    }
 
     /// Reconstruction windows of `window` frames (by default the model's generator window)
     /// and a generation table per gap.
@@ -489,6 +544,51 @@ fn fit_and_sample(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn take_numbers_split_every_tenth_take() {
+        let p = Path::new("x/dataset-2_walk_normal_010.bvh");
+        assert_eq!(take_number(p), Some(10));
+        assert!(Protocol::is_validation(p));
+        assert!(!Protocol::is_validation(Path::new(
+            "dataset-2_walk_normal_011.bvh"
+        )));
+        assert!(!Protocol::is_validation(Path::new("clip.bvh")));
+        assert_eq!(take_number(Path::new("take7.bvh")), Some(7));
+    }
+
+    #[test]
+    #[cfg(feature = "bvh")]
+    fn the_clips_scored_are_the_files_named_and_the_folders_validation_takes() {
+        let dir = tempfile::tempdir().unwrap();
+        for name in ["a_010.bvh", "b_002.bvh", "c_020.bvh"] {
+            std::fs::write(dir.path().join(name), "").unwrap();
+        }
+        let named = dir.path().join("b_002.bvh");
+        let data = [dir.path().to_path_buf(), named.clone()];
+        let names = |all| -> Vec<String> {
+            let files = Protocol::clips_to_score(&data, all).unwrap();
+            let name = |p: &PathBuf| p.file_name().unwrap().to_string_lossy().into_owned();
+            files.iter().map(name).collect()
+        };
+        assert_eq!(names(false), ["a_010.bvh", "b_002.bvh", "c_020.bvh"]);
+        assert_eq!(names(true).len(), 4);
+        let only_training = [named.clone()];
+        assert_eq!(
+            Protocol::clips_to_score(&only_training, false).unwrap(),
+            [named]
+        );
+        std::fs::remove_file(dir.path().join("a_010.bvh")).unwrap();
+        std::fs::remove_file(dir.path().join("c_020.bvh")).unwrap();
+        let folder = [dir.path().to_path_buf()];
+        let err = Protocol::clips_to_score(&folder, false).unwrap_err();
+        assert!(matches!(err, EvalError::NoValidationTakes(1)), "{err}");
+        let missing = [dir.path().join("nothing.bvh")];
+        let err = Protocol::clips_to_score(&missing, false).unwrap_err();
+        assert!(err
+            .to_string()
+            .ends_with("nothing.bvh: no such file or folder"));
+    }
 
     #[test]
     fn fits_reproduce_curves_of_their_own_family() {
