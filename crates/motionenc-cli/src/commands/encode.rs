@@ -18,8 +18,8 @@ use anyhow::Context;
 use motionenc_core::encode::Bound;
 use motionenc_core::encode::{DropFrames, EncodeError, EncodeSpec, Report, WindowsSpec};
 use motionenc_core::formats::{self, AnimationInfo, ReadOptions};
-use motionenc_core::Clip;
 use motionenc_core::Precision;
+use motionenc_core::{Clip, McurveError};
 use serde::Serialize;
 
 use crate::encoding::{Family, ShapeArgs};
@@ -248,7 +248,9 @@ fn encode_to(
     f16: bool,
 ) -> anyhow::Result<FileReport> {
     let encoded = motionenc_core::encode::encode(clip, spec).map_err(|e| {
-        let hint = if f16 && matches!(e, EncodeError::Fit(_)) {
+        // An f16 window whose parameters do not fit in f16 is refused as it is stored.
+        let out_of_f16 = matches!(e, EncodeError::File(McurveError::OutOfRange { .. }));
+        let hint = if f16 && out_of_f16 {
             " (try without --f16)"
         } else {
             ""
