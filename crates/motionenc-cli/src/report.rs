@@ -46,14 +46,15 @@ pub fn error_line(e: &anyhow::Error) -> String {
 /// the flags that get past it (the library's error names no flag).
 fn is_skeleton_mismatch(e: &(dyn std::error::Error + 'static)) -> bool {
     // The library's errors wrap the model's transparently, so each wrapper is looked into.
-    let model = e.downcast_ref::<ModelError>().or_else(|| {
-        match (e.downcast_ref(), e.downcast_ref(), e.downcast_ref()) {
-            (Some(EncodeError::Model(m)), _, _)
-            | (_, Some(InbetweenError::Model(m)), _)
-            | (_, _, Some(EvalError::Model(m))) => Some(m),
-            _ => None,
-        }
-    });
+    let model = if let Some(EncodeError::Model(m)) = e.downcast_ref() {
+        Some(m)
+    } else if let Some(InbetweenError::Model(m)) = e.downcast_ref() {
+        Some(m)
+    } else if let Some(EvalError::Model(m)) = e.downcast_ref() {
+        Some(m)
+    } else {
+        e.downcast_ref::<ModelError>()
+    };
     matches!(model, Some(ModelError::SkeletonMismatch { .. }))
 }
 

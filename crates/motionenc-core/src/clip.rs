@@ -174,6 +174,15 @@ impl Clip {
         }
     }
 
+    /// The same frames at the times of `timeline` (one time per frame): a clip re-timed
+    /// without copying its poses.
+    #[cfg(any(feature = "bvh", feature = "npz", feature = "gltf", feature = "fbx"))]
+    pub(crate) fn retimed(mut self, timeline: Timeline) -> Clip {
+        assert_eq!(timeline.len(), self.frames(), "one time per frame");
+        self.timeline = timeline;
+        self
+    }
+
     /// This clip at the times of `timeline`, by slerp/lerp between neighbouring frames.
     #[must_use]
     pub fn resample_slerp(&self, timeline: Timeline) -> Clip {

@@ -332,7 +332,7 @@ pub enum EncodeError {
     Static,
     #[error("windows of {0} frames: 2 to {max} allowed", max = crate::formats::windows::MAX_WINDOW_FRAMES)]
     BadWindow(u32),
-    /// The windows' curves could not be fitted (an f16 window's parameters out of range, say).
+    /// The windows' curves could not be fitted.
     #[error("fitting the curves: {0}")]
     Fit(#[from] FitError),
     /// The windows could not be sampled back.
@@ -389,8 +389,7 @@ pub fn encode(clip: &Clip, spec: &EncodeSpec<'_>) -> Result<Encoded, EncodeError
         }
         if fallback.is_none() {
             let (file, bytes) = windows::encode_windows(&encoded, spec)?;
-            let decoded = crate::sample::decode_bytes(&bytes, encoded.timeline(), spec.model)
-                .map_err(EncodeError::from)?;
+            let decoded = crate::sample::decode_bytes(&bytes, encoded.timeline(), spec.model)?;
             let errors = ShellReference::new(&encoded, shell)
                 .measure(&decoded)
                 .in_cm(cm);
@@ -422,8 +421,7 @@ pub fn encode(clip: &Clip, spec: &EncodeSpec<'_>) -> Result<Encoded, EncodeError
                 None => w.errors,
                 Some(_) => {
                     let model = spec.windows.and_then(|s| s.model);
-                    let all = crate::sample::decode_bytes(&w.bytes, clip.timeline(), model)
-                        .map_err(EncodeError::from)?;
+                    let all = crate::sample::decode_bytes(&w.bytes, clip.timeline(), model)?;
                     ShellReference::new(clip, shell).measure(&all).in_cm(cm)
                 }
             };

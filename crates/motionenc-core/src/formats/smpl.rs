@@ -3,7 +3,8 @@
 //! the licensed body model.
 //!
 //! SMPL poses are per-joint axis-angle rotations in the parent's frame, applied about the
-//! joint's rest location: exactly the convention of [`Skeleton::world_positions`](crate::Skeleton::world_positions) with each joint's offset
+//! joint's rest location: exactly the convention of
+//! [`Skeleton::world_positions`](crate::Skeleton::world_positions) with each joint's offset
 //! being its rest location minus its parent's. The body model itself only adds the mesh and
 //! the shape-dependent (`betas`) joint locations; without it, joint positions come from a
 //! rest skeleton:

@@ -114,13 +114,7 @@ pub(crate) fn at_times_of(clip: Clip, path: &Path) -> Result<Clip, TimesError> {
             frames: clip.frames(),
         });
     }
-    let clip = Clip::new(
-        clip.skeleton().clone(),
-        timeline,
-        clip.all_rotations().to_vec(),
-        clip.all_translations().to_vec(),
-    );
-    Ok(clip.expect("a valid clip stays valid on new times"))
+    Ok(clip.retimed(timeline))
 }
 
 #[cfg(test)]
